@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled on purpose: Debian's ITK 5.2 config looks up HDF5, which compiles C.
+project(pmcsim VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(PMC_WERROR "Treat warnings as errors (CI)" OFF)
+option(PMC_BUILD_TESTS "Build the googletest suites" ON)
+option(PMC_BUILD_BENCH "Build the benchmarks" ON)
+option(PMC_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(PMC_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+set(PMC_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 'thread'")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PmcCcache)
+include(PmcWarnings)
+include(PmcDependencies)
+
+add_subdirectory(firmware)
+add_subdirectory(phantoms)
+add_subdirectory(firmware/board)
+add_subdirectory(tracker)
+add_subdirectory(seqsim)
+add_subdirectory(recon)
+add_subdirectory(cli)
+
+if(PMC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PMC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,13 @@
+# Benchmarks: never run by CI's test command. pmc_add_bench(NAME SOURCES ... LIBS ...)
+function(pmc_add_bench name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_link_libraries(${name} PRIVATE ${A_LIBS} benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE PMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PMCSIM_EXE="$<TARGET_FILE:pmcsim>")
+  pmc_set_warnings(${name})
+endfunction()
+file(GLOB PMC_BENCH_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(f ${PMC_BENCH_CMAKE})
+  include(${f})
+endforeach()

@@ -1,0 +1,5 @@
+find_program(PMC_CCACHE ccache)
+if(PMC_CCACHE)
+  set(CMAKE_C_COMPILER_LAUNCHER ${PMC_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${PMC_CCACHE})
+endif()

@@ -1,0 +1,21 @@
+# Third-party dependencies, all from Debian packages (scripts/install-deps.sh).
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+find_library(FFTW3F_THREADS_LIB fftw3f_threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(ISMRMRD REQUIRED)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKRegistrationMethodsv4
+  ITKOptimizersv4 ITKMetricsv4 ITKTransform ITKImageGrid ITKImageFunction ITKSmoothing
+  ITKImageIntensity ITKImageFilterBase ITKImageStatistics)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)
+if(PMC_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(PMC_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

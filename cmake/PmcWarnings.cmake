@@ -1,0 +1,27 @@
+# One place that sets warnings (and sanitizers) for every pmcsim target.
+function(pmc_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
+    -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wnull-dereference
+    -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+  if(PMC_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(PMC_NATIVE AND NOT PMC_SANITIZE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+  if(PMC_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=${PMC_SANITIZE} -fno-omit-frame-pointer
+      -fno-sanitize-recover=all)
+    target_link_options(${target} PRIVATE -fsanitize=${PMC_SANITIZE})
+  endif()
+endfunction()
+
+# Library helper: pmc_add_library(name SOURCES ...) -> pmc_<name> + alias pmc::<name>.
+function(pmc_add_library name)
+  cmake_parse_arguments(A "" "" "SOURCES" ${ARGN})
+  add_library(pmc_${name} STATIC ${A_SOURCES})
+  add_library(pmc::${name} ALIAS pmc_${name})
+  target_include_directories(pmc_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  pmc_set_warnings(pmc_${name})
+endfunction()

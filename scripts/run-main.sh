@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Fresh Debian 12 machine -> installed packages, release build, the main job on embedded defaults.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+cmake --preset release
+cmake --build --preset release -j "$(nproc)"
+OUT="${1:-results}"
+mkdir -p "$OUT"
+./build/release/pmcsim main --out "$OUT"

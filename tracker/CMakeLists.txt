@@ -1,0 +1,4 @@
+# Boost.Asio tracker server, parser, store, query protocol and client.
+file(GLOB PMC_TRACKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+pmc_add_library(tracker SOURCES ${PMC_TRACKER_SOURCES})
+target_link_libraries(pmc_tracker PUBLIC pmc::firmware pmc::error Boost::headers Threads::Threads)
