@@ -1,0 +1,49 @@
+#pragma once
+// Rigid object motion in scan time (t = 0 is the first excitation).
+//   x_S = A(t)·(x_O − c) + c + d(t),  A = R(q_scanner_from_object), c = centre_mm, d = d_mm.
+// Quaternions are Hamilton, w-first in every file and API (Eigen stores xyzw internally).
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace pmc::phantoms {
+
+struct Pose {
+  Eigen::Quaterniond q_scanner_from_object = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d d_mm = Eigen::Vector3d::Zero();
+};
+
+struct PoseSample {
+  double t_s = 0;
+  Pose pose;
+};
+
+class Trajectory {
+ public:
+  Trajectory() = default;
+  Trajectory(std::vector<PoseSample> samples, Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero());
+  // Slerp for rotation, linear for translation; held constant before the first and after the last row.
+  Pose at(double t_s) const;
+  const Eigen::Vector3d& centre_mm() const { return centre_mm_; }
+  const std::vector<PoseSample>& samples() const { return samples_; }
+  double duration_s() const;
+  // Maps an object-frame point to the scanner frame at time t.
+  Eigen::Vector3d to_scanner(const Eigen::Vector3d& x_object_mm, double t_s) const;
+
+ private:
+  std::vector<PoseSample> samples_;
+  Eigen::Vector3d centre_mm_ = Eigen::Vector3d::Zero();
+};
+
+// CSV: header "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm"; optional first comment "# centre_mm=X,Y,Z".
+// Validation: finite numbers, |q| = 1 within 1e-3 (then renormalised), strictly increasing t_s.
+// Errors are pmc::Error naming file, line, field and value.
+Trajectory read_motion_csv(const std::string& path);
+void write_motion_csv(const Trajectory& traj, const std::string& path);  // .partial then rename
+
+// Built-in scenarios, timed for a scan of duration_s seconds. Throws on unknown names.
+Trajectory make_scenario(const std::string& name, double duration_s, unsigned seed = 1);
+std::vector<std::string> scenario_names();
+
+}  // namespace pmc::phantoms
