@@ -1,0 +1,115 @@
+#!/usr/bin/python3
+"""Builds DIR/report.html from the files `pmcsim reproduce` wrote: self-contained (every figure
+embedded as base64 PNG), opens offline, lays the figures out as the paper does and puts the
+measured numbers beside the paper's (docs/paper/*.csv, kept in the project).
+
+usage: make_report.py DIR [--paper-dir docs/paper]
+"""
+import argparse
+import base64
+import csv
+import html
+import os
+import sys
+
+
+def read_csv(path):
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(ln for ln in f if not ln.startswith("#")))
+
+
+def img(path, width=None):
+    with open(path, "rb") as f:
+        b64 = base64.b64encode(f.read()).decode()
+    w = f' style="max-width:{width}"' if width else ""
+    name = html.escape(os.path.basename(path))
+    return f'<figure><img alt="{name}" data-file="{name}" src="data:image/png;base64,{b64}"{w}><figcaption>{name}</figcaption></figure>'
+
+
+def table(rows, cols, fmt=None):
+    if not rows:
+        return "<p><em>not produced</em></p>"
+    out = ["<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>"]
+    for r in rows:
+        cells = []
+        for c in cols:
+            v = r.get(c, "")
+            try:
+                v = (fmt or "{:.3f}").format(float(v)) if v not in ("", None) and not v.isdigit() else v
+            except ValueError:
+                pass
+            cells.append(f"<td>{html.escape(str(v))}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    return "\n".join(out + ["</table>"])
+
+
+def figures_matching(figdir, prefix):
+    if not os.path.isdir(figdir):
+        return []
+    return [os.path.join(figdir, f) for f in sorted(os.listdir(figdir)) if f.startswith(prefix) and f.endswith(".png")]
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("dir")
+    p.add_argument("--paper-dir", default=os.path.join(os.path.dirname(__file__), "..", "docs", "paper"))
+    a = p.parse_args()
+    d = a.dir
+    figdir = os.path.join(d, "figures")
+    paper_t1 = {r["test"]: r for r in read_csv(os.path.join(a.paper_dir, "table1.csv"))}
+    numbers = read_csv(os.path.join(a.paper_dir, "numbers.csv"))
+    summary = {r["key"]: r["value"] for r in read_csv(os.path.join(d, "summary.csv"))}
+    t1 = read_csv(os.path.join(d, "table1.csv"))
+    for r in t1:
+        pr = paper_t1.get(r["test"], {})
+        r["paper_reg_angle_deg"] = pr.get("reg_angle_deg", "")
+        r["paper_sensor_angle_deg"] = pr.get("sensor_angle_deg", "")
+    used = set()
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>pmcsim — VectOrient reproduction</title>",
+             "<style>body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+             "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;font-size:90%}"
+             "figure{display:inline-block;margin:4px}img{max-width:100%}figcaption{font-size:75%;color:#555}</style>",
+             "</head><body><h1>pmcsim — reproduction of VectOrient (IEEE TMI 2017)</h1>"]
+    parts.append("<h2>Measured against the paper</h2><table><tr><th>quantity</th><th>paper</th><th>where</th><th>measured</th></tr>")
+    for n in numbers:
+        parts.append(f"<tr><td>{html.escape(n['meaning'])}</td><td>{html.escape(n['paper_value'])}</td>"
+                     f"<td>{html.escape(n['where'])}</td><td>{html.escape(summary.get(n['key'], 'n/a'))}</td></tr>")
+    parts.append("</table>")
+    parts.append("<h2>Table I — change in orientation (scanner frame): registration, sensor, truth</h2>")
+    parts.append(table(t1, ["test", "reg_angle_deg", "sensor_angle_deg", "true_angle_deg", "paper_reg_angle_deg",
+                            "paper_sensor_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z", "sensor_axis_x",
+                            "sensor_axis_y", "sensor_axis_z", "true_axis_x", "true_axis_y", "true_axis_z"]))
+    parts.append("<h2>Fig. 8 — initial, corrected, final; |corrected (translation-registered) − initial|, "
+                 "|final (rigidly registered) − initial|, scaled 0–25 % of the initial image</h2>")
+    for f in figures_matching(figdir, "fig8"):
+        parts.append(img(f))
+        used.add(f)
+    parts.append("<h2>Fig. 9 — stationary, |stationary − corrected|, |stationary − uncorrected|</h2>")
+    parts.append(table(read_csv(os.path.join(d, "fig9_metrics.csv")),
+                       ["level", "nrmse_corrected", "nrmse_uncorrected", "ssim_corrected", "ssim_uncorrected"]))
+    for f in figures_matching(figdir, "fig9"):
+        parts.append(img(f))
+        used.add(f)
+    parts.append("<h2>Ablation — each device imperfection alone</h2>")
+    abl = read_csv(os.path.join(d, "ablation.csv"))
+    parts.append(table(abl, list(abl[0].keys()) if abl else []))
+    for f in figures_matching(figdir, "ablation"):
+        parts.append(img(f))
+        used.add(f)
+    rest = [f for f in figures_matching(figdir, "") if f not in used]
+    if rest:
+        parts.append("<h2>Other figures</h2>")
+        parts.extend(img(f) for f in rest)
+    parts.append("<h2>Run summary</h2>" + table([{"key": k, "value": v} for k, v in summary.items()], ["key", "value"]))
+    parts.append("</body></html>")
+    tmp = os.path.join(d, "report.html.partial")
+    with open(tmp, "w") as f:
+        f.write("\n".join(parts))
+    os.replace(tmp, os.path.join(d, "report.html"))
+    print(os.path.join(d, "report.html"))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
