@@ -1,0 +1,42 @@
+#pragma once
+// Per-TR scan log (issue 5's contract): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample →
+// gradient update, err = ∠(applied, ideal); the summary line closes both stdout and the file.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "pmc/phantoms/motion.hpp"
+#include "pmc/seqsim/scan_plan.hpp"
+#include "pmc/seqsim/virtual_tracker.hpp"
+
+namespace pmc::seqsim {
+
+struct ScanLogRow {
+  int tr = 0;
+  double t_echo_s = 0;
+  Eigen::Quaterniond ideal = Eigen::Quaterniond::Identity();
+  Eigen::Quaterniond applied = Eigen::Quaterniond::Identity();
+  double age_ms = 0;
+  double err_deg = 0;
+  std::string status;  // OK | STALE | NO_DATA (tracker), TRUTH, NONE, FILE
+  bool miss = false;
+};
+
+struct ScanLogSummary {
+  int trs = 0;
+  int misses = 0;
+  double age_p50_ms = 0, age_p999_ms = 0, age_max_ms = 0;
+  double err_rms_deg = 0, err_max_deg = 0;
+  double delay_fit_ms = 0;  // NaN when the object never moved
+  std::string line() const;  // "trs=N misses=M age_p50_ms=… …"
+};
+
+// records: the tracker source's per-TR records (nullptr for none/truth/file: status_name is used).
+std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<TrRecord>* records,
+                                       const std::string& status_name);
+ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth);
+// Written via PATH.partial and renamed; the last line is "# " + summary.line().
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary);
+double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,114 @@
+#pragma once
+// The closed loop on one simulated clock (issue 5): device packets cross a 460800-baud link, the
+// REAL tracker parser and store ingest them at their arrival times, and the sequence queries the
+// store through the REAL query protocol (encode → answer → decode) with modelled network delays.
+// G(t) = R̂(t)·R̂(t₀)ᵀ, R̂(t₀) the estimate applied to the first TR.
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pmc/seqsim/orientation.hpp"
+#include "pmc/tracker/parser.hpp"
+#include "pmc/tracker/store.hpp"
+
+namespace pmc::seqsim {
+
+// One packet as the device put it on the wire.
+struct WirePacket {
+  double t_sample_s = 0;   // scan time of the sensor sample the estimate is based on
+  double t_sent_s = 0;     // scan time the packet's last byte left the UART
+  std::array<uint8_t, 64> bytes{};
+  std::size_t n_bytes = 0;
+};
+// Produces the device's packets in time order (the device emulator, or a test double).
+using PacketProducer = std::function<WirePacket()>;
+
+// Scanner ↔ tracker round trip. The server reads its store at server_fraction of the round trip.
+struct QueryDelayModel {
+  double base_ms = 0.20;              // switched gigabit LAN + a loopback-class reply (MEASURED.md)
+  double jitter_mean_ms = 0.10;       // exponential tail on top of base_ms
+  double long_probability = 2.7e-4;   // rare long delays: ≈ the paper's 2 of 7296
+  double long_min_ms = 8, long_max_ms = 20;
+  double server_fraction = 0.5;
+  double sample_ms(std::mt19937_64& rng) const;
+};
+
+struct LinkModel {
+  double host_latency_ms = 0.0;   // serial driver / USB latency after the last byte
+  double byte_error_rate = 0.0;   // probability that a byte is corrupted on the wire (bit flip)
+};
+
+enum class MissPolicy { kHold, kReference, kAbort };
+MissPolicy parse_miss_policy(const std::string& text);
+
+struct VirtualTrackerSettings {
+  QueryDelayModel delay;
+  LinkModel link;
+  MissPolicy policy = MissPolicy::kHold;
+  double query_offset_ms = 0.0;   // when the next query leaves, after this TR's update
+  double tr_s = 0.0075;           // the first query leaves one TR before the first update
+  tracker::PacketFormat format = tracker::PacketFormat::kAuto;
+  double stale_timeout_s = tracker::kDefaultStaleTimeout_s;
+  std::uint64_t seed = 1;
+};
+
+// What the sequence did at one TR's update.
+struct TrRecord {
+  int tr = 0;
+  double t_update_s = 0;
+  bool miss = false;                   // the reply was not back by this update
+  tracker::EstimateStatus status = tracker::EstimateStatus::kNoData;
+  std::array<float, 4> q_wxyz{1, 0, 0, 0};  // the absolute q̂ applied (float32 as sent)
+  double t_sample_s = 0;               // sensor sample behind the applied estimate
+  double age_ms = 0;                   // sample → gradient update
+  Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
+};
+
+class VirtualTrackerSource : public OrientationSource {
+ public:
+  VirtualTrackerSource(PacketProducer producer, VirtualTrackerSettings settings);
+  Eigen::Quaterniond rotation(const TrTiming& timing) override;
+  std::string name() const override { return "tracker(virtual)"; }
+
+  const std::vector<TrRecord>& records() const { return records_; }
+  const tracker::ParserCounters& parser_counters() const { return parser_.counters(); }
+  // Every packet's decoded payload in send order (tests check applied q's were really sent).
+  const std::vector<std::array<float, 4>>& sent_quaternions() const { return sent_q_; }
+
+ private:
+  struct Reply {
+    double t_arrive_s = 0;
+    tracker::EstimateStatus status = tracker::EstimateStatus::kNoData;
+    std::array<float, 4> q_wxyz{1, 0, 0, 0};
+    double t_sample_s = 0;
+  };
+  void ingest_until(double t_s);
+  Reply query_at(double t_send_s);
+  void corrupt(WirePacket& p);
+
+  PacketProducer producer_;
+  VirtualTrackerSettings settings_;
+  tracker::StreamParser parser_;
+  tracker::EstimateStore store_;
+  std::mt19937_64 rng_;
+  WirePacket next_{};
+  bool have_next_ = false;
+  std::deque<double> sample_time_by_count_;  // index = accepted packet count - 1 - offset
+  std::uint64_t count_offset_ = 0;
+  bool pending_ = false;
+  Reply pending_reply_;
+  bool have_reference_ = false;
+  Eigen::Quaterniond q_ref_ = Eigen::Quaterniond::Identity();
+  TrRecord last_;
+  std::vector<TrRecord> records_;
+  std::vector<std::array<float, 4>> sent_q_;
+  std::uint32_t request_id_ = 0;
+};
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,149 @@
+#include "pmc/seqsim/scan_log.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "pmc/error.hpp"
+
+namespace pmc::seqsim {
+
+double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  const double d = std::min(1.0, std::abs(a.normalized().dot(b.normalized())));
+  return 2.0 * std::acos(d) * 180.0 / M_PI;
+}
+
+std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<TrRecord>* records,
+                                       const std::string& status_name) {
+  std::vector<ScanLogRow> rows;
+  if (plan.lines.empty()) return rows;
+  const Eigen::Quaterniond a0 = plan.lines.front().pose.q_scanner_from_object;
+  rows.reserve(plan.lines.size());
+  for (std::size_t i = 0; i < plan.lines.size(); ++i) {
+    const LinePlan& l = plan.lines[i];
+    ScanLogRow r;
+    r.tr = l.tr;
+    r.t_echo_s = l.t_echo_s;
+    r.ideal = (l.pose.q_scanner_from_object * a0.conjugate()).normalized();
+    r.applied = Eigen::Quaterniond(l.G).normalized();
+    r.err_deg = angle_between_deg(r.applied, r.ideal);
+    r.status = status_name;
+    if (records && i < records->size()) {
+      const TrRecord& rec = (*records)[i];
+      r.age_ms = rec.age_ms;
+      r.miss = rec.miss;
+      r.status = tracker::estimate_status_name(rec.status);
+    }
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+namespace {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = p * double(v.size() - 1);
+  const auto lo = std::size_t(std::floor(pos));
+  const auto hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (pos - double(lo)) * (v[hi] - v[lo]);
+}
+
+// Mean squared angle between the applied rotations and the truth delayed by tau.
+double delay_cost(const std::vector<ScanLogRow>& rows, const std::vector<std::size_t>& moving,
+                  const phantoms::Trajectory& truth, double t0, double tau) {
+  const Eigen::Quaterniond a0 = truth.at(t0 - tau).q_scanner_from_object;
+  double sum = 0;
+  for (auto i : moving) {
+    const Eigen::Quaterniond ideal = truth.at(rows[i].t_echo_s - tau).q_scanner_from_object * a0.conjugate();
+    const double e = angle_between_deg(rows[i].applied, ideal);
+    sum += e * e;
+  }
+  return sum / double(moving.size());
+}
+
+double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth) {
+  std::vector<std::size_t> moving;
+  const double dt = 2e-3;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double t = rows[i].t_echo_s;
+    const double rate = angle_between_deg(truth.at(t + dt).q_scanner_from_object,
+                                          truth.at(t - dt).q_scanner_from_object) / (2 * dt);
+    if (rate > 1.0) moving.push_back(i);  // deg/s: only lines acquired during motion tell a delay
+  }
+  if (moving.size() < 10) return NAN;
+  const double t0 = rows.front().t_echo_s;
+  double best = 0, best_cost = INFINITY;
+  for (double tau_ms = -5; tau_ms <= 80; tau_ms += 0.5) {
+    const double c = delay_cost(rows, moving, truth, t0, tau_ms * 1e-3);
+    if (c < best_cost) best_cost = c, best = tau_ms;
+  }
+  const double centre = best;
+  for (double tau_ms = centre - 0.5; tau_ms <= centre + 0.5; tau_ms += 0.02) {
+    const double c = delay_cost(rows, moving, truth, t0, tau_ms * 1e-3);
+    if (c < best_cost) best_cost = c, best = tau_ms;
+  }
+  return best;
+}
+
+std::string fmt(double v, int precision) {
+  if (!std::isfinite(v)) return "nan";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(precision) << v;
+  return s.str();
+}
+
+}  // namespace
+
+ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth) {
+  ScanLogSummary s;
+  s.trs = int(rows.size());
+  std::vector<double> ages;
+  double sq = 0;
+  for (const auto& r : rows) {
+    s.misses += r.miss ? 1 : 0;
+    if (std::isfinite(r.age_ms)) ages.push_back(r.age_ms);
+    sq += r.err_deg * r.err_deg;
+    s.err_max_deg = std::max(s.err_max_deg, r.err_deg);
+  }
+  s.err_rms_deg = rows.empty() ? 0 : std::sqrt(sq / double(rows.size()));
+  s.age_p50_ms = percentile(ages, 0.5);
+  s.age_p999_ms = percentile(ages, 0.999);
+  s.age_max_ms = ages.empty() ? NAN : *std::max_element(ages.begin(), ages.end());
+  s.delay_fit_ms = rows.empty() ? NAN : fit_delay_ms(rows, truth);
+  return s;
+}
+
+std::string ScanLogSummary::line() const {
+  return "trs=" + std::to_string(trs) + " misses=" + std::to_string(misses) + " age_p50_ms=" + fmt(age_p50_ms, 3) +
+         " age_p999_ms=" + fmt(age_p999_ms, 3) + " age_max_ms=" + fmt(age_max_ms, 3) +
+         " err_rms_deg=" + fmt(err_rms_deg, 4) + " err_max_deg=" + fmt(err_max_deg, 4) +
+         " delay_fit_ms=" + fmt(delay_fit_ms, 2);
+}
+
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary) {
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw runtime_failure("scan log: cannot write " + tmp);
+    f << "tr,t_echo_s,ideal_qw,ideal_qx,ideal_qy,ideal_qz,applied_qw,applied_qx,applied_qy,applied_qz,age_ms,"
+         "err_deg,status,miss\n";
+    f << std::setprecision(9);
+    for (const auto& r : rows) {
+      f << r.tr << ',' << r.t_echo_s << ',' << r.ideal.w() << ',' << r.ideal.x() << ',' << r.ideal.y() << ','
+        << r.ideal.z() << ',' << r.applied.w() << ',' << r.applied.x() << ',' << r.applied.y() << ','
+        << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg << ',' << r.status << ','
+        << (r.miss ? 1 : 0) << '\n';
+    }
+    f << "# " << summary.line() << '\n';
+    f.flush();
+    if (!f) throw runtime_failure("scan log: write failed for " + tmp + " (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("scan log: cannot rename " + tmp);
+}
+
+}  // namespace pmc::seqsim

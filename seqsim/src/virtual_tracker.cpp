@@ -1,0 +1,144 @@
+// The virtual-clock closed loop. Everything happens in scan time: packets are fed to the parser at
+// their arrival time, each query reads the store at the instant the request reaches the server,
+// and its reply counts only if it is back before the next gradient update (else: a miss).
+#include "pmc/seqsim/virtual_tracker.hpp"
+
+#include <cmath>
+
+#include "pmc/error.hpp"
+#include "pmc/firmware/packet.hpp"
+#include "pmc/tracker/protocol.hpp"
+
+namespace pmc::seqsim {
+
+double QueryDelayModel::sample_ms(std::mt19937_64& rng) const {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  if (long_probability > 0 && u(rng) < long_probability) return long_min_ms + (long_max_ms - long_min_ms) * u(rng);
+  double tail = jitter_mean_ms > 0 ? -jitter_mean_ms * std::log(1.0 - u(rng)) : 0.0;
+  return base_ms + tail;
+}
+
+MissPolicy parse_miss_policy(const std::string& text) {
+  if (text == "hold") return MissPolicy::kHold;
+  if (text == "reference") return MissPolicy::kReference;
+  if (text == "abort") return MissPolicy::kAbort;
+  throw bad_input("scan: --miss-policy=" + text + " must be hold, reference or abort");
+}
+
+namespace {
+Eigen::Quaterniond to_quat(const std::array<float, 4>& q) {
+  Eigen::Quaterniond e(double(q[0]), double(q[1]), double(q[2]), double(q[3]));  // (w, x, y, z)
+  return e.normalized();
+}
+}  // namespace
+
+VirtualTrackerSource::VirtualTrackerSource(PacketProducer producer, VirtualTrackerSettings settings)
+    : producer_(std::move(producer)),
+      settings_(settings),
+      parser_(settings.format),
+      store_(settings.stale_timeout_s),
+      rng_(settings.seed * 0x9E3779B97F4A7C15ull + 17) {}
+
+void VirtualTrackerSource::corrupt(WirePacket& p) {
+  if (settings_.link.byte_error_rate <= 0) return;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::uniform_int_distribution<int> bit(0, 7);
+  for (std::size_t i = 0; i < p.n_bytes; ++i)
+    if (u(rng_) < settings_.link.byte_error_rate) p.bytes[i] ^= uint8_t(1u << bit(rng_));
+}
+
+void VirtualTrackerSource::ingest_until(double t_s) {
+  const double latency_s = settings_.link.host_latency_ms * 1e-3;
+  for (;;) {
+    if (!have_next_) {
+      next_ = producer_();
+      firmware::PacketData d{};
+      bool ok = next_.n_bytes == firmware::kExtendedPacketBytes ? firmware::decode_extended(next_.bytes.data(), &d)
+                                                                 : firmware::decode_paper(next_.bytes.data(), &d);
+      if (ok) sent_q_.push_back({d.q_wxyz[0], d.q_wxyz[1], d.q_wxyz[2], d.q_wxyz[3]});
+      have_next_ = true;
+    }
+    const double t_arrive = next_.t_sent_s + latency_s;
+    if (t_arrive > t_s) return;
+    WirePacket wire = next_;
+    corrupt(wire);
+    std::vector<tracker::ParsedPacket> accepted;
+    parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive, &accepted);
+    for (const auto& pkt : accepted) {
+      store_.update(pkt);
+      // A packet completes only when its own last byte arrives, so it is the one just fed.
+      sample_time_by_count_.push_back(next_.t_sample_s);
+      if (sample_time_by_count_.size() > 4096) {
+        sample_time_by_count_.pop_front();
+        ++count_offset_;
+      }
+    }
+    have_next_ = false;
+  }
+}
+
+VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
+  namespace proto = tracker::protocol;
+  const double delay_s = settings_.delay.sample_ms(rng_) * 1e-3;
+  const double t_server = t_send_s + settings_.delay.server_fraction * delay_s;
+  ingest_until(t_server);
+  uint8_t request[proto::kRequestBytes];
+  proto::encode_request(proto::Request{proto::kVersion, proto::RequestType::kOrientation, ++request_id_}, request);
+  uint8_t out[proto::kMaxResponseBytes];
+  const auto answer = proto::answer(request, store_, t_server, uint64_t(std::llround(t_server * 1e6 + 1e9)),
+                                    proto::StatsCounters{}, out);
+  proto::Response resp;
+  if (answer.bytes != proto::kResponseBytes || !proto::decode_response(out, &resp) || resp.request_id != request_id_)
+    throw runtime_failure("virtual tracker: the query protocol returned an invalid reply");
+  Reply r;
+  r.t_arrive_s = t_send_s + delay_s;
+  r.status = resp.status == proto::ResponseStatus::kOk      ? tracker::EstimateStatus::kOk
+             : resp.status == proto::ResponseStatus::kStale ? tracker::EstimateStatus::kStale
+                                                             : tracker::EstimateStatus::kNoData;
+  r.q_wxyz = {resp.q_wxyz[0], resp.q_wxyz[1], resp.q_wxyz[2], resp.q_wxyz[3]};
+  if (r.status != tracker::EstimateStatus::kNoData) {
+    const std::uint64_t count = store_.packet_count();
+    r.t_sample_s = count > count_offset_ && count - 1 - count_offset_ < sample_time_by_count_.size()
+                       ? sample_time_by_count_[count - 1 - count_offset_]
+                       : NAN;
+  }
+  return r;
+}
+
+Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
+  const double t_u = timing.t_update_s;
+  if (!pending_) {
+    // Before the first TR the sequence asks once, one TR ahead, as it does in every later TR.
+    pending_reply_ = query_at(t_u - settings_.tr_s + settings_.query_offset_ms * 1e-3);
+    pending_ = true;
+  }
+  TrRecord rec = last_;
+  rec.tr = timing.tr;
+  rec.t_update_s = t_u;
+  rec.miss = pending_reply_.t_arrive_s > t_u;
+  if (!rec.miss && pending_reply_.status != tracker::EstimateStatus::kNoData) {
+    rec.status = pending_reply_.status;
+    rec.q_wxyz = pending_reply_.q_wxyz;
+    rec.t_sample_s = pending_reply_.t_sample_s;
+    if (!have_reference_) {
+      q_ref_ = to_quat(rec.q_wxyz);
+      have_reference_ = true;
+    }
+    rec.g = (to_quat(rec.q_wxyz) * q_ref_.conjugate()).normalized();
+  } else if (!rec.miss) {
+    rec.status = tracker::EstimateStatus::kNoData;
+  } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {
+    throw runtime_failure("scan: tracker reply for TR " + std::to_string(timing.tr) +
+                          " missed its update (--miss-policy abort)");
+  } else if (settings_.policy == MissPolicy::kReference) {
+    rec.g = Eigen::Quaterniond::Identity();
+  }
+  rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : NAN;
+  // The reply that missed stays in flight; a new query goes out only once it is back.
+  if (!rec.miss) pending_reply_ = query_at(t_u + settings_.query_offset_ms * 1e-3);
+  last_ = rec;
+  records_.push_back(rec);
+  return rec.g;
+}
+
+}  // namespace pmc::seqsim

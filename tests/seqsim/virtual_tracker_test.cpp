@@ -1,0 +1,157 @@
+// The virtual-clock closed loop: real parser, store and query protocol on a simulated clock.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "pmc/firmware/packet.hpp"
+#include "pmc/seqsim/scan_log.hpp"
+#include "pmc/seqsim/virtual_tracker.hpp"
+
+namespace pmc::seqsim {
+namespace {
+
+constexpr double kRate = 300.0;
+constexpr double kFilt_s = 0.9e-3;
+constexpr double kWire36_s = 36 * 10 / 460800.0;
+constexpr double kWire45_s = 45 * 10 / 460800.0;
+constexpr double kTr_s = 7.5e-3;
+
+// A device rotating slowly about an oblique axis, starting 5 s before the scan.
+PacketProducer fake_device(bool extended) {
+  auto k = std::make_shared<long>(-long(5 * kRate));
+  return [k, extended]() {
+    const double t = double((*k)++) / kRate;
+    const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.2 * std::sin(0.7 * t) + 0.1, axis));
+    firmware::PacketData d{};
+    d.q_wxyz[0] = float(q.w());
+    d.q_wxyz[1] = float(q.x());
+    d.q_wxyz[2] = float(q.y());
+    d.q_wxyz[3] = float(q.z());
+    d.seq = uint16_t(*k);
+    d.device_time_us = uint32_t((t + 5) * 1e6);
+    WirePacket w;
+    w.t_sample_s = t;
+    w.n_bytes = extended ? firmware::encode_extended(d, w.bytes.data()) : firmware::encode_paper(d, w.bytes.data());
+    w.t_sent_s = t + kFilt_s + (extended ? kWire45_s : kWire36_s);
+    return w;
+  };
+}
+
+VirtualTrackerSettings exact_settings() {
+  VirtualTrackerSettings s;
+  s.delay.base_ms = 0.2;
+  s.delay.jitter_mean_ms = 0.0;
+  s.delay.long_probability = 0.0;
+  s.tr_s = kTr_s;
+  return s;
+}
+
+std::vector<TrRecord> run(VirtualTrackerSource& src, int n) {
+  for (int tr = 0; tr < n; ++tr) src.rotation(TrTiming{tr, tr * kTr_s, tr * kTr_s + 3.76e-3});
+  return src.records();
+}
+
+bool was_sent(const VirtualTrackerSource& src, const std::array<float, 4>& q) {
+  const auto& sent = src.sent_quaternions();
+  return std::any_of(sent.begin(), sent.end(),
+                     [&](const std::array<float, 4>& s) { return std::memcmp(s.data(), q.data(), sizeof(float) * 4) == 0; });
+}
+
+TEST(VirtualTracker, AppliedQuaternionsAreBitIdenticalToSentPackets) {
+  VirtualTrackerSource src(fake_device(true), exact_settings());
+  const auto recs = run(src, 2000);
+  for (const auto& r : recs) {
+    ASSERT_EQ(r.status, tracker::EstimateStatus::kOk) << "tr " << r.tr;
+    ASSERT_TRUE(was_sent(src, r.q_wxyz)) << "tr " << r.tr;
+  }
+  EXPECT_EQ(src.parser_counters().rejected, 0u);
+  EXPECT_GT(src.parser_counters().good_extended, 5u * 300u);
+}
+
+TEST(VirtualTracker, AgeDistributionMatchesTheAnalyticModel) {
+  // Query right after the update; the server reads its store 0.1 ms later, so the newest packet's
+  // sample is uniformly 0..1/300 s older than (t_query + 0.1 ms − t_filt − t_wire), and the reply
+  // is applied one TR after the query:  age = TR − 0.1 ms + t_filt + t_wire + U/300.
+  VirtualTrackerSource src(fake_device(false), exact_settings());
+  auto recs = run(src, 3000);
+  std::vector<double> ages;
+  for (const auto& r : recs) ages.push_back(r.age_ms);
+  std::sort(ages.begin(), ages.end());
+  const double base_ms = (kTr_s - 0.1e-3 + kFilt_s + kWire36_s) * 1e3;
+  const double p50_expected = base_ms + 0.5e3 / kRate;
+  const double max_expected = base_ms + 1e3 / kRate;
+  EXPECT_NEAR(ages[ages.size() / 2], p50_expected, 0.5);
+  EXPECT_NEAR(ages.back(), max_expected, 0.5);
+  EXPECT_LE(ages.back(), max_expected + 1e-6);
+}
+
+TEST(VirtualTracker, LateQueriesShrinkTheTrTerm) {
+  auto early = exact_settings();
+  auto late = exact_settings();
+  late.query_offset_ms = 6.0;
+  VirtualTrackerSource a(fake_device(false), early), b(fake_device(false), late);
+  auto ra = run(a, 2000), rb = run(b, 2000);
+  double ma = 0, mb = 0;
+  for (std::size_t i = 1; i < ra.size(); ++i) ma += ra[i].age_ms, mb += rb[i].age_ms;
+  ma /= double(ra.size() - 1);
+  mb /= double(rb.size() - 1);
+  EXPECT_NEAR(ma - mb, 6.0, 0.3);
+  for (const auto& r : rb) EXPECT_FALSE(r.miss);
+}
+
+TEST(VirtualTracker, RepliesLaterThanTheNextUpdateAreMissesAndHold) {
+  auto s = exact_settings();
+  s.delay.long_probability = 0.05;  // 8–20 ms: always later than the next update at TR 7.5 ms
+  VirtualTrackerSource src(fake_device(false), s);
+  auto recs = run(src, 4000);
+  int misses = 0;
+  for (std::size_t i = 1; i < recs.size(); ++i) {
+    if (!recs[i].miss) continue;
+    ++misses;
+    // Hold policy: the previous orientation is kept.
+    EXPECT_EQ(std::memcmp(recs[i].q_wxyz.data(), recs[i - 1].q_wxyz.data(), 16), 0);
+    EXPECT_GT(recs[i].age_ms, recs[i - 1].age_ms);
+  }
+  // Each long delay (p = 0.05 per query) costs one or two updates.
+  EXPECT_GT(misses, 4000 * 0.05 * 0.5);
+  EXPECT_LT(misses, 4000 * 0.05 * 3.5);
+}
+
+TEST(VirtualTracker, CorruptedLinkBytesShowInTheCountersAndNeverReachTheGradients) {
+  auto s = exact_settings();
+  s.link.byte_error_rate = 2e-3;
+  VirtualTrackerSource src(fake_device(true), s);
+  auto recs = run(src, 3000);
+  const auto& c = src.parser_counters();
+  EXPECT_GT(c.rejected_crc + c.resync_bytes, 0u);
+  for (const auto& r : recs) ASSERT_TRUE(was_sent(src, r.q_wxyz));
+}
+
+TEST(VirtualTracker, SameSeedSameRecords) {
+  auto s = exact_settings();
+  s.delay.jitter_mean_ms = 0.3;
+  s.delay.long_probability = 0.01;
+  s.link.byte_error_rate = 1e-3;
+  VirtualTrackerSource a(fake_device(true), s), b(fake_device(true), s);
+  auto ra = run(a, 1500), rb = run(b, 1500);
+  ASSERT_EQ(ra.size(), rb.size());
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    ASSERT_EQ(std::memcmp(ra[i].q_wxyz.data(), rb[i].q_wxyz.data(), 16), 0);
+    ASSERT_EQ(ra[i].miss, rb[i].miss);
+  }
+}
+
+TEST(ScanLog, SummaryLineHasTheContractKeys) {
+  ScanLogSummary s;
+  s.trs = 3;
+  const std::string line = s.line();
+  for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=", " err_rms_deg=",
+                          " err_max_deg=", " delay_fit_ms="})
+    EXPECT_NE(line.find(key), std::string::npos) << key;
+}
+
+}  // namespace
+}  // namespace pmc::seqsim
