@@ -1,0 +1,27 @@
+#pragma once
+// Wiring of the virtual closed loop: the device emulator (firmware on the virtual board) feeding
+// the virtual tracker source, both on the scan's clock, with the scanner geometry shared with the
+// imaging engine (so B0 and gravity tilts are the same for the device and the physics).
+#include <memory>
+
+#include "pmc/board/emulator.hpp"
+#include "pmc/phantoms/motion.hpp"
+#include "pmc/phantoms/scanner.hpp"
+#include "pmc/seqsim/protocol.hpp"
+#include "pmc/seqsim/virtual_tracker.hpp"
+
+namespace pmc::seqsim {
+
+struct ClosedLoopConfig {
+  board::DeviceConfig device = board::DeviceConfig::defaults(board::Imperfections::kAll);
+  VirtualTrackerSettings tracker;
+};
+
+// The device's scan activity (vibration, gradient fields) and the first query's lead are set from
+// the protocol. The emulator runs its pre-roll (start-up and calibration) when created.
+std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& protocol,
+                                                           const phantoms::Trajectory& motion,
+                                                           const phantoms::ScannerGeometry& scanner,
+                                                           ClosedLoopConfig config);
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,27 @@
+#include "pmc/seqsim/closed_loop.hpp"
+
+#include <algorithm>
+
+namespace pmc::seqsim {
+
+std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& protocol,
+                                                           const phantoms::Trajectory& motion,
+                                                           const phantoms::ScannerGeometry& scanner,
+                                                           ClosedLoopConfig config) {
+  const double tr_s = protocol.tr_ms * 1e-3;
+  config.device.scan = board::ScanActivity{tr_s, 0.0, protocol.scan_duration_s()};
+  config.tracker.tr_s = tr_s;
+  auto emulator = std::make_shared<board::DeviceEmulator>(config.device, motion, scanner);
+  PacketProducer producer = [emulator]() {
+    const board::EmittedPacket e = emulator->next();
+    WirePacket w;
+    w.t_sample_s = e.sample_time_s;
+    w.t_sent_s = e.send_end_time_s;
+    w.n_bytes = std::min(e.size, w.bytes.size());
+    std::copy_n(e.bytes.begin(), w.n_bytes, w.bytes.begin());
+    return w;
+  };
+  return std::make_unique<VirtualTrackerSource>(std::move(producer), config.tracker);
+}
+
+}  // namespace pmc::seqsim
