@@ -1,0 +1,95 @@
+#include "experiment.hpp"
+
+#include "pmc/error.hpp"
+#include "pmc/recon/reconstruct.hpp"
+
+namespace pmc::experiments {
+
+Correction parse_correction(const std::string& text) {
+  if (text == "none") return Correction::kNone;
+  if (text == "truth") return Correction::kTruth;
+  if (text == "tracker") return Correction::kTracker;
+  throw bad_input("correction=" + text + " must be none, truth or tracker");
+}
+
+phantoms::ScannerGeometry scanner_for(const ScanSpec& spec) {
+  auto base = phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1));
+  board::DeviceConfig cfg = board::DeviceConfig::defaults(spec.imperfections, spec.seed);
+  if (spec.tweak_device) spec.tweak_device(cfg);
+  return board::scanner_for_board(base, cfg.board.mech);
+}
+
+board::DeviceConfig device_for(const ScanSpec& spec, const phantoms::ScannerGeometry& scanner) {
+  (void)scanner;
+  board::DeviceConfig cfg = board::DeviceConfig::defaults(spec.imperfections, spec.seed);
+  if (spec.tweak_device) spec.tweak_device(cfg);
+  return cfg;
+}
+
+phantoms::Trajectory held_pose(const phantoms::Trajectory& motion, double t_s) {
+  return phantoms::Trajectory({phantoms::PoseSample{0.0, motion.at(t_s)}}, motion.centre_mm());
+}
+
+recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace& ks) {
+  const seqsim::Protocol& p = plan.protocol;
+  recon::KSpace r;
+  r.nro = ks.n_samples;
+  r.nx = p.matrix[0];
+  r.ny = p.matrix[1];
+  r.nz = p.matrix[2];
+  r.ncoils = ks.n_coils;
+  r.fov_mm = p.fov_mm();
+  r.tr_ms = p.tr_ms;
+  r.te_ms = p.te_ms;
+  r.flip_angle_deg = p.flip_deg;
+  r.dwell_us = p.dwell_s() * 1e6;
+  r.lines.reserve(plan.lines.size());
+  for (const auto& l : plan.lines) {
+    recon::KSpaceLine kl;
+    kl.step1 = l.phase;
+    kl.step2 = l.partition;
+    kl.scan_counter = std::uint32_t(l.tr);
+    kl.echo_time_s = l.t_echo_s;
+    kl.read_dir_s = l.G.col(0);
+    kl.phase_dir_s = l.G.col(1);
+    kl.slice_dir_s = l.G.col(2);
+    r.lines.push_back(kl);
+  }
+  r.data = ks.data;
+  return r;
+}
+
+ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom) {
+  ScanResult out;
+  out.scanner = scanner_for(spec);
+  const double t_ref = seqsim::tr_timing(spec.protocol, 0).t_echo_s;
+  std::unique_ptr<seqsim::OrientationSource> source;
+  seqsim::VirtualTrackerSource* tracker_source = nullptr;
+  std::string status = "NONE";
+  if (spec.correction == Correction::kTracker) {
+    seqsim::ClosedLoopConfig cfg;
+    cfg.device = device_for(spec, out.scanner);
+    cfg.tracker = spec.tracker;
+    cfg.tracker.seed = spec.seed;
+    auto src = seqsim::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);
+    tracker_source = src.get();
+    source = std::move(src);
+  } else {
+    source = seqsim::make_orientation_source(spec.correction == Correction::kTruth ? "truth" : "none", spec.motion,
+                                             t_ref);
+    status = spec.correction == Correction::kTruth ? "TRUTH" : "NONE";
+  }
+  out.plan = seqsim::plan_scan(spec.protocol, spec.motion, *source);
+  out.log = seqsim::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
+  out.summary = seqsim::summarize_scan_log(out.log, spec.motion);
+  if (tracker_source) out.counters = tracker_source->parser_counters();
+  if (spec.physics) {
+    seqsim::EngineOptions opt = spec.engine;
+    opt.seed = spec.seed;
+    out.kspace = seqsim::simulate(out.plan, phantom, out.scanner, opt);
+    out.image = recon::reconstruct_sos(to_recon_kspace(out.plan, out.kspace));
+  }
+  return out;
+}
+
+}  // namespace pmc::experiments

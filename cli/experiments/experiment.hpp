@@ -1,0 +1,58 @@
+#pragma once
+// Glue for whole experiments: one scan = TR loop (orientation source) → k-space engine →
+// in-memory reconstruction, with its per-TR log. Sees every library; holds no physics of its own.
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "pmc/board/emulator.hpp"
+#include "pmc/phantoms/motion.hpp"
+#include "pmc/phantoms/phantom.hpp"
+#include "pmc/phantoms/scanner.hpp"
+#include "pmc/recon/image.hpp"
+#include "pmc/recon/kspace.hpp"
+#include "pmc/seqsim/closed_loop.hpp"
+#include "pmc/seqsim/engine.hpp"
+#include "pmc/seqsim/scan_log.hpp"
+
+namespace pmc::experiments {
+
+enum class Correction { kNone, kTruth, kTracker };
+Correction parse_correction(const std::string& text);  // none | truth | tracker
+
+struct ScanSpec {
+  seqsim::Protocol protocol;
+  phantoms::Trajectory motion;
+  Correction correction = Correction::kTracker;
+  board::Imperfections imperfections = board::Imperfections::kAll;
+  // Applied to the device configuration after the imperfection profile (ablation, tests).
+  std::function<void(board::DeviceConfig&)> tweak_device;
+  seqsim::VirtualTrackerSettings tracker;
+  seqsim::EngineOptions engine;
+  std::uint64_t seed = 1;
+  bool physics = true;  // false: run the TR loop only (the ablation needs no images)
+};
+
+struct ScanResult {
+  seqsim::ScanPlan plan;
+  std::vector<seqsim::ScanLogRow> log;
+  seqsim::ScanLogSummary summary;
+  std::optional<tracker::ParserCounters> counters;  // tracker correction only
+  seqsim::KSpace kspace;                            // empty unless physics
+  recon::Image3 image;                              // empty unless physics
+  phantoms::ScannerGeometry scanner;                // as used (tilts from the device profile)
+};
+
+// The scanner both the device and the engine see: defaults with the device profile's tilts.
+phantoms::ScannerGeometry scanner_for(const ScanSpec& spec);
+board::DeviceConfig device_for(const ScanSpec& spec, const phantoms::ScannerGeometry& scanner);
+
+ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom);
+
+// In-memory conversion of the engine's k-space to the reconstruction's, in the raw-file layout.
+recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace& ks);
+
+// A trajectory that holds one pose (for the paper's stationary images at a given orientation).
+phantoms::Trajectory held_pose(const phantoms::Trajectory& motion, double t_s);
+
+}  // namespace pmc::experiments

@@ -1,0 +1,62 @@
+#pragma once
+// `pmcsim reproduce`: the paper's Fig 8, Table I, Fig 9 and the ablation, with ground truth.
+#include <chrono>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "experiment.hpp"
+
+namespace pmc::experiments {
+
+struct ReproduceOptions {
+  std::string what = "all";  // fig8 | table1 | fig9 | all
+  bool quick = false;
+  std::string out_dir = "results";
+  std::uint64_t seed = 1;
+  int threads = 2;
+  std::string python = "/usr/bin/python3";
+  std::string scripts_dir;  // where plots.py and make_report.py live
+  std::string paper_dir;    // docs/paper of the project
+};
+
+// Stage, percent and time left on stderr; work is counted in arbitrary units planned up front.
+class Progress {
+ public:
+  explicit Progress(double total_units);
+  void step(const std::string& stage, double units);
+  double elapsed_s() const;
+
+ private:
+  double total_, done_ = 0;
+  std::chrono::steady_clock::time_point start_;
+};
+
+
+struct Context {
+  ReproduceOptions opt;
+  phantoms::Phantom phantom;
+  Progress* progress = nullptr;
+  std::map<std::string, std::string> summary;  // -> summary.csv (report's "measured" column)
+  std::vector<std::string> written;            // files written, for the final summary
+};
+
+seqsim::Protocol fig8_protocol(const ReproduceOptions& o);
+seqsim::Protocol fig9_protocol(const ReproduceOptions& o);
+ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms::Trajectory& motion,
+                   Correction c);
+
+void run_fig8(Context& ctx);      // also writes table1.csv / table1.md
+void run_fig9(Context& ctx);
+void run_ablation(Context& ctx);
+void write_report(Context& ctx);  // summary.csv, plots, report.html
+
+// Small shared helpers.
+void ensure_dir(const std::string& path);
+void write_text_atomic(const std::string& path, const std::string& text);
+void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args);
+// Mean of the applied rotations over the final-orientation window (after the truth last moved).
+Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,
+                                         const phantoms::Trajectory& truth, bool applied);
+
+}  // namespace pmc::experiments

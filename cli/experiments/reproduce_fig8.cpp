@@ -1,0 +1,137 @@
+// Fig 8 / Table I: per test, images at the initial orientation, corrected with the move, and at
+// the final orientation; registrations as in Section IV-B; sensor rotation from the replies the
+// scanner received; all of it against the true rotation.
+#include <cstdio>
+#include <sstream>
+
+#include "pmc/recon/compare.hpp"
+#include "pmc/recon/nifti.hpp"
+#include "pmc/recon/panels.hpp"
+#include "pmc/recon/register.hpp"
+#include "reproduce.hpp"
+
+namespace pmc::experiments {
+
+namespace {
+
+struct TableRow {
+  int test = 0;
+  recon::AxisAngle reg, sensor, truth;
+};
+
+double axis_gap_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+std::string csv_row(const TableRow& r) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f\n", r.test,
+                r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(), r.sensor.angle_deg, r.sensor.axis.x(),
+                r.sensor.axis.y(), r.sensor.axis.z(), r.truth.angle_deg, r.truth.axis.x(), r.truth.axis.y(),
+                r.truth.axis.z());
+  return buf;
+}
+
+std::string markdown(const std::vector<TableRow>& rows) {
+  std::ostringstream s;
+  s << "| test | reg angle (deg) | reg axis | sensor angle (deg) | sensor axis | true angle (deg) | true axis | "
+       "sensor−reg (deg) | axis gap sensor/reg (deg) |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : rows) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "| %d | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, %.3f, %.3f) | %+.2f | "
+                  "%.2f |\n",
+                  r.test, r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(), r.sensor.angle_deg,
+                  r.sensor.axis.x(), r.sensor.axis.y(), r.sensor.axis.z(), r.truth.angle_deg, r.truth.axis.x(),
+                  r.truth.axis.y(), r.truth.axis.z(), r.sensor.angle_deg - r.reg.angle_deg,
+                  axis_gap_deg(r.sensor.axis, r.reg.axis));
+    s << buf;
+  }
+  return s.str();
+}
+
+recon::Gray8 axial(const recon::Image3& img, double hi) {
+  return recon::render_slice(img, 2, img.n[2] / 2, 0.0, hi);
+}
+
+float image_max(const recon::Image3& img) {
+  float m = 0;
+  for (float v : img.data) m = std::max(m, v);
+  return m;
+}
+
+void write_panels(const std::string& path, const recon::Image3& i1, const recon::Image3& i2,
+                  const recon::Image3& i3, const recon::Image3& d2, const recon::Image3& d3) {
+  const double hi = image_max(i1);
+  recon::write_png(recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 0.25 * hi),
+                                 axial(d3, 0.25 * hi)}}),
+                   path);
+}
+
+}  // namespace
+
+void run_fig8(Context& ctx) {
+  const std::string dir = ctx.opt.out_dir + "/fig8";
+  const std::string figs = ctx.opt.out_dir + "/figures";
+  ensure_dir(dir);
+  ensure_dir(figs);
+  const seqsim::Protocol protocol = fig8_protocol(ctx.opt);
+  std::vector<TableRow> rows;
+  double worst_angle_gap = 0, worst_axis_gap = 0;
+  bool sensor_smaller = true;
+  for (int k = 0; k < 5; ++k) {
+    const std::string name = "fig8-test" + std::to_string(k);
+    const auto motion = phantoms::make_scenario(name, protocol.scan_duration_s(), unsigned(ctx.opt.seed + k));
+    const std::string stem = dir + "/test" + std::to_string(k);
+    ScanResult img[3];
+    const char* labels[3] = {"initial", "corrected", "final"};
+    for (int i = 0; i < 3; ++i) {
+      const phantoms::Trajectory m = i == 0   ? held_pose(motion, 0.0)
+                                     : i == 2 ? held_pose(motion, protocol.scan_duration_s())
+                                              : motion;
+      img[i] = run_scan(base_spec(ctx, protocol, m, Correction::kTracker), ctx.phantom);
+      recon::write_nifti(img[i].image, stem + "_" + labels[i] + ".nii.gz");
+      seqsim::write_scan_log(stem + "_" + labels[i] + ".scanlog.csv", img[i].log, img[i].summary);
+      ctx.progress->step(name + " " + labels[i] + " scan", 1.0);
+    }
+    recon::RegistrationSettings rigid;
+    const auto reg3 = recon::register_images(img[0].image, img[2].image, rigid);
+    recon::RegistrationSettings trans;
+    trans.mode = recon::RegistrationMode::kTranslation;
+    const auto reg2 = recon::register_images(img[0].image, img[1].image, trans);
+    ctx.progress->step(name + " registrations", 1.0);
+    const auto diff2 = recon::abs_difference(reg2.resampled, img[0].image);
+    const auto diff3 = recon::abs_difference(reg3.resampled, img[0].image);
+    write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", img[0].image, img[1].image, img[2].image,
+                 diff2, diff3);
+    run_python(ctx, "plots.py",
+               {"scanlog", stem + "_corrected.scanlog.csv", figs + "/fig8_test" + std::to_string(k) + "_orientation.png",
+                "--title", "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
+    TableRow row;
+    row.test = k;
+    row.reg = reg3.rotation;
+    row.sensor = recon::axis_angle_of(final_window_rotation(img[1].log, motion, true).toRotationMatrix());
+    row.truth = recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
+                                      motion.at(0.0).q_scanner_from_object.conjugate())
+                                         .toRotationMatrix());
+    worst_angle_gap = std::max(worst_angle_gap, std::abs(row.sensor.angle_deg - row.reg.angle_deg));
+    worst_axis_gap = std::max(worst_axis_gap, axis_gap_deg(row.sensor.axis, row.reg.axis));
+    sensor_smaller = sensor_smaller && row.sensor.angle_deg < row.reg.angle_deg;
+    rows.push_back(row);
+  }
+  std::string csv =
+      "test,reg_angle_deg,reg_axis_x,reg_axis_y,reg_axis_z,sensor_angle_deg,sensor_axis_x,sensor_axis_y,"
+      "sensor_axis_z,true_angle_deg,true_axis_x,true_axis_y,true_axis_z\n";
+  for (const auto& r : rows) csv += csv_row(r);
+  write_text_atomic(ctx.opt.out_dir + "/table1.csv", csv);
+  write_text_atomic(ctx.opt.out_dir + "/table1.md", markdown(rows));
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f", worst_angle_gap);
+  ctx.summary["max_sensor_reg_angle_gap_deg"] = buf;
+  ctx.summary["abstract_angle_gap_deg"] = buf;
+  std::snprintf(buf, sizeof buf, "%.2f", worst_axis_gap);
+  ctx.summary["axis_offset_deg"] = buf;
+  ctx.summary["sensor_smaller_all_tests"] = sensor_smaller ? "yes" : "no";
+}
+
+}  // namespace pmc::experiments

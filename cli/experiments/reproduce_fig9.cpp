@@ -1,0 +1,75 @@
+// Fig 9: stationary, corrected and uncorrected (the same motion replayed without updates) for
+// motion from mild to severe, with orientation and angular-rate plots.
+#include <cstdio>
+
+#include "pmc/recon/compare.hpp"
+#include "pmc/recon/nifti.hpp"
+#include "pmc/recon/panels.hpp"
+#include "reproduce.hpp"
+
+namespace pmc::experiments {
+
+namespace {
+const char* kLevels[] = {"mild", "moderate", "strong", "severe"};
+
+float image_max(const recon::Image3& img) {
+  float m = 0;
+  for (float v : img.data) m = std::max(m, v);
+  return m;
+}
+}  // namespace
+
+void run_fig9(Context& ctx) {
+  const std::string dir = ctx.opt.out_dir + "/fig9";
+  const std::string figs = ctx.opt.out_dir + "/figures";
+  ensure_dir(dir);
+  ensure_dir(figs);
+  const seqsim::Protocol protocol = fig9_protocol(ctx.opt);
+  std::string csv = "level,nrmse_corrected,nrmse_uncorrected,ssim_corrected,ssim_uncorrected,misses,trs,"
+                    "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms\n";
+  int total_misses = 0, total_trs = 0;
+  double age_max = 0;
+  for (const char* level : kLevels) {
+    const std::string name = std::string("fig9-") + level;
+    const auto motion = phantoms::make_scenario(name, protocol.scan_duration_s(), unsigned(ctx.opt.seed));
+    const std::string stem = dir + "/" + level;
+    const auto stat = run_scan(base_spec(ctx, protocol, held_pose(motion, 0.0), Correction::kTracker), ctx.phantom);
+    ctx.progress->step(name + " stationary scan", 1.0);
+    const auto corr = run_scan(base_spec(ctx, protocol, motion, Correction::kTracker), ctx.phantom);
+    ctx.progress->step(name + " corrected scan", 1.0);
+    const auto unc = run_scan(base_spec(ctx, protocol, motion, Correction::kNone), ctx.phantom);
+    ctx.progress->step(name + " uncorrected scan", 1.0);
+    recon::write_nifti(stat.image, stem + "_stationary.nii.gz");
+    recon::write_nifti(corr.image, stem + "_corrected.nii.gz");
+    recon::write_nifti(unc.image, stem + "_uncorrected.nii.gz");
+    seqsim::write_scan_log(stem + "_corrected.scanlog.csv", corr.log, corr.summary);
+    seqsim::write_scan_log(stem + "_uncorrected.scanlog.csv", unc.log, unc.summary);
+    const auto mc = recon::compare_images(corr.image, stat.image);
+    const auto mu = recon::compare_images(unc.image, stat.image);
+    const double hi = image_max(stat.image);
+    const int z = stat.image.n[2] / 2;
+    recon::write_png(recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
+                                   recon::render_slice(recon::abs_difference(corr.image, stat.image), 2, z, 0, 0.25 * hi),
+                                   recon::render_slice(recon::abs_difference(unc.image, stat.image), 2, z, 0, 0.25 * hi)}}),
+                     figs + "/fig9_" + level + "_panels.png");
+    run_python(ctx, "plots.py",
+               {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png", "--title",
+                std::string("Fig 9 ") + level + ": orientation and angular rate"});
+    char buf[512];
+    const auto& s = corr.summary;
+    std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n", level, mc.nrmse, mu.nrmse,
+                  mc.ssim, mu.ssim, s.misses, s.trs, s.age_p50_ms, s.age_max_ms, s.err_rms_deg, s.err_max_deg,
+                  s.delay_fit_ms);
+    csv += buf;
+    total_misses += s.misses;
+    total_trs += s.trs;
+    age_max = std::max(age_max, s.age_max_ms);
+  }
+  write_text_atomic(ctx.opt.out_dir + "/fig9_metrics.csv", csv);
+  ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " + std::to_string(total_trs) + " (4 scans)";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f (max age, sample to gradient update)", age_max);
+  ctx.summary["latency_bound_ms"] = buf;
+}
+
+}  // namespace pmc::experiments

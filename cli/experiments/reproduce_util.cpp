@@ -1,0 +1,110 @@
+#include <sys/stat.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+
+#include "pmc/error.hpp"
+#include "reproduce.hpp"
+
+namespace pmc::experiments {
+
+Progress::Progress(double total_units) : total_(total_units), start_(std::chrono::steady_clock::now()) {}
+
+double Progress::elapsed_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void Progress::step(const std::string& stage, double units) {
+  done_ += units;
+  const double frac = total_ > 0 ? std::min(1.0, done_ / total_) : 1.0;
+  const double el = elapsed_s();
+  const double left = frac > 0 ? el * (1 - frac) / frac : 0;
+  std::fprintf(stderr, "[%5.1f%%] %-44s elapsed %6.1f s, ~%5.0f s left\n", 100 * frac, stage.c_str(), el, left);
+  std::fflush(stderr);
+}
+
+seqsim::Protocol fig8_protocol(const ReproduceOptions& o) { return seqsim::preset_protocol(o.quick ? "quick" : "fig8"); }
+seqsim::Protocol fig9_protocol(const ReproduceOptions& o) { return seqsim::preset_protocol(o.quick ? "quick" : "fig9"); }
+
+ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms::Trajectory& motion, Correction c) {
+  ScanSpec s;
+  s.protocol = p;
+  s.motion = motion;
+  s.correction = c;
+  s.seed = ctx.opt.seed;
+  s.engine.threads = ctx.opt.threads;
+  return s;
+}
+
+void ensure_dir(const std::string& path) {
+  std::string partial;
+  for (std::size_t i = 0; i <= path.size(); ++i) {
+    if (i == path.size() || path[i] == '/') {
+      if (!partial.empty() && ::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST)
+        throw runtime_failure("reproduce: cannot create directory " + partial);
+    }
+    if (i < path.size()) partial += path[i];
+  }
+}
+
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream f(tmp);
+    f << text;
+    f.flush();
+    if (!f) throw runtime_failure("reproduce: cannot write " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("reproduce: cannot rename " + tmp);
+}
+
+namespace {
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+}  // namespace
+
+void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args) {
+  std::string cmd = shell_quote(ctx.opt.python) + " " + shell_quote(ctx.opt.scripts_dir + "/" + script);
+  for (const auto& a : args) cmd += " " + shell_quote(a);
+  cmd += " >/dev/null";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) throw runtime_failure("reproduce: plotting failed (" + cmd + ")");
+}
+
+Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,
+                                         const phantoms::Trajectory& truth, bool applied) {
+  // The window starts 0.5 s after the truth last turned faster than 0.5 deg/s (tremor excluded).
+  double t_settle = log.front().t_echo_s;
+  const double dt = 5e-3;
+  for (const auto& r : log) {
+    const double rate = seqsim::angle_between_deg(truth.at(r.t_echo_s + dt).q_scanner_from_object,
+                                                  truth.at(r.t_echo_s - dt).q_scanner_from_object) / (2 * dt);
+    if (rate > 0.5) t_settle = r.t_echo_s;
+  }
+  t_settle += 0.5;
+  std::size_t first = log.size();
+  for (std::size_t i = 0; i < log.size(); ++i)
+    if (log[i].t_echo_s >= t_settle) {
+      first = i;
+      break;
+    }
+  if (log.size() - first < 10) first = log.size() - std::max<std::size_t>(1, log.size() / 10);
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  Eigen::Quaterniond ref = applied ? log[first].applied : log[first].ideal;
+  for (std::size_t i = first; i < log.size(); ++i) {
+    Eigen::Quaterniond q = applied ? log[i].applied : log[i].ideal;
+    if (q.dot(ref) < 0) q.coeffs() *= -1;
+    sum += q.coeffs();
+  }
+  Eigen::Quaterniond mean;
+  mean.coeffs() = sum.normalized();
+  return mean;
+}
+
+}  // namespace pmc::experiments
