@@ -104,7 +104,8 @@ void write_nifti(const Image3& img, const std::string& path) {
   const std::string partial = path + ".partial";
   // "T" writes a plain file through the same zlib calls when the name asks for no compression.
   gzFile f = gzopen(partial.c_str(), ends_with(path, ".gz") ? "wb6" : "wbT");
-  if (!f) throw runtime_failure("write_nifti: cannot open " + partial + " for writing: " + std::strerror(errno));
+  // An output path that cannot be created is the caller's input error; a failure while writing is not.
+  if (!f) throw bad_input("write_nifti: cannot create " + partial + " for writing: " + std::strerror(errno));
   const char extender[4] = {0, 0, 0, 0};
   bool ok = write_all(f, &h, sizeof h) && write_all(f, extender, sizeof extender) &&
             write_all(f, img.data.data(), img.data.size() * sizeof(float));

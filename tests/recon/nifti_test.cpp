@@ -173,7 +173,7 @@ TEST(Nifti, FailedWriteLeavesNoFile) {
     write_nifti(img, path);
     FAIL() << "expected an error";
   } catch (const pmc::Error& e) {
-    EXPECT_EQ(e.kind(), pmc::ErrorKind::kRuntime);
+    EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);  // the user chose an unwritable path
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
   }
   EXPECT_FALSE(fs::exists(path));

@@ -4,7 +4,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <random>
 #include <string>
 #include <vector>
@@ -32,9 +31,19 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// Not istreambuf_iterator: GCC 12 warns (-Wnull-dereference) inside it, which CI makes an error.
 inline std::vector<char> read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) return {};
+  std::vector<char> bytes(static_cast<std::size_t>(in.tellg()));
+  in.seekg(0);
+  in.read(bytes.data(), std::streamsize(bytes.size()));
+  return bytes;
+}
+
+inline std::string read_text(const std::string& path) {
+  const std::vector<char> b = read_bytes(path);
+  return {b.begin(), b.end()};
 }
 
 inline void write_bytes(const std::string& path, const std::vector<char>& bytes) {

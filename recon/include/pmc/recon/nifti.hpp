@@ -7,7 +7,8 @@
 namespace pmc::recon {
 
 // Writes img to path (gzip when it ends in .gz) via path + ".partial", renamed when complete.
-// Throws pmc::Error (runtime) naming the path when it cannot be written.
+// Throws pmc::Error naming the path: bad input when the file cannot be created (no such
+// directory, no permission: the caller's choice of path), runtime when writing it fails.
 void write_nifti(const Image3& img, const std::string& path);
 // Reads any NIfTI-1 scalar image (int/float datatypes, scl_slope applied) as float, with its
 // sform (or qform) geometry. Throws pmc::Error (bad input) naming the file and field on bad files.

@@ -1,0 +1,42 @@
+#pragma once
+// In-place 3D inverse FFT plans (FFTW float, multithreaded) kept for the life of the process,
+// so that a planning cost is paid once per grid size, not per reconstruction.
+#include <fftw3.h>
+
+#include <array>
+#include <complex>
+#include <memory>
+#include <mutex>
+
+namespace pmc::recon::detail {
+
+class Ifft3Plan {
+ public:
+  // dims = {nz, ny, nx} in FFTW's row-major order (x fastest in memory).
+  Ifft3Plan(const std::array<int, 3>& dims, bool measure);
+  ~Ifft3Plan();
+  Ifft3Plan(const Ifft3Plan&) = delete;
+  Ifft3Plan& operator=(const Ifft3Plan&) = delete;
+
+  std::complex<float>* buffer() { return buf_; }
+  std::size_t size() const { return size_; }
+  void execute() { fftwf_execute(plan_); }  // in place on buffer()
+  std::mutex& mutex() { return mutex_; }
+  bool measured() const { return measured_; }
+
+ private:
+  std::complex<float>* buf_ = nullptr;
+  std::size_t size_ = 0;
+  fftwf_plan plan_ = nullptr;
+  bool measured_ = false;
+  std::mutex mutex_;
+};
+
+// The cached plan for dims: FFTW_MEASURE when wisdom for it was saved before, else FFTW_ESTIMATE.
+std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 3>& dims);
+// Plans dims with FFTW_MEASURE (seconds), stores it in the cache and saves the wisdom file.
+std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 3>& dims);
+// ~/.cache/pmcsim/fftw3f-wisdom (or $XDG_CACHE_HOME/pmcsim/...).
+std::string wisdom_path();
+
+}  // namespace pmc::recon::detail
