@@ -37,6 +37,9 @@ struct Primitive {
   bool contains(const Eigen::Vector3d& x_mm) const;
   // Analytic FT of the indicator function, stable near k = 0 (series for small arguments).
   std::complex<double> fourier(const Eigen::Vector3d& k_per_mm) const;
+  double volume_mm3() const;
+  // Tight axis-aligned object-frame box around the primitive.
+  Eigen::AlignedBox3d bounds_mm() const;
 };
 
 class Phantom {
@@ -49,6 +52,7 @@ class Phantom {
   bool additive = false;
   // Optional multiplicative PD texture (e.g. the pineapple's radial fibres), 1 where absent.
   std::function<double(const Eigen::Vector3d&)> pd_texture;
+  int texture_tissue = -1;  // label the texture multiplies (-1: every label)
 
   int label_at(const Eigen::Vector3d& x_mm) const;
   // Per-tissue value (e.g. signal per tissue) at x, with texture applied when with_texture.
@@ -73,5 +77,14 @@ std::vector<float> rasterize(const Phantom& p, const Grid3& grid, const std::vec
                              int supersample = 4, bool with_texture = true);
 // Dominant label per voxel (centre sample), for label maps.
 std::vector<int> rasterize_labels(const Phantom& p, const Grid3& grid);
+
+enum class TissueProperty { kPd, kT1, kT2star, kChi };
+// Per-tissue property table (index = label), e.g. for rasterize(p, g, tissue_property(p, kT1)).
+std::vector<double> tissue_property(const Phantom& p, TissueProperty what);
+// Property map by label lookup, partial-volume averaged over supersample^3 sub-samples, no texture.
+// Unlike rasterize(), additive phantoms are mapped through their labels (the last primitive
+// containing the point), so T1/T2*/chi maps stay physical where additive amplitudes overlap.
+std::vector<float> rasterize_property(const Phantom& p, const Grid3& grid, TissueProperty what,
+                                      int supersample = 2);
 
 }  // namespace pmc::phantoms
