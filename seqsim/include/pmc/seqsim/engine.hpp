@@ -1,0 +1,84 @@
+#pragma once
+// Bloch-lite k-space engine (docs/engine.md). Per line ℓ (pose A,d about c, gradient rotation G),
+// coil c and readout sample n at time t_n:
+//   k_S = G·P·k_L(n),  k_O = Aᵀ·k_S,
+//   s = e^{−i2π k_S·((I−A)c + d)} · Σ_v w_c(x_v; pose, t_n) e^{−i2π k_O·x_v} h³ / Π sinc(k_O,i h_i)
+// with the object on a FINE object-frame grid x_v (never the recon grid) and w the effect weights.
+// Production evaluates the sum with a type-2 NUFFT; the rigid motion is exact per line; the
+// scanner-frame weights are evaluated at pose bins of stated tolerance; the phase along the readout
+// is time-segmented (linear interpolation between segment times).
+#include <complex>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pmc/phantoms/phantom.hpp"
+#include "pmc/phantoms/scanner.hpp"
+#include "pmc/seqsim/scan_plan.hpp"
+
+namespace pmc::seqsim {
+
+struct Effects {
+  bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false, gradnl = false;
+  static Effects all();   // everything but the opt-in gradnl
+  static Effects none();
+  // "all" | "none" | comma list of coils,b0,b1,slab,noise,t2star,gradnl. Throws pmc::Error.
+  static Effects parse(const std::string& spec);
+  std::string str() const;
+  bool pose_dependent() const { return coils || b0 || b1 || slab || gradnl; }
+};
+
+struct EngineOptions {
+  Effects effects = Effects::all();
+  int n_coils = 8;              // receive channels when effects.coils (else one ideal channel)
+  double snr = 40;              // mean flesh signal / noise SD of the stationary combined image
+  std::uint64_t seed = 1;
+  int threads = 2;
+  int supersample = 3;          // partial-volume sub-samples per axis of the fine raster
+  double grid_factor = 2.2;     // fine spacing h_a ≤ 1/(grid_factor · max |k_O,a|)
+  double max_spacing_mm = 2.0;  // and never coarser than this (B0 dephasing lives on this grid)
+  double margin_mm = 6;         // around the phantom's bounds
+  int kernel_width = 6;
+  double sigma = 2.0;
+  int readout_segments = 4;     // time segments along the readout when b0 or t2star is on
+  double bin_rotation_deg = 0.25;
+  double bin_translation_mm = 0.1;
+  double grid_memory_gib = 1.5;  // budget for one chunk of interleaved oversampled grids
+  std::function<void(const std::string&)> progress;  // optional progress lines
+};
+
+struct KSpace {
+  int n_lines = 0, n_coils = 0, n_samples = 0;
+  std::vector<std::complex<float>> data;  // [line][coil][sample] (ISMRMRD channel-major per line)
+  double noise_sd = 0;                    // per complex sample (E|n|² = noise_sd²); 0 without noise
+  std::complex<float>* line(int l) { return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples); }
+  const std::complex<float>* line(int l) const {
+    return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples);
+  }
+};
+
+struct EngineStats {
+  int n_bins = 0, n_bases = 0, n_chunks = 0, segments = 1;
+  std::array<int, 3> fine_n{}, oversampled_n{};
+  Eigen::Vector3d fine_spacing_mm = Eigen::Vector3d::Zero();
+  double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;
+};
+
+// Steady-state spoiled-GRE signal of a tissue (PD · Ernst · e^{−TE/T2*}) at flip·b1_scale.
+double steady_state_signal(const phantoms::Tissue& t, const Protocol& p, double b1_scale = 1.0);
+std::vector<double> steady_state_values(const phantoms::Phantom& ph, const Protocol& p);
+
+// Production path.
+KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
+                const EngineOptions& options, EngineStats* stats = nullptr);
+
+// Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} · FT[phantom](Aᵀk_S)
+// with the steady-state tissue values. One channel.
+KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom, int threads = 2);
+
+// Noise SD per complex sample that gives `snr` for a mean combined flesh signal `mean_signal`
+// (continuous-object units) under the unnormalised inverse DFT of the recon.
+double noise_sd_for_snr(const Protocol& p, double mean_signal, double snr);
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,82 @@
+#pragma once
+// The object as the engine sees it: maps on a fine OBJECT-frame grid, and the per-voxel physics
+// (effect weights at a pose and time). Public so tests can build a direct-summation reference on
+// exactly the same object.
+#include <Eigen/Core>
+#include <array>
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+#include "pmc/phantoms/grid.hpp"
+#include "pmc/seqsim/engine.hpp"
+
+namespace pmc::seqsim {
+
+struct FineObject {
+  phantoms::Grid3 grid;                          // object frame, Grid3::centred
+  std::vector<float> m0;                         // PD·Ernst·E2*(TE) at nominal flip, partial volume
+  std::vector<std::uint16_t> label;              // centre-sample tissue label
+  std::array<std::vector<float>, 6> dipole_ppm;  // xx, yy, zz, xy, xz, yz; empty without b0
+  std::vector<std::uint32_t> active;             // voxels with m0 ≠ 0
+  double df_ref_hz = 0;                          // centre frequency: mean object field at the reference pose
+};
+
+// Fine grid: spacing from the object-frame k extent the plan samples, extent from the phantom bounds.
+phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o);
+FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o,
+                             const phantoms::Grid3& grid);
+// Six dipole-kernel maps D_ij (ppm of B0 per unit susceptibility ppm), padded FFT with air around.
+std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid);
+
+struct PoseFrame {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();  // scanner_from_object
+  Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();  // x_S = A·x_O + shift = A(x_O − c) + c + d
+  Eigen::Vector3d b_object{0, 0, 1};                // B0 direction in the object frame, Aᵀ·b̂0
+};
+
+struct VoxelTerms {
+  float amp = 0;          // real: m0 · B1 factor · slab fraction
+  float df_hz = 0;        // off-resonance
+  float decay_per_s = 0;  // 1/T2* along the readout (0 without t2star)
+  std::vector<std::complex<float>> coil;
+  Eigen::Vector3d gradnl_mm = Eigen::Vector3d::Zero();  // encoding displacement, scanner frame
+};
+
+class VoxelPhysics {
+ public:
+  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
+               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm);
+  PoseFrame frame(const phantoms::Pose& pose) const;
+  int n_channels() const { return n_channels_; }
+  // Terms of voxel v for channels [c0, c0+nc).
+  void terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const;
+  double te_s() const { return te_s_; }
+  const FineObject& object() const { return obj_; }
+
+ private:
+  const FineObject& obj_;
+  const phantoms::Phantom& phantom_;
+  const phantoms::ScannerGeometry& scanner_;
+  Effects effects_;
+  int n_channels_;
+  Eigen::Vector3d centre_mm_;
+  double te_s_, flip_rad_, slab_mm_;
+  std::vector<double> e1_, r2s_;
+};
+
+// Weight at time t (s since excitation): amp·coil·exp(−i2πΔf·t − (t − TE)/T2*).
+inline std::complex<double> voxel_weight(const VoxelTerms& t, int c, double time_s, double te_s) {
+  const double ph = -2 * M_PI * double(t.df_hz) * time_s;
+  const double mag = double(t.amp) * std::exp(-(time_s - te_s) * double(t.decay_per_s));
+  return std::complex<double>(t.coil[size_t(c)]) * std::polar(mag, ph);
+}
+
+// m0-weighted mean of the susceptibility field (Hz) over the object for B0 direction b_object.
+double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b_object, double larmor_hz_per_ppm);
+
+// Direct summation over the fine grid, per line at its exact pose and per sample at its exact time
+// (the test reference; cost lines·samples·voxels). Same output layout as simulate(), without noise.
+KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads = 2);
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,62 @@
+#pragma once
+// Type-2 NUFFT from a regular grid of B interleaved complex bases:
+//   F_b(u) = Σ_v f_b(v) · exp(−i2π u·(v − n/2)),  u in cycles per grid sample (|u_a| < 1/2),
+// by an oversampled FFT (σ·n per axis, FFTW float, one strided plan for all bases, kept with the
+// object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
+// kernel, β = 2.30·W for σ = 2). Memory layout: grid[(ix + Mx(iy + My·iz))·B + b].
+#include <array>
+#include <complex>
+#include <cstddef>
+#include <vector>
+
+namespace pmc::seqsim {
+
+class EsKernel {
+ public:
+  explicit EsKernel(int width = 6, double sigma = 2.0);
+  int width() const { return width_; }
+  double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
+  double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
+
+ private:
+  int width_;
+  double beta_, half_;
+};
+
+class Nufft3 {
+ public:
+  Nufft3(std::array<int, 3> n, int n_bases, int width = 6, double sigma = 2.0, int fft_threads = 2);
+  ~Nufft3();
+  Nufft3(const Nufft3&) = delete;
+  Nufft3& operator=(const Nufft3&) = delete;
+
+  const std::array<int, 3>& n() const { return n_; }
+  const std::array<int, 3>& oversampled() const { return m_; }
+  int n_bases() const { return n_bases_; }
+  std::size_t bytes() const;
+
+  void clear();  // zero the oversampled grid (before loading bases)
+  // Loads basis b from fine-grid values (Grid3 order, i fastest), deapodised and zero padded.
+  // Thread-safe for distinct k ranges: loads slices k in [k0, k1).
+  void load_basis(int b, const std::complex<float>* values, int k0, int k1);
+  void load_basis(int b, const std::complex<float>* values) { load_basis(b, values, 0, n_[2]); }
+  // Direct access for fillers: the B interleaved slots of fine voxel (i,j,k), and the deapodisation
+  // factor to multiply a value by before storing it there.
+  std::complex<float>* slot(int i, int j, int k);
+  float deapod(int i, int j, int k) const {
+    return deapod_[0][size_t(i)] * deapod_[1][size_t(j)] * deapod_[2][size_t(k)];
+  }
+  void transform();  // forward FFT of every basis
+  // out[0..count) = F_b(u) for b in [b0, b0+count). Reentrant (const).
+  void interpolate(const double u[3], int b0, int count, std::complex<float>* out) const;
+
+ private:
+  std::array<int, 3> n_, m_;
+  int n_bases_;
+  EsKernel kernel_;
+  std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
+  std::complex<float>* grid_ = nullptr;
+  void* plan_ = nullptr;
+};
+
+}  // namespace pmc::seqsim

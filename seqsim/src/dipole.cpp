@@ -1,0 +1,102 @@
+// Susceptibility field maps. The object sits in air on a padded grid (1.5× per axis, so the periodic
+// FFT sees surrounding air instead of its own images nearby); D_ij = IFFT[(δ_ij/3 − k_i k_j/|k|²)·FFT[χ]].
+// The k = 0 term is set to zero: a uniform field offset is taken out by the centre-frequency
+// adjustment at the reference pose anyway (FineObject::df_ref_hz).
+#include <fftw3.h>
+
+#include <cmath>
+#include <complex>
+#include <mutex>
+
+#include "pmc/error.hpp"
+#include "pmc/seqsim/fine_object.hpp"
+
+namespace pmc::seqsim {
+namespace {
+
+int even_fft_size(int n) {
+  for (int m = n + (n & 1);; m += 2) {
+    int r = m;
+    for (int f : {2, 3, 5})
+      while (r % f == 0) r /= f;
+    if (r == 1) return m;
+  }
+}
+
+std::mutex& plan_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+struct FftwBuffer {
+  explicit FftwBuffer(size_t n) : p(static_cast<std::complex<float>*>(fftwf_malloc(n * sizeof(std::complex<float>)))) {
+    if (!p) throw runtime_failure("dipole maps: out of memory");
+  }
+  ~FftwBuffer() { fftwf_free(p); }
+  FftwBuffer(const FftwBuffer&) = delete;
+  FftwBuffer& operator=(const FftwBuffer&) = delete;
+  std::complex<float>* p;
+};
+
+}  // namespace
+
+std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid) {
+  std::array<int, 3> np{};
+  for (int a = 0; a < 3; ++a) np[size_t(a)] = even_fft_size(int(std::ceil(1.5 * grid.n[size_t(a)])));
+  const phantoms::Grid3 padded = phantoms::Grid3::centred(np, grid.spacing_mm, grid.position_mm(grid.n[0] / 2, grid.n[1] / 2, grid.n[2] / 2));
+  std::vector<double> chi_values;
+  for (const auto& t : phantom.tissues) chi_values.push_back(t.chi_ppm);
+  std::vector<float> chi;
+  if (phantom.additive) {
+    const std::vector<int> lab = phantoms::rasterize_labels(phantom, padded);
+    chi.resize(lab.size());
+    for (size_t v = 0; v < lab.size(); ++v) chi[v] = float(chi_values[size_t(lab[v])]);
+  } else {
+    chi = phantoms::rasterize(phantom, padded, chi_values, 2, false);
+  }
+  const size_t total = padded.size();
+  FftwBuffer chi_k(total), work(total);
+  for (size_t v = 0; v < total; ++v) chi_k.p[v] = chi[v];
+  fftwf_plan fwd, inv;
+  {
+    std::lock_guard<std::mutex> lock(plan_mutex());
+    auto* a = reinterpret_cast<fftwf_complex*>(chi_k.p);
+    auto* b = reinterpret_cast<fftwf_complex*>(work.p);
+    fwd = fftwf_plan_dft_3d(np[2], np[1], np[0], a, a, FFTW_FORWARD, FFTW_ESTIMATE);
+    inv = fftwf_plan_dft_3d(np[2], np[1], np[0], b, b, FFTW_BACKWARD, FFTW_ESTIMATE);
+  }
+  fftwf_execute(fwd);
+  const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  const std::array<int, 3> off{np[0] / 2 - grid.n[0] / 2, np[1] / 2 - grid.n[1] / 2, np[2] / 2 - grid.n[2] / 2};
+  std::array<std::vector<float>, 6> maps;
+  for (int m = 0; m < 6; ++m) {
+    const int a = pairs[m][0], b = pairs[m][1];
+    for (int k = 0; k < np[2]; ++k)
+      for (int j = 0; j < np[1]; ++j)
+        for (int i = 0; i < np[0]; ++i) {
+          const int idx[3] = {i, j, k};
+          double kv[3];
+          for (int q = 0; q < 3; ++q) {
+            const int c = idx[q] < np[size_t(q)] / 2 ? idx[q] : idx[q] - np[size_t(q)];
+            kv[q] = c / (np[size_t(q)] * grid.spacing_mm[q]);
+          }
+          const double k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
+          const size_t v = padded.index(i, j, k);
+          const double kernel = k2 > 0 ? (a == b ? 1.0 / 3 : 0.0) - kv[a] * kv[b] / k2 : 0.0;
+          work.p[v] = chi_k.p[v] * float(kernel / double(total));
+        }
+    fftwf_execute(inv);
+    auto& out = maps[size_t(m)];
+    out.resize(grid.size());
+    for (int k = 0; k < grid.n[2]; ++k)
+      for (int j = 0; j < grid.n[1]; ++j)
+        for (int i = 0; i < grid.n[0]; ++i)
+          out[grid.index(i, j, k)] = work.p[padded.index(i + off[0], j + off[1], k + off[2])].real();
+  }
+  std::lock_guard<std::mutex> lock(plan_mutex());
+  fftwf_destroy_plan(fwd);
+  fftwf_destroy_plan(inv);
+  return maps;
+}
+
+}  // namespace pmc::seqsim

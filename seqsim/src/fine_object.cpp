@@ -1,0 +1,119 @@
+#include "pmc/seqsim/fine_object.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "parallel.hpp"
+#include "pmc/error.hpp"
+
+namespace pmc::seqsim {
+
+phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o) {
+  const Protocol& p = plan.protocol;
+  Eigen::Vector3d kmax = Eigen::Vector3d::Constant(1e-6);
+  for (const LinePlan& l : plan.lines) {
+    const Eigen::Matrix3d to_object = l.pose.q_scanner_from_object.toRotationMatrix().transpose() * l.G;
+    for (double n : {0.0, double(p.n_readout() - 1)})
+      kmax = kmax.cwiseMax((to_object * p.k_logical(l.phase, l.partition, n)).cwiseAbs());
+  }
+  const Eigen::AlignedBox3d box = phantom.bounds_mm();
+  if (box.isEmpty()) throw bad_input("engine: phantom '" + phantom.name + "' has no extent");
+  const Eigen::Vector3d extent = box.sizes() + Eigen::Vector3d::Constant(2 * o.margin_mm);
+  Eigen::Vector3d h;
+  std::array<int, 3> n{};
+  for (int a = 0; a < 3; ++a) {
+    h[a] = std::min(1.0 / (o.grid_factor * kmax[a]), o.max_spacing_mm);
+    n[size_t(a)] = std::max(2, int(std::ceil(extent[a] / h[a])) + 1);
+  }
+  return phantoms::Grid3::centred(n, h, box.center());
+}
+
+
+FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o,
+                             const phantoms::Grid3& grid) {
+  FineObject obj;
+  obj.grid = grid;
+  obj.m0 = phantoms::rasterize(phantom, grid, steady_state_values(phantom, plan.protocol), o.supersample, true);
+  const std::vector<int> labels = phantoms::rasterize_labels(phantom, grid);
+  obj.label.resize(labels.size());
+  for (size_t v = 0; v < labels.size(); ++v) obj.label[v] = std::uint16_t(labels[v]);
+  for (size_t v = 0; v < obj.m0.size(); ++v)
+    if (obj.m0[v] != 0.0f) obj.active.push_back(std::uint32_t(v));
+  if (o.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid);
+  return obj;
+}
+
+VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
+                           const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
+                           int n_channels, const Eigen::Vector3d& centre_mm)
+    : obj_(obj), phantom_(phantom), scanner_(scanner), effects_(effects), n_channels_(n_channels),
+      centre_mm_(centre_mm), te_s_(protocol.te_ms * 1e-3), flip_rad_(protocol.flip_deg * M_PI / 180),
+      slab_mm_(protocol.slab_mm) {
+  if (effects.coils && n_channels > int(scanner.coils.size()))
+    throw bad_input("engine: " + std::to_string(n_channels) + " channels requested but the scanner has " +
+                    std::to_string(scanner.coils.size()) + " coil elements");
+  for (const auto& t : phantom.tissues) {
+    e1_.push_back(t.t1_ms > 0 ? std::exp(-protocol.tr_ms / t.t1_ms) : 0.0);
+    r2s_.push_back(effects.t2star && t.t2star_ms > 0 ? 1e3 / t.t2star_ms : 0.0);
+  }
+}
+
+PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose) const {
+  PoseFrame f;
+  f.A = pose.q_scanner_from_object.normalized().toRotationMatrix();
+  f.shift_mm = centre_mm_ - f.A * centre_mm_ + pose.d_mm;
+  f.b_object = f.A.transpose() * scanner_.b0_direction();
+  return f;
+}
+
+double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b, double larmor_hz_per_ppm) {
+  if (obj.dipole_ppm[0].empty()) return 0;
+  double sw = 0, s = 0;
+  const auto& D = obj.dipole_ppm;
+  for (std::uint32_t v : obj.active) {
+    const double ppm = b.x() * b.x() * D[0][v] + b.y() * b.y() * D[1][v] + b.z() * b.z() * D[2][v] +
+                       2 * (b.x() * b.y() * D[3][v] + b.x() * b.z() * D[4][v] + b.y() * b.z() * D[5][v]);
+    s += std::abs(obj.m0[v]) * ppm;
+    sw += std::abs(obj.m0[v]);
+  }
+  return sw > 0 ? larmor_hz_per_ppm * s / sw : 0;
+}
+
+namespace {
+double ernst(double flip, double e1) { return std::sin(flip) * (1 - e1) / (1 - std::cos(flip) * e1); }
+}  // namespace
+
+void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const {
+  const phantoms::Grid3& g = obj_.grid;
+  const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+            k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
+  const Eigen::Vector3d x_o = g.position_mm(i, j, k);
+  const Eigen::Vector3d x_s = f.A * x_o + f.shift_mm;
+  const std::uint16_t lab = obj_.label[v];
+  double amp = obj_.m0[v];
+  if (effects_.b1 && e1_[lab] > 0) amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst(flip_rad_, e1_[lab]);
+  if (effects_.slab) {
+    // Ideal profile, partial volume over the voxel's extent along scanner z.
+    const double half = 0.5 * (std::abs(f.A(2, 0)) * g.spacing_mm.x() + std::abs(f.A(2, 1)) * g.spacing_mm.y() +
+                               std::abs(f.A(2, 2)) * g.spacing_mm.z());
+    const double inside = (0.5 * slab_mm_ - std::abs(x_s.z())) / (2 * half) + 0.5;
+    amp *= std::clamp(inside, 0.0, 1.0);
+  }
+  out.amp = float(amp);
+  double df = 0;
+  if (effects_.b0) {
+    const Eigen::Vector3d& b = f.b_object;
+    const auto& D = obj_.dipole_ppm;
+    const double ppm = b.x() * b.x() * D[0][v] + b.y() * b.y() * D[1][v] + b.z() * b.z() * D[2][v] +
+                       2 * (b.x() * b.y() * D[3][v] + b.x() * b.z() * D[4][v] + b.y() * b.z() * D[5][v]);
+    df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - obj_.df_ref_hz;
+  }
+  out.df_hz = float(df);
+  out.decay_per_s = float(r2s_[lab]);
+  out.coil.resize(size_t(nc));
+  for (int c = 0; c < nc; ++c)
+    out.coil[size_t(c)] = effects_.coils ? std::complex<float>(scanner_.coil_sensitivity(c0 + c, x_s)) : 1.0f;
+  if (effects_.gradnl) out.gradnl_mm = scanner_.gradnl_displacement_mm(x_s);
+}
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,171 @@
+#include "pmc/seqsim/nufft.hpp"
+
+#include <fftw3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+
+#include "pmc/error.hpp"
+
+namespace pmc::seqsim {
+namespace {
+
+std::mutex& planner_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+// Gauss–Legendre nodes/weights on [0, 1] (Newton on P_n), for the kernel's Fourier transform.
+void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
+  x.resize(size_t(n));
+  w.resize(size_t(n));
+  for (int i = 0; i < n; ++i) {
+    double z = std::cos(M_PI * (i + 0.75) / (n + 0.5)), dp = 0;
+    for (int it = 0; it < 100; ++it) {
+      double p0 = 1, p1 = z;
+      for (int k = 2; k <= n; ++k) {
+        const double p2 = ((2 * k - 1) * z * p1 - (k - 1) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+      }
+      dp = n * (z * p1 - p0) / (z * z - 1);
+      const double dz = p1 / dp;
+      z -= dz;
+      if (std::abs(dz) < 1e-15) break;
+    }
+    x[size_t(i)] = 0.5 * (1 - z);
+    w[size_t(i)] = 1.0 / ((1 - z * z) * dp * dp);
+  }
+}
+
+int fft_size(int n) {  // next size with factors 2, 3, 5 only
+  for (int m = n;; ++m) {
+    int r = m;
+    for (int f : {2, 3, 5})
+      while (r % f == 0) r /= f;
+    if (r == 1) return m;
+  }
+}
+
+}  // namespace
+
+EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width), half_(0.5 * width) {
+  if (width < 2 || width > 16) throw bad_input("nufft: kernel width=" + std::to_string(width) + " must be in 2..16");
+  if (!(sigma >= 1.25)) throw bad_input("nufft: oversampling sigma=" + std::to_string(sigma) + " must be >= 1.25");
+  if (sigma < 1.9) beta_ = M_PI * std::sqrt(width * width / (sigma * sigma) * (sigma - 0.5) * (sigma - 0.5) - 0.8);
+}
+
+double EsKernel::operator()(double t) const {
+  const double z = t / half_;
+  if (std::abs(z) >= 1) return 0;
+  return std::exp(beta_ * (std::sqrt(1 - z * z) - 1));
+}
+
+double EsKernel::fourier(double xi) const {
+  static thread_local std::vector<double> x, w;
+  if (x.empty()) gauss_legendre(200, x, w);
+  double s = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    const double t = x[i] * half_;
+    s += w[i] * (*this)(t) * std::cos(2 * M_PI * xi * t);
+  }
+  return 2 * half_ * s;
+}
+
+Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads)
+    : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
+  for (int a = 0; a < 3; ++a) {
+    if (n[size_t(a)] < 1) throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
+    m_[size_t(a)] = fft_size(std::max(int(std::ceil(sigma * n[size_t(a)])), 2 * width));
+    auto& d = deapod_[size_t(a)];
+    d.resize(size_t(n[size_t(a)]));
+    for (int v = 0; v < n[size_t(a)]; ++v)
+      d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
+  }
+  if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
+  const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
+  grid_ = static_cast<std::complex<float>*>(fftwf_malloc(count * sizeof(std::complex<float>)));
+  if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
+  std::lock_guard<std::mutex> lock(planner_mutex());
+  static const bool threads_ok = fftwf_init_threads() != 0;
+  if (threads_ok) fftwf_plan_with_nthreads(std::max(1, fft_threads));
+  const int dims[3] = {m_[2], m_[1], m_[0]};
+  auto* g = reinterpret_cast<fftwf_complex*>(grid_);
+  plan_ = fftwf_plan_many_dft(3, dims, n_bases, g, nullptr, n_bases, 1, g, nullptr, n_bases, 1, FFTW_FORWARD,
+                              FFTW_ESTIMATE);
+  if (!plan_) throw runtime_failure("nufft: FFTW could not plan the oversampled grid");
+}
+
+Nufft3::~Nufft3() {
+  if (plan_) {
+    std::lock_guard<std::mutex> lock(planner_mutex());
+    fftwf_destroy_plan(static_cast<fftwf_plan>(plan_));
+  }
+  fftwf_free(grid_);
+}
+
+std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
+
+void Nufft3::clear() { std::memset(static_cast<void*>(grid_), 0, bytes()); }
+
+void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1) {
+  const size_t B = size_t(n_bases_);
+  for (int k = k0; k < k1; ++k) {
+    const int kc = k - n_[2] / 2, mk = (kc + m_[2]) % m_[2];
+    for (int j = 0; j < n_[1]; ++j) {
+      const int jc = j - n_[1] / 2, mj = (jc + m_[1]) % m_[1];
+      const float dkj = deapod_[2][size_t(k)] * deapod_[1][size_t(j)];
+      const std::complex<float>* src = values + size_t(n_[0]) * (size_t(j) + size_t(n_[1]) * size_t(k));
+      std::complex<float>* row = grid_ + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
+      for (int i = 0; i < n_[0]; ++i) {
+        const int mi = (i - n_[0] / 2 + m_[0]) % m_[0];
+        row[size_t(mi) * B] = src[i] * (dkj * deapod_[0][size_t(i)]);
+      }
+    }
+  }
+}
+
+std::complex<float>* Nufft3::slot(int i, int j, int k) {
+  const int mi = (i - n_[0] / 2 + m_[0]) % m_[0], mj = (j - n_[1] / 2 + m_[1]) % m_[1],
+            mk = (k - n_[2] / 2 + m_[2]) % m_[2];
+  return grid_ + (size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk))) * size_t(n_bases_);
+}
+
+void Nufft3::transform() { fftwf_execute(static_cast<fftwf_plan>(plan_)); }
+
+void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<float>* out) const {
+  const int W = kernel_.width();
+  float w[3][16];
+  int idx[3][16];
+  for (int a = 0; a < 3; ++a) {
+    const double t = u[a] * m_[size_t(a)];
+    const int first = int(std::ceil(t - 0.5 * W));
+    for (int q = 0; q < W; ++q) {
+      w[a][q] = float(kernel_(t - (first + q)));
+      int m = (first + q) % m_[size_t(a)];
+      idx[a][q] = m < 0 ? m + m_[size_t(a)] : m;
+    }
+  }
+  const size_t B = size_t(n_bases_);
+  const int n2 = 2 * count;
+  float acc[128] = {};
+  float row_acc[128];
+  const float* g = reinterpret_cast<const float*>(grid_);
+  for (int qz = 0; qz < W; ++qz)
+    for (int qy = 0; qy < W; ++qy) {
+      const float wyz = w[2][qz] * w[1][qy];
+      const size_t row = size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]));
+      std::fill(row_acc, row_acc + n2, 0.0f);
+      for (int qx = 0; qx < W; ++qx) {
+        const float* p = g + 2 * ((row + size_t(idx[0][qx])) * B + size_t(b0));
+        const float wx = w[0][qx];
+        for (int f = 0; f < n2; ++f) row_acc[f] += wx * p[f];
+      }
+      for (int f = 0; f < n2; ++f) acc[f] += wyz * row_acc[f];
+    }
+  for (int b = 0; b < count; ++b) out[b] = {acc[2 * b], acc[2 * b + 1]};
+}
+
+}  // namespace pmc::seqsim

@@ -1,0 +1,49 @@
+// Direct summation over the fine grid: the reference the production path is tested against.
+#include "parallel.hpp"
+#include "pmc/seqsim/fine_object.hpp"
+
+namespace pmc::seqsim {
+
+KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads) {
+  const Protocol& p = plan.protocol;
+  const FineObject& obj = physics.object();
+  const auto& g = obj.grid;
+  const int nc = physics.n_channels(), nro = p.n_readout();
+  KSpace ks{p.n_lines(), nc, nro, {}, 0};
+  ks.data.assign(size_t(ks.n_lines) * size_t(nc) * size_t(nro), {});
+  const Eigen::Vector3d h = g.spacing_mm;
+  detail::parallel_ranges(int(plan.lines.size()), threads, [&](int b, int e) {
+    VoxelTerms t;
+    std::vector<std::complex<double>> acc(size_t(nc * nro));
+    for (int li = b; li < e; ++li) {
+      const LinePlan& l = plan.lines[size_t(li)];
+      const PoseFrame f = physics.frame(l.pose);
+      std::fill(acc.begin(), acc.end(), std::complex<double>());
+      for (std::uint32_t v : obj.active) {
+        physics.terms(v, f, 0, nc, t);
+        const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+                  k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
+        const Eigen::Vector3d x_s = f.A * g.position_mm(i, j, k) + f.shift_mm + t.gradnl_mm;
+        for (int n = 0; n < nro; ++n) {
+          const Eigen::Vector3d k_s = l.G * p.k_logical(l.phase, l.partition, n);
+          const std::complex<double> e_k = std::polar(1.0, -2 * M_PI * k_s.dot(x_s));
+          for (int c = 0; c < nc; ++c)
+            acc[size_t(c * nro + n)] += e_k * voxel_weight(t, c, p.sample_time_s(n), physics.te_s());
+        }
+      }
+      std::complex<float>* dst = ks.line(li);
+      for (int n = 0; n < nro; ++n) {
+        const Eigen::Vector3d k_o = f.A.transpose() * (l.G * p.k_logical(l.phase, l.partition, n));
+        double box = h.prod();
+        for (int a = 0; a < 3; ++a) {
+          const double x = k_o[a] * h[a];
+          box /= std::abs(x) < 1e-8 ? 1.0 : std::sin(M_PI * x) / (M_PI * x);
+        }
+        for (int c = 0; c < nc; ++c) dst[size_t(c * nro + n)] = std::complex<float>(acc[size_t(c * nro + n)] * box);
+      }
+    }
+  });
+  return ks;
+}
+
+}  // namespace pmc::seqsim
