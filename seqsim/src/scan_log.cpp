@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <iomanip>
 #include <sstream>
 
@@ -44,8 +45,10 @@ std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<T
 
 namespace {
 
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
 double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
+  if (v.empty()) return kNaN;
   std::sort(v.begin(), v.end());
   const double pos = p * double(v.size() - 1);
   const auto lo = std::size_t(std::floor(pos));
@@ -75,7 +78,7 @@ double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Traject
                                           truth.at(t - dt).q_scanner_from_object) / (2 * dt);
     if (rate > 1.0) moving.push_back(i);  // deg/s: only lines acquired during motion tell a delay
   }
-  if (moving.size() < 10) return NAN;
+  if (moving.size() < 10) return kNaN;
   const double t0 = rows.front().t_echo_s;
   double best = 0, best_cost = INFINITY;
   for (double tau_ms = -5; tau_ms <= 80; tau_ms += 0.5) {
@@ -113,8 +116,8 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const pha
   s.err_rms_deg = rows.empty() ? 0 : std::sqrt(sq / double(rows.size()));
   s.age_p50_ms = percentile(ages, 0.5);
   s.age_p999_ms = percentile(ages, 0.999);
-  s.age_max_ms = ages.empty() ? NAN : *std::max_element(ages.begin(), ages.end());
-  s.delay_fit_ms = rows.empty() ? NAN : fit_delay_ms(rows, truth);
+  s.age_max_ms = ages.empty() ? kNaN : *std::max_element(ages.begin(), ages.end());
+  s.delay_fit_ms = rows.empty() ? kNaN : fit_delay_ms(rows, truth);
   return s;
 }
 

@@ -4,6 +4,7 @@
 #include "pmc/seqsim/virtual_tracker.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "pmc/error.hpp"
 #include "pmc/firmware/packet.hpp"
@@ -26,8 +27,11 @@ MissPolicy parse_miss_policy(const std::string& text) {
 }
 
 namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
 Eigen::Quaterniond to_quat(const std::array<float, 4>& q) {
-  Eigen::Quaterniond e(double(q[0]), double(q[1]), double(q[2]), double(q[3]));  // (w, x, y, z)
+  Eigen::Quaterniond e{static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]),
+                       static_cast<double>(q[3])};  // (w, x, y, z)
   return e.normalized();
 }
 }  // namespace
@@ -100,7 +104,7 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
     const std::uint64_t count = store_.packet_count();
     r.t_sample_s = count > count_offset_ && count - 1 - count_offset_ < sample_time_by_count_.size()
                        ? sample_time_by_count_[count - 1 - count_offset_]
-                       : NAN;
+                       : kNaN;
   }
   return r;
 }
@@ -133,7 +137,7 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
   }
-  rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : NAN;
+  rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : kNaN;
   // The reply that missed stays in flight; a new query goes out only once it is back.
   if (!rec.miss) pending_reply_ = query_at(t_u + settings_.query_offset_ms * 1e-3);
   last_ = rec;
