@@ -138,8 +138,9 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
     rec.g = Eigen::Quaterniond::Identity();
   }
   rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : kNaN;
-  // The reply that missed stays in flight; a new query goes out only once it is back.
-  if (!rec.miss) pending_reply_ = query_at(t_u + settings_.query_offset_ms * 1e-3);
+  // A reply that missed its update is discarded (as the real-time loop does): the next query
+  // supersedes it.
+  pending_reply_ = query_at(t_u + settings_.query_offset_ms * 1e-3);
   last_ = rec;
   records_.push_back(rec);
   return rec.g;

@@ -115,9 +115,9 @@ TEST(VirtualTracker, RepliesLaterThanTheNextUpdateAreMissesAndHold) {
     EXPECT_EQ(std::memcmp(recs[i].q_wxyz.data(), recs[i - 1].q_wxyz.data(), 16), 0);
     EXPECT_GT(recs[i].age_ms, recs[i - 1].age_ms);
   }
-  // Each long delay (p = 0.05 per query) costs one or two updates.
-  EXPECT_GT(misses, 4000 * 0.05 * 0.5);
-  EXPECT_LT(misses, 4000 * 0.05 * 3.5);
+  // Each long delay (p = 0.05 per query) costs exactly one update: the late reply is discarded.
+  EXPECT_GT(misses, 4000 * 0.05 * 0.6);
+  EXPECT_LT(misses, 4000 * 0.05 * 1.4);
 }
 
 TEST(VirtualTracker, CorruptedLinkBytesShowInTheCountersAndNeverReachTheGradients) {
