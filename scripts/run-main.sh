@@ -7,4 +7,5 @@ cmake --preset release
 cmake --build --preset release -j "$(nproc)"
 OUT="${1:-results}"
 mkdir -p "$OUT"
-./build/release/pmcsim main --out "$OUT"
+./build/release/pmcsim reproduce all --out "$OUT"
+echo "open $OUT/report.html (figures in $OUT/figures, tables in $OUT/table1.md and $OUT/fig9_metrics.csv)"
