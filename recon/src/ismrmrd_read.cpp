@@ -6,8 +6,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 
+#include "ismrmrd_bulk.hpp"
 #include "pmc/error.hpp"
 #include "pmc/recon/image.hpp"
 #include "pmc/recon/kspace.hpp"
@@ -100,55 +102,67 @@ HeaderInfo parse_header(ISMRMRD::Dataset& d, const std::string& path) {
 Eigen::Vector3d scanner_vec(const float (&v)[3]) { return scanner_from_lps({v[0], v[1], v[2]}); }
 
 // Validates one acquisition against the header and appends it to ks.
-void add_line(KSpace& ks, const HeaderInfo& info, ISMRMRD::Acquisition& acq, uint32_t index,
-              const std::string& path) {
+void add_line(KSpace& ks, const HeaderInfo& info, uint32_t index, uint32_t nacq, const detail::AcqHead& head,
+              const std::complex<float>* samples, std::size_t count, const std::string& path) {
   const std::string where = "acquisition " + std::to_string(index) + ": ";
-  if (ks.ncoils == 0) ks.ncoils = acq.active_channels();
-  if (acq.number_of_samples() != ks.nro)
-    fail(path, where + "number_of_samples=" + std::to_string(acq.number_of_samples()) +
+  if (ks.ncoils == 0) ks.ncoils = head.active_channels;
+  if (head.number_of_samples != ks.nro)
+    fail(path, where + "number_of_samples=" + std::to_string(head.number_of_samples) +
                    " but encodedSpace.matrixSize.x=" + std::to_string(ks.nro));
-  if (acq.active_channels() != ks.ncoils || ks.ncoils <= 0)
-    fail(path, where + "active_channels=" + std::to_string(acq.active_channels()) + " but receiverChannels=" +
+  if (head.active_channels != ks.ncoils || ks.ncoils <= 0)
+    fail(path, where + "active_channels=" + std::to_string(head.active_channels) + " but receiverChannels=" +
                    std::to_string(ks.ncoils));
+  const std::size_t n = std::size_t(ks.nro) * std::size_t(ks.ncoils);
+  if (count != n)
+    fail(path, where + "holds " + std::to_string(count) + " samples, expected number_of_samples*active_channels=" +
+                   std::to_string(n));
   KSpaceLine line;
-  line.step1 = acq.idx().kspace_encode_step_1;
-  line.step2 = acq.idx().kspace_encode_step_2;
+  line.step1 = head.kspace_encode_step_1;
+  line.step2 = head.kspace_encode_step_2;
   if (line.step1 > info.max_step1)
     fail(path, where + "idx.kspace_encode_step_1=" + std::to_string(line.step1) + " exceeds the limit " +
                    std::to_string(info.max_step1) + " (encodingLimits / encodedSpace.matrixSize.y)");
   if (line.step2 > info.max_step2)
     fail(path, where + "idx.kspace_encode_step_2=" + std::to_string(line.step2) + " exceeds the limit " +
                    std::to_string(info.max_step2) + " (encodingLimits / encodedSpace.matrixSize.z)");
-  line.scan_counter = acq.scan_counter();
-  line.time_stamp_ticks = acq.acquisition_time_stamp();
-  line.echo_time_s = double(acq.user_float()[0]);
-  line.flags = acq.flags();
-  line.read_dir_s = scanner_vec(acq.read_dir());
-  line.phase_dir_s = scanner_vec(acq.phase_dir());
-  line.slice_dir_s = scanner_vec(acq.slice_dir());
-  line.position_mm_s = scanner_vec(acq.position());
-  const std::complex<float>* p = acq.getDataPtr();
-  const std::size_t n = std::size_t(ks.nro) * std::size_t(ks.ncoils);
-  for (std::size_t i = 0; i < n; ++i)
-    if (!std::isfinite(p[i].real()) || !std::isfinite(p[i].imag()))
-      fail(path, where + "data sample " + std::to_string(i) + " is not finite");
-  if (ks.lines.empty()) ks.dwell_us = double(acq.sample_time_us());
+  line.scan_counter = head.scan_counter;
+  line.time_stamp_ticks = head.acquisition_time_stamp;
+  line.echo_time_s = double(head.user_float[0]);
+  line.flags = head.flags;
+  line.read_dir_s = scanner_vec(head.read_dir);
+  line.phase_dir_s = scanner_vec(head.phase_dir);
+  line.slice_dir_s = scanner_vec(head.slice_dir);
+  line.position_mm_s = scanner_vec(head.position);
+  const float* p = reinterpret_cast<const float*>(samples);
+  bool finite = true;
+  for (std::size_t i = 0; i < 2 * n; ++i) finite &= std::abs(p[i]) <= std::numeric_limits<float>::max();
+  if (!finite) fail(path, where + "data holds a non-finite sample");
+  if (ks.lines.empty()) {
+    ks.dwell_us = double(head.sample_time_us);
+    // Reserve once (growth by copying 240 MB dominated the read); bounded by the encoding size.
+    const std::size_t lines = std::min<std::size_t>(nacq, 4 * std::size_t(ks.ny) * std::size_t(ks.nz));
+    ks.lines.reserve(lines);
+    ks.data.reserve(lines * n);
+  }
   ks.lines.push_back(line);
-  ks.data.insert(ks.data.end(), p, p + n);
+  ks.data.insert(ks.data.end(), samples, samples + n);
 }
 
 KSpace read_file(const std::string& path) {
-  ISMRMRD::Dataset d(path.c_str(), "/dataset", false);
-  HeaderInfo info = parse_header(d, path);
-  KSpace& ks = info.ks;
-  const uint32_t nacq = d.getNumberOfAcquisitions();
-  if (nacq == 0) fail(path, "the dataset holds no acquisitions");
-  ISMRMRD::Acquisition acq;
-  for (uint32_t a = 0; a < nacq; ++a) {
-    d.readAcquisition(a, acq);
-    if (acq.isFlagSet(ISMRMRD::ISMRMRD_ACQ_IS_NOISE_MEASUREMENT)) continue;
-    add_line(ks, info, acq, a, path);
+  HeaderInfo info;
+  uint32_t nacq = 0;
+  {
+    ISMRMRD::Dataset d(path.c_str(), "/dataset", false);
+    info = parse_header(d, path);
+    nacq = d.getNumberOfAcquisitions();
   }
+  if (nacq == 0) fail(path, "the dataset holds no acquisitions");
+  KSpace& ks = info.ks;
+  detail::for_each_acquisition(path, "/dataset", [&](uint32_t a, const detail::AcqHead& head,
+                                                     const std::complex<float>* samples, std::size_t count) {
+    if (ISMRMRD::ismrmrd_is_flag_set(head.flags, ISMRMRD::ISMRMRD_ACQ_IS_NOISE_MEASUREMENT)) return;
+    add_line(ks, info, a, nacq, head, samples, count, path);
+  });
   if (ks.lines.empty()) fail(path, "the dataset holds only noise acquisitions");
   return std::move(ks);
 }

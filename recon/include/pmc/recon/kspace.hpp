@@ -4,10 +4,29 @@
 #include <Eigen/Core>
 #include <complex>
 #include <cstdint>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
 namespace pmc::recon {
+
+// Allocator for the big sample buffers: blocks of >= 8 MiB are 2 MiB aligned and advised to use
+// transparent huge pages, since first-touch page faults on 4 KiB pages cost more than the FFT
+// on these VMs (0.65 s CPU per 240 MB measured; 0.2-0.38 s with huge pages).
+void* huge_page_allocate(std::size_t bytes);  // throws std::bad_alloc; free with std::free
+
+template <typename T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() = default;
+  template <typename U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(huge_page_allocate(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+  template <typename U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
+};
+using SampleVector = std::vector<std::complex<float>, HugePageAllocator<std::complex<float>>>;
 
 struct KSpaceLine {
   int step1 = 0;  // phase-encode index j (idx.kspace_encode_step_1), 0..ny-1
@@ -33,7 +52,7 @@ struct KSpace {
   double dwell_us = 0;              // sample_time_us of the first line
   std::vector<KSpaceLine> lines;
   // Samples, line-major then ISMRMRD's channel-major: data[(line·ncoils + c)·nro + n].
-  std::vector<std::complex<float>> data;
+  SampleVector data;
 
   std::complex<float>* line_data(std::size_t line, int coil) {
     return data.data() + (line * std::size_t(ncoils) + std::size_t(coil)) * std::size_t(nro);
