@@ -55,8 +55,6 @@ class CleanStream : public ::testing::TestWithParam<std::tuple<PacketFormat, int
 // mode 0: all paper, 1: all extended, 2: mixed (auto only)
 TEST_P(CleanStream, EveryPacketAcceptedBitExactInAnyChunking) {
   const auto [format, mode] = GetParam();
-  if (mode == 2 && format != PacketFormat::kAuto) GTEST_SKIP();
-  if ((mode == 0 && format == PacketFormat::kExtended) || (mode == 1 && format == PacketFormat::kPaper)) GTEST_SKIP();
   std::mt19937 rng(11);
   std::vector<fw::PacketData> sent;
   std::vector<uint8_t> s;
@@ -81,9 +79,9 @@ TEST_P(CleanStream, EveryPacketAcceptedBitExactInAnyChunking) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Formats, CleanStream,
-                         ::testing::Combine(::testing::Values(PacketFormat::kAuto, PacketFormat::kPaper,
-                                                              PacketFormat::kExtended),
-                                            ::testing::Values(0, 1, 2)));
+                         ::testing::Values(std::make_tuple(PacketFormat::kAuto, 0), std::make_tuple(PacketFormat::kAuto, 1),
+                                           std::make_tuple(PacketFormat::kAuto, 2), std::make_tuple(PacketFormat::kPaper, 0),
+                                           std::make_tuple(PacketFormat::kExtended, 1)));
 
 TEST(Parser, GarbageBetweenPacketsCountedExactly) {
   std::mt19937 rng(3);
