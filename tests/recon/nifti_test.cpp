@@ -213,3 +213,28 @@ TEST(Nifti, NibabelReadsTheSameAffine) {
   EXPECT_EQ(nz, 3);
   EXPECT_FLOAT_EQ(float(v), img.at(3, 2, 1));
 }
+
+TEST(Nifti, ReadsBigEndianInt16WrittenByNibabel) {
+  if (std::system("/usr/bin/python3 -c 'import nibabel' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Debian python3-nibabel not installed";
+  pmc::test::TempDir dir;
+  const std::string path = dir.file("be.nii");
+  // qform only (sform_code 0) so the reader's qform path is checked against nibabel's.
+  const std::string cmd = "/usr/bin/python3 -c \"import nibabel as nb, numpy as np; "
+      "d = (np.arange(24).reshape(4, 3, 2, order='F') - 5).astype('>i2'); "
+      "a = np.array([[0, -2.0, 0, 10], [1.5, 0, 0, -20], [0, 0, 3.0, 5], [0, 0, 0, 1]]); "
+      "h = nb.Nifti1Header(endianness='>'); i = nb.Nifti1Image(d, None, h); "
+      "i.set_qform(a, 1); i.set_sform(None, 0); i.header.set_slope_inter(0.5, 1.0); "
+      "nb.save(i, '" + path + "')\"";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const Image3 img = read_nifti(path);
+  EXPECT_EQ(img.n, (std::array<int, 3>{4, 3, 2}));
+  EXPECT_LT((img.spacing_mm - Eigen::Vector3d(1.5, 2.0, 3.0)).norm(), 1e-5);
+  Eigen::Matrix3d dir_expected;
+  dir_expected << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  EXPECT_LT((img.direction - dir_expected).norm(), 1e-5);
+  EXPECT_LT((img.origin_mm - Eigen::Vector3d(10, -20, 5)).norm(), 1e-4);
+  // Voxel (i, j, k) held i + 4 j + 12 k - 5, scaled by 0.5 and offset by 1.
+  EXPECT_FLOAT_EQ(img.at(3, 2, 1), float((3 + 8 + 12 - 5) * 0.5 + 1.0));
+  EXPECT_FLOAT_EQ(img.at(0, 0, 0), float(-5 * 0.5 + 1.0));
+}
