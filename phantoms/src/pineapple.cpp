@@ -2,6 +2,7 @@
 // Painter order (later wins): rind body → fruitlet bumps (rind) → flesh → core → bracts →
 // floral cavities (air) → crown. Geometry and tissue values: docs/phantoms.md, docs/tissues.md.
 #include <cmath>
+#include <complex>
 #include <numbers>
 
 #include "shapes.hpp"
@@ -107,11 +108,17 @@ void add_crown(Phantom& p) {
 }
 
 // Radial fibres in the flesh: angular modulation about the core that twists slowly with radius
-// and position along X. Period ~7.5° at 48 fibres; amplitude ±6 % of PD.
+// and position along X. Period ~7.5° at 48 fibres; amplitude ±6 % of PD. Evaluated once per
+// flesh sub-sample, so e^{i48φ} and e^{i77φ} come from powers of (y + iz)/r, not atan2 and cos.
 double fibre_texture(const V& x) {
   const double r = std::hypot(x.y(), x.z());
-  const double phi = std::atan2(x.z(), x.y());
-  return 1.0 + 0.036 * std::cos(48.0 * phi + 0.05 * r) + 0.024 * std::cos(77.0 * phi - 0.03 * x.x() + 0.9);
+  if (r == 0) return 1.0;
+  using C = std::complex<double>;
+  const C e1(x.y() / r, x.z() / r);
+  const C e4 = (e1 * e1) * (e1 * e1), e8 = e4 * e4, e16 = e8 * e8, e32 = e16 * e16;
+  const C e48 = e32 * e16, e77 = e32 * e32 * e8 * e4 * e1;
+  const C twist1 = std::polar(1.0, 0.05 * r), twist2 = std::polar(1.0, 0.9 - 0.03 * x.x());
+  return 1.0 + 0.036 * (e48 * twist1).real() + 0.024 * (e77 * twist2).real();
 }
 
 }  // namespace

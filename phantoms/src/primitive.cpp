@@ -81,18 +81,6 @@ Eigen::Vector3d unit_coordinates(const Primitive& p, const Eigen::Vector3d& x_mm
   return (p.R_object_from_local.transpose() * (x_mm - p.centre_mm)).cwiseQuotient(p.semi_axes_mm);
 }
 
-bool unit_contains(ShapeKind kind, const Eigen::Vector3d& u) {
-  switch (kind) {
-    case ShapeKind::kEllipsoid:
-      return u.squaredNorm() <= 1.0;
-    case ShapeKind::kCylinder:
-      return u.x() * u.x() + u.y() * u.y() <= 1.0 && std::abs(u.z()) <= 1.0;
-    case ShapeKind::kBox:
-      return u.cwiseAbs().maxCoeff() <= 1.0;
-  }
-  return false;
-}
-
 bool Primitive::contains(const Eigen::Vector3d& x_mm) const {
   return unit_contains(kind, unit_coordinates(*this, x_mm));
 }

@@ -21,6 +21,7 @@ struct FastPrim {
   ShapeKind kind;
   int tissue;
   double amplitude;
+  double inv_min_semi;        // 1 / smallest semi-axis
   std::array<int, 3> lo, hi;  // inclusive voxel index range that can touch the primitive
 };
 
@@ -36,7 +37,7 @@ std::vector<FastPrim> prepare(const Phantom& p, const Grid3& g) {
   std::vector<FastPrim> out;
   for (const auto& prim : p.primitives) {
     FastPrim f{(prim.semi_axes_mm.cwiseInverse().asDiagonal() * prim.R_object_from_local.transpose()),
-               prim.centre_mm, prim.kind, prim.tissue, prim.amplitude, {}, {}};
+               prim.centre_mm, prim.kind, prim.tissue, prim.amplitude, 1.0 / prim.semi_axes_mm.minCoeff(), {}, {}};
     const Eigen::AlignedBox3d box = prim.bounds_mm();
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (int c = 0; c < 8; ++c) {
@@ -72,53 +73,108 @@ struct Job {
   int* out_label = nullptr;
 };
 
-// Value or label of one sub-sample given the block's candidate list (ascending primitive order).
-double sample(const Job& job, const std::vector<const FastPrim*>& cand, const Eigen::Vector3d& x, int* label) {
+// What a block needs: the primitives that cut through it (ascending painter order) and what the
+// sub-samples get where none of them hits. Convex primitives that contain all 8 corners of the
+// block contain the whole block: for painter phantoms the last such one hides everything before
+// it, for additive ones it adds a constant. Primitives whose unit-space distance rules out any
+// contact are dropped.
+struct BlockPlan {
+  std::vector<const FastPrim*> cand;
+  int base_label = 0;
+  double base_sum = 0;
+};
+
+bool textured(const Job& job, int label) {
   const Phantom& p = job.phantom;
-  if (job.mode == Mode::kValue && p.additive) {
-    double sum = 0;
-    for (const FastPrim* f : cand) {
+  return job.with_texture && p.pd_texture && (p.texture_tissue < 0 || p.texture_tissue == label);
+}
+
+enum class Relation { kOutside, kInside, kCrossing };
+
+Relation relation(const FastPrim& f, const std::array<Eigen::Vector3d, 8>& corners, const Eigen::Vector3d& centre,
+                  double radius_mm) {
+  bool all_in = true;
+  for (const auto& c : corners) all_in = all_in && inside(f, c);
+  if (all_in) return Relation::kInside;
+  // A ball of radius r maps into a ball of radius r·max(1/a) in unit coordinates.
+  const Eigen::Vector3d u = f.to_unit * (centre - f.centre);
+  const double ru = radius_mm * f.inv_min_semi;
+  const double d = f.kind == ShapeKind::kEllipsoid ? u.norm() - 1
+                   : f.kind == ShapeKind::kBox     ? u.cwiseAbs().maxCoeff() - 1
+                                                   : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
+  return d > ru ? Relation::kOutside : Relation::kCrossing;
+}
+
+void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
+  const Grid3& g = job.grid;
+  std::array<Eigen::Vector3d, 8> corners;
+  for (int c = 0; c < 8; ++c)
+    corners[std::size_t(c)] = g.position_mm((c & 1) ? r[1] + 0.5 : r[0] - 0.5, (c & 2) ? r[3] + 0.5 : r[2] - 0.5,
+                                            (c & 4) ? r[5] + 0.5 : r[4] - 0.5);
+  const Eigen::Vector3d centre = 0.5 * (corners[0] + corners[7]);
+  const double radius = 0.5 * (corners[7] - corners[0]).norm() * 1.000001;
+  const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
+  plan.cand.clear();
+  plan.base_label = 0;
+  plan.base_sum = 0;
+  for (const auto& f : job.prims) {
+    if (f.lo[0] > r[1] || f.hi[0] < r[0] || f.lo[1] > r[3] || f.hi[1] < r[2] || f.lo[2] > r[5] || f.hi[2] < r[4])
+      continue;
+    const Relation rel = relation(f, corners, centre, radius);
+    if (rel == Relation::kOutside) continue;
+    if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
+      plan.base_sum += f.amplitude * (*job.values)[std::size_t(f.tissue)];
+    } else if (rel == Relation::kInside && !sum_mode) {
+      plan.cand.clear();
+      plan.base_label = f.tissue;
+    } else {
+      plan.cand.push_back(&f);
+    }
+  }
+}
+
+// Value (and label) of one sub-sample.
+double sample(const Job& job, const BlockPlan& plan, const Eigen::Vector3d& x, int* label) {
+  if (job.mode == Mode::kValue && job.phantom.additive) {
+    double sum = plan.base_sum;
+    for (const FastPrim* f : plan.cand) {
       if (!inside(*f, x)) continue;
-      double v = f->amplitude * (*job.values)[std::size_t(f->tissue)];
-      if (job.with_texture && p.pd_texture && (p.texture_tissue < 0 || p.texture_tissue == f->tissue))
-        v *= p.pd_texture(x);
-      sum += v;
+      const double v = f->amplitude * (*job.values)[std::size_t(f->tissue)];
+      sum += textured(job, f->tissue) ? v * job.phantom.pd_texture(x) : v;
     }
     return sum;
   }
-  int l = 0;
-  for (auto it = cand.rbegin(); it != cand.rend(); ++it)
+  int l = plan.base_label;
+  for (auto it = plan.cand.rbegin(); it != plan.cand.rend(); ++it)
     if (inside(**it, x)) {
       l = (*it)->tissue;
       break;
     }
-  if (label) *label = l;
+  *label = l;
   if (job.mode == Mode::kLabel) return 0;
-  double v = (*job.values)[std::size_t(l)];
-  if (job.with_texture && p.pd_texture && (p.texture_tissue < 0 || p.texture_tissue == l)) v *= p.pd_texture(x);
-  return v;
+  const double v = (*job.values)[std::size_t(l)];
+  return textured(job, l) ? v * job.phantom.pd_texture(x) : v;
 }
 
-void run_block(const Job& job, int bi, int bj, int bk, std::vector<const FastPrim*>& cand) {
+void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan) {
   const Grid3& g = job.grid;
   const int i0 = bi * kBlock, j0 = bj * kBlock, k0 = bk * kBlock;
   const int i1 = std::min(g.n[0], i0 + kBlock) - 1, j1 = std::min(g.n[1], j0 + kBlock) - 1,
             k1 = std::min(g.n[2], k0 + kBlock) - 1;
-  cand.clear();
-  for (const auto& f : job.prims)
-    if (f.lo[0] <= i1 && f.hi[0] >= i0 && f.lo[1] <= j1 && f.hi[1] >= j0 && f.lo[2] <= k1 && f.hi[2] >= k0)
-      cand.push_back(&f);
+  plan_block(job, {i0, i1, j0, j1, k0, k1}, plan);
   const int ss = job.ss;
   const double inv = 1.0 / (double(ss) * ss * ss);
+  // Uniform block: no primitive crosses it and no texture varies inside it.
   const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
-  const float background = (sum_mode || !job.values) ? 0.0f : float((*job.values)[0]);
+  const bool uniform = plan.cand.empty() && (job.mode == Mode::kLabel || !textured(job, plan.base_label) || sum_mode);
+  const double uniform_value = sum_mode ? plan.base_sum : job.values ? (*job.values)[std::size_t(plan.base_label)] : 0.0;
   for (int k = k0; k <= k1; ++k)
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i) {
         const std::size_t idx = g.index(i, j, k);
-        if (cand.empty()) {
-          if (job.out_value) job.out_value[idx] = background;
-          if (job.out_label) job.out_label[idx] = 0;
+        if (uniform) {
+          if (job.out_value) job.out_value[idx] = float(uniform_value);
+          if (job.out_label) job.out_label[idx] = plan.base_label;
           continue;
         }
         double acc = 0;
@@ -127,7 +183,7 @@ void run_block(const Job& job, int bi, int bj, int bk, std::vector<const FastPri
           for (int b = 0; b < ss; ++b)
             for (int a = 0; a < ss; ++a) {
               const double off_a = (a + 0.5) / ss - 0.5, off_b = (b + 0.5) / ss - 0.5, off_c = (c + 0.5) / ss - 0.5;
-              acc += sample(job, cand, g.position_mm(i + off_a, j + off_b, k + off_c), &label);
+              acc += sample(job, plan, g.position_mm(i + off_a, j + off_b, k + off_c), &label);
             }
         if (job.out_value) job.out_value[idx] = float(acc * inv);
         if (job.out_label) job.out_label[idx] = label;
@@ -139,9 +195,9 @@ void run(const Job& job) {
   const int total = nb[0] * nb[1] * nb[2];
   std::atomic<int> next{0};
   auto worker = [&] {
-    std::vector<const FastPrim*> cand;
+    BlockPlan plan;
     for (int b = next++; b < total; b = next++)
-      run_block(job, b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1]), cand);
+      run_block(job, b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1]), plan);
   };
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
   const unsigned n_threads = std::min<unsigned>(hw, unsigned(std::max(1, total)));

@@ -1,13 +1,22 @@
 #pragma once
 // Private helpers shared by the primitive, phantom and raster code.
 #include <Eigen/Core>
+#include <cmath>
 
 #include "pmc/phantoms/phantom.hpp"
 
 namespace pmc::phantoms {
 
 Eigen::Vector3d unit_coordinates(const Primitive& p, const Eigen::Vector3d& x_mm);
-bool unit_contains(ShapeKind kind, const Eigen::Vector3d& u);
+// Inline: the rasteriser calls this for every sub-sample and candidate.
+inline bool unit_contains(ShapeKind kind, const Eigen::Vector3d& u) {
+  switch (kind) {
+    case ShapeKind::kEllipsoid: return u.squaredNorm() <= 1.0;
+    case ShapeKind::kCylinder: return u.x() * u.x() + u.y() * u.y() <= 1.0 && std::abs(u.z()) <= 1.0;
+    case ShapeKind::kBox: return u.cwiseAbs().maxCoeff() <= 1.0;
+  }
+  return false;
+}
 
 // Rotation matrices (object from local), angles in degrees, right-handed.
 Eigen::Matrix3d rotation_deg(const Eigen::Vector3d& axis, double angle_deg);

@@ -138,6 +138,28 @@ TEST(Pineapple, RotatedGridMatchesPointwiseLabels) {
   EXPECT_EQ(mismatches, 0);
 }
 
+// The block planner (bounding boxes, inside/outside pruning, uniform blocks) must not change a
+// single sub-sample: compare with the brute-force average of value_at on a fine grid at the rind.
+TEST(Pineapple, RasterEqualsBruteForceSupersampling) {
+  const auto& p = pineapple();
+  const auto pd = pp::tissue_property(p, pp::TissueProperty::kPd);
+  for (const V& centre : {V(10, 40, 10), V(85, 0, 0)}) {
+    const pp::Grid3 g = pp::Grid3::centred({24, 24, 24}, V(0.8, 0.9, 1.0), centre);
+    const auto img = pp::rasterize(p, g, pd, 2);
+    double max_err = 0;
+    for (int k = 0; k < g.n[2]; ++k)
+      for (int j = 0; j < g.n[1]; ++j)
+        for (int i = 0; i < g.n[0]; ++i) {
+          double acc = 0;
+          for (int s = 0; s < 8; ++s)
+            acc += p.value_at(g.position_mm(i + ((s & 1) ? 0.25 : -0.25), j + ((s & 2) ? 0.25 : -0.25),
+                                            k + ((s & 4) ? 0.25 : -0.25)), pd);
+          max_err = std::max(max_err, std::abs(acc / 8 - double(img[g.index(i, j, k)])));
+        }
+    EXPECT_LT(max_err, 1e-6) << centre.transpose();
+  }
+}
+
 TEST(Pineapple, TissueTable) {
   const auto& t = pineapple().tissues;
   auto at = [&](const std::string& n) { return t[std::size_t(label(n))]; };
