@@ -161,7 +161,7 @@ Trajectory wobble(double duration_s) {
                 scenario_pivot_mm());
 }
 
-// Respiratory 0.25 Hz (±0.05°) and cardiac 1 Hz with a harmonic (±0.02°): ~0.14° peak to peak.
+// Respiratory 0.25 Hz (±0.057°) and cardiac 1 Hz with a harmonic (±0.025°): ~0.14° peak to peak.
 Trajectory physio(double duration_s, unsigned seed) {
   std::mt19937 rng(seed * 31u + 5u);
   std::uniform_real_distribution<double> u(0.0, 2 * std::numbers::pi);
@@ -169,8 +169,8 @@ Trajectory physio(double duration_s, unsigned seed) {
   const V resp_axis = V(1, 0, 0.3).normalized(), card_axis = V(1, 0.3, 0).normalized();
   auto q = [&](double t) {
     const double w = 2 * std::numbers::pi * t;
-    const double resp = 0.05 * std::sin(0.25 * w + p1);
-    const double card = 0.02 * (std::sin(1.0 * w + p2) + 0.3 * std::sin(2.0 * w + p3)) / 1.3;
+    const double resp = 0.057 * std::sin(0.25 * w + p1);
+    const double card = 0.025 * (std::sin(1.0 * w + p2) + 0.3 * std::sin(2.0 * w + p3)) / 1.3;
     const V rv = (resp * resp_axis + card * card_axis) * kDeg;
     const double a = rv.norm();
     return a > 0 ? Q(Eigen::AngleAxisd(a, rv / a)) : Q::Identity();
