@@ -1,0 +1,181 @@
+// Tracker benchmarks (issue 4's performance section). Prints one table; all figures measured in
+// the same run on loopback. Usage: bench_tracker [--quick] [google-benchmark flags]
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "bench_tracker_net.hpp"
+#include "pmc/tracker/client.hpp"
+#include "pmc/tracker/protocol.hpp"
+#include "pmc/tracker/service.hpp"
+
+using namespace pmc::tracker;
+namespace pr = pmc::tracker::protocol;
+namespace fw = pmc::firmware;
+
+namespace {
+
+bool echo_ok(const uint8_t*) { return true; }
+bool tracker_ok(const uint8_t* reply) {
+  pr::Response r;
+  return pr::decode_response(reply, &r) && r.status == pr::ResponseStatus::kOk && r.q_wxyz[0] == 0.6f;
+}
+
+void print_row(const char* name, const pmc::bench::LoadResult& r) {
+  const LatencySummary s = summarize_latencies(r.rtt_us);
+  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld\n", name,
+              r.rtt_us.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us,
+              static_cast<double>(r.rtt_us.size()) / r.elapsed_s, r.errors);
+}
+
+class BenchTracker {
+ public:
+  explicit BenchTracker(TrackerSettings s) : service_(s) {
+    fw::PacketData d{};
+    d.q_wxyz[0] = 0.6f;
+    d.q_wxyz[1] = 0.8f;
+    uint8_t b[45];
+    fw::encode_extended(d, b);
+    service_.inject(b, sizeof b);
+    thread_ = std::thread([this] { service_.run(); });
+  }
+  ~BenchTracker() {
+    service_.stop();
+    thread_.join();
+  }
+  uint16_t port() const { return service_.listen_endpoint().port; }
+
+ private:
+  TrackerService service_;
+  std::thread thread_;
+};
+
+TrackerSettings bench_settings() {
+  TrackerSettings s;
+  s.handle_signals = false;
+  s.stale_timeout_s = 1e6;
+  s.idle_timeout_s = 0.5;
+  return s;
+}
+
+void latency_suite(int n) {
+  uint8_t req[16];
+  pr::encode_request(pr::Request{1, pr::RequestType::kOrientation, 1}, req);
+  pmc::bench::EchoServer echo;
+  BenchTracker tracker(bench_settings());
+  std::printf("query round trip on loopback, 16-byte request / 48-byte reply, blocking clients\n");
+  for (int round = 0; round < 2; ++round) {  // interleaved so both see the same machine load
+    print_row("echo floor, 1 client", pmc::bench::run_load(echo.port(), 1, n, req, echo_ok));
+    print_row("tracker, 1 client", pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok));
+    print_row("echo floor, 8 clients", pmc::bench::run_load(echo.port(), 8, n / 4, req, echo_ok));
+    print_row("tracker, 8 clients", pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok));
+  }
+  {
+    pmc::bench::Abuser abuse(tracker.port(), 1000);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    print_row("tracker, 1 client, under abuse", pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok));
+    print_row("tracker, 8 clients, under abuse", pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok));
+    std::printf("abuse actions during the runs: %ld\n", abuse.actions());
+  }
+  QueryClient client(Endpoint{"127.0.0.1", tracker.port()});
+  std::vector<double> rtt;
+  for (int i = 0; i < n; ++i) {
+    const double a = host_now_s();
+    const auto r = client.query(1.0);
+    if (r) rtt.push_back((host_now_s() - a) * 1e6);
+  }
+  const LatencySummary s = summarize_latencies(rtt);
+  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us\n", "QueryClient (poll-based), 1 client",
+              rtt.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us);
+}
+
+double cpu_s() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+// The server alone in this process, replaying 300 extended packets/s through the real source.
+void ingest_cpu(double seconds) {
+  const std::string file = "/tmp/bench_tracker_ingest_" + std::to_string(::getpid()) + ".bin";
+  {
+    std::FILE* f = std::fopen(file.c_str(), "wb");
+    for (int i = 0; i < static_cast<int>(seconds * 300) + 600; ++i) {
+      fw::PacketData d{};
+      d.q_wxyz[0] = 1.0f;
+      d.seq = static_cast<uint16_t>(i);
+      uint8_t b[45];
+      std::fwrite(b, 1, fw::encode_extended(d, b), f);
+    }
+    std::fclose(f);
+  }
+  TrackerSettings s = bench_settings();
+  s.source.kind = SourceKind::kReplay;
+  s.source.path = file;
+  BenchTracker t(s);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const double c0 = cpu_s(), w0 = host_now_s();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  const double c1 = cpu_s(), w1 = host_now_s();
+  std::printf("ingest at 300 packets/s (replay source, whole server process): %.3f %% of a core over %.1f s\n",
+              100.0 * (c1 - c0) / (w1 - w0), w1 - w0);
+  std::remove(file.c_str());
+}
+
+void BM_ParseAndStore(benchmark::State& state) {
+  std::vector<uint8_t> stream;
+  for (int i = 0; i < 300; ++i) {
+    fw::PacketData d{};
+    d.q_wxyz[0] = 1.0f;
+    d.seq = static_cast<uint16_t>(i);
+    uint8_t b[45];
+    const std::size_t n = state.range(0) ? fw::encode_extended(d, b) : fw::encode_paper(d, b);
+    stream.insert(stream.end(), b, b + n);
+  }
+  EstimateStore store;
+  for (auto _ : state) {
+    StreamParser parser;
+    parser.feed(stream.data(), stream.size(), 0.0, [&](const ParsedPacket& p) { store.update(p); });
+    benchmark::DoNotOptimize(store.packet_count());
+  }
+  state.SetItemsProcessed(state.iterations() * 300);
+}
+BENCHMARK(BM_ParseAndStore)->Arg(0)->Arg(1);
+
+void BM_AnswerRequest(benchmark::State& state) {
+  EstimateStore store;
+  store.update(ParsedPacket{fw::PacketData{{1.0f, 0, 0, 0}, {}, 0, 0}, PacketFormat::kExtended, 0.0});
+  uint8_t req[16];
+  pr::encode_request(pr::Request{}, req);
+  uint8_t out[pr::kMaxResponseBytes];
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(pr::answer(req, store, 0.001, 1, {}, out));
+  }
+}
+BENCHMARK(BM_AnswerRequest);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false;
+  std::vector<char*> rest{argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0) {
+      quick = true;
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  latency_suite(quick ? 5000 : 50000);
+  ingest_cpu(quick ? 2.0 : 10.0);
+  int rargc = static_cast<int>(rest.size());
+  benchmark::Initialize(&rargc, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}
