@@ -38,6 +38,13 @@ struct FftwBuffer {
   std::complex<float>* p;
 };
 
+std::vector<float> label_chi(const phantoms::Phantom& phantom, const phantoms::Grid3& g, const std::vector<double>& chi) {
+  const std::vector<int> lab = phantoms::rasterize_labels(phantom, g);
+  std::vector<float> out(lab.size(), 0.0f);
+  for (size_t v = 0; v < lab.size(); ++v) out[v] = float(chi[size_t(lab[v])]);
+  return out;
+}
+
 }  // namespace
 
 std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid) {
@@ -46,14 +53,9 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
   const phantoms::Grid3 padded = phantoms::Grid3::centred(np, grid.spacing_mm, grid.position_mm(grid.n[0] / 2, grid.n[1] / 2, grid.n[2] / 2));
   std::vector<double> chi_values;
   for (const auto& t : phantom.tissues) chi_values.push_back(t.chi_ppm);
-  std::vector<float> chi;
-  if (phantom.additive) {
-    const std::vector<int> lab = phantoms::rasterize_labels(phantom, padded);
-    chi.resize(lab.size());
-    for (size_t v = 0; v < lab.size(); ++v) chi[v] = float(chi_values[size_t(lab[v])]);
-  } else {
-    chi = phantoms::rasterize(phantom, padded, chi_values, 2, false);
-  }
+  // Additive phantoms have no meaningful sum of susceptibilities: take the label's.
+  const std::vector<float> chi = phantom.additive ? label_chi(phantom, padded, chi_values)
+                                                  : phantoms::rasterize(phantom, padded, chi_values, 2, false);
   const size_t total = padded.size();
   FftwBuffer chi_k(total), work(total);
   for (size_t v = 0; v < total; ++v) chi_k.p[v] = chi[v];

@@ -38,7 +38,9 @@ Effects Effects::parse(const std::string& spec) {
 std::string Effects::str() const {
   std::string s;
   auto add = [&](bool on, const char* name) {
-    if (on) s += (s.empty() ? "" : ",") + std::string(name);
+    if (!on) return;
+    if (!s.empty()) s += ',';
+    s += name;
   };
   add(coils, "coils");
   add(b0, "b0");

@@ -149,7 +149,7 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
   FineObject obj = build_fine_object(plan, phantom, o, grid);
   st.seconds_raster = since(t0);
   const int channels = channels_of(o);
-  VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm);
+  VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   obj.df_ref_hz = mean_object_field_hz(obj, ref.b_object, scanner.larmor_hz_per_ppm());
   const Segments seg = make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);

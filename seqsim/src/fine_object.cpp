@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "coil_maps.hpp"
 #include "parallel.hpp"
 #include "pmc/error.hpp"
 
@@ -45,7 +46,7 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
 
 VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
                            const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
-                           int n_channels, const Eigen::Vector3d& centre_mm)
+                           int n_channels, const Eigen::Vector3d& centre_mm, double coil_table_mm, int threads)
     : obj_(obj), phantom_(phantom), scanner_(scanner), effects_(effects), n_channels_(n_channels),
       centre_mm_(centre_mm), te_s_(protocol.te_ms * 1e-3), flip_rad_(protocol.flip_deg * M_PI / 180),
       slab_mm_(protocol.slab_mm) {
@@ -55,6 +56,17 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
   for (const auto& t : phantom.tissues) {
     e1_.push_back(t.t1_ms > 0 ? std::exp(-protocol.tr_ms / t.t1_ms) : 0.0);
     r2s_.push_back(effects.t2star && t.t2star_ms > 0 ? 1e3 / t.t2star_ms : 0.0);
+  }
+  if (effects.coils && coil_table_mm > 0) {
+    // Cover every scanner position the object can reach: its grid corners about the centre, plus
+    // the centre's offset and a margin for translations.
+    double reach = 0;
+    const auto& g = obj.grid;
+    for (int c = 0; c < 8; ++c)
+      reach = std::max(reach, (g.position_mm((c & 1) * (g.n[0] - 1), ((c >> 1) & 1) * (g.n[1] - 1),
+                                             (c >> 2) * (g.n[2] - 1)) - centre_mm).norm());
+    coil_maps_ = std::make_shared<detail::CoilMaps>(scanner, n_channels, reach + centre_mm.norm() + 20,
+                                                    coil_table_mm, threads);
   }
 }
 
@@ -71,10 +83,10 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b, dou
   double sw = 0, s = 0;
   const auto& D = obj.dipole_ppm;
   for (std::uint32_t v : obj.active) {
-    const double ppm = b.x() * b.x() * D[0][v] + b.y() * b.y() * D[1][v] + b.z() * b.z() * D[2][v] +
-                       2 * (b.x() * b.y() * D[3][v] + b.x() * b.z() * D[4][v] + b.y() * b.z() * D[5][v]);
-    s += std::abs(obj.m0[v]) * ppm;
-    sw += std::abs(obj.m0[v]);
+    const double ppm = b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) + b.z() * b.z() * double(D[2][v]) +
+                       2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) + b.y() * b.z() * double(D[5][v]));
+    s += double(std::abs(obj.m0[v])) * ppm;
+    sw += double(std::abs(obj.m0[v]));
   }
   return sw > 0 ? larmor_hz_per_ppm * s / sw : 0;
 }
@@ -104,15 +116,18 @@ void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, Vo
   if (effects_.b0) {
     const Eigen::Vector3d& b = f.b_object;
     const auto& D = obj_.dipole_ppm;
-    const double ppm = b.x() * b.x() * D[0][v] + b.y() * b.y() * D[1][v] + b.z() * b.z() * D[2][v] +
-                       2 * (b.x() * b.y() * D[3][v] + b.x() * b.z() * D[4][v] + b.y() * b.z() * D[5][v]);
+    const double ppm = b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) + b.z() * b.z() * double(D[2][v]) +
+                       2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) + b.y() * b.z() * double(D[5][v]));
     df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - obj_.df_ref_hz;
   }
   out.df_hz = float(df);
   out.decay_per_s = float(r2s_[lab]);
   out.coil.resize(size_t(nc));
-  for (int c = 0; c < nc; ++c)
-    out.coil[size_t(c)] = effects_.coils ? std::complex<float>(scanner_.coil_sensitivity(c0 + c, x_s)) : 1.0f;
+  if (!effects_.coils) {
+    std::fill(out.coil.begin(), out.coil.end(), std::complex<float>(1.0f));
+  } else if (!coil_maps_ || !coil_maps_->lookup(x_s, c0, nc, out.coil.data())) {
+    for (int c = 0; c < nc; ++c) out.coil[size_t(c)] = std::complex<float>(scanner_.coil_sensitivity(c0 + c, x_s));
+  }
   if (effects_.gradnl) out.gradnl_mm = scanner_.gradnl_displacement_mm(x_s);
 }
 

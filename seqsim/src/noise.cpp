@@ -45,7 +45,7 @@ double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& p
     if (flesh >= 0 ? obj.label[v] != flesh : obj.label[v] == 0) continue;
     physics.terms(v, f, 0, physics.n_channels(), t);
     double rss = 0;
-    for (const auto& c : t.coil) rss += std::norm(c);
+    for (const auto& c : t.coil) rss += double(std::norm(c));
     sum += std::abs(double(t.amp)) * std::sqrt(rss);
     ++count;
   }

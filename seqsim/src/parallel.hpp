@@ -2,6 +2,8 @@
 // Static partition of [0, n) over `threads` std::threads: each index is handled by exactly one
 // thread with no shared state, so results never depend on scheduling.
 #include <algorithm>
+#include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <thread>
 #include <vector>
@@ -16,7 +18,7 @@ void parallel_ranges(int n, int threads, F&& body) {  // body(begin, end)
     return;
   }
   std::vector<std::thread> pool;
-  std::vector<std::exception_ptr> errors(size_t(threads));
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(threads));
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {
       try {

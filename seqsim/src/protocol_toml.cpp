@@ -14,7 +14,7 @@ namespace {
 
 std::string show(const toml::node& n) {
   std::ostringstream s;
-  s << n;
+  n.visit([&](const auto& x) { s << x; });
   return s.str();
 }
 

@@ -44,6 +44,7 @@ struct EngineOptions {
   int readout_segments = 4;     // time segments along the readout when b0 or t2star is on
   double bin_rotation_deg = 0.25;
   double bin_translation_mm = 0.1;
+  double coil_table_mm = 2.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 1.5;  // budget for one chunk of interleaved oversampled grids
   std::function<void(const std::string&)> progress;  // optional progress lines
 };

@@ -6,12 +6,16 @@
 #include <array>
 #include <complex>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "pmc/phantoms/grid.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim {
+namespace detail {
+class CoilMaps;
+}
 
 struct FineObject {
   phantoms::Grid3 grid;                          // object frame, Grid3::centred
@@ -45,8 +49,10 @@ struct VoxelTerms {
 
 class VoxelPhysics {
  public:
+  // coil_table_mm > 0: receive fields tabulated at that spacing (production); 0: exact per voxel.
   VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm);
+               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
+               double coil_table_mm = 0, int threads = 2);
   PoseFrame frame(const phantoms::Pose& pose) const;
   int n_channels() const { return n_channels_; }
   // Terms of voxel v for channels [c0, c0+nc).
@@ -63,6 +69,7 @@ class VoxelPhysics {
   Eigen::Vector3d centre_mm_;
   double te_s_, flip_rad_, slab_mm_;
   std::vector<double> e1_, r2s_;
+  std::shared_ptr<const detail::CoilMaps> coil_maps_;
 };
 
 // Weight at time t (s since excitation): amp·coil·exp(−i2πΔf·t − (t − TE)/T2*).

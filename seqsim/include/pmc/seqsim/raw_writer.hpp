@@ -1,0 +1,26 @@
+#pragma once
+// ISMRMRD HDF5 raw data in the layout of docs/CONVENTIONS.md: header XML (encoding, matrix, FOV,
+// TR/TE/flip, channels), one acquisition per line with its time stamp, counters, read/phase/slice
+// directions as rotated by G (LPS), the FOV position rotated by G (LPS mm) and user_float[0] = echo
+// time in scan seconds. Written as PATH.partial and renamed when complete.
+#include <string>
+
+#include "pmc/seqsim/engine.hpp"
+#include "pmc/seqsim/scan_plan.hpp"
+
+namespace pmc::seqsim {
+
+struct RawInfo {
+  std::string phantom = "pineapple", motion = "stationary", correction = "none", effects = "none";
+  std::uint64_t seed = 1;
+  double snr = 0;
+  Eigen::Vector3d fov_centre_mm = Eigen::Vector3d::Zero();  // scanner frame, at the reference
+};
+
+// Throws pmc::Error (bad input) if PATH.partial cannot be created next to PATH.
+void check_writable(const std::string& path);
+void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info);
+
+inline Eigen::Vector3d lps_from_scanner(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()}; }
+
+}  // namespace pmc::seqsim
