@@ -1,0 +1,67 @@
+// `pmcsim scan` contract: bad input → one line on stderr, exit 2, nothing under the final name.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "pmc/recon/kspace.hpp"
+#include "test_util.hpp"
+
+namespace {
+
+void expect_bad(const std::string& args, const std::string& needle) {
+  const std::string out = seqsim_test::scratch("bad.h5");
+  std::filesystem::remove(out);
+  std::string err;
+  const int rc = seqsim_test::run_pmcsim("scan " + args + " -o " + out, &err);
+  EXPECT_EQ(rc, 2) << args << ": " << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << args << ": " << err;
+  EXPECT_NE(err.find(needle), std::string::npos) << args << ": " << err;
+  EXPECT_FALSE(std::filesystem::exists(out)) << args;
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial")) << args;
+}
+
+std::string file_with(const std::string& name, const std::string& text) {
+  const std::string path = seqsim_test::scratch(name);
+  std::ofstream(path) << text;
+  return path;
+}
+
+}  // namespace
+
+TEST(CliScan, BadInputsExitTwoWithOneLine) {
+  expect_bad("--protocol fig10", "fig10");
+  expect_bad("--protocol " + file_with("te.toml", "te_ms = 1.5\n"), "te_ms=1.5");
+  expect_bad("--protocol " + file_with("broken.toml", "tr_ms = [\n"), "malformed TOML");
+  expect_bad("--protocol " + file_with("zero.toml", "matrix = [0, 8, 8]\n"), "matrix[0]");
+  expect_bad("--phantom banana", "banana");
+  expect_bad("--motion " + file_with("nonunit.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,2,0,0,0,0,0,0\n"),
+             "nonunit.csv");
+  expect_bad("--motion " + file_with("nan.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,nan,0,0,0,0,0,0\n"), "nan.csv");
+  expect_bad("--motion no-such-scenario", "no-such-scenario");
+  expect_bad("--correction sometimes", "sometimes");
+  expect_bad("--effects coils,warp", "warp");
+  expect_bad("--coils 0", "--coils");
+  expect_bad("--snr nan", "--snr");
+  expect_bad("--snr -3", "--snr");
+  expect_bad("--seed x", "--seed");
+  expect_bad("--bogus 1", "--bogus");
+  std::string err;
+  EXPECT_EQ(seqsim_test::run_pmcsim("scan --effects none -o /nonexistent-dir/x.h5", &err), 2);
+  EXPECT_NE(err.find("/nonexistent-dir/x.h5"), std::string::npos) << err;
+}
+
+TEST(CliScan, QuickScanWritesReadableRaw) {
+  const std::string out = seqsim_test::scratch("quick.h5");
+  std::filesystem::remove(out);
+  std::string err;
+  ASSERT_EQ(seqsim_test::run_pmcsim("scan --effects none --phantom sphere -o " + out, &err), 0) << err;
+  ASSERT_TRUE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+  const pmc::recon::KSpace ks = pmc::recon::read_ismrmrd(out);
+  EXPECT_EQ(ks.nro, 160);
+  EXPECT_EQ(int(ks.lines.size()), 1024);
+  EXPECT_EQ(ks.ncoils, 1);
+  const int rc = std::system(("ismrmrd_read_timing_test " + out + " >/dev/null 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0);
+}

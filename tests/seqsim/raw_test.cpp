@@ -1,0 +1,113 @@
+#include <gtest/gtest.h>
+#include <ismrmrd/dataset.h>
+#include <ismrmrd/xml.h>
+
+#include <filesystem>
+
+#include "pmc/error.hpp"
+#include "pmc/recon/kspace.hpp"
+#include "pmc/seqsim/raw_writer.hpp"
+#include "test_util.hpp"
+
+using namespace pmc;
+using namespace pmc::seqsim;
+
+namespace {
+
+struct Raw {
+  ScanPlan plan;
+  KSpace ks;
+};
+
+Raw make_raw() {
+  Protocol p = preset_protocol("quick");
+  p.matrix = {16, 8, 4};
+  p.validate("test");
+  Raw r{plan_fixed(p, {}, Eigen::Matrix3d::Identity()), {}};
+  const Eigen::Quaterniond g(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  for (size_t i = 0; i < r.plan.lines.size(); ++i)
+    r.plan.lines[i].G = (i % 2 ? g : Eigen::Quaterniond::Identity()).toRotationMatrix();
+  r.ks = KSpace{p.n_lines(), 3, p.n_readout(), {}, 0.5};
+  for (size_t i = 0; i < size_t(r.ks.n_lines * 3 * r.ks.n_samples); ++i)
+    r.ks.data.push_back({float(i) * 0.25f, -float(i % 17)});
+  return r;
+}
+
+}  // namespace
+
+TEST(RawWriter, RoundTripThroughTheIsmrmrdLibrary) {
+  const Raw r = make_raw();
+  const std::string path = seqsim_test::scratch("roundtrip.h5");
+  std::filesystem::remove(path);
+  RawInfo info;
+  info.fov_centre_mm = Eigen::Vector3d(5, -3, 2);
+  write_ismrmrd(path, r.plan, r.ks, info);
+  EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
+  ISMRMRD::Dataset d(path.c_str(), "dataset", false);
+  std::string xml;
+  d.readHeader(xml);
+  ISMRMRD::IsmrmrdHeader h;
+  ISMRMRD::deserialize(xml.c_str(), h);
+  const Protocol& p = r.plan.protocol;
+  EXPECT_EQ(h.encoding[0].encodedSpace.matrixSize.x, p.n_readout());
+  EXPECT_EQ(h.encoding[0].reconSpace.matrixSize.y, p.matrix[1]);
+  EXPECT_FLOAT_EQ(h.encoding[0].encodedSpace.fieldOfView_mm.x, float(2 * p.fov_mm().x()));
+  EXPECT_EQ(h.acquisitionSystemInformation->receiverChannels.get(), 3);
+  EXPECT_FLOAT_EQ(h.sequenceParameters->TR->at(0), float(p.tr_ms));
+  ASSERT_EQ(d.getNumberOfAcquisitions(), uint32_t(r.ks.n_lines));
+  for (int i = 0; i < r.ks.n_lines; ++i) {
+    ISMRMRD::Acquisition a;
+    d.readAcquisition(uint32_t(i), a);
+    const LinePlan& l = r.plan.lines[size_t(i)];
+    EXPECT_EQ(a.idx().kspace_encode_step_1, l.phase);
+    EXPECT_EQ(a.idx().kspace_encode_step_2, l.partition);
+    EXPECT_EQ(a.scan_counter(), uint32_t(l.tr));
+    EXPECT_FLOAT_EQ(a.user_float()[0], float(l.t_echo_s));
+    EXPECT_EQ(a.center_sample(), p.n_readout() / 2);
+    const Eigen::Vector3d read_lps = lps_from_scanner(l.G.col(0)), pos_lps = lps_from_scanner(l.G * info.fov_centre_mm);
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_FLOAT_EQ(a.read_dir()[c], float(read_lps[c]));
+      EXPECT_FLOAT_EQ(a.position()[c], float(pos_lps[c]));
+    }
+    const std::complex<float>* src = r.ks.line(i);
+    for (int c = 0; c < 3; ++c)
+      for (int n = 0; n < p.n_readout(); ++n) ASSERT_EQ(a.data(uint16_t(n), uint16_t(c)), src[c * p.n_readout() + n]);
+  }
+  ISMRMRD::Acquisition last;
+  d.readAcquisition(uint32_t(r.ks.n_lines - 1), last);
+  EXPECT_TRUE(last.isFlagSet(ISMRMRD::ISMRMRD_ACQ_LAST_IN_MEASUREMENT));
+}
+
+TEST(RawWriter, ReferenceToolReadsIt) {
+  const Raw r = make_raw();
+  const std::string path = seqsim_test::scratch("timing.h5");
+  std::filesystem::remove(path);
+  write_ismrmrd(path, r.plan, r.ks, RawInfo{});
+  const int rc = std::system(("ismrmrd_read_timing_test " + path + " >/dev/null 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0);
+}
+
+TEST(RawWriter, ProjectReaderReadsItBack) {
+  const Raw r = make_raw();
+  const std::string path = seqsim_test::scratch("reader.h5");
+  std::filesystem::remove(path);
+  write_ismrmrd(path, r.plan, r.ks, RawInfo{});
+  const recon::KSpace back = recon::read_ismrmrd(path);
+  EXPECT_EQ(back.nro, r.ks.n_samples);
+  EXPECT_EQ(back.ncoils, 3);
+  ASSERT_EQ(back.data.size(), r.ks.data.size());
+  EXPECT_EQ(back.data, r.ks.data);
+  EXPECT_TRUE(back.lines[1].read_dir_s.isApprox(r.plan.lines[1].G.col(0), 1e-6));
+}
+
+TEST(RawWriter, UnwritableOutputIsBadInputAndLeavesNoFile) {
+  const Raw r = make_raw();
+  try {
+    write_ismrmrd("/nonexistent-dir/x.h5", r.plan, r.ks, RawInfo{});
+    FAIL() << "no error";
+  } catch (const pmc::Error& e) {
+    EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("/nonexistent-dir/x.h5"), std::string::npos);
+  }
+  EXPECT_FALSE(std::filesystem::exists("/nonexistent-dir/x.h5"));
+}
