@@ -81,7 +81,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
   const auto& g = physics.object().grid;
   const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
   const double volume = h.prod();
-  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1;
+  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1, ss = physics.object().supersample;
   detail::parallel_ranges(int(lines.size()), threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     for (int q = b; q < e; ++q) {
@@ -95,8 +95,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       for (int n = 0; n < nro; ++n) {
         const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
         const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
-        double box = 1;
-        for (double x : u) box *= std::abs(x) < 1e-8 ? 1.0 : std::sin(M_PI * x) / (M_PI * x);
+        const double box = voxel_filter(u, ss);
         const std::complex<double> factor =
             std::polar(volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
         int s;

@@ -34,6 +34,7 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
                              const phantoms::Grid3& grid) {
   FineObject obj;
   obj.grid = grid;
+  obj.supersample = o.supersample;
   obj.m0 = phantoms::rasterize(phantom, grid, steady_state_values(phantom, plan.protocol), o.supersample, true);
   const std::vector<int> labels = phantoms::rasterize_labels(phantom, grid);
   obj.label.resize(labels.size());

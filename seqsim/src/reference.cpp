@@ -34,11 +34,8 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
       std::complex<float>* dst = ks.line(li);
       for (int n = 0; n < nro; ++n) {
         const Eigen::Vector3d k_o = f.A.transpose() * (l.G * p.k_logical(l.phase, l.partition, n));
-        double box = h.prod();
-        for (int a = 0; a < 3; ++a) {
-          const double x = k_o[a] * h[a];
-          box /= std::abs(x) < 1e-8 ? 1.0 : std::sin(M_PI * x) / (M_PI * x);
-        }
+        const double u[3] = {k_o.x() * h.x(), k_o.y() * h.y(), k_o.z() * h.z()};
+        const double box = h.prod() / voxel_filter(u, obj.supersample);
         for (int c = 0; c < nc; ++c) dst[size_t(c * nro + n)] = std::complex<float>(acc[size_t(c * nro + n)] * box);
       }
     }

@@ -83,6 +83,7 @@ TEST(ProductionPath, RasterAndNufftApproachTheAnalyticTransform) {
   const KSpace ref = simulate_analytic(plan, ph, 2);
   EngineOptions o;
   o.effects = Effects::none();
+  o.max_spacing_mm = 1.0;
   double last = 1;
   for (int ss : {1, 2, 4}) {
     o.supersample = ss;

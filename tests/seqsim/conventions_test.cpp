@@ -23,6 +23,7 @@ EngineOptions no_effects() {
   EngineOptions o;
   o.effects = Effects::none();
   o.supersample = 4;
+  o.max_spacing_mm = 0.8;  // the raster's edge error scales with h: 5.5e-3 at 2 mm, 7.8e-4 at 1 mm
   return o;
 }
 
@@ -88,3 +89,4 @@ TEST(Conventions, TenDegreeStepMidScanUncorrectedCorrupts) {
   for (size_t i = step.lines.size() / 2; i < step.lines.size(); ++i) step.lines[i].G = q10.toRotationMatrix();
   EXPECT_LE(seqsim_test::nrmse(image(step, f.ph), stationary), 1e-3);
 }
+

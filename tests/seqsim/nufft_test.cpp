@@ -32,7 +32,7 @@ TEST(Nufft, MatchesExactDtftToOneInTenToTheFive) {
   std::vector<std::vector<std::complex<float>>> f(bases, std::vector<std::complex<float>>(size_t(n[0] * n[1] * n[2])));
   for (auto& b : f)
     for (auto& v : b) v = {g(rng), g(rng)};
-  Nufft3 nufft(n, bases, 6, 2.0, 1);
+  Nufft3 nufft(n, bases, 7, 2.0, 1);
   nufft.clear();
   for (int b = 0; b < bases; ++b) nufft.load_basis(b, f[size_t(b)].data());
   nufft.transform();
@@ -47,7 +47,7 @@ TEST(Nufft, MatchesExactDtftToOneInTenToTheFive) {
     }
   }
   const auto e = seqsim_test::rel_error(got, ref);
-  std::printf("NUFFT W=6 sigma=2 vs exact DTFT: normwise %.2e, max %.2e\n", e.norm, e.max);
+  std::printf("NUFFT W=7 sigma=2 vs exact DTFT: normwise %.2e, max %.2e\n", e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
   // A sub-range of bases gives the same numbers as the full gather.

@@ -39,7 +39,7 @@ struct EngineOptions {
   double grid_factor = 2.2;     // fine spacing h_a ≤ 1/(grid_factor · max |k_O,a|)
   double max_spacing_mm = 2.0;  // and never coarser than this (B0 dephasing lives on this grid)
   double margin_mm = 6;         // around the phantom's bounds
-  int kernel_width = 6;
+  int kernel_width = 7;         // ES kernel taps per axis (W = 6 reaches only ~1.3e-5)
   double sigma = 2.0;
   int readout_segments = 4;     // time segments along the readout when b0 or t2star is on
   double bin_rotation_deg = 0.25;

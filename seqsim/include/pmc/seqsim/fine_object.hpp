@@ -4,6 +4,7 @@
 // exactly the same object.
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <complex>
 #include <cstdint>
 #include <memory>
@@ -24,7 +25,20 @@ struct FineObject {
   std::array<std::vector<float>, 6> dipole_ppm;  // xx, yy, zz, xy, xz, yz; empty without b0
   std::vector<std::uint32_t> active;             // voxels with m0 ≠ 0
   double df_ref_hz = 0;                          // centre frequency: mean object field at the reference pose
+  int supersample = 1;                           // raster sub-samples per axis (sets the voxel filter)
 };
+
+// Transfer function of the raster's voxel average at u = k·h (cycles per voxel) per axis: the mean
+// of `ss` equispaced sub-samples, Π sin(πu)/(ss·sin(πu/ss)) — the box filter Π sinc(u) as ss → ∞.
+// Dividing it out makes the grid's DTFT approximate the continuous phantom's transform.
+inline double voxel_filter(const double u[3], int ss) {
+  double f = 1;
+  for (int a = 0; a < 3; ++a) {
+    const double x = M_PI * u[a];
+    if (std::abs(x) > 1e-9) f *= std::sin(x) / (ss * std::sin(x / ss));
+  }
+  return f;
+}
 
 // Fine grid: spacing from the object-frame k extent the plan samples, extent from the phantom bounds.
 phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o);
