@@ -96,7 +96,7 @@ TEST(RawWriter, ProjectReaderReadsItBack) {
   EXPECT_EQ(back.nro, r.ks.n_samples);
   EXPECT_EQ(back.ncoils, 3);
   ASSERT_EQ(back.data.size(), r.ks.data.size());
-  EXPECT_EQ(back.data, r.ks.data);
+  EXPECT_TRUE(std::equal(back.data.begin(), back.data.end(), r.ks.data.begin()));
   EXPECT_TRUE(back.lines[1].read_dir_s.isApprox(r.plan.lines[1].G.col(0), 1e-6));
 }
 

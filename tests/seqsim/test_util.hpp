@@ -50,7 +50,7 @@ inline pmc::recon::KSpace to_recon(const pmc::seqsim::ScanPlan& plan, const pmc:
     kl.echo_time_s = l.t_echo_s;
     r.lines.push_back(kl);
   }
-  r.data = ks.data;
+  r.data.assign(ks.data.begin(), ks.data.end());
   return r;
 }
 
