@@ -41,6 +41,11 @@ void integrate(FilterState* st, Vec3 omega_rad_s, float dt_s) {
   st->q_scanner_from_device = q_normalized({q.w + d.w, q.x + d.x, q.y + d.y, q.z + d.z});
 }
 
+// The calibrated attitude-dependent part K·b̂0_D of the gyro bias.
+Vec3 attitude_bias(const FilterState& st, const FilterSettings& cfg) {
+  return mul(cfg.gyro_b0_bias_rad_s, rotate_inverse(st.q_scanner_from_device, st.h.row[2]));
+}
+
 void accumulate(StartupAccumulator* acc, const SensorVectors& v) {
   acc->gyro_sum = add(acc->gyro_sum, v.gyro_rad_s);
   acc->accel_sum = add(acc->accel_sum, v.accel);
@@ -48,12 +53,12 @@ void accumulate(StartupAccumulator* acc, const SensorVectors& v) {
   ++acc->count;
 }
 
-void finish_startup(FilterState* st) {
+void finish_startup(FilterState* st, const FilterSettings& cfg) {
   const StartupAccumulator& acc = st->startup;
   if (acc.count > 0) {
     const float inv = 1.0f / static_cast<float>(acc.count);
-    st->gyro_bias_rad_s = scale(acc.gyro_sum, inv);
     orientation_from_vectors(st->h, acc.accel_sum, acc.mag_sum, &st->q_scanner_from_device);
+    st->gyro_bias_rad_s = sub(scale(acc.gyro_sum, inv), attitude_bias(*st, cfg));
   }
   st->phase = FilterPhase::kRunning;
 }
@@ -74,6 +79,10 @@ SensorVectors sensor_vectors(const FilterSettings& cfg, const RawSample& s) {
           apply_calibration(cfg.mag_calibration, counts(s, 6, cfg.scales.mag_tesla_per_count))};
 }
 
+Vec3 total_bias(const FilterState& st, const FilterSettings& cfg) {
+  return add(st.gyro_bias_rad_s, attitude_bias(st, cfg));
+}
+
 void filter_step(FilterState* st, const FilterSettings& cfg, const SensorVectors& v) {
   const float dt_s = 1.0f / cfg.sample_rate_hz;
   Vec3 a{}, m{};
@@ -85,7 +94,7 @@ void filter_step(FilterState* st, const FilterSettings& cfg, const SensorVectors
   const Vec3 bias_rate = add(scale(e_b0, cfg.ki_b0_per_s2), scale(e_g, cfg.ki_gravity_per_s2));
   st->gyro_bias_rad_s = sub(st->gyro_bias_rad_s, scale(bias_rate, dt_s));
   st->last_error = e;
-  integrate(st, add(sub(v.gyro_rad_s, st->gyro_bias_rad_s), e), dt_s);
+  integrate(st, add(sub(v.gyro_rad_s, total_bias(*st, cfg)), e), dt_s);
 }
 
 void filter_update(FilterState* st, const FilterSettings& cfg, const RawSample& sample) {
@@ -106,7 +115,7 @@ void filter_update_vectors(FilterState* st, const FilterSettings& cfg, const Sen
       break;
   }
   if (t_s >= cfg.startup_end_s) {
-    finish_startup(st);
+    finish_startup(st, cfg);
     filter_step(st, cfg, v);
     return;
   }

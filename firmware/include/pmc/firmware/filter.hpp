@@ -33,16 +33,19 @@ struct FilterSettings {
   SensorScales scales;
   SensorCalibration accel_calibration;
   SensorCalibration mag_calibration;
+  // Gyro bias that depends on the device's attitude to B0 (the paper's ±4 dps), from the calibration
+  // run: bias = b + K·b̂0_D with b̂0_D the estimated B0 direction in D. Zero: not modelled.
+  Mat3 gyro_b0_bias_rad_s;
 };
 
-// Default gains: k1 = 1 s⁻¹ sits under the Eq. 4 bound of the default board's magnetometer
+// Default gains: k1 = 2 s⁻¹ sits under the Eq. 4 bound of the default board's magnetometer
 // (docs/firmware.md); k2 = 0.1 s⁻¹ gives the paper's 10 s gravity time constant; the integral gains
 // make the B0 loop critically damped and the gravity loop ζ = 0.5 (faster bias settling).
 inline constexpr FilterSettings kDefaultFilterSettings{
     300.0f,
-    1.0f,
+    2.0f,
     0.1f,
-    0.25f,
+    1.0f,
     0.01f,
     GravityMode::kCompensated,
     true,
@@ -54,6 +57,7 @@ inline constexpr FilterSettings kDefaultFilterSettings{
      kMagFullScale_T / 32768.0f},
     kCalibrationIdentity,
     kCalibrationIdentity,
+    {{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}}},
 };
 
 enum class FilterPhase : uint8_t {
@@ -72,7 +76,7 @@ struct StartupAccumulator {
 
 struct FilterState {
   Quat q_scanner_from_device;
-  Vec3 gyro_bias_rad_s;
+  Vec3 gyro_bias_rad_s;   // integral feedback's bias (device frame), without the K·b̂0_D part
   Mat3 h;              // Eq. 1 reference frame from the settings
   uint32_t sample_count;
   FilterPhase phase;
@@ -95,5 +99,7 @@ void filter_update(FilterState* state, const FilterSettings& settings, const Raw
 void filter_update_vectors(FilterState* state, const FilterSettings& settings, const SensorVectors& v);
 // The filter core alone, on calibrated vectors (used by start-up-free tests and the bench).
 void filter_step(FilterState* state, const FilterSettings& settings, const SensorVectors& v);
+// The whole bias estimate the filter subtracts: integral part + K·b̂0_D.
+Vec3 total_bias(const FilterState& state, const FilterSettings& settings);
 
 }  // namespace pmc::firmware

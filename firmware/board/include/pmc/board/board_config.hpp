@@ -51,7 +51,7 @@ struct GyroPhysics {
 
 struct MagPhysics {
   bool noise = true;
-  double noise_mT = 0.15;                     // 3-axis Hall sensor at ±4 T: 5e-5 of 3 T
+  double noise_mT = 0.1;                      // 3-axis Hall sensor at ±4 T: 3.3e-5 of 3 T
   bool quantisation = true;
   bool range = true;
   bool affine = true;                         // Eq. 6: T_m and m_0 (Hall plate gains, planar Hall)

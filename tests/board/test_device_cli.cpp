@@ -1,0 +1,133 @@
+// `pmcsim device` end to end: the pty contract with a second process reading through termios, file
+// output, the log's columns and bad usage.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "pmc/firmware/packet.hpp"
+
+namespace {
+
+const std::string kBin = PMC_BINARY_DIR;
+
+struct Logged {
+  unsigned seq;
+  float q[4];
+};
+
+std::vector<Logged> read_log(const std::string& path, std::string* header) {
+  std::ifstream in(path);
+  std::getline(in, *header);
+  std::vector<Logged> out;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+    Logged l{unsigned(std::stoul(f[9])), {std::stof(f[5]), std::stof(f[6]), std::stof(f[7]), std::stof(f[8])}};
+    out.push_back(l);
+  }
+  return out;
+}
+
+// The reader process: termios raw at 460800 baud, read until the device hangs up or goes quiet.
+[[noreturn]] void reader_process(const std::string& pty, const std::string& out_path) {
+  const int fd = open(pty.c_str(), O_RDONLY | O_NOCTTY);
+  if (fd < 0) _exit(3);
+  termios t{};
+  tcgetattr(fd, &t);
+  cfmakeraw(&t);
+  cfsetispeed(&t, B460800);
+  cfsetospeed(&t, B460800);
+  tcsetattr(fd, TCSANOW, &t);
+  std::FILE* out = std::fopen(out_path.c_str(), "wb");
+  unsigned char buf[4096];
+  for (;;) {
+    pollfd p{fd, POLLIN, 0};
+    if (poll(&p, 1, 2000) <= 0) break;
+    const ssize_t n = read(fd, buf, sizeof buf);
+    if (n <= 0) break;
+    std::fwrite(buf, 1, std::size_t(n), out);
+  }
+  std::fclose(out);
+  _exit(0);
+}
+
+TEST(DeviceCli, PtySecondProcessDecodesEveryLoggedPacket) {
+  const std::string log = kBin + "/test_device_pty.csv", bytes = kBin + "/test_device_pty.bin";
+  const std::string cmd = std::string(PMCSIM_EXE) + " device --pty --pre-roll-s 0.2 --duration-s 1.5 --packet extended" +
+                          " --imperfections calibratable --log " + log;
+  std::FILE* dev = popen(cmd.c_str(), "r");
+  ASSERT_NE(dev, nullptr);
+  char line[512];
+  ASSERT_NE(std::fgets(line, sizeof line, dev), nullptr);
+  std::string first(line);
+  ASSERT_EQ(first.rfind("pty=", 0), 0u) << first;
+  const std::string pty = first.substr(4, first.find('\n') - 4);
+  const pid_t child = fork();
+  if (child == 0) reader_process(pty, bytes);
+  std::string rest;
+  while (std::fgets(line, sizeof line, dev)) rest += line;
+  EXPECT_EQ(pclose(dev), 0) << rest;
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_EQ(rest.rfind("epoch_unix_s=", 0), 0u) << rest;
+  EXPECT_NE(rest.find("dropped=0"), std::string::npos) << rest;
+
+  std::string header;
+  const auto logged = read_log(log, &header);
+  EXPECT_EQ(header.rfind("t_s,true_qw,true_qx,true_qy,true_qz,est_qw,est_qx,est_qy,est_qz,", 0), 0u);
+  std::ifstream in(bytes, std::ios::binary);
+  const std::vector<unsigned char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<pmc::firmware::PacketData> got;
+  for (std::size_t i = 0; i + pmc::firmware::kExtendedPacketBytes <= data.size();) {
+    pmc::firmware::PacketData d{};
+    if (pmc::firmware::decode_extended(&data[i], &d)) {
+      got.push_back(d);
+      i += pmc::firmware::kExtendedPacketBytes;
+    } else {
+      ++i;
+    }
+  }
+  ASSERT_EQ(logged.size(), std::size_t(1.7 * 300));
+  ASSERT_EQ(got.size(), logged.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(got[i].seq, logged[i].seq) << i;
+    for (int k = 0; k < 4; ++k) ASSERT_EQ(got[i].q_wxyz[k], logged[i].q[k]) << i;
+  }
+}
+
+TEST(DeviceCli, FileOutputAndLog) {
+  const std::string out = kBin + "/test_device_file.bin", log = kBin + "/test_device_file.csv";
+  const std::string cmd = std::string(PMCSIM_EXE) + " device --motion wobble --duration-s 2 --out " + out +
+                          " --log " + log + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream f(out, std::ios::binary | std::ios::ate);
+  // 5 s pre-roll + 2 s at 300 Hz on a clock 2000 ppm slow (the default board): ceil(7 · 299.4) samples.
+  const std::size_t n = std::size_t(std::ceil(7 * 300 * (1 - 2000e-6)));
+  EXPECT_EQ(std::size_t(f.tellg()), n * pmc::firmware::kPaperPacketBytes);
+  std::string header;
+  EXPECT_EQ(read_log(log, &header).size(), n);
+}
+
+TEST(DeviceCli, BadUsageExitsTwo) {
+  const std::string exe = PMCSIM_EXE;
+  for (const std::string args : {" device --out /dev/null --imperfections most", " device",
+                                  " device --out /dev/null --motion nosuch", " device --out /dev/null --packet csv",
+                                  " device --out /dev/null --pty-link /tmp/x"}) {
+    const int rc = std::system((exe + args + " > /dev/null 2>&1").c_str());
+    EXPECT_EQ(WEXITSTATUS(rc), 2) << args;
+  }
+}
+
+}  // namespace
