@@ -28,16 +28,25 @@ class Session : public std::enable_shared_from_this<Session> {
   void start() {
     error_code ec;
     socket_.set_option(tcp::no_delay(true), ec);
+    socket_.non_blocking(true, ec);
     last_request_s_ = host_now_s();
     arm_idle_check();
     read();
   }
 
  private:
+  // Wait for readiness, then read without blocking: after a reply the next request is rarely there
+  // yet, and a speculative read would only cost an EAGAIN system call per query.
   void read() {
     auto self = shared_from_this();
-    socket_.async_read_some(asio::buffer(in_.data() + in_size_, in_.size() - in_size_),
-                            [self](const error_code& ec, std::size_t n) { self->on_read(ec, n); });
+    socket_.async_wait(tcp::socket::wait_read, [self](const error_code& ec) {
+      if (ec || self->closed_) return self->close();
+      error_code rec;
+      const std::size_t n = self->socket_.read_some(
+          asio::buffer(self->in_.data() + self->in_size_, self->in_.size() - self->in_size_), rec);
+      if (rec == asio::error::would_block || rec == asio::error::try_again) return self->read();
+      self->on_read(rec, n);
+    });
   }
 
   void on_read(const error_code& ec, std::size_t n) {

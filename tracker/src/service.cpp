@@ -28,7 +28,13 @@ void raise_descriptor_limit() {
 struct TrackerService::Impl {
   explicit Impl(const TrackerSettings& s)
       : core(s), signals(io), flush_timer(io), source(detail::make_source(io, core, s.source)),
-        server(detail::make_query_server(io, core)) {}
+        server(detail::make_query_server(io, core)) {
+    // Registered before `listening=` is printed, so an early SIGTERM still shuts down cleanly.
+    if (s.handle_signals) {
+      signals.add(SIGINT);
+      signals.add(SIGTERM);
+    }
+  }
 
   void arm_flush() {
     flush_timer.expires_after(std::chrono::seconds(1));
@@ -62,8 +68,6 @@ Endpoint TrackerService::listen_endpoint() const { return impl_->server->endpoin
 void TrackerService::run() {
   Impl& m = *impl_;
   if (m.core.settings().handle_signals) {
-    m.signals.add(SIGINT);
-    m.signals.add(SIGTERM);
     m.signals.async_wait([&m](const error_code& ec, int) {
       if (!ec) m.io.stop();
     });
