@@ -28,7 +28,7 @@ void raise_descriptor_limit() {
 struct TrackerService::Impl {
   explicit Impl(const TrackerSettings& s)
       : core(s), signals(io), flush_timer(io), source(detail::make_source(io, core, s.source)),
-        server(detail::make_query_server(io, core)) {
+        server(detail::make_query_server(io, core)), endpoint(server->endpoint()) {
     // Registered before `listening=` is printed, so an early SIGTERM still shuts down cleanly.
     if (s.handle_signals) {
       signals.add(SIGINT);
@@ -51,6 +51,7 @@ struct TrackerService::Impl {
   asio::steady_timer flush_timer;
   std::unique_ptr<detail::Source> source;
   std::unique_ptr<detail::QueryServer> server;
+  Endpoint endpoint;  // fixed once bound; read from any thread
 };
 
 TrackerService::TrackerService(const TrackerSettings& settings) {
@@ -63,7 +64,7 @@ TrackerService::~TrackerService() {
   if (impl_) impl_->core.close_logs();
 }
 
-Endpoint TrackerService::listen_endpoint() const { return impl_->server->endpoint(); }
+Endpoint TrackerService::listen_endpoint() const { return impl_->endpoint; }
 
 void TrackerService::run() {
   Impl& m = *impl_;
