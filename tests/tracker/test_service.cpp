@@ -14,6 +14,7 @@
 #include "pmc/tracker/client.hpp"
 #include "pmc/tracker/service.hpp"
 #include "raw_socket.hpp"
+#include "running_service.hpp"
 #include "stream_maker.hpp"
 
 using namespace pmc::tracker;
@@ -22,28 +23,6 @@ namespace pr = pmc::tracker::protocol;
 namespace fw = pmc::firmware;
 
 namespace {
-
-// A service running on its own thread for the test's lifetime.
-class RunningService {
- public:
-  explicit RunningService(TrackerSettings s) : service_([&] {
-    s.handle_signals = false;
-    return s;
-  }()) {
-    thread_ = std::thread([this] { service_.run(); });
-  }
-  ~RunningService() {
-    service_.stop();
-    thread_.join();
-  }
-  TrackerService& service() { return service_; }
-  uint16_t port() const { return service_.listen_endpoint().port; }
-  Endpoint endpoint() const { return service_.listen_endpoint(); }
-
- private:
-  TrackerService service_;
-  std::thread thread_;
-};
 
 fw::PacketData unit_q(float w, float x, uint16_t seq) {
   fw::PacketData d{};
