@@ -81,7 +81,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
   const auto& g = physics.object().grid;
   const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
   const double volume = h.prod();
-  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1;
+  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1, ss = physics.object().supersample;
   detail::parallel_ranges(int(lines.size()), threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     for (int q = b; q < e; ++q) {
@@ -95,8 +95,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       for (int n = 0; n < nro; ++n) {
         const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
         const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
-        double box = 1;
-        for (double x : u) box *= std::abs(x) < 1e-8 ? 1.0 : std::sin(M_PI * x) / (M_PI * x);
+        const double box = voxel_filter(u, ss);
         const std::complex<double> factor =
             std::polar(volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
         int s;
@@ -149,7 +148,7 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
   FineObject obj = build_fine_object(plan, phantom, o, grid);
   st.seconds_raster = since(t0);
   const int channels = channels_of(o);
-  VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm);
+  VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   obj.df_ref_hz = mean_object_field_hz(obj, ref.b_object, scanner.larmor_hz_per_ppm());
   const Segments seg = make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);

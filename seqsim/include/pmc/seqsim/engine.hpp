@@ -39,11 +39,12 @@ struct EngineOptions {
   double grid_factor = 2.2;     // fine spacing h_a ≤ 1/(grid_factor · max |k_O,a|)
   double max_spacing_mm = 2.0;  // and never coarser than this (B0 dephasing lives on this grid)
   double margin_mm = 6;         // around the phantom's bounds
-  int kernel_width = 6;
+  int kernel_width = 7;         // ES kernel taps per axis (W = 6 reaches only ~1.3e-5)
   double sigma = 2.0;
   int readout_segments = 4;     // time segments along the readout when b0 or t2star is on
   double bin_rotation_deg = 0.25;
   double bin_translation_mm = 0.1;
+  double coil_table_mm = 2.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 1.5;  // budget for one chunk of interleaved oversampled grids
   std::function<void(const std::string&)> progress;  // optional progress lines
 };

@@ -4,14 +4,19 @@
 // exactly the same object.
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <complex>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "pmc/phantoms/grid.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim {
+namespace detail {
+class CoilMaps;
+}
 
 struct FineObject {
   phantoms::Grid3 grid;                          // object frame, Grid3::centred
@@ -20,7 +25,20 @@ struct FineObject {
   std::array<std::vector<float>, 6> dipole_ppm;  // xx, yy, zz, xy, xz, yz; empty without b0
   std::vector<std::uint32_t> active;             // voxels with m0 ≠ 0
   double df_ref_hz = 0;                          // centre frequency: mean object field at the reference pose
+  int supersample = 1;                           // raster sub-samples per axis (sets the voxel filter)
 };
+
+// Transfer function of the raster's voxel average at u = k·h (cycles per voxel) per axis: the mean
+// of `ss` equispaced sub-samples, Π sin(πu)/(ss·sin(πu/ss)) — the box filter Π sinc(u) as ss → ∞.
+// Dividing it out makes the grid's DTFT approximate the continuous phantom's transform.
+inline double voxel_filter(const double u[3], int ss) {
+  double f = 1;
+  for (int a = 0; a < 3; ++a) {
+    const double x = M_PI * u[a];
+    if (std::abs(x) > 1e-9) f *= std::sin(x) / (ss * std::sin(x / ss));
+  }
+  return f;
+}
 
 // Fine grid: spacing from the object-frame k extent the plan samples, extent from the phantom bounds.
 phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o);
@@ -45,8 +63,10 @@ struct VoxelTerms {
 
 class VoxelPhysics {
  public:
+  // coil_table_mm > 0: receive fields tabulated at that spacing (production); 0: exact per voxel.
   VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm);
+               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
+               double coil_table_mm = 0, int threads = 2);
   PoseFrame frame(const phantoms::Pose& pose) const;
   int n_channels() const { return n_channels_; }
   // Terms of voxel v for channels [c0, c0+nc).
@@ -63,6 +83,7 @@ class VoxelPhysics {
   Eigen::Vector3d centre_mm_;
   double te_s_, flip_rad_, slab_mm_;
   std::vector<double> e1_, r2s_;
+  std::shared_ptr<const detail::CoilMaps> coil_maps_;
 };
 
 // Weight at time t (s since excitation): amp·coil·exp(−i2πΔf·t − (t − TE)/T2*).
