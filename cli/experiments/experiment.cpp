@@ -55,7 +55,7 @@ recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace
     kl.slice_dir_s = l.G.col(2);
     r.lines.push_back(kl);
   }
-  r.data = ks.data;
+  r.data.assign(ks.data.begin(), ks.data.end());
   return r;
 }
 

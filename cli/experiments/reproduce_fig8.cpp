@@ -63,8 +63,8 @@ float image_max(const recon::Image3& img) {
 void write_panels(const std::string& path, const recon::Image3& i1, const recon::Image3& i2,
                   const recon::Image3& i3, const recon::Image3& d2, const recon::Image3& d3) {
   const double hi = image_max(i1);
-  recon::write_png(recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 0.25 * hi),
-                                 axial(d3, 0.25 * hi)}}),
+  // d2, d3 are Fig 8's difference displays: 1 = 25 % of the initial image's maximum.
+  recon::write_png(recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 1.0), axial(d3, 1.0)}}),
                    path);
 }
 
@@ -100,8 +100,8 @@ void run_fig8(Context& ctx) {
     trans.mode = recon::RegistrationMode::kTranslation;
     const auto reg2 = recon::register_images(img[0].image, img[1].image, trans);
     ctx.progress->step(name + " registrations", 1.0);
-    const auto diff2 = recon::abs_difference(reg2.resampled, img[0].image);
-    const auto diff3 = recon::abs_difference(reg3.resampled, img[0].image);
+    const auto diff2 = recon::difference_display(reg2.resampled, img[0].image);
+    const auto diff3 = recon::difference_display(reg3.resampled, img[0].image);
     write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", img[0].image, img[1].image, img[2].image,
                  diff2, diff3);
     run_python(ctx, "plots.py",

@@ -49,8 +49,8 @@ void run_fig9(Context& ctx) {
     const double hi = image_max(stat.image);
     const int z = stat.image.n[2] / 2;
     recon::write_png(recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
-                                   recon::render_slice(recon::abs_difference(corr.image, stat.image), 2, z, 0, 0.25 * hi),
-                                   recon::render_slice(recon::abs_difference(unc.image, stat.image), 2, z, 0, 0.25 * hi)}}),
+                                   recon::render_slice(recon::difference_display(corr.image, stat.image), 2, z, 0, 1.0),
+                                   recon::render_slice(recon::difference_display(unc.image, stat.image), 2, z, 0, 1.0)}}),
                      figs + "/fig9_" + level + "_panels.png");
     run_python(ctx, "plots.py",
                {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png", "--title",
