@@ -1,0 +1,91 @@
+#pragma once
+// Rigid and translation-only registration of two images in the SCANNER frame S (ITK 5 v4 inside;
+// ITK's LPS physical space never leaves recon/src).
+//
+// Result convention: the object's motion from FIXED to MOVING, x_moving = R·x_fixed + t, in scanner
+// millimetres — a point of the object at x in the fixed image is at R·x + t in the moving image.
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pmc/recon/image.hpp"
+
+namespace pmc::recon {
+
+enum class RegistrationMode { kRigid, kTranslation };
+enum class RegistrationMetric { kMeanSquares, kMattesMutualInformation };
+// kFull: every voxel of the fixed grid at every level. kRegular: a fixed lattice of voxel centres
+// (every `stride`-th voxel per axis, no random jitter), the same physical points at every level.
+enum class RegistrationSampling { kFull, kRegular };
+
+// How the optimizer weighs parameters against each other. kPhysicalShift: ITK's
+// RegistrationParameterScalesFromPhysicalShift. kGaussNewtonDiagonal: Σ(∇I·∂T/∂p)² over the fixed
+// image — needed when one rotation is weakly constrained (roll about an elongated object's axis).
+// Both keep the physical-shift step length.
+enum class RegistrationScales { kPhysicalShift, kGaussNewtonDiagonal };
+
+struct RegistrationSettings {
+  RegistrationMode mode = RegistrationMode::kRigid;
+  RegistrationMetric metric = RegistrationMetric::kMeanSquares;
+  RegistrationSampling sampling = RegistrationSampling::kFull;
+  std::array<int, 3> regular_stride{2, 2, 1};  // kRegular only
+  RegistrationScales scales = RegistrationScales::kGaussNewtonDiagonal;
+  int mattes_bins = 50;
+  // Per level, coarse to fine. Shrink factors count voxels of the finest in-plane spacing: an axis
+  // with coarser voxels is shrunk less (0.7×0.7×4 mm at shrink 4 → 2.8×2.8×4 mm).
+  std::vector<int> shrink_factors{4, 2, 1};
+  // Gaussian sigmas in voxels of the finest spacing (physical sigma = value × min spacing).
+  std::vector<double> smoothing_sigmas_voxels{2.0, 1.0, 0.0};
+  // RegularStepGradientDescent: the default relaxation 0.5 stops too early (MEASURED.md).
+  double relaxation = 0.9;
+  // Steps are set in image shift: each level's first step moves voxels by at most max_step_mm
+  // (learning rate estimated from physical-shift scales); a level ends when the relaxed step
+  // would move them by less than min_step_mm, or after max_iterations_per_level.
+  double max_step_mm = 1.0;
+  double min_step_mm = 0.005;
+  double gradient_tolerance = 0;  // on the scaled gradient, whose units depend on the scales: 0 = off
+  int max_iterations_per_level = 300;
+  // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
+  // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are masked out of
+  // the metric and the finest level is re-run; repeated robust_passes times. 0 = off.
+  int robust_passes = 0;
+  double robust_cutoff = 4.685;
+};
+
+// x_moving = R_scanner·x_fixed + t_scanner_mm.
+struct RigidPose {
+  Eigen::Matrix3d R_scanner = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_scanner_mm = Eigen::Vector3d::Zero();
+};
+
+// Angle in [0, 180] degrees, unit axis (scanner frame; (1,0,0) for the identity) and the
+// quaternion w-first with w ≥ 0 of a rotation matrix.
+struct AxisAngle {
+  double angle_deg = 0;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+  std::array<double, 4> quaternion_wxyz{1, 0, 0, 0};
+};
+AxisAngle axis_angle_of(const Eigen::Matrix3d& R);
+
+struct RegistrationResult {
+  RigidPose pose;
+  AxisAngle rotation;
+  Eigen::Vector3d translation_mm = Eigen::Vector3d::Zero();  // = pose.t_scanner_mm
+  double final_metric = 0;
+  int iterations = 0;  // summed over levels and robust passes
+  std::string stop_condition;
+  Image3 resampled;  // moving resampled onto the fixed grid (trilinear; 0 outside)
+};
+
+// Registers moving onto fixed. Initialisation: centred, by image moments (never the true pose).
+// Throws pmc::Error: bad input for empty/mismatched images or settings, runtime for ITK failures.
+RegistrationResult register_images(const Image3& fixed, const Image3& moving,
+                                   const RegistrationSettings& settings = {});
+
+// out(x) = moving(R·x + t) at each voxel x of grid: the moving image brought back onto the fixed
+// grid. Trilinear, 0 outside moving.
+Image3 resample_rigid(const Image3& moving, const Image3& grid, const RigidPose& pose);
+
+}  // namespace pmc::recon

@@ -1,0 +1,125 @@
+// register_images(): validation, pose reporting and scanner-frame resampling. The ITK part lives
+// in register_itk.cpp.
+#include "pmc/recon/register.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Geometry>
+
+#include "pmc/error.hpp"
+#include "register_internal.hpp"
+
+namespace pmc::recon {
+namespace {
+
+void check_image(const Image3& img, const char* which) {
+  const std::string name = std::string("register: ") + which;
+  if (img.n[0] < 4 || img.n[1] < 4 || img.n[2] < 4)
+    throw bad_input(name + " image size " + std::to_string(img.n[0]) + "x" + std::to_string(img.n[1]) + "x" +
+                    std::to_string(img.n[2]) + " must be at least 4x4x4");
+  if (img.data.size() != img.size())
+    throw bad_input(name + " image has " + std::to_string(img.data.size()) + " values, expected " +
+                    std::to_string(img.size()));
+  if (!(img.spacing_mm.minCoeff() > 0))
+    throw bad_input(name + " spacing_mm must be > 0");
+  const float peak = *std::max_element(img.data.begin(), img.data.end());
+  if (!(peak > 0)) throw bad_input(name + " image has no positive voxel (max " + std::to_string(peak) + ")");
+}
+
+void check_settings(const RegistrationSettings& s) {
+  if (s.shrink_factors.empty() || s.shrink_factors.size() != s.smoothing_sigmas_voxels.size())
+    throw bad_input("register: shrink_factors (" + std::to_string(s.shrink_factors.size()) +
+                    ") and smoothing_sigmas_voxels (" + std::to_string(s.smoothing_sigmas_voxels.size()) +
+                    ") must be non-empty and of equal length");
+  for (int f : s.shrink_factors)
+    if (f < 1) throw bad_input("register: shrink factor " + std::to_string(f) + " must be >= 1");
+  if (!(s.relaxation > 0 && s.relaxation < 1))
+    throw bad_input("register: relaxation=" + std::to_string(s.relaxation) + " must be in (0, 1)");
+  if (!(s.max_step_mm > 0) || !(s.min_step_mm > 0) || !(s.min_step_mm < s.max_step_mm) ||
+      s.max_iterations_per_level < 1)
+    throw bad_input("register: need 0 < min_step_mm=" + std::to_string(s.min_step_mm) + " < max_step_mm=" +
+                    std::to_string(s.max_step_mm) + " and max_iterations_per_level >= 1");
+  for (int st : s.regular_stride)
+    if (st < 1) throw bad_input("register: regular_stride " + std::to_string(st) + " must be >= 1");
+  if (s.robust_passes < 0 || !(s.robust_cutoff > 0))
+    throw bad_input("register: robust_passes must be >= 0 and robust_cutoff > 0");
+}
+
+float trilinear(const Image3& img, const Eigen::Vector3d& ijk) {
+  const int i0 = static_cast<int>(std::floor(ijk.x()));
+  const int j0 = static_cast<int>(std::floor(ijk.y()));
+  const int k0 = static_cast<int>(std::floor(ijk.z()));
+  const double fx = ijk.x() - i0, fy = ijk.y() - j0, fz = ijk.z() - k0;
+  double acc = 0;
+  double wsum = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int i = i0 + (c & 1), j = j0 + ((c >> 1) & 1), k = k0 + ((c >> 2) & 1);
+    const double w = ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
+    if (w == 0) continue;
+    if (i < 0 || j < 0 || k < 0 || i >= img.n[0] || j >= img.n[1] || k >= img.n[2]) return 0.0f;
+    acc += w * static_cast<double>(img.at(i, j, k));
+    wsum += w;
+  }
+  return wsum > 0 ? static_cast<float>(acc / wsum) : 0.0f;
+}
+
+}  // namespace
+
+AxisAngle axis_angle_of(const Eigen::Matrix3d& R) {
+  Eigen::Quaterniond q(R);  // Eigen stores xyzw; read through w()/x()/y()/z() only
+  q.normalize();
+  if (q.w() < 0) q.coeffs() *= -1.0;
+  AxisAngle out;
+  out.quaternion_wxyz = {q.w(), q.x(), q.y(), q.z()};
+  const double s = q.vec().norm();
+  out.angle_deg = 2.0 * std::atan2(s, q.w()) * 180.0 / std::numbers::pi;
+  if (s > 1e-12) out.axis = q.vec() / s;
+  return out;
+}
+
+Image3 resample_rigid(const Image3& moving, const Image3& grid, const RigidPose& pose) {
+  Image3 out = grid;
+  out.data.assign(grid.size(), 0.0f);
+  const Eigen::Matrix3d to_index = (moving.direction * moving.spacing_mm.asDiagonal()).inverse();
+  for (int k = 0; k < grid.n[2]; ++k)
+    for (int j = 0; j < grid.n[1]; ++j)
+      for (int i = 0; i < grid.n[0]; ++i) {
+        const Eigen::Vector3d y = pose.R_scanner * grid.position_mm(i, j, k) + pose.t_scanner_mm;
+        out.at(i, j, k) = trilinear(moving, to_index * (y - moving.origin_mm));
+      }
+  return out;
+}
+
+std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff) {
+  const float peak = *std::max_element(fixed.data.begin(), fixed.data.end());
+  std::vector<float> residuals;
+  std::vector<unsigned char> keep(fixed.size(), 1);
+  const float floor = 0.1f * peak;
+  for (std::size_t v = 0; v < fixed.size(); ++v)
+    if (fixed.data[v] > floor || warped.data[v] > floor) residuals.push_back(std::abs(fixed.data[v] - warped.data[v]));
+  if (residuals.empty()) return keep;
+  auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+  std::nth_element(residuals.begin(), mid, residuals.end());
+  const double sigma = 1.4826 * static_cast<double>(*mid);  // |residuals|: MAD about 0
+  const double limit = cutoff * std::max(sigma, 1e-6 * static_cast<double>(peak));
+  for (std::size_t v = 0; v < fixed.size(); ++v)
+    if ((fixed.data[v] > floor || warped.data[v] > floor) &&
+        static_cast<double>(std::abs(fixed.data[v] - warped.data[v])) > limit)
+      keep[v] = 0;
+  return keep;
+}
+
+RegistrationResult register_images(const Image3& fixed, const Image3& moving, const RegistrationSettings& settings) {
+  check_image(fixed, "fixed");
+  check_image(moving, "moving");
+  check_settings(settings);
+  RegistrationResult r = detail::register_itk(fixed, moving, settings);
+  r.rotation = axis_angle_of(r.pose.R_scanner);
+  r.translation_mm = r.pose.t_scanner_mm;
+  r.resampled = resample_rigid(moving, fixed, r.pose);
+  return r;
+}
+
+}  // namespace pmc::recon

@@ -1,0 +1,344 @@
+// ITK 5 v4 registration behind register_images(). The only place that converts Image3 (scanner
+// frame S) to ITK's LPS physical space and back, through lps_from_scanner / scanner_from_lps.
+// GCC 12 reports a spurious -Wnull-dereference inside std::deque as instantiated by ITK's
+// optimizers (middle-end warning, not our code): silenced for this file only.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <cstdlib>
+#include <iostream>
+
+#include <itkCenteredTransformInitializer.h>
+#include <itkCommand.h>
+#include <itkImage.h>
+#include <itkImageMaskSpatialObject.h>
+#include <itkImageRegistrationMethodv4.h>
+#include <itkMattesMutualInformationImageToImageMetricv4.h>
+#include <itkMeanSquaresImageToImageMetricv4.h>
+#include <itkRegistrationParameterScalesFromPhysicalShift.h>
+#include <itkRegularStepGradientDescentOptimizerv4.h>
+#include <itkTranslationTransform.h>
+#include <itkVersorRigid3DTransform.h>
+
+#include "pmc/error.hpp"
+#include "pmc/recon/register.hpp"
+#include "register_internal.hpp"
+
+namespace pmc::recon {
+namespace {
+
+using ItkImage = itk::Image<float, 3>;
+using MaskImage = itk::Image<unsigned char, 3>;
+using Optimizer = itk::RegularStepGradientDescentOptimizerv4<double>;
+using MetricBase = itk::ImageToImageMetricv4<ItkImage, ItkImage, ItkImage, double>;
+
+template <class PixelT>
+typename itk::Image<PixelT, 3>::Pointer to_itk(const Image3& img, const std::vector<PixelT>& data) {
+  auto out = itk::Image<PixelT, 3>::New();
+  typename itk::Image<PixelT, 3>::RegionType region;
+  typename itk::Image<PixelT, 3>::SizeType size;
+  for (int d = 0; d < 3; ++d) size[d] = static_cast<itk::SizeValueType>(img.n[d]);
+  region.SetSize(size);
+  out->SetRegions(region);
+  typename itk::Image<PixelT, 3>::SpacingType spacing;
+  typename itk::Image<PixelT, 3>::PointType origin;
+  typename itk::Image<PixelT, 3>::DirectionType direction;
+  const Eigen::Vector3d origin_lps = lps_from_scanner(img.origin_mm);
+  const Eigen::Matrix3d direction_lps = lps_from_scanner_matrix() * img.direction;
+  for (int r = 0; r < 3; ++r) {
+    spacing[r] = img.spacing_mm[r];
+    origin[r] = origin_lps[r];
+    for (int c = 0; c < 3; ++c) direction[r][c] = direction_lps(r, c);
+  }
+  out->SetSpacing(spacing);
+  out->SetOrigin(origin);
+  out->SetDirection(direction);
+  out->Allocate();
+  std::copy(data.begin(), data.end(), out->GetBufferPointer());
+  return out;
+}
+
+// Counts iterations over all levels (the optimizer restarts per level) and stops a level once the
+// step has relaxed below min_step_mm: the learning rate is estimated per level so that the first
+// step moves the image by at most max_step_mm, hence step/rate is the shift relative to that.
+class LevelMonitor : public itk::Command {
+ public:
+  using Self = LevelMonitor;
+  using Pointer = itk::SmartPointer<Self>;
+  itkNewMacro(Self)
+  void Execute(itk::Object* o, const itk::EventObject& e) override {
+    auto* opt = dynamic_cast<Optimizer*>(o);
+    if (opt == nullptr || !itk::IterationEvent().CheckEvent(&e)) return;
+    ++count;
+    if (trace) std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
+                         << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
+    if (shift_mm(*opt) < min_step_mm) {
+      converged = true;
+      opt->StopOptimization();
+    }
+  }
+  void Execute(const itk::Object*, const itk::EventObject&) override {}
+  double shift_mm(const Optimizer& opt) const {
+    return opt.GetLearningRate() > 0 ? max_step_mm * opt.GetCurrentStepLength() / opt.GetLearningRate() : 0.0;
+  }
+  int count = 0;
+  bool converged = false;
+  bool trace = std::getenv("PMC_REGISTER_TRACE") != nullptr;
+  double max_step_mm = 1;
+  double min_step_mm = 0;
+};
+
+// Parameter scales = the Gauss–Newton diagonal Σ (∇I_fixed · ∂T/∂p_i)² over the fixed image, so
+// that weakly constrained parameters (a roll about the long axis of an elongated object) are not
+// starved by RegularStep's normalised step; the step length stays the physical-shift estimate.
+class GaussNewtonScales : public itk::RegistrationParameterScalesFromPhysicalShift<MetricBase> {
+ public:
+  using Self = GaussNewtonScales;
+  using Pointer = itk::SmartPointer<Self>;
+  itkNewMacro(Self)
+  void EstimateScales(ScalesType& scales) override {
+    const ItkImage* img = this->m_Metric->GetFixedImage();
+    const auto* transform = this->m_Metric->GetMovingTransform();
+    const auto size = img->GetBufferedRegion().GetSize();
+    const std::array<long, 3> n{static_cast<long>(size[0]), static_cast<long>(size[1]), static_cast<long>(size[2])};
+    const float* buf = img->GetBufferPointer();
+    const auto np = transform->GetNumberOfParameters();
+    std::vector<double> sum(np, 0.0);
+    const long stride = std::max(1L, std::lround(std::cbrt(static_cast<double>(n[0] * n[1] * n[2]) / 2e5)));
+    JacobianType jac;
+    ItkImage::IndexType idx;
+    for (idx[2] = 1; idx[2] < n[2] - 1; idx[2] += stride)
+      for (idx[1] = 1; idx[1] < n[1] - 1; idx[1] += stride)
+        for (idx[0] = 1; idx[0] < n[0] - 1; idx[0] += stride) {
+          const long v = idx[0] + n[0] * (idx[1] + n[1] * idx[2]);
+          itk::CovariantVector<double, 3> g_index;
+          const long step[3] = {1, n[0], n[0] * n[1]};
+          for (int d = 0; d < 3; ++d)
+            g_index[d] = 0.5 * (static_cast<double>(buf[v + step[d]]) - static_cast<double>(buf[v - step[d]])) /
+                         img->GetSpacing()[d];
+          if (g_index.GetSquaredNorm() == 0) continue;
+          itk::CovariantVector<double, 3> g_phys;
+          img->TransformLocalVectorToPhysicalVector(g_index, g_phys);
+          ItkImage::PointType p;
+          img->TransformIndexToPhysicalPoint(idx, p);
+          transform->ComputeJacobianWithRespectToParameters(p, jac);
+          for (unsigned i = 0; i < np; ++i) {
+            double dot = 0;
+            for (unsigned d = 0; d < 3; ++d) dot += g_phys[d] * jac(d, i);
+            sum[i] += dot * dot;
+          }
+        }
+    const double peak = *std::max_element(sum.begin(), sum.end());
+    scales.SetSize(np);
+    for (unsigned i = 0; i < np; ++i) scales[i] = std::max(sum[i], 1e-12 * peak + 1e-300);
+  }
+};
+
+MetricBase::Pointer make_metric(const RegistrationSettings& s) {
+  if (s.metric == RegistrationMetric::kMattesMutualInformation) {
+    auto m = itk::MattesMutualInformationImageToImageMetricv4<ItkImage, ItkImage>::New();
+    m->SetNumberOfHistogramBins(static_cast<itk::SizeValueType>(s.mattes_bins));
+    return m;
+  }
+  return itk::MeanSquaresImageToImageMetricv4<ItkImage, ItkImage>::New().GetPointer();
+}
+
+// On-grid lattice of fixed voxel centres (LPS): deterministic, no jitter.
+MetricBase::FixedSampledPointSetType::Pointer regular_points(const ItkImage* fixed, std::array<int, 3> stride) {
+  auto points = MetricBase::FixedSampledPointSetType::New();
+  points->Initialize();
+  const auto size = fixed->GetLargestPossibleRegion().GetSize();
+  itk::IdentifierType id = 0;
+  ItkImage::IndexType idx;
+  for (idx[2] = 0; idx[2] < static_cast<itk::IndexValueType>(size[2]); idx[2] += stride[2])
+    for (idx[1] = 0; idx[1] < static_cast<itk::IndexValueType>(size[1]); idx[1] += stride[1])
+      for (idx[0] = 0; idx[0] < static_cast<itk::IndexValueType>(size[0]); idx[0] += stride[0]) {
+        ItkImage::PointType p;
+        fixed->TransformIndexToPhysicalPoint(idx, p);
+        points->SetPoint(id++, p);
+      }
+  return points;
+}
+
+struct LevelPlan {
+  std::vector<int> shrink;
+  std::vector<double> sigmas_voxels;
+};
+
+template <class Method>
+void configure_levels(Method* method, const Image3& fixed, const LevelPlan& plan) {
+  const double min_spacing = fixed.spacing_mm.minCoeff();
+  const auto levels = static_cast<unsigned>(plan.shrink.size());
+  method->SetNumberOfLevels(levels);
+  typename Method::SmoothingSigmasArrayType sigmas;
+  sigmas.SetSize(levels);
+  for (unsigned l = 0; l < levels; ++l) {
+    typename Method::ShrinkFactorsPerDimensionContainerType factors;
+    for (int d = 0; d < 3; ++d)
+      factors[d] = static_cast<unsigned>(
+          std::max(1L, std::lround(plan.shrink[l] * min_spacing / fixed.spacing_mm[d])));
+    method->SetShrinkFactorsPerDimension(l, factors);
+    sigmas[l] = plan.sigmas_voxels[l] * min_spacing;
+  }
+  method->SetSmoothingSigmasPerLevel(sigmas);
+  method->SetSmoothingSigmasAreSpecifiedInPhysicalUnits(true);
+}
+
+struct ItkInputs {
+  ItkImage::Pointer fixed;
+  ItkImage::Pointer moving;
+  MaskImage::Pointer mask;  // null: no mask
+};
+
+struct ItkOutcome {
+  itk::Matrix<double, 3, 3> matrix_lps;
+  itk::Vector<double, 3> offset_lps;
+  double metric = 0;
+  int iterations = 0;
+  std::string stop;
+};
+
+template <class TransformT>
+ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
+                      const LevelPlan& plan, typename TransformT::Pointer transform) {
+  using Method = itk::ImageRegistrationMethodv4<ItkImage, ItkImage, TransformT>;
+  auto metric = make_metric(s);
+  if (in.mask) {
+    auto so = itk::ImageMaskSpatialObject<3>::New();
+    so->SetImage(in.mask);
+    so->Update();
+    metric->SetFixedImageMask(so);
+  }
+  if (s.sampling == RegistrationSampling::kRegular) {
+    metric->SetFixedSampledPointSet(regular_points(in.fixed, s.regular_stride));
+    metric->UseSampledPointSetOn();
+  }
+  auto optimizer = Optimizer::New();
+  optimizer->SetLearningRate(1.0);  // re-estimated at each level's first iteration
+  optimizer->SetMaximumStepSizeInPhysicalUnits(s.max_step_mm);
+  optimizer->SetMinimumStepLength(0.0);  // LevelMonitor stops on the physical step instead
+  optimizer->SetRelaxationFactor(s.relaxation);
+  optimizer->SetGradientMagnitudeTolerance(s.gradient_tolerance);
+  optimizer->SetNumberOfIterations(static_cast<itk::SizeValueType>(s.max_iterations_per_level));
+  optimizer->SetDoEstimateLearningRateOnce(true);
+  optimizer->SetDoEstimateLearningRateAtEachIteration(false);
+  if (s.scales == RegistrationScales::kGaussNewtonDiagonal) {
+    auto scales = GaussNewtonScales::New();
+    scales->SetMetric(metric);
+    optimizer->SetScalesEstimator(scales);
+  } else {
+    auto scales = itk::RegistrationParameterScalesFromPhysicalShift<MetricBase>::New();
+    scales->SetMetric(metric);
+    optimizer->SetScalesEstimator(scales);
+  }
+  auto monitor = LevelMonitor::New();
+  monitor->max_step_mm = s.max_step_mm;
+  monitor->min_step_mm = s.min_step_mm;
+  optimizer->AddObserver(itk::IterationEvent(), monitor);
+
+  auto method = Method::New();
+  method->SetFixedImage(in.fixed);
+  method->SetMovingImage(in.moving);
+  method->SetMetric(metric);
+  method->SetOptimizer(optimizer);
+  method->SetInitialTransform(transform);
+  method->InPlaceOn();
+  method->SetMetricSamplingStrategy(Method::MetricSamplingStrategyEnum::NONE);
+  configure_levels(method.GetPointer(), fixed, plan);
+  method->Update();
+
+  ItkOutcome out;
+  // Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0).
+  typename TransformT::InputPointType zero;
+  zero.Fill(0.0);
+  const auto t0 = transform->TransformPoint(zero);
+  for (unsigned c = 0; c < 3; ++c) {
+    auto e = zero;
+    e[c] = 1.0;
+    const auto tc = transform->TransformPoint(e);
+    out.offset_lps[c] = t0[c];
+    for (unsigned r = 0; r < 3; ++r) out.matrix_lps[r][c] = tc[r] - t0[r];
+  }
+  out.metric = optimizer->GetValue();
+  out.iterations = monitor->count;
+  out.stop = monitor->converged ? "converged: step below " + std::to_string(s.min_step_mm) + " mm"
+                                : optimizer->GetStopConditionDescription();
+  return out;
+}
+
+RigidPose pose_from_lps(const ItkOutcome& o) {
+  Eigen::Matrix3d m;
+  Eigen::Vector3d off;
+  for (int r = 0; r < 3; ++r) {
+    off[r] = o.offset_lps[r];
+    for (int c = 0; c < 3; ++c) m(r, c) = o.matrix_lps[r][c];
+  }
+  const Eigen::Matrix3d P = lps_from_scanner_matrix();
+  return {P * m * P, scanner_from_lps(off)};
+}
+
+ItkOutcome run_once(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
+                    const LevelPlan& plan, const RigidPose* start) {
+  using Versor = itk::VersorRigid3DTransform<double>;
+  auto versor = Versor::New();
+  if (start == nullptr) {
+    auto init = itk::CenteredTransformInitializer<Versor, ItkImage, ItkImage>::New();
+    init->SetTransform(versor);
+    init->SetFixedImage(in.fixed);
+    init->SetMovingImage(in.moving);
+    init->MomentsOn();
+    init->InitializeTransform();
+  } else {
+    // Continue from an earlier pose (robust passes): same centre as the moments initialiser.
+    const Eigen::Matrix3d P = lps_from_scanner_matrix();
+    Versor::MatrixType m;
+    Versor::OutputVectorType off;
+    const Eigen::Matrix3d m_lps = P * start->R_scanner * P;
+    const Eigen::Vector3d off_lps = lps_from_scanner(start->t_scanner_mm);
+    for (int r = 0; r < 3; ++r) {
+      off[r] = off_lps[r];
+      for (int c = 0; c < 3; ++c) m[r][c] = m_lps(r, c);
+    }
+    versor->SetMatrix(m, 1e-6);
+    versor->SetOffset(off);
+  }
+  if (s.mode == RegistrationMode::kRigid) return run_method<Versor>(in, fixed, s, plan, versor);
+  auto translation = itk::TranslationTransform<double, 3>::New();
+  auto params = translation->GetParameters();
+  for (unsigned d = 0; d < 3; ++d) params[d] = versor->GetOffset()[d];
+  translation->SetParameters(params);
+  return run_method<itk::TranslationTransform<double, 3>>(in, fixed, s, plan, translation);
+}
+
+}  // namespace
+
+namespace detail {
+
+RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const RegistrationSettings& s) {
+  ItkInputs in{to_itk<float>(fixed, fixed.data), to_itk<float>(moving, moving.data), nullptr};
+  const LevelPlan plan{s.shrink_factors, s.smoothing_sigmas_voxels};
+  RegistrationResult result;
+  try {
+    ItkOutcome o = run_once(in, fixed, s, plan, nullptr);
+    result.iterations = o.iterations;
+    RigidPose pose = pose_from_lps(o);
+    for (int pass = 0; pass < s.robust_passes; ++pass) {
+      const std::vector<unsigned char> keep = inlier_mask(fixed, resample_rigid(moving, fixed, pose), s.robust_cutoff);
+      in.mask = to_itk<unsigned char>(fixed, keep);
+      o = run_once(in, fixed, s, LevelPlan{{1}, {0.0}}, &pose);
+      result.iterations += o.iterations;
+      pose = pose_from_lps(o);
+    }
+    result.pose = pose;
+    result.final_metric = o.metric;
+    result.stop_condition = o.stop;
+  } catch (const itk::ExceptionObject& e) {
+    throw runtime_failure(std::string("register: ITK failed: ") + e.GetDescription());
+  }
+  return result;
+}
+
+}  // namespace detail
+}  // namespace pmc::recon
