@@ -43,26 +43,30 @@ void check_settings(const RegistrationSettings& s) {
                     std::to_string(s.max_step_mm) + " and max_iterations_per_level >= 1");
   for (int st : s.regular_stride)
     if (st < 1) throw bad_input("register: regular_stride " + std::to_string(st) + " must be >= 1");
-  if (s.robust_passes < 0 || !(s.robust_cutoff > 0))
-    throw bad_input("register: robust_passes must be >= 0 and robust_cutoff > 0");
+  if (s.robust_passes < 0 || !(s.robust_cutoff > 0) || !(s.robust_floor >= 0))
+    throw bad_input("register: robust_passes must be >= 0, robust_cutoff > 0 and robust_floor >= 0");
 }
 
+// Trilinear at continuous index ijk; 0 outside [0, n−1] per axis (a rounding hair outside the
+// border planes still counts as inside, so a face of the grid is not lost to 1e-12 errors).
 float trilinear(const Image3& img, const Eigen::Vector3d& ijk) {
-  const int i0 = static_cast<int>(std::floor(ijk.x()));
-  const int j0 = static_cast<int>(std::floor(ijk.y()));
-  const int k0 = static_cast<int>(std::floor(ijk.z()));
-  const double fx = ijk.x() - i0, fy = ijk.y() - j0, fz = ijk.z() - k0;
-  double acc = 0;
-  double wsum = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int i = i0 + (c & 1), j = j0 + ((c >> 1) & 1), k = k0 + ((c >> 2) & 1);
-    const double w = ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
-    if (w == 0) continue;
-    if (i < 0 || j < 0 || k < 0 || i >= img.n[0] || j >= img.n[1] || k >= img.n[2]) return 0.0f;
-    acc += w * static_cast<double>(img.at(i, j, k));
-    wsum += w;
+  int i0[3];
+  double f[3];
+  for (int d = 0; d < 3; ++d) {
+    const double x = ijk[d];
+    const int n = img.n[d];
+    if (x < -1e-6 || x > n - 1 + 1e-6) return 0.0f;
+    i0[d] = std::clamp(static_cast<int>(std::floor(x)), 0, std::max(0, n - 2));
+    f[d] = n > 1 ? std::clamp(x - i0[d], 0.0, 1.0) : 0.0;
   }
-  return wsum > 0 ? static_cast<float>(acc / wsum) : 0.0f;
+  double acc = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int b[3] = {c & 1, (c >> 1) & 1, (c >> 2) & 1};
+    const double w = (b[0] ? f[0] : 1 - f[0]) * (b[1] ? f[1] : 1 - f[1]) * (b[2] ? f[2] : 1 - f[2]);
+    if (w == 0) continue;
+    acc += w * static_cast<double>(img.at(i0[0] + b[0], i0[1] + b[1], i0[2] + b[2]));
+  }
+  return static_cast<float>(acc);
 }
 
 }  // namespace
@@ -92,20 +96,20 @@ Image3 resample_rigid(const Image3& moving, const Image3& grid, const RigidPose&
   return out;
 }
 
-std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff) {
+std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff, double floor) {
   const float peak = *std::max_element(fixed.data.begin(), fixed.data.end());
   std::vector<float> residuals;
   std::vector<unsigned char> keep(fixed.size(), 1);
-  const float floor = 0.1f * peak;
+  const float object = 0.1f * peak;
   for (std::size_t v = 0; v < fixed.size(); ++v)
-    if (fixed.data[v] > floor || warped.data[v] > floor) residuals.push_back(std::abs(fixed.data[v] - warped.data[v]));
+    if (fixed.data[v] > object || warped.data[v] > object) residuals.push_back(std::abs(fixed.data[v] - warped.data[v]));
   if (residuals.empty()) return keep;
   auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
   std::nth_element(residuals.begin(), mid, residuals.end());
   const double sigma = 1.4826 * static_cast<double>(*mid);  // |residuals|: MAD about 0
-  const double limit = cutoff * std::max(sigma, 1e-6 * static_cast<double>(peak));
+  const double limit = std::max(cutoff * sigma, floor * static_cast<double>(peak));
   for (std::size_t v = 0; v < fixed.size(); ++v)
-    if ((fixed.data[v] > floor || warped.data[v] > floor) &&
+    if ((fixed.data[v] > object || warped.data[v] > object) &&
         static_cast<double>(std::abs(fixed.data[v] - warped.data[v])) > limit)
       keep[v] = 0;
   return keep;

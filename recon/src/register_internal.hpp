@@ -13,6 +13,7 @@ RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const
 
 namespace pmc::recon {
 // 1 where the voxel is kept: |fixed − warped| ≤ cutoff·1.4826·MAD of the residuals inside the
-// union of both objects (> 10 % of the fixed maximum); 0 elsewhere inside the union; 1 outside.
-std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff);
+// union of both objects (> 10 % of the fixed maximum), or ≤ floor × that maximum; 0 elsewhere
+// inside the union; 1 outside.
+std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff, double floor);
 }  // namespace pmc::recon

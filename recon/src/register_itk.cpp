@@ -25,14 +25,17 @@
 #include "pmc/error.hpp"
 #include "pmc/recon/register.hpp"
 #include "register_internal.hpp"
+#include "register_itk_parts.hpp"
 
 namespace pmc::recon {
 namespace {
 
-using ItkImage = itk::Image<float, 3>;
-using MaskImage = itk::Image<unsigned char, 3>;
-using Optimizer = itk::RegularStepGradientDescentOptimizerv4<double>;
-using MetricBase = itk::ImageToImageMetricv4<ItkImage, ItkImage, ItkImage, double>;
+using detail::GaussNewtonScales;
+using detail::ItkImage;
+using detail::LevelMonitor;
+using detail::MaskImage;
+using detail::MetricBase;
+using detail::Optimizer;
 
 template <class PixelT>
 typename itk::Image<PixelT, 3>::Pointer to_itk(const Image3& img, const std::vector<PixelT>& data) {
@@ -59,82 +62,6 @@ typename itk::Image<PixelT, 3>::Pointer to_itk(const Image3& img, const std::vec
   std::copy(data.begin(), data.end(), out->GetBufferPointer());
   return out;
 }
-
-// Counts iterations over all levels (the optimizer restarts per level) and stops a level once the
-// step has relaxed below min_step_mm: the learning rate is estimated per level so that the first
-// step moves the image by at most max_step_mm, hence step/rate is the shift relative to that.
-class LevelMonitor : public itk::Command {
- public:
-  using Self = LevelMonitor;
-  using Pointer = itk::SmartPointer<Self>;
-  itkNewMacro(Self)
-  void Execute(itk::Object* o, const itk::EventObject& e) override {
-    auto* opt = dynamic_cast<Optimizer*>(o);
-    if (opt == nullptr || !itk::IterationEvent().CheckEvent(&e)) return;
-    ++count;
-    if (trace) std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
-                         << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
-    if (shift_mm(*opt) < min_step_mm) {
-      converged = true;
-      opt->StopOptimization();
-    }
-  }
-  void Execute(const itk::Object*, const itk::EventObject&) override {}
-  double shift_mm(const Optimizer& opt) const {
-    return opt.GetLearningRate() > 0 ? max_step_mm * opt.GetCurrentStepLength() / opt.GetLearningRate() : 0.0;
-  }
-  int count = 0;
-  bool converged = false;
-  bool trace = std::getenv("PMC_REGISTER_TRACE") != nullptr;
-  double max_step_mm = 1;
-  double min_step_mm = 0;
-};
-
-// Parameter scales = the Gauss–Newton diagonal Σ (∇I_fixed · ∂T/∂p_i)² over the fixed image, so
-// that weakly constrained parameters (a roll about the long axis of an elongated object) are not
-// starved by RegularStep's normalised step; the step length stays the physical-shift estimate.
-class GaussNewtonScales : public itk::RegistrationParameterScalesFromPhysicalShift<MetricBase> {
- public:
-  using Self = GaussNewtonScales;
-  using Pointer = itk::SmartPointer<Self>;
-  itkNewMacro(Self)
-  void EstimateScales(ScalesType& scales) override {
-    const ItkImage* img = this->m_Metric->GetFixedImage();
-    const auto* transform = this->m_Metric->GetMovingTransform();
-    const auto size = img->GetBufferedRegion().GetSize();
-    const std::array<long, 3> n{static_cast<long>(size[0]), static_cast<long>(size[1]), static_cast<long>(size[2])};
-    const float* buf = img->GetBufferPointer();
-    const auto np = transform->GetNumberOfParameters();
-    std::vector<double> sum(np, 0.0);
-    const long stride = std::max(1L, std::lround(std::cbrt(static_cast<double>(n[0] * n[1] * n[2]) / 2e5)));
-    JacobianType jac;
-    ItkImage::IndexType idx;
-    for (idx[2] = 1; idx[2] < n[2] - 1; idx[2] += stride)
-      for (idx[1] = 1; idx[1] < n[1] - 1; idx[1] += stride)
-        for (idx[0] = 1; idx[0] < n[0] - 1; idx[0] += stride) {
-          const long v = idx[0] + n[0] * (idx[1] + n[1] * idx[2]);
-          itk::CovariantVector<double, 3> g_index;
-          const long step[3] = {1, n[0], n[0] * n[1]};
-          for (int d = 0; d < 3; ++d)
-            g_index[d] = 0.5 * (static_cast<double>(buf[v + step[d]]) - static_cast<double>(buf[v - step[d]])) /
-                         img->GetSpacing()[d];
-          if (g_index.GetSquaredNorm() == 0) continue;
-          itk::CovariantVector<double, 3> g_phys;
-          img->TransformLocalVectorToPhysicalVector(g_index, g_phys);
-          ItkImage::PointType p;
-          img->TransformIndexToPhysicalPoint(idx, p);
-          transform->ComputeJacobianWithRespectToParameters(p, jac);
-          for (unsigned i = 0; i < np; ++i) {
-            double dot = 0;
-            for (unsigned d = 0; d < 3; ++d) dot += g_phys[d] * jac(d, i);
-            sum[i] += dot * dot;
-          }
-        }
-    const double peak = *std::max_element(sum.begin(), sum.end());
-    scales.SetSize(np);
-    for (unsigned i = 0; i < np; ++i) scales[i] = std::max(sum[i], 1e-12 * peak + 1e-300);
-  }
-};
 
 MetricBase::Pointer make_metric(const RegistrationSettings& s) {
   if (s.metric == RegistrationMetric::kMattesMutualInformation) {
@@ -325,7 +252,7 @@ RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const
     result.iterations = o.iterations;
     RigidPose pose = pose_from_lps(o);
     for (int pass = 0; pass < s.robust_passes; ++pass) {
-      const std::vector<unsigned char> keep = inlier_mask(fixed, resample_rigid(moving, fixed, pose), s.robust_cutoff);
+      const std::vector<unsigned char> keep = inlier_mask(fixed, resample_rigid(moving, fixed, pose), s.robust_cutoff, s.robust_floor);
       in.mask = to_itk<unsigned char>(fixed, keep);
       o = run_once(in, fixed, s, LevelPlan{{1}, {0.0}}, &pose);
       result.iterations += o.iterations;

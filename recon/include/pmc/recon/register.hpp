@@ -50,8 +50,11 @@ struct RegistrationSettings {
   // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
   // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are masked out of
   // the metric and the finest level is re-run; repeated robust_passes times. 0 = off.
+  // Residuals below robust_floor × max(fixed) are never outliers: without noise the MAD is tiny
+  // and would otherwise reject the object's edges, which carry the alignment.
   int robust_passes = 0;
   double robust_cutoff = 4.685;
+  double robust_floor = 0.3;
 };
 
 // x_moving = R_scanner·x_fixed + t_scanner_mm.
@@ -83,6 +86,13 @@ struct RegistrationResult {
 // Throws pmc::Error: bad input for empty/mismatched images or settings, runtime for ITK failures.
 RegistrationResult register_images(const Image3& fixed, const Image3& moving,
                                    const RegistrationSettings& settings = {});
+
+// JSON: angle_deg, axis [x,y,z], quaternion [w,x,y,z] (w ≥ 0), translation_mm [x,y,z] (scanner
+// frame, x_moving = R·x_fixed + t) plus mode, iterations, final_metric, stop_condition.
+std::string registration_json(const RegistrationResult& r, RegistrationMode mode);
+// Writes registration_json to path via path + ".partial", renamed when complete; pmc::Error
+// (runtime) naming the path on failure.
+void write_registration_json(const RegistrationResult& r, RegistrationMode mode, const std::string& path);
 
 // out(x) = moving(R·x + t) at each voxel x of grid: the moving image brought back onto the fixed
 // grid. Trilinear, 0 outside moving.
