@@ -12,7 +12,9 @@
 namespace pmc::seqsim {
 namespace {
 
-constexpr double kRate = 300.0;
+// 300 Hz on a device clock running 2000 ppm slow (as the board's default): the packet phase then
+// drifts against the 7.5 ms TR grid instead of repeating every 4 TRs.
+constexpr double kRate = 300.0 * (1 - 2000e-6);
 constexpr double kFilt_s = 0.9e-3;
 constexpr double kWire36_s = 36 * 10 / 460800.0;
 constexpr double kWire45_s = 45 * 10 / 460800.0;
