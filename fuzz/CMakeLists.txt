@@ -1,0 +1,68 @@
+# libFuzzer targets. clang only, in a build directory of their own:
+#   CC=clang CXX=clang++ cmake -S . -B build/fuzz -G Ninja -DPMC_BUILD_FUZZ=ON -DPMC_BUILD_TESTS=OFF \
+#     -DPMC_BUILD_BENCH=OFF && cmake --build build/fuzz --target fuzzers
+# scripts/ci-fuzz.sh does exactly that and runs each target briefly on fuzz/corpus/<target>/.
+#
+# pmc_add_fuzzer(NAME SOURCES ... LIBS ...): one libFuzzer binary in build/<dir>/fuzz/NAME.
+# Every pmc_* library it links is compiled with coverage instrumentation (fuzzer-no-link) and the
+# same sanitizers, so the fuzzer sees inside our code; third-party libraries stay uninstrumented.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "PMC_BUILD_FUZZ needs clang (configure with CC=clang CXX=clang++)")
+endif()
+if(PMC_SANITIZE)
+  message(FATAL_ERROR "PMC_BUILD_FUZZ sets its own sanitizers: leave PMC_SANITIZE empty")
+endif()
+
+set(PMC_FUZZ_SANITIZE "address,undefined" CACHE STRING "Sanitizers for the fuzz build")
+set(PMC_FUZZ_COMPILE -fsanitize=fuzzer-no-link,${PMC_FUZZ_SANITIZE} -fno-sanitize-recover=undefined
+  -fno-omit-frame-pointer -g)
+set_property(GLOBAL PROPERTY PMC_FUZZ_INSTRUMENTED "")
+add_custom_target(fuzzers)
+
+function(pmc_fuzz_instrument lib)
+  get_property(done GLOBAL PROPERTY PMC_FUZZ_INSTRUMENTED)
+  if(NOT lib IN_LIST done AND TARGET ${lib})
+    get_target_property(type ${lib} TYPE)
+    if(type STREQUAL "STATIC_LIBRARY")
+      target_compile_options(${lib} PRIVATE ${PMC_FUZZ_COMPILE})
+    endif()
+    set_property(GLOBAL APPEND PROPERTY PMC_FUZZ_INSTRUMENTED ${lib})
+  endif()
+endfunction()
+
+function(pmc_add_fuzzer name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_link_libraries(${name} PRIVATE ${A_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # Same flags as the libraries, -march=native included: Eigen's alignment (and so the layout of
+  # every struct holding a fixed-size Eigen type) depends on it, and a mismatch corrupts memory.
+  pmc_set_warnings(${name})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer,${PMC_FUZZ_SANITIZE}
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,${PMC_FUZZ_SANITIZE})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+  # Instrument the pmc libraries this target links, and theirs (one level is enough here:
+  # every pmc library's own pmc dependencies are listed by the fuzz target too when needed).
+  foreach(lib ${A_LIBS})
+    string(REPLACE "pmc::" "pmc_" real ${lib})
+    pmc_fuzz_instrument(${real})
+    if(TARGET ${real})
+      get_target_property(deps ${real} LINK_LIBRARIES)
+      foreach(dep ${deps})
+        string(REPLACE "pmc::" "pmc_" dep_real "${dep}")
+        if(dep_real MATCHES "^pmc_")
+          pmc_fuzz_instrument(${dep_real})
+        endif()
+      endforeach()
+    endif()
+  endforeach()
+  add_dependencies(fuzzers ${name})
+endfunction()
+
+# Every fuzz_*.cmake beside this file adds its targets (one file per owner, so helpers never
+# edit each other's lines).
+file(GLOB PMC_FUZZ_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(f ${PMC_FUZZ_CMAKE})
+  include(${f})
+endforeach()
