@@ -9,3 +9,7 @@ target_include_directories(fuzz_make_seeds PRIVATE ${PROJECT_SOURCE_DIR}/tests/r
 set_target_properties(fuzz_make_seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
 pmc_set_warnings(fuzz_make_seeds)
 target_link_options(fuzz_make_seeds PRIVATE -fsanitize=fuzzer-no-link,${PMC_FUZZ_SANITIZE})
+# The protocol loader arrives with seqsim; the target exists once its header does.
+if(EXISTS ${PROJECT_SOURCE_DIR}/seqsim/include/pmc/seqsim/protocol.hpp)
+  pmc_add_fuzzer(fuzz_protocol_toml SOURCES fuzz_protocol_toml.cpp LIBS pmc::seqsim)
+endif()
