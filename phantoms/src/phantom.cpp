@@ -113,6 +113,21 @@ std::vector<double> tissue_property(const Phantom& p, TissueProperty what) {
   return v;
 }
 
+Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vector3d& t_mm) {
+  if (!A.allFinite() || (A.transpose() * A - Eigen::Matrix3d::Identity()).norm() > 1e-9 || A.determinant() < 0)
+    throw bad_input("phantom " + p.name + ": transformed() needs a proper rotation matrix A");
+  Phantom out = p;
+  for (auto& prim : out.primitives) {
+    prim.centre_mm = A * prim.centre_mm + t_mm;
+    prim.R_object_from_local = A * prim.R_object_from_local;
+  }
+  if (p.pd_texture) {
+    const Eigen::Matrix3d At = A.transpose();
+    out.pd_texture = [tex = p.pd_texture, At, t_mm](const Eigen::Vector3d& x) { return tex(At * (x - t_mm)); };
+  }
+  return out;
+}
+
 std::vector<std::string> phantom_names() { return {"pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan"}; }
 
 Phantom make_phantom(const std::string& name) {

@@ -39,6 +39,18 @@ TEST(CliPhantom, WritesPdAndMapsWithScannerGeometry) {
   EXPECT_NEAR(t1.at(32 + 8, 20, 16), 900.0f, 1.0f);  // core on the axis
 }
 
+TEST(CliPhantom, DefaultsWriteThePineapple) {
+  const std::string out = dir() + "/default.nii.gz";
+  fs::remove(out);
+  ASSERT_EQ(run("phantom -o " + out), 0);
+  const auto img = pmc::recon::read_nifti(out);
+  EXPECT_EQ(img.n, (std::array<int, 3>{256, 160, 128}));
+  double crown = 0;  // the leaves cross the plane x = 95 mm
+  for (int k = 0; k < 128; ++k)
+    for (int j = 0; j < 160; ++j) crown += double(img.at(128 + 95, j, k));
+  EXPECT_GT(crown, 1.0);
+}
+
 TEST(CliPhantom, EveryNamedPhantomRuns) {
   for (const char* name : {"sphere", "ellipsoids", "cylinder", "shepp-logan"}) {
     const std::string out = dir() + "/" + name + ".nii";

@@ -179,6 +179,34 @@ TEST(Rasterize, BadInputThrows) {
   EXPECT_THROW(pp::make_phantom("banana"), pmc::Error);
 }
 
+TEST(Rasterize, DeterministicAcrossRuns) {
+  const pp::Phantom ph = pp::make_phantom("pineapple");
+  const pp::Grid3 g = pp::Grid3::centred({70, 50, 50}, V(2.5, 2.5, 2.5), V(15, 0, 0));
+  const auto pd = pp::tissue_property(ph, pp::TissueProperty::kPd);
+  EXPECT_EQ(pp::rasterize(ph, g, pd, 2), pp::rasterize(ph, g, pd, 2));
+}
+
+// Moving the phantom analytically equals sampling the original at the inverse-mapped points, and
+// the moved phantom's FT is the shift/rotation theorem applied to the original's.
+TEST(Transformed, MatchesInverseMappedSamplingAndFourier) {
+  const Eigen::Matrix3d A = Eigen::AngleAxisd(0.6, V(1, -2, 0.5).normalized()).toRotationMatrix();
+  const V t(4, -7, 9);
+  for (const auto& name : {"pineapple", "shepp-logan"}) {
+    const pp::Phantom ph = pp::make_phantom(name);
+    const pp::Phantom moved = pp::transformed(ph, A, t);
+    const auto pd = pp::tissue_property(ph, pp::TissueProperty::kPd);
+    for (const V& x : {V(10, 20, -5), V(-40, 3, 30), V(70, -10, 2), V(0, 0, 0)})
+      EXPECT_NEAR(moved.value_at(A * x + t, pd), ph.value_at(x, pd), 1e-9) << name;
+  }
+  const pp::Phantom sl = pp::make_phantom("shepp-logan");
+  const auto pd = pp::tissue_property(sl, pp::TissueProperty::kPd);
+  const pp::Phantom moved = pp::transformed(sl, A, t);
+  const V k(0.011, -0.007, 0.02);
+  const cd expected = sl.fourier(A.transpose() * k, pd) * std::polar(1.0, -2 * kPi * k.dot(t));
+  EXPECT_LT(std::abs(moved.fourier(k, pd) - expected), 1e-10 * std::abs(expected));
+  EXPECT_THROW(pp::transformed(sl, 2 * A, t), pmc::Error);
+}
+
 TEST(Grid3, CentredPutsVoxelHalfNOnTheCentre) {
   const pp::Grid3 g = pp::Grid3::centred({256, 229, 32}, V(0.7, 0.7, 4), V(1, 2, 3));
   EXPECT_LT((g.position_mm(128, 114, 16) - V(1, 2, 3)).norm(), 1e-12);

@@ -66,6 +66,11 @@ class Phantom {
   int label_of(const std::string& tissue_name) const;  // -1 if absent
 };
 
+// The phantom moved rigidly: x' = A·x + t for every primitive (exact, so an additive phantom's
+// FT stays analytic) and the texture follows the object. Useful as the "analytically rotated
+// phantom" reference: a pose (A, c, d) is transformed(p, A, (I − A)c + d).
+Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vector3d& t_mm);
+
 // Built-in phantoms: "pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan".
 // Throws pmc::Error (bad input) naming the unknown name and the known ones.
 Phantom make_phantom(const std::string& name);
