@@ -3,9 +3,12 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 
 #include "pmc/error.hpp"
 #include "pmc/recon/reconstruct.hpp"
+#include "recon_test_util.hpp"
 #include "synthetic_raw.hpp"
 
 using pmc::recon::KSpace;
@@ -124,4 +127,18 @@ TEST(Reconstruct, RejectsInconsistentKSpace) {
   ks.lines[3].step1 = 0;
   ks.data.pop_back();
   EXPECT_THROW(pmc::recon::reconstruct_sos(ks), pmc::Error);
+}
+
+TEST(Reconstruct, MeasuredPlanSavesWisdomAndGivesTheSameImage) {
+  pmc::test::TempDir dir;
+  ::setenv("XDG_CACHE_HOME", dir.file("cache").c_str(), 1);
+  const KSpace ks = point_kspace(10, 6, 4, {10.0, 6.0, 4.0}, {{{2.0, -1.0, 1.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
+  const auto estimated = pmc::recon::reconstruct_sos(ks);
+  pmc::recon::measure_fft_plan(ks);
+  EXPECT_TRUE(std::filesystem::exists(dir.file("cache/pmcsim/fftw3f-wisdom")));
+  const auto measured = pmc::recon::reconstruct_sos(ks);
+  ::unsetenv("XDG_CACHE_HOME");
+  ASSERT_EQ(measured.data.size(), estimated.data.size());
+  for (std::size_t v = 0; v < measured.data.size(); ++v) EXPECT_NEAR(measured.data[v], estimated.data[v], 1e-5);
+  EXPECT_NEAR(measured.at(5 + 2, 3 - 1, 2 + 1), 1.0, 1e-5);
 }
