@@ -44,11 +44,23 @@ double image_scale(const KSpace& ks) {
   return 1.0 / (double(ks.nro) * ks.ny * ks.nz * d.x() * d.y() * d.z());
 }
 
+// Grid rows (p·ny + j) that no line fills: only these need zeros before each coil (zeroing the
+// whole 30 MB grid per coil was 7 % of a fig9 recon).
+std::vector<std::size_t> empty_rows(const KSpace& ks) {
+  std::vector<char> filled(std::size_t(ks.ny) * std::size_t(ks.nz), 0);
+  for (const auto& line : ks.lines) filled[std::size_t(line.step2) * std::size_t(ks.ny) + std::size_t(line.step1)] = 1;
+  std::vector<std::size_t> rows;
+  for (std::size_t r = 0; r < filled.size(); ++r)
+    if (!filled[r]) rows.push_back(r);
+  return rows;
+}
+
 // Fills the plan's buffer (layout [p][j][n]) with coil c's lines, pre-modulated.
-void place_coil(const KSpace& ks, int coil, const Centring& cz, detail::Ifft3Plan& plan) {
+void place_coil(const KSpace& ks, int coil, const Centring& cz, const std::vector<std::size_t>& empty,
+                detail::Ifft3Plan& plan) {
   cf* grid = plan.buffer();
-  std::fill(grid, grid + plan.size(), cf(0));
   const std::size_t nro = std::size_t(ks.nro);
+  for (std::size_t r : empty) std::fill(grid + r * nro, grid + (r + 1) * nro, cf(0));
   for (std::size_t l = 0; l < ks.lines.size(); ++l) {
     const KSpaceLine& line = ks.lines[l];
     const cf line_phase = cz.y[std::size_t(line.step1)] * cz.z[std::size_t(line.step2)];
@@ -93,8 +105,9 @@ std::vector<ComplexImage3> reconstruct_coils(const KSpace& ks) {
   std::lock_guard<std::mutex> lock(plan->mutex());
   std::vector<ComplexImage3> out(std::size_t(ks.ncoils));
   const int off = readout_offset(ks);
+  const std::vector<std::size_t> empty = empty_rows(ks);
   for (int c = 0; c < ks.ncoils; ++c) {
-    place_coil(ks, c, cz, *plan);
+    place_coil(ks, c, cz, empty, *plan);
     plan->execute();
     ComplexImage3& im = out[std::size_t(c)];
     im.n = geo.n;
@@ -120,8 +133,9 @@ Image3 reconstruct_sos(const KSpace& ks) {
   std::lock_guard<std::mutex> lock(plan->mutex());
   std::vector<float> sum(img.size(), 0.0f);
   const int off = readout_offset(ks);
+  const std::vector<std::size_t> empty = empty_rows(ks);
   for (int c = 0; c < ks.ncoils; ++c) {
-    place_coil(ks, c, cz, *plan);
+    place_coil(ks, c, cz, empty, *plan);
     plan->execute();
     // The post-modulation has unit modulus, so the magnitude needs none of it.
     const cf* g = plan->buffer();

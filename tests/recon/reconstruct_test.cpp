@@ -142,3 +142,24 @@ TEST(Reconstruct, MeasuredPlanSavesWisdomAndGivesTheSameImage) {
   for (std::size_t v = 0; v < measured.data.size(); ++v) EXPECT_NEAR(measured.data[v], estimated.data[v], 1e-5);
   EXPECT_NEAR(measured.at(5 + 2, 3 - 1, 2 + 1), 1.0, 1e-5);
 }
+
+TEST(Reconstruct, MissingLinesAreZeroEvenAfterAFullScanOnTheSameGrid) {
+  // The grid buffer is reused between calls: a later scan with lines missing must not see the
+  // previous scan's samples there.
+  const KSpace full = point_kspace(kNx, kNy, kNz, kFov, {{{1.0, 2.0, 4.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
+  pmc::recon::reconstruct_sos(full);
+  KSpace only_centre = full;
+  only_centre.lines.clear();
+  only_centre.data.clear();
+  for (std::size_t l = 0; l < full.lines.size(); ++l)
+    if (full.lines[l].step1 == kNy / 2 && full.lines[l].step2 == kNz / 2) {
+      only_centre.lines.push_back(full.lines[l]);
+      only_centre.data.insert(only_centre.data.end(), full.line_data(l, 0), full.line_data(l, 0) + full.nro);
+    }
+  ASSERT_EQ(only_centre.lines.size(), 1u);
+  // One central line: the image is the point smeared uniformly along phase and partition.
+  const pmc::recon::Image3 img = pmc::recon::reconstruct_sos(only_centre);
+  const float expected = float(1.0 / (kVoxelMm3 * kNy * kNz));
+  for (int k = 0; k < kNz; ++k)
+    for (int j = 0; j < kNy; ++j) EXPECT_NEAR(img.at(kNx / 2 + 1, j, k), expected, 1e-6) << j << "," << k;
+}
