@@ -131,3 +131,25 @@ TEST(DeviceCli, BadUsageExitsTwo) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CalibrateCli, TumbleLogFitLoadsIntoDevice) {
+  const std::string exe = PMCSIM_EXE, log = kBin + "/test_cal_tumble.csv", cal = kBin + "/test_cal.txt";
+  ASSERT_EQ(std::system((exe + " device --motion calibration --duration-s 40 --scan-s 0 --out /dev/null --log " + log +
+                         " > /dev/null").c_str()),
+            0);
+  std::FILE* p = popen((exe + " calibrate " + log + " -o " + cal).c_str(), "r");
+  char line[512] = {0};
+  ASSERT_NE(std::fgets(line, sizeof line, p), nullptr);
+  EXPECT_EQ(pclose(p), 0);
+  const std::string out(line);
+  const auto pos = out.find("mag_residual_rms=");
+  ASSERT_NE(pos, std::string::npos) << out;
+  EXPECT_LT(std::stod(out.substr(pos + 17)), 1e-3) << out;
+  EXPECT_EQ(std::system((exe + " device --duration-s 1 --out /dev/null --calibration " + cal + " > /dev/null").c_str()), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((exe + " calibrate /nonexistent.csv -o " + cal + " 2> /dev/null").c_str())), 2);
+  EXPECT_EQ(WEXITSTATUS(std::system((exe + " calibrate " + cal + " 2> /dev/null").c_str())), 2);  // not a log
+}
+
+}  // namespace

@@ -59,7 +59,8 @@ TEST(Emulator, ProfilesAndBadInput) {
   EXPECT_FALSE(none.gyro.noise || none.mag.affine || none.mech.vibration || none.mech.scanner_tilts);
   const BoardConfig cal = make_board_config(Imperfections::kCalibratable);
   EXPECT_TRUE(cal.gyro.orientation_bias && cal.mech.vibration && cal.accel.affine);
-  EXPECT_FALSE(cal.mech.misalignment || cal.mech.creep || cal.mech.clock_error || cal.mech.scanner_tilts);
+  EXPECT_FALSE(cal.mech.misalignment || cal.mech.creep || cal.mech.compliance || cal.mech.clock_error ||
+               cal.mech.scanner_tilts);
   const auto tilted = scanner_for_board(phantoms::ScannerGeometry::defaults(), make_board_config(Imperfections::kAll).mech);
   EXPECT_NEAR(std::acos(tilted.b0_direction().z()) / test::kDeg, 0.1, 1e-9);
 }

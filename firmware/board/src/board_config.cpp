@@ -28,6 +28,7 @@ void drop_uncalibratable(BoardConfig* c) {
   c->mag.nonsym_rotation_deg.setZero();
   c->mech.misalignment = false;
   c->mech.creep = false;
+  c->mech.compliance = false;
   c->mech.clock_error = false;
   c->mech.scanner_tilts = false;
 }

@@ -57,6 +57,11 @@ Eigen::Quaterniond World::physical_orientation(double t) const {
     const double angle = m.creep_deg * kDeg * (1.0 - std::exp(-since_power_s / m.creep_tau_s));
     q = q * from_rotvec(creep_axis_ * angle);
   }
+  if (m.compliance) {  // scanner-frame rotation: a fraction of the object's turn since power-up, undone
+    const Eigen::Quaterniond turned = motion_.at(t).q_scanner_from_object *
+                                      motion_.at(t_power_s_).q_scanner_from_object.conjugate();
+    q = from_rotvec(-m.compliance_fraction * to_rotvec(turned)) * q;
+  }
   if (m.vibration && scanning(t)) {
     const double ph = 2 * kPi * (t - scan_.start_s) / scan_.tr_s;
     q = q * from_rotvec(vib_axis_ * (m.vibration_angle_deg * kDeg * std::sin(ph + 0.4)));

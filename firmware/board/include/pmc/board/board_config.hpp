@@ -74,6 +74,9 @@ struct Mechanics {
   Eigen::Vector3d creep_axis{1, 0.3, 0};
   double creep_deg = 0.3;
   double creep_tau_s = 120;
+  bool compliance = true;                     // the cable holds the device back as the object turns:
+  double compliance_fraction = 0.015;         // it turns 1.5 % less than the object (Table I: sensor
+                                              // angles 1–3 % smaller than registration)
   bool vibration = true;                      // gradient-driven bed/board vibration (Fig. 7)
   Eigen::Vector3d vibration_mps2{0.05, 0.10, 0.40};  // scanner axes; bore axis dominates
   double vibration_angle_deg = 0.003;
