@@ -149,6 +149,7 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
   st.seconds_raster = since(t0);
   const int channels = channels_of(o);
   VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
+  st.seconds_raster = since(t0);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   obj.df_ref_hz = mean_object_field_hz(obj, ref.b_object, scanner.larmor_hz_per_ppm());
   const Segments seg = make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
@@ -197,6 +198,8 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
   st.fine_n = grid.n;
   st.oversampled_n = m;
   st.fine_spacing_mm = grid.spacing_mm;
+  say("engine: raster+maps " + std::to_string(st.seconds_raster) + " s, fill " + std::to_string(st.seconds_fill) +
+      " s, fft " + std::to_string(st.seconds_fft) + " s, gather " + std::to_string(st.seconds_gather) + " s");
   if (stats) *stats = st;
   return ks;
 }

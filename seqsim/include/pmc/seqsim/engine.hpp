@@ -41,10 +41,10 @@ struct EngineOptions {
   double margin_mm = 6;         // around the phantom's bounds
   int kernel_width = 7;         // ES kernel taps per axis (W = 6 reaches only ~1.3e-5)
   double sigma = 2.0;
-  int readout_segments = 4;     // time segments along the readout when b0 or t2star is on
-  double bin_rotation_deg = 0.25;
-  double bin_translation_mm = 0.1;
-  double coil_table_mm = 2.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
+  int readout_segments = 4;     // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
+  double bin_rotation_deg = 0.1;    // coils vs exact: 1.5e-3 at 0.25°, 6.4e-4 at 0.1° (docs/engine.md)
+  double bin_translation_mm = 0.04;
+  double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 1.5;  // budget for one chunk of interleaved oversampled grids
   std::function<void(const std::string&)> progress;  // optional progress lines
 };
