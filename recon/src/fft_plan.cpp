@@ -28,8 +28,8 @@ void init_fftw_locked() {
   fftwf_import_wisdom_from_filename(wisdom_path().c_str());  // absent file: nothing imported
 }
 
-std::map<std::array<int, 3>, std::shared_ptr<Ifft3Plan>>& cache() {
-  static std::map<std::array<int, 3>, std::shared_ptr<Ifft3Plan>> c;
+std::map<std::array<int, 4>, std::shared_ptr<Ifft3Plan>>& cache() {
+  static std::map<std::array<int, 4>, std::shared_ptr<Ifft3Plan>> c;
   return c;
 }
 
@@ -44,30 +44,49 @@ std::string wisdom_path() {
   return (base / "pmcsim" / "fftw3f-wisdom").string();
 }
 
-Ifft3Plan::Ifft3Plan(const std::array<int, 3>& dims, bool measure) {
-  size_ = std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]);
+namespace {
+// Without `measure`, a measured plan is taken only from wisdom (never measuring), else estimated.
+template <typename Make>
+fftwf_plan plan_with_fallback(bool measure, bool& measured, Make make) {
+  fftwf_plan p = make(measure ? FFTW_MEASURE : (FFTW_MEASURE | FFTW_WISDOM_ONLY));
+  measured = measured && p != nullptr;
+  return p ? p : make(FFTW_ESTIMATE);
+}
+}  // namespace
+
+Ifft3Plan::Ifft3Plan(const std::array<int, 4>& dims, bool measure) {
+  const int nz = dims[0], ny = dims[1], nx = dims[2], keep = dims[3];
+  size_ = std::size_t(nz) * std::size_t(ny) * std::size_t(nx);
   buf_ = static_cast<std::complex<float>*>(fftwf_malloc(size_ * sizeof(std::complex<float>)));
   if (!buf_) throw runtime_failure("fft: cannot allocate a " + std::to_string(size_) + "-sample grid");
   auto* b = reinterpret_cast<fftwf_complex*>(buf_);
-  // Without `measure`, a measured plan is taken only from wisdom (no measuring), else estimated.
-  const unsigned first = measure ? FFTW_MEASURE : (FFTW_MEASURE | FFTW_WISDOM_ONLY);
-  plan_ = fftwf_plan_dft_3d(dims[0], dims[1], dims[2], b, b, FFTW_BACKWARD, first);
-  measured_ = plan_ != nullptr;
-  if (!plan_) plan_ = fftwf_plan_dft_3d(dims[0], dims[1], dims[2], b, b, FFTW_BACKWARD, FFTW_ESTIMATE);
-  if (!plan_) {
+  auto* centre = b + (nx / 2 - keep / 2);
+  measured_ = true;
+  // Pass 1: every row along x. Pass 2: (z, y) transforms of the kept columns only.
+  plan_x_ = plan_with_fallback(measure, measured_, [&](unsigned flags) {
+    return fftwf_plan_many_dft(1, &nx, ny * nz, b, nullptr, 1, nx, b, nullptr, 1, nx, FFTW_BACKWARD, flags);
+  });
+  const int n_zy[2] = {nz, ny};
+  plan_zy_ = plan_with_fallback(measure, measured_, [&](unsigned flags) {
+    return fftwf_plan_many_dft(2, n_zy, keep, centre, n_zy, nx, 1, centre, n_zy, nx, 1, FFTW_BACKWARD, flags);
+  });
+  if (!plan_x_ || !plan_zy_) {
+    if (plan_x_) fftwf_destroy_plan(plan_x_);
+    if (plan_zy_) fftwf_destroy_plan(plan_zy_);
     fftwf_free(buf_);
-    throw runtime_failure("fft: FFTW could not plan a " + std::to_string(dims[2]) + "x" +
-                          std::to_string(dims[1]) + "x" + std::to_string(dims[0]) + " transform");
+    throw runtime_failure("fft: FFTW could not plan a " + std::to_string(nx) + "x" + std::to_string(ny) + "x" +
+                          std::to_string(nz) + " transform");
   }
 }
 
 Ifft3Plan::~Ifft3Plan() {
   std::lock_guard<std::mutex> lock(planner_mutex());
-  fftwf_destroy_plan(plan_);
+  fftwf_destroy_plan(plan_x_);
+  fftwf_destroy_plan(plan_zy_);
   fftwf_free(buf_);
 }
 
-std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 3>& dims) {
+std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 4>& dims) {
   std::lock_guard<std::mutex> lock(planner_mutex());
   init_fftw_locked();
   auto& slot = cache()[dims];
@@ -75,7 +94,7 @@ std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 3>& dims) {
   return slot;
 }
 
-std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 3>& dims) {
+std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 4>& dims) {
   std::shared_ptr<Ifft3Plan> old;  // destroyed after the lock is released (its destructor locks)
   std::shared_ptr<Ifft3Plan> plan;
   {

@@ -10,32 +10,39 @@
 
 namespace pmc::recon::detail {
 
+// The result is needed only in the central `keep` of the nx columns (readout oversampling is
+// cropped), so the (z, y) pass runs on those columns alone: a third less work than a full 3D
+// transform at 2x oversampling. Columns outside the kept band hold x-transformed data only.
 class Ifft3Plan {
  public:
-  // dims = {nz, ny, nx} in FFTW's row-major order (x fastest in memory).
-  Ifft3Plan(const std::array<int, 3>& dims, bool measure);
+  // dims = {nz, ny, nx, keep} in FFTW's row-major order (x fastest in memory).
+  Ifft3Plan(const std::array<int, 4>& dims, bool measure);
   ~Ifft3Plan();
   Ifft3Plan(const Ifft3Plan&) = delete;
   Ifft3Plan& operator=(const Ifft3Plan&) = delete;
 
   std::complex<float>* buffer() { return buf_; }
   std::size_t size() const { return size_; }
-  void execute() { fftwf_execute(plan_); }  // in place on buffer()
+  void execute() {  // in place on buffer()
+    fftwf_execute(plan_x_);
+    fftwf_execute(plan_zy_);
+  }
   std::mutex& mutex() { return mutex_; }
   bool measured() const { return measured_; }
 
  private:
   std::complex<float>* buf_ = nullptr;
   std::size_t size_ = 0;
-  fftwf_plan plan_ = nullptr;
+  fftwf_plan plan_x_ = nullptr;
+  fftwf_plan plan_zy_ = nullptr;
   bool measured_ = false;
   std::mutex mutex_;
 };
 
 // The cached plan for dims: FFTW_MEASURE when wisdom for it was saved before, else FFTW_ESTIMATE.
-std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 3>& dims);
+std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 4>& dims);
 // Plans dims with FFTW_MEASURE (seconds), stores it in the cache and saves the wisdom file.
-std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 3>& dims);
+std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 4>& dims);
 // ~/.cache/pmcsim/fftw3f-wisdom (or $XDG_CACHE_HOME/pmcsim/...).
 std::string wisdom_path();
 

@@ -71,7 +71,7 @@ void place_coil(const KSpace& ks, int coil, const Centring& cz, const std::vecto
 }
 
 std::shared_ptr<detail::Ifft3Plan> plan_for(const KSpace& ks) {
-  return detail::cached_ifft3({ks.nz, ks.ny, ks.nro});
+  return detail::cached_ifft3({ks.nz, ks.ny, ks.nro, ks.nx});
 }
 
 int readout_offset(const KSpace& ks) { return ks.nro / 2 - ks.nx / 2; }
@@ -165,7 +165,7 @@ Coverage coverage(const KSpace& ks) {
 
 void measure_fft_plan(const KSpace& ks) {
   validate_kspace(ks, "measure_fft_plan");
-  detail::measure_ifft3({ks.nz, ks.ny, ks.nro});
+  detail::measure_ifft3({ks.nz, ks.ny, ks.nro, ks.nx});
 }
 
 }  // namespace pmc::recon
