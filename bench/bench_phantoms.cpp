@@ -3,11 +3,23 @@
 // (512×456×40, 9.3M voxels); ss = sub-samples per axis (ss³ per voxel).
 #include <benchmark/benchmark.h>
 
+#include <ctime>
+
 #include "pmc/phantoms/phantom.hpp"
 
 namespace pp = pmc::phantoms;
 
 namespace {
+
+// Google Benchmark's CPU column counts the main thread only; on a shared machine the process CPU
+// of both raster threads is the fairer figure, so it is reported as a counter.
+template <class F>
+void run_timed(benchmark::State& state, F&& f) {
+  const std::clock_t c0 = std::clock();
+  for (auto _ : state) f();
+  state.counters["cpu_s_all_threads"] =
+      double(std::clock() - c0) / CLOCKS_PER_SEC / double(std::max<benchmark::IterationCount>(1, state.iterations()));
+}
 
 void BM_RasterPineapple(benchmark::State& state) {
   const pp::Phantom ph = pp::make_phantom("pineapple");
@@ -16,7 +28,7 @@ void BM_RasterPineapple(benchmark::State& state) {
   const pp::Grid3 g = pp::Grid3::centred(n, fov.cwiseQuotient(Eigen::Vector3d(n[0], n[1], n[2])));
   const auto pd = pp::tissue_property(ph, pp::TissueProperty::kPd);
   const int ss = int(state.range(3));
-  for (auto _ : state) benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, ss, true).data());
+  run_timed(state, [&] { benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, ss, true).data()); });
   state.counters["voxels"] = double(g.size());
   state.counters["voxels_per_s"] = benchmark::Counter(double(g.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
@@ -30,10 +42,21 @@ BENCHMARK(BM_RasterPineapple)
     ->UseRealTime()
     ->MinTime(2.0);
 
+// The engine's fig9 fine grid for a stationary scan (seqsim choose_fine_grid: h = 1/(2.2·k_max),
+// ≤ 2 mm, phantom bounds + 6 mm), rasterised at the engine's default ss = 3.
+void BM_RasterPineappleEngineGrid(benchmark::State& state) {
+  const pp::Phantom ph = pp::make_phantom("pineapple");
+  const pp::Grid3 g = pp::Grid3::centred({312, 187, 58}, Eigen::Vector3d(0.636, 0.636, 2.0), ph.bounds_mm().center());
+  const auto pd = pp::tissue_property(ph, pp::TissueProperty::kPd);
+  run_timed(state, [&] { benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, int(state.range(0)), true).data()); });
+  state.counters["voxels"] = double(g.size());
+}
+BENCHMARK(BM_RasterPineappleEngineGrid)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_RasterLabels(benchmark::State& state) {
   const pp::Phantom ph = pp::make_phantom("pineapple");
   const pp::Grid3 g = pp::Grid3::centred({512, 456, 40}, Eigen::Vector3d(0.35, 0.35, 3.2));
-  for (auto _ : state) benchmark::DoNotOptimize(pp::rasterize_labels(ph, g).data());
+  run_timed(state, [&] { benchmark::DoNotOptimize(pp::rasterize_labels(ph, g).data()); });
 }
 BENCHMARK(BM_RasterLabels)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -2,7 +2,6 @@
 // Painter order (later wins): rind body → fruitlet bumps (rind) → flesh → core → bracts →
 // floral cavities (air) → crown. Geometry and tissue values: docs/phantoms.md, docs/tissues.md.
 #include <cmath>
-#include <complex>
 #include <numbers>
 
 #include "shapes.hpp"
@@ -107,18 +106,33 @@ void add_crown(Phantom& p) {
   }
 }
 
+// Plain complex arithmetic: std::complex's operator* carries NaN/inf recovery branches that
+// cost more than the products here, where every value is finite and of unit modulus.
+struct Cis {
+  double re, im;
+  Cis operator*(const Cis& o) const { return {re * o.re - im * o.im, re * o.im + im * o.re}; }
+};
+
+// e^{iθ} for |θ| ≲ 4 to ~1e-8: Taylor of θ/16, then four squarings (libm's sincos was most of the
+// rasteriser's time, as the texture is evaluated for every flesh sub-sample).
+Cis cis(double theta) {
+  const double z = theta / 16.0, z2 = z * z;
+  Cis e{1.0 - z2 / 2.0 * (1.0 - z2 / 12.0 * (1.0 - z2 / 30.0)), z * (1.0 - z2 / 6.0 * (1.0 - z2 / 20.0 * (1.0 - z2 / 42.0)))};
+  for (int i = 0; i < 4; ++i) e = e * e;
+  return e;
+}
+
 // Radial fibres in the flesh: angular modulation about the core that twists slowly with radius
-// and position along X. Period ~7.5° at 48 fibres; amplitude ±6 % of PD. Evaluated once per
-// flesh sub-sample, so e^{i48φ} and e^{i77φ} come from powers of (y + iz)/r, not atan2 and cos.
+// and position along X. Period ~7.5° at 48 fibres; amplitude ±6 % of PD. e^{i48φ} and e^{i77φ}
+// come from powers of (y + iz)/r rather than atan2 and cos.
 double fibre_texture(const V& x) {
-  const double r = std::hypot(x.y(), x.z());
-  if (r == 0) return 1.0;
-  using C = std::complex<double>;
-  const C e1(x.y() / r, x.z() / r);
-  const C e4 = (e1 * e1) * (e1 * e1), e8 = e4 * e4, e16 = e8 * e8, e32 = e16 * e16;
-  const C e48 = e32 * e16, e77 = e32 * e32 * e8 * e4 * e1;
-  const C twist1 = std::polar(1.0, 0.05 * r), twist2 = std::polar(1.0, 0.9 - 0.03 * x.x());
-  return 1.0 + 0.036 * (e48 * twist1).real() + 0.024 * (e77 * twist2).real();
+  const double r2 = x.y() * x.y() + x.z() * x.z();
+  if (r2 == 0) return 1.0;
+  const double inv_r = 1.0 / std::sqrt(r2);
+  const Cis e1{x.y() * inv_r, x.z() * inv_r};
+  const Cis e2 = e1 * e1, e4 = e2 * e2, e8 = e4 * e4, e16 = e8 * e8, e32 = e16 * e16;
+  const Cis e48 = e32 * e16, e77 = (e32 * e32) * (e8 * e4) * e1;
+  return 1.0 + 0.036 * (e48 * cis(0.05 * r2 * inv_r)).re + 0.024 * (e77 * cis(0.9 - 0.03 * x.x())).re;
 }
 
 }  // namespace

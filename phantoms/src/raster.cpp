@@ -71,6 +71,15 @@ struct Job {
   std::vector<FastPrim> prims;
   float* out_value = nullptr;
   int* out_label = nullptr;
+  std::array<Eigen::Vector3d, 8> corner_offsets{};  // voxel centre → its 8 corners (mm)
+  double voxel_radius_mm = 0;
+
+  void set_voxel_geometry() {
+    for (int c = 0; c < 8; ++c)
+      corner_offsets[std::size_t(c)] =
+          grid.position_mm((c & 1) ? 0.5 : -0.5, (c & 2) ? 0.5 : -0.5, (c & 4) ? 0.5 : -0.5) - grid.origin_mm;
+    voxel_radius_mm = 0.5 * grid.spacing_mm.norm() * 1.000001;
+  }
 };
 
 // What a block needs: the primitives that cut through it (ascending painter order) and what the
@@ -93,16 +102,31 @@ enum class Relation { kOutside, kInside, kCrossing };
 
 Relation relation(const FastPrim& f, const std::array<Eigen::Vector3d, 8>& corners, const Eigen::Vector3d& centre,
                   double radius_mm) {
-  bool all_in = true;
-  for (const auto& c : corners) all_in = all_in && inside(f, c);
-  if (all_in) return Relation::kInside;
   // A ball of radius r maps into a ball of radius r·max(1/a) in unit coordinates.
   const Eigen::Vector3d u = f.to_unit * (centre - f.centre);
   const double ru = radius_mm * f.inv_min_semi;
   const double d = f.kind == ShapeKind::kEllipsoid ? u.norm() - 1
                    : f.kind == ShapeKind::kBox     ? u.cwiseAbs().maxCoeff() - 1
                                                    : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
-  return d > ru ? Relation::kOutside : Relation::kCrossing;
+  if (d > ru) return Relation::kOutside;
+  for (const auto& c : corners)
+    if (!inside(f, c)) return Relation::kCrossing;
+  return Relation::kInside;
+}
+
+void classify(const Job& job, const FastPrim& f, const std::array<Eigen::Vector3d, 8>& corners,
+              const Eigen::Vector3d& centre, double radius, BlockPlan& plan) {
+  const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
+  const Relation rel = relation(f, corners, centre, radius);
+  if (rel == Relation::kOutside) return;
+  if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
+    plan.base_sum += f.amplitude * (*job.values)[std::size_t(f.tissue)];
+  } else if (rel == Relation::kInside && !sum_mode) {
+    plan.cand.clear();
+    plan.base_label = f.tissue;
+  } else {
+    plan.cand.push_back(&f);
+  }
 }
 
 void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
@@ -113,24 +137,35 @@ void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
                                             (c & 4) ? r[5] + 0.5 : r[4] - 0.5);
   const Eigen::Vector3d centre = 0.5 * (corners[0] + corners[7]);
   const double radius = 0.5 * (corners[7] - corners[0]).norm() * 1.000001;
-  const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
   plan.cand.clear();
   plan.base_label = 0;
   plan.base_sum = 0;
   for (const auto& f : job.prims) {
     if (f.lo[0] > r[1] || f.hi[0] < r[0] || f.lo[1] > r[3] || f.hi[1] < r[2] || f.lo[2] > r[5] || f.hi[2] < r[4])
       continue;
-    const Relation rel = relation(f, corners, centre, radius);
-    if (rel == Relation::kOutside) continue;
-    if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
-      plan.base_sum += f.amplitude * (*job.values)[std::size_t(f.tissue)];
-    } else if (rel == Relation::kInside && !sum_mode) {
-      plan.cand.clear();
-      plan.base_label = f.tissue;
-    } else {
-      plan.cand.push_back(&f);
-    }
+    classify(job, f, corners, centre, radius, plan);
   }
+}
+
+// The same refinement for one voxel of a block that primitives cross: most candidates of the
+// block miss or swallow any single voxel, so sub-samples only test the few that cut it.
+void plan_voxel(const Job& job, const BlockPlan& block, const Eigen::Vector3d& centre, BlockPlan& plan) {
+  std::array<Eigen::Vector3d, 8> corners;
+  for (std::size_t c = 0; c < 8; ++c) corners[c] = centre + job.corner_offsets[c];
+  plan.cand.clear();
+  plan.base_label = block.base_label;
+  plan.base_sum = block.base_sum;
+  for (const FastPrim* f : block.cand) classify(job, *f, corners, centre, job.voxel_radius_mm, plan);
+}
+
+bool uniform(const Job& job, const BlockPlan& plan) {
+  const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
+  return plan.cand.empty() && (job.mode == Mode::kLabel || sum_mode || !textured(job, plan.base_label));
+}
+
+double uniform_value(const Job& job, const BlockPlan& plan) {
+  if (job.mode == Mode::kValue && job.phantom.additive) return plan.base_sum;
+  return job.values ? (*job.values)[std::size_t(plan.base_label)] : 0.0;
 }
 
 // Value (and label) of one sub-sample.
@@ -156,7 +191,7 @@ double sample(const Job& job, const BlockPlan& plan, const Eigen::Vector3d& x, i
   return textured(job, l) ? v * job.phantom.pd_texture(x) : v;
 }
 
-void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan) {
+void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan, BlockPlan& voxel) {
   const Grid3& g = job.grid;
   const int i0 = bi * kBlock, j0 = bj * kBlock, k0 = bk * kBlock;
   const int i1 = std::min(g.n[0], i0 + kBlock) - 1, j1 = std::min(g.n[1], j0 + kBlock) - 1,
@@ -164,17 +199,19 @@ void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan) {
   plan_block(job, {i0, i1, j0, j1, k0, k1}, plan);
   const int ss = job.ss;
   const double inv = 1.0 / (double(ss) * ss * ss);
-  // Uniform block: no primitive crosses it and no texture varies inside it.
-  const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
-  const bool uniform = plan.cand.empty() && (job.mode == Mode::kLabel || !textured(job, plan.base_label) || sum_mode);
-  const double uniform_value = sum_mode ? plan.base_sum : job.values ? (*job.values)[std::size_t(plan.base_label)] : 0.0;
+  const bool block_uniform = uniform(job, plan);
   for (int k = k0; k <= k1; ++k)
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i) {
         const std::size_t idx = g.index(i, j, k);
-        if (uniform) {
-          if (job.out_value) job.out_value[idx] = float(uniform_value);
-          if (job.out_label) job.out_label[idx] = plan.base_label;
+        const BlockPlan* use = &plan;
+        if (!block_uniform && !plan.cand.empty()) {
+          plan_voxel(job, plan, g.position_mm(i, j, k), voxel);
+          use = &voxel;
+        }
+        if (block_uniform || uniform(job, *use)) {
+          if (job.out_value) job.out_value[idx] = float(uniform_value(job, *use));
+          if (job.out_label) job.out_label[idx] = use->base_label;
           continue;
         }
         double acc = 0;
@@ -183,21 +220,22 @@ void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan) {
           for (int b = 0; b < ss; ++b)
             for (int a = 0; a < ss; ++a) {
               const double off_a = (a + 0.5) / ss - 0.5, off_b = (b + 0.5) / ss - 0.5, off_c = (c + 0.5) / ss - 0.5;
-              acc += sample(job, plan, g.position_mm(i + off_a, j + off_b, k + off_c), &label);
+              acc += sample(job, *use, g.position_mm(i + off_a, j + off_b, k + off_c), &label);
             }
         if (job.out_value) job.out_value[idx] = float(acc * inv);
         if (job.out_label) job.out_label[idx] = label;
       }
 }
 
-void run(const Job& job) {
+void run(Job& job) {
+  job.set_voxel_geometry();
   const auto nb = block_counts(job.grid);
   const int total = nb[0] * nb[1] * nb[2];
   std::atomic<int> next{0};
   auto worker = [&] {
-    BlockPlan plan;
+    BlockPlan plan, voxel;
     for (int b = next++; b < total; b = next++)
-      run_block(job, b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1]), plan);
+      run_block(job, b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1]), plan, voxel);
   };
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
   const unsigned n_threads = std::min<unsigned>(hw, unsigned(std::max(1, total)));
