@@ -13,6 +13,7 @@
 #include <regex>
 #include <sstream>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -65,6 +66,15 @@ const Pair& pair() {
   return pr;
 }
 
+// CPU seconds of this process (who = RUSAGE_SELF) or of its finished children (elastix): on a
+// shared machine the wall time depends on the load, the CPU time much less.
+double cpu_seconds(int who) {
+  rusage u{};
+  getrusage(who, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 void report(benchmark::State& state, const RigidPose& reg, double seconds) {
   const auto& t = pair().truth;
   const auto err = pmc::recon::axis_angle_of(reg.R_scanner.transpose() * t.R_scanner);
@@ -81,8 +91,10 @@ void run_pmc(benchmark::State& state, pmc::recon::RegistrationSettings s) {
   const Pair& pr = pair();
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = cpu_seconds(RUSAGE_SELF);
     const auto r = pmc::recon::register_images(pr.fixed, pr.moving, s);
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    state.counters["cpu_s"] = cpu_seconds(RUSAGE_SELF) - cpu0;
     state.counters["iterations"] = r.iterations;
     report(state, r.pose, sec);
   }
@@ -151,7 +163,9 @@ void BM_ElastixRigid(benchmark::State& state) {
                           " -out " + out.string() + " -threads 2 > " + (pr.dir / "elastix.log").string() + " 2>&1";
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = cpu_seconds(RUSAGE_CHILDREN);
     const int rc = std::system(cmd.c_str());
+    state.counters["cpu_s"] = cpu_seconds(RUSAGE_CHILDREN) - cpu0;
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (rc != 0) {
       state.SkipWithError(("elastix failed; see " + (pr.dir / "elastix.log").string()).c_str());

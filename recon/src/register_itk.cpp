@@ -127,21 +127,7 @@ struct ItkOutcome {
   std::string stop;
 };
 
-template <class TransformT>
-ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
-                      const LevelPlan& plan, typename TransformT::Pointer transform) {
-  using Method = itk::ImageRegistrationMethodv4<ItkImage, ItkImage, TransformT>;
-  auto metric = make_metric(s);
-  if (in.mask) {
-    auto so = itk::ImageMaskSpatialObject<3>::New();
-    so->SetImage(in.mask);
-    so->Update();
-    metric->SetFixedImageMask(so);
-  }
-  if (s.sampling == RegistrationSampling::kRegular) {
-    metric->SetFixedSampledPointSet(regular_points(in.fixed, s.regular_stride));
-    metric->UseSampledPointSetOn();
-  }
+Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* metric, LevelMonitor* monitor) {
   auto optimizer = Optimizer::New();
   optimizer->SetLearningRate(1.0);  // re-estimated at each level's first iteration
   optimizer->SetMaximumStepSizeInPhysicalUnits(s.max_step_mm);
@@ -160,11 +146,44 @@ ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const Registrati
     scales->SetMetric(metric);
     optimizer->SetScalesEstimator(scales);
   }
-  auto monitor = LevelMonitor::New();
   monitor->max_step_mm = s.max_step_mm;
   monitor->min_step_mm = s.min_step_mm;
   optimizer->AddObserver(itk::IterationEvent(), monitor);
+  return optimizer;
+}
 
+// Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0).
+template <class TransformT>
+void read_affine(const TransformT& transform, ItkOutcome& out) {
+  typename TransformT::InputPointType zero;
+  zero.Fill(0.0);
+  const auto t0 = transform.TransformPoint(zero);
+  for (unsigned c = 0; c < 3; ++c) {
+    auto e = zero;
+    e[c] = 1.0;
+    const auto tc = transform.TransformPoint(e);
+    out.offset_lps[c] = t0[c];
+    for (unsigned r = 0; r < 3; ++r) out.matrix_lps[r][c] = tc[r] - t0[r];
+  }
+}
+
+template <class TransformT>
+ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
+                      const LevelPlan& plan, typename TransformT::Pointer transform) {
+  using Method = itk::ImageRegistrationMethodv4<ItkImage, ItkImage, TransformT>;
+  auto metric = make_metric(s);
+  if (in.mask) {
+    auto so = itk::ImageMaskSpatialObject<3>::New();
+    so->SetImage(in.mask);
+    so->Update();
+    metric->SetFixedImageMask(so);
+  }
+  if (s.sampling == RegistrationSampling::kRegular) {
+    metric->SetFixedSampledPointSet(regular_points(in.fixed, s.regular_stride));
+    metric->UseSampledPointSetOn();
+  }
+  auto monitor = LevelMonitor::New();
+  auto optimizer = make_optimizer(s, metric, monitor);
   auto method = Method::New();
   method->SetFixedImage(in.fixed);
   method->SetMovingImage(in.moving);
@@ -177,17 +196,7 @@ ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const Registrati
   method->Update();
 
   ItkOutcome out;
-  // Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0).
-  typename TransformT::InputPointType zero;
-  zero.Fill(0.0);
-  const auto t0 = transform->TransformPoint(zero);
-  for (unsigned c = 0; c < 3; ++c) {
-    auto e = zero;
-    e[c] = 1.0;
-    const auto tc = transform->TransformPoint(e);
-    out.offset_lps[c] = t0[c];
-    for (unsigned r = 0; r < 3; ++r) out.matrix_lps[r][c] = tc[r] - t0[r];
-  }
+  read_affine(*transform, out);
   out.metric = optimizer->GetValue();
   out.iterations = monitor->count;
   out.stop = monitor->converged ? "converged: step below " + std::to_string(s.min_step_mm) + " mm"

@@ -34,10 +34,8 @@ class LevelMonitor : public itk::Command {
     ++count;
     if (trace) std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
                          << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
-    if (shift_mm(*opt) < min_step_mm) {
-      converged = true;
-      opt->StopOptimization();
-    }
+    converged = shift_mm(*opt) < min_step_mm;  // so it describes the last level only
+    if (converged) opt->StopOptimization();
   }
   void Execute(const itk::Object*, const itk::EventObject&) override {}
   double shift_mm(const Optimizer& opt) const {
