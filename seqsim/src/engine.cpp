@@ -66,11 +66,17 @@ void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, 
       const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                 k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
       std::complex<float>* slot = nufft.slot(i, j, k);
-      const float dp = nufft.deapod(i, j, k);
-      for (size_t s = 0; s < seg.t_s.size(); ++s)
-        for (int c = 0; c < ch.nc; ++c)
-          slot[s * size_t(ch.stride) + size_t(c)] =
-              std::complex<float>(voxel_weight(t, c, seg.t_s[s], physics.te_s())) * dp;
+      // Segment times are equispaced: one phasor step instead of a polar() per segment and coil.
+      const double t0 = seg.t_s[0];
+      std::complex<double> w = std::polar(double(t.amp) * std::exp(-(t0 - physics.te_s()) * double(t.decay_per_s)),
+                                          -2 * M_PI * double(t.df_hz) * t0);
+      const std::complex<double> step = std::polar(std::exp(-seg.step * double(t.decay_per_s)),
+                                                    -2 * M_PI * double(t.df_hz) * seg.step);
+      w *= double(nufft.deapod(i, j, k));
+      for (size_t s = 0; s < seg.t_s.size(); ++s, w *= step) {
+        const std::complex<float> wf(w);
+        for (int c = 0; c < ch.nc; ++c) slot[s * size_t(ch.stride) + size_t(c)] = t.coil[size_t(c)] * wf;
+      }
     }
   });
 }

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "pmc/recon/kspace.hpp"
 #include "test_util.hpp"
@@ -10,7 +11,7 @@
 namespace {
 
 void expect_bad(const std::string& args, const std::string& needle) {
-  const std::string out = seqsim_test::scratch("bad.h5");
+  const std::string out = seqsim_test::scratch("bad-" + std::to_string(::getpid()) + ".h5");
   std::filesystem::remove(out);
   std::string err;
   const int rc = seqsim_test::run_pmcsim("scan " + args + " -o " + out, &err);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <complex>
 #include <cstdlib>
+#include <unistd.h>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -67,7 +68,8 @@ inline std::string scratch(const std::string& name) {
 }
 
 inline int run_pmcsim(const std::string& args, std::string* stderr_text = nullptr) {
-  const std::string err = scratch("stderr.txt");
+  // One file per process: ctest runs the tests of this binary in parallel processes.
+  const std::string err = scratch("stderr-" + std::to_string(::getpid()) + ".txt");
   const int rc = std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
   if (stderr_text) {
     FILE* f = std::fopen(err.c_str(), "r");

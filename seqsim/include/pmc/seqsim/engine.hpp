@@ -45,7 +45,7 @@ struct EngineOptions {
   double bin_rotation_deg = 0.1;    // coils vs exact: 1.5e-3 at 0.25°, 6.4e-4 at 0.1° (docs/engine.md)
   double bin_translation_mm = 0.04;
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
-  double grid_memory_gib = 1.5;  // budget for one chunk of interleaved oversampled grids
+  double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (fig9: 3 coils × 4 segments)
   std::function<void(const std::string&)> progress;  // optional progress lines
 };
 

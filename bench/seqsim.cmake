@@ -1,0 +1,7 @@
+# Engine throughput (Google Benchmark) and the side-by-side with `bart nufft` (a plain program:
+# bench_seqsim_bart, run by hand; see docs/engine.md).
+pmc_add_bench(bench_seqsim SOURCES ${CMAKE_CURRENT_LIST_DIR}/bench_seqsim.cpp
+  LIBS pmc::seqsim pmc::phantoms)
+add_executable(bench_seqsim_bart ${CMAKE_CURRENT_LIST_DIR}/bench_seqsim_bart.cpp)
+target_link_libraries(bench_seqsim_bart PRIVATE pmc::seqsim)
+pmc_set_warnings(bench_seqsim_bart)
