@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "board_util.hpp"
+#include "pmc/firmware/gains.hpp"
 
 namespace pmc::board {
 namespace {
@@ -153,6 +154,45 @@ TEST(Accuracy, CompensationBeatsPlainMahonyUnderAccelerationAlongB0) {
   EXPECT_GE(plain.caused_rms_deg, 5 * comp.caused_rms_deg);
   EXPECT_GE(plain.caused_rms_deg, 5 * exact.caused_rms_deg);
   EXPECT_LT(comp.total_rms_deg, plain.total_rms_deg);
+}
+
+}  // namespace
+}  // namespace pmc::board
+
+namespace pmc::board {
+namespace {
+
+// Eq. 4 from the board's own noise: the direction variance of calibrated static samples taken
+// during a scan (vibration included, as the paper measured it) against the gyro's ARW.
+TEST(Accuracy, Eq4GainBoundFromBoardNoise) {
+  const auto traj = test::sampled(10, [](double) { return phantoms::Pose{kPose0, Eigen::Vector3d::Zero()}; });
+  DeviceConfig cfg = test::calibratable(3);
+  DeviceEmulator dev(cfg, traj, scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech));
+  std::vector<Eigen::Vector3d> mag, acc;
+  while (dev.next_sample_time_s() < 10) {
+    const EmittedPacket p = dev.next();
+    if (p.sample_time_s < 0) continue;
+    firmware::RawSample raw{};
+    for (int i = 0; i < 9; ++i) raw.raw[i] = p.data.raw[i];
+    const firmware::SensorVectors v = firmware::sensor_vectors(dev.config().filter, raw);
+    mag.push_back(Eigen::Vector3d(v.mag.x, v.mag.y, v.mag.z).normalized());
+    acc.push_back(Eigen::Vector3d(v.accel.x, v.accel.y, v.accel.z).normalized());
+  }
+  auto variance = [](const std::vector<Eigen::Vector3d>& u) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& x : u) mean += x;
+    mean.normalize();
+    double ss = 0;
+    for (const auto& x : u) ss += std::pow(std::acos(std::clamp(x.dot(mean), -1.0, 1.0)), 2);
+    return ss / double(u.size());
+  };
+  const float arw = float(cfg.board.gyro.noise_density_dps_per_sqrt_hz * kDeg), ts = 1.0f / 300;
+  const float k_mag = firmware::eq4_gain_per_s(arw, float(std::sqrt(variance(mag))), ts);
+  const float k_acc = firmware::eq4_gain_per_s(arw, float(std::sqrt(variance(acc))), ts);
+  std::printf("Eq. 4 bound during a scan: B0 loop k1 < %.3f 1/s (set %.2f), gravity loop k2 < %.5f 1/s (set %.2f)\n",
+              double(k_mag), double(cfg.filter.k_b0_per_s), double(k_acc), double(cfg.filter.k_gravity_per_s));
+  EXPECT_GT(k_mag, 0.5f * cfg.filter.k_b0_per_s);  // k1 sits near the bound, not orders above it
+  EXPECT_LT(k_acc, k_mag);
 }
 
 }  // namespace
