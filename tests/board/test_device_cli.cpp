@@ -153,3 +153,55 @@ TEST(CalibrateCli, TumbleLogFitLoadsIntoDevice) {
 }
 
 }  // namespace
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+namespace {
+
+TEST(DeviceCli, TcpEndpointAndPtyLink) {
+  const std::string exe = PMCSIM_EXE;
+  std::FILE* dev = popen((exe + " device --tcp 127.0.0.1:0 --pre-roll-s 0.3 --duration-s 1 --packet paper").c_str(), "r");
+  char line[256];
+  ASSERT_NE(std::fgets(line, sizeof line, dev), nullptr);
+  const std::string first(line);
+  ASSERT_EQ(first.rfind("tcp=127.0.0.1:", 0), 0u) << first;
+  const int port = std::stoi(first.substr(14));
+  const int s = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(uint16_t(port));
+  inet_pton(AF_INET, "127.0.0.1", &addr.sin_addr);
+  ASSERT_EQ(connect(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  std::vector<unsigned char> data;
+  unsigned char buf[4096];
+  for (ssize_t n; (n = read(s, buf, sizeof buf)) > 0;) data.insert(data.end(), buf, buf + n);
+  close(s);
+  while (std::fgets(line, sizeof line, dev)) {
+  }
+  EXPECT_EQ(pclose(dev), 0);
+  // Connected right after the endpoint was printed: nearly all 1.3 s × 299.4 packets arrive, whole.
+  ASSERT_EQ(data.size() % pmc::firmware::kPaperPacketBytes, 0u);
+  const std::size_t n = data.size() / pmc::firmware::kPaperPacketBytes;
+  EXPECT_GT(n, 350u);
+  EXPECT_LE(n, 390u);
+  for (std::size_t i = 0; i < n; ++i) {
+    pmc::firmware::PacketData d{};
+    ASSERT_TRUE(pmc::firmware::decode_paper(&data[i * pmc::firmware::kPaperPacketBytes], &d)) << i;
+  }
+
+  const std::string link = kBin + "/test_device_pty_link";
+  std::FILE* dev2 = popen((exe + " device --pty --pty-link " + link + " --pre-roll-s 0 --duration-s 0.3").c_str(), "r");
+  ASSERT_NE(std::fgets(line, sizeof line, dev2), nullptr);
+  const std::string pty = std::string(line).substr(4, std::string(line).find('\n') - 4);
+  char target[256] = {0};
+  ASSERT_GT(readlink(link.c_str(), target, sizeof target - 1), 0);
+  EXPECT_EQ(std::string(target), pty);
+  while (std::fgets(line, sizeof line, dev2)) {
+  }
+  EXPECT_EQ(pclose(dev2), 0);
+  EXPECT_NE(access(link.c_str(), F_OK), 0);  // removed at exit
+}
+
+}  // namespace
