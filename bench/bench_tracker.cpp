@@ -1,8 +1,14 @@
 // Tracker benchmarks (issue 4's performance section). Prints one table; all figures measured in
 // the same run on loopback. Usage: bench_tracker [--quick] [google-benchmark flags]
 #include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <unistd.h>
 #include <sys/resource.h>
+#include <time.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <random>
@@ -26,11 +32,15 @@ bool tracker_ok(const uint8_t* reply) {
   return pr::decode_response(reply, &r) && r.status == pr::ResponseStatus::kOk && r.q_wxyz[0] == 0.6f;
 }
 
-void print_row(const char* name, const pmc::bench::LoadResult& r) {
+void print_row(const char* name, const pmc::bench::LoadResult& r, double server_cpu_s = -1.0) {
   const LatencySummary s = summarize_latencies(r.rtt_us);
-  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld\n", name,
+  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld", name,
               r.rtt_us.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us,
               static_cast<double>(r.rtt_us.size()) / r.elapsed_s, r.errors);
+  if (server_cpu_s >= 0.0 && !r.rtt_us.empty()) {
+    std::printf("  server %.2f us CPU/query", 1e6 * server_cpu_s / static_cast<double>(r.rtt_us.size()));
+  }
+  std::printf("\n");
 }
 
 class BenchTracker {
@@ -49,6 +59,13 @@ class BenchTracker {
     thread_.join();
   }
   uint16_t port() const { return service_.listen_endpoint().port; }
+  // CPU seconds consumed so far by the server's I/O thread (independent of how loaded the machine is).
+  double server_cpu_s() {
+    clockid_t id{};
+    timespec ts{};
+    if (pthread_getcpuclockid(thread_.native_handle(), &id) != 0 || clock_gettime(id, &ts) != 0) return 0.0;
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
 
  private:
   TrackerService service_;
@@ -71,9 +88,13 @@ void latency_suite(int n) {
   std::printf("query round trip on loopback, 16-byte request / 48-byte reply, blocking clients\n");
   for (int round = 0; round < 2; ++round) {  // interleaved so both see the same machine load
     print_row("echo floor, 1 client", pmc::bench::run_load(echo.port(), 1, n, req, echo_ok));
-    print_row("tracker, 1 client", pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok));
+    double c0 = tracker.server_cpu_s();
+    auto r1 = pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok);
+    print_row("tracker, 1 client", r1, tracker.server_cpu_s() - c0);
     print_row("echo floor, 8 clients", pmc::bench::run_load(echo.port(), 8, n / 4, req, echo_ok));
-    print_row("tracker, 8 clients", pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok));
+    c0 = tracker.server_cpu_s();
+    auto r8 = pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok);
+    print_row("tracker, 8 clients", r8, tracker.server_cpu_s() - c0);
   }
   {
     pmc::bench::Abuser abuse(tracker.port(), 1000);
@@ -101,30 +122,62 @@ double cpu_s() {
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-// The server alone in this process, replaying 300 extended packets/s through the real source.
-void ingest_cpu(double seconds) {
-  const std::string file = "/tmp/bench_tracker_ingest_" + std::to_string(::getpid()) + ".bin";
-  {
-    std::FILE* f = std::fopen(file.c_str(), "wb");
-    for (int i = 0; i < static_cast<int>(seconds * 300) + 600; ++i) {
-      fw::PacketData d{};
-      d.q_wxyz[0] = 1.0f;
-      d.seq = static_cast<uint16_t>(i);
-      uint8_t b[45];
-      std::fwrite(b, 1, fw::encode_extended(d, b), f);
-    }
-    std::fclose(f);
+void report_ingest(const char* what, BenchTracker& t, double seconds) {
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const double c0 = cpu_s(), w0 = host_now_s(), t0 = t.server_cpu_s();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  const double c1 = cpu_s(), w1 = host_now_s(), t1 = t.server_cpu_s();
+  std::printf("ingest at 300 packets/s, %s: server thread %.3f %% of a core (whole process %.3f %%) over %.1f s\n",
+              what, 100.0 * (t1 - t0) / (w1 - w0), 100.0 * (c1 - c0) / (w1 - w0), w1 - w0);
+}
+
+std::vector<uint8_t> extended_stream(int packets) {
+  std::vector<uint8_t> s;
+  for (int i = 0; i < packets; ++i) {
+    fw::PacketData d{};
+    d.q_wxyz[0] = 1.0f;
+    d.seq = static_cast<uint16_t>(i);
+    uint8_t b[45];
+    s.insert(s.end(), b, b + fw::encode_extended(d, b));
   }
+  return s;
+}
+
+// The real serial path: 45-byte packets written to a pty at 300/s by another thread, read by the
+// server's termios source; and the replay source for comparison.
+void ingest_cpu(double seconds) {
+  const auto stream = extended_stream(static_cast<int>(seconds * 300) + 600);
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  ::grantpt(master);
+  ::unlockpt(master);
   TrackerSettings s = bench_settings();
+  s.source.kind = SourceKind::kSerial;
+  s.source.path = ::ptsname(master);
+  {
+    BenchTracker t(s);
+    std::atomic<bool> stop{false};
+    std::thread writer([&] {
+      const auto start = std::chrono::steady_clock::now();
+      for (std::size_t k = 0; !stop && (k + 1) * 45 <= stream.size(); ++k) {
+        std::this_thread::sleep_until(start + std::chrono::microseconds(k * 1000000 / 300));
+        if (::write(master, stream.data() + k * 45, 45) != 45) break;
+      }
+    });
+    report_ingest("pty + termios source (writer thread included in process)", t, seconds);
+    stop = true;
+    writer.join();
+  }
+  ::close(master);
+  const std::string file = "/tmp/bench_tracker_ingest_" + std::to_string(::getpid()) + ".bin";
+  std::FILE* f = std::fopen(file.c_str(), "wb");
+  std::fwrite(stream.data(), 1, stream.size(), f);
+  std::fclose(f);
   s.source.kind = SourceKind::kReplay;
   s.source.path = file;
-  BenchTracker t(s);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  const double c0 = cpu_s(), w0 = host_now_s();
-  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-  const double c1 = cpu_s(), w1 = host_now_s();
-  std::printf("ingest at 300 packets/s (replay source, whole server process): %.3f %% of a core over %.1f s\n",
-              100.0 * (c1 - c0) / (w1 - w0), w1 - w0);
+  {
+    BenchTracker t(s);
+    report_ingest("replay source", t, seconds);
+  }
   std::remove(file.c_str());
 }
 

@@ -28,25 +28,19 @@ class Session : public std::enable_shared_from_this<Session> {
   void start() {
     error_code ec;
     socket_.set_option(tcp::no_delay(true), ec);
-    socket_.non_blocking(true, ec);
+    socket_.non_blocking(true, ec);  // synchronous sends below must never block the I/O thread
     last_request_s_ = host_now_s();
     arm_idle_check();
     read();
   }
 
  private:
-  // Wait for readiness, then read without blocking: after a reply the next request is rarely there
-  // yet, and a speculative read would only cost an EAGAIN system call per query.
+  // async_read_some, not async_wait: Boost 1.74's reactor re-registers the descriptor (epoll_ctl)
+  // for every wait, while a read after a drained socket just queues on the edge-triggered epoll.
   void read() {
     auto self = shared_from_this();
-    socket_.async_wait(tcp::socket::wait_read, [self](const error_code& ec) {
-      if (ec || self->closed_) return self->close();
-      error_code rec;
-      const std::size_t n = self->socket_.read_some(
-          asio::buffer(self->in_.data() + self->in_size_, self->in_.size() - self->in_size_), rec);
-      if (rec == asio::error::would_block || rec == asio::error::try_again) return self->read();
-      self->on_read(rec, n);
-    });
+    socket_.async_read_some(asio::buffer(in_.data() + in_size_, in_.size() - in_size_),
+                            [self](const error_code& ec, std::size_t n) { self->on_read(ec, n); });
   }
 
   void on_read(const error_code& ec, std::size_t n) {
@@ -70,8 +64,21 @@ class Session : public std::enable_shared_from_this<Session> {
     in_size_ -= used;
     if (out_size == 0) return read();  // partial request: wait for the rest (or the idle timeout)
     last_request_s_ = now_s;
+    write(out_size, close_after);
+  }
+
+  // The reply goes out at once with a non-blocking send (no trip through the scheduler, which would
+  // cost an extra epoll_wait); only what the kernel does not take right away is left to async_write.
+  void write(std::size_t size, bool close_after) {
+    error_code ec;
+    const std::size_t sent = socket_.write_some(asio::buffer(out_.data(), size), ec);
+    if (ec && ec != asio::error::would_block && ec != asio::error::try_again) return close();
+    if (sent == size) {
+      if (close_after) return close();
+      return read();
+    }
     auto self = shared_from_this();
-    asio::async_write(socket_, asio::buffer(out_.data(), out_size),
+    asio::async_write(socket_, asio::buffer(out_.data() + sent, size - sent),
                       [self, close_after](const error_code& wec, std::size_t) {
                         if (wec || close_after) return self->close();
                         self->read();
