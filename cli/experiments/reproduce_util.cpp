@@ -1,5 +1,8 @@
+// GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug 105329).
+#pragma GCC diagnostic ignored "-Wrestrict"
 #include <sys/stat.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -40,13 +43,11 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
 }
 
 void ensure_dir(const std::string& path) {
-  std::string partial;
-  for (std::size_t i = 0; i <= path.size(); ++i) {
-    if (i == path.size() || path[i] == '/') {
-      if (!partial.empty() && ::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST)
-        throw runtime_failure("reproduce: cannot create directory " + partial);
-    }
-    if (i < path.size()) partial += path[i];
+  for (std::size_t i = 1; i <= path.size(); ++i) {
+    if (i < path.size() && path[i] != '/') continue;
+    const std::string prefix = path.substr(0, i);
+    if (::mkdir(prefix.c_str(), 0755) != 0 && errno != EEXIST)
+      throw runtime_failure("reproduce: cannot create directory " + prefix);
   }
 }
 
@@ -63,9 +64,13 @@ void write_text_atomic(const std::string& path, const std::string& text) {
 
 namespace {
 std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
+  std::string q(1, '\'');
+  for (char c : s) {
+    if (c == '\'') q.append("'\\''");
+    else q.push_back(c);
+  }
+  q.push_back('\'');
+  return q;
 }
 }  // namespace
 

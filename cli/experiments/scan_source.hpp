@@ -1,0 +1,37 @@
+#pragma once
+// `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time clock),
+// with the scanner geometry the device and the engine share.
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "pmc/seqsim/closed_loop.hpp"
+#include "pmc/seqsim/realtime_tracker.hpp"
+#include "pmc/seqsim/scan_log.hpp"
+
+namespace pmc::experiments {
+
+struct SourceRequest {
+  std::string correction = "truth";    // none | truth | tracker | FILE.csv
+  std::string clock = "virtual";       // virtual | realtime
+  std::string tracker_endpoint;        // realtime only
+  std::optional<double> epoch_unix_s;  // realtime only
+  std::string imperfections = "all";   // virtual device profile
+  std::string miss_policy = "hold";
+  double query_offset_ms = 0;
+  std::uint64_t seed = 1;
+};
+
+struct SourceChoice {
+  std::unique_ptr<seqsim::OrientationSource> source;
+  seqsim::VirtualTrackerSource* virtual_tracker = nullptr;
+  seqsim::RealtimeTrackerSource* realtime_tracker = nullptr;
+  std::string status = "TRUTH";
+  phantoms::ScannerGeometry scanner;
+  const std::vector<seqsim::TrRecord>* records() const;
+};
+
+SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
+                              const phantoms::Trajectory& motion, phantoms::ScannerGeometry scanner);
+
+}  // namespace pmc::experiments
