@@ -13,7 +13,8 @@ void write_report(Context& ctx) {
     ctx.summary["query_reply_ms"] = buf;
   }
   ctx.summary["packet_rate_hz"] = "300 (emulated device, 460800 baud)";
-  ctx.summary["protocols"] = ctx.opt.quick ? "quick (CI-sized)" : "fig8 / fig9 presets";
+  ctx.summary["protocols"] = ctx.opt.quick ? "quick (CI-sized: quick protocol, effects noise+t2star only)"
+                                           : "fig8 / fig9 presets, all default effects, pose bins 1 deg";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", ctx.progress->elapsed_s());
   ctx.summary["wall_s"] = buf;

@@ -39,6 +39,17 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   s.correction = c;
   s.seed = ctx.opt.seed;
   s.engine.threads = ctx.opt.threads;
+  // Scanner-frame effects are evaluated per pose bin and every bin repeats the fill and FFT of all
+  // basis grids, so continuous motion is paid per bin: coarser bins than the engine's accuracy
+  // default (0.1°, coils ≤ 1e-3) keep whole experiments affordable — 1° gives coils ≈ 5e-3
+  // (docs/engine.md), far below the differences Figs 8–9 show.
+  s.engine.bin_rotation_deg = 1.0;
+  s.engine.bin_translation_mm = 0.3;
+  if (ctx.opt.quick) {
+    // CI-sized: only the pose-independent effects, so no scan pays per pose bin.
+    s.engine.effects = seqsim::Effects::parse("noise,t2star");
+    s.engine.n_coils = 1;
+  }
   return s;
 }
 

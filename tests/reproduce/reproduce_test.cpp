@@ -1,0 +1,113 @@
+// `pmcsim reproduce --quick` writes every file of the contract; each parses; the report embeds every
+// figure and shows the measured numbers beside the paper's.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "pmc/recon/nifti.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> csv_header(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line;
+  while (std::getline(f, line) && line.rfind('#', 0) == 0) {
+  }
+  std::vector<std::string> cols;
+  std::stringstream ss(line);
+  for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+  return cols;
+}
+
+int csv_rows(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line;
+  int n = -1;
+  while (std::getline(f, line))
+    if (!line.empty() && line[0] != '#') ++n;
+  return n;
+}
+
+class Reproduce : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::path(PMC_BINARY_DIR) / "reproduce-quick";
+    fs::remove_all(dir_);
+    const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --out " + dir_.string() + " > " +
+                            (dir_.string() + ".log") + " 2>&1";
+    rc_ = std::system(cmd.c_str());
+  }
+  static fs::path dir_;
+  static int rc_;
+};
+fs::path Reproduce::dir_;
+int Reproduce::rc_ = -1;
+
+TEST_F(Reproduce, ExitsZero) { ASSERT_EQ(WEXITSTATUS(rc_), 0) << slurp(dir_.string() + ".log"); }
+
+TEST_F(Reproduce, Table1HasTheContractColumnsAndFiveTests) {
+  const std::vector<std::string> want = {"test", "reg_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z",
+                                         "sensor_angle_deg", "sensor_axis_x", "sensor_axis_y", "sensor_axis_z",
+                                         "true_angle_deg", "true_axis_x", "true_axis_y", "true_axis_z"};
+  EXPECT_EQ(csv_header(dir_ / "table1.csv"), want);
+  EXPECT_EQ(csv_rows(dir_ / "table1.csv"), 5);
+  EXPECT_NE(slurp(dir_ / "table1.md").find("| test |"), std::string::npos);
+}
+
+TEST_F(Reproduce, Fig9MetricsAndAblation) {
+  const auto h = csv_header(dir_ / "fig9_metrics.csv");
+  ASSERT_GE(h.size(), 5u);
+  EXPECT_EQ(std::vector<std::string>(h.begin(), h.begin() + 5),
+            (std::vector<std::string>{"level", "nrmse_corrected", "nrmse_uncorrected", "ssim_corrected",
+                                      "ssim_uncorrected"}));
+  EXPECT_EQ(csv_rows(dir_ / "fig9_metrics.csv"), 4);
+  EXPECT_GT(csv_rows(dir_ / "ablation.csv"), 5 * 10);
+}
+
+TEST_F(Reproduce, EveryImageAndScanLogParses) {
+  for (int k = 0; k < 5; ++k)
+    for (const char* which : {"initial", "corrected", "final"}) {
+      const auto stem = dir_ / "fig8" / ("test" + std::to_string(k) + "_" + which);
+      const auto img = pmc::recon::read_nifti(stem.string() + ".nii.gz");
+      EXPECT_GT(img.size(), 1000u);
+      EXPECT_EQ(csv_header(stem.string() + ".scanlog.csv").front(), "tr");
+      EXPECT_NE(slurp(stem.string() + ".scanlog.csv").find("# trs="), std::string::npos);
+    }
+  for (const char* level : {"mild", "moderate", "strong", "severe"})
+    for (const char* which : {"stationary", "corrected", "uncorrected"})
+      EXPECT_GT(pmc::recon::read_nifti((dir_ / "fig9" / (std::string(level) + "_" + which + ".nii.gz")).string()).size(),
+                1000u);
+}
+
+TEST_F(Reproduce, ReportEmbedsEveryFigureAndThePapersNumbers) {
+  const std::string html = slurp(dir_ / "report.html");
+  int figures = 0;
+  for (const auto& e : fs::directory_iterator(dir_ / "figures")) {
+    if (e.path().extension() != ".png") continue;
+    ++figures;
+    EXPECT_EQ(slurp(e.path()).substr(1, 3), "PNG");
+    EXPECT_NE(html.find("data-file=\"" + e.path().filename().string() + "\""), std::string::npos)
+        << e.path().filename();
+  }
+  EXPECT_GE(figures, 5 * 2 + 4 * 2 + 1);
+  EXPECT_EQ(html.find("src=\"figures/"), std::string::npos);  // self-contained
+  EXPECT_NE(html.find("0.84"), std::string::npos);            // the paper's largest Table I gap
+  EXPECT_NE(html.find("12.7"), std::string::npos);            // the paper's latency bound
+  EXPECT_NE(html.find("max_sensor_reg_angle_gap_deg"), std::string::npos);
+}
+
+}  // namespace
