@@ -8,6 +8,15 @@
 #include "pmc/firmware/filter.hpp"
 #include "pmc/firmware/packet.hpp"
 
+// Sanitizers own malloc and call it before their shadow memory exists: replacing it there crashes
+// at start-up, so under a sanitizer the counters are absent and the tests skip (the ci stage runs them).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define PMC_NO_HEAP_COUNTERS 0
+#else
+#define PMC_NO_HEAP_COUNTERS 1
+#endif
+
+#if PMC_NO_HEAP_COUNTERS
 extern "C" void* __libc_malloc(std::size_t);  // glibc's real allocator
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
@@ -43,11 +52,18 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#else
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+#endif
 
 namespace pmc::firmware {
 namespace {
 
 TEST(NoHeap, CountersSeeAllocations) {
+  if (!PMC_NO_HEAP_COUNTERS) GTEST_SKIP() << "allocation counters are off under sanitizers";
   g_counting = true;
   g_allocations = 0;
   void* volatile p = std::malloc(16);
@@ -59,6 +75,7 @@ TEST(NoHeap, CountersSeeAllocations) {
 }
 
 TEST(NoHeap, StartupUpdateEncodeDoNotAllocate) {
+  if (!PMC_NO_HEAP_COUNTERS) GTEST_SKIP() << "allocation counters are off under sanitizers";
   FilterState st{};
   uint8_t paper[kPaperPacketBytes], ext[kExtendedPacketBytes];
   RawSample s{{1200, -300, 8000, 12, -7, 3, 900, -1500, 24000}};
