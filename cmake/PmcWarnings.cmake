@@ -12,6 +12,12 @@ function(pmc_set_warnings target)
   if(PMC_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=${PMC_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)
+    # ISMRMRD's Acquisition accessors (scan_counter(), idx(), ...) return references into its
+    # #pragma pack(2) header, so every caller reads and writes misaligned uint32/float fields: UB
+    # by the letter, harmless on x86-64, and unavoidable through that API. (docs/RELIABILITY.md)
+    if(PMC_SANITIZE MATCHES "undefined")
+      target_compile_options(${target} PRIVATE -fno-sanitize=alignment)
+    endif()
     target_link_options(${target} PRIVATE -fsanitize=${PMC_SANITIZE})
   endif()
 endfunction()

@@ -24,7 +24,9 @@ inline std::vector<BadFile> generic_bad_files(const std::string& valid) {
   v.push_back({"text", BadFile::Kind::kBytes, "this is not the file you are looking for\n"});
   v.push_back({"truncated_to_8_bytes", BadFile::Kind::kBytes, valid.substr(0, 8)});
   v.push_back({"truncated_to_half", BadFile::Kind::kBytes, valid.substr(0, valid.size() / 2)});
-  v.push_back({"truncated_by_1_byte", BadFile::Kind::kBytes, valid.substr(0, valid.size() - 1)});
+  // A text file's last byte is its final newline, whose loss leaves it valid: cut into the last row.
+  const std::size_t cut = (!valid.empty() && valid.back() == '\n') ? 2 : 1;
+  v.push_back({"truncated_by_" + std::to_string(cut) + "_bytes", BadFile::Kind::kBytes, valid.substr(0, valid.size() - cut)});
   std::string zeroed = valid;
   for (std::size_t i = 0; i < 8 && i < zeroed.size(); ++i) zeroed[i] = '\0';
   v.push_back({"start_zeroed", BadFile::Kind::kBytes, zeroed});

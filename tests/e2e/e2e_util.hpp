@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -30,6 +31,8 @@ struct RunOptions {
   std::optional<rlim_t> fsize_limit_bytes;  // RLIMIT_FSIZE in the child; SIGXFSZ ignored, so a
                                             // write past it fails with EFBIG like a full disk
   double timeout_s = 120.0;                 // a hung child is killed (SIGKILL) and reported
+  std::function<void(pid_t)> on_start;      // called in the parent right after fork (e.g. to
+                                            // start a thread that signals the child later)
 };
 
 // Splits text into lines, dropping one trailing empty line.
@@ -102,6 +105,7 @@ inline RunResult run(const std::vector<std::string>& argv, const RunOptions& opt
   }
   ::close(out[1]);
   ::close(err[1]);
+  if (opt.on_start) opt.on_start(pid);
   if (!drain(out[0], err[0], r, opt.timeout_s)) {
     r.timed_out = true;
     ::kill(pid, SIGKILL);

@@ -49,6 +49,40 @@ TEST(FullDisk, ReconFailsCleanlyAndKeepsThePreviousImage) {
   EXPECT_FALSE(exists(ref + ".partial"));
 }
 
+// The scan prints progress on stderr first; its last line must be the error, naming the output.
+// DISABLED: open bug 5 (docs/RELIABILITY.md, owner seqsim: seqsim/src/raw_writer.cpp): when the
+// write fails (HDF5 reports errno 27, File too large, on RAW.h5.partial) pmcsim scan dies by
+// SIGSEGV instead of exiting 1; the previous RAW.h5 stays intact and nothing appears under the
+// new name. Enable once the writer survives HDF5 write errors.
+TEST(FullDisk, DISABLED_ScanFailsCleanlyAndKeepsThePreviousRaw) {
+  TempDir dir("scan_full");
+  write_bytes(dir / "tiny.toml",
+              "name = \"tiny\"\nmatrix = [16, 8, 4]\nvoxel_mm = [8.0, 8.0, 16.0]\ntr_ms = 7.5\nte_ms = 3.76\n");
+  auto scan = [&](const std::string& out) {
+    return pmcsim({"scan", "--protocol", dir / "tiny.toml", "--coils", "2", "-o", out});
+  };
+  const std::string ref = dir / "raw.h5";
+  const RunResult ok = run(scan(ref));
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  const std::string before = read_bytes(ref);
+  ASSERT_GT(before.size(), 4096u);
+  RunOptions full;
+  full.fsize_limit_bytes = before.size() / 2;
+  for (const std::string& out : {std::string(dir / "new.h5"), ref}) {
+    SCOPED_TRACE(out);
+    const RunResult r = run(scan(out), full);
+    EXPECT_EQ(r.signal, 0);
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    const auto err = lines(r.err);
+    ASSERT_FALSE(err.empty());
+    EXPECT_EQ(err.back().rfind("pmcsim scan: ", 0), 0u) << err.back();
+    EXPECT_NE(err.back().find(out), std::string::npos) << "the error does not name the output: " << err.back();
+    EXPECT_FALSE(exists(out + ".partial"));
+  }
+  EXPECT_FALSE(exists(dir / "new.h5"));
+  EXPECT_EQ(read_bytes(ref), before) << "the previous raw file was damaged";
+}
+
 // `phantom --maps` writes five images in turn: with the limit just below the largest, the run fails
 // and every image it did leave is byte-identical to the unlimited run's (none truncated).
 TEST(FullDisk, PhantomWithMapsLeavesOnlyWholeImages) {
