@@ -32,14 +32,16 @@ fuzz_one() {
   echo "${n:-0}"
 }
 
-# Replays one saved input; "known" when the output matches the documented bug.
+# Replays one saved input: "known" when the output matches the documented bug, "flaky" when the
+# replay passes (fork mode sometimes saves an empty input for a child that died at exit).
 classify() {
-  local name="$1" exe="$2" input="$3" known="$4" out
+  local name="$1" exe="$2" input="$3" known="$4" out rc=0
   out="$( (
     [[ -f "fuzz/options/$name.env" ]] && set -a && source "fuzz/options/$name.env" && set +a
-    "$exe" "${LIMITS[@]}" "$input" 2>&1) || true)"
-  if [[ -n "$known" ]] && grep -Eq "$known" <<<"$out"; then echo known; else
-    grep -E 'ERROR|SUMMARY|runtime error|#[0-9]+ 0x.* in pmc::' <<<"$out" | head -8 >&2; echo new; fi
+    "$exe" "${LIMITS[@]}" "$input" 2>&1) )" || rc=$?
+  if ((rc == 0)); then echo flaky
+  elif [[ -n "$known" ]] && grep -Eq "$known" <<<"$out"; then echo known
+  else grep -E 'ERROR|SUMMARY|runtime error|#[0-9]+ 0x.* in pmc::' <<<"$out" | head -8 >&2; echo new; fi
 }
 
 failed=()
@@ -57,8 +59,11 @@ for exe in build/fuzz/fuzz/fuzz_*; do
   n_known=0 n_new=0
   for input in "$ART/$name"-{crash,leak,timeout,oom,slow-unit}-*; do
     [[ -f "$input" ]] || continue
-    if [[ "$(classify "$name" "$exe" "$input" "$known")" == known ]]; then n_known=$((n_known + 1))
-    else n_new=$((n_new + 1)); echo "fuzz: $name: NEW failing input $input"; fi
+    case "$(classify "$name" "$exe" "$input" "$known")" in
+      known) n_known=$((n_known + 1)) ;;
+      flaky) echo "fuzz: $name: WARNING: $input does not reproduce (kept for inspection)" ;;
+      *) n_new=$((n_new + 1)); echo "fuzz: $name: NEW failing input $input" ;;
+    esac
   done
   msg="fuzz: $name: $execs executions in $SECS s, corpus $(ls "$work" | wc -l) files"
   ((n_known)) && msg+=", $n_known input(s) hit the known bug /$known/"

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Stage "tsan": the suites with threads and sockets (the tracker, the real-time loop) under
-# ThreadSanitizer. Only those targets are built: the rest of the project is single-threaded
+# ThreadSanitizer. Only those targets are built (tests/loop is the virtual-clock loop: one thread
+# per scan, Fig 9-sized, too slow under TSan; add a real-time loop suite here when it exists).
+# The rest of the project is single-threaded
 # per call or covered by asan. PMC_TSAN_SUITES overrides the list; suites not (yet) defined
 # in the tree are skipped with a note.
 set -euo pipefail
@@ -9,7 +11,7 @@ cd "$PMC_ROOT"
 cmake --preset tsan >/dev/null
 targets="$(cmake --build build/tsan --target help | sed -n 's/^\([A-Za-z0-9_]*\): .*/\1/p')"
 suites=()
-for s in ${PMC_TSAN_SUITES:-test_tracker test_loop test_realtime}; do
+for s in ${PMC_TSAN_SUITES:-test_tracker}; do
   if grep -qx "$s" <<<"$targets"; then suites+=("$s"); else echo "tsan: no target $s yet, skipped"; fi
 done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }

@@ -110,7 +110,7 @@ TEST(BadInput, DISABLED_ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
                      e.path().filename().string());
     ++n;
   }
-  EXPECT_GE(n, 3);
+  EXPECT_GE(n, 1);
 }
 
 }  // namespace

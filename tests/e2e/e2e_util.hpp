@@ -119,9 +119,13 @@ inline RunResult run(const std::vector<std::string>& argv, const RunOptions& opt
   return r;
 }
 
-inline std::vector<std::string> pmcsim(std::vector<std::string> args) {
-  args.insert(args.begin(), PMCSIM_EXE);
-  return args;
+// (Built by appending into a sized vector: gcc 12 -O3 -Wnull-dereference misfires on the
+// reallocating insert at the front.)
+inline std::vector<std::string> pmcsim(const std::vector<std::string>& args) {
+  std::vector<std::string> argv(args.size() + 1);
+  argv[0] = PMCSIM_EXE;
+  for (std::size_t i = 0; i < args.size(); ++i) argv[i + 1] = args[i];
+  return argv;
 }
 
 // A fresh directory under the system temp dir, removed with its contents at scope exit.
