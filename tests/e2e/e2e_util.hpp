@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -30,6 +31,8 @@ struct RunOptions {
   std::optional<rlim_t> fsize_limit_bytes;  // RLIMIT_FSIZE in the child; SIGXFSZ ignored, so a
                                             // write past it fails with EFBIG like a full disk
   double timeout_s = 120.0;                 // a hung child is killed (SIGKILL) and reported
+  std::function<void(pid_t)> on_start;      // called in the parent right after fork (e.g. to
+                                            // start a thread that signals the child later)
 };
 
 // Splits text into lines, dropping one trailing empty line.
@@ -102,6 +105,7 @@ inline RunResult run(const std::vector<std::string>& argv, const RunOptions& opt
   }
   ::close(out[1]);
   ::close(err[1]);
+  if (opt.on_start) opt.on_start(pid);
   if (!drain(out[0], err[0], r, opt.timeout_s)) {
     r.timed_out = true;
     ::kill(pid, SIGKILL);
@@ -115,9 +119,13 @@ inline RunResult run(const std::vector<std::string>& argv, const RunOptions& opt
   return r;
 }
 
-inline std::vector<std::string> pmcsim(std::vector<std::string> args) {
-  args.insert(args.begin(), PMCSIM_EXE);
-  return args;
+// (Built by appending into a sized vector: gcc 12 -O3 -Wnull-dereference misfires on the
+// reallocating insert at the front.)
+inline std::vector<std::string> pmcsim(const std::vector<std::string>& args) {
+  std::vector<std::string> argv(args.size() + 1);
+  argv[0] = PMCSIM_EXE;
+  for (std::size_t i = 0; i < args.size(); ++i) argv[i + 1] = args[i];
+  return argv;
 }
 
 // A fresh directory under the system temp dir, removed with its contents at scope exit.
