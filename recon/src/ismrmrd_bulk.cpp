@@ -83,6 +83,18 @@ static_assert(offsetof(AcqHead, kspace_encode_step_2) == offsetof(AcqHead, kspac
 
 }  // namespace
 
+std::uint64_t count_acquisitions(const std::string& path, const std::string& group) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open the file");
+  Hid ds(H5Dopen2(file, (group + "/data").c_str(), H5P_DEFAULT), H5Dclose, ("open " + group + "/data").c_str());
+  Hid space(H5Dget_space(ds), H5Sclose, "get the data space");
+  if (H5Sget_simple_extent_ndims(space) != 1) throw std::runtime_error("HDF5: acquisition data is not 1-D");
+  hsize_t total = 0;
+  if (H5Sget_simple_extent_dims(space, &total, nullptr) != 1) throw std::runtime_error("HDF5: unreadable data space");
+  if (total > (hsize_t(1) << 31)) throw std::runtime_error("HDF5: absurd acquisition count");
+  return std::uint64_t(total);
+}
+
 void for_each_acquisition(const std::string& path, const std::string& group, const AcqVisitor& visit) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors come back as return codes, not prints
   Hid file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open the file");

@@ -31,5 +31,9 @@ struct AcqHead {
 // the HDF5 message on a read failure (the caller translates it).
 using AcqVisitor = std::function<void(std::uint32_t, const AcqHead&, const std::complex<float>*, std::size_t)>;
 void for_each_acquisition(const std::string& path, const std::string& group, const AcqVisitor& visit);
+// Number of acquisitions in `group`/data, read from its dataspace with our own checks (libismrmrd's
+// getNumberOfAcquisitions() dereferences a failed malloc on a corrupt dataspace). Throws
+// std::runtime_error on a missing, non-1-D or absurd dataspace.
+std::uint64_t count_acquisitions(const std::string& path, const std::string& group);
 
 }  // namespace pmc::recon::detail

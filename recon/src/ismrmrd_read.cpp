@@ -151,10 +151,10 @@ void add_line(KSpace& ks, const HeaderInfo& info, uint32_t index, uint32_t nacq,
 KSpace read_file(const std::string& path) {
   HeaderInfo info;
   uint32_t nacq = 0;
+  nacq = uint32_t(detail::count_acquisitions(path, "/dataset"));
   {
     ISMRMRD::Dataset d(path.c_str(), "/dataset", false);
     info = parse_header(d, path);
-    nacq = d.getNumberOfAcquisitions();
   }
   if (nacq == 0) fail(path, "the dataset holds no acquisitions");
   KSpace& ks = info.ks;

@@ -1,6 +1,7 @@
 // Protocol files: every key is checked for type and range; unknown keys are errors, so a typo never
 // silently leaves a default in place.
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -83,6 +84,9 @@ void apply(Protocol& p, const std::string& file, const std::string& key, const t
 }  // namespace
 
 Protocol load_protocol_toml(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw bad_input("protocol " + path + ": not a readable file (expected a preset name or a .toml file)");
   std::ifstream in(path);
   if (!in) throw bad_input("protocol " + path + ": cannot open the file");
   toml::table table;

@@ -97,10 +97,9 @@ TEST(BadInput, ReconRejectsEveryCorruptRawFile) {
   }
 }
 
-// Inputs found by fuzz_ismrmrd that crash libismrmrd inside read_ismrmrd (docs/RELIABILITY.md,
-// "Open bugs" 1): pmcsim recon dies by SIGSEGV or asks for gigabytes. Enable once the reader
-// checks the file with HDF5 before handing it to ISMRMRD.
-TEST(BadInput, DISABLED_ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
+// Inputs found by fuzz_ismrmrd that crashed libismrmrd inside read_ismrmrd (docs/RELIABILITY.md,
+// bug 1, fixed: the reader now counts acquisitions from the HDF5 dataspace itself).
+TEST(BadInput, ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
   TempDir dir("recon_fuzz");
   const std::string root = std::string(PMC_SOURCE_DIR) + "/fuzz/known-crashes/fuzz_ismrmrd";
   int n = 0;

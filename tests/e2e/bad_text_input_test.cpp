@@ -138,9 +138,9 @@ TEST(BadInput, ScanRejectsEveryCorruptProtocolToml) {
   });
 }
 
-// Open bug 4 (docs/RELIABILITY.md, owner seqsim: seqsim/src/protocol_toml.cpp): a directory
-// named X.toml is read as an empty, all-defaults protocol and the scan runs. Enable once fixed.
-TEST(BadInput, DISABLED_ScanRejectsADirectoryAsProtocol) {
+// Bug 4 (docs/RELIABILITY.md, fixed): a directory named X.toml was read as an empty, all-defaults
+// protocol and the scan ran.
+TEST(BadInput, ScanRejectsADirectoryAsProtocol) {
   std::vector<BadFile> dir_only{{"directory", BadFile::Kind::kDirectory, ""}};
   check_variants("scan_protocol_dir", dir_only, ".toml", "scan", ".h5", [](auto& in, auto& out) {
     return std::vector<std::string>{"scan", "--protocol", in, "--coils", "1", "-o", out};
