@@ -42,24 +42,19 @@ int csv_rows(const fs::path& p) {
   return n;
 }
 
-class Reproduce : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = fs::path(PMC_BINARY_DIR) / "reproduce-quick";
-    fs::remove_all(dir_);
-    const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --out " + dir_.string() + " > " +
-                            (dir_.string() + ".log") + " 2>&1";
-    rc_ = std::system(cmd.c_str());
-  }
-  static fs::path dir_;
-  static int rc_;
-};
-fs::path Reproduce::dir_;
-int Reproduce::rc_ = -1;
+// ctest runs every test in its own process, so the run and all the checks live in one test.
+fs::path run_reproduce_quick() {
+  const fs::path dir = fs::path(PMC_BINARY_DIR) / "reproduce-quick";
+  fs::remove_all(dir);
+  const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --out " + dir.string() + " > " +
+                          (dir.string() + ".log") + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0) << slurp(dir.string() + ".log");
+  return dir;
+}
 
-TEST_F(Reproduce, ExitsZero) { ASSERT_EQ(WEXITSTATUS(rc_), 0) << slurp(dir_.string() + ".log"); }
 
-TEST_F(Reproduce, Table1HasTheContractColumnsAndFiveTests) {
+void check_Table1HasTheContractColumnsAndFiveTests(const fs::path& dir_) {
   const std::vector<std::string> want = {"test", "reg_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z",
                                          "sensor_angle_deg", "sensor_axis_x", "sensor_axis_y", "sensor_axis_z",
                                          "true_angle_deg", "true_axis_x", "true_axis_y", "true_axis_z"};
@@ -68,7 +63,7 @@ TEST_F(Reproduce, Table1HasTheContractColumnsAndFiveTests) {
   EXPECT_NE(slurp(dir_ / "table1.md").find("| test |"), std::string::npos);
 }
 
-TEST_F(Reproduce, Fig9MetricsAndAblation) {
+void check_Fig9MetricsAndAblation(const fs::path& dir_) {
   const auto h = csv_header(dir_ / "fig9_metrics.csv");
   ASSERT_GE(h.size(), 5u);
   EXPECT_EQ(std::vector<std::string>(h.begin(), h.begin() + 5),
@@ -78,7 +73,7 @@ TEST_F(Reproduce, Fig9MetricsAndAblation) {
   EXPECT_GT(csv_rows(dir_ / "ablation.csv"), 5 * 10);
 }
 
-TEST_F(Reproduce, EveryImageAndScanLogParses) {
+void check_EveryImageAndScanLogParses(const fs::path& dir_) {
   for (int k = 0; k < 5; ++k)
     for (const char* which : {"initial", "corrected", "final"}) {
       const auto stem = dir_ / "fig8" / ("test" + std::to_string(k) + "_" + which);
@@ -93,7 +88,7 @@ TEST_F(Reproduce, EveryImageAndScanLogParses) {
                 1000u);
 }
 
-TEST_F(Reproduce, ReportEmbedsEveryFigureAndThePapersNumbers) {
+void check_ReportEmbedsEveryFigureAndThePapersNumbers(const fs::path& dir_) {
   const std::string html = slurp(dir_ / "report.html");
   int figures = 0;
   for (const auto& e : fs::directory_iterator(dir_ / "figures")) {
@@ -108,6 +103,15 @@ TEST_F(Reproduce, ReportEmbedsEveryFigureAndThePapersNumbers) {
   EXPECT_NE(html.find("0.84"), std::string::npos);            // the paper's largest Table I gap
   EXPECT_NE(html.find("12.7"), std::string::npos);            // the paper's latency bound
   EXPECT_NE(html.find("max_sensor_reg_angle_gap_deg"), std::string::npos);
+}
+
+TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNumbers) {
+  const fs::path dir = run_reproduce_quick();
+  ASSERT_FALSE(HasFailure());
+  check_Table1HasTheContractColumnsAndFiveTests(dir);
+  check_Fig9MetricsAndAblation(dir);
+  check_EveryImageAndScanLogParses(dir);
+  check_ReportEmbedsEveryFigureAndThePapersNumbers(dir);
 }
 
 }  // namespace
