@@ -53,6 +53,7 @@ void write_report(Context& ctx);  // summary.csv, plots, report.html
 
 // Small shared helpers.
 void ensure_dir(const std::string& path);
+float image_max(const recon::Image3& img);
 void write_text_atomic(const std::string& path, const std::string& text);
 void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args);
 // Mean of the applied rotations over the final-orientation window (after the truth last moved).

@@ -54,11 +54,6 @@ recon::Gray8 axial(const recon::Image3& img, double hi) {
   return recon::render_slice(img, 2, img.n[2] / 2, 0.0, hi);
 }
 
-float image_max(const recon::Image3& img) {
-  float m = 0;
-  for (float v : img.data) m = std::max(m, v);
-  return m;
-}
 
 void write_panels(const std::string& path, const recon::Image3& i1, const recon::Image3& i2,
                   const recon::Image3& i3, const recon::Image3& d2, const recon::Image3& d3) {

@@ -12,11 +12,6 @@ namespace pmc::experiments {
 namespace {
 const char* kLevels[] = {"mild", "moderate", "strong", "severe"};
 
-float image_max(const recon::Image3& img) {
-  float m = 0;
-  for (float v : img.data) m = std::max(m, v);
-  return m;
-}
 }  // namespace
 
 void run_fig9(Context& ctx) {

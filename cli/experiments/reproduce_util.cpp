@@ -62,6 +62,12 @@ void ensure_dir(const std::string& path) {
   }
 }
 
+float image_max(const recon::Image3& img) {
+  float m = 0;
+  for (float v : img.data) m = std::max(m, v);
+  return m;
+}
+
 void write_text_atomic(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".partial";
   {
