@@ -37,6 +37,7 @@ std::vector<Imperfection> imperfections() {
       {"sensor_misalignment", [](B& b) { b.mech.misalignment = true; }},
       {"clock_error", [](B& b) { b.mech.clock_error = true; }},
       {"mount_creep", [](B& b) { b.mech.creep = true; }},
+      {"mount_compliance", [](B& b) { b.mech.compliance = true; }},
       {"vibration", [](B& b) { b.mech.vibration = true; }},
       {"scanner_tilts", [](B& b) { b.mech.scanner_tilts = true; }},
   };
