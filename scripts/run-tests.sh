@@ -37,7 +37,7 @@ if ((${#PMC_CI_FAILED[@]})); then
   exit 1
 fi
 echo "==== all blocking stages passed"
-summary="$(grep -Eo '[0-9]+% tests passed, [0-9]+ tests failed out of [0-9]+' build/ci/ctest-summary.log 2>/dev/null | tail -1)"
+summary="$(grep -Eo '[0-9]+% tests passed, [0-9]+ tests failed out of [0-9]+' build/ci/ctest-summary.log 2>/dev/null | tail -1 || true)"
 if [[ -n "$summary" ]]; then
   failed="$(sed -E 's/.* ([0-9]+) tests failed out of ([0-9]+)/\1/' <<<"$summary")"
   total="$(sed -E 's/.* ([0-9]+) tests failed out of ([0-9]+)/\2/' <<<"$summary")"
