@@ -19,6 +19,7 @@ std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& proto
     w.t_sent_s = e.send_end_time_s;
     w.n_bytes = std::min(e.size, w.bytes.size());
     std::copy_n(e.bytes.begin(), w.n_bytes, w.bytes.begin());
+    std::copy_n(e.data.q_wxyz, 4, w.q_wxyz.begin());
     return w;
   };
   return std::make_unique<VirtualTrackerSource>(std::move(producer), config.tracker);

@@ -71,10 +71,10 @@ Eigen::Quaterniond RealtimeTrackerSource::rotation(const TrTiming& timing) {
     for (int i = 0; i < 4; ++i) rec.q_wxyz[size_t(i)] = reply->q_wxyz[i];
     last_receipt_steady_ = now - reply->age_us * 1e-6;
     if (!have_reference_) {
-      q_ref_ = to_quat(reply->q_wxyz);
+      q_scanner_from_device_t0_ = to_quat(reply->q_wxyz);
       have_reference_ = true;
     }
-    rec.g = (to_quat(reply->q_wxyz) * q_ref_.conjugate()).normalized();
+    rec.g = (to_quat(reply->q_wxyz) * q_scanner_from_device_t0_.conjugate()).normalized();
   } else if (reply) {
     rec.status = tracker::EstimateStatus::kNoData;
     ++stats_.no_data;

@@ -7,7 +7,6 @@
 #include <limits>
 
 #include "pmc/error.hpp"
-#include "pmc/firmware/packet.hpp"
 #include "pmc/tracker/protocol.hpp"
 
 namespace pmc::seqsim {
@@ -56,19 +55,14 @@ void VirtualTrackerSource::ingest_until(double t_s) {
   for (;;) {
     if (!have_next_) {
       next_ = producer_();
-      firmware::PacketData d{};
-      bool ok = next_.n_bytes == firmware::kExtendedPacketBytes ? firmware::decode_extended(next_.bytes.data(), &d)
-                                                                 : firmware::decode_paper(next_.bytes.data(), &d);
-      if (ok) sent_q_.push_back({d.q_wxyz[0], d.q_wxyz[1], d.q_wxyz[2], d.q_wxyz[3]});
+      sent_q_.push_back(next_.q_wxyz);
       have_next_ = true;
     }
     const double t_arrive = next_.t_sent_s + latency_s;
     if (t_arrive > t_s) return;
     WirePacket wire = next_;
     corrupt(wire);
-    std::vector<tracker::ParsedPacket> accepted;
-    parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive, &accepted);
-    for (const auto& pkt : accepted) {
+    parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive, [this](const tracker::ParsedPacket& pkt) {
       store_.update(pkt);
       // A packet completes only when its own last byte arrives, so it is the one just fed.
       sample_time_by_count_.push_back(next_.t_sample_s);
@@ -76,7 +70,7 @@ void VirtualTrackerSource::ingest_until(double t_s) {
         sample_time_by_count_.pop_front();
         ++count_offset_;
       }
-    }
+    });
     have_next_ = false;
   }
 }
@@ -125,10 +119,10 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
     rec.q_wxyz = pending_reply_.q_wxyz;
     rec.t_sample_s = pending_reply_.t_sample_s;
     if (!have_reference_) {
-      q_ref_ = to_quat(rec.q_wxyz);
+      q_scanner_from_device_t0_ = to_quat(rec.q_wxyz);
       have_reference_ = true;
     }
-    rec.g = (to_quat(rec.q_wxyz) * q_ref_.conjugate()).normalized();
+    rec.g = (to_quat(rec.q_wxyz) * q_scanner_from_device_t0_.conjugate()).normalized();
   } else if (!rec.miss) {
     rec.status = tracker::EstimateStatus::kNoData;
   } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {

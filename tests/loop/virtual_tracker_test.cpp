@@ -35,6 +35,7 @@ PacketProducer fake_device(bool extended) {
     d.seq = uint16_t(*k);
     d.device_time_us = uint32_t((t + 5) * 1e6);
     WirePacket w;
+    w.q_wxyz = {d.q_wxyz[0], d.q_wxyz[1], d.q_wxyz[2], d.q_wxyz[3]};
     w.t_sample_s = t;
     w.n_bytes = extended ? firmware::encode_extended(d, w.bytes.data()) : firmware::encode_paper(d, w.bytes.data());
     w.t_sent_s = t + kFilt_s + (extended ? kWire45_s : kWire36_s);

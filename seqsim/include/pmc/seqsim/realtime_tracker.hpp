@@ -44,7 +44,7 @@ class RealtimeTrackerSource : public OrientationSource {
   bool started_ = false;
   std::optional<uint32_t> pending_id_;
   bool have_reference_ = false;
-  Eigen::Quaterniond q_ref_ = Eigen::Quaterniond::Identity();
+  Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
   TrRecord last_;
   double last_receipt_steady_ = 0;  // host receipt time of the applied estimate (lower bound)
   std::vector<TrRecord> records_;

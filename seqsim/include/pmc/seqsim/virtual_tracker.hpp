@@ -25,6 +25,7 @@ struct WirePacket {
   double t_sent_s = 0;     // scan time the packet's last byte left the UART
   std::array<uint8_t, 64> bytes{};
   std::size_t n_bytes = 0;
+  std::array<float, 4> q_wxyz{1, 0, 0, 0};  // the q̂ encoded in bytes (for the sent-packet record)
 };
 // Produces the device's packets in time order (the device emulator, or a test double).
 using PacketProducer = std::function<WirePacket()>;
@@ -104,7 +105,7 @@ class VirtualTrackerSource : public OrientationSource {
   bool pending_ = false;
   Reply pending_reply_;
   bool have_reference_ = false;
-  Eigen::Quaterniond q_ref_ = Eigen::Quaterniond::Identity();
+  Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
   TrRecord last_;
   std::vector<TrRecord> records_;
   std::vector<std::array<float, 4>> sent_q_;
