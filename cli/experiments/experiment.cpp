@@ -12,15 +12,7 @@ Correction parse_correction(const std::string& text) {
   throw bad_input("correction=" + text + " must be none, truth or tracker");
 }
 
-phantoms::ScannerGeometry scanner_for(const ScanSpec& spec) {
-  auto base = phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1));
-  board::DeviceConfig cfg = board::DeviceConfig::defaults(spec.imperfections, spec.seed);
-  if (spec.tweak_device) spec.tweak_device(cfg);
-  return board::scanner_for_board(base, cfg.board.mech);
-}
-
-board::DeviceConfig device_for(const ScanSpec& spec, const phantoms::ScannerGeometry& scanner) {
-  (void)scanner;
+board::DeviceConfig device_for(const ScanSpec& spec) {
   board::DeviceConfig cfg = board::DeviceConfig::defaults(spec.imperfections, spec.seed);
   if (spec.tweak_device) spec.tweak_device(cfg);
   return cfg;
@@ -61,14 +53,17 @@ recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace
 
 ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom) {
   ScanResult out;
-  out.scanner = scanner_for(spec);
+  const board::DeviceConfig device = device_for(spec);
+  // The scanner both the device and the engine see: defaults with the device profile's tilts.
+  out.scanner = board::scanner_for_board(phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1)),
+                                         device.board.mech);
   const double t_ref = seqsim::tr_timing(spec.protocol, 0).t_echo_s;
   std::unique_ptr<seqsim::OrientationSource> source;
   seqsim::VirtualTrackerSource* tracker_source = nullptr;
   std::string status = "NONE";
   if (spec.correction == Correction::kTracker) {
     seqsim::ClosedLoopConfig cfg;
-    cfg.device = device_for(spec, out.scanner);
+    cfg.device = device;
     cfg.tracker = spec.tracker;
     cfg.tracker.seed = spec.seed;
     auto src = seqsim::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);

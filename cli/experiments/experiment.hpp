@@ -43,9 +43,8 @@ struct ScanResult {
   phantoms::ScannerGeometry scanner;                // as used (tilts from the device profile)
 };
 
-// The scanner both the device and the engine see: defaults with the device profile's tilts.
-phantoms::ScannerGeometry scanner_for(const ScanSpec& spec);
-board::DeviceConfig device_for(const ScanSpec& spec, const phantoms::ScannerGeometry& scanner);
+// The device's configuration: the imperfection profile, then tweak_device.
+board::DeviceConfig device_for(const ScanSpec& spec);
 
 ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom);
 
