@@ -43,6 +43,7 @@ int run_tracker(pmc::cli::Args& args) {
   TrackerSettings t;
   t.source = read_source(args);
   t.listen = parse_endpoint(args.get_or("--listen", "127.0.0.1:0"), "--listen");
+  if (const auto allow = args.get("--allow")) t.allow = split_allow_list(*allow);
   t.log_dir = args.get_or("--log-dir", "");
   t.stale_timeout_s = args.get_double("--stale-ms", 50.0) * 1e-3;
   t.idle_timeout_s = args.get_double("--idle-timeout-s", 2.0);
@@ -65,12 +66,14 @@ int run_tracker(pmc::cli::Args& args) {
 PMC_REGISTER_COMMAND("tracker", "serve the newest device orientation over TCP",
                      "usage: pmcsim tracker (--serial DEV [--baud N] | --device-tcp ADDR:PORT | --replay FILE [--fast])\n"
                      "                      [--packet auto|paper|extended] [--listen ADDR:PORT] [--log-dir DIR]\n"
-                     "                      [--stale-ms 50] [--idle-timeout-s 2] [--log-max-mb 64]\n"
+                     "                      [--allow LIST] [--stale-ms 50] [--idle-timeout-s 2] [--log-max-mb 64]\n"
                      "  --serial DEV         serial port or pty, raw 8N1 at --baud (default 460800)\n"
                      "  --device-tcp A:P     connect to `pmcsim device --tcp` (reconnects)\n"
                      "  --replay FILE        recorded bytes at 300 packets/s; --fast: all at start\n"
                      "  --packet             packet format, auto-detected per packet by default\n"
                      "  --listen A:P         query endpoint (default 127.0.0.1:0 = any free port)\n"
+                     "  --allow LIST         peers served, comma-separated addresses or ADDR/BITS prefixes;\n"
+                     "                       others are closed at once (default 127.0.0.0/8,::1: loopback only)\n"
                      "  --log-dir DIR        packets.csv and queries.csv (bounded by --log-max-mb each)\n"
                      "Prints listening=ADDR:PORT once queries are accepted; stops cleanly on SIGINT/SIGTERM.\n"
                      "Protocol: docs/tracker-protocol.md",

@@ -1,28 +1,35 @@
 #!/usr/bin/env bash
-# Stage "asan": every target and the whole suite under ASan + UBSan (preset asan, gcc).
-# Runtime options and suppressions come from scripts/ci-env.sh and .ci/*.supp.
+# Stage "asan": the whole suite under ASan + UBSan (preset asan: gcc, -O1 -g1), building only
+# pmcsim and the suites it runs. Runtime options and suppressions: scripts/ci-env.sh, .ci/*.supp.
 # ctest runs once per test folder: gtest discovery runs every test binary when ctest starts, so a
 # binary that cannot start under ASan would otherwise stop all the others from running too.
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
-cmake --preset asan >/dev/null
-cmake --build --preset asan -j "$PMC_JOBS"
-# Test folders whose binary cannot start under ASan at all, each with the reason and the owner of
-# the fix (docs/RELIABILITY.md, "Open bugs"). They still run in the ci stage. Remove an entry as
-# soon as its fix lands: the stage then fails if the folder still does not pass.
-declare -A KNOWN_BROKEN=(
-  [reproduce]="not broken: \`reproduce all --quick\` end to end takes ~1 min in release and several under ASan; it runs in the ci stage, and every code path it drives has its own suite here"
+# Test folders not run under ASan, each with the reason (docs/RELIABILITY.md, "CI shape"). They
+# still run in the ci stage. Keep this list minimal: every entry is code ASan never sees.
+declare -A SKIPPED=(
+  [reproduce]="\`reproduce all --quick\` end to end takes ~1 min in release and over 10 under ASan; every code path it drives has its own suite here, run under ASan"
 )
+cmake --preset asan >/dev/null
+suites=()
+for t in $(cmake --build build/asan --target help | sed -n 's/^\(test_[A-Za-z0-9_]*\): .*/\1/p'); do
+  [[ -n "${SKIPPED[${t#test_}]:-}" ]] || suites+=("$t")
+done
+cmake --build build/asan -j "$PMC_JOBS" --target pmcsim "${suites[@]}"
 failed=()
 for dir in build/asan/tests/*/; do
   [[ -f "$dir/CTestTestfile.cmake" ]] || continue
   area="$(basename "$dir")"
-  if [[ -n "${KNOWN_BROKEN[$area]:-}" ]]; then
-    echo "asan: WARNING: tests/$area not run under ASan: ${KNOWN_BROKEN[$area]}"
+  if [[ -n "${SKIPPED[$area]:-}" ]]; then
+    echo "asan: tests/$area not run under ASan: ${SKIPPED[$area]}"
     continue
   fi
   echo "asan: tests/$area"
-  ctest --test-dir "$dir" -j "$PMC_JOBS" --timeout 900 --output-on-failure || failed+=("$area")
+  log="build/asan/ctest-$area.log"
+  rc=0
+  ctest --test-dir "$dir" -j "$PMC_JOBS" --timeout 300 --output-on-failure 2>&1 | tee "$log" || rc=$?
+  pmc_record_ctest asan "$log"
+  ((rc == 0)) || failed+=("$area")
 done
 ((${#failed[@]} == 0)) || { echo "asan: failed areas: ${failed[*]}"; exit 1; }

@@ -22,6 +22,28 @@ export UBSAN_OPTIONS="suppressions=$SUPP/ubsan.supp:print_stacktrace=1:halt_on_e
 export TSAN_OPTIONS="suppressions=$SUPP/tsan.supp:halt_on_error=1:second_deadlock_stack=1:print_suppressions=0"
 export ASAN_SYMBOLIZER_PATH="${ASAN_SYMBOLIZER_PATH:-$(command -v llvm-symbolizer || true)}"
 
+# Per-stage test counts ("passed failed" lines, one per ctest or fuzz run), summed by run-tests.sh.
+export PMC_CI_RESULTS="${PMC_CI_RESULTS:-$PMC_ROOT/build/ci-results}"
+mkdir -p "$PMC_CI_RESULTS"
+
+# pmc_record STAGE PASSED FAILED: appends one count line for the stage.
+pmc_record() { echo "$2 $3" >>"$PMC_CI_RESULTS/$1"; }
+
+# pmc_record_ctest STAGE LOG: the counts of ctest's "N% tests passed, F tests failed out of T".
+pmc_record_ctest() {
+  local line f t
+  line="$(grep -Eo '[0-9]+ tests failed out of [0-9]+' "$2" | tail -1 || true)"
+  [[ -n "$line" ]] || return 0
+  read -r f _ _ _ _ t <<<"$line"
+  pmc_record "$1" $((t - f)) "$f"
+}
+
+# pmc_stage_counts STAGE: "passed failed" summed over the stage's records (0 0 when none).
+pmc_stage_counts() {
+  [[ -f "$PMC_CI_RESULTS/$1" ]] || { echo "0 0"; return 0; }
+  awk '{p += $1; f += $2} END {printf "%d %d\n", p, f}' "$PMC_CI_RESULTS/$1"
+}
+
 # Prints "== name: Ns" around a command and records failures in PMC_CI_FAILED.
 PMC_CI_FAILED=()
 pmc_stage() {

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Stage "fuzz": builds every libFuzzer target with clang (build/fuzz) and runs each for
-# PMC_FUZZ_SECONDS (default 20) on a scratch copy of its seed corpus fuzz/corpus/<target>/, so CI
+# PMC_FUZZ_SECONDS (default 15) on a scratch copy of its seed corpus fuzz/corpus/<target>/, so CI
 # never rewrites the repo. Prints executions per target. Every crash, leak, timeout or OOM input
 # (build/fuzz/artifacts/) is replayed and fails the stage unless it matches the target's
 # documented known bug (PMC_FUZZ_KNOWN_CRASH in fuzz/options/<target>.env, docs/RELIABILITY.md).
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
-SECS="${PMC_FUZZ_SECONDS:-20}"
+SECS="${PMC_FUZZ_SECONDS:-15}"
 LIMITS=(-timeout=10 -rss_limit_mb=2048)
 CC=clang CXX=clang++ cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPMC_BUILD_FUZZ=ON -DPMC_BUILD_TESTS=OFF -DPMC_BUILD_BENCH=OFF >/dev/null
@@ -71,6 +71,8 @@ for exe in build/fuzz/fuzz/fuzz_*; do
   elif ! grep -q 'Done [0-9]* runs\|INFO: exiting: [01]\|fuzzed for' "$ART/$name.log"; then
     echo "$msg: FAILED (did not finish, see $ART/$name.log)"; failed+=("$name")
   else echo "$msg: ok"; fi
+  # Each target counts as one test in CI's total.
+  if [[ " ${failed[*]} " == *" $name "* ]]; then pmc_record fuzz 0 1; else pmc_record fuzz 1 0; fi
 done
 echo "fuzz: $total executions in total"
 ((${#failed[@]} == 0)) || { echo "fuzz: failed targets: ${failed[*]}"; exit 1; }

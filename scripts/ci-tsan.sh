@@ -1,20 +1,24 @@
 #!/usr/bin/env bash
-# Stage "tsan": the suites with threads and sockets (the tracker, the real-time loop) under
-# ThreadSanitizer. Only those targets are built (tests/loop is the virtual-clock loop: one thread
-# per scan, Fig 9-sized, too slow under TSan; add a real-time loop suite here when it exists).
-# The rest of the project is single-threaded
-# per call or covered by asan. PMC_TSAN_SUITES overrides the list; suites not (yet) defined
-# in the tree are skipped with a note.
+# Stage "tsan": the suites with threads and sockets under ThreadSanitizer: the tracker
+# (test_tracker) and the real-time loop (test_realtime, tests/realtime/). Only those targets and
+# pmcsim are built; the rest of the project is single-threaded per call or covered by asan
+# (tests/loop is the virtual-clock loop: one thread per scan, Fig 9-sized, too slow under TSan).
+# PMC_TSAN_SUITES overrides the list; a suite whose folder is not in the tree yet is skipped
+# with a note, but at least one must run.
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
 cmake --preset tsan >/dev/null
 targets="$(cmake --build build/tsan --target help | sed -n 's/^\([A-Za-z0-9_]*\): .*/\1/p')"
 suites=()
-for s in ${PMC_TSAN_SUITES:-test_tracker}; do
+for s in ${PMC_TSAN_SUITES:-test_tracker test_realtime}; do
   if grep -qx "$s" <<<"$targets"; then suites+=("$s"); else echo "tsan: no target $s yet, skipped"; fi
 done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }
 cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}"
 label="^($(IFS='|'; echo "${suites[*]}"))\$"
-ctest --test-dir build/tsan -L "$label" -j "$PMC_JOBS" --output-on-failure --timeout 900
+log=build/tsan/ctest.log
+rc=0
+ctest --test-dir build/tsan -L "$label" -j "$PMC_JOBS" --output-on-failure --timeout 300 2>&1 | tee "$log" || rc=$?
+pmc_record_ctest tsan "$log"
+exit "$rc"

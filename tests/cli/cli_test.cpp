@@ -26,7 +26,9 @@ struct BadRun {
   std::string err;
 };
 BadRun run_capture(const std::string& args) {
-  const std::string err = std::string(PMC_BINARY_DIR) + "/cli_test_err.txt";
+  // One file per test: ctest -j runs these tests at the same time, and a shared file mixed their stderr.
+  const std::string err = std::string(PMC_BINARY_DIR) + "/cli_test_err_" +
+                          ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
   const int rc = std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
   std::FILE* f = std::fopen(err.c_str(), "r");
   std::string text;

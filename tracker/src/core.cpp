@@ -7,7 +7,7 @@
 namespace pmc::tracker::detail {
 
 Core::Core(const TrackerSettings& settings)
-    : settings_(settings), parser_(settings.source.format), store_(settings.stale_timeout_s) {
+    : settings_(settings), allow_(settings.allow, "--allow"), parser_(settings.source.format), store_(settings.stale_timeout_s) {
   if (settings.log_dir.empty()) return;
   packet_log_.emplace(settings.log_dir, "packets",
                       "host_time_s,format,seq,device_time_us,qw,qx,qy,qz,ax,ay,az,gx,gy,gz,mx,my,mz",

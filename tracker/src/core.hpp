@@ -23,6 +23,7 @@ struct ServerCounters {
   uint64_t connections_accepted = 0;
   uint64_t connections_timed_out = 0;
   uint64_t connections_open = 0;
+  uint64_t connections_refused = 0;  // peer not in the allow-list (not on the wire: internal)
 };
 
 class Core {
@@ -42,9 +43,11 @@ class Core {
   const EstimateStore& store() const { return store_; }
   ServerCounters& server_counters() { return server_; }
   const TrackerSettings& settings() const { return settings_; }
+  const AllowList& allow() const { return allow_; }
 
  private:
   TrackerSettings settings_;
+  AllowList allow_;
   StreamParser parser_;
   EstimateStore store_;
   ServerCounters server_;

@@ -1,7 +1,7 @@
 // TCP query server. Each session owns its socket and two fixed buffers; it reads what is there,
 // answers every complete 16-byte request in one write, and reads again only after that write:
 // memory per connection is bounded and a client that never reads stalls only itself.
-// A periodic check closes connections that have not completed a request within the idle timeout.
+// A periodic check closes connections that have not completed a valid request within the idle timeout.
 #include <array>
 #include <cstring>
 
@@ -49,6 +49,7 @@ class Session : public std::enable_shared_from_this<Session> {
     std::size_t used = 0;
     std::size_t out_size = 0;
     bool close_after = false;
+    bool any_valid = false;
     const double now_s = host_now_s();
     const uint64_t now_us = host_now_us();
     while (in_size_ - used >= protocol::kRequestBytes && !close_after) {
@@ -59,11 +60,14 @@ class Session : public std::enable_shared_from_this<Session> {
       used += protocol::kRequestBytes;
       out_size += a.bytes;
       close_after = a.close_after;
+      any_valid = any_valid || !protocol::is_error(a.status);
     }
     std::memmove(in_.data(), in_.data() + used, in_size_ - used);
     in_size_ -= used;
     if (out_size == 0) return read();  // partial request: wait for the rest (or the idle timeout)
-    last_request_s_ = now_s;
+    // Only a valid request keeps the connection alive: a client sending nothing but malformed
+    // requests is answered, then closed by the idle timeout like a silent one.
+    if (any_valid) last_request_s_ = now_s;
     write(out_size, close_after);
   }
 
@@ -167,9 +171,21 @@ class AsioQueryServer : public QueryServer {
         return;
       }
       ++core_.server_counters().connections_accepted;
+      if (!peer_allowed(socket)) {
+        ++core_.server_counters().connections_refused;
+        error_code cec;
+        socket.close(cec);  // no reply at all: a refused peer learns nothing about the estimate
+        return accept();
+      }
       std::make_shared<Session>(std::move(socket), core_, ++next_id_)->start();
       accept();
     });
+  }
+
+  bool peer_allowed(const tcp::socket& socket) const {
+    error_code ec;
+    const tcp::endpoint peer = socket.remote_endpoint(ec);
+    return !ec && core_.allow().allows(peer.address().to_string());
   }
 
   tcp::acceptor acceptor_;

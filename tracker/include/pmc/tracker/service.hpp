@@ -5,7 +5,9 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "pmc/tracker/allow_list.hpp"
 #include "pmc/tracker/endpoint.hpp"
 #include "pmc/tracker/parser.hpp"
 #include "pmc/tracker/protocol.hpp"
@@ -28,8 +30,10 @@ struct SourceSettings {
 struct TrackerSettings {
   SourceSettings source;
   Endpoint listen{"127.0.0.1", 0};
+  // Peers served (addresses or CIDR prefixes, AllowList); any other connection is closed at accept.
+  std::vector<std::string> allow = kLoopbackOnly;
   double stale_timeout_s = kDefaultStaleTimeout_s;
-  double idle_timeout_s = 2.0;          // a connection without a complete request for this long is closed
+  double idle_timeout_s = 2.0;          // a connection without a complete valid request for this long is closed
   std::string log_dir;                  // empty: no logs
   std::size_t log_max_bytes = 64u << 20;
   bool handle_signals = true;           // SIGINT/SIGTERM stop run()
