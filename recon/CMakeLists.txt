@@ -8,3 +8,9 @@ target_include_directories(pmc_recon SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 # The ISMRMRD reader reads acquisitions in bulk through HDF5's C API (ISMRMRD itself uses HDF5).
 find_package(HDF5 REQUIRED COMPONENTS C)
 target_link_libraries(pmc_recon PRIVATE HDF5::HDF5)
+# ITK 5.2's headers bring its internal Eigen 3.3.9 (itk_eigen.h) under the same namespace and
+# include guards as the system Eigen 3.4 that every other TU uses: this TU then instantiated
+# Eigen 3.3.9 templates (e.g. the Matrix3d product loop) with the same mangled names but another
+# layout, and the linker could pick them for all of pmcsim (an ODR violation: SIGSEGV in
+# `pmcsim device` under TSan, docs/RELIABILITY.md). Make ITK's headers use the system Eigen.
+set_source_files_properties(src/register_itk.cpp PROPERTIES COMPILE_DEFINITIONS ITK_USE_SYSTEM_EIGEN)

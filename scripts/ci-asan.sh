@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stage "asan": the whole suite under ASan + UBSan (preset asan: gcc, -O1 -g1), building only
+# Stage "asan": the whole suite under ASan + UBSan (preset asan: gcc, -O2 -g), building only
 # pmcsim and the suites it runs. Runtime options and suppressions: scripts/ci-env.sh, .ci/*.supp.
 # ctest runs once per test folder: gtest discovery runs every test binary when ctest starts, so a
 # binary that cannot start under ASan would otherwise stop all the others from running too.

@@ -3,7 +3,7 @@
 # Every stage is blocking and runs under its own time budget (a hang fails the stage, it never
 # stalls CI); the budgets add up to under 30 minutes (docs/RELIABILITY.md, "CI wall time"):
 #   ci    release build with -Werror, the whole ctest suite
-#   asan  the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (gcc, -O1)
+#   asan  the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (gcc)
 #   tsan  the tracker and real-time loop suites under ThreadSanitizer (those targets only)
 #   fuzz  every libFuzzer target for a short bounded run on its seed corpus (clang)
 # PMC_CI_STAGES="ci asan" runs a subset; PMC_FUZZ_SECONDS sets the per-target fuzz time;
