@@ -1,7 +1,8 @@
 // Rigid registration of one fig9-size pair (256x228x32, 0.7x0.7x4 mm): the pineapple rasterised
 // analytically at the reference pose and at a known oblique rotation + translation. Times pmc's
-// ITK v4 registration and Debian elastix (Euler, Mattes MI, adaptive SGD) on the same NIfTI pair;
-// counters: angle_err_deg (angle of R_regᵀ·R_true), axis_err_deg, t_err_mm.
+// ITK v4 registration (defaults and variants) and Debian elastix (Euler, Mattes MI, adaptive SGD)
+// on the same NIfTI pair, in one run; counters: seconds (wall), cpu_s, angle_err_deg (angle of
+// R_regᵀ·R_true), axis_err_deg, t_err_mm, iterations. Run: build/release/bench/bench_register.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -27,6 +28,8 @@ namespace {
 namespace fs = std::filesystem;
 using pmc::recon::Image3;
 using pmc::recon::RigidPose;
+
+fs::path g_pair_dir;  // removed at exit
 
 struct Pair {
   Image3 fixed, moving;
@@ -59,6 +62,7 @@ const Pair& pair() {
     out.moving = render(p, g, out.truth);
     out.dir = fs::temp_directory_path() / ("pmc_bench_register_" + std::to_string(::getpid()));
     fs::create_directories(out.dir);
+    g_pair_dir = out.dir;
     pmc::recon::write_nifti(out.fixed, (out.dir / "fixed.nii.gz").string());
     pmc::recon::write_nifti(out.moving, (out.dir / "moving.nii.gz").string());
     return out;
@@ -85,6 +89,8 @@ void report(benchmark::State& state, const RigidPose& reg, double seconds) {
   state.counters["axis_err_deg"] =
       std::atan2(a_reg.axis.cross(a_true.axis).norm(), a_reg.axis.dot(a_true.axis)) * 180 / std::numbers::pi;
   state.counters["t_err_mm"] = (reg.t_scanner_mm - t.t_scanner_mm).norm();
+  double load[1] = {0};
+  if (getloadavg(load, 1) == 1) state.counters["load1"] = load[0];  // the machine is shared
 }
 
 void run_pmc(benchmark::State& state, pmc::recon::RegistrationSettings s) {
@@ -100,12 +106,54 @@ void run_pmc(benchmark::State& state, pmc::recon::RegistrationSettings s) {
   }
 }
 
-void BM_PmcRigidFullSampling(benchmark::State& state) { run_pmc(state, {}); }
+using pmc::recon::RegistrationSettings;
 
-void BM_PmcRigidRegularSampling(benchmark::State& state) {
-  pmc::recon::RegistrationSettings s;
-  s.sampling = pmc::recon::RegistrationSampling::kRegular;
-  s.regular_stride = {2, 2, 1};
+// The defaults: mean squares, object region, every 2nd in-plane voxel on the full-resolution level,
+// per-level first/min steps (coarse levels do the work, the finest polishes).
+void BM_PmcRigidDefault(benchmark::State& state) { run_pmc(state, {}); }
+
+void BM_PmcRigidFullSampling(benchmark::State& state) {  // every object voxel at full resolution
+  RegistrationSettings s;
+  s.sampling = pmc::recon::RegistrationSampling::kFull;
+  run_pmc(state, s);
+}
+
+void BM_PmcRigidWholeImage(benchmark::State& state) {  // no object region, every voxel
+  RegistrationSettings s;
+  s.sampling = pmc::recon::RegistrationSampling::kFull;
+  s.region = pmc::recon::RegistrationRegion::kWholeImage;
+  run_pmc(state, s);
+}
+
+// Last session's schedule on today's pyramid: every level starts at 1 mm and polishes to 5 µm,
+// every voxel of the whole image.
+void BM_PmcRigidLastSessionSchedule(benchmark::State& state) {
+  RegistrationSettings s;
+  s.sampling = pmc::recon::RegistrationSampling::kFull;
+  s.region = pmc::recon::RegistrationRegion::kWholeImage;
+  s.first_step_mm = {1.0, 1.0, 1.0};
+  s.min_step_mm = {0.005, 0.005, 0.005};
+  run_pmc(state, s);
+}
+
+void BM_PmcRigidTwoCoarseLevels(benchmark::State& state) {  // no full-resolution level at all
+  RegistrationSettings s;
+  s.shrink_factors = {4, 2};
+  s.smoothing_sigmas_voxels = {2.0, 1.0};
+  s.first_step_mm = {1.0, 0.3};
+  s.min_step_mm = {0.02, 0.005};
+  run_pmc(state, s);
+}
+
+void BM_PmcRigidMattes(benchmark::State& state) {
+  RegistrationSettings s;
+  s.metric = pmc::recon::RegistrationMetric::kMattesMutualInformation;
+  run_pmc(state, s);
+}
+
+void BM_PmcRigidOneThread(benchmark::State& state) {
+  RegistrationSettings s;
+  s.threads = 1;
   run_pmc(state, s);
 }
 
@@ -175,10 +223,24 @@ void BM_ElastixRigid(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_PmcRigidFullSampling)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
-BENCHMARK(BM_PmcRigidRegularSampling)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
-BENCHMARK(BM_ElastixRigid)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+#define PMC_ONCE(f) BENCHMARK(f)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime()
+PMC_ONCE(BM_PmcRigidDefault);
+PMC_ONCE(BM_PmcRigidFullSampling);
+PMC_ONCE(BM_PmcRigidWholeImage);
+PMC_ONCE(BM_PmcRigidLastSessionSchedule);
+PMC_ONCE(BM_PmcRigidTwoCoarseLevels);
+PMC_ONCE(BM_PmcRigidMattes);
+PMC_ONCE(BM_PmcRigidOneThread);
+PMC_ONCE(BM_ElastixRigid);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  std::error_code ec;
+  if (!g_pair_dir.empty()) fs::remove_all(g_pair_dir, ec);  // the NIfTI pair and elastix's output
+  return 0;
+}

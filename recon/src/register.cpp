@@ -37,10 +37,16 @@ void check_settings(const RegistrationSettings& s) {
     if (f < 1) throw bad_input("register: shrink factor " + std::to_string(f) + " must be >= 1");
   if (!(s.relaxation > 0 && s.relaxation < 1))
     throw bad_input("register: relaxation=" + std::to_string(s.relaxation) + " must be in (0, 1)");
-  if (!(s.max_step_mm > 0) || !(s.min_step_mm > 0) || !(s.min_step_mm < s.max_step_mm) ||
-      s.max_iterations_per_level < 1)
-    throw bad_input("register: need 0 < min_step_mm=" + std::to_string(s.min_step_mm) + " < max_step_mm=" +
-                    std::to_string(s.max_step_mm) + " and max_iterations_per_level >= 1");
+  const std::size_t levels = s.shrink_factors.size();
+  if (s.first_step_mm.size() != levels || s.min_step_mm.size() != levels)
+    throw bad_input("register: first_step_mm (" + std::to_string(s.first_step_mm.size()) + ") and min_step_mm (" +
+                    std::to_string(s.min_step_mm.size()) + ") need one value per level (" + std::to_string(levels) + ")");
+  for (std::size_t l = 0; l < levels; ++l)
+    if (!(s.min_step_mm[l] > 0) || !(s.min_step_mm[l] < s.first_step_mm[l]))
+      throw bad_input("register: level " + std::to_string(l) + " needs 0 < min_step_mm=" +
+                      std::to_string(s.min_step_mm[l]) + " < first_step_mm=" + std::to_string(s.first_step_mm[l]));
+  if (s.max_iterations_per_level < 1 || s.threads < 1 || !(s.mask_margin_mm >= 0))
+    throw bad_input("register: need max_iterations_per_level >= 1, threads >= 1 and mask_margin_mm >= 0");
   for (int st : s.regular_stride)
     if (st < 1) throw bad_input("register: regular_stride " + std::to_string(st) + " must be >= 1");
   if (s.robust_passes < 0 || !(s.robust_cutoff > 0) || !(s.robust_floor >= 0))

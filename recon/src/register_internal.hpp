@@ -1,10 +1,19 @@
 #pragma once
 // Private to recon/src: the ITK half of register_images() and its robust-pass helper.
+#include <array>
 #include <vector>
 
 #include "pmc/recon/register.hpp"
 
 namespace pmc::recon::detail {
+
+// Each level of the pyramid: smoothed by sigma_mm (axes with voxels > 4σ untouched), then every
+// factors[d]-th voxel from voxel 0 (same origin, spacing × factor).
+Image3 smooth_and_shrink(const Image3& img, double sigma_mm, const std::array<int, 3>& factors);
+// Sets every voxel within margin_mm (per axis, box) of a set voxel of mask (on grid's voxels).
+void dilate_mm(std::vector<unsigned char>& mask, const Image3& grid, double margin_mm);
+// 1 within margin_mm (per axis, box) of a voxel > 10 % of the image's maximum.
+std::vector<unsigned char> object_region(const Image3& fixed, double margin_mm);
 
 // Fills pose, iterations, final_metric, stop_condition (ITK; may throw pmc::Error runtime).
 RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const RegistrationSettings& s);

@@ -1,5 +1,8 @@
 // ITK 5 v4 registration behind register_images(). The only place that converts Image3 (scanner
 // frame S) to ITK's LPS physical space and back, through lps_from_scanner / scanner_from_lps.
+// The pyramid is driven here, level by level (metric + optimizer, no ImageRegistrationMethodv4):
+// each level gets its own shrunk images, sample points, first step and stopping step, and the
+// transform object carries over from level to level.
 // GCC 12 reports a spurious -Wnull-dereference inside std::deque as instantiated by ITK's
 // optimizers (middle-end warning, not our code): silenced for this file only.
 #pragma GCC diagnostic ignored "-Wnull-dereference"
@@ -7,14 +10,9 @@
 #include <array>
 #include <cmath>
 #include <string>
-#include <cstdlib>
-#include <iostream>
 
 #include <itkCenteredTransformInitializer.h>
-#include <itkCommand.h>
 #include <itkImage.h>
-#include <itkImageMaskSpatialObject.h>
-#include <itkImageRegistrationMethodv4.h>
 #include <itkMattesMutualInformationImageToImageMetricv4.h>
 #include <itkMeanSquaresImageToImageMetricv4.h>
 #include <itkRegistrationParameterScalesFromPhysicalShift.h>
@@ -33,21 +31,22 @@ namespace {
 using detail::GaussNewtonScales;
 using detail::ItkImage;
 using detail::LevelMonitor;
-using detail::MaskImage;
 using detail::MetricBase;
 using detail::Optimizer;
+using Versor = itk::VersorRigid3DTransform<double>;
+using Translation = itk::TranslationTransform<double, 3>;
+using PointSet = MetricBase::FixedSampledPointSetType;
 
-template <class PixelT>
-typename itk::Image<PixelT, 3>::Pointer to_itk(const Image3& img, const std::vector<PixelT>& data) {
-  auto out = itk::Image<PixelT, 3>::New();
-  typename itk::Image<PixelT, 3>::RegionType region;
-  typename itk::Image<PixelT, 3>::SizeType size;
+ItkImage::Pointer to_itk(const Image3& img) {
+  auto out = ItkImage::New();
+  ItkImage::RegionType region;
+  ItkImage::SizeType size;
   for (int d = 0; d < 3; ++d) size[d] = static_cast<itk::SizeValueType>(img.n[d]);
   region.SetSize(size);
   out->SetRegions(region);
-  typename itk::Image<PixelT, 3>::SpacingType spacing;
-  typename itk::Image<PixelT, 3>::PointType origin;
-  typename itk::Image<PixelT, 3>::DirectionType direction;
+  ItkImage::SpacingType spacing;
+  ItkImage::PointType origin;
+  ItkImage::DirectionType direction;
   const Eigen::Vector3d origin_lps = lps_from_scanner(img.origin_mm);
   const Eigen::Matrix3d direction_lps = lps_from_scanner_matrix() * img.direction;
   for (int r = 0; r < 3; ++r) {
@@ -59,7 +58,7 @@ typename itk::Image<PixelT, 3>::Pointer to_itk(const Image3& img, const std::vec
   out->SetOrigin(origin);
   out->SetDirection(direction);
   out->Allocate();
-  std::copy(data.begin(), data.end(), out->GetBufferPointer());
+  std::copy(img.data.begin(), img.data.end(), out->GetBufferPointer());
   return out;
 }
 
@@ -72,71 +71,65 @@ MetricBase::Pointer make_metric(const RegistrationSettings& s) {
   return itk::MeanSquaresImageToImageMetricv4<ItkImage, ItkImage>::New().GetPointer();
 }
 
-// On-grid lattice of fixed voxel centres (LPS): deterministic, no jitter.
-MetricBase::FixedSampledPointSetType::Pointer regular_points(const ItkImage* fixed, std::array<int, 3> stride) {
-  auto points = MetricBase::FixedSampledPointSetType::New();
+// One pyramid level: its images and the fixed voxel centres (LPS) the metric visits.
+struct Level {
+  ItkImage::Pointer fixed, moving;
+  PointSet::Pointer points;
+  double first_step_mm = 1, min_step_mm = 0.01;
+};
+
+std::array<int, 3> shrink_per_axis(const Image3& fixed, int shrink) {
+  const double min_spacing = fixed.spacing_mm.minCoeff();
+  std::array<int, 3> f{};
+  for (int d = 0; d < 3; ++d)
+    f[d] = static_cast<int>(std::max(1L, std::lround(shrink * min_spacing / fixed.spacing_mm[d])));
+  return f;
+}
+
+// Voxels of the level grid (every stride-th) whose full-resolution voxel is in keep (empty: all).
+PointSet::Pointer sample_points(const Image3& level, const std::array<int, 3>& factors, const std::array<int, 3>& stride,
+                                const Image3& full, const std::vector<unsigned char>& keep) {
+  auto points = PointSet::New();
   points->Initialize();
-  const auto size = fixed->GetLargestPossibleRegion().GetSize();
   itk::IdentifierType id = 0;
-  ItkImage::IndexType idx;
-  for (idx[2] = 0; idx[2] < static_cast<itk::IndexValueType>(size[2]); idx[2] += stride[2])
-    for (idx[1] = 0; idx[1] < static_cast<itk::IndexValueType>(size[1]); idx[1] += stride[1])
-      for (idx[0] = 0; idx[0] < static_cast<itk::IndexValueType>(size[0]); idx[0] += stride[0]) {
-        ItkImage::PointType p;
-        fixed->TransformIndexToPhysicalPoint(idx, p);
-        points->SetPoint(id++, p);
+  for (int k = 0; k < level.n[2]; k += stride[2])
+    for (int j = 0; j < level.n[1]; j += stride[1])
+      for (int i = 0; i < level.n[0]; i += stride[0]) {
+        if (!keep.empty() && !keep[full.index(i * factors[0], j * factors[1], k * factors[2])]) continue;
+        const Eigen::Vector3d p = lps_from_scanner(level.position_mm(i, j, k));
+        PointSet::PointType q;
+        for (int d = 0; d < 3; ++d) q[static_cast<unsigned>(d)] = static_cast<PointSet::PointType::ValueType>(p[d]);
+        points->SetPoint(id++, q);
       }
+  if (id == 0) throw bad_input("register: no fixed voxel left to sample (object region empty)");
   return points;
 }
 
-struct LevelPlan {
-  std::vector<int> shrink;
-  std::vector<double> sigmas_voxels;
-};
-
-template <class Method>
-void configure_levels(Method* method, const Image3& fixed, const LevelPlan& plan) {
-  const double min_spacing = fixed.spacing_mm.minCoeff();
-  const auto levels = static_cast<unsigned>(plan.shrink.size());
-  method->SetNumberOfLevels(levels);
-  typename Method::SmoothingSigmasArrayType sigmas;
-  sigmas.SetSize(levels);
-  for (unsigned l = 0; l < levels; ++l) {
-    typename Method::ShrinkFactorsPerDimensionContainerType factors;
-    for (int d = 0; d < 3; ++d)
-      factors[d] = static_cast<unsigned>(
-          std::max(1L, std::lround(plan.shrink[l] * min_spacing / fixed.spacing_mm[d])));
-    method->SetShrinkFactorsPerDimension(l, factors);
-    sigmas[l] = plan.sigmas_voxels[l] * min_spacing;
-  }
-  method->SetSmoothingSigmasPerLevel(sigmas);
-  method->SetSmoothingSigmasAreSpecifiedInPhysicalUnits(true);
+Level make_level(const Image3& fixed, const Image3& moving, const RegistrationSettings& s, std::size_t l,
+                 const std::vector<unsigned char>& keep) {
+  const auto factors = shrink_per_axis(fixed, s.shrink_factors[l]);
+  const double sigma_mm = s.smoothing_sigmas_voxels[l] * fixed.spacing_mm.minCoeff();
+  const Image3 f = detail::smooth_and_shrink(fixed, sigma_mm, factors);
+  const bool full_res = factors == std::array<int, 3>{1, 1, 1};
+  const std::array<int, 3> stride = s.sampling == RegistrationSampling::kRegular && full_res ? s.regular_stride
+                                                                                             : std::array<int, 3>{1, 1, 1};
+  return {to_itk(f), to_itk(detail::smooth_and_shrink(moving, sigma_mm, factors)),
+          sample_points(f, factors, stride, fixed, keep), s.first_step_mm[l], s.min_step_mm[l]};
 }
 
-struct ItkInputs {
-  ItkImage::Pointer fixed;
-  ItkImage::Pointer moving;
-  MaskImage::Pointer mask;  // null: no mask
-};
-
-struct ItkOutcome {
-  itk::Matrix<double, 3, 3> matrix_lps;
-  itk::Vector<double, 3> offset_lps;
-  double metric = 0;
-  int iterations = 0;
-  std::string stop;
-};
-
-Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* metric, LevelMonitor* monitor) {
+Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* metric, const Level& level,
+                                  LevelMonitor* monitor) {
   auto optimizer = Optimizer::New();
-  optimizer->SetLearningRate(1.0);  // re-estimated at each level's first iteration
-  optimizer->SetMaximumStepSizeInPhysicalUnits(s.max_step_mm);
+  optimizer->SetMetric(metric);
+  optimizer->SetLearningRate(1.0);  // estimated at the first iteration
+  optimizer->SetMaximumStepSizeInPhysicalUnits(level.first_step_mm);
   optimizer->SetMinimumStepLength(0.0);  // LevelMonitor stops on the physical step instead
   optimizer->SetRelaxationFactor(s.relaxation);
   optimizer->SetGradientMagnitudeTolerance(s.gradient_tolerance);
   optimizer->SetNumberOfIterations(static_cast<itk::SizeValueType>(s.max_iterations_per_level));
   optimizer->SetDoEstimateLearningRateOnce(true);
   optimizer->SetDoEstimateLearningRateAtEachIteration(false);
+  optimizer->SetNumberOfWorkUnits(static_cast<itk::ThreadIdType>(s.threads));
   if (s.scales == RegistrationScales::kGaussNewtonDiagonal) {
     auto scales = GaussNewtonScales::New();
     scales->SetMetric(metric);
@@ -146,106 +139,84 @@ Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* met
     scales->SetMetric(metric);
     optimizer->SetScalesEstimator(scales);
   }
-  monitor->max_step_mm = s.max_step_mm;
-  monitor->min_step_mm = s.min_step_mm;
+  monitor->max_step_mm = level.first_step_mm;
+  monitor->min_step_mm = level.min_step_mm;
   optimizer->AddObserver(itk::IterationEvent(), monitor);
   return optimizer;
 }
 
-// Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0).
-template <class TransformT>
-void read_affine(const TransformT& transform, ItkOutcome& out) {
-  typename TransformT::InputPointType zero;
+struct ItkOutcome {
+  double metric = 0;
+  int iterations = 0;
+  std::string stop;
+};
+
+// Optimises transform in place on one level; adds to out.
+void run_level(const Level& level, MetricBase::MovingTransformType* transform, const RegistrationSettings& s,
+               ItkOutcome& out) {
+  auto metric = make_metric(s);
+  metric->SetFixedImage(level.fixed);
+  metric->SetMovingImage(level.moving);
+  metric->SetMovingTransform(transform);
+  metric->SetFixedSampledPointSet(level.points);
+  metric->SetUseSampledPointSet(true);
+  metric->SetMaximumNumberOfWorkUnits(static_cast<itk::ThreadIdType>(s.threads));
+  metric->Initialize();
+  auto monitor = LevelMonitor::New();
+  auto optimizer = make_optimizer(s, metric, level, monitor);
+  optimizer->StartOptimization();
+  out.metric = optimizer->GetValue();
+  out.iterations += monitor->count;
+  out.stop = monitor->converged ? "converged: step below " + std::to_string(level.min_step_mm) + " mm"
+                                : optimizer->GetStopConditionDescription();
+}
+
+// Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0), LPS → scanner.
+RigidPose pose_of(const MetricBase::MovingTransformType& transform) {
+  MetricBase::MovingTransformType::InputPointType zero;
   zero.Fill(0.0);
   const auto t0 = transform.TransformPoint(zero);
+  Eigen::Matrix3d m;
+  Eigen::Vector3d off;
   for (unsigned c = 0; c < 3; ++c) {
     auto e = zero;
     e[c] = 1.0;
     const auto tc = transform.TransformPoint(e);
-    out.offset_lps[c] = t0[c];
-    for (unsigned r = 0; r < 3; ++r) out.matrix_lps[r][c] = tc[r] - t0[r];
-  }
-}
-
-template <class TransformT>
-ItkOutcome run_method(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
-                      const LevelPlan& plan, typename TransformT::Pointer transform) {
-  using Method = itk::ImageRegistrationMethodv4<ItkImage, ItkImage, TransformT>;
-  auto metric = make_metric(s);
-  if (in.mask) {
-    auto so = itk::ImageMaskSpatialObject<3>::New();
-    so->SetImage(in.mask);
-    so->Update();
-    metric->SetFixedImageMask(so);
-  }
-  if (s.sampling == RegistrationSampling::kRegular) {
-    metric->SetFixedSampledPointSet(regular_points(in.fixed, s.regular_stride));
-    metric->UseSampledPointSetOn();
-  }
-  auto monitor = LevelMonitor::New();
-  auto optimizer = make_optimizer(s, metric, monitor);
-  auto method = Method::New();
-  method->SetFixedImage(in.fixed);
-  method->SetMovingImage(in.moving);
-  method->SetMetric(metric);
-  method->SetOptimizer(optimizer);
-  method->SetInitialTransform(transform);
-  method->InPlaceOn();
-  method->SetMetricSamplingStrategy(Method::MetricSamplingStrategyEnum::NONE);
-  configure_levels(method.GetPointer(), fixed, plan);
-  method->Update();
-
-  ItkOutcome out;
-  read_affine(*transform, out);
-  out.metric = optimizer->GetValue();
-  out.iterations = monitor->count;
-  out.stop = monitor->converged ? "converged: step below " + std::to_string(s.min_step_mm) + " mm"
-                                : optimizer->GetStopConditionDescription();
-  return out;
-}
-
-RigidPose pose_from_lps(const ItkOutcome& o) {
-  Eigen::Matrix3d m;
-  Eigen::Vector3d off;
-  for (int r = 0; r < 3; ++r) {
-    off[r] = o.offset_lps[r];
-    for (int c = 0; c < 3; ++c) m(r, c) = o.matrix_lps[r][c];
+    off[c] = t0[c];
+    for (unsigned r = 0; r < 3; ++r) m(r, c) = tc[r] - t0[r];
   }
   const Eigen::Matrix3d P = lps_from_scanner_matrix();
   return {P * m * P, scanner_from_lps(off)};
 }
 
-ItkOutcome run_once(const ItkInputs& in, const Image3& fixed, const RegistrationSettings& s,
-                    const LevelPlan& plan, const RigidPose* start) {
-  using Versor = itk::VersorRigid3DTransform<double>;
+// Centred moments initialisation (never the true pose); translation mode keeps its offset only.
+MetricBase::MovingTransformType::Pointer initial_transform(const Image3& fixed, const Image3& moving,
+                                                           RegistrationMode mode) {
   auto versor = Versor::New();
-  if (start == nullptr) {
-    auto init = itk::CenteredTransformInitializer<Versor, ItkImage, ItkImage>::New();
-    init->SetTransform(versor);
-    init->SetFixedImage(in.fixed);
-    init->SetMovingImage(in.moving);
-    init->MomentsOn();
-    init->InitializeTransform();
-  } else {
-    // Continue from an earlier pose (robust passes): same centre as the moments initialiser.
-    const Eigen::Matrix3d P = lps_from_scanner_matrix();
-    Versor::MatrixType m;
-    Versor::OutputVectorType off;
-    const Eigen::Matrix3d m_lps = P * start->R_scanner * P;
-    const Eigen::Vector3d off_lps = lps_from_scanner(start->t_scanner_mm);
-    for (int r = 0; r < 3; ++r) {
-      off[r] = off_lps[r];
-      for (int c = 0; c < 3; ++c) m[r][c] = m_lps(r, c);
-    }
-    versor->SetMatrix(m, 1e-6);
-    versor->SetOffset(off);
-  }
-  if (s.mode == RegistrationMode::kRigid) return run_method<Versor>(in, fixed, s, plan, versor);
-  auto translation = itk::TranslationTransform<double, 3>::New();
+  auto init = itk::CenteredTransformInitializer<Versor, ItkImage, ItkImage>::New();
+  init->SetTransform(versor);
+  init->SetFixedImage(to_itk(fixed));
+  init->SetMovingImage(to_itk(moving));
+  init->MomentsOn();
+  init->InitializeTransform();
+  if (mode == RegistrationMode::kRigid) return versor.GetPointer();
+  auto translation = Translation::New();
   auto params = translation->GetParameters();
   for (unsigned d = 0; d < 3; ++d) params[d] = versor->GetOffset()[d];
   translation->SetParameters(params);
-  return run_method<itk::TranslationTransform<double, 3>>(in, fixed, s, plan, translation);
+  return translation.GetPointer();
+}
+
+// region ∧ ¬(outliers dilated by margin_mm): an outlier's partial-volume rim, and the reach the
+// metric's moving-gradient filter (ITK's default, σ = the largest spacing) gives it, are outliers
+// too, though their residuals are smaller. Measured (tests): a 2σ margin.
+std::vector<unsigned char> inliers_in(const std::vector<unsigned char>& region, const std::vector<unsigned char>& keep,
+                                      const Image3& grid, double margin_mm) {
+  std::vector<unsigned char> out(keep.size());
+  for (std::size_t v = 0; v < keep.size(); ++v) out[v] = keep[v] ? 0 : 1;
+  detail::dilate_mm(out, grid, margin_mm);
+  for (std::size_t v = 0; v < keep.size(); ++v) out[v] = !out[v] && (region.empty() || region[v]);
+  return out;
 }
 
 }  // namespace
@@ -253,21 +224,25 @@ ItkOutcome run_once(const ItkInputs& in, const Image3& fixed, const Registration
 namespace detail {
 
 RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const RegistrationSettings& s) {
-  ItkInputs in{to_itk<float>(fixed, fixed.data), to_itk<float>(moving, moving.data), nullptr};
-  const LevelPlan plan{s.shrink_factors, s.smoothing_sigmas_voxels};
   RegistrationResult result;
   try {
-    ItkOutcome o = run_once(in, fixed, s, plan, nullptr);
-    result.iterations = o.iterations;
-    RigidPose pose = pose_from_lps(o);
+    auto transform = initial_transform(fixed, moving, s.mode);
+    const std::vector<unsigned char> region =
+        s.region == RegistrationRegion::kObject ? object_region(fixed, s.mask_margin_mm) : std::vector<unsigned char>{};
+    ItkOutcome o;
+    for (std::size_t l = 0; l < s.shrink_factors.size(); ++l)
+      run_level(make_level(fixed, moving, s, l, region), transform, s, o);
+    // Each robust pass re-runs the whole pyramid without the outliers: the plain pose can be
+    // degrees off, more than the finest level's small steps would travel.
     for (int pass = 0; pass < s.robust_passes; ++pass) {
-      const std::vector<unsigned char> keep = inlier_mask(fixed, resample_rigid(moving, fixed, pose), s.robust_cutoff, s.robust_floor);
-      in.mask = to_itk<unsigned char>(fixed, keep);
-      o = run_once(in, fixed, s, LevelPlan{{1}, {0.0}}, &pose);
-      result.iterations += o.iterations;
-      pose = pose_from_lps(o);
+      const Image3 warped = resample_rigid(moving, fixed, pose_of(*transform));
+      const auto keep = inliers_in(region, inlier_mask(fixed, warped, s.robust_cutoff, s.robust_floor), fixed,
+                                   2.0 * fixed.spacing_mm.maxCoeff());
+      for (std::size_t l = 0; l < s.shrink_factors.size(); ++l)
+        run_level(make_level(fixed, moving, s, l, keep), transform, s, o);
     }
-    result.pose = pose;
+    result.pose = pose_of(*transform);
+    result.iterations = o.iterations;
     result.final_metric = o.metric;
     result.stop_condition = o.stop;
   } catch (const itk::ExceptionObject& e) {

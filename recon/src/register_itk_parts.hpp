@@ -20,9 +20,9 @@ using MaskImage = itk::Image<unsigned char, 3>;
 using Optimizer = itk::RegularStepGradientDescentOptimizerv4<double>;
 using MetricBase = itk::ImageToImageMetricv4<ItkImage, ItkImage, ItkImage, double>;
 
-// Counts iterations over all levels (the optimizer restarts per level) and stops a level once the
-// step has relaxed below min_step_mm: the learning rate is estimated per level so that the first
-// step moves the image by at most max_step_mm, hence step/rate is the shift relative to that.
+// Counts a level's iterations and stops it once the step has relaxed below min_step_mm: the
+// learning rate is estimated at the level's first iteration so that the first step moves the image
+// by at most max_step_mm (the level's first_step_mm), hence step/rate is the shift relative to that.
 class LevelMonitor : public itk::Command {
  public:
   using Self = LevelMonitor;
@@ -34,7 +34,7 @@ class LevelMonitor : public itk::Command {
     ++count;
     if (trace) std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
                          << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
-    converged = shift_mm(*opt) < min_step_mm;  // so it describes the last level only
+    converged = shift_mm(*opt) < min_step_mm;
     if (converged) opt->StopOptimization();
   }
   void Execute(const itk::Object*, const itk::EventObject&) override {}

@@ -16,9 +16,14 @@ namespace pmc::recon {
 
 enum class RegistrationMode { kRigid, kTranslation };
 enum class RegistrationMetric { kMeanSquares, kMattesMutualInformation };
-// kFull: every voxel of the fixed grid at every level. kRegular: a fixed lattice of voxel centres
-// (every `stride`-th voxel per axis, no random jitter), the same physical points at every level.
+// kFull: every voxel of each level's grid. kRegular: at full-resolution levels (shrink 1) only
+// every `regular_stride`-th voxel per axis (a fixed lattice, no random jitter: deterministic and
+// unbiased); coarser levels are already small and keep every voxel.
 enum class RegistrationSampling { kFull, kRegular };
+// Which fixed voxels the metric visits. kObject: those within mask_margin_mm of the object
+// (fixed > 10 % of its maximum) — background far from the object carries no alignment signal
+// for same-contrast pairs. kWholeImage: all of them.
+enum class RegistrationRegion { kObject, kWholeImage };
 
 // How the optimizer weighs parameters against each other. kPhysicalShift: ITK's
 // RegistrationParameterScalesFromPhysicalShift. kGaussNewtonDiagonal: Σ(∇I·∂T/∂p)² over the fixed
@@ -29,22 +34,28 @@ enum class RegistrationScales { kPhysicalShift, kGaussNewtonDiagonal };
 struct RegistrationSettings {
   RegistrationMode mode = RegistrationMode::kRigid;
   RegistrationMetric metric = RegistrationMetric::kMeanSquares;
-  RegistrationSampling sampling = RegistrationSampling::kFull;
-  std::array<int, 3> regular_stride{2, 2, 1};  // kRegular only
+  RegistrationSampling sampling = RegistrationSampling::kRegular;
+  std::array<int, 3> regular_stride{2, 2, 1};  // kRegular, full-resolution levels only
+  RegistrationRegion region = RegistrationRegion::kObject;
+  double mask_margin_mm = 3.0;
   RegistrationScales scales = RegistrationScales::kGaussNewtonDiagonal;
   int mattes_bins = 50;
+  int threads = 2;  // ITK work units for the metric and the optimizer
   // Per level, coarse to fine. Shrink factors count voxels of the finest in-plane spacing: an axis
-  // with coarser voxels is shrunk less (0.7×0.7×4 mm at shrink 4 → 2.8×2.8×4 mm).
+  // with coarser voxels is shrunk less (0.7×0.7×4 mm at shrink 4 → 2.8×2.8×4 mm). Each level is
+  // smoothed, then subsampled, once.
   std::vector<int> shrink_factors{4, 2, 1};
-  // Gaussian sigmas in voxels of the finest spacing (physical sigma = value × min spacing).
+  // Gaussian sigmas in voxels of the finest spacing (physical sigma = value × min spacing); an
+  // axis whose voxels exceed 4 σ is not smoothed.
   std::vector<double> smoothing_sigmas_voxels{2.0, 1.0, 0.0};
   // RegularStepGradientDescent: the default relaxation 0.5 stops too early (MEASURED.md).
   double relaxation = 0.9;
-  // Steps are set in image shift: each level's first step moves voxels by at most max_step_mm
-  // (learning rate estimated from physical-shift scales); a level ends when the relaxed step
-  // would move them by less than min_step_mm, or after max_iterations_per_level.
-  double max_step_mm = 1.0;
-  double min_step_mm = 0.005;
+  // Steps are set in image shift, per level: the level's first step moves voxels by at most
+  // first_step_mm (learning rate estimated from physical-shift scales); the level ends when the
+  // relaxed step would move them by less than min_step_mm, or after max_iterations_per_level.
+  // The coarse levels do the work; the finest level starts small and only polishes.
+  std::vector<double> first_step_mm{1.0, 0.3, 0.1};
+  std::vector<double> min_step_mm{0.02, 0.01, 0.005};
   double gradient_tolerance = 0;  // on the scaled gradient, whose units depend on the scales: 0 = off
   int max_iterations_per_level = 300;
   // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
