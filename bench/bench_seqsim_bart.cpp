@@ -1,7 +1,11 @@
 // Side by side with `bart nufft` (Debian bart) on the same image and trajectory: a 256×228×32
 // complex image (fig9's matrix) and fig9's 7296 lines × 512 samples (trajectory in cycles per FOV,
 // BART's unit). Both are compared with the exact DTFT on a sample subset after fitting one complex
-// scale (BART's scaling and sign differ); run as `bench_seqsim_bart [WORKDIR]`, figures on stdout.
+// scale (BART scales by 1/sqrt(N)); run as `bench_seqsim_bart [WORKDIR]`, figures on stdout.
+// Conventions were checked with `bart nufft -s` (BART's exact DFT): it matches our DTFT (sign −1,
+// centre N/2) to 3e-6, so BART's default NUFFT error (~4e-2, its small gridding kernel) is its
+// accuracy, not a convention difference. "Matched accuracy" = our smallest kernel width whose error
+// is at most BART's.
 #include <chrono>
 #include <cmath>
 #include <complex>
@@ -86,7 +90,9 @@ int main(int argc, char** argv) {
   const std::vector<cf> bart = rc == 0 ? read_cfl(dir + "/bart_ksp", nro * nl) : std::vector<cf>();
 
   std::printf("bart nufft: %.2f s (exit %d)\n", t_bart, rc);
-  for (int width : {4, 7}) {
+  double bart_error = -1, matched_ratio = -1;
+  int matched_width = 0;
+  for (int width : {2, 3, 4, 7}) {
     t0 = std::chrono::steady_clock::now();
     pmc::seqsim::Nufft3 nufft({kN[0], kN[1], kN[2]}, 1, width, 2.0, 2);
     nufft.clear();
@@ -117,12 +123,20 @@ int main(int argc, char** argv) {
       mine.push_back(ours[i]);
       if (!bart.empty()) theirs.push_back(bart[i]);
     }
-    std::printf("ours W=%d: %.2f s incl. FFT (2 threads), error vs exact DTFT %.2e\n", width, t_ours,
-                fitted_error(mine, ref));
-    if (!bart.empty() && width == 7)
-      std::printf("bart error vs exact DTFT (best complex scale) %.2e; time ratio bart/ours(W=7) %.1f\n",
-                  fitted_error(theirs, ref), t_bart / t_ours);
-    if (!bart.empty() && width == 4) std::printf("time ratio bart/ours(W=4) %.1f\n", t_bart / t_ours);
+    const double err = fitted_error(mine, ref);
+    std::printf("ours W=%d: %.2f s incl. FFT (2 threads), error vs exact DTFT %.2e\n", width, t_ours, err);
+    if (!bart.empty() && bart_error < 0) {
+      bart_error = fitted_error(theirs, ref);
+      std::printf("bart error vs exact DTFT (best complex scale) %.2e\n", bart_error);
+    }
+    if (!bart.empty()) std::printf("time ratio bart/ours(W=%d) %.1f\n", width, t_bart / t_ours);
+    if (!bart.empty() && matched_width == 0 && err <= bart_error) {
+      matched_width = width;
+      matched_ratio = t_bart / t_ours;
+    }
   }
+  if (matched_width)
+    std::printf("matched accuracy: ours W=%d (error <= bart's %.2e): bart/ours time ratio %.1f\n", matched_width,
+                bart_error, matched_ratio);
   return 0;
 }
