@@ -1,15 +1,18 @@
+#include <signal.h>
+
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
 
 #include "command.hpp"
+#include "experiments/scan_source.hpp"
 #include "pmc/error.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/engine.hpp"
-#include "experiments/scan_source.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
 #include "pmc/seqsim/scan_log.hpp"
 
@@ -29,70 +32,85 @@ const char* kUsage =
     "          store and protocol on the scan's clock in-process; realtime queries a running `pmcsim tracker`\n"
     "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... err_... delay_fit_ms=).\n"
     "--effects LIST: comma list of coils,b0,b1,slab,noise,t2star,gradnl (the effects that are on).\n"
-    "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.";
+    "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.\n"
+    "SIGINT: the lines done so far are written to RAW.h5.partial, whose header says 'incomplete: N of M\n"
+    "          lines'; exit 130; nothing under RAW.h5. A second SIGINT exits at once.";
+
+// Set by SIGINT; SA_RESETHAND makes a second SIGINT take the default action (exit at once).
+std::atomic<bool> g_interrupted{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "the SIGINT flag must be async-signal-safe");
+extern "C" void on_sigint(int) { g_interrupted.store(true); }
+
+void install_sigint_handler() {
+  struct sigaction sa {};
+  sa.sa_handler = on_sigint;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+// The engine's cancel flag and completed-line count (EngineOptions::cancel, KSpace::n_lines_complete)
+// when the engine has them; otherwise it always computes every line it is given.
+template <class O>
+auto set_engine_cancel(O& o, const std::atomic<bool>* flag, int) -> decltype(o.cancel = flag, void()) {
+  o.cancel = flag;
+}
+template <class O>
+void set_engine_cancel(O&, const std::atomic<bool>*, long) {}
+template <class K>
+auto lines_complete(const K& ks, int) -> decltype(int(ks.n_lines_complete)) {
+  return int(ks.n_lines_complete);
+}
+template <class K>
+int lines_complete(const K& ks, long) {
+  return ks.n_lines;
+}
 
 pmc::phantoms::Trajectory load_motion(const std::string& spec, double duration_s, unsigned seed) {
   if (spec.size() > 4 && spec.substr(spec.size() - 4) == ".csv") return pmc::phantoms::read_motion_csv(spec);
   return pmc::phantoms::make_scenario(spec, duration_s, seed);
 }
 
-int run_scan(pmc::cli::Args& args) {
-  using namespace pmc;
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::string out = args.get_or("-o", "scan.h5");
-  const std::string protocol_spec = args.get_or("--protocol", "quick");
-  const std::string phantom_name = args.get_or("--phantom", "pineapple");
-  const std::string motion_spec = args.get_or("--motion", "stationary");
-  const std::string correction = args.get_or("--correction", "truth");
-  seqsim::EngineOptions opt;
-  opt.effects = seqsim::Effects::parse(args.get_or("--effects", "all"));
-  opt.n_coils = int(args.get_int("--coils", 8));
-  opt.snr = args.get_double("--snr", 40);
+struct ScanArgs {
+  std::string out, protocol, phantom, motion, correction, log;
+  pmc::seqsim::EngineOptions engine;
+  pmc::experiments::SourceRequest source;
+};
+
+ScanArgs parse(pmc::cli::Args& args) {
+  using pmc::bad_input;
+  ScanArgs a;
+  a.out = args.get_or("-o", "scan.h5");
+  a.protocol = args.get_or("--protocol", "quick");
+  a.phantom = args.get_or("--phantom", "pineapple");
+  a.motion = args.get_or("--motion", "stationary");
+  a.correction = args.get_or("--correction", "truth");
+  a.engine.effects = pmc::seqsim::Effects::parse(args.get_or("--effects", "all"));
+  a.engine.n_coils = int(args.get_int("--coils", 8));
+  a.engine.snr = args.get_double("--snr", 40);
   const long seed = args.get_int("--seed", 1);
-  pmc::experiments::SourceRequest req;
-  req.correction = correction;
+  auto& req = a.source;
+  req.correction = a.correction;
   req.clock = args.get_or("--clock", "virtual");
   req.tracker_endpoint = args.get_or("--tracker", "");
   if (args.get("--epoch-unix-s")) req.epoch_unix_s = args.get_double("--epoch-unix-s", 0);
   req.imperfections = args.get_or("--imperfections", "all");
   req.miss_policy = args.get_or("--miss-policy", "hold");
   req.query_offset_ms = args.get_double("--query-offset-ms", 0);
-  const std::string log_path = args.get_or("--log", "");
-  opt.threads = int(args.get_int("--threads", 2));
+  a.log = args.get_or("--log", "");
+  a.engine.threads = int(args.get_int("--threads", 2));
   args.finish();
-  if (opt.n_coils < 1 || opt.n_coils > 32) throw bad_input("--coils=" + std::to_string(opt.n_coils) + " must be in 1..32");
-  if (!(opt.snr > 0)) throw bad_input("--snr=" + std::to_string(opt.snr) + " must be > 0");
+  const auto& e = a.engine;
+  if (e.n_coils < 1 || e.n_coils > 32) throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in 1..32");
+  if (!(e.snr > 0)) throw bad_input("--snr=" + std::to_string(e.snr) + " must be > 0");
   if (seed < 0) throw bad_input("--seed=" + std::to_string(seed) + " must be >= 0");
-  if (opt.threads < 1 || opt.threads > 64) throw bad_input("--threads=" + std::to_string(opt.threads) + " must be in 1..64");
-  opt.seed = std::uint64_t(seed);
-  opt.progress = [](const std::string& s) { std::cerr << s << "\n"; };
-
-  const seqsim::Protocol protocol = seqsim::resolve_protocol(protocol_spec);
-  const phantoms::Phantom phantom = phantoms::make_phantom(phantom_name);
-  const phantoms::Trajectory motion = load_motion(motion_spec, protocol.scan_duration_s(), unsigned(seed));
+  if (e.threads < 1 || e.threads > 64) throw bad_input("--threads=" + std::to_string(e.threads) + " must be in 1..64");
+  a.engine.seed = std::uint64_t(seed);
   req.seed = std::uint64_t(seed);
-  seqsim::check_writable(out);
-  auto choice = pmc::experiments::make_scan_source(req, protocol, motion,
-                                                   phantoms::ScannerGeometry::defaults(std::max(opt.n_coils, 1)));
-  auto& source = choice.source;
-  const phantoms::ScannerGeometry& scanner = choice.scanner;
+  return a;
+}
 
-  std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x " << protocol.n_readout()
-            << " samples, phantom " << phantom_name << ", motion " << motion_spec << ", correction "
-            << source->name() << ", effects " << opt.effects.str() << "\n";
-  const seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *source);
-  const auto log_rows = seqsim::build_scan_log(plan, choice.records(), choice.status);
-  const auto summary = seqsim::summarize_scan_log(log_rows, motion);
-  seqsim::EngineStats stats;
-  const seqsim::KSpace ks = seqsim::simulate(plan, phantom, scanner, opt, &stats);
-  seqsim::RawInfo info{phantom_name, motion_spec, correction, opt.effects.str(), opt.seed,
-                       opt.effects.noise ? opt.snr : 0.0, Eigen::Vector3d::Zero()};
-  seqsim::write_ismrmrd(out, plan, ks, info);
-  if (!log_path.empty()) seqsim::write_scan_log(log_path, log_rows, summary);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s bins=%d wall_s=%.2f out=%s\n",
-              protocol.name.c_str(), ks.n_lines, ks.n_samples, ks.n_coils, opt.effects.str().c_str(), stats.n_bins,
-              wall, out.c_str());
+void print_loop_stats(const pmc::experiments::SourceChoice& choice) {
   if (choice.virtual_tracker) {
     const auto& c = choice.virtual_tracker->parser_counters();
     std::printf("tracker: packets_good=%llu rejected=%llu resync_bytes=%llu lost=%llu\n",
@@ -101,11 +119,72 @@ int run_scan(pmc::cli::Args& args) {
   }
   if (choice.realtime_tracker) {
     const auto& st = choice.realtime_tracker->stats();
-    std::printf("realtime: tr_grid_drift_max_ms=%.3f mean_ms=%.3f reconnects=%d no_data=%d\n", st.max_drift_ms,
-                st.mean_drift_ms, st.reconnects, st.no_data);
+    std::printf("realtime: tr_grid_drift_max_ms=%.3f mean_ms=%.3f last_ms=%.3f reconnects=%d no_data=%d\n",
+                st.max_drift_ms, st.mean_drift_ms, st.last_drift_ms, st.reconnects, st.no_data);
   }
+}
+
+// The physics for the lines the TR loop played. A real-time loop stopped by SIGINT played only its
+// first TRs: those lines are simulated (a second SIGINT then exits at once). A virtual loop is not
+// interruptible; SIGINT during the engine stops it through its cancel flag when it has one.
+struct Simulated {
+  pmc::seqsim::KSpace ks;
+  pmc::seqsim::EngineStats stats;
+  int done = 0;  // lines complete, in TR order
+};
+
+Simulated simulate_played(pmc::seqsim::ScanPlan& plan, const pmc::phantoms::Phantom& phantom,
+                          const pmc::experiments::SourceChoice& choice, pmc::seqsim::EngineOptions engine) {
+  Simulated s;
+  const bool loop_stopped = g_interrupted.load();
+  if (choice.realtime_tracker) plan.lines.resize(choice.realtime_tracker->records().size());
+  if (loop_stopped && !choice.realtime_tracker) plan.lines.clear();
+  if (plan.lines.empty()) return s;
+  if (!loop_stopped) set_engine_cancel(engine, &g_interrupted, 0);
+  s.ks = pmc::seqsim::simulate(plan, phantom, choice.scanner, engine, &s.stats);
+  s.done = std::min(int(plan.lines.size()), s.ks.n_lines);  // the engine sizes k-space by the protocol
+  if (!loop_stopped && g_interrupted.load()) s.done = std::min(s.done, lines_complete(s.ks, 0));
+  plan.lines.resize(std::size_t(s.done));
+  return s;
+}
+
+int run_scan(pmc::cli::Args& cli_args) {
+  using namespace pmc;
+  const auto t0 = std::chrono::steady_clock::now();
+  install_sigint_handler();
+  ScanArgs a = parse(cli_args);
+  a.engine.progress = [](const std::string& s) { std::cerr << s << "\n"; };
+  a.source.cancel = &g_interrupted;
+  const seqsim::Protocol protocol = seqsim::resolve_protocol(a.protocol);
+  const phantoms::Phantom phantom = phantoms::make_phantom(a.phantom);
+  const phantoms::Trajectory motion = load_motion(a.motion, protocol.scan_duration_s(), unsigned(a.engine.seed));
+  seqsim::check_writable(a.out);
+  auto choice = experiments::make_scan_source(a.source, protocol, motion,
+                                              phantoms::ScannerGeometry::defaults(std::max(a.engine.n_coils, 1)));
+  std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x " << protocol.n_readout()
+            << " samples, phantom " << a.phantom << ", motion " << a.motion << ", correction "
+            << choice.source->name() << ", effects " << a.engine.effects.str() << "\n";
+  seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source);
+  const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
+  const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
+  const auto log_rows = seqsim::build_scan_log(plan, choice.records(), choice.status);
+  const auto summary = seqsim::summarize_scan_log(log_rows, motion);
+  seqsim::RawInfo info{a.phantom, a.motion, a.correction, a.engine.effects.str(), a.engine.seed,
+                       a.engine.effects.noise ? a.engine.snr : 0.0, Eigen::Vector3d::Zero()};
+  if (complete) seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
+  else seqsim::write_ismrmrd_incomplete(a.out, plan, sim.ks, info, protocol.n_lines());
+  if (!a.log.empty()) seqsim::write_scan_log(a.log, log_rows, summary, complete);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s bins=%d wall_s=%.2f out=%s\n",
+              protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils, a.engine.effects.str().c_str(),
+              sim.stats.n_bins, wall, (complete ? a.out : a.out + ".partial").c_str());
+  print_loop_stats(choice);
   std::printf("%s\n", summary.line().c_str());
-  return 0;
+  if (complete) return 0;
+  std::fflush(stdout);
+  std::cerr << "pmcsim scan: interrupted: " << a.out << ".partial holds " << sim.done << " of " << protocol.n_lines()
+            << " lines (incomplete; nothing written to " << a.out << ")\n";
+  return 130;
 }
 
 }  // namespace

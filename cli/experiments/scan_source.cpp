@@ -34,6 +34,7 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
     s.query_offset_ms = req.query_offset_ms;
     s.tr_s = protocol.tr_ms * 1e-3;
     s.epoch_unix_s = req.epoch_unix_s;
+    s.cancel = req.cancel;
     auto src = std::make_unique<seqsim::RealtimeTrackerSource>(tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
     c.realtime_tracker = src.get();
     c.source = std::move(src);

@@ -1,6 +1,7 @@
 #pragma once
 // `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time clock),
 // with the scanner geometry the device and the engine share.
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,6 +21,7 @@ struct SourceRequest {
   std::string miss_policy = "hold";
   double query_offset_ms = 0;
   std::uint64_t seed = 1;
+  const std::atomic<bool>* cancel = nullptr;  // realtime: stops the TR loop (SIGINT)
 };
 
 struct SourceChoice {

@@ -1,5 +1,6 @@
 #include "pmc/seqsim/raw_writer.hpp"
 
+#include <hdf5.h>
 #include <ismrmrd/dataset.h>
 #include <ismrmrd/ismrmrd.h>
 #include <ismrmrd/xml.h>
@@ -27,7 +28,7 @@ ISMRMRD::Limit limit(int n) {
   return ISMRMRD::Limit(0, static_cast<unsigned short>(n - 1), static_cast<unsigned short>(n / 2));
 }
 
-std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& info) {
+std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& info, const std::string& incomplete) {
   const Protocol& p = plan.protocol;
   ISMRMRD::IsmrmrdHeader h;
   ISMRMRD::AcquisitionSystemInformation sys;
@@ -66,6 +67,7 @@ std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& in
   up.userParameterDouble.push_back({"noise_sd", ks.noise_sd});
   up.userParameterDouble.push_back({"bandwidth_hz_per_pixel", p.bandwidth_hz_per_pixel});
   up.userParameterDouble.push_back({"slab_mm", p.slab_mm});
+  if (!incomplete.empty()) str("incomplete", incomplete);
   h.userParameters = up;
   std::ostringstream xml;
   ISMRMRD::serialize(h, xml);
@@ -78,7 +80,7 @@ void set_dir(float (&dst)[3], const Eigen::Vector3d& v_scanner) {
 }
 
 void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const LinePlan& l, const KSpace& ks,
-                      int index, const RawInfo& info) {
+                      int index, const RawInfo& info, bool last) {
   const Protocol& p = plan.protocol;
   acq.resize(static_cast<uint16_t>(ks.n_samples), static_cast<uint16_t>(ks.n_coils));
   acq.clearAllFlags();
@@ -98,7 +100,7 @@ void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const Lin
   if (l.phase == p.matrix[1] - 1) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_LAST_IN_ENCODE_STEP1);
   if (l.partition == 0) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_FIRST_IN_ENCODE_STEP2);
   if (l.partition == p.matrix[2] - 1) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_LAST_IN_ENCODE_STEP2);
-  if (index == ks.n_lines - 1) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_LAST_IN_MEASUREMENT);
+  if (last) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_LAST_IN_MEASUREMENT);
   const std::complex<float>* src = ks.line(index);
   std::copy(src, src + size_t(ks.n_coils) * size_t(ks.n_samples), acq.getDataPtr());
 }
@@ -113,28 +115,79 @@ void check_writable(const std::string& path) {
   std::remove(partial.c_str());
 }
 
-void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info) {
-  if (ks.n_lines != int(plan.lines.size())) throw bad_input("raw writer: k-space and plan disagree on the line count");
+namespace {
+
+void ignore_ismrmrd_error(const char*, int, const char*, int, const char*) {}
+
+// Once per process, before HDF5 is first used here: errors come back as exceptions (the user sees one
+// line, not HDF5's and ISMRMRD's stacks), and HDF5 registers no exit-time cleanup. That cleanup
+// (H5_term_library → H5F__close_cb) segfaults on a file whose close failed after a write error
+// (EFBIG/ENOSPC); every file we write is closed explicitly, so there is nothing left for it to do.
+void quiet_hdf5() {
+  static const bool once = [] {
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    ISMRMRD::ismrmrd_set_error_handler(ignore_ismrmrd_error);
+    return true;
+  }();
+  (void)once;
+}
+
+// The innermost cause in an ISMRMRD/HDF5 error stack: the OS error message if there is one
+// (e.g. "File too large"), else the first line.
+std::string write_cause(const std::string& what) {
+  const std::string key = "error message = '";
+  const auto k = what.find(key);
+  if (k != std::string::npos) {
+    const auto end = what.find('\'', k + key.size());
+    std::string msg = what.substr(k + key.size(), end == std::string::npos ? std::string::npos : end - k - key.size());
+    return msg + " (disk full or file size limit?)";
+  }
+  return what.substr(0, what.find('\n'));
+}
+
+// The first plan.lines.size() lines of ks into PATH.partial; renamed to PATH only when complete.
+void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info,
+                 const std::string& incomplete) {
   check_writable(path);
+  quiet_hdf5();
   const std::string partial = path + ".partial";
+  const int n = int(plan.lines.size());
   try {
     {
       ISMRMRD::Dataset d(partial.c_str(), "dataset", true);
-      d.writeHeader(header_xml(plan, ks, info));
+      d.writeHeader(header_xml(plan, ks, info, incomplete));
       ISMRMRD::Acquisition acq;
-      for (int i = 0; i < ks.n_lines; ++i) {
-        fill_acquisition(acq, plan, plan.lines[size_t(i)], ks, i, info);
+      for (int i = 0; i < n; ++i) {
+        fill_acquisition(acq, plan, plan.lines[size_t(i)], ks, i, info, incomplete.empty() && i == n - 1);
         d.appendAcquisition(acq);
       }
     }
-    std::filesystem::rename(partial, path);
+    if (incomplete.empty()) std::filesystem::rename(partial, path);
   } catch (const pmc::Error&) {
     std::remove(partial.c_str());
     throw;
   } catch (const std::exception& e) {
     std::remove(partial.c_str());
-    throw runtime_failure("raw writer: " + path + ": " + e.what());
+    throw runtime_failure("raw writer: cannot write " + partial + ": " + write_cause(e.what()) + "; " + path +
+                          " not written");
   }
+}
+
+}  // namespace
+
+void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info) {
+  if (ks.n_lines != int(plan.lines.size())) throw bad_input("raw writer: k-space and plan disagree on the line count");
+  write_lines(path, plan, ks, info, "");
+}
+
+std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& plan, const KSpace& ks,
+                                     const RawInfo& info, int lines_planned) {
+  const int n = int(plan.lines.size());
+  if (n > ks.n_lines && n > 0) throw bad_input("raw writer: the plan has more lines than the k-space");
+  write_lines(path, plan, ks, info,
+              "interrupted: " + std::to_string(n) + " of " + std::to_string(lines_planned) + " lines");
+  return path + ".partial";
 }
 
 }  // namespace pmc::seqsim

@@ -1,7 +1,9 @@
-// Real-time loop. Age is the host-receipt lower bound: the reply's age_us (receipt → reply) plus
-// the time from the reply to the gradient update; sensor-side delays are not visible here.
+// Real-time loop. Age is the host-receipt lower bound: the tracker's receipt of the newest packet
+// (its server_time_us − age_us, on the same CLOCK_MONOTONIC when the tracker runs on this host) to
+// the gradient update; the serial link and the device's filter time are not visible here.
 #include "pmc/seqsim/realtime_tracker.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -12,85 +14,127 @@
 namespace pmc::seqsim {
 
 namespace {
+
+namespace proto = tracker::protocol;
+
 double system_now_s() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
-void sleep_until_steady(double t_steady_s) {
-  for (;;) {
-    const double now = tracker::host_now_s();
-    const double left = t_steady_s - now;
-    if (left <= 0) return;
-    // Sleep most of the way, then spin the last 200 µs: the TR grid needs sub-ms accuracy.
-    if (left > 3e-4) std::this_thread::sleep_for(std::chrono::duration<double>(left - 2e-4));
-  }
-}
+
 Eigen::Quaterniond to_quat(const float q[4]) {
   return Eigen::Quaterniond{static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]),
                             static_cast<double>(q[3])}
       .normalized();
 }
+
 }  // namespace
 
 RealtimeTrackerSource::RealtimeTrackerSource(tracker::Endpoint server, RealtimeSettings settings)
-    : client_(std::move(server)), settings_(settings) {}
+    : client_(std::move(server)), settings_(settings) {
+  if (!(settings_.tr_s > 0)) throw bad_input("realtime tracker: tr_s must be > 0");
+}
 
-double RealtimeTrackerSource::wall_of_scan_time(double t_scan_s) const { return steady_at_scan_zero_ + t_scan_s; }
-
-void RealtimeTrackerSource::send_next(double t_scan_send_s) {
-  sleep_until_steady(wall_of_scan_time(t_scan_send_s));
-  if (!client_.connected()) {
-    if (client_.connect(settings_.connect_timeout_s)) ++stats_.reconnects;
+bool RealtimeTrackerSource::sleep_until_scan_time(double t_scan_s) {
+  const double target = steady_of_scan_time(t_scan_s);
+  for (;;) {
+    if (cancelled()) return false;
+    const double left = target - tracker::host_now_s();
+    if (left <= 0) return true;
+    // Sleep most of the way (in slices, so a cancel is seen within 10 ms), then spin the last
+    // 200 µs: the TR grid needs sub-ms accuracy and sleep_for overshoots by ~50–100 µs.
+    if (left > 3e-4) std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left - 2e-4, 0.01)));
   }
-  pending_id_ = client_.connected() ? client_.send_query() : std::nullopt;
+}
+
+void RealtimeTrackerSource::start(const TrTiming& first) {
+  const double first_query_scan_s = first.t_update_s - settings_.tr_s + settings_.query_offset_ms * 1e-3;
+  const double steady_now = tracker::host_now_s();
+  if (settings_.epoch_unix_s) {
+    const double ahead_s = *settings_.epoch_unix_s - system_now_s();
+    if (ahead_s + first_query_scan_s < 0)
+      throw bad_input("scan: --epoch-unix-s=" + std::to_string(*settings_.epoch_unix_s) + " is " +
+                      std::to_string(-ahead_s) + " s in the past (the first query leaves " +
+                      std::to_string(-first_query_scan_s) + " s before scan time 0): start the scan earlier");
+    if (ahead_s > 3600)
+      throw bad_input("scan: --epoch-unix-s=" + std::to_string(*settings_.epoch_unix_s) + " is " +
+                      std::to_string(ahead_s) + " s ahead (more than an hour): not the device's epoch?");
+    steady_at_scan_zero_ = steady_now + ahead_s;
+  } else {
+    steady_at_scan_zero_ = steady_now - first_query_scan_s;  // the first query leaves now
+  }
+  started_ = true;
+  // Connect ahead of the first query, within the time left before it (at least one attempt).
+  const double left_s = steady_of_scan_time(first_query_scan_s) - tracker::host_now_s();
+  client_.connect(std::clamp(left_s, settings_.connect_timeout_s, 1.0));
+  send_query_at(first_query_scan_s);
+}
+
+void RealtimeTrackerSource::send_query_at(double t_scan_send_s) {
+  pending_id_.reset();
+  if (!sleep_until_scan_time(t_scan_send_s)) return;
+  if (!client_.connected() && client_.connect(settings_.connect_timeout_s)) ++stats_.reconnects;
+  pending_sent_steady_s_ = tracker::host_now_s();
+  pending_id_ = client_.send_query();
+}
+
+void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now_steady_s, TrRecord& rec) {
+  if (reply.status != proto::ResponseStatus::kOk && reply.status != proto::ResponseStatus::kStale) {
+    rec.status = tracker::EstimateStatus::kNoData;  // nothing to apply: G held
+    ++stats_.no_data;
+    return;
+  }
+  rec.status = reply.status == proto::ResponseStatus::kOk ? tracker::EstimateStatus::kOk
+                                                          : tracker::EstimateStatus::kStale;
+  for (std::size_t i = 0; i < 4; ++i) rec.q_wxyz[i] = reply.q_wxyz[i];
+  // The tracker's clock is ours when it runs on this host (its reply lies between our send and
+  // now); otherwise its receipt is placed at our send time, which makes the age a lower bound still.
+  const double server_s = double(reply.server_time_us) * 1e-6;
+  const bool same_clock = server_s >= pending_sent_steady_s_ - 1e-3 && server_s <= now_steady_s + 1e-3;
+  last_receipt_steady_s_ = (same_clock ? server_s : pending_sent_steady_s_) - double(reply.age_us) * 1e-6;
+  const Eigen::Quaterniond q_scanner_from_device = to_quat(reply.q_wxyz);
+  if (!have_reference_) {
+    q_scanner_from_device_t0_ = q_scanner_from_device;
+    have_reference_ = true;
+  }
+  rec.g = (q_scanner_from_device * q_scanner_from_device_t0_.conjugate()).normalized();
+}
+
+void RealtimeTrackerSource::record(TrRecord rec, double drift_ms) {
+  stats_.max_drift_ms = std::max(stats_.max_drift_ms, drift_ms);
+  stats_.last_drift_ms = drift_ms;
+  drift_sum_ms_ += drift_ms;
+  last_ = rec;
+  records_.push_back(rec);
+  stats_.mean_drift_ms = drift_sum_ms_ / double(records_.size());
 }
 
 Eigen::Quaterniond RealtimeTrackerSource::rotation(const TrTiming& timing) {
-  if (!started_) {
-    const double steady_now = tracker::host_now_s();
-    steady_at_scan_zero_ =
-        settings_.epoch_unix_s ? steady_now + (*settings_.epoch_unix_s - system_now_s()) : steady_now + settings_.tr_s;
-    started_ = true;
-    client_.connect(0.5);
-    send_next(timing.t_update_s - settings_.tr_s + settings_.query_offset_ms * 1e-3);
+  if (!stopped_ && !started_) start(timing);
+  if (stopped_ || !sleep_until_scan_time(timing.t_update_s)) {
+    stopped_ = true;  // cancelled: this and later TRs are not played
+    return last_.g;
   }
-  sleep_until_steady(wall_of_scan_time(timing.t_update_s));
   const double now = tracker::host_now_s();
-  const double drift_ms = (now - wall_of_scan_time(timing.t_update_s)) * 1e3;
-  stats_.max_drift_ms = std::max(stats_.max_drift_ms, drift_ms);
-  drift_sum_ms_ += drift_ms;
   TrRecord rec = last_;
   rec.tr = timing.tr;
   rec.t_update_s = timing.t_update_s;
-  std::optional<tracker::protocol::Response> reply;
+  // Whatever is not in our socket buffer at the update is a miss; receive() then drops the
+  // connection, so a late reply can never be taken for a later query's.
+  std::optional<proto::Response> reply;
   if (pending_id_) reply = client_.receive(*pending_id_, 0.0);
   rec.miss = !reply.has_value();
-  if (reply && (reply->status == tracker::protocol::ResponseStatus::kOk ||
-                reply->status == tracker::protocol::ResponseStatus::kStale)) {
-    rec.status = reply->status == tracker::protocol::ResponseStatus::kOk ? tracker::EstimateStatus::kOk
-                                                                         : tracker::EstimateStatus::kStale;
-    for (int i = 0; i < 4; ++i) rec.q_wxyz[size_t(i)] = reply->q_wxyz[i];
-    last_receipt_steady_ = now - reply->age_us * 1e-6;
-    if (!have_reference_) {
-      q_scanner_from_device_t0_ = to_quat(reply->q_wxyz);
-      have_reference_ = true;
-    }
-    rec.g = (to_quat(reply->q_wxyz) * q_scanner_from_device_t0_.conjugate()).normalized();
-  } else if (reply) {
-    rec.status = tracker::EstimateStatus::kNoData;
-    ++stats_.no_data;
+  if (reply) {
+    apply_reply(*reply, now, rec);
   } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {
     throw runtime_failure("scan: tracker reply for TR " + std::to_string(timing.tr) +
                           " missed its update (--miss-policy abort)");
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
   }
-  rec.age_ms = have_reference_ ? (now - last_receipt_steady_) * 1e3 : std::numeric_limits<double>::quiet_NaN();
+  rec.age_ms = have_reference_ ? (now - last_receipt_steady_s_) * 1e3 : std::numeric_limits<double>::quiet_NaN();
   rec.t_sample_s = timing.t_update_s - rec.age_ms * 1e-3;
-  last_ = rec;
-  records_.push_back(rec);
-  stats_.mean_drift_ms = drift_sum_ms_ / double(records_.size());
-  // A reply still in flight is abandoned: the next query supersedes it (receive() skips old ids).
-  send_next(timing.t_update_s + settings_.query_offset_ms * 1e-3);
+  record(rec, (now - steady_of_scan_time(timing.t_update_s)) * 1e3);
+  send_query_at(timing.t_update_s + settings_.query_offset_ms * 1e-3);
   return rec.g;
 }
 

@@ -128,7 +128,8 @@ std::string ScanLogSummary::line() const {
          " delay_fit_ms=" + fmt(delay_fit_ms, 2);
 }
 
-void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary) {
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary,
+                    bool complete) {
   const std::string tmp = path + ".partial";
   {
     std::ofstream f(tmp);
@@ -142,10 +143,15 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
         << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg << ',' << r.status << ','
         << (r.miss ? 1 : 0) << '\n';
     }
+    if (!complete) f << "# incomplete: interrupted after " << rows.size() << " TRs\n";
     f << "# " << summary.line() << '\n';
     f.flush();
-    if (!f) throw runtime_failure("scan log: write failed for " + tmp + " (disk full?)");
+    if (!f) {
+      std::remove(tmp.c_str());
+      throw runtime_failure("scan log: write failed for " + tmp + " (disk full?)");
+    }
   }
+  if (!complete) return;
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("scan log: cannot rename " + tmp);
 }
 

@@ -49,12 +49,10 @@ TEST(FullDisk, ReconFailsCleanlyAndKeepsThePreviousImage) {
   EXPECT_FALSE(exists(ref + ".partial"));
 }
 
-// The scan prints progress on stderr first; its last line must be the error, naming the output.
-// DISABLED: open bug 5 (docs/RELIABILITY.md, owner seqsim: seqsim/src/raw_writer.cpp): when the
-// write fails (HDF5 reports errno 27, File too large, on RAW.h5.partial) pmcsim scan dies by
-// SIGSEGV instead of exiting 1; the previous RAW.h5 stays intact and nothing appears under the
-// new name. Enable once the writer survives HDF5 write errors.
-TEST(FullDisk, DISABLED_ScanFailsCleanlyAndKeepsThePreviousRaw) {
+// The scan prints progress on stderr first; its last line must be the error, naming the output, and
+// neither HDF5 nor ISMRMRD may print their own error stacks. (Was open bug 5: HDF5's exit-time
+// cleanup segfaulted on the file whose close had failed; docs/RELIABILITY.md.)
+TEST(FullDisk, ScanFailsCleanlyAndKeepsThePreviousRaw) {
   TempDir dir("scan_full");
   write_bytes(dir / "tiny.toml",
               "name = \"tiny\"\nmatrix = [16, 8, 4]\nvoxel_mm = [8.0, 8.0, 16.0]\ntr_ms = 7.5\nte_ms = 3.76\n");
@@ -77,6 +75,11 @@ TEST(FullDisk, DISABLED_ScanFailsCleanlyAndKeepsThePreviousRaw) {
     ASSERT_FALSE(err.empty());
     EXPECT_EQ(err.back().rfind("pmcsim scan: ", 0), 0u) << err.back();
     EXPECT_NE(err.back().find(out), std::string::npos) << "the error does not name the output: " << err.back();
+    EXPECT_NE(err.back().find("File too large"), std::string::npos) << "the error does not say why: " << err.back();
+    for (const auto& l : err) {
+      EXPECT_EQ(l.find("HDF5"), std::string::npos) << "HDF5's own error stack printed: " << l;
+      EXPECT_EQ(l.rfind("ERROR", 0), std::string::npos) << "a library's own error printed: " << l;
+    }
     EXPECT_FALSE(exists(out + ".partial"));
   }
   EXPECT_FALSE(exists(dir / "new.h5"));

@@ -1,50 +1,85 @@
-// SIGINT during `pmcsim scan`: the issue asks that RAW.h5.partial is then a valid ISMRMRD file of
-// the lines done so far, and says so, and that nothing appears under RAW.h5.
+// SIGINT during a virtual-clock `pmcsim scan` (issue 7): RAW.h5.partial must be a valid ISMRMRD
+// file of the lines done so far and say so ("interrupted: N of M lines" in its header, a stderr
+// line), exit 130, nothing under RAW.h5. The real-time clock's case (the TR loop stopped, the lines
+// played simulated) is tests/realtime/realtime_sigint_test.cpp.
 #include <gtest/gtest.h>
 #include <ismrmrd/dataset.h>
 
-#include <algorithm>
-#include <cctype>
 #include <thread>
 
+#include "child_process.hpp"
 #include "e2e_util.hpp"
 
 namespace pmc::e2e {
 namespace {
 
-// DISABLED: seqsim's scan simulates all lines and writes RAW.h5 only at the end
-// (seqsim/src/raw_writer.cpp, cli/cmd_scan.cpp), so an interrupted scan leaves nothing; the
-// behaviour is for the seqsim helper / the lead to implement (docs/RELIABILITY.md). Enable then.
-TEST(Interrupt, DISABLED_SigintDuringScanLeavesAValidPartialFileThatSaysSo) {
+constexpr uint32_t kFig9Lines = 228u * 32u;
+
+struct Interrupted {
+  int status = -1;  // exit status, or 128 + signal
+  std::string err;
+};
+
+// Runs `pmcsim ARGS` with stderr in a file and sends SIGINT once stderr shows `when`.
+Interrupted scan_interrupted_at(const TempDir& dir, const std::vector<std::string>& args, const std::string& when) {
+  const std::string err_path = dir / "stderr.txt";
+  std::vector<std::string> argv{"/bin/sh", "-c", "exec \"$0\" \"$@\" 2>\"" + err_path + "\"", PMCSIM_EXE};
+  argv.insert(argv.end(), args.begin(), args.end());
+  tracker::test_support::ChildProcess child(argv);  // exec keeps the pid: the signal reaches pmcsim
+  for (int i = 0; i < 6000 && read_bytes(err_path).find(when) == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  child.signal(SIGINT);
+  while (child.read_line(900.0)) {
+  }
+  Interrupted r;
+  r.status = child.wait();
+  r.err = read_bytes(err_path);
+  return r;
+}
+
+struct PartialFile {
+  uint32_t acquisitions = 0;
+  std::string header;
+};
+
+PartialFile read_partial(const std::string& path) {
+  PartialFile p;
+  ISMRMRD::Dataset d(path.c_str(), "/dataset", false);
+  p.acquisitions = d.getNumberOfAcquisitions();
+  d.readHeader(p.header);
+  return p;
+}
+
+// Whatever the engine could finish, the file holds exactly that many lines and says how many.
+TEST(Interrupt, SigintDuringAVirtualScanLeavesAValidPartialFileThatSaysSo) {
   TempDir dir("sigint");
   const std::string out = dir / "raw.h5";
-  RunOptions o;
-  o.timeout_s = 300;
-  std::thread interrupter;
-  o.on_start = [&](pid_t pid) {
-    interrupter = std::thread([pid, out] {
-      // Wait until the scan has begun writing, then give it a moment to get some lines done.
-      for (int i = 0; i < 3000 && !exists(out + ".partial"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
-      ::kill(pid, SIGINT);
-    });
-  };
-  const RunResult r = run(pmcsim({"scan", "--protocol", "fig9", "--coils", "1", "-o", out}), o);
-  interrupter.join();
-  EXPECT_NE(r.exit_code, 0) << "the scan finished before SIGINT: make it longer";
-  EXPECT_EQ(r.signal, 0) << "died by signal " << r.signal << " instead of handling SIGINT";
-  EXPECT_EQ(lines(r.err).empty(), false);
+  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out}, "engine: fine grid");
+  EXPECT_EQ(r.status, 130) << r.err;
+  const auto err = lines(r.err);
+  ASSERT_FALSE(err.empty());
+  EXPECT_EQ(err.back().rfind("pmcsim scan: interrupted: " + out + ".partial holds ", 0), 0u) << err.back();
   EXPECT_FALSE(exists(out)) << "an interrupted scan must not appear under the final name";
   ASSERT_TRUE(exists(out + ".partial"));
-  ISMRMRD::Dataset d((out + ".partial").c_str(), "/dataset", false);
-  const uint32_t n = d.getNumberOfAcquisitions();
-  EXPECT_GT(n, 0u);
-  EXPECT_LT(n, 228u * 32u);  // fig9 has 7296 lines
-  std::string xml;
-  d.readHeader(xml);
-  std::transform(xml.begin(), xml.end(), xml.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  EXPECT_TRUE(xml.find("partial") != std::string::npos || xml.find("interrupted") != std::string::npos)
-      << "the header does not say the file is partial";
+  const PartialFile p = read_partial(out + ".partial");
+  EXPECT_GT(p.acquisitions, 0u);
+  EXPECT_LE(p.acquisitions, kFig9Lines);
+  const std::string says = "interrupted: " + std::to_string(p.acquisitions) + " of " + std::to_string(kFig9Lines);
+  EXPECT_NE(p.header.find(says), std::string::npos) << "the header does not say '" << says << "'";
+  const auto rec = run(pmcsim({"recon", out + ".partial", "-o", dir / "img.nii.gz"}), RunOptions{});
+  EXPECT_EQ(rec.exit_code, 0) << rec.err;
+}
+
+// DISABLED until the engine can stop between lines (EngineOptions::cancel, KSpace::n_lines_complete,
+// owned by the engine's helper): today SIGINT during the virtual engine is noticed when the engine
+// returns, so the partial file holds every line (docs/RELIABILITY.md).
+TEST(Interrupt, DISABLED_SigintStopsTheVirtualEngineBeforeItsLastLine) {
+  TempDir dir("sigint_engine");
+  const std::string out = dir / "raw.h5";
+  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out}, "engine: fine grid");
+  EXPECT_EQ(r.status, 130) << r.err;
+  ASSERT_TRUE(exists(out + ".partial"));
+  EXPECT_LT(read_partial(out + ".partial").acquisitions, kFig9Lines);
 }
 
 }  // namespace

@@ -35,8 +35,10 @@ struct ScanLogSummary {
 std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<TrRecord>* records,
                                        const std::string& status_name);
 ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth);
-// Written via PATH.partial and renamed; the last line is "# " + summary.line().
-void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary);
+// Written via PATH.partial and renamed; the last line is "# " + summary.line(). complete = false
+// (an interrupted scan): the file stays PATH.partial, with "# incomplete" before the summary.
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary,
+                    bool complete = true);
 double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
 }  // namespace pmc::seqsim

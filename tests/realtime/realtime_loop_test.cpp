@@ -1,0 +1,161 @@
+// The closed loop in real time with three processes (issue 5's "Real time" acceptance, issue 7's
+// tracker-killed fault): device → pty → tracker ← TCP ← scan on the TR grid. Nothing here asserts a
+// duration; the lower bound on the outage's misses follows from the test's own one-second wait.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <thread>
+
+#include "realtime_util.hpp"
+
+namespace pmc::realtime_test {
+namespace {
+
+constexpr double kTr_s = 7.5e-3;
+
+class ThreeProcesses : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dev_ = start_device(link(), 5.0);
+    ASSERT_TRUE(dev_.proc) << "device did not start";
+    tracker_ = std::make_unique<e2e::RunningTracker>(tracker_args());
+    ASSERT_FALSE(tracker_->endpoint.empty()) << "tracker did not start";
+  }
+  void TearDown() override {  // SIGKILL by pid (ChildProcess) whatever happened
+    tracker_.reset();
+    restarted_.reset();
+    dev_.proc.reset();
+  }
+  std::string link() const { return dir_ / "imu"; }
+  std::vector<std::string> tracker_args() const { return {"--serial", link(), "--packet", "extended"}; }
+  double scan_time_now() const { return unix_now_s() - dev_.epoch_unix_s; }
+
+  TempDir dir_{"realtime"};
+  Device dev_;
+  std::unique_ptr<e2e::RunningTracker> tracker_, restarted_;
+  const std::string out_ = dir_ / "raw.h5", log_ = dir_ / "scan.csv";
+};
+
+void expect_summary_matches_log(const std::string& summary, const ScanLog& log) {
+  EXPECT_EQ(field(summary, "trs"), double(log.rows.size()));
+  int misses = 0;
+  for (std::size_t i = 0; i < log.rows.size(); ++i) {
+    EXPECT_EQ(log.rows[i].tr, int(i));
+    misses += log.rows[i].miss;
+  }
+  EXPECT_EQ(field(summary, "misses"), double(misses)) << "summary and log's miss column disagree";
+  EXPECT_EQ(log.last_comment, summary) << "the log's last comment is not the summary line";
+}
+
+void expect_recon_reads(const std::string& raw, const TempDir& dir) {
+  const auto r = e2e::run(e2e::pmcsim({"recon", raw, "-o", dir / "img.nii.gz"}));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(e2e::exists(dir / "img.nii.gz"));
+}
+
+e2e::RunOptions generous() {
+  e2e::RunOptions o;
+  o.timeout_s = 900;  // only against hangs (TSan builds are slow)
+  return o;
+}
+
+TEST_F(ThreeProcesses, QuickScanCompletesWithItsMissesCounted) {
+  const auto r = e2e::run(scan_args(tracker_->endpoint, dev_.epoch, log_, out_), generous());
+  ASSERT_EQ(r.signal, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string summary = e2e::lines(r.out).back();
+  const std::string rt = line_starting(r.out, "realtime: ");
+  std::printf("%s\n%s\n", rt.c_str(), summary.c_str());
+  EXPECT_EQ(field(summary, "trs"), double(kQuickLines));
+  const ScanLog log = read_log(log_);
+  ASSERT_EQ(log.rows.size(), std::size_t(kQuickLines));
+  expect_summary_matches_log(summary, log);
+  // Each reconnect follows a dropped connection, and the loop drops one only at a miss.
+  EXPECT_LE(field(rt, "reconnects"), field(summary, "misses"));
+
+  int ok = 0;
+  double motion_sq = 0, ages_max = 0;
+  std::vector<double> ages;
+  for (const auto& row : log.rows) {
+    ok += row.status == "OK" ? 1 : 0;
+    motion_sq += angle_deg(row.ideal) * angle_deg(row.ideal);
+    if (!std::isfinite(row.age_ms)) continue;
+    EXPECT_GT(row.age_ms, 0.0) << "TR " << row.tr << ": an estimate younger than its sample";
+    ages.push_back(row.age_ms);
+    ages_max = std::max(ages_max, row.age_ms);
+  }
+  EXPECT_GT(ok, kQuickLines / 2) << "most TRs should apply a fresh estimate";
+  ASSERT_GT(ages.size(), std::size_t(kQuickLines / 2));
+  std::nth_element(ages.begin(), ages.begin() + long(ages.size() / 2), ages.end());
+  EXPECT_LT(ages[ages.size() / 2], 20.0) << "median age: receipt → update is at most a packet period + a TR";
+  EXPECT_LT(ages_max, 100.0);
+  // G = R̂(t)·R̂(t₀)ᵀ must follow A(t)·A(t₀)ᵀ: the corrected error is a fraction of the motion.
+  const double motion_rms_deg = std::sqrt(motion_sq / double(log.rows.size()));
+  ASSERT_GT(motion_rms_deg, 1.0) << "the motion scenario hardly moved";
+  EXPECT_LT(field(summary, "err_rms_deg"), 0.35 * motion_rms_deg) << "motion rms " << motion_rms_deg << " deg";
+  expect_recon_reads(out_, dir_);
+}
+
+TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
+  double t_dead = 0, t_restart = 0;
+  std::thread killer;
+  e2e::RunOptions o = generous();
+  const std::string port = tracker_->port();
+  o.on_start = [&](pid_t) {
+    killer = std::thread([&] {
+      sleep_until_unix(dev_.epoch_unix_s + 2.0);
+      tracker_->proc.signal(SIGKILL);
+      tracker_->proc.wait();
+      t_dead = scan_time_now();
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+      t_restart = scan_time_now();
+      restarted_ = std::make_unique<e2e::RunningTracker>(tracker_args(), "127.0.0.1:" + port);
+    });
+  };
+  const auto r = e2e::run(scan_args(tracker_->endpoint, dev_.epoch, log_, out_), o);
+  killer.join();
+  ASSERT_TRUE(restarted_ && !restarted_->endpoint.empty()) << "the tracker did not restart on port " << port;
+  ASSERT_EQ(r.signal, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << "the scan must finish under the hold policy: " << r.err;
+  const std::string summary = e2e::lines(r.out).back();
+  const std::string rt = line_starting(r.out, "realtime: ");
+  std::printf("tracker dead at t=%.3f s, restart begun at t=%.3f s\n%s\n%s\n", t_dead, t_restart, rt.c_str(),
+              summary.c_str());
+  const ScanLog log = read_log(log_);
+  ASSERT_EQ(log.rows.size(), std::size_t(kQuickLines));
+  expect_summary_matches_log(summary, log);
+  ASSERT_LT(t_restart, kQuickDuration_s - 1.0) << "the machine was too slow: the outage did not fit in the scan";
+
+  // Every TR whose query left after the tracker died and whose update came before the restart
+  // began had no server to answer: a miss, with the orientation held.
+  const LogRow* held = nullptr;
+  int outage = 0;
+  for (const auto& row : log.rows) {
+    const double t_update = row.tr * kTr_s;
+    if (t_update < t_dead + kTr_s || t_update > t_restart) continue;
+    EXPECT_EQ(row.miss, 1) << "TR " << row.tr << " answered by a dead tracker";
+    if (!held) held = &row;
+    for (int i = 0; i < 4; ++i) EXPECT_EQ(row.applied[i], held->applied[i]) << "TR " << row.tr << " not held";
+    ++outage;
+  }
+  ASSERT_NE(held, nullptr) << "no TR fell inside the outage";
+  EXPECT_GE(outage, 100);  // ≥ 1 s of TR grid
+  EXPECT_GE(field(summary, "misses"), double(outage));
+  // The restarted tracker was reconnected to and its estimates applied.
+  int ok_after = 0;
+  double moved_from_held_deg = 0;
+  for (const auto& row : log.rows) {
+    if (row.tr * kTr_s <= t_restart || row.miss || row.status != "OK") continue;
+    ++ok_after;
+    const double dot = std::fabs(row.applied[0] * held->applied[0] + row.applied[1] * held->applied[1] +
+                                 row.applied[2] * held->applied[2] + row.applied[3] * held->applied[3]);
+    moved_from_held_deg = std::max(moved_from_held_deg, 2.0 * std::acos(std::min(1.0, dot)) * 180.0 / M_PI);
+  }
+  EXPECT_GT(ok_after, 50) << "no fresh estimates after the restart";
+  EXPECT_GT(moved_from_held_deg, 0.05) << "the applied rotation never left the held value after the restart";
+  EXPECT_GE(field(rt, "reconnects"), 1.0);
+  expect_recon_reads(out_, dir_);
+}
+
+}  // namespace
+}  // namespace pmc::realtime_test
