@@ -63,18 +63,38 @@ void RealtimeTrackerSource::start(const TrTiming& first) {
     steady_at_scan_zero_ = steady_now - first_query_scan_s;  // the first query leaves now
   }
   started_ = true;
-  // Connect ahead of the first query, within the time left before it (at least one attempt).
+  // Connect just ahead of the first query (not earlier: the tracker closes connections idle for its
+  // idle timeout, 2 s by default), within the time left before it (at least one attempt).
+  constexpr double kConnectAhead_s = 0.2;
+  if (!sleep_until_scan_time(first_query_scan_s - kConnectAhead_s)) return;
   const double left_s = steady_of_scan_time(first_query_scan_s) - tracker::host_now_s();
-  client_.connect(std::clamp(left_s, settings_.connect_timeout_s, 1.0));
+  client_.connect(std::clamp(left_s, settings_.connect_timeout_s, kConnectAhead_s));
   send_query_at(first_query_scan_s);
 }
 
 void RealtimeTrackerSource::send_query_at(double t_scan_send_s) {
   pending_id_.reset();
   if (!sleep_until_scan_time(t_scan_send_s)) return;
-  if (!client_.connected() && client_.connect(settings_.connect_timeout_s)) ++stats_.reconnects;
+  // A tracker that has not answered kMaxUnanswered queries is taken for dead (a SIGSTOPped or
+  // wedged server never closes the socket); one whose socket closed fails at send.
+  if (unanswered_ >= kMaxUnanswered) client_.disconnect();
+  if (!client_.connected()) {
+    unanswered_ = 0;
+    if (client_.connect(settings_.connect_timeout_s) && client_.connects() > 1) ++stats_.reconnects;
+  }
   pending_sent_steady_s_ = tracker::host_now_s();
   pending_id_ = client_.send_query();
+  if (pending_id_) ++unanswered_;
+}
+
+std::optional<proto::Response> RealtimeTrackerSource::collect_reply() {
+  // Only when every reply still owed is whole in the socket buffer: receive() then reads them,
+  // skipping the late ones, without waiting. Otherwise this TR misses and the connection is kept,
+  // so a late reply costs one miss, not a reconnect.
+  if (!pending_id_ || client_.bytes_available() < unanswered_ * proto::kResponseBytes) return std::nullopt;
+  auto reply = client_.receive(*pending_id_, 0.0);
+  unanswered_ = 0;
+  return reply;
 }
 
 void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now_steady_s, TrRecord& rec) {
@@ -118,10 +138,9 @@ Eigen::Quaterniond RealtimeTrackerSource::rotation(const TrTiming& timing) {
   TrRecord rec = last_;
   rec.tr = timing.tr;
   rec.t_update_s = timing.t_update_s;
-  // Whatever is not in our socket buffer at the update is a miss; receive() then drops the
-  // connection, so a late reply can never be taken for a later query's.
-  std::optional<proto::Response> reply;
-  if (pending_id_) reply = client_.receive(*pending_id_, 0.0);
+  // Whatever is not in our socket buffer at the update is a miss; a late reply is skipped later by
+  // its request id, so it can never be taken for a later query's.
+  const std::optional<proto::Response> reply = collect_reply();
   rec.miss = !reply.has_value();
   if (reply) {
     apply_reply(*reply, now, rec);

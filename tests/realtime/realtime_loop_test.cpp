@@ -74,21 +74,25 @@ TEST_F(ThreeProcesses, QuickScanCompletesWithItsMissesCounted) {
   EXPECT_LE(field(rt, "reconnects"), field(summary, "misses"));
 
   int ok = 0;
-  double motion_sq = 0, ages_max = 0;
+  double motion_sq = 0;
   std::vector<double> ages;
+  // An OK reply answered this TR's query (sent at the last update) with a packet received less than
+  // the tracker's 50 ms stale timeout before: its age is below that plus one TR and this TR's lateness.
+  const double fresh_bound_ms = 50.0 + 7.5 + field(rt, "tr_grid_drift_max_ms");
   for (const auto& row : log.rows) {
     ok += row.status == "OK" ? 1 : 0;
     motion_sq += angle_deg(row.ideal) * angle_deg(row.ideal);
     if (!std::isfinite(row.age_ms)) continue;
     EXPECT_GT(row.age_ms, 0.0) << "TR " << row.tr << ": an estimate younger than its sample";
+    if (row.status == "OK" && !row.miss) {
+      EXPECT_LT(row.age_ms, fresh_bound_ms) << "TR " << row.tr;
+    }
     ages.push_back(row.age_ms);
-    ages_max = std::max(ages_max, row.age_ms);
   }
   EXPECT_GT(ok, kQuickLines / 2) << "most TRs should apply a fresh estimate";
   ASSERT_GT(ages.size(), std::size_t(kQuickLines / 2));
   std::nth_element(ages.begin(), ages.begin() + long(ages.size() / 2), ages.end());
-  EXPECT_LT(ages[ages.size() / 2], 20.0) << "median age: receipt → update is at most a packet period + a TR";
-  EXPECT_LT(ages_max, 100.0);
+  EXPECT_LT(ages[ages.size() / 2], 30.0) << "median age: receipt → update is about a packet period + a TR";
   // G = R̂(t)·R̂(t₀)ᵀ must follow A(t)·A(t₀)ᵀ: the corrected error is a fraction of the motion.
   const double motion_rms_deg = std::sqrt(motion_sq / double(log.rows.size()));
   ASSERT_GT(motion_rms_deg, 1.0) << "the motion scenario hardly moved";

@@ -5,6 +5,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -112,6 +113,12 @@ std::optional<protocol::Response> QueryClient::receive(uint32_t request_id, doub
   }
   disconnect();  // timed out or failed: a late reply must not be taken for the next one
   return std::nullopt;
+}
+
+std::size_t QueryClient::bytes_available() const {
+  int n = 0;
+  if (fd_ < 0 || ::ioctl(fd_, FIONREAD, &n) != 0 || n < 0) return 0;
+  return static_cast<std::size_t>(n);
 }
 
 std::optional<protocol::Response> QueryClient::query(double timeout_s) {

@@ -48,6 +48,7 @@ class RealtimeTrackerSource : public OrientationSource {
   bool sleep_until_scan_time(double t_scan_s);  // false when cancelled
   bool cancelled() const { return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed); }
   void send_query_at(double t_scan_send_s);
+  std::optional<tracker::protocol::Response> collect_reply();
   void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, TrRecord& rec);
   void record(TrRecord rec, double drift_ms);
 
@@ -56,7 +57,9 @@ class RealtimeTrackerSource : public OrientationSource {
   double steady_at_scan_zero_ = 0;
   bool started_ = false;
   bool stopped_ = false;
+  static constexpr std::size_t kMaxUnanswered = 8;  // 60 ms at TR 7.5 ms
   std::optional<uint32_t> pending_id_;
+  std::size_t unanswered_ = 0;  // queries sent on this connection whose replies are not read yet
   double pending_sent_steady_s_ = 0;
   bool have_reference_ = false;
   Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)

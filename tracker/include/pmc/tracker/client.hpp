@@ -33,6 +33,10 @@ class QueryClient {
   std::optional<uint32_t> send_query();
   std::optional<protocol::Response> receive(uint32_t request_id, double timeout_s);
 
+  // Reply bytes received and not yet read (FIONREAD); 0 when not connected. Lets a loop check that
+  // whole replies are there before receive(), which drops the connection when they are not.
+  std::size_t bytes_available() const;
+
   uint64_t connects() const { return connects_; }  // successful connects so far (reconnects + 1)
 
  private:
