@@ -3,6 +3,8 @@
 # TR-grid drift, misses per scan, err_rms_deg and the fitted delay; then the virtual loop's cost
 # against the engine alone on the same motion (--correction tracker vs --correction truth).
 #   bash bench/realtime_fig9.sh [PROTOCOL] [MOTION] [EFFECTS]   (default fig9 fig9-moderate none)
+# RT_PRIO=N runs the three real-time processes under SCHED_FIFO priority N (chrt; needs CAP_SYS_NICE),
+# which shields them from a loaded machine as a scanner host's real-time setup would.
 # The loop's figures do not depend on the physics (the engine runs after the TR loop), so the
 # real-time run uses --effects none by default; the virtual ratio uses the same EFFECTS.
 set -euo pipefail
@@ -11,6 +13,8 @@ protocol=${1:-fig9}
 motion=${2:-fig9-moderate}
 effects=${3:-none}
 seed=${SEED:-1}
+rt=()
+[[ -n "${RT_PRIO:-}" ]] && rt=(chrt -f "$RT_PRIO")
 case "$protocol" in
   fig9) dur=54.72 ;;  # 228 × 32 lines × 7.5 ms
   quick) dur=7.68 ;;  # 64 × 16 lines × 7.5 ms
@@ -33,17 +37,24 @@ wait_for() {  # FILE PREFIX: the first line of FILE starting with PREFIX, within
   echo "timed out waiting for $2 in $1" >&2; exit 1
 }
 
-"$exe" device --pty --pty-link "$work/imu" --realtime --motion "$motion" --duration-s "$dur" --packet extended \
+"${rt[@]}" "$exe" device --pty --pty-link "$work/imu" --realtime --motion "$motion" --duration-s "$dur" --packet extended \
   --seed "$seed" >"$work/device.out" 2>"$work/device.err" &
 pids+=($!)
 epoch=$(wait_for "$work/device.out" epoch_unix_s=)
-"$exe" tracker --serial "$work/imu" --packet extended >"$work/tracker.out" 2>"$work/tracker.err" &
+"${rt[@]}" "$exe" tracker --serial "$work/imu" --packet extended >"$work/tracker.out" 2>"$work/tracker.err" &
 pids+=($!)
 endpoint=$(wait_for "$work/tracker.out" listening=)
-echo "== real time: $protocol, motion $motion, device epoch $epoch, tracker $endpoint, load $(cut -d' ' -f1-3 /proc/loadavg)"
-"$exe" scan --protocol "$protocol" --clock realtime --correction tracker --tracker "$endpoint" --epoch-unix-s "$epoch" \
+echo "== real time${RT_PRIO:+ (SCHED_FIFO $RT_PRIO)}: $protocol, motion $motion, device epoch $epoch, tracker $endpoint, load $(cut -d' ' -f1-3 /proc/loadavg)"
+"${rt[@]}" "$exe" scan --protocol "$protocol" --clock realtime --correction tracker --tracker "$endpoint" --epoch-unix-s "$epoch" \
   --motion "$motion" --seed "$seed" --effects "$effects" --coils 1 --log "$work/scan.csv" -o "$work/rt.h5" \
-  >"$work/scan.out" 2>"$work/scan.err"
+  >"$work/scan.out" 2>"$work/scan.err" &
+scan_pid=$!
+pids+=($scan_pid)
+if [[ -n "${RT_PRIO:-}" ]]; then  # the physics after the TR loop goes back to normal priority
+  while kill -0 "$scan_pid" 2>/dev/null && ! grep -q "^engine:" "$work/scan.err" 2>/dev/null; do sleep 0.2; done
+  chrt -o -a -p 0 "$scan_pid" >/dev/null 2>&1 || true
+fi
+wait "$scan_pid"
 grep -E "^realtime:" "$work/scan.out"
 tail -1 "$work/scan.out"
 awk -F, '!/^#/ && NR > 1 { n++; m += $14; if ($13 == "OK") ok++ }
