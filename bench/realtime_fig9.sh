@@ -3,6 +3,7 @@
 # TR-grid drift, misses per scan, err_rms_deg and the fitted delay; then the virtual loop's cost
 # against the engine alone on the same motion (--correction tracker vs --correction truth).
 #   bash bench/realtime_fig9.sh [PROTOCOL] [MOTION] [EFFECTS]   (default fig9 fig9-moderate none)
+#   REPEAT=N: N alternated virtual runs of each correction, medians compared.
 # RT_PRIO=N runs the three real-time processes under SCHED_FIFO priority N (chrt; needs CAP_SYS_NICE),
 # which shields them from a loaded machine as a scanner host's real-time setup would.
 # The loop's figures do not depend on the physics (the engine runs after the TR loop), so the
@@ -69,8 +70,15 @@ t_run() {  # wall seconds of one scan with the given correction
   e=$(date +%s.%N)
   echo "$e - $s" | bc -l
 }
-t_truth=$(t_run truth)
-t_tracker=$(t_run tracker)
-printf "truth (engine alone) %.2f s, tracker (virtual loop + engine) %.2f s, ratio %.3f (target <= 1.2)\n" \
-  "$t_truth" "$t_tracker" "$(echo "$t_tracker / $t_truth" | bc -l)"
+median() { sort -n | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+truth_s=() tracker_s=()
+for _ in $(seq "${REPEAT:-1}"); do  # alternated, so slow phases of the machine hit both alike
+  truth_s+=("$(t_run truth)")
+  tracker_s+=("$(t_run tracker)")
+done
+t_truth=$(printf "%s\n" "${truth_s[@]}" | median)
+t_tracker=$(printf "%s\n" "${tracker_s[@]}" | median)
+echo "truth runs: ${truth_s[*]}; tracker runs: ${tracker_s[*]}"
+printf "median of %d: truth (engine alone) %.2f s, tracker (virtual loop + engine) %.2f s, ratio %.3f (target <= 1.2)\n" \
+  "${REPEAT:-1}" "$t_truth" "$t_tracker" "$(echo "$t_tracker / $t_truth" | bc -l)"
 tail -1 "$work/v_tracker.out"
