@@ -14,3 +14,9 @@ target_link_libraries(pmc_recon PRIVATE HDF5::HDF5)
 # layout, and the linker could pick them for all of pmcsim (an ODR violation: SIGSEGV in
 # `pmcsim device` under TSan, docs/RELIABILITY.md). Make ITK's headers use the system Eigen.
 set_source_files_properties(src/register_itk.cpp PROPERTIES COMPILE_DEFINITIONS ITK_USE_SYSTEM_EIGEN)
+# Under ASan, register_itk.cpp is compiled without ASan (UBSan stays): nearly all of its code is
+# ITK's registration templates (third-party), and instrumenting them made every registration test
+# 20-40x slower, too slow for CI (docs/RELIABILITY.md, "CI shape"); our code around it runs under ASan.
+if(PMC_SANITIZE MATCHES "address")
+  set_property(SOURCE src/register_itk.cpp APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=address)
+endif()

@@ -17,8 +17,14 @@ done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }
 cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}"
 label="^($(IFS='|'; echo "${suites[*]}"))\$"
+# Not run under TSan because of their size alone (each runs in the ci stage): after the real-time
+# loop, `pmcsim scan` simulates the whole quick scan, and that engine under TSan took over the
+# 300 s test timeout on the loaded 2 cores. The real-time loop's threads (TR loop, tracker client,
+# SIGINT flag) still run under TSan in RealtimeInterrupt.* (docs/RELIABILITY.md, "CI shape").
+exclude='^ThreeProcesses\.'
+echo "tsan: not run under TSan (size): ThreeProcesses.* (a whole real-time scan then the engine)"
 log=build/tsan/ctest.log
 rc=0
-ctest --test-dir build/tsan -L "$label" -j "$PMC_JOBS" --output-on-failure --timeout 300 2>&1 | tee "$log" || rc=$?
+ctest --test-dir build/tsan -L "$label" -E "$exclude" -j "$PMC_JOBS" --output-on-failure --timeout 300 2>&1 | tee "$log" || rc=$?
 pmc_record_ctest tsan "$log"
 exit "$rc"
