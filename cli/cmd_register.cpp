@@ -13,8 +13,9 @@ constexpr const char* kUsage =
     "                       [--robust] [-o OUT.nii.gz] [--json T.json]\n"
     "  Finds the object's motion from FIXED to MOVING, x_moving = R*x_fixed + t in scanner mm\n"
     "  (ITK v4 versor rigid or translation, moments initialisation, shrink 4/2/1, smoothing 2/1/0\n"
-    "  voxels; --robust re-runs the finest level without residual outliers). Prints angle_deg,\n"
-    "  axis, quaternion (w first, w >= 0) and translation_mm; --json writes them (docs/registration.md);\n"
+    "  voxels, voxels near the object only; --robust re-runs the levels without residual outliers).\n"
+    "  Prints angle_deg, axis, quaternion (w first, w >= 0) and translation_mm; --json writes them\n"
+    "  (docs/registration.md);\n"
     "  -o writes MOVING resampled onto FIXED's grid. Exit 0 ok, 2 bad usage or input, 1 runtime failure.";
 
 pmc::recon::RegistrationSettings settings_from(pmc::cli::Args& args) {

@@ -233,6 +233,21 @@ TEST(Register, RobustPassesDiscountAnObjectPresentOnlyInTheMovingImage) {
   EXPECT_LE(rotation_error_deg(robust.pose, truth), plain);
 }
 
+// Regular on-grid sampling, no random points: the same inputs give the same pose, bit for bit;
+// and the sampling/region variants meet the same accuracy as the defaults.
+TEST(Register, IsDeterministicAndItsSamplingVariantsAgree) {
+  const RigidPose truth = make_pose(18, {0.4, 0.6, -0.69}, {2.0, -1.5, 1.0});
+  const Pair p = make_pair(truth, kCoarse);
+  const auto a = pmc::recon::register_images(p.fixed, p.moving), b = pmc::recon::register_images(p.fixed, p.moving);
+  EXPECT_EQ(a.pose.R_scanner, b.pose.R_scanner);
+  EXPECT_EQ(a.pose.t_scanner_mm, b.pose.t_scanner_mm);
+  EXPECT_LT(rotation_error_deg(a.pose, truth), 0.1);
+  pmc::recon::RegistrationSettings s;
+  s.sampling = pmc::recon::RegistrationSampling::kFull;
+  s.region = pmc::recon::RegistrationRegion::kWholeImage;
+  EXPECT_LT(rotation_error_deg(pmc::recon::register_images(p.fixed, p.moving, s).pose, truth), 0.1);
+}
+
 TEST(Register, RejectsBadImagesAndSettingsWithAMessage) {
   const Image3 ok = centred_grid({8, 8, 8}, {1, 1, 1});
   Image3 small = centred_grid({8, 8, 2}, {1, 1, 1});
@@ -254,6 +269,14 @@ TEST(Register, RejectsBadImagesAndSettingsWithAMessage) {
   } catch (const pmc::Error& e) {
     EXPECT_NE(std::string(e.what()).find("relaxation"), std::string::npos) << e.what();
     EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);
+  }
+  s = {};
+  s.first_step_mm = {1.0};  // three levels need three
+  try {
+    (void)pmc::recon::register_images(lit, lit, s);
+    FAIL() << "expected pmc::Error";
+  } catch (const pmc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("first_step_mm"), std::string::npos) << e.what();
   }
 }
 

@@ -55,7 +55,7 @@ struct RegistrationSettings {
   // relaxed step would move them by less than min_step_mm, or after max_iterations_per_level.
   // The coarse levels do the work; the finest level starts small and only polishes.
   std::vector<double> first_step_mm{1.0, 0.3, 0.1};
-  std::vector<double> min_step_mm{0.02, 0.01, 0.005};
+  std::vector<double> min_step_mm{0.05, 0.02, 0.01};
   double gradient_tolerance = 0;  // on the scaled gradient, whose units depend on the scales: 0 = off
   int max_iterations_per_level = 300;
   // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
