@@ -59,8 +59,9 @@ struct RegistrationSettings {
   double gradient_tolerance = 0;  // on the scaled gradient, whose units depend on the scales: 0 = off
   int max_iterations_per_level = 300;
   // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
-  // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are masked out of
-  // the metric and the finest level is re-run; repeated robust_passes times. 0 = off.
+  // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are outliers; they,
+  // dilated by twice the largest voxel spacing, are left out of the samples and the whole pyramid
+  // is re-run from the current pose; repeated robust_passes times. 0 = off.
   // Residuals below robust_floor × max(fixed) are never outliers: without noise the MAD is tiny
   // and would otherwise reject the object's edges, which carry the alignment.
   int robust_passes = 0;
