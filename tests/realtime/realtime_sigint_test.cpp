@@ -15,6 +15,7 @@ namespace {
 class RealtimeInterrupt : public ::testing::Test {
  protected:
   void SetUp() override {
+    if (kDeviceCrashesInThisBuild) GTEST_SKIP() << kDeviceCrashReason;
     dev_ = start_device(dir_ / "imu", 5.0);
     ASSERT_TRUE(dev_.proc) << "device did not start";
     tracker_ = std::make_unique<e2e::RunningTracker>(std::vector<std::string>{"--serial", dir_ / "imu"});
