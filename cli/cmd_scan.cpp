@@ -90,8 +90,8 @@ int run_scan(pmc::cli::Args& args) {
   seqsim::write_ismrmrd(out, plan, ks, info);
   if (!log_path.empty()) seqsim::write_scan_log(log_path, log_rows, summary);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s bins=%d wall_s=%.2f out=%s\n",
-              protocol.name.c_str(), ks.n_lines, ks.n_samples, ks.n_coils, opt.effects.str().c_str(), stats.n_bins,
+  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
+              protocol.name.c_str(), ks.n_lines, ks.n_samples, ks.n_coils, opt.effects.str().c_str(), stats.n_nodes,
               wall, out.c_str());
   if (choice.virtual_tracker) {
     const auto& c = choice.virtual_tracker->parser_counters();

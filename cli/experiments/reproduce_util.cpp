@@ -43,8 +43,8 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   // basis grids, so continuous motion is paid per bin: coarser bins than the engine's accuracy
   // default (0.1°, coils ≤ 1e-3) keep whole experiments affordable — 1° gives coils ≈ 5e-3
   // (docs/engine.md), far below the differences Figs 8–9 show.
-  s.engine.bin_rotation_deg = 1.0;
-  s.engine.bin_translation_mm = 0.3;
+  s.engine.node_rotation_deg = 2.0;
+  s.engine.node_translation_mm = 0.8;
   if (ctx.opt.quick) {
     // CI-sized: only the pose-independent effects, so no scan pays per pose bin.
     s.engine.effects = seqsim::Effects::parse("noise,t2star");

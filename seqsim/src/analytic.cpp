@@ -10,7 +10,7 @@ KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom,
     throw bad_input("engine: the analytic path needs an additive phantom ('" + phantom.name + "' is not)");
   const Protocol& p = plan.protocol;
   const std::vector<double> values = steady_state_values(phantom, p);
-  KSpace ks{p.n_lines(), 1, p.n_readout(), {}, 0};
+  KSpace ks{p.n_lines(), 1, p.n_readout(), {}, 0, p.n_lines()};
   ks.data.assign(size_t(ks.n_lines) * size_t(ks.n_samples), {});
   const Eigen::Vector3d c = plan.centre_mm;
   detail::parallel_ranges(int(plan.lines.size()), threads, [&](int b, int e) {

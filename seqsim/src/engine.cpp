@@ -1,6 +1,10 @@
-// Production path: fine object grid → per pose bin and coil chunk: weighted bases (channels ×
-// readout time segments) → one strided FFT → per-line kernel gathers at exact object-frame k.
+// Production path: fine object grid → per time node and coil chunk: weighted bases (channels ×
+// readout time segments) → one strided FFT → kernel gathers at exact object-frame k for the lines
+// around the node, weighted by their linear-in-time share of it (time_nodes.hpp).
+#include <time.h>
+
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <memory>
 
@@ -8,17 +12,64 @@
 #include "pmc/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 #include "pmc/seqsim/nufft.hpp"
-#include "pose_bins.hpp"
+#include "time_nodes.hpp"
 
 namespace pmc::seqsim {
 
-void add_noise(KSpace& ks, double sd, std::uint64_t seed);
+void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines);
 double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom, const PoseFrame& f);
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Wall and process-CPU time of a stage, added to the stats' pair of counters.
+class Stage {
+ public:
+  Stage(double& wall, double& cpu) : wall_(wall), cpu_(cpu), t0_(Clock::now()), c0_(process_cpu_s()) {}
+  ~Stage() {
+    wall_ += since(t0_);
+    cpu_ += process_cpu_s() - c0_;
+  }
+  Stage(const Stage&) = delete;
+  Stage& operator=(const Stage&) = delete;
+
+ private:
+  double &wall_, &cpu_;
+  Clock::time_point t0_;
+  double c0_;
+};
+
+struct LineWeight {
+  int line;
+  double weight;  // this node's share of the line (1 at the node, linear in time to 0 at its neighbours)
+};
+
+std::vector<LineWeight> node_lines(const ScanPlan& plan, const std::vector<int>& nodes, size_t i) {
+  std::vector<LineWeight> out;
+  if (nodes.size() == 1) {
+    for (size_t l = 0; l < plan.lines.size(); ++l) out.push_back({int(l), 1.0});
+    return out;
+  }
+  const int at = nodes[i];
+  const double t_at = plan.lines[size_t(at)].t_echo_s;
+  auto share = [&](int l, int other) {
+    const double t_other = plan.lines[size_t(other)].t_echo_s, span = t_at - t_other;
+    return span != 0 ? (plan.lines[size_t(l)].t_echo_s - t_other) / span : 0.5;
+  };
+  if (i > 0)
+    for (int l = nodes[i - 1] + 1; l < at; ++l) out.push_back({l, share(l, nodes[i - 1])});
+  out.push_back({at, 1.0});
+  if (i + 1 < nodes.size())
+    for (int l = at + 1; l < nodes[i + 1]; ++l) out.push_back({l, share(l, nodes[i + 1])});
+  return out;
+}
 
 struct Segments {
   std::vector<double> t_s;  // segment times since excitation
@@ -81,8 +132,8 @@ void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, 
   });
 }
 
-void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const std::vector<int>& lines,
-                  const Chunk& ch, const Segments& seg, int threads, KSpace& out) {
+void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
+                  const std::vector<LineWeight>& lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
   const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
@@ -91,7 +142,8 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
   detail::parallel_ranges(int(lines.size()), threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     for (int q = b; q < e; ++q) {
-      const int li = lines[size_t(q)];
+      const int li = lines[size_t(q)].line;
+      const double weight = lines[size_t(q)].weight;
       const LinePlan& l = plan.lines[size_t(li)];
       const PoseFrame f = physics.frame(l.pose);
       const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
@@ -103,7 +155,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
         const double box = voxel_filter(u, ss);
         const std::complex<double> factor =
-            std::polar(volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
+            std::polar(weight * volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
         int s;
         float frac;
         seg.locate(p.sample_time_s(n), s, frac);
@@ -111,11 +163,20 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         for (int c = 0; c < ch.nc; ++c) {
           std::complex<float> v = vals[size_t(c)];
           if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];
-          dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] = std::complex<float>(factor * std::complex<double>(v));
+          dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] += std::complex<float>(factor * std::complex<double>(v));
         }
       }
     }
   });
+}
+
+std::string stage_text(const EngineStats& st) {
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "engine: stage wall/cpu s: raster+maps %.2f/%.2f, fill %.2f/%.2f, fft %.2f/%.2f, gather %.2f/%.2f",
+                st.seconds_raster, st.cpu_raster, st.seconds_fill, st.cpu_fill, st.seconds_fft, st.cpu_fft,
+                st.seconds_gather, st.cpu_gather);
+  return buf;
 }
 
 int channels_of(const EngineOptions& o) {
@@ -132,10 +193,31 @@ void check_options(const EngineOptions& o) {
     throw bad_input("engine: snr=" + std::to_string(o.snr) + " must be a finite number > 0");
   if (o.readout_segments < 1 || o.readout_segments > 64)
     throw bad_input("engine: readout_segments=" + std::to_string(o.readout_segments) + " must be in 1..64");
-  if (!(o.bin_rotation_deg > 0) || !(o.bin_translation_mm > 0))
-    throw bad_input("engine: pose-bin widths must be > 0");
+  if (!(o.node_rotation_deg > 0) || !(o.node_translation_mm > 0) || !(o.node_tolerance_deg > 0) ||
+      !(o.node_tolerance_mm > 0))
+    throw bad_input("engine: node_rotation_deg, node_translation_mm, node_tolerance_deg and node_tolerance_mm must be > 0");
   if (o.supersample < 1 || o.supersample > 8)
     throw bad_input("engine: supersample=" + std::to_string(o.supersample) + " must be in 1..8");
+}
+
+struct Layout {
+  int per_chunk, n_chunks;
+  std::array<int, 3> oversampled;
+};
+
+// Coils per chunk so that one chunk's interleaved oversampled grids stay within the budget.
+Layout chunk_layout(const phantoms::Grid3& grid, const EngineOptions& o, int channels, int segments) {
+  Layout lay{};
+  lay.oversampled = Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
+  const double basis_bytes = 8.0 * lay.oversampled[0] * lay.oversampled[1] * lay.oversampled[2];
+  lay.per_chunk = std::clamp(int(o.grid_memory_gib * double(1ull << 30) / (basis_bytes * segments)), 1,
+                             std::min(channels, 32));
+  lay.n_chunks = (channels + lay.per_chunk - 1) / lay.per_chunk;
+  return lay;
+}
+
+std::string grid_text(const std::array<int, 3>& n) {
+  return std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" + std::to_string(n[2]);
 }
 
 }  // namespace
@@ -149,63 +231,64 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
     if (o.progress) o.progress(s);
   };
   EngineStats st;
-  auto t0 = Clock::now();
+  const int channels = channels_of(o);
+  std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
   const phantoms::Grid3 grid = choose_fine_grid(plan, phantom, o);
   FineObject obj = build_fine_object(plan, phantom, o, grid);
-  st.seconds_raster = since(t0);
-  const int channels = channels_of(o);
   VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
-  st.seconds_raster = since(t0);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   obj.df_ref_hz = mean_object_field_hz(obj, ref.b_object, scanner.larmor_hz_per_ppm());
+  raster.reset();
   const Segments seg = make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
-  const auto bins = detail::make_pose_bins(plan, o.bin_rotation_deg, o.bin_translation_mm, o.effects.pose_dependent());
+  const detail::NodeRule rule{o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm};
+  const std::vector<int> nodes = detail::make_time_nodes(plan, rule, o.effects.pose_dependent());
+  const Layout lay = chunk_layout(grid, o, channels, int(seg.t_s.size()));
+  Nufft3 nufft(grid.n, lay.per_chunk * int(seg.t_s.size()), o.kernel_width, o.sigma, o.threads);
+  say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(lay.oversampled) + "), " +
+      std::to_string(nodes.size()) + " time node(s), " + std::to_string(channels) + " channel(s) x " +
+      std::to_string(seg.t_s.size()) + " segment(s) in " + std::to_string(lay.n_chunks) + " chunk(s) of " +
+      std::to_string(nufft.bytes() >> 20) + " MiB");
 
-  std::unique_ptr<Nufft3> probe = std::make_unique<Nufft3>(grid.n, 1, o.kernel_width, o.sigma, o.threads);
-  const double basis_bytes = double(probe->bytes());
-  const auto m = probe->oversampled();
-  probe.reset();
-  const int per_chunk = std::clamp(int(o.grid_memory_gib * double(1ull << 30) / (basis_bytes * double(seg.t_s.size()))),
-                                   1, std::min(channels, 32));
-  const int n_chunks = (channels + per_chunk - 1) / per_chunk;
-  Nufft3 nufft(grid.n, per_chunk * int(seg.t_s.size()), o.kernel_width, o.sigma, o.threads);
-  say("engine: fine grid " + std::to_string(grid.n[0]) + "x" + std::to_string(grid.n[1]) + "x" +
-      std::to_string(grid.n[2]) + ", " + std::to_string(bins.size()) + " pose bin(s), " +
-      std::to_string(channels) + " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) in " +
-      std::to_string(n_chunks) + " chunk(s) of " + std::to_string(nufft.bytes() >> 20) + " MiB");
-
-  KSpace ks{p.n_lines(), channels, p.n_readout(), {}, 0};
+  KSpace ks{p.n_lines(), channels, p.n_readout(), {}, 0, 0};
   ks.data.assign(size_t(ks.n_lines) * size_t(channels) * size_t(ks.n_samples), {});
-  for (size_t b = 0; b < bins.size(); ++b) {
-    const PoseFrame f = physics.frame(bins[b].centre);
-    for (int c = 0; c < n_chunks; ++c) {
-      const Chunk ch{c * per_chunk, std::min(per_chunk, channels - c * per_chunk), per_chunk};
-      auto t1 = Clock::now();
-      fill_bases(nufft, physics, f, ch, seg, o.threads);
-      auto t2 = Clock::now();
-      nufft.transform();
-      auto t3 = Clock::now();
-      gather_lines(nufft, plan, physics, bins[b].lines, ch, seg, o.threads, ks);
-      st.seconds_fill += std::chrono::duration<double>(t2 - t1).count();
-      st.seconds_fft += std::chrono::duration<double>(t3 - t2).count();
-      st.seconds_gather += since(t3);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    if (o.cancel && o.cancel->load()) break;
+    const PoseFrame f = physics.frame(plan.lines[size_t(nodes[i])].pose);
+    const std::vector<LineWeight> lines = node_lines(plan, nodes, i);
+    for (int c = 0; c < lay.n_chunks; ++c) {
+      const Chunk ch{c * lay.per_chunk, std::min(lay.per_chunk, channels - c * lay.per_chunk), lay.per_chunk};
+      {
+        Stage s(st.seconds_fill, st.cpu_fill);
+        fill_bases(nufft, physics, f, ch, seg, o.threads);
+      }
+      {
+        Stage s(st.seconds_fft, st.cpu_fft);
+        nufft.transform();
+      }
+      Stage s(st.seconds_gather, st.cpu_gather);
+      gather_lines(nufft, plan, physics, lines, ch, seg, o.threads, ks);
     }
-    if (bins.size() > 1 && (b % 16 == 15 || b + 1 == bins.size()))
-      say("engine: bin " + std::to_string(b + 1) + "/" + std::to_string(bins.size()));
+    ks.n_lines_complete = i + 1 == nodes.size() ? ks.n_lines : nodes[i] + 1;
+    if (o.lines_done) o.lines_done(ks.n_lines_complete);
+    if (nodes.size() > 1) say("engine: node " + std::to_string(i + 1) + "/" + std::to_string(nodes.size()) +
+                              ", lines complete " + std::to_string(ks.n_lines_complete));
   }
+  // Lines after the last complete one hold a partial share of a node: a cancelled scan returns zeros there.
+  const size_t per_line = size_t(channels) * size_t(ks.n_samples);
+  std::fill(ks.data.begin() + std::ptrdiff_t(size_t(ks.n_lines_complete) * per_line), ks.data.end(),
+            std::complex<float>());
   if (o.effects.noise) {
     ks.noise_sd = noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr);
-    add_noise(ks, ks.noise_sd, o.seed);
+    add_noise(ks, ks.noise_sd, o.seed, ks.n_lines_complete);
   }
-  st.n_bins = int(bins.size());
+  st.n_nodes = int(nodes.size());
   st.n_bases = channels * int(seg.t_s.size());
-  st.n_chunks = n_chunks;
+  st.n_chunks = lay.n_chunks;
   st.segments = int(seg.t_s.size());
   st.fine_n = grid.n;
-  st.oversampled_n = m;
+  st.oversampled_n = lay.oversampled;
   st.fine_spacing_mm = grid.spacing_mm;
-  say("engine: raster+maps " + std::to_string(st.seconds_raster) + " s, fill " + std::to_string(st.seconds_fill) +
-      " s, fft " + std::to_string(st.seconds_fft) + " s, gather " + std::to_string(st.seconds_gather) + " s");
+  say(stage_text(st));
   if (stats) *stats = st;
   return ks;
 }

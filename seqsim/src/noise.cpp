@@ -19,10 +19,11 @@ double uniform(std::uint64_t key) { return (double(mix(key) >> 11) + 0.5) * (1.0
 
 }  // namespace
 
-void add_noise(KSpace& ks, double sd, std::uint64_t seed) {
+// Lines [0, n_lines) only: a cancelled scan keeps its incomplete lines at zero.
+void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines) {
   const std::uint64_t base = mix(seed ^ 0x5EC5111Dull);
   const size_t per_line = size_t(ks.n_coils) * size_t(ks.n_samples);
-  detail::parallel_ranges(ks.n_lines, 2, [&](int b, int e) {
+  detail::parallel_ranges(n_lines, 2, [&](int b, int e) {
     for (int l = b; l < e; ++l) {
       std::complex<float>* d = ks.line(l);
       for (size_t i = 0; i < per_line; ++i) {

@@ -9,7 +9,7 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
   const int nc = physics.n_channels(), nro = p.n_readout();
-  KSpace ks{p.n_lines(), nc, nro, {}, 0};
+  KSpace ks{p.n_lines(), nc, nro, {}, 0, p.n_lines()};
   ks.data.assign(size_t(ks.n_lines) * size_t(nc) * size_t(nro), {});
   const Eigen::Vector3d h = g.spacing_mm;
   detail::parallel_ranges(int(plan.lines.size()), threads, [&](int b, int e) {

@@ -6,68 +6,14 @@
 
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/fine_object.hpp"
-#include "test_util.hpp"
+#include "direct_util.hpp"
 
 using namespace pmc;
 using namespace pmc::seqsim;
 
-namespace {
-
-Protocol tiny() {
-  Protocol p = preset_protocol("quick");
-  p.matrix = {24, 16, 6};
-  p.voxel_mm = {8, 10, 21.34};  // FOV 192 × 160 × 128
-  p.validate("test");
-  return p;
-}
-
-// Continuous sweep: 0 → 2° about an oblique axis and 0 → 0.5 mm, a new pose every line.
-ScanPlan sweep(const Protocol& p) {
-  ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
-  const double n = double(plan.lines.size());
-  for (auto& l : plan.lines) {
-    const double f = l.tr / n;
-    l.pose.q_scanner_from_object =
-        Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * f * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()));
-    l.pose.d_mm = Eigen::Vector3d(0.5 * f, 0, -0.3 * f);
-  }
-  return plan;
-}
-
-KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
-  const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  const int channels = o.effects.coils ? o.n_coils : 1;
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, channels, plan.centre_mm, 0.0, 2);
-  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object, scanner.larmor_hz_per_ppm());
-  return simulate_direct(plan, exact, 2);
-}
-
-seqsim_test::Err versus(const KSpace& ref, const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
-  return seqsim_test::rel_error(simulate(plan, ph, phantoms::ScannerGeometry::defaults(8), o).data, ref.data);
-}
-
-}  // namespace
-
-TEST(Effects, CoilsAgainstDirectSummationWithContinuousMotion) {
-  const ScanPlan plan = sweep(tiny());
-  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
-  EngineOptions o;
-  o.effects = Effects::parse("coils");
-  o.n_coils = 4;
-  o.max_spacing_mm = 4;
-  const KSpace ref = direct_reference(plan, ph, o);
-  const EngineOptions defaults;
-  for (double bin : {1.0, 0.5, 0.25, 0.1}) {
-    o.bin_rotation_deg = bin;
-    o.bin_translation_mm = 0.4 * bin;
-    const auto e = versus(ref, plan, ph, o);
-    std::printf("coils, pose bins %.2f deg / %.2f mm: normwise %.2e, max %.2e\n", bin, 0.4 * bin, e.norm, e.max);
-    if (bin == defaults.bin_rotation_deg) {
-      EXPECT_LE(e.norm, 1e-3);
-    }
-  }
-}
+using seqsim_test::direct_reference;
+using seqsim_test::tiny;
+using seqsim_test::versus;
 
 TEST(Effects, B0AgainstDirectSummation) {
   ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity());
@@ -154,7 +100,7 @@ TEST(Effects, MeasuredSnrWithinTenPercentOfRequested) {
   o.seed = 2;
   const auto n2 = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
   const auto geom = recon::reconstruct_sos(seqsim_test::to_recon(plan, KSpace{p.n_lines(), 1, p.n_readout(),
-      std::vector<std::complex<float>>(size_t(p.n_lines() * p.n_readout())), 0}));
+      std::vector<std::complex<float>>(size_t(p.n_lines() * p.n_readout())), 0, p.n_lines()}));
   phantoms::Grid3 g;
   g.n = geom.n;
   g.spacing_mm = geom.spacing_mm;

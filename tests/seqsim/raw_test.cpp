@@ -27,7 +27,7 @@ Raw make_raw() {
   const Eigen::Quaterniond g(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   for (size_t i = 0; i < r.plan.lines.size(); ++i)
     r.plan.lines[i].G = (i % 2 ? g : Eigen::Quaterniond::Identity()).toRotationMatrix();
-  r.ks = KSpace{p.n_lines(), 3, p.n_readout(), {}, 0.5};
+  r.ks = KSpace{p.n_lines(), 3, p.n_readout(), {}, 0.5, p.n_lines()};
   for (size_t i = 0; i < size_t(r.ks.n_lines * 3 * r.ks.n_samples); ++i)
     r.ks.data.push_back({float(i) * 0.25f, -float(i % 17)});
   return r;

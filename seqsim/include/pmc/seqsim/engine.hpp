@@ -5,8 +5,9 @@
 //   s = e^{−i2π k_S·((I−A)c + d)} · Σ_v w_c(x_v; pose, t_n) e^{−i2π k_O·x_v} h³ / Π sinc(k_O,i h_i)
 // with the object on a FINE object-frame grid x_v (never the recon grid) and w the effect weights.
 // Production evaluates the sum with a type-2 NUFFT; the rigid motion is exact per line; the
-// scanner-frame weights are evaluated at pose bins of stated tolerance; the phase along the readout
-// is time-segmented (linear interpolation between segment times).
+// scanner-frame weights are evaluated at time nodes and interpolated linearly in time between them;
+// the phase along the readout is time-segmented (linear interpolation between segment times).
+#include <atomic>
 #include <complex>
 #include <cstdint>
 #include <functional>
@@ -42,17 +43,26 @@ struct EngineOptions {
   int kernel_width = 7;         // ES kernel taps per axis (W = 6 reaches only ~1.3e-5)
   double sigma = 2.0;
   int readout_segments = 4;     // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
-  double bin_rotation_deg = 0.1;    // coils vs exact: 1.5e-3 at 0.25°, 6.4e-4 at 0.1° (docs/engine.md)
-  double bin_translation_mm = 0.04;
+  // Time nodes (docs/engine.md): a new node when the pose has moved by the spacing since the last
+  // one, or where linear-in-time interpolation between two nodes misses a line's pose by the tolerance.
+  double node_rotation_deg = 2.0;     // coils vs exact, 0→8° sweep: 4.8e-4 at 2°, 6.5e-4 at 4°, 2.8e-3 at 8°
+  double node_translation_mm = 0.8;
+  double node_tolerance_deg = 0.1;    // oscillation: 6.6e-4 at 0.1°, 1.2e-3 at 0.2°, 2.3e-3 at 0.4°
+  double node_tolerance_mm = 0.04;
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (fig9: 3 coils × 4 segments)
   std::function<void(const std::string&)> progress;  // optional progress lines
+  // Checked before each node: when set, simulate() stops and returns the lines completed so far.
+  const std::atomic<bool>* cancel = nullptr;
+  // Called after each node with the number of leading lines that are final (nodes are in time order).
+  std::function<void(int lines_complete)> lines_done;
 };
 
 struct KSpace {
   int n_lines = 0, n_coils = 0, n_samples = 0;
   std::vector<std::complex<float>> data;  // [line][coil][sample] (ISMRMRD channel-major per line)
   double noise_sd = 0;                    // per complex sample (E|n|² = noise_sd²); 0 without noise
+  int n_lines_complete = 0;               // lines [0, n) are final (n_lines unless cancelled; the rest are zero)
   std::complex<float>* line(int l) { return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples); }
   const std::complex<float>* line(int l) const {
     return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples);
@@ -60,10 +70,11 @@ struct KSpace {
 };
 
 struct EngineStats {
-  int n_bins = 0, n_bases = 0, n_chunks = 0, segments = 1;
+  int n_nodes = 0, n_bases = 0, n_chunks = 0, segments = 1;
   std::array<int, 3> fine_n{}, oversampled_n{};
   Eigen::Vector3d fine_spacing_mm = Eigen::Vector3d::Zero();
-  double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;
+  double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;  // wall
+  double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0, cpu_gather = 0;  // process CPU seconds (all threads)
 };
 
 // Steady-state spoiled-GRE signal of a tissue (PD · Ernst · e^{−TE/T2*}) at flip·b1_scale.

@@ -30,6 +30,8 @@ class Nufft3 {
   Nufft3(const Nufft3&) = delete;
   Nufft3& operator=(const Nufft3&) = delete;
 
+  // Oversampled FFT sizes for a fine grid n (σ·n rounded up to factors 2, 3, 5; at least 2W).
+  static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width);
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
   int n_bases() const { return n_bases_; }
