@@ -1,12 +1,15 @@
 #include "pmc/seqsim/nufft.hpp"
 
 #include <fftw3.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 
+#include "parallel.hpp"
 #include "pmc/error.hpp"
 
 namespace pmc::seqsim {
@@ -38,6 +41,17 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
     x[size_t(i)] = 0.5 * (1 - z);
     w[size_t(i)] = 1.0 / ((1 - z * z) * dp * dp);
   }
+}
+
+// The grid is GBs touched at random by the gather and in long strides by the FFT: on 2 MiB pages
+// (transparent huge pages, "madvise" mode on Debian) the page faults of its first touch and the
+// TLB misses cost far less than on 4 KiB pages. Memory from here is released with std::free.
+std::complex<float>* allocate_huge(size_t bytes) {
+  constexpr size_t kHuge = size_t(2) << 20;
+  const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+  void* p = std::aligned_alloc(kHuge, rounded);
+  if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
+  return static_cast<std::complex<float>*>(p);
 }
 
 int fft_size(int n) {  // next size with factors 2, 3, 5 only
@@ -92,24 +106,61 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
-  grid_ = static_cast<std::complex<float>*>(fftwf_malloc(count * sizeof(std::complex<float>)));
+  grid_ = allocate_huge(count * sizeof(std::complex<float>));
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
+  plan_pruned(fft_threads);
+}
+
+// The zero-padded grid is non-zero only on the fine grid's index ranges [0, n − n/2) and
+// [M − n/2, M) per axis (1/σ³ of it), so the 3D FFT is done as 1D passes that skip what is still
+// zero: x only over rows in the non-zero (y, z) ranges, y only over the non-zero z planes, then z
+// over everything. All passes keep the B bases interleaved as FFTW's innermost vector loop.
+void Nufft3::plan_pruned(int fft_threads) {
   std::lock_guard<std::mutex> lock(planner_mutex());
   static const bool threads_ok = fftwf_init_threads() != 0;
   if (threads_ok) fftwf_plan_with_nthreads(std::max(1, fft_threads));
-  const int dims[3] = {m_[2], m_[1], m_[0]};
+  using Range = std::array<int, 2>;  // first, count
+  auto ranges = [&](int a) {
+    std::vector<Range> r{{0, n_[size_t(a)] - n_[size_t(a)] / 2}};
+    if (n_[size_t(a)] / 2 > 0) r.push_back({m_[size_t(a)] - n_[size_t(a)] / 2, n_[size_t(a)] / 2});
+    return r;
+  };
+  const int B = n_bases_, sx = B, sy = m_[0] * B, sz = m_[0] * m_[1] * B;
   auto* g = reinterpret_cast<fftwf_complex*>(grid_);
-  plan_ = fftwf_plan_many_dft(3, dims, n_bases, g, nullptr, n_bases, 1, g, nullptr, n_bases, 1, FFTW_FORWARD,
-                              FFTW_ESTIMATE);
-  if (!plan_) throw runtime_failure("nufft: FFTW could not plan the oversampled grid");
+  auto add = [&](int n, int stride, std::vector<fftwf_iodim> loops, size_t offset) {
+    const fftwf_iodim dim{n, stride, stride};
+    fftwf_complex* p = g + offset;
+    fftwf_plan plan = fftwf_plan_guru_dft(1, &dim, int(loops.size()), loops.data(), p, p, FFTW_FORWARD, FFTW_ESTIMATE);
+    if (!plan) throw runtime_failure("nufft: FFTW could not plan the oversampled grid");
+    plans_.push_back(plan);
+  };
+  for (const Range& y : ranges(1))
+    for (const Range& z : ranges(2))
+      add(m_[0], sx, {{B, 1, 1}, {y[1], sy, sy}, {z[1], sz, sz}}, size_t(y[0]) * size_t(sy) + size_t(z[0]) * size_t(sz));
+  for (const Range& z : ranges(2)) add(m_[1], sy, {{sy, 1, 1}, {z[1], sz, sz}}, size_t(z[0]) * size_t(sz));
+  // z: FFTW straight on the grid strides Mx·My·B·8 bytes between points (a page or more), which
+  // measured ~10× slower than copying kZTile adjacent columns of all Mz planes into a contiguous
+  // buffer, transforming them there and copying back; tiles are split over our own threads.
+  fftwf_plan_with_nthreads(1);
+  z_columns_ = sz;
+  for (int t = 0; t < std::max(1, fft_threads); ++t)
+    z_buffers_.push_back(fftwf_malloc(size_t(m_[2]) * kZTile * sizeof(fftwf_complex)));
+  for (void* b : z_buffers_)
+    if (!b) throw runtime_failure("nufft: cannot allocate the z-pass buffers");
+  const fftwf_iodim dim{m_[2], kZTile, kZTile}, tile{kZTile, 1, 1};
+  auto* buf = static_cast<fftwf_complex*>(z_buffers_[0]);
+  z_plan_ = fftwf_plan_guru_dft(1, &dim, 1, &tile, buf, buf, FFTW_FORWARD, FFTW_ESTIMATE);
+  if (!z_plan_) throw runtime_failure("nufft: FFTW could not plan the oversampled grid's z pass");
 }
 
 Nufft3::~Nufft3() {
-  if (plan_) {
+  {
     std::lock_guard<std::mutex> lock(planner_mutex());
-    fftwf_destroy_plan(static_cast<fftwf_plan>(plan_));
+    for (void* p : plans_) fftwf_destroy_plan(static_cast<fftwf_plan>(p));
+    if (z_plan_) fftwf_destroy_plan(static_cast<fftwf_plan>(z_plan_));
   }
-  fftwf_free(grid_);
+  for (void* b : z_buffers_) fftwf_free(b);
+  std::free(grid_);
 }
 
 std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
@@ -139,7 +190,21 @@ std::complex<float>* Nufft3::slot(int i, int j, int k) {
   return grid_ + (size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk))) * size_t(n_bases_);
 }
 
-void Nufft3::transform() { fftwf_execute(static_cast<fftwf_plan>(plan_)); }
+void Nufft3::transform() {
+  for (void* p : plans_) fftwf_execute(static_cast<fftwf_plan>(p));
+  const size_t columns = size_t(z_columns_), tiles = (columns + kZTile - 1) / kZTile, mz = size_t(m_[2]);
+  const int threads = int(z_buffers_.size());
+  detail::parallel_slices(int(tiles), threads, [&](int t, int b, int e) {
+    auto* buf = static_cast<std::complex<float>*>(z_buffers_[size_t(t)]);
+    for (int tile = b; tile < e; ++tile) {
+      const size_t c0 = size_t(tile) * kZTile, w = std::min<size_t>(kZTile, columns - c0);
+      for (size_t z = 0; z < mz; ++z) std::memcpy(buf + z * kZTile, grid_ + z * columns + c0, w * sizeof(*buf));
+      fftwf_execute_dft(static_cast<fftwf_plan>(z_plan_), reinterpret_cast<fftwf_complex*>(buf),
+                        reinterpret_cast<fftwf_complex*>(buf));
+      for (size_t z = 0; z < mz; ++z) std::memcpy(grid_ + z * columns + c0, buf + z * kZTile, w * sizeof(*buf));
+    }
+  });
+}
 
 void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<float>* out) const {
   const int W = kernel_.width();

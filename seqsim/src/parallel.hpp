@@ -10,11 +10,12 @@
 
 namespace pmc::seqsim::detail {
 
+// body(thread, begin, end): thread in [0, threads) also names per-thread scratch.
 template <typename F>
-void parallel_ranges(int n, int threads, F&& body) {  // body(begin, end)
+void parallel_slices(int n, int threads, F&& body) {
   threads = std::max(1, std::min(threads, n));
   if (threads <= 1) {
-    if (n > 0) body(0, n);
+    if (n > 0) body(0, 0, n);
     return;
   }
   std::vector<std::thread> pool;
@@ -22,7 +23,7 @@ void parallel_ranges(int n, int threads, F&& body) {  // body(begin, end)
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {
       try {
-        body(int(int64_t(n) * t / threads), int(int64_t(n) * (t + 1) / threads));
+        body(t, int(int64_t(n) * t / threads), int(int64_t(n) * (t + 1) / threads));
       } catch (...) {
         errors[size_t(t)] = std::current_exception();
       }
@@ -30,6 +31,11 @@ void parallel_ranges(int n, int threads, F&& body) {  // body(begin, end)
   for (auto& th : pool) th.join();
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
+}
+
+template <typename F>
+void parallel_ranges(int n, int threads, F&& body) {  // body(begin, end)
+  parallel_slices(n, threads, [&](int, int b, int e) { body(b, e); });
 }
 
 }  // namespace pmc::seqsim::detail

@@ -1,8 +1,8 @@
 #pragma once
 // Type-2 NUFFT from a regular grid of B interleaved complex bases:
 //   F_b(u) = Σ_v f_b(v) · exp(−i2π u·(v − n/2)),  u in cycles per grid sample (|u_a| < 1/2),
-// by an oversampled FFT (σ·n per axis, FFTW float, one strided plan for all bases, kept with the
-// object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
+// by an oversampled FFT (σ·n per axis, FFTW float, pruned 1D passes over all bases at once, plans
+// kept with the object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
 // kernel, β = 2.30·W for σ = 2). Memory layout: grid[(ix + Mx(iy + My·iz))·B + b].
 #include <array>
 #include <complex>
@@ -58,7 +58,12 @@ class Nufft3 {
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
-  void* plan_ = nullptr;
+  std::vector<void*> plans_;  // pruned x and y passes, in execution order
+  static constexpr int kZTile = 32;  // grid columns per z-pass tile (measured best of 4..256)
+  void* z_plan_ = nullptr;           // on one contiguous [Mz][kZTile] buffer
+  std::vector<void*> z_buffers_;     // one per thread
+  long long z_columns_ = 0;
+  void plan_pruned(int fft_threads);
 };
 
 }  // namespace pmc::seqsim
