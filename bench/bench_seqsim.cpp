@@ -51,6 +51,24 @@ void BM_Fig9FftFull3d(benchmark::State& state) {
   fftwf_free(g);
 }
 
+// The kernel gather of one chunk (12 interleaved bases, 2 segments × 3 coils read per sample) on
+// fig9's grid along 64 readout lines of 512 samples, oblique by a few degrees.
+void BM_Fig9Gather(benchmark::State& state) {
+  seqsim::Nufft3 nufft(kFig9Fine, 12, 7, 2.0, 2);
+  nufft.clear();
+  nufft.transform();
+  std::vector<std::complex<float>> out(6);
+  for (auto _ : state)
+    for (int l = 0; l < 64; ++l)
+      for (int n = 0; n < 512; ++n) {
+        const double x = (n - 256) / 512.0 * 0.9, y = (l - 32) / 64.0 * 0.8;
+        const double u[3] = {x * 0.999 + 0.03 * y, y, 0.05 * x - 0.2};
+        nufft.interpolate(u, 3 * (n / 171), 6, out.data());
+        benchmark::DoNotOptimize(out.data());
+      }
+  state.counters["samples_per_s"] = benchmark::Counter(64 * 512, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_QuickNoEffects(benchmark::State& s) { run(s, "quick", "none", 1); }
 void BM_QuickAllEffects8Coils(benchmark::State& s) { run(s, "quick", "all", 8); }
 void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
@@ -59,6 +77,7 @@ void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
 
 BENCHMARK(BM_Fig9FftPruned)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9FftFull3d)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9Gather)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2);
 BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1);
 BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1);

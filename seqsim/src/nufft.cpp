@@ -1,24 +1,17 @@
 #include "pmc/seqsim/nufft.hpp"
 
-#include <fftw3.h>
 #include <sys/mman.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <mutex>
 
-#include "parallel.hpp"
 #include "pmc/error.hpp"
+#include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
 namespace {
-
-std::mutex& planner_mutex() {
-  static std::mutex m;
-  return m;
-}
 
 // Gauss–Legendre nodes/weights on [0, 1] (Newton on P_n), for the kernel's Fourier transform.
 void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
@@ -77,6 +70,12 @@ double EsKernel::operator()(double t) const {
   return std::exp(beta_ * (std::sqrt(1 - z * z) - 1));
 }
 
+float EsKernel::value_f(float t) const {
+  const float z = t / float(half_);
+  if (std::abs(z) >= 1.0f) return 0.0f;
+  return std::exp(float(beta_) * (std::sqrt(1.0f - z * z) - 1.0f));
+}
+
 double EsKernel::fourier(double xi) const {
   static thread_local std::vector<double> x, w;
   if (x.empty()) gauss_legendre(200, x, w);
@@ -108,64 +107,17 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = allocate_huge(count * sizeof(std::complex<float>));
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
-  plan_pruned(fft_threads);
-}
-
-// The zero-padded grid is non-zero only on the fine grid's index ranges [0, n − n/2) and
-// [M − n/2, M) per axis (1/σ³ of it), so the 3D FFT is done as 1D passes that skip what is still
-// zero: x only over rows in the non-zero (y, z) ranges, y only over the non-zero z planes, then z
-// over everything. All passes keep the B bases interleaved as FFTW's innermost vector loop.
-void Nufft3::plan_pruned(int fft_threads) {
-  std::lock_guard<std::mutex> lock(planner_mutex());
-  static const bool threads_ok = fftwf_init_threads() != 0;
-  if (threads_ok) fftwf_plan_with_nthreads(std::max(1, fft_threads));
-  using Range = std::array<int, 2>;  // first, count
-  auto ranges = [&](int a) {
-    std::vector<Range> r{{0, n_[size_t(a)] - n_[size_t(a)] / 2}};
-    if (n_[size_t(a)] / 2 > 0) r.push_back({m_[size_t(a)] - n_[size_t(a)] / 2, n_[size_t(a)] / 2});
-    return r;
-  };
-  const int B = n_bases_, sx = B, sy = m_[0] * B, sz = m_[0] * m_[1] * B;
-  auto* g = reinterpret_cast<fftwf_complex*>(grid_);
-  auto add = [&](int n, int stride, std::vector<fftwf_iodim> loops, size_t offset) {
-    const fftwf_iodim dim{n, stride, stride};
-    fftwf_complex* p = g + offset;
-    fftwf_plan plan = fftwf_plan_guru_dft(1, &dim, int(loops.size()), loops.data(), p, p, FFTW_FORWARD, FFTW_ESTIMATE);
-    if (!plan) throw runtime_failure("nufft: FFTW could not plan the oversampled grid");
-    plans_.push_back(plan);
-  };
-  for (const Range& y : ranges(1))
-    for (const Range& z : ranges(2))
-      add(m_[0], sx, {{B, 1, 1}, {y[1], sy, sy}, {z[1], sz, sz}}, size_t(y[0]) * size_t(sy) + size_t(z[0]) * size_t(sz));
-  for (const Range& z : ranges(2)) add(m_[1], sy, {{sy, 1, 1}, {z[1], sz, sz}}, size_t(z[0]) * size_t(sz));
-  // z: FFTW straight on the grid strides Mx·My·B·8 bytes between points (a page or more), which
-  // measured ~10× slower than copying kZTile adjacent columns of all Mz planes into a contiguous
-  // buffer, transforming them there and copying back; tiles are split over our own threads.
-  fftwf_plan_with_nthreads(1);
-  z_columns_ = sz;
-  for (int t = 0; t < std::max(1, fft_threads); ++t)
-    z_buffers_.push_back(fftwf_malloc(size_t(m_[2]) * kZTile * sizeof(fftwf_complex)));
-  for (void* b : z_buffers_)
-    if (!b) throw runtime_failure("nufft: cannot allocate the z-pass buffers");
-  const fftwf_iodim dim{m_[2], kZTile, kZTile}, tile{kZTile, 1, 1};
-  auto* buf = static_cast<fftwf_complex*>(z_buffers_[0]);
-  z_plan_ = fftwf_plan_guru_dft(1, &dim, 1, &tile, buf, buf, FFTW_FORWARD, FFTW_ESTIMATE);
-  if (!z_plan_) throw runtime_failure("nufft: FFTW could not plan the oversampled grid's z pass");
+  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
-  {
-    std::lock_guard<std::mutex> lock(planner_mutex());
-    for (void* p : plans_) fftwf_destroy_plan(static_cast<fftwf_plan>(p));
-    if (z_plan_) fftwf_destroy_plan(static_cast<fftwf_plan>(z_plan_));
-  }
-  for (void* b : z_buffers_) fftwf_free(b);
+  fft_.reset();
   std::free(grid_);
 }
 
 std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
-void Nufft3::clear() { std::memset(static_cast<void*>(grid_), 0, bytes()); }
+void Nufft3::clear() { fft_->clear_fine(); }
 
 void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1) {
   const size_t B = size_t(n_bases_);
@@ -190,52 +142,63 @@ std::complex<float>* Nufft3::slot(int i, int j, int k) {
   return grid_ + (size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk))) * size_t(n_bases_);
 }
 
-void Nufft3::transform() {
-  for (void* p : plans_) fftwf_execute(static_cast<fftwf_plan>(p));
-  const size_t columns = size_t(z_columns_), tiles = (columns + kZTile - 1) / kZTile, mz = size_t(m_[2]);
-  const int threads = int(z_buffers_.size());
-  detail::parallel_slices(int(tiles), threads, [&](int t, int b, int e) {
-    auto* buf = static_cast<std::complex<float>*>(z_buffers_[size_t(t)]);
-    for (int tile = b; tile < e; ++tile) {
-      const size_t c0 = size_t(tile) * kZTile, w = std::min<size_t>(kZTile, columns - c0);
-      for (size_t z = 0; z < mz; ++z) std::memcpy(buf + z * kZTile, grid_ + z * columns + c0, w * sizeof(*buf));
-      fftwf_execute_dft(static_cast<fftwf_plan>(z_plan_), reinterpret_cast<fftwf_complex*>(buf),
-                        reinterpret_cast<fftwf_complex*>(buf));
-      for (size_t z = 0; z < mz; ++z) std::memcpy(grid_ + z * columns + c0, buf + z * kZTile, w * sizeof(*buf));
+void Nufft3::transform() { fft_->execute(); }
+
+namespace {
+
+// Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, for n2 floats per grid point (N2 > 0: known at
+// compile time, so the inner loops are fully vectorised; N2 = 0: any n2 ≤ 128). Measured 2× faster
+// than the runtime-sized loops with double-precision weights (bench_seqsim BM_Fig9Gather).
+template <int N2>
+void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx,
+                const float* wyz, int W, int n2, float* acc) {
+  constexpr int kMax = N2 > 0 ? N2 : 128;
+  const int n = N2 > 0 ? N2 : n2;
+  for (int r = 0; r < W * W; ++r) {
+    const float* base = g + rows[r];
+    float ra[kMax] = {};
+    for (int qx = 0; qx < W; ++qx) {
+      const float* p = base + xo[qx];
+      for (int f = 0; f < n; ++f) ra[f] += wx[qx] * p[f];
     }
-  });
+    for (int f = 0; f < n; ++f) acc[f] += wyz[r] * ra[f];
+  }
 }
+
+}  // namespace
 
 void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<float>* out) const {
   const int W = kernel_.width();
   float w[3][16];
-  int idx[3][16];
+  int idx[3][16] = {};
   for (int a = 0; a < 3; ++a) {
     const double t = u[a] * m_[size_t(a)];
     const int first = int(std::ceil(t - 0.5 * W));
     for (int q = 0; q < W; ++q) {
-      w[a][q] = float(kernel_(t - (first + q)));
+      w[a][q] = kernel_.value_f(float(t - (first + q)));
       int m = (first + q) % m_[size_t(a)];
       idx[a][q] = m < 0 ? m + m_[size_t(a)] : m;
     }
   }
-  const size_t B = size_t(n_bases_);
-  const int n2 = 2 * count;
-  float acc[128] = {};
-  float row_acc[128];
-  const float* g = reinterpret_cast<const float*>(grid_);
+  const size_t B2 = 2 * size_t(n_bases_);
+  size_t rows[256], xo[16];
+  float wyz[256];
   for (int qz = 0; qz < W; ++qz)
     for (int qy = 0; qy < W; ++qy) {
-      const float wyz = w[2][qz] * w[1][qy];
-      const size_t row = size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]));
-      std::fill(row_acc, row_acc + n2, 0.0f);
-      for (int qx = 0; qx < W; ++qx) {
-        const float* p = g + 2 * ((row + size_t(idx[0][qx])) * B + size_t(b0));
-        const float wx = w[0][qx];
-        for (int f = 0; f < n2; ++f) row_acc[f] += wx * p[f];
-      }
-      for (int f = 0; f < n2; ++f) acc[f] += wyz * row_acc[f];
+      rows[qz * W + qy] = (size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
+      wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
+  for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
+  const int n2 = 2 * count;
+  float acc[128] = {};
+  const float* g = reinterpret_cast<const float*>(grid_);
+  switch (n2) {
+    case 12: accumulate<12>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 16: accumulate<16>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 24: accumulate<24>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 32: accumulate<32>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    default: accumulate<0>(g, rows, xo, w[0], wyz, W, n2, acc);
+  }
   for (int b = 0; b < count; ++b) out[b] = {acc[2 * b], acc[2 * b + 1]};
 }
 

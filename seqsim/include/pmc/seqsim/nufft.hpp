@@ -7,15 +7,20 @@
 #include <array>
 #include <complex>
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 namespace pmc::seqsim {
+namespace detail {
+class PrunedFft3;
+}
 
 class EsKernel {
  public:
   explicit EsKernel(int width = 6, double sigma = 2.0);
   int width() const { return width_; }
   double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
+  float value_f(float t) const;         // the same in float (the gather's weights)
   double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
 
  private:
@@ -37,7 +42,7 @@ class Nufft3 {
   int n_bases() const { return n_bases_; }
   std::size_t bytes() const;
 
-  void clear();  // zero the oversampled grid (before loading bases)
+  void clear();  // zero the fine grid's part of the oversampled grid (the rest is never read)
   // Loads basis b from fine-grid values (Grid3 order, i fastest), deapodised and zero padded.
   // Thread-safe for distinct k ranges: loads slices k in [k0, k1).
   void load_basis(int b, const std::complex<float>* values, int k0, int k1);
@@ -58,12 +63,7 @@ class Nufft3 {
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
-  std::vector<void*> plans_;  // pruned x and y passes, in execution order
-  static constexpr int kZTile = 32;  // grid columns per z-pass tile (measured best of 4..256)
-  void* z_plan_ = nullptr;           // on one contiguous [Mz][kZTile] buffer
-  std::vector<void*> z_buffers_;     // one per thread
-  long long z_columns_ = 0;
-  void plan_pruned(int fft_threads);
+  std::unique_ptr<detail::PrunedFft3> fft_;
 };
 
 }  // namespace pmc::seqsim
