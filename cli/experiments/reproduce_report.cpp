@@ -14,7 +14,7 @@ void write_report(Context& ctx) {
   }
   ctx.summary["packet_rate_hz"] = "300 (emulated device, 460800 baud)";
   ctx.summary["protocols"] = ctx.opt.quick ? "quick (CI-sized: quick protocol, effects noise+t2star only)"
-                                           : "fig8 / fig9 presets, all default effects, pose bins 1 deg";
+                                           : "fig8 / fig9 presets, all default effects, time nodes 4 deg / 0.4 deg";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", ctx.progress->elapsed_s());
   ctx.summary["wall_s"] = buf;

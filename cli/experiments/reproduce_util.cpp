@@ -39,14 +39,17 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   s.correction = c;
   s.seed = ctx.opt.seed;
   s.engine.threads = ctx.opt.threads;
-  // Scanner-frame effects are evaluated per pose bin and every bin repeats the fill and FFT of all
-  // basis grids, so continuous motion is paid per bin: coarser bins than the engine's accuracy
-  // default (0.1°, coils ≤ 1e-3) keep whole experiments affordable — 1° gives coils ≈ 5e-3
-  // (docs/engine.md), far below the differences Figs 8–9 show.
-  s.engine.node_rotation_deg = 2.0;
-  s.engine.node_translation_mm = 0.8;
+  // Scanner-frame effects are evaluated at time nodes and every node repeats the fill and FFT of
+  // all basis grids, so continuous motion is paid per node: coarser nodes than the engine's accuracy
+  // default (2° spacing, 0.1° tolerance, coils ≤ 1e-3) keep whole experiments affordable — 4° and
+  // 0.4° give coils ≈ 6.5e-4 on a sweep and 2.8e-3 on an oscillation (docs/engine.md), far below
+  // the differences Figs 8–9 show.
+  s.engine.node_rotation_deg = 4.0;
+  s.engine.node_translation_mm = 1.6;
+  s.engine.node_tolerance_deg = 0.4;
+  s.engine.node_tolerance_mm = 0.16;
   if (ctx.opt.quick) {
-    // CI-sized: only the pose-independent effects, so no scan pays per pose bin.
+    // CI-sized: only the pose-independent effects, so every scan is one time node.
     s.engine.effects = seqsim::Effects::parse("noise,t2star");
     s.engine.n_coils = 1;
   }

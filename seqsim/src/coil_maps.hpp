@@ -1,6 +1,6 @@
 #pragma once
 // Receive sensitivities tabulated on a scanner-frame grid and interpolated trilinearly: the
-// Biot–Savart loop fields are smooth but costly (elliptic integrals), and every pose bin needs them
+// Biot–Savart loop fields are smooth but costly (elliptic integrals), and every time node needs them
 // at every object voxel. Tabulation error is part of what tests/seqsim compares against the exact
 // fields (see docs/engine.md for the figure).
 #include <Eigen/Core>
