@@ -132,18 +132,18 @@ void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, 
   });
 }
 
-void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
-                  const std::vector<LineWeight>& lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out) {
+void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
+                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
   const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
   const double volume = h.prod();
   const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1, ss = physics.object().supersample;
-  detail::parallel_ranges(int(lines.size()), threads, [&](int b, int e) {
+  detail::parallel_ranges(n_lines, threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     for (int q = b; q < e; ++q) {
-      const int li = lines[size_t(q)].line;
-      const double weight = lines[size_t(q)].weight;
+      const int li = lines[q].line;
+      const double weight = lines[q].weight;
       const LinePlan& l = plan.lines[size_t(li)];
       const PoseFrame f = physics.frame(l.pose);
       const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
@@ -216,6 +216,59 @@ Layout chunk_layout(const phantoms::Grid3& grid, const EngineOptions& o, int cha
   return lay;
 }
 
+// One node: per chunk fill, FFT, gather of the node's lines into the output. The last chunk gathers
+// in blocks of lines in time order, so that lines become final (and a cancel is seen) within a
+// node too — a stationary scan is a single node.
+struct NodeRun {
+  static constexpr size_t kBlock = 256;  // lines
+  const ScanPlan& plan;
+  const VoxelPhysics& physics;
+  const EngineOptions& o;
+  const Segments& seg;
+  const Layout& lay;
+  Nufft3& nufft;
+  KSpace& ks;
+  EngineStats& st;
+  const std::vector<int>& nodes;
+
+  bool cancelled() const { return o.cancel && o.cancel->load(); }
+  void complete(int lines) {
+    if (lines <= ks.n_lines_complete) return;
+    ks.n_lines_complete = lines;
+    if (o.lines_done) o.lines_done(lines);
+  }
+  void node(size_t i) {
+    const PoseFrame f = physics.frame(plan.lines[size_t(nodes[i])].pose);
+    const std::vector<LineWeight> lines = node_lines(plan, nodes, i);
+    // Lines after this node's own still wait for the next node's share.
+    const int final_lines = i + 1 == nodes.size() ? ks.n_lines : nodes[i] + 1;
+    const int channels = ks.n_coils;
+    for (int c = 0; c < lay.n_chunks; ++c) {
+      const Chunk ch{c * lay.per_chunk, std::min(lay.per_chunk, channels - c * lay.per_chunk), lay.per_chunk};
+      {
+        Stage s(st.seconds_fill, st.cpu_fill);
+        fill_bases(nufft, physics, f, ch, seg, o.threads);
+      }
+      {
+        Stage s(st.seconds_fft, st.cpu_fft);
+        nufft.transform();
+      }
+      const bool last = c + 1 == lay.n_chunks;
+      for (size_t q0 = 0; q0 < lines.size(); q0 += last ? kBlock : lines.size()) {
+        const size_t q1 = last ? std::min(lines.size(), q0 + kBlock) : lines.size();
+        {
+          Stage s(st.seconds_gather, st.cpu_gather);
+          gather_lines(nufft, plan, physics, lines.data() + q0, int(q1 - q0), ch, seg, o.threads, ks);
+        }
+        if (!last) continue;
+        complete(std::min(lines[q1 - 1].line + 1, final_lines));
+        if (q1 < lines.size() && cancelled()) return;
+      }
+    }
+    complete(final_lines);
+  }
+};
+
 std::string grid_text(const std::array<int, 3>& n) {
   return std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" + std::to_string(n[2]);
 }
@@ -251,25 +304,11 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
 
   KSpace ks{p.n_lines(), channels, p.n_readout(), {}, 0, 0};
   ks.data.assign(size_t(ks.n_lines) * size_t(channels) * size_t(ks.n_samples), {});
-  for (size_t i = 0; i < nodes.size(); ++i) {
-    if (o.cancel && o.cancel->load()) break;
-    const PoseFrame f = physics.frame(plan.lines[size_t(nodes[i])].pose);
-    const std::vector<LineWeight> lines = node_lines(plan, nodes, i);
-    for (int c = 0; c < lay.n_chunks; ++c) {
-      const Chunk ch{c * lay.per_chunk, std::min(lay.per_chunk, channels - c * lay.per_chunk), lay.per_chunk};
-      {
-        Stage s(st.seconds_fill, st.cpu_fill);
-        fill_bases(nufft, physics, f, ch, seg, o.threads);
-      }
-      {
-        Stage s(st.seconds_fft, st.cpu_fft);
-        nufft.transform();
-      }
-      Stage s(st.seconds_gather, st.cpu_gather);
-      gather_lines(nufft, plan, physics, lines, ch, seg, o.threads, ks);
-    }
-    ks.n_lines_complete = i + 1 == nodes.size() ? ks.n_lines : nodes[i] + 1;
-    if (o.lines_done) o.lines_done(ks.n_lines_complete);
+  NodeRun run{plan, physics, o, seg, lay, nufft, ks, st, nodes};
+  // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
+  // the lines it had time for, and at least one block of them.
+  for (size_t i = 0; i < nodes.size() && (i == 0 || !run.cancelled()); ++i) {
+    run.node(i);
     if (nodes.size() > 1) say("engine: node " + std::to_string(i + 1) + "/" + std::to_string(nodes.size()) +
                               ", lines complete " + std::to_string(ks.n_lines_complete));
   }

@@ -132,3 +132,23 @@ TEST(TimeNodes, CancelledScanKeepsItsCompleteLinesBitIdentical) {
     }
   }
 }
+
+TEST(TimeNodes, CancelWithinTheSingleNodeOfAStationaryScan) {
+  Protocol p = tiny();
+  p.matrix = {24, 32, 12};  // 384 lines: more than one gather block of the node
+  p.voxel_mm = {8, 5, 10.67};
+  p.validate("test");
+  const ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  const auto scanner = phantoms::ScannerGeometry::defaults(8);
+  EngineOptions o = coils_only();
+  const KSpace full = simulate(plan, ph, scanner, o);
+  std::atomic<bool> cancel{false};
+  o.cancel = &cancel;
+  o.lines_done = [&](int) { cancel = true; };
+  const KSpace part = simulate(plan, ph, scanner, o);
+  ASSERT_GT(part.n_lines_complete, 0);
+  ASSERT_LT(part.n_lines_complete, part.n_lines);
+  const size_t done = size_t(part.n_lines_complete) * size_t(part.n_coils) * size_t(part.n_samples);
+  for (size_t i = 0; i < part.data.size(); ++i) ASSERT_EQ(part.data[i], i < done ? full.data[i] : std::complex<float>());
+}

@@ -52,9 +52,10 @@ struct EngineOptions {
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (fig9: 3 coils × 4 segments)
   std::function<void(const std::string&)> progress;  // optional progress lines
-  // Checked before each node: when set, simulate() stops and returns the lines completed so far.
+  // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops and
+  // returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
   const std::atomic<bool>* cancel = nullptr;
-  // Called after each node with the number of leading lines that are final (nodes are in time order).
+  // Called whenever the number of leading lines that are final grows (nodes are in time order).
   std::function<void(int lines_complete)> lines_done;
 };
 
