@@ -1,4 +1,5 @@
-// Engine throughput at the default accuracy (W = 7, σ = 2), in samples per second per coil.
+// Engine throughput at the default accuracy (W = 7, σ = 2), in samples per second (wall) per coil;
+// the CPU column is the whole process (all threads).
 #include <benchmark/benchmark.h>
 
 #include <fftw3.h>
@@ -78,7 +79,7 @@ void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
 BENCHMARK(BM_Fig9FftPruned)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9FftFull3d)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9Gather)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2);
-BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK_MAIN();
