@@ -1,21 +1,17 @@
 #include "pmc/seqsim/nufft.hpp"
 
-#include <fftw3.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
-#include <mutex>
 
 #include "pmc/error.hpp"
+#include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
 namespace {
-
-std::mutex& planner_mutex() {
-  static std::mutex m;
-  return m;
-}
 
 // Gauss–Legendre nodes/weights on [0, 1] (Newton on P_n), for the kernel's Fourier transform.
 void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
@@ -38,6 +34,17 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
     x[size_t(i)] = 0.5 * (1 - z);
     w[size_t(i)] = 1.0 / ((1 - z * z) * dp * dp);
   }
+}
+
+// The grid is GBs touched at random by the gather and in long strides by the FFT: on 2 MiB pages
+// (transparent huge pages, "madvise" mode on Debian) the page faults of its first touch and the
+// TLB misses cost far less than on 4 KiB pages. Memory from here is released with std::free.
+std::complex<float>* allocate_huge(size_t bytes) {
+  constexpr size_t kHuge = size_t(2) << 20;
+  const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+  void* p = std::aligned_alloc(kHuge, rounded);
+  if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
+  return static_cast<std::complex<float>*>(p);
 }
 
 int fft_size(int n) {  // next size with factors 2, 3, 5 only
@@ -63,6 +70,12 @@ double EsKernel::operator()(double t) const {
   return std::exp(beta_ * (std::sqrt(1 - z * z) - 1));
 }
 
+float EsKernel::value_f(float t) const {
+  const float z = t / float(half_);
+  if (std::abs(z) >= 1.0f) return 0.0f;
+  return std::exp(float(beta_) * (std::sqrt(1.0f - z * z) - 1.0f));
+}
+
 double EsKernel::fourier(double xi) const {
   static thread_local std::vector<double> x, w;
   if (x.empty()) gauss_legendre(200, x, w);
@@ -74,11 +87,17 @@ double EsKernel::fourier(double xi) const {
   return 2 * half_ * s;
 }
 
+std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
+  std::array<int, 3> m{};
+  for (size_t a = 0; a < 3; ++a) m[a] = fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+  return m;
+}
+
 Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads)
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
     if (n[size_t(a)] < 1) throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
-    m_[size_t(a)] = fft_size(std::max(int(std::ceil(sigma * n[size_t(a)])), 2 * width));
+    m_[size_t(a)] = oversampled_size(n, sigma, width)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
     for (int v = 0; v < n[size_t(a)]; ++v)
@@ -86,29 +105,19 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
-  grid_ = static_cast<std::complex<float>*>(fftwf_malloc(count * sizeof(std::complex<float>)));
+  grid_ = allocate_huge(count * sizeof(std::complex<float>));
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
-  std::lock_guard<std::mutex> lock(planner_mutex());
-  static const bool threads_ok = fftwf_init_threads() != 0;
-  if (threads_ok) fftwf_plan_with_nthreads(std::max(1, fft_threads));
-  const int dims[3] = {m_[2], m_[1], m_[0]};
-  auto* g = reinterpret_cast<fftwf_complex*>(grid_);
-  plan_ = fftwf_plan_many_dft(3, dims, n_bases, g, nullptr, n_bases, 1, g, nullptr, n_bases, 1, FFTW_FORWARD,
-                              FFTW_ESTIMATE);
-  if (!plan_) throw runtime_failure("nufft: FFTW could not plan the oversampled grid");
+  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
-  if (plan_) {
-    std::lock_guard<std::mutex> lock(planner_mutex());
-    fftwf_destroy_plan(static_cast<fftwf_plan>(plan_));
-  }
-  fftwf_free(grid_);
+  fft_.reset();
+  std::free(grid_);
 }
 
 std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
-void Nufft3::clear() { std::memset(static_cast<void*>(grid_), 0, bytes()); }
+void Nufft3::clear() { fft_->clear_fine(); }
 
 void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1) {
   const size_t B = size_t(n_bases_);
@@ -133,38 +142,63 @@ std::complex<float>* Nufft3::slot(int i, int j, int k) {
   return grid_ + (size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk))) * size_t(n_bases_);
 }
 
-void Nufft3::transform() { fftwf_execute(static_cast<fftwf_plan>(plan_)); }
+void Nufft3::transform() { fft_->execute(); }
+
+namespace {
+
+// Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, for n2 floats per grid point (N2 > 0: known at
+// compile time, so the inner loops are fully vectorised; N2 = 0: any n2 ≤ 128). Measured 2× faster
+// than the runtime-sized loops with double-precision weights (bench_seqsim BM_Fig9Gather).
+template <int N2>
+void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx,
+                const float* wyz, int W, int n2, float* acc) {
+  constexpr int kMax = N2 > 0 ? N2 : 128;
+  const int n = N2 > 0 ? N2 : n2;
+  for (int r = 0; r < W * W; ++r) {
+    const float* base = g + rows[r];
+    float ra[kMax] = {};
+    for (int qx = 0; qx < W; ++qx) {
+      const float* p = base + xo[qx];
+      for (int f = 0; f < n; ++f) ra[f] += wx[qx] * p[f];
+    }
+    for (int f = 0; f < n; ++f) acc[f] += wyz[r] * ra[f];
+  }
+}
+
+}  // namespace
 
 void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<float>* out) const {
   const int W = kernel_.width();
   float w[3][16];
-  int idx[3][16];
+  int idx[3][16] = {};
   for (int a = 0; a < 3; ++a) {
     const double t = u[a] * m_[size_t(a)];
     const int first = int(std::ceil(t - 0.5 * W));
     for (int q = 0; q < W; ++q) {
-      w[a][q] = float(kernel_(t - (first + q)));
+      w[a][q] = kernel_.value_f(float(t - (first + q)));
       int m = (first + q) % m_[size_t(a)];
       idx[a][q] = m < 0 ? m + m_[size_t(a)] : m;
     }
   }
-  const size_t B = size_t(n_bases_);
-  const int n2 = 2 * count;
-  float acc[128] = {};
-  float row_acc[128];
-  const float* g = reinterpret_cast<const float*>(grid_);
+  const size_t B2 = 2 * size_t(n_bases_);
+  size_t rows[256], xo[16];
+  float wyz[256];
   for (int qz = 0; qz < W; ++qz)
     for (int qy = 0; qy < W; ++qy) {
-      const float wyz = w[2][qz] * w[1][qy];
-      const size_t row = size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]));
-      std::fill(row_acc, row_acc + n2, 0.0f);
-      for (int qx = 0; qx < W; ++qx) {
-        const float* p = g + 2 * ((row + size_t(idx[0][qx])) * B + size_t(b0));
-        const float wx = w[0][qx];
-        for (int f = 0; f < n2; ++f) row_acc[f] += wx * p[f];
-      }
-      for (int f = 0; f < n2; ++f) acc[f] += wyz * row_acc[f];
+      rows[qz * W + qy] = (size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
+      wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
+  for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
+  const int n2 = 2 * count;
+  float acc[128] = {};
+  const float* g = reinterpret_cast<const float*>(grid_);
+  switch (n2) {
+    case 12: accumulate<12>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 16: accumulate<16>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 24: accumulate<24>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    case 32: accumulate<32>(g, rows, xo, w[0], wyz, W, n2, acc); break;
+    default: accumulate<0>(g, rows, xo, w[0], wyz, W, n2, acc);
+  }
   for (int b = 0; b < count; ++b) out[b] = {acc[2 * b], acc[2 * b + 1]};
 }
 
