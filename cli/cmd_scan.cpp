@@ -175,9 +175,9 @@ int run_scan(pmc::cli::Args& cli_args) {
   else seqsim::write_ismrmrd_incomplete(a.out, plan, sim.ks, info, protocol.n_lines());
   if (!a.log.empty()) seqsim::write_scan_log(a.log, log_rows, summary, complete);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s bins=%d wall_s=%.2f out=%s\n",
+  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
               protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils, a.engine.effects.str().c_str(),
-              sim.stats.n_bins, wall, (complete ? a.out : a.out + ".partial").c_str());
+              sim.stats.n_nodes, wall, (complete ? a.out : a.out + ".partial").c_str());
   print_loop_stats(choice);
   std::printf("%s\n", summary.line().c_str());
   if (complete) return 0;
