@@ -1,8 +1,12 @@
-// Engine throughput at the default accuracy (W = 7, σ = 2), in samples per second per coil.
+// Engine throughput at the default accuracy (W = 7, σ = 2), in samples per second (wall) per coil;
+// the CPU column is the whole process (all threads).
 #include <benchmark/benchmark.h>
+
+#include <fftw3.h>
 
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/engine.hpp"
+#include "pmc/seqsim/nufft.hpp"
 
 using namespace pmc;
 
@@ -26,13 +30,56 @@ void run(benchmark::State& state, const std::string& protocol, const std::string
   state.counters["raster_s"] = st.seconds_raster;
 }
 
+// One node's FFT of 4 interleaved bases on fig9's fine grid (304×189×59 → 625×384×120): the pruned
+// 1D passes of Nufft3 against one full 3D FFTW plan of the same zero-padded grid.
+constexpr std::array<int, 3> kFig9Fine{304, 189, 59};
+void BM_Fig9FftPruned(benchmark::State& state) {
+  seqsim::Nufft3 nufft(kFig9Fine, 4, 7, 2.0, 2);
+  nufft.clear();
+  for (auto _ : state) nufft.transform();
+}
+void BM_Fig9FftFull3d(benchmark::State& state) {
+  const auto m = seqsim::Nufft3::oversampled_size(kFig9Fine, 2.0, 7);
+  const int B = 4, dims[3] = {m[2], m[1], m[0]};
+  const size_t count = size_t(m[0]) * size_t(m[1]) * size_t(m[2]) * B;
+  auto* g = static_cast<fftwf_complex*>(fftwf_malloc(count * sizeof(fftwf_complex)));
+  fftwf_init_threads();
+  fftwf_plan_with_nthreads(2);
+  fftwf_plan plan = fftwf_plan_many_dft(3, dims, B, g, nullptr, B, 1, g, nullptr, B, 1, FFTW_FORWARD, FFTW_ESTIMATE);
+  std::fill_n(reinterpret_cast<float*>(g), 2 * count, 0.0f);
+  for (auto _ : state) fftwf_execute(plan);
+  fftwf_destroy_plan(plan);
+  fftwf_free(g);
+}
+
+// The kernel gather of one chunk (12 interleaved bases, 2 segments × 3 coils read per sample) on
+// fig9's grid along 64 readout lines of 512 samples, oblique by a few degrees.
+void BM_Fig9Gather(benchmark::State& state) {
+  seqsim::Nufft3 nufft(kFig9Fine, 12, 7, 2.0, 2);
+  nufft.clear();
+  nufft.transform();
+  std::vector<std::complex<float>> out(6);
+  for (auto _ : state)
+    for (int l = 0; l < 64; ++l)
+      for (int n = 0; n < 512; ++n) {
+        const double x = (n - 256) / 512.0 * 0.9, y = (l - 32) / 64.0 * 0.8;
+        const double u[3] = {x * 0.999 + 0.03 * y, y, 0.05 * x - 0.2};
+        nufft.interpolate(u, 3 * (n / 171), 6, out.data());
+        benchmark::DoNotOptimize(out.data());
+      }
+  state.counters["samples_per_s"] = benchmark::Counter(64 * 512, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_QuickNoEffects(benchmark::State& s) { run(s, "quick", "none", 1); }
 void BM_QuickAllEffects8Coils(benchmark::State& s) { run(s, "quick", "all", 8); }
 void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
 
 }  // namespace
 
-BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2);
-BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_Fig9FftPruned)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9FftFull3d)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9Gather)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK_MAIN();

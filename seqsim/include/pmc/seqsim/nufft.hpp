@@ -1,21 +1,26 @@
 #pragma once
 // Type-2 NUFFT from a regular grid of B interleaved complex bases:
 //   F_b(u) = Σ_v f_b(v) · exp(−i2π u·(v − n/2)),  u in cycles per grid sample (|u_a| < 1/2),
-// by an oversampled FFT (σ·n per axis, FFTW float, one strided plan for all bases, kept with the
-// object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
+// by an oversampled FFT (σ·n per axis, FFTW float, pruned 1D passes over all bases at once, plans
+// kept with the object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
 // kernel, β = 2.30·W for σ = 2). Memory layout: grid[(ix + Mx(iy + My·iz))·B + b].
 #include <array>
 #include <complex>
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 namespace pmc::seqsim {
+namespace detail {
+class PrunedFft3;
+}
 
 class EsKernel {
  public:
   explicit EsKernel(int width = 6, double sigma = 2.0);
   int width() const { return width_; }
   double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
+  float value_f(float t) const;         // the same in float (the gather's weights)
   double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
 
  private:
@@ -30,12 +35,14 @@ class Nufft3 {
   Nufft3(const Nufft3&) = delete;
   Nufft3& operator=(const Nufft3&) = delete;
 
+  // Oversampled FFT sizes for a fine grid n (σ·n rounded up to factors 2, 3, 5; at least 2W).
+  static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width);
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
   int n_bases() const { return n_bases_; }
   std::size_t bytes() const;
 
-  void clear();  // zero the oversampled grid (before loading bases)
+  void clear();  // zero the fine grid's part of the oversampled grid (the rest is never read)
   // Loads basis b from fine-grid values (Grid3 order, i fastest), deapodised and zero padded.
   // Thread-safe for distinct k ranges: loads slices k in [k0, k1).
   void load_basis(int b, const std::complex<float>* values, int k0, int k1);
@@ -56,7 +63,7 @@ class Nufft3 {
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
-  void* plan_ = nullptr;
+  std::unique_ptr<detail::PrunedFft3> fft_;
 };
 
 }  // namespace pmc::seqsim
