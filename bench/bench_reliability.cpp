@@ -32,7 +32,10 @@ void write_replay(const std::string& path, int packets) {
   for (int i = 0; i < packets; ++i) {
     pmc::firmware::PacketData d{};
     float norm = 0;
-    for (auto& c : d.q_wxyz) norm += (c = n(rng)) * c;
+    for (auto& c : d.q_wxyz) {
+      c = n(rng);
+      norm += c * c;
+    }
     for (auto& c : d.q_wxyz) c /= std::sqrt(norm);
     d.seq = static_cast<uint16_t>(i);
     d.device_time_us = static_cast<uint32_t>(i * 3333);
