@@ -49,23 +49,6 @@ void install_sigint_handler() {
   sigaction(SIGINT, &sa, nullptr);
 }
 
-// The engine's cancel flag and completed-line count (EngineOptions::cancel, KSpace::n_lines_complete)
-// when the engine has them; otherwise it always computes every line it is given.
-template <class O>
-auto set_engine_cancel(O& o, const std::atomic<bool>* flag, int) -> decltype(o.cancel = flag, void()) {
-  o.cancel = flag;
-}
-template <class O>
-void set_engine_cancel(O&, const std::atomic<bool>*, long) {}
-template <class K>
-auto lines_complete(const K& ks, int) -> decltype(int(ks.n_lines_complete)) {
-  return int(ks.n_lines_complete);
-}
-template <class K>
-int lines_complete(const K& ks, long) {
-  return ks.n_lines;
-}
-
 pmc::phantoms::Trajectory load_motion(const std::string& spec, double duration_s, unsigned seed) {
   if (spec.size() > 4 && spec.substr(spec.size() - 4) == ".csv") return pmc::phantoms::read_motion_csv(spec);
   return pmc::phantoms::make_scenario(spec, duration_s, seed);
@@ -126,7 +109,8 @@ void print_loop_stats(const pmc::experiments::SourceChoice& choice) {
 
 // The physics for the lines the TR loop played. A real-time loop stopped by SIGINT played only its
 // first TRs: those lines are simulated (a second SIGINT then exits at once). A virtual loop is not
-// interruptible; SIGINT during the engine stops it through its cancel flag when it has one.
+// interruptible; SIGINT during the engine stops it through its cancel flag (the lines complete so
+// far, in TR order, are kept).
 struct Simulated {
   pmc::seqsim::KSpace ks;
   pmc::seqsim::EngineStats stats;
@@ -140,10 +124,10 @@ Simulated simulate_played(pmc::seqsim::ScanPlan& plan, const pmc::phantoms::Phan
   if (choice.realtime_tracker) plan.lines.resize(choice.realtime_tracker->records().size());
   if (loop_stopped && !choice.realtime_tracker) plan.lines.clear();
   if (plan.lines.empty()) return s;
-  if (!loop_stopped) set_engine_cancel(engine, &g_interrupted, 0);
+  if (!loop_stopped) engine.cancel = &g_interrupted;
   s.ks = pmc::seqsim::simulate(plan, phantom, choice.scanner, engine, &s.stats);
   s.done = std::min(int(plan.lines.size()), s.ks.n_lines);  // the engine sizes k-space by the protocol
-  if (!loop_stopped && g_interrupted.load()) s.done = std::min(s.done, lines_complete(s.ks, 0));
+  if (!loop_stopped && g_interrupted.load()) s.done = std::min(s.done, s.ks.n_lines_complete);
   plan.lines.resize(std::size_t(s.done));
   return s;
 }

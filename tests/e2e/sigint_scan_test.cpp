@@ -70,16 +70,25 @@ TEST(Interrupt, SigintDuringAVirtualScanLeavesAValidPartialFileThatSaysSo) {
   EXPECT_EQ(rec.exit_code, 0) << rec.err;
 }
 
-// DISABLED until the engine can stop between lines (EngineOptions::cancel, KSpace::n_lines_complete,
-// owned by the engine's helper): today SIGINT during the virtual engine is noticed when the engine
-// returns, so the partial file holds every line (docs/RELIABILITY.md).
-TEST(Interrupt, DISABLED_SigintStopsTheVirtualEngineBeforeItsLastLine) {
+// The engine stops between its time nodes / line blocks (EngineOptions::cancel): fewer lines than
+// the protocol's, and they are the first ones in TR order.
+TEST(Interrupt, SigintStopsTheVirtualEngineBeforeItsLastLine) {
   TempDir dir("sigint_engine");
   const std::string out = dir / "raw.h5";
   const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out}, "engine: fine grid");
   EXPECT_EQ(r.status, 130) << r.err;
   ASSERT_TRUE(exists(out + ".partial"));
-  EXPECT_LT(read_partial(out + ".partial").acquisitions, kFig9Lines);
+  {
+    ISMRMRD::Dataset d((out + ".partial").c_str(), "/dataset", false);
+    const uint32_t n = d.getNumberOfAcquisitions();
+    EXPECT_GT(n, 0u);
+    EXPECT_LT(n, kFig9Lines) << "the engine did not stop";
+    for (uint32_t i = 0; i < n; i += 97) {
+      ISMRMRD::Acquisition acq;
+      d.readAcquisition(i, acq);
+      EXPECT_EQ(acq.scan_counter(), i) << "not the first lines in TR order";
+    }
+  }
 }
 
 }  // namespace
