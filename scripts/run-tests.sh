@@ -16,7 +16,9 @@ bash scripts/install-deps.sh
 source scripts/ci-env.sh
 ccache --zero-stats >/dev/null 2>&1 || true
 T0=$SECONDS
-declare -A BUDGET_S=([ci]=720 [tsan]=300 [fuzz]=300 [asan]=420)
+# Budgets guard against hangs; they are sized for a cold ccache (a warm run takes ci ≈ 530 s, tsan
+# ≈ 200 s, fuzz ≈ 125 s), so that a first run on a new machine is not stopped by them.
+declare -A BUDGET_S=([ci]=1500 [tsan]=600 [fuzz]=600 [asan]=420)
 rm -rf "$PMC_CI_RESULTS" && mkdir -p "$PMC_CI_RESULTS"
 STAGES=(${PMC_CI_STAGES:-ci tsan fuzz})
 # Advisory stages run after the blocking ones, within their budget, and report without failing
