@@ -29,11 +29,11 @@ double env_seconds(const char* name, double fallback) {
 
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
-// Byte errors at 1e-3 on an extended stream replayed at 300 packets/s (20 s by default;
-// PMC_E2E_BYTE_ERROR_S=60 for the full minute). Every estimate served while it plays must
+// Byte errors at 1e-3 on an extended stream replayed at 300 packets/s for the full minute
+// (PMC_E2E_BYTE_ERROR_S overrides the 60 s). Every estimate served while it plays must
 // come from an intact packet, newest first; the counters must match the damage exactly.
 TEST(TrackerFaults, ByteErrorsNeverServeACorruptEstimateAndCountersAreExact) {
-  const int n = static_cast<int>(300 * env_seconds("PMC_E2E_BYTE_ERROR_S", 20));
+  const int n = static_cast<int>(300 * env_seconds("PMC_E2E_BYTE_ERROR_S", 60));
   const DamagedStream s = damaged_extended_stream(n, 1e-3, 2017);
   TempDir dir("byte_errors");
   write_bytes(dir / "stream.bin", s.bytes);
