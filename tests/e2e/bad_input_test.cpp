@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "bad_files.hpp"
+#include "bad_input_checks.hpp"
 #include "e2e_util.hpp"
 #include "synthetic_raw.hpp"
 
@@ -62,28 +63,6 @@ std::vector<BadFile> bad_raw_files(const TempDir& dir) {
   v.push_back({"no_acquisitions", BadFile::Kind::kBytes, read_bytes(dir / "x.h5")});
   std::filesystem::remove(dir / "x.h5");
   return v;
-}
-
-// Places the variant at dir/name and returns its path.
-std::string materialise(const BadFile& b, const TempDir& dir, const std::string& name) {
-  const std::string path = dir / name;
-  if (b.kind == BadFile::Kind::kDirectory) std::filesystem::create_directory(path);
-  if (b.kind == BadFile::Kind::kBytes) write_bytes(path, b.bytes);
-  return path;
-}
-
-void expect_bad_input(const RunResult& r, const std::string& command, const std::string& input,
-                      const std::string& output, const std::string& what) {
-  SCOPED_TRACE(what);
-  EXPECT_EQ(r.signal, 0) << "killed by signal " << r.signal << "; stderr: " << r.err;
-  EXPECT_FALSE(r.timed_out);
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  const auto err = lines(r.err);
-  ASSERT_EQ(err.size(), 1u) << "stderr:\n" << r.err;
-  EXPECT_EQ(err[0].rfind("pmcsim " + command + ": ", 0), 0u) << err[0];
-  EXPECT_NE(err[0].find(input), std::string::npos) << "message does not name the file: " << err[0];
-  EXPECT_FALSE(exists(output)) << output;
-  EXPECT_FALSE(exists(output + ".partial")) << output << ".partial";
 }
 
 TEST(BadInput, ReconRejectsEveryCorruptRawFile) {

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "bad_files.hpp"
+#include "bad_input_checks.hpp"
 #include "e2e_util.hpp"
 #include "pmc/recon/nifti.hpp"
 
@@ -54,7 +55,7 @@ constexpr const char* kProtocol =
 
 std::vector<BadFile> bad_protocol_files() {
   auto v = generic_bad_files(kProtocol);
-  // An empty TOML is a valid all-defaults protocol; a directory is open bug 4 (test below).
+  // An empty TOML is a valid all-defaults protocol; a directory has its own test below.
   v.erase(v.begin() + 1, v.begin() + 3);
   auto edit = [&](const std::string& name, const std::string& from, const std::string& to) {
     std::string s = kProtocol;
@@ -72,29 +73,6 @@ std::vector<BadFile> bad_protocol_files() {
   edit("unknown_preset", "name = \"tiny\"\n", "preset = \"fig99\"\n");
   edit("flip_negative", "flip_deg = 8.0", "flip_deg = -8.0");
   return v;
-}
-
-std::string materialise(const BadFile& b, const TempDir& dir, const std::string& name) {
-  const std::string path = dir / name;
-  if (b.kind == BadFile::Kind::kDirectory) std::filesystem::create_directory(path);
-  if (b.kind == BadFile::Kind::kBytes) write_bytes(path, b.bytes);
-  return path;
-}
-
-void expect_bad_input(const RunResult& r, const std::string& command, const std::string& input,
-                      const std::string& output, const std::string& what) {
-  SCOPED_TRACE(command + " <- " + what);
-  EXPECT_EQ(r.signal, 0) << "killed by signal " << r.signal << "; stderr: " << r.err;
-  EXPECT_FALSE(r.timed_out);
-  EXPECT_EQ(r.exit_code, 2) << r.err;
-  const auto err = lines(r.err);
-  ASSERT_EQ(err.size(), 1u) << "stderr:\n" << r.err;
-  EXPECT_EQ(err[0].rfind("pmcsim " + command + ": ", 0), 0u) << err[0];
-  EXPECT_NE(err[0].find(input), std::string::npos) << "message does not name the file: " << err[0];
-  if (!output.empty()) {
-    EXPECT_FALSE(exists(output)) << output;
-    EXPECT_FALSE(exists(output + ".partial")) << output << ".partial";
-  }
 }
 
 // Runs `argv_for(input, output)` for every variant; `ext` is the input's suffix (readers pick
