@@ -151,6 +151,13 @@ void BM_PmcRigidMattes(benchmark::State& state) {
   run_pmc(state, s);
 }
 
+// What reproduce uses for Table I: both images divided by their masked local mean first (issue 6).
+void BM_PmcRigidFlatten(benchmark::State& state) {
+  RegistrationSettings s;
+  s.intensity = pmc::recon::RegistrationIntensity::kFlatten;
+  run_pmc(state, s);
+}
+
 void BM_PmcRigidOneThread(benchmark::State& state) {
   RegistrationSettings s;
   s.threads = 1;
@@ -230,6 +237,7 @@ PMC_ONCE(BM_PmcRigidWholeImage);
 PMC_ONCE(BM_PmcRigidLastSessionSchedule);
 PMC_ONCE(BM_PmcRigidTwoCoarseLevels);
 PMC_ONCE(BM_PmcRigidMattes);
+PMC_ONCE(BM_PmcRigidFlatten);
 PMC_ONCE(BM_PmcRigidOneThread);
 PMC_ONCE(BM_ElastixRigid);
 

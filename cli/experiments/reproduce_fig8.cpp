@@ -111,6 +111,9 @@ void run_fig8(Context& ctx) {
       ctx.progress->step(scan_label(k, i) + " scan", ctx.scans->units(scan_label(k, i)));
     }
     recon::RegistrationSettings rigid;
+    // Coil sum-of-squares shading and B1+ stay in the scanner frame while the object turns: plain
+    // mean squares is pulled towards zero motion (issue 6, docs/registration.md).
+    rigid.intensity = recon::RegistrationIntensity::kFlatten;
     const auto reg3 = recon::register_images(img[0].image, img[2].image, rigid);
     recon::RegistrationSettings trans;
     trans.mode = recon::RegistrationMode::kTranslation;

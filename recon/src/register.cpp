@@ -49,6 +49,9 @@ void check_settings(const RegistrationSettings& s) {
     throw bad_input("register: need max_iterations_per_level >= 1, threads >= 1 and mask_margin_mm >= 0");
   for (int st : s.regular_stride)
     if (st < 1) throw bad_input("register: regular_stride " + std::to_string(st) + " must be >= 1");
+  if (!(s.flatten_sigma_voxels > 0) || s.flatten_passes < 1)
+    throw bad_input("register: flatten_sigma_voxels=" + std::to_string(s.flatten_sigma_voxels) +
+                    " must be > 0 and flatten_passes=" + std::to_string(s.flatten_passes) + " >= 1");
   if (s.robust_passes < 0 || !(s.robust_cutoff > 0) || !(s.robust_floor >= 0))
     throw bad_input("register: robust_passes must be >= 0, robust_cutoff > 0 and robust_floor >= 0");
 }
@@ -125,7 +128,17 @@ RegistrationResult register_images(const Image3& fixed, const Image3& moving, co
   check_image(fixed, "fixed");
   check_image(moving, "moving");
   check_settings(settings);
-  RegistrationResult r = detail::register_itk(fixed, moving, settings);
+  RegistrationResult r;
+  if (settings.intensity == RegistrationIntensity::kFlatten) {
+    // Both images alike; the moments initialisation then no longer leans to the bright side either.
+    const double sigma_mm = settings.flatten_sigma_voxels *
+                            std::max(fixed.spacing_mm.maxCoeff(), moving.spacing_mm.maxCoeff());
+    const Image3 ff = detail::flatten_intensity(fixed, sigma_mm, settings.flatten_passes);
+    const Image3 mf = detail::flatten_intensity(moving, sigma_mm, settings.flatten_passes);
+    r = detail::register_itk(ff, mf, settings);
+  } else {
+    r = detail::register_itk(fixed, moving, settings);
+  }
   r.rotation = axis_angle_of(r.pose.R_scanner);
   r.translation_mm = r.pose.t_scanner_mm;
   r.resampled = resample_rigid(moving, fixed, r.pose);

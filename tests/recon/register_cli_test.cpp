@@ -84,6 +84,17 @@ TEST(RegisterCli, JsonContractAndCompareOfTheResampledImage) {
   for (int d = 0; d < 3; ++d) EXPECT_NEAR(j["translation_mm"][d].get<double>(), t[d], 0.2);
   EXPECT_FALSE(std::ifstream(dir.file("t.json.partial")).good());
 
+  // --flatten (intensity flattening before the metric) on the same pair: same contract and accuracy.
+  ASSERT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") + " --flatten --json " +
+                dir.file("flat.json")),
+            0);
+  std::ifstream flat_in(dir.file("flat.json"));
+  EXPECT_NEAR(nlohmann::json::parse(flat_in).at("angle_deg").get<double>(), 12.0, 0.2);
+  std::string bad;
+  EXPECT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") +
+                    " --flatten --flatten-sigma-voxels 0", &bad), 2);
+  EXPECT_NE(bad.find("flatten_sigma_voxels"), std::string::npos) << bad;
+
   std::string text;
   ASSERT_EQ(run("compare " + dir.file("back.nii.gz") + " " + dir.file("fixed.nii.gz"), &text), 0);
   std::istringstream lines(text);

@@ -31,6 +31,15 @@ enum class RegistrationRegion { kObject, kWholeImage };
 // Both keep the physical-shift step length.
 enum class RegistrationScales { kPhysicalShift, kGaussNewtonDiagonal };
 
+// Intensity preprocessing, applied alike to both images before the moments initialisation and the
+// metric. kFlatten divides each image by its own masked local mean (Gaussian flatten_sigma_mm, on a
+// coarse grid): a smooth multiplicative field fixed in the scanner frame — receive-coil
+// sum-of-squares shading, B1+ — otherwise pulls mean squares towards zero motion (docs/registration.md).
+// The Gaussian is flatten_sigma_voxels × the largest voxel spacing: small enough to take out a field
+// that varies over the object, several voxels wide so that its sampled kernel is still ~isotropic
+// (it must commute with the rotation; 1.4×1.4×4 mm voxels at σ = 4 mm lose 0.2°).
+enum class RegistrationIntensity { kAsIs, kFlatten };
+
 struct RegistrationSettings {
   RegistrationMode mode = RegistrationMode::kRigid;
   RegistrationMetric metric = RegistrationMetric::kMeanSquares;
@@ -39,6 +48,11 @@ struct RegistrationSettings {
   RegistrationRegion region = RegistrationRegion::kObject;
   double mask_margin_mm = 3.0;
   RegistrationScales scales = RegistrationScales::kGaussNewtonDiagonal;
+  RegistrationIntensity intensity = RegistrationIntensity::kAsIs;
+  double flatten_sigma_voxels = 3.0;
+  // Each pass re-masks the object on the flattened image (> 0.5 of its local mean), so parts
+  // darker than 10 % of the maximum join the local mean; the first mask is > 10 % of the maximum.
+  int flatten_passes = 3;
   int mattes_bins = 50;
   int threads = 2;  // ITK work units for the metric and the optimizer
   // Per level, coarse to fine. Shrink factors count voxels of the finest in-plane spacing: an axis
