@@ -8,13 +8,14 @@
 namespace pmc::experiments {
 
 EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& phantom,
-                       const seqsim::EngineOptions& o, const seqsim::ScanPlan* grid_plan) {
+                       const phantoms::ScannerGeometry& scanner, const seqsim::EngineOptions& o,
+                       const seqsim::ScanPlan* grid_plan) {
   EnginePlan e;
   e.lines = int(plan.lines.size());
   e.samples = plan.protocol.n_readout();
   e.channels = o.effects.coils ? o.n_coils : 1;
   e.segments = (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
-  const phantoms::Grid3 grid = seqsim::choose_fine_grid(grid_plan ? *grid_plan : plan, phantom, o);
+  const phantoms::Grid3 grid = seqsim::fine_grid_for({grid_plan ? grid_plan : &plan}, phantom, scanner, o);
   e.fine_n = grid.n;
   e.oversampled_n = seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
   // As seqsim's chunk_layout: coils per chunk so that one chunk's grids fit the memory budget.

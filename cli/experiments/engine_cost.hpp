@@ -23,9 +23,11 @@ struct EnginePlan {
 };
 
 // The engine's own choices (same functions and rules as seqsim::simulate). grid_plan: the plan whose
-// k extent sets the fine grid, if not `plan` (simulate_shared: every shared plan's lines).
+// k extent sets the fine grid, if not `plan` (simulate_shared: every shared plan's lines); o.fine_grid
+// (a common grid) overrides both, as in the engine.
 EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& phantom,
-                       const seqsim::EngineOptions& o, const seqsim::ScanPlan* grid_plan = nullptr);
+                       const phantoms::ScannerGeometry& scanner, const seqsim::EngineOptions& o,
+                       const seqsim::ScanPlan* grid_plan = nullptr);
 
 // CPU seconds (user + sys, all threads) per unit of work. Defaults: fitted to the engine's stage
 // times of full-size fig9-mild scans (stationary: 1 node, corrected/uncorrected: 10 nodes) with the

@@ -82,7 +82,11 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
       const phantoms::Trajectory m = i == 0   ? held_pose(motion, 0.0)
                                      : i == 2 ? held_pose(motion, protocol.scan_duration_s())
                                               : motion;
-      out.push_back({scan_label(k, i), base_spec(ctx, protocol, m, Correction::kTracker)});
+      // Every initial and corrected image on one fine grid (column 2 compares them; the initial scans
+      // stay identical across tests where their plans are). The final image, rotated by up to 30°,
+      // needs a grid several times larger and keeps its own (docs/reproduce.md, "One fine grid").
+      out.push_back({scan_label(k, i), base_spec(ctx, protocol, m, Correction::kTracker),
+                     i == 2 ? std::string() : std::string("fig8 initial+corrected")});
     }
   }
   return out;

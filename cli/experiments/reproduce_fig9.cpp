@@ -27,9 +27,11 @@ std::vector<PlannedScan> fig9_scans(const Context& ctx) {
   for (const std::string& level : ctx.opt.fig9_levels) {
     const auto motion = fig9_motion(ctx, protocol, level);
     // The stationary reference holds the first pose; the scanner runs its closed loop as usual.
-    out.push_back({scan_label(level, 0), base_spec(ctx, protocol, held_pose(motion, 0.0), Correction::kTracker)});
-    out.push_back({scan_label(level, 1), base_spec(ctx, protocol, motion, Correction::kTracker)});
-    out.push_back({scan_label(level, 2), base_spec(ctx, protocol, motion, Correction::kNone)});
+    // One fine grid per level: the differences are then physics, not the B0 model's grid dependence.
+    const std::string grid = "fig9 " + level;
+    out.push_back({scan_label(level, 0), base_spec(ctx, protocol, held_pose(motion, 0.0), Correction::kTracker), grid});
+    out.push_back({scan_label(level, 1), base_spec(ctx, protocol, motion, Correction::kTracker), grid});
+    out.push_back({scan_label(level, 2), base_spec(ctx, protocol, motion, Correction::kNone), grid});
   }
   return out;
 }
@@ -78,7 +80,8 @@ void run_fig9(Context& ctx) {
     age_max = std::max(age_max, s.age_max_ms);
   }
   write_text_atomic(ctx.opt.out_dir + "/fig9_metrics.csv", csv);
-  ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " + std::to_string(total_trs) + " (4 scans)";
+  ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " + std::to_string(total_trs) + " (" +
+                                 std::to_string(ctx.opt.fig9_levels.size()) + " corrected scans)";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2f (max age, sample to gradient update)", age_max);
   ctx.summary["latency_bound_ms"] = buf;

@@ -5,6 +5,24 @@
 
 namespace pmc::experiments {
 
+namespace {
+
+// What the scans ran with, overrides included (the report states it beside the numbers).
+std::string protocols_text(const ReproduceOptions& o) {
+  std::string s = o.quick ? "quick protocol (CI-sized)" : "fig8 / fig9 presets";
+  s += ", effects " + (o.effects ? *o.effects : std::string(o.quick ? "noise,t2star" : "all (default)"));
+  if (o.coils) s += ", " + std::to_string(*o.coils) + " coils";
+  char buf[160];
+  std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg", o.node_spacing_deg.value_or(4.0),
+                o.node_tolerance_deg.value_or(0.4));
+  s += buf;
+  if (o.readout_segments) s += ", " + std::to_string(*o.readout_segments) + " readout segments";
+  s += ", one fine grid per Fig 9 level and for all Fig 8 initial + corrected scans";
+  return s;
+}
+
+}  // namespace
+
 void write_report(Context& ctx) {
   if (!ctx.summary.count("query_reply_ms")) {
     seqsim::QueryDelayModel d;
@@ -13,8 +31,7 @@ void write_report(Context& ctx) {
     ctx.summary["query_reply_ms"] = buf;
   }
   ctx.summary["packet_rate_hz"] = "300 (emulated device, 460800 baud)";
-  ctx.summary["protocols"] = ctx.opt.quick ? "quick (CI-sized: quick protocol, effects noise+t2star only)"
-                                           : "fig8 / fig9 presets, all default effects, time nodes 4 deg / 0.4 deg";
+  ctx.summary["protocols"] = protocols_text(ctx.opt);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", ctx.progress->elapsed_s());
   ctx.summary["wall_s"] = buf;
@@ -42,7 +59,7 @@ std::string plan_summary(const ScanRunner& scans, double other_cpu_s, int thread
   char buf[640];
   std::snprintf(buf, sizeof buf,
                 "\n%d scans: %d simulated (%d time nodes in all), %d more computed at an earlier scan's time nodes "
-                "(same poses), %d reuse an identical earlier scan's image.\n"
+                "(same poses), %d reused from an identical earlier scan.\n"
                 "estimated CPU: physics %.0f s + TR loops %.1f s (measured) + registrations and ablation %.0f s "
                 "= %.0f s; on %d idle cores ≈ %.1f min wall if the threads scale.\n",
                 int(scans.records().size()), unique, nodes, shared, reused, physics, tr_loops, other_cpu_s, total, threads,

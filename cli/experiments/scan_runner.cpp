@@ -45,6 +45,11 @@ void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
                    o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm, o.coil_table_mm,
                    o.grid_memory_gib})
     f.num(v);
+  f.num(o.fine_grid ? 1 : 0);
+  if (o.fine_grid) {
+    for (int n : o.fine_grid->n) f.num(n);
+    f.mat(o.fine_grid->spacing_mm), f.mat(o.fine_grid->origin_mm), f.mat(o.fine_grid->direction);
+  }
 }
 
 }  // namespace
@@ -77,17 +82,22 @@ std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec, boo
 
 void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom& phantom) {
   scans_ = std::move(scans);
-  std::vector<std::uint64_t> poses;
+  std::vector<double> tr_loop_cpu_s;
   for (std::size_t i = 0; i < scans_.size(); ++i) {
     const double cpu0 = process_cpu_s();
     results_.push_back(run_tr_loop(scans_[i].spec));
+    tr_loop_cpu_s.push_back(process_cpu_s() - cpu0);
+  }
+  assign_common_grids(phantom);
+  std::vector<std::uint64_t> poses;
+  for (std::size_t i = 0; i < scans_.size(); ++i) {
     ScanRecord rec;
     rec.label = scans_[i].label;
-    rec.tr_loop_cpu_s = process_cpu_s() - cpu0;
-    rec.engine = plan_engine(results_.back().plan, phantom, scans_[i].spec.engine);
+    rec.tr_loop_cpu_s = tr_loop_cpu_s[i];
+    rec.engine = plan_engine(results_[i].plan, phantom, results_[i].scanner, scans_[i].spec.engine);
     rec.estimate = estimate_cost(rec.engine);
-    rec.fingerprint = physics_fingerprint(results_.back(), scans_[i].spec);
-    poses.push_back(physics_fingerprint(results_.back(), scans_[i].spec, false));
+    rec.fingerprint = physics_fingerprint(results_[i], scans_[i].spec);
+    poses.push_back(physics_fingerprint(results_[i], scans_[i].spec, false));
     for (std::size_t j = 0; j < i; ++j)
       if (records_[j].fingerprint == rec.fingerprint && records_[j].reuse_of < 0) rec.reuse_of = int(j);
     // Only moving scans gain: a single-node scan pays its gather, not its fill + FFT.
@@ -103,6 +113,25 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
   kept_.resize(scans_.size());
 }
 
+// Each group's scans get the grid that all of their plans together need. Only the fine grid is
+// common: each scan keeps its own engine options otherwise (a group's options agree in practice).
+void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
+  std::vector<std::string> groups;
+  for (const auto& s : scans_)
+    if (!s.grid_group.empty() && std::find(groups.begin(), groups.end(), s.grid_group) == groups.end())
+      groups.push_back(s.grid_group);
+  for (const std::string& g : groups) {
+    std::vector<const seqsim::ScanPlan*> plans;
+    std::size_t first = scans_.size();
+    for (std::size_t i = 0; i < scans_.size(); ++i)
+      if (scans_[i].grid_group == g) plans.push_back(&results_[i].plan), first = std::min(first, i);
+    const phantoms::Grid3 grid =
+        seqsim::fine_grid_for(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
+    for (std::size_t i = 0; i < scans_.size(); ++i)
+      if (scans_[i].grid_group == g) scans_[i].spec.engine.fine_grid = grid;
+  }
+}
+
 // Scan j's engine run computes scan i too, on the fine grid that covers both scans' k.
 void ScanRunner::share(int j, int i, const phantoms::Phantom& phantom) {
   ScanRecord& lead = records_[size_t(j)];
@@ -110,7 +139,8 @@ void ScanRunner::share(int j, int i, const phantoms::Phantom& phantom) {
   std::vector<const seqsim::ScanPlan*> plans{&results_[size_t(j)].plan};
   for (int c : lead.companions) plans.push_back(&results_[size_t(c)].plan);
   const seqsim::ScanPlan all = seqsim::lines_of_all(plans);
-  lead.engine = plan_engine(results_[size_t(j)].plan, phantom, scans_[size_t(j)].spec.engine, &all);
+  lead.engine =
+      plan_engine(results_[size_t(j)].plan, phantom, results_[size_t(j)].scanner, scans_[size_t(j)].spec.engine, &all);
   lead.estimate = estimate_cost(lead.engine);
 }
 

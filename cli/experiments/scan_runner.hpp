@@ -19,6 +19,10 @@ namespace pmc::experiments {
 struct PlannedScan {
   std::string label;  // e.g. "fig8 test0 initial", "fig9 mild stationary"
   ScanSpec spec;
+  // Scans with the same non-empty group are simulated on one common fine grid (the finest any of
+  // them needs): the images they are compared with each other by then differ by the physics only,
+  // not by the B0 model's dependence on the fine grid (docs/reproduce.md, "One fine grid").
+  std::string grid_group = {};
 };
 
 struct ScanRecord {
@@ -57,6 +61,7 @@ class ScanRunner {
   std::vector<ScanRecord> records_;
   std::vector<recon::Image3> kept_;  // images of scans that a later scan reuses
   void share(int lead, int companion, const phantoms::Phantom& phantom);
+  void assign_common_grids(const phantoms::Phantom& phantom);
   void run_engine(int i, ScanResult& r, const phantoms::Phantom& phantom, const std::function<void(double)>& lines_done);
 };
 

@@ -242,11 +242,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   EngineStats st;
   const int channels = channels_of(o);
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
-  const ScanPlan extent = lines_of_all(plans);  // the fine grid covers every plan's object-frame k
-  EngineOptions grid_options = o;  // gradnl: the margin must hold the apparent (displaced) object
-  if (o.effects.gradnl)
-    grid_options.margin_mm = std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
-  const phantoms::Grid3 grid = choose_fine_grid(extent, phantom, grid_options);
+  const phantoms::Grid3 grid = fine_grid_for(plans, phantom, scanner, o);
   FineObject obj = build_fine_object(plan, phantom, o, grid);
   VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
@@ -292,6 +288,51 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   say(stage_text(st));
   if (stats) *stats = st;
   return out;
+}
+
+namespace {
+
+std::string vec_text(const Eigen::Vector3d& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "(%.4g, %.4g, %.4g)", v.x(), v.y(), v.z());
+  return b;
+}
+
+// `given` serves where `need` does: the object frame's axes, no coarser, and its voxel centres span
+// [lo, hi] (the object's box with its margin).
+void check_fine_grid(const phantoms::Grid3& given, const phantoms::Grid3& need, const Eigen::Vector3d& need_lo,
+                     const Eigen::Vector3d& need_hi) {
+  if (!given.direction.isApprox(Eigen::Matrix3d::Identity(), 1e-12))
+    throw bad_input("engine: fine_grid must have the object frame's axes (direction = identity)");
+  const Eigen::Vector3d lo = given.origin_mm, hi = given.position_mm(given.n[0] - 1, given.n[1] - 1, given.n[2] - 1);
+  const double tol = 1e-6;
+  for (int a = 0; a < 3; ++a) {
+    if (given.spacing_mm[a] > need.spacing_mm[a] * (1 + 1e-9))
+      throw bad_input("engine: fine_grid spacing " + vec_text(given.spacing_mm) + " mm is coarser than the " +
+                      vec_text(need.spacing_mm) + " mm the plan's k needs");
+    if (lo[a] > need_lo[a] + tol || hi[a] < need_hi[a] - tol)
+      throw bad_input("engine: fine_grid spans " + vec_text(lo) + " to " + vec_text(hi) + " mm but the object needs " +
+                      vec_text(need_lo) + " to " + vec_text(need_hi) + " mm");
+  }
+}
+
+}  // namespace
+
+phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  if (plans.empty()) throw bad_input("engine: fine_grid_for needs at least one plan");
+  const ScanPlan extent = lines_of_all(plans);  // the fine grid covers every plan's object-frame k
+  EngineOptions grid_options = o;  // gradnl: the margin must hold the apparent (displaced) object
+  if (o.effects.gradnl)
+    grid_options.margin_mm = std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
+  const phantoms::Grid3 need = choose_fine_grid(extent, phantom, grid_options);
+  if (!o.fine_grid) return need;
+  // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of the
+  // margin by up to one voxel on one side: ask the same of the given grid.
+  const Eigen::AlignedBox3d box = phantom.bounds_mm();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(grid_options.margin_mm) - need.spacing_mm;
+  check_fine_grid(*o.fine_grid, need, box.min() - margin, box.max() + margin);
+  return *o.fine_grid;
 }
 
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {

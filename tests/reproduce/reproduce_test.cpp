@@ -114,7 +114,7 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   std::getline(f, line);
   EXPECT_EQ(line.rfind("scan,lines,nodes,fine_grid,", 0), 0u) << line;
   int rows = 0;
-  std::map<std::string, std::string> reuse;
+  std::map<std::string, std::string> reuse, grid;
   while (std::getline(f, line)) {
     std::vector<std::string> c;
     std::stringstream ss(line);
@@ -122,16 +122,36 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
     ASSERT_GE(c.size(), 10u) << line;
     ++rows;
     if (!c[8].empty()) reuse[c[0]] = c[8];
+    grid[c[0]] = c[3];
   }
   EXPECT_EQ(rows, 27);
-  // Fig 9's stationary scan holds the same first pose at every level: simulated once.
-  for (const char* level : {"moderate", "strong", "severe"})
-    EXPECT_TRUE(reuse.count(std::string("fig9 ") + level + " stationary")) << level;
+  // One fine grid per Fig 9 level, one for every Fig 8 initial and corrected scan.
+  const char* const levels[] = {"mild", "moderate", "strong", "severe"};
+  for (const std::string level : levels)
+    for (const char* i : {" corrected", " uncorrected"})
+      EXPECT_EQ(grid["fig9 " + level + i], grid["fig9 " + level + " stationary"]) << level << i;
+  for (int k = 0; k < 5; ++k)
+    for (const char* i : {" initial", " corrected"})
+      EXPECT_EQ(grid["fig8 test" + std::to_string(k) + i], grid["fig8 test0 initial"]) << k << i;
+  // Fig 9's stationary scan holds the same first pose at every level: it is simulated again exactly
+  // when its level's grid differs from every earlier level's.
+  for (int j = 1; j < 4; ++j) {
+    const std::string stationary = std::string("fig9 ") + levels[j] + " stationary";
+    bool same_grid_before = false;
+    for (int e = 0; e < j; ++e) same_grid_before |= grid[std::string("fig9 ") + levels[e] + " stationary"] == grid[stationary];
+    EXPECT_EQ(reuse.count(stationary) == 1, same_grid_before) << stationary;
+  }
   // The hand-held tests start at different tremor poses: never the same plan.
   for (const char* t : {"fig8 test0 initial", "fig8 test1 initial", "fig8 test2 initial", "fig8 test0 corrected"})
     EXPECT_FALSE(reuse.count(t)) << t;
   for (const auto& [scan, source] : reuse) EXPECT_EQ(scan.find("corrected"), std::string::npos) << scan;
-  EXPECT_EQ(slurp(dir / "fig9" / "mild_stationary.nii.gz"), slurp(dir / "fig9" / "severe_stationary.nii.gz"));
+  for (const auto& [scan, source] : reuse) {  // a reused image is the source's, byte for byte
+    if (scan.rfind("fig9 ", 0) != 0) continue;
+    EXPECT_EQ(slurp(dir / "fig9" / (scan.substr(5, scan.find(' ', 5) - 5) + "_stationary.nii.gz")),
+              slurp(dir / "fig9" / (source.substr(5, source.find(' ', 5) - 5) + "_stationary.nii.gz")))
+        << scan;
+  }
+  EXPECT_EQ(slurp(dir / "fig8" / "test3_initial.nii.gz"), slurp(dir / "fig8" / "test4_initial.nii.gz"));
   EXPECT_NE(slurp(dir / "fig8" / "test0_initial.nii.gz"), slurp(dir / "fig8" / "test1_initial.nii.gz"));
 }
 

@@ -102,3 +102,64 @@ TEST(SharedNodes, PlansThatDifferInMoreThanTheirGradientsAreRejected) {
   EXPECT_THROW(simulate_shared({}, ph, phantoms::ScannerGeometry::defaults(8), options("coils", 2)),
                pmc::Error);
 }
+
+// A common fine grid (EngineOptions::fine_grid): scans compared with each other are simulated on the
+// grid all of them need. Giving a scan its own chosen grid changes nothing; a stationary scan on the
+// common grid of itself and a rotated one runs on that grid and still matches direct summation
+// there; a grid that is too coarse or too small is refused with one line.
+TEST(FineGrid, TheChosenGridGivenExplicitlyIsBitIdentical) {
+  const ScanPlan plan = sweep(true);
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  const auto scanner = phantoms::ScannerGeometry::defaults(8);
+  EngineOptions o = options("coils,b0,t2star", 2);
+  const KSpace own = simulate(plan, ph, scanner, o);
+  o.fine_grid = fine_grid_for({&plan}, ph, scanner, o);
+  EXPECT_TRUE(simulate(plan, ph, scanner, o).data == own.data);
+}
+
+TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere) {
+  const ScanPlan still = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
+  ScanPlan moving = still;  // held 30° about the oblique axis, uncorrected: its object-frame k reach further
+  for (auto& l : moving.lines) l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 6, kAxis));
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  const auto scanner = phantoms::ScannerGeometry::defaults(8);
+  EngineOptions o = options("coils", 2);
+  o.max_spacing_mm = 12;  // so that k, not the cap, sets the spacing
+  const phantoms::Grid3 own = fine_grid_for({&still}, ph, scanner, o);
+  const phantoms::Grid3 common = fine_grid_for({&still, &moving}, ph, scanner, o);
+  ASSERT_GT(common.size(), own.size());  // the rotating scan's k needs a finer grid
+  for (int a = 0; a < 3; ++a) EXPECT_LE(common.spacing_mm[a], own.spacing_mm[a] * (1 + 1e-12)) << a;
+  o.fine_grid = common;
+  EngineStats st;
+  const KSpace ks = simulate(still, ph, scanner, o, &st);
+  EXPECT_EQ(st.fine_n, common.n);
+  EngineOptions direct = o;
+  direct.fine_grid.reset();
+  const seqsim_test::Err e = rel_error(ks.data, direct_on(still, lines_of_all({&still, &moving}), ph, direct).data);
+  EXPECT_LE(e.norm, 1e-3) << e.norm;
+}
+
+TEST(FineGrid, TooCoarseOrTooSmallAGridIsRefusedWithOneLine) {
+  const ScanPlan plan = sweep(false);
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  const auto scanner = phantoms::ScannerGeometry::defaults(8);
+  EngineOptions o = options("coils", 2);
+  const phantoms::Grid3 need = fine_grid_for({&plan}, ph, scanner, o);
+  auto refused = [&](const phantoms::Grid3& g, const std::string& why) {
+    o.fine_grid = g;
+    try {
+      simulate(plan, ph, scanner, o);
+      ADD_FAILURE() << "accepted: " << why;
+    } catch (const Error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(why), std::string::npos) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+  };
+  phantoms::Grid3 coarse = need;
+  coarse.spacing_mm.x() *= 1.1;
+  refused(coarse, "coarser than");
+  phantoms::Grid3 small = need;
+  small.n[2] -= 4;
+  refused(small, "the object needs");
+}

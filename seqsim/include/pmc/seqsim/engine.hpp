@@ -11,9 +11,11 @@
 #include <complex>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "pmc/phantoms/grid.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/scan_plan.hpp"
@@ -56,6 +58,11 @@ struct EngineOptions {
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (fig9: 3 coils × 4 segments)
+  // The fine object-frame grid to simulate on, instead of the one the plan's k extent chooses. Scans
+  // that are compared with each other (stationary / corrected / uncorrected) must share one: the B0
+  // model depends on the fine grid (docs/reproduce.md). It must be at least as fine and as large as
+  // the grid the plan needs (fine_grid_for), else simulate() throws.
+  std::optional<phantoms::Grid3> fine_grid;
   std::function<void(const std::string&)> progress;  // optional progress lines
   // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops and
   // returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
@@ -103,6 +110,13 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
 std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                                     const phantoms::ScannerGeometry& scanner, const EngineOptions& options,
                                     EngineStats* stats = nullptr);
+
+// The fine grid simulate_shared(plans, …) uses: options.fine_grid if set (checked against what the
+// plans need), else the coarsest grid that resolves every plan's object-frame k and holds the phantom
+// (with gradnl, its apparent displaced object). Throws pmc::Error for a fine_grid that is too coarse
+// or too small. For a common grid of several scans, call it with all of their plans.
+phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                              const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
 // The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
 // (a dry run's cost estimate must use the same).
