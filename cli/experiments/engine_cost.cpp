@@ -18,24 +18,24 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   const phantoms::Grid3 grid = seqsim::fine_grid_for({grid_plan ? grid_plan : &plan}, phantom, scanner, o);
   e.fine_n = grid.n;
   e.oversampled_n = seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
-  // As seqsim's chunk_layout: coils per chunk so that one chunk's grids fit the memory budget.
-  const double basis_bytes = 8.0 * e.oversampled_points();
-  e.per_chunk = std::clamp(int(o.grid_memory_gib * double(1ull << 30) / (basis_bytes * e.segments)), 1,
-                           std::min(e.channels, 32));
-  e.n_chunks = (e.channels + e.per_chunk - 1) / e.per_chunk;
+  // seqsim's own chunk_layout: coils (or, when one coil does not fit, groups of a coil's segments) per chunk.
+  const seqsim::ChunkLayout lay = seqsim::chunk_layout(grid.n, o, e.channels, e.segments);
+  e.per_chunk = lay.coils_per_chunk;
+  e.segments_per_chunk = lay.segments_per_chunk;
+  e.n_chunks = lay.n_chunks();
   e.nodes = int(seqsim::time_node_lines(plan, o).size());
   return e;
 }
 
 CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   CostEstimate c;
-  const double slots = double(p.n_chunks) * p.per_chunk * p.segments;  // idle slots of the last chunk still cost
+  const double slots = double(p.n_chunks) * p.per_chunk * p.segments_per_chunk;  // idle slots of a last chunk still cost
   c.raster_s = m.raster_s_per_voxel * p.fine_voxels();
   const double slot_points = slots * p.oversampled_points();
   c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_s_per_point_line * p.gathered_lines());
   c.per_node_s = c.fft_fill_s / p.nodes;
   c.gather_s = m.gather_s_per_sample * p.gathered_lines() * p.samples * p.channels;
-  const double grid_gib = 8.0 * double(p.per_chunk) * p.segments * p.oversampled_points() / double(1ull << 30);
+  const double grid_gib = p.grid_gib();
   c.other_s = m.first_touch_s_per_gib * grid_gib + m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
   return c;
 }

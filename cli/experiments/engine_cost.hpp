@@ -14,10 +14,14 @@ namespace pmc::experiments {
 struct EnginePlan {
   int lines = 0, samples = 0, channels = 0, segments = 1;
   int nodes = 1;           // time nodes (docs/engine.md): each repeats fill + FFT of every chunk
-  int per_chunk = 1, n_chunks = 1;
+  int per_chunk = 1, n_chunks = 1;  // coils per chunk; chunks in all (coil groups × segment groups)
+  int segments_per_chunk = 1;        // = segments unless one coil's segments exceed the memory budget
   std::array<int, 3> fine_n{}, oversampled_n{};
   double fine_voxels() const { return double(fine_n[0]) * fine_n[1] * fine_n[2]; }
   double oversampled_points() const { return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2]; }
+  double grid_gib() const {  // one chunk's grids: the engine's largest allocation
+    return 8.0 * double(per_chunk) * segments_per_chunk * oversampled_points() / double(1ull << 30);
+  }
   // Gathered line-passes: a line between two nodes is gathered from both.
   double gathered_lines() const { return nodes > 1 ? 2.0 * lines - nodes : double(lines); }
 };

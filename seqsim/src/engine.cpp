@@ -80,24 +80,10 @@ void check_options(const EngineOptions& o) {
   if (!(o.node_rotation_deg > 0) || !(o.node_translation_mm > 0) || !(o.node_tolerance_deg > 0) ||
       !(o.node_tolerance_mm > 0))
     throw bad_input("engine: node_rotation_deg, node_translation_mm, node_tolerance_deg and node_tolerance_mm must be > 0");
+  if (!(o.grid_memory_gib > 0) || !std::isfinite(o.grid_memory_gib))
+    throw bad_input("engine: grid_memory_gib=" + std::to_string(o.grid_memory_gib) + " must be a finite number > 0");
   if (o.supersample < 1 || o.supersample > 8)
     throw bad_input("engine: supersample=" + std::to_string(o.supersample) + " must be in 1..8");
-}
-
-struct Layout {
-  int per_chunk, n_chunks;
-  std::array<int, 3> oversampled;
-};
-
-// Coils per chunk so that one chunk's interleaved oversampled grids stay within the budget.
-Layout chunk_layout(const phantoms::Grid3& grid, const EngineOptions& o, int channels, int segments) {
-  Layout lay{};
-  lay.oversampled = Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
-  const double basis_bytes = 8.0 * lay.oversampled[0] * lay.oversampled[1] * lay.oversampled[2];
-  lay.per_chunk = std::clamp(int(o.grid_memory_gib * double(1ull << 30) / (basis_bytes * segments)), 1,
-                             std::min(channels, 32));
-  lay.n_chunks = (channels + lay.per_chunk - 1) / lay.per_chunk;
-  return lay;
 }
 
 // A plan and the k-space its lines are gathered into.
@@ -116,7 +102,7 @@ struct NodeRun {
   const VoxelPhysics& physics;
   const EngineOptions& o;
   const Segments& seg;
-  const Layout& lay;
+  const std::vector<Chunk>& chunks;
   Nufft3& nufft;
   EngineStats& st;
   const detail::TimeNodes& nodes;
@@ -140,6 +126,32 @@ struct NodeRun {
     }
     return rows;
   }
+  // Per target, the samples that chunks of part of a coil's segments hand on (gather_lines); none
+  // for chunks of whole coils.
+  std::vector<std::vector<std::complex<float>>> carry_for(size_t n_lines) const {
+    if (chunks.front().all_segments(int(seg.t_s.size()))) return {};
+    const size_t per_line = size_t(targets.front().plan->protocol.n_readout()) * size_t(chunks.front().stride);
+    return std::vector<std::vector<std::complex<float>>>(targets.size(),
+                                                         std::vector<std::complex<float>>(n_lines * per_line));
+  }
+  // One chunk's share of the node's lines; the last chunk's in blocks that complete lines. False: cancelled.
+  bool gather(const Chunk& ch, bool last, const std::vector<LineWeight>& lines,
+              std::vector<std::vector<std::complex<float>>>& carry, int final_lines) {
+    const size_t per_line = size_t(targets.front().plan->protocol.n_readout()) * size_t(ch.stride);
+    for (size_t q0 = 0; q0 < lines.size(); q0 += last ? kBlock : lines.size()) {
+      const size_t q1 = last ? std::min(lines.size(), q0 + kBlock) : lines.size();
+      {
+        Stage s(st.seconds_gather, st.cpu_gather);
+        for (size_t t = 0; t < targets.size(); ++t)
+          detail::gather_lines(nufft, *targets[t].plan, physics, lines.data() + q0, int(q1 - q0), ch, seg, o.threads,
+                               *targets[t].ks, carry.empty() ? nullptr : carry[t].data() + q0 * per_line);
+      }
+      if (!last) continue;
+      complete(std::min(lines[q1 - 1].line + 1, final_lines));
+      if (q1 < lines.size() && cancelled()) return false;
+    }
+    return true;
+  }
   void node(size_t i) {
     const ScanPlan& plan = *targets.front().plan;
     const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
@@ -148,35 +160,23 @@ struct NodeRun {
     const std::vector<std::uint8_t> rows = nodes.lines.size() > 1 ? rows_read(lines) : std::vector<std::uint8_t>();
     // Lines after this node's own still wait for the next node's share.
     const int final_lines = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
-    const int channels = targets.front().ks->n_coils;
     const VoxelPhysics* node_physics = &physics;
     if (gradnl) {
       Stage s(st.seconds_gradnl, st.cpu_gradnl);
       node_physics = &gradnl->at(f);  // the node's apparent object; per-scan tables shared
     }
-    for (int c = 0; c < lay.n_chunks; ++c) {
-      const Chunk ch{c * lay.per_chunk, std::min(lay.per_chunk, channels - c * lay.per_chunk), lay.per_chunk};
+    std::vector<std::vector<std::complex<float>>> carry = carry_for(lines.size());
+    for (size_t c = 0; c < chunks.size(); ++c) {
       {
         Stage s(st.seconds_fill, st.cpu_fill);
-        detail::fill_bases(nufft, *node_physics, f, ch, seg, o.threads);
+        detail::fill_bases(nufft, *node_physics, f, chunks[c], seg, o.threads);
       }
       {
         Stage s(st.seconds_fft, st.cpu_fft);
         if (rows.empty()) nufft.transform();
         else nufft.transform(rows.data());
       }
-      const bool last = c + 1 == lay.n_chunks;
-      for (size_t q0 = 0; q0 < lines.size(); q0 += last ? kBlock : lines.size()) {
-        const size_t q1 = last ? std::min(lines.size(), q0 + kBlock) : lines.size();
-        {
-          Stage s(st.seconds_gather, st.cpu_gather);
-          for (const Target& t : targets)
-            detail::gather_lines(nufft, *t.plan, physics, lines.data() + q0, int(q1 - q0), ch, seg, o.threads, *t.ks);
-        }
-        if (!last) continue;
-        complete(std::min(lines[q1 - 1].line + 1, final_lines));
-        if (q1 < lines.size() && cancelled()) return;
-      }
+      if (!gather(chunks[c], c + 1 == chunks.size(), lines, carry, final_lines)) return;
     }
     complete(final_lines);
   }
@@ -250,11 +250,13 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   raster.reset();
   const Segments seg = detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
   const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
-  const Layout lay = chunk_layout(grid, o, channels, int(seg.t_s.size()));
-  Nufft3 nufft(grid.n, lay.per_chunk * int(seg.t_s.size()), o.kernel_width, o.sigma, o.threads);
-  say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(lay.oversampled) + "), " +
+  const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
+  const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
+  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads);
+  say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) + "), " +
       std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) + " channel(s) x " +
-      std::to_string(seg.t_s.size()) + " segment(s) in " + std::to_string(lay.n_chunks) + " chunk(s) of " +
+      std::to_string(seg.t_s.size()) + " segment(s) in " + std::to_string(lay.n_chunks()) + " chunk(s) of " +
+      std::to_string(lay.coils_per_chunk) + " x " + std::to_string(lay.segments_per_chunk) + ", " +
       std::to_string(nufft.bytes() >> 20) + " MiB" +
       (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : ""));
 
@@ -267,7 +269,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   std::unique_ptr<detail::GradnlWarp> gradnl;
   if (o.effects.gradnl && scanner.gradnl_strength != 0)
     gradnl = std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.threads);
-  NodeRun run{targets, physics, o, seg, lay, nufft, st, nodes, gradnl.get()};
+  NodeRun run{targets, physics, o, seg, chunks, nufft, st, nodes, gradnl.get()};
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
   for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {
@@ -280,10 +282,10 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());
-  st.n_chunks = lay.n_chunks;
+  st.n_chunks = lay.n_chunks();
   st.segments = int(seg.t_s.size());
   st.fine_n = grid.n;
-  st.oversampled_n = lay.oversampled;
+  st.oversampled_n = nufft.oversampled();
   st.fine_spacing_mm = grid.spacing_mm;
   say(stage_text(st));
   if (stats) *stats = st;

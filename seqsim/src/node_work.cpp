@@ -21,6 +21,40 @@ Segments make_segments(const Protocol& p, int count) {
   return seg;
 }
 
+}  // namespace pmc::seqsim::detail
+
+namespace pmc::seqsim {
+
+ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels, int segments) {
+  const std::array<int, 3> m = Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width);
+  const double basis_bytes = 8.0 * m[0] * m[1] * m[2], budget = o.grid_memory_gib * double(1ull << 30);
+  ChunkLayout lay;
+  const int whole_coils = int(budget / (basis_bytes * segments));
+  if (whole_coils >= 1 || segments == 1) {
+    lay.coils_per_chunk = std::clamp(whole_coils, 1, std::min(channels, 32));
+    lay.segments_per_chunk = segments;
+  } else {  // not even one coil fits: split its segments into as few equal groups as fit
+    const int fit = std::max(1, int(budget / basis_bytes));
+    lay.segment_chunks = (segments + fit - 1) / fit;
+    lay.segments_per_chunk = (segments + lay.segment_chunks - 1) / lay.segment_chunks;
+  }
+  lay.coil_chunks = (channels + lay.coils_per_chunk - 1) / lay.coils_per_chunk;
+  return lay;
+}
+
+}  // namespace pmc::seqsim
+
+namespace pmc::seqsim::detail {
+
+std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments) {
+  std::vector<Chunk> out;
+  for (int c0 = 0; c0 < channels; c0 += lay.coils_per_chunk)
+    for (int s0 = 0; s0 < segments; s0 += lay.segments_per_chunk)
+      out.push_back({c0, std::min(lay.coils_per_chunk, channels - c0), lay.coils_per_chunk, s0,
+                     std::min(lay.segments_per_chunk, segments - s0)});
+  return out;
+}
+
 void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, const Chunk& ch,
                 const Segments& seg, int threads) {
   nufft.clear();
@@ -41,9 +75,12 @@ void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, 
       const std::complex<double> step = std::polar(std::exp(-seg.step * double(t.decay_per_s)),
                                                     -2 * M_PI * double(t.df_hz) * seg.step);
       w *= double(nufft.deapod(i, j, k));
-      for (size_t s = 0; s < seg.t_s.size(); ++s, w *= step) {
+      // Stepped from segment 0 whatever s0 is, so that every layout stores the same values.
+      for (int s = 0; s < ch.s0 + ch.ns; ++s, w *= step) {
+        if (s < ch.s0) continue;
         const std::complex<float> wf(w);
-        for (int c = 0; c < ch.nc; ++c) slot[s * size_t(ch.stride) + size_t(c)] = t.coil[size_t(c)] * wf;
+        std::complex<float>* dst = slot + size_t(s - ch.s0) * size_t(ch.stride);
+        for (int c = 0; c < ch.nc; ++c) dst[c] = t.coil[size_t(c)] * wf;
       }
     }
   });
@@ -73,8 +110,23 @@ std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, c
   return rows;
 }
 
+namespace {
+
+// How a chunk takes part in a sample between segments s and s+1 (Segments::locate).
+enum class Part { none, whole, carry_out, carry_in };
+
+Part part_of(const Chunk& ch, int s, int span) {
+  if (s >= ch.s0 && s + span <= ch.s0 + ch.ns) return Part::whole;
+  if (span == 2 && s == ch.s0 + ch.ns - 1) return Part::carry_out;  // s+1 is the next chunk's
+  if (span == 2 && s == ch.s0 - 1) return Part::carry_in;
+  return Part::none;
+}
+
+}  // namespace
+
 void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
-                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out) {
+                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out,
+                  std::complex<float>* carry) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
   const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
@@ -91,18 +143,26 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const Eigen::Vector3d ks0 = l.G * kl0, dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
       const Eigen::Vector3d ko0 = f.A.transpose() * ks0, dko = f.A.transpose() * dks;
       std::complex<float>* dst = out.line(li);
+      std::complex<float>* kept = carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
       for (int n = 0; n < nro; ++n) {
-        const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
-        const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
-        const double box = voxel_filter(u, ss);
-        const std::complex<double> factor =
-            std::polar(weight * volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
         int s;
         float frac;
         seg.locate(p.sample_time_s(n), s, frac);
-        nufft.interpolate(u, s * ch.stride, span * ch.stride, vals.data());
+        const Part part = part_of(ch, s, span);
+        if (part == Part::none) continue;
+        const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
+        const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
+        if (part == Part::carry_out) {
+          nufft.interpolate(u, (s - ch.s0) * ch.stride, ch.nc, kept + size_t(n) * size_t(ch.stride));
+          continue;
+        }
+        const double box = voxel_filter(u, ss);
+        const std::complex<double> factor =
+            std::polar(weight * volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
+        if (part == Part::whole) nufft.interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
+        else nufft.interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
-          std::complex<float> v = vals[size_t(c)];
+          std::complex<float> v = part == Part::whole ? vals[size_t(c)] : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
           if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];
           dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] += std::complex<float>(factor * std::complex<double>(v));
         }
@@ -110,6 +170,5 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
     }
   });
 }
-
 
 }  // namespace pmc::seqsim::detail

@@ -3,6 +3,7 @@
 // pose, mark the grid rows its lines read, and gather those lines at their exact object-frame k.
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <vector>
 
@@ -30,16 +31,29 @@ struct Segments {
 
 Segments make_segments(const Protocol& p, int count);
 
+// Channels [c0, c0+nc) × readout segments [s0, s0+ns) of the scan's S, interleaved as
+// slot[(s − s0)·stride + c − c0] (stride: the layout's coils per chunk).
 struct Chunk {
-  int c0, nc, stride;  // channels [c0, c0+nc), interleave stride nc_max
+  int c0, nc, stride;
+  int s0 = 0, ns = 1;
+  bool all_segments(int S) const { return s0 == 0 && ns == S; }
 };
+
+// The chunks of a layout in the order they are processed: per coil group, its segment groups in time order.
+std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments);
 
 void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, const Chunk& ch, const Segments& seg,
                 int threads);
 // The (y, z) rows of the oversampled grid that gathering these lines reads (Nufft3::mark_rows).
 std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines);
+// Adds the lines' samples to `out` for the chunk's channels. A sample between segments s and s+1 needs
+// both: when a chunk holds only part of the segments, one between its last segment and the next
+// chunk's first is interpolated in two halves — this chunk's value is kept in `carry` ([line][sample]
+// [channel], stride per sample, for these n_lines) and the next chunk combines it with its own exactly as a
+// whole chunk would, so the result does not depend on the layout. carry: null for whole chunks.
 void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
-                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out);
+                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out,
+                  std::complex<float>* carry);
 
 }  // namespace pmc::seqsim::detail

@@ -57,7 +57,7 @@ struct EngineOptions {
   double node_tolerance_mm = 0.04;
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
-  double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (fig9: 3 coils × 4 segments)
+  double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
   // The fine object-frame grid to simulate on, instead of the one the plan's k extent chooses. Scans
   // that are compared with each other (stationary / corrected / uncorrected) must share one: the B0
   // model depends on the fine grid (docs/reproduce.md). It must be at least as fine and as large as
@@ -90,6 +90,19 @@ struct EngineStats {
   double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0, cpu_gather = 0;  // process CPU seconds (all threads)
   double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
 };
+
+// How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
+// (each chunk is filled, transformed and gathered in turn at every time node) so that one chunk stays
+// within options.grid_memory_gib: as many whole coils (all segments) as fit, at most 32; when not even
+// one coil's segments fit, one coil's segments in equal consecutive groups of as many as fit (at least
+// one). Both give the same k-space bit for bit (docs/engine.md, Chunks).
+struct ChunkLayout {
+  int coils_per_chunk = 1, segments_per_chunk = 1;
+  int coil_chunks = 1, segment_chunks = 1;  // chunks = coil_chunks × segment_chunks
+  int n_chunks() const { return coil_chunks * segment_chunks; }
+  int bases() const { return coils_per_chunk * segments_per_chunk; }  // grids a chunk holds
+};
+ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& options, int channels, int segments);
 
 // Steady-state spoiled-GRE signal of a tissue (PD · Ernst · e^{−TE/T2*}) at flip·b1_scale.
 double steady_state_signal(const phantoms::Tissue& t, const Protocol& p, double b1_scale = 1.0);
