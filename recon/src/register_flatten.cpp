@@ -109,6 +109,12 @@ Image3 flatten_intensity(const Image3& img, double sigma_mm, int passes) {
     // the effects-off tests, Table I test 2 0.18 → 0.15° short of the truth).
     for (std::size_t v = 0; v < img.size(); ++v) mask[v] = std::clamp((out.data[v] - 0.25f) / 0.5f, 0.0f, 1.0f);
   }
+  // What is left of the field is its variation within σ, b = B/(G∗B); dividing the result by its
+  // own local mean once more takes out most of that (measured, Table I test 2: 0.15 → 0.09° short
+  // of the truth, axis 0.85 → 0.52°; a third division no longer helps and costs the effects-off
+  // tests accuracy: 0.089 → 0.098° on the 0.1° case).
+  const Image3 once = out;
+  divide_by_local_mean(once, mask, sigma_mm, out);
   return out;
 }
 

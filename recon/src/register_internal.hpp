@@ -16,7 +16,8 @@ void dilate_mm(std::vector<unsigned char>& mask, const Image3& grid, double marg
 std::vector<unsigned char> object_region(const Image3& fixed, double margin_mm);
 
 // img / (its masked local mean): Gaussian sigma_mm evaluated on blocks of ~sigma/2, trilinear back
-// onto img's grid; the mask is re-estimated on the result `passes` times (register_flatten.cpp).
+// onto img's grid; the mask is re-estimated on the result `passes` times, then the result is divided
+// by its own local mean once more (register_flatten.cpp).
 Image3 flatten_intensity(const Image3& img, double sigma_mm, int passes);
 
 // Fills pose, iterations, final_metric, stop_condition (ITK; may throw pmc::Error runtime).
