@@ -21,6 +21,21 @@ phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p, 
   return phantoms::make_scenario("fig9-" + level, p.scan_duration_s(), unsigned(ctx.opt.seed));
 }
 
+namespace {
+
+// Time nodes per level (docs/reproduce.md, "Error budget per level"): measured against 1° / 0.05°
+// nodes on the quick protocol with all effects and 8 coils, 8° / 1° moves the corrected NRMSE by
+// 7e-5 at severe and 2.1e-4 at strong (≤ 1/6 of the 1.3e-3 budget) for 40 % fewer nodes than
+// 4° / 0.4°; at mild it would use 88 % of the budget, so mild and moderate keep 4° / 0.4°.
+ScanSpec level_spec(ScanSpec s, const std::string& level, const ReproduceOptions& o) {
+  if (o.node_spacing_deg || o.node_tolerance_deg || (level != "strong" && level != "severe")) return s;
+  s.engine.node_rotation_deg = 8.0, s.engine.node_translation_mm = 3.2;
+  s.engine.node_tolerance_deg = 1.0, s.engine.node_tolerance_mm = 0.4;
+  return s;
+}
+
+}  // namespace
+
 std::vector<PlannedScan> fig9_scans(const Context& ctx) {
   const seqsim::Protocol protocol = fig9_protocol(ctx.opt);
   std::vector<PlannedScan> out;
@@ -29,9 +44,12 @@ std::vector<PlannedScan> fig9_scans(const Context& ctx) {
     // The stationary reference holds the first pose; the scanner runs its closed loop as usual.
     // One fine grid per level: the differences are then physics, not the B0 model's grid dependence.
     const std::string grid = "fig9 " + level;
-    out.push_back({scan_label(level, 0), base_spec(ctx, protocol, held_pose(motion, 0.0), Correction::kTracker), grid});
-    out.push_back({scan_label(level, 1), base_spec(ctx, protocol, motion, Correction::kTracker), grid});
-    out.push_back({scan_label(level, 2), base_spec(ctx, protocol, motion, Correction::kNone), grid});
+    auto spec = [&](const phantoms::Trajectory& m, Correction c) {
+      return level_spec(base_spec(ctx, protocol, m, c), level, ctx.opt);
+    };
+    out.push_back({scan_label(level, 0), spec(held_pose(motion, 0.0), Correction::kTracker), grid});
+    out.push_back({scan_label(level, 1), spec(motion, Correction::kTracker), grid});
+    out.push_back({scan_label(level, 2), spec(motion, Correction::kNone), grid});
   }
   return out;
 }

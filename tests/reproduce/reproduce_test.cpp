@@ -238,3 +238,25 @@ TEST(Reproduce, Fig9UncorrectedScanSharesTheCorrectedScansTimeNodes) {
   EXPECT_EQ(c[0], "mild");
   EXPECT_LT(std::stod(c[1]), std::stod(c[2])) << line;  // corrected NRMSE < uncorrected
 }
+
+// Strong and severe use coarser time nodes than mild (their error budget, docs/reproduce.md); a
+// study's --node-spacing-deg / --node-tolerance-deg still wins.
+TEST(Reproduce, StrongAndSevereUseCoarserNodesUnlessAStudyOverridesThem) {
+  const std::string log = (fs::path(PMC_BINARY_DIR) / "reproduce-dry-levels.log").string();
+  auto nodes = [&](const std::string& level, const std::string& extra) {
+    const std::string cmd = std::string(PMCSIM_EXE) + " reproduce fig9 --quick --dry-run --effects all --levels " +
+                            level + " " + extra + " > " + log + " 2>&1";
+    EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(log);
+    const std::string out = slurp(log), row = "| fig9 " + level + " corrected | 1024 | ";
+    const std::size_t at = out.find(row);
+    EXPECT_NE(at, std::string::npos) << out;
+    return at == std::string::npos ? -1 : std::stoi(out.substr(at + row.size()));
+  };
+  const std::string reproduce_mild = "--node-spacing-deg 4 --node-tolerance-deg 0.4";
+  for (const char* level : {"strong", "severe"}) {
+    const int coarse = nodes(level, ""), fine = nodes(level, reproduce_mild);
+    EXPECT_GT(coarse, 1) << level;
+    EXPECT_LT(coarse, fine) << level;
+  }
+  EXPECT_EQ(nodes("mild", ""), nodes("mild", reproduce_mild));
+}
