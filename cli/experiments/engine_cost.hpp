@@ -40,7 +40,11 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
 // fill + FFT has a fixed part and a part that grows with the lines it serves.
 struct CostModel {
   double raster_s_per_voxel = 1.5e-6;          // raster (ss³) + labels + coil table, per fine voxel
-  double fft_fill_s_per_point = 2.6e-9;        // fill + FFT per node, per basis slot × oversampled point
+  // fill + FFT per node, per basis slot × oversampled point. 2026-12-12 19:15, after the per-node voxel
+  // weights (docs/engine.md, "Per-node cost"): MAX_NODES=6 bash bench/seqsim_fig9.sh fig9 fig9-severe none
+  // gave 3.21 CPU-s a node over 7 nodes of 32 slots × 720×432×180 (1.79e-9; was 4.82, 2.69e-9), and
+  // fig9-moderate 2.40 over 7 nodes of 32 × 675×400×128 (2.17e-9 with a test suite alongside; was 2.55).
+  double fft_fill_s_per_point = 1.9e-9;
   double fft_s_per_point_line = 1.0e-12;       // + per gathered line, per basis slot × oversampled point
   double gather_s_per_sample = 4.4e-7;         // per coil-sample gathered (W = 7)
   double first_touch_s_per_gib = 2.0;          // page faults of the grid, once per scan

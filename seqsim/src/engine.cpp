@@ -107,6 +107,7 @@ struct NodeRun {
   EngineStats& st;
   const detail::TimeNodes& nodes;
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
+  detail::NodeWeights weights{};  // reused by every node
 
   bool cancelled() const { return o.cancel && o.cancel->load(); }
   int n_lines_complete() const { return targets.front().ks->n_lines_complete; }
@@ -166,10 +167,14 @@ struct NodeRun {
       node_physics = &gradnl->at(f);  // the node's apparent object; per-scan tables shared
     }
     std::vector<std::vector<std::complex<float>>> carry = carry_for(lines.size());
+    {
+      Stage s(st.seconds_fill, st.cpu_fill);
+      detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
+    }
     for (size_t c = 0; c < chunks.size(); ++c) {
       {
         Stage s(st.seconds_fill, st.cpu_fill);
-        detail::fill_bases(nufft, *node_physics, f, chunks[c], seg, o.threads);
+        detail::fill_bases(nufft, weights, chunks[c], o.threads);
       }
       {
         Stage s(st.seconds_fft, st.cpu_fft);

@@ -3,8 +3,10 @@
 #include <array>
 #include <climits>
 #include <complex>
+#include <string>
 
 #include "parallel.hpp"
+#include "pmc/error.hpp"
 
 namespace pmc::seqsim::detail {
 
@@ -55,19 +57,28 @@ std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments)
   return out;
 }
 
-void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, const Chunk& ch,
-                const Segments& seg, int threads) {
-  nufft.clear();
+void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
+                  const Segments& seg, int threads, NodeWeights& out) {
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
-  detail::parallel_ranges(int(obj.active.size()), threads, [&](int b, int e) {
+  const size_t n_vox = obj.active.size(), S = seg.t_s.size();
+  const std::array<int, 3>& m = nufft.oversampled();
+  if (double(m[0]) * m[1] * m[2] > double(UINT32_MAX))
+    throw runtime_failure("engine: oversampled grid " + std::to_string(m[0]) + "x" + std::to_string(m[1]) + "x" +
+                          std::to_string(m[2]) + " has more points than 32-bit voxel indices hold");
+  out.segments = int(S);
+  out.voxels = n_vox;
+  out.point.resize(n_vox);
+  out.phasor.resize(n_vox * S);
+  out.coil.resize(n_vox * size_t(channels));
+  detail::parallel_ranges(int(n_vox), threads, [&](int b, int e) {
     VoxelTerms t;
     for (int a = b; a < e; ++a) {
       const std::uint32_t v = obj.active[size_t(a)];
-      physics.terms(v, f, ch.c0, ch.nc, t);
+      physics.terms(v, f, 0, channels, t);
       const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                 k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
-      std::complex<float>* slot = nufft.slot(i, j, k);
+      out.point[size_t(a)] = std::uint32_t(nufft.point(i, j, k));
       // Segment times are equispaced: one phasor step instead of a polar() per segment and coil.
       const double t0 = seg.t_s[0];
       std::complex<double> w = std::polar(double(t.amp) * std::exp(-(t0 - physics.te_s()) * double(t.decay_per_s)),
@@ -75,13 +86,23 @@ void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, 
       const std::complex<double> step = std::polar(std::exp(-seg.step * double(t.decay_per_s)),
                                                     -2 * M_PI * double(t.df_hz) * seg.step);
       w *= double(nufft.deapod(i, j, k));
-      // Stepped from segment 0 whatever s0 is, so that every layout stores the same values.
-      for (int s = 0; s < ch.s0 + ch.ns; ++s, w *= step) {
-        if (s < ch.s0) continue;
-        const std::complex<float> wf(w);
-        std::complex<float>* dst = slot + size_t(s - ch.s0) * size_t(ch.stride);
-        for (int c = 0; c < ch.nc; ++c) dst[c] = t.coil[size_t(c)] * wf;
-      }
+      for (size_t s = 0; s < S; ++s, w *= step) out.phasor[size_t(a) * S + s] = std::complex<float>(w);
+      for (int c = 0; c < channels; ++c) out.coil[size_t(c) * n_vox + size_t(a)] = t.coil[size_t(c)];
+    }
+  });
+}
+
+void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int threads) {
+  nufft.clear();
+  std::complex<float>* grid = nufft.slot(nufft.n()[0] / 2, nufft.n()[1] / 2, nufft.n()[2] / 2);  // point 0
+  const size_t B = size_t(nufft.n_bases()), S = size_t(w.segments), stride = size_t(ch.stride);
+  detail::parallel_ranges(int(w.voxels), threads, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      std::complex<float>* slot = grid + size_t(w.point[size_t(a)]) * B;
+      const std::complex<float>* ph = w.phasor.data() + size_t(a) * S + size_t(ch.s0);
+      for (int s = 0; s < ch.ns; ++s)
+        for (int c = 0; c < ch.nc; ++c)
+          slot[size_t(s) * stride + size_t(c)] = w.coil[size_t(ch.c0 + c) * w.voxels + size_t(a)] * ph[s];
     }
   });
 }

@@ -42,8 +42,21 @@ struct Chunk {
 // The chunks of a layout in the order they are processed: per coil group, its segment groups in time order.
 std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments);
 
-void fill_bases(Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, const Chunk& ch, const Segments& seg,
-                int threads);
+// The node's voxel weights, computed once for all its chunks (the pose-dependent physics — B1, slab,
+// B0, decay, coil lookup — is the costly part of a fill, and a chunk needs only its coils' share):
+// per active voxel its grid point, its segment phasors (amplitude · decay · off-resonance phase ·
+// deapodisation, as complex<float>) and every channel's coil value.
+struct NodeWeights {
+  int segments = 0;
+  size_t voxels = 0;
+  std::vector<std::uint32_t> point;         // ix + Mx·(iy + My·iz) of the oversampled grid
+  std::vector<std::complex<float>> phasor;  // [voxel][segment]
+  std::vector<std::complex<float>> coil;    // [channel][voxel]
+};
+void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
+                  const Segments& seg, int threads, NodeWeights& out);
+// The chunk's bases from the node's weights: slot (s − s0)·stride + c of a voxel = coil_c · phasor_s.
+void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int threads);
 // The (y, z) rows of the oversampled grid that gathering these lines reads (Nufft3::mark_rows).
 std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines);

@@ -136,10 +136,10 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
   }
 }
 
-std::complex<float>* Nufft3::slot(int i, int j, int k) {
+std::size_t Nufft3::point(int i, int j, int k) const {
   const int mi = (i - n_[0] / 2 + m_[0]) % m_[0], mj = (j - n_[1] / 2 + m_[1]) % m_[1],
             mk = (k - n_[2] / 2 + m_[2]) % m_[2];
-  return grid_ + (size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk))) * size_t(n_bases_);
+  return size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
 }
 
 void Nufft3::transform() { fft_->execute(nullptr); }

@@ -16,17 +16,18 @@ using cfloat = std::complex<float>;
 
 fftwf_complex* fc(cfloat* p) { return reinterpret_cast<fftwf_complex*>(p); }
 
-// Plans a batch of `howmany` contiguous transforms of length n at stride `howmany` (a
-// [n][howmany] buffer), the layout every pass works in.
-void* plan_batch(int n, int howmany, cfloat* buffer) {
+// Plans a batch of `howmany` transforms of length n at stride `howmany` (a [n][howmany] buffer),
+// the layout every pass works in. The y and z passes run out of place: in place, FFTW copies every
+// batch through a buffer of its own (fftwf_cpy2d, 12 % of a moving fig9 scan's CPU in perf).
+void* plan_batch(int n, int howmany, cfloat* in, cfloat* out) {
   const fftwf_iodim dim{n, howmany, howmany}, vec{howmany, 1, 1};
-  fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(buffer), fc(buffer), FFTW_FORWARD, FFTW_ESTIMATE);
+  fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(in), fc(out), FFTW_FORWARD, FFTW_ESTIMATE);
   if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
   return p;
 }
 
-void run(void* plan, cfloat* buffer) {
-  fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(buffer), fc(buffer));
+void run(void* plan, cfloat* in, cfloat* out) {
+  fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
 }
 
 }  // namespace
@@ -51,14 +52,17 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
   for (int y : nonzero_index_[1])
     for (const Tile& t : y_tiles_) z_tiles_.push_back({size_t(y) * size_t(m[0]) * B + t.first, t.count});
   const size_t words = std::max({size_t(m[0]) * size_t(b_), size_t(m[1]) * kTile, size_t(m[2]) * kTile});
-  for (int t = 0; t < threads_; ++t) {
+  for (int t = 0; t < 2 * threads_; ++t) {  // per thread: input, output
     buffers_.push_back(static_cast<cfloat*>(fftwf_malloc(words * sizeof(cfloat))));
     if (!buffers_.back()) throw runtime_failure("nufft: cannot allocate the FFT pass buffers");
   }
   std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-  plan_x_ = plan_batch(m[0], b_, buffers_[0]);  // fftwf_malloc: every buffer has the same alignment
-  plan_y_ = plan_batch(m[1], kTile, buffers_[0]);
-  plan_z_ = plan_batch(m[2], kTile, buffers_[0]);
+  // fftwf_malloc: every buffer has the same alignment, so the plans serve every thread's pair.
+  // x stays in place: its batch is the chunk's B bases, and FFTW's out-of-place plans for B = 1 and
+  // B > 1 round differently, which would make the k-space depend on the chunk layout (chunks_test).
+  plan_x_ = plan_batch(m[0], b_, buffers_[0], buffers_[0]);
+  plan_y_ = plan_batch(m[1], kTile, buffers_[0], buffers_[1]);
+  plan_z_ = plan_batch(m[2], kTile, buffers_[0], buffers_[1]);
 }
 
 PrunedFft3::~PrunedFft3() {
@@ -101,17 +105,17 @@ void PrunedFft3::execute(const std::uint8_t* rows) const {
 void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
   const size_t plane = size_t(m_[0]) * size_t(m_[1]) * size_t(b_);
   parallel_slices(int(z_tiles_.size()), threads_, [&](int t, int b, int e) {
-    cfloat* buf = buffers_[size_t(t)];
+    cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int piece = b; piece < e; ++piece) {
       const Tile& tile = z_tiles_[size_t(piece)];
       std::fill(buf, buf + size_t(m_[2]) * kTile, cfloat());
       for (int z : nonzero_index_[2])
         std::memcpy(static_cast<void*>(buf + size_t(z) * kTile), grid_ + size_t(z) * plane + tile.first,
                     tile.count * sizeof(cfloat));
-      run(plan_z_, buf);
+      run(plan_z_, buf, res);
       for (size_t z = 0; z < size_t(m_[2]); ++z)
         if (planes[z])
-          std::memcpy(static_cast<void*>(grid_ + z * plane + tile.first), buf + z * kTile, tile.count * sizeof(cfloat));
+          std::memcpy(static_cast<void*>(grid_ + z * plane + tile.first), res + z * kTile, tile.count * sizeof(cfloat));
     }
   });
 }
@@ -122,7 +126,7 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
   const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   parallel_slices(int(tiles * planes.size()), threads_, [&](int t, int b, int e) {
-    cfloat* buf = buffers_[size_t(t)];
+    cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int piece = b; piece < e; ++piece) {
       const size_t z = size_t(planes[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
@@ -130,10 +134,10 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
       std::fill(buf, buf + my * kTile, cfloat());
       for (int y : nonzero_index_[1])
         std::memcpy(static_cast<void*>(buf + size_t(y) * kTile), base + size_t(y) * row, tile.count * sizeof(cfloat));
-      run(plan_y_, buf);
+      run(plan_y_, buf, res);
       for (size_t y = 0; y < my; ++y)
         if (!rows || rows[y + my * z])
-          std::memcpy(static_cast<void*>(base + y * row), buf + y * kTile, tile.count * sizeof(cfloat));
+          std::memcpy(static_cast<void*>(base + y * row), res + y * kTile, tile.count * sizeof(cfloat));
     }
   });
 }
@@ -142,14 +146,14 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
 void PrunedFft3::pass_x(const std::vector<int>& rows) const {
   const size_t B = size_t(b_), row = size_t(m_[0]) * B;
   parallel_slices(int(rows.size()), threads_, [&](int t, int b, int e) {
-    cfloat* buf = buffers_[size_t(t)];
+    cfloat* buf = buffers_[2 * size_t(t)];
     for (int r = b; r < e; ++r) {
       cfloat* src = grid_ + size_t(rows[size_t(r)]) * row;  // row index y + My·z
       std::fill(buf, buf + row, cfloat());
       for (const Range& x : nonzero_[0])
         std::memcpy(static_cast<void*>(buf + size_t(x.first) * B), src + size_t(x.first) * B,
                     size_t(x.count) * B * sizeof(cfloat));
-      run(plan_x_, buf);
+      run(plan_x_, buf, buf);
       std::memcpy(static_cast<void*>(src), buf, row * sizeof(cfloat));
     }
   });

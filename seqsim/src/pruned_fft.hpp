@@ -2,7 +2,7 @@
 // In-place forward 3D FFT of B interleaved bases on an oversampled grid M that is non-zero only on
 // the fine grid's index ranges [0, n − n/2) and [M − n/2, M) per axis (1/σ³ of it when σ = 2).
 // Every pass copies a cache-sized piece into a contiguous per-thread buffer, fills the part known
-// to be zero there, transforms and writes back: so nothing outside the fine ranges is ever read
+// to be zero there, transforms (y, z: out of place into a second buffer) and writes back: so nothing outside the fine ranges is ever read
 // (no clearing of the whole grid between uses) and FFTW never strides through GBs (a plain strided
 // z pass measured ~10× slower). Passes: z over the non-zero (x, y) columns, y over the non-zero x
 // columns of every z plane wanted, x over every (y, z) row wanted. Given the rows a gather reads
@@ -41,7 +41,7 @@ class PrunedFft3 {
   int b_, threads_;
   std::array<std::vector<Range>, 3> nonzero_;
   std::array<std::vector<int>, 3> nonzero_index_;  // all indices in the ranges, per axis
-  std::vector<std::complex<float>*> buffers_;       // one per thread
+  std::vector<std::complex<float>*> buffers_;       // two per thread: a pass's input, its output
   void *plan_x_ = nullptr, *plan_y_ = nullptr, *plan_z_ = nullptr;
   std::vector<Tile> z_tiles_, y_tiles_;  // the non-zero (x, y) columns / x columns, ≤ kTile wide
   void pass_z(const std::vector<std::uint8_t>& planes) const;

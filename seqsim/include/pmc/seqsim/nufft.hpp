@@ -51,7 +51,9 @@ class Nufft3 {
   void load_basis(int b, const std::complex<float>* values) { load_basis(b, values, 0, n_[2]); }
   // Direct access for fillers: the B interleaved slots of fine voxel (i,j,k), and the deapodisation
   // factor to multiply a value by before storing it there.
-  std::complex<float>* slot(int i, int j, int k);
+  std::complex<float>* slot(int i, int j, int k) { return grid_ + point(i, j, k) * std::size_t(n_bases_); }
+  // Its point index ix + Mx·(iy + My·iz) in the oversampled grid (the slots are B per point).
+  std::size_t point(int i, int j, int k) const;
   float deapod(int i, int j, int k) const {
     return deapod_[0][size_t(i)] * deapod_[1][size_t(j)] * deapod_[2][size_t(k)];
   }
