@@ -217,7 +217,7 @@ double ScanRunner::mean_tr_loop_cpu_s(const std::string& prefix) const {
 
 std::string ScanRunner::plan_table() const {
   std::string t =
-      "| scan | lines | nodes | fine grid | oversampled | chunks x coils x segments | per node CPU s | est. CPU s "
+      "| scan | lines | nodes | fine grid | oversampled | chunks x (coils x segments) per chunk | per node CPU s | est. CPU s "
       "(raster / fill+FFT / gather / other) | TR loop CPU s |\n|---|---|---|---|---|---|---|---|---|\n";
   char buf[512];
   for (const auto& r : records_) {
@@ -233,7 +233,7 @@ std::string ScanRunner::plan_table() const {
     } else {
       std::snprintf(buf, sizeof buf, "| %s | %d | %d | %s | %s | %d x %d x %d | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
                     r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(), grid_text(e.oversampled_n).c_str(),
-                    e.n_chunks, e.per_chunk, e.segments, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
+                    e.n_chunks, e.per_chunk, e.segments_per_chunk, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
                     c.gather_s, c.other_s, r.tr_loop_cpu_s);
     }
     t += buf;
