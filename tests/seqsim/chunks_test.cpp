@@ -16,25 +16,11 @@ namespace {
 
 // A 0→6° sweep about an oblique axis with a drift, a new pose every line; `corrected`: G = A.
 ScanPlan sweep(bool corrected) {
-  ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
-  const Eigen::Vector3d axis = Eigen::Vector3d(2, 1, -3).normalized();
-  const double n = double(plan.lines.size());
-  for (auto& l : plan.lines) {
-    const double a = 6.0 * M_PI / 180 * l.tr / n;
-    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a, axis));
-    l.pose.d_mm = Eigen::Vector3d(0.2, -0.1, 0.3) * (a * 180 / M_PI);
-    if (corrected) l.G = l.pose.q_scanner_from_object.toRotationMatrix();
-  }
-  return plan;
+  return seqsim_test::oblique_sweep(6.0, Eigen::Vector3d(2, 1, -3).normalized(), Eigen::Vector3d(0.2, -0.1, 0.3),
+                                    corrected);
 }
 
-EngineOptions options() {
-  EngineOptions o;
-  o.effects = Effects::parse("coils,b0,t2star");
-  o.n_coils = 3;
-  o.max_spacing_mm = 4;
-  return o;
-}
+EngineOptions options() { return seqsim_test::small_case("coils,b0,t2star", 3); }
 
 // The budget that holds `bases` grids of the plan's fine grid (and a little to spare).
 double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {

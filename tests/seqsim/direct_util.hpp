@@ -17,6 +17,30 @@ inline pmc::seqsim::Protocol tiny() {
   return p;
 }
 
+// Engine options of the small cases: these effects, `coils` channels, fine spacing capped at 4 mm.
+inline EngineOptions small_case(const char* effects, int coils) {
+  EngineOptions o;
+  o.effects = Effects::parse(effects);
+  o.n_coils = coils;
+  o.max_spacing_mm = 4;
+  return o;
+}
+
+// tiny() swept 0 → `deg` about `axis` (scanner frame, pivot (3, −4, 2) mm) with a drift of
+// `d_mm_per_deg` per degree turned, a new pose every line; `corrected`: G = A (A(t0) = I).
+inline ScanPlan oblique_sweep(double deg, const Eigen::Vector3d& axis, const Eigen::Vector3d& d_mm_per_deg,
+                              bool corrected) {
+  ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
+  const double n = double(plan.lines.size());
+  for (auto& l : plan.lines) {
+    const double a = deg * M_PI / 180 * l.tr / n;
+    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a, axis));
+    l.pose.d_mm = d_mm_per_deg * (a * 180 / M_PI);
+    if (corrected) l.G = l.pose.q_scanner_from_object.toRotationMatrix();
+  }
+  return plan;
+}
+
 inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));

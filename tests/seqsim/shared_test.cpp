@@ -17,24 +17,10 @@ const Eigen::Vector3d kAxis = Eigen::Vector3d(1, -2, 3).normalized();
 
 // A 0→5° sweep about an oblique axis, a new pose every line; `corrected`: G = A (A(t0) = I).
 ScanPlan sweep(bool corrected) {
-  ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
-  const double n = double(plan.lines.size());
-  for (auto& l : plan.lines) {
-    const double a = 5.0 * M_PI / 180 * l.tr / n;
-    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a, kAxis));
-    l.pose.d_mm = Eigen::Vector3d(0.3, 0, -0.2) * (a * 180 / M_PI);
-    if (corrected) l.G = l.pose.q_scanner_from_object.toRotationMatrix();
-  }
-  return plan;
+  return seqsim_test::oblique_sweep(5.0, kAxis, Eigen::Vector3d(0.3, 0, -0.2), corrected);
 }
 
-EngineOptions options(const char* effects, int coils) {
-  EngineOptions o;
-  o.effects = Effects::parse(effects);
-  o.n_coils = coils;
-  o.max_spacing_mm = 4;
-  return o;
-}
+EngineOptions options(const char* effects, int coils) { return seqsim_test::small_case(effects, coils); }
 
 // Direct summation for `plan` on the fine object of `grid_plan` (the grid the shared run uses).
 KSpace direct_on(const ScanPlan& plan, const ScanPlan& grid_plan, const phantoms::Phantom& ph,
