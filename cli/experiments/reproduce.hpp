@@ -67,6 +67,15 @@ seqsim::Protocol fig9_protocol(const ReproduceOptions& o);
 ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms::Trajectory& motion,
                    Correction c);
 
+// Time nodes reproduce uses (docs/reproduce.md, error budgets); node translations scale with the
+// rotations at 0.4 mm per degree.
+struct NodeSetting {
+  double spacing_deg, tolerance_deg;
+};
+inline constexpr NodeSetting kNodes{4.0, 0.4};        // Fig 8, Fig 9 mild and moderate
+inline constexpr NodeSetting kCoarseNodes{8.0, 1.0};  // Fig 9 strong and severe
+void set_nodes(seqsim::EngineOptions& e, NodeSetting n);
+
 // The scans each experiment makes, in the order it makes them (labels as in scans.csv).
 std::vector<PlannedScan> fig8_scans(const Context& ctx);  // test<k> {initial, corrected, final}
 std::vector<PlannedScan> fig9_scans(const Context& ctx);  // <level> {stationary, corrected, uncorrected}

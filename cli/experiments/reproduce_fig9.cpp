@@ -28,9 +28,8 @@ namespace {
 // 7e-5 at severe and 2.1e-4 at strong (≤ 1/6 of the 1.3e-3 budget) for 40 % fewer nodes than
 // 4° / 0.4°; at mild it would use 88 % of the budget, so mild and moderate keep 4° / 0.4°.
 ScanSpec level_spec(ScanSpec s, const std::string& level, const ReproduceOptions& o) {
-  if (o.node_spacing_deg || o.node_tolerance_deg || (level != "strong" && level != "severe")) return s;
-  s.engine.node_rotation_deg = 8.0, s.engine.node_translation_mm = 3.2;
-  s.engine.node_tolerance_deg = 1.0, s.engine.node_tolerance_mm = 0.4;
+  if (!o.node_spacing_deg && !o.node_tolerance_deg && (level == "strong" || level == "severe"))
+    set_nodes(s.engine, kCoarseNodes);
   return s;
 }
 

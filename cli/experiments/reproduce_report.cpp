@@ -13,8 +13,12 @@ std::string protocols_text(const ReproduceOptions& o) {
   s += ", effects " + (o.effects ? *o.effects : std::string(o.quick ? "noise,t2star" : "all (default)"));
   if (o.coils) s += ", " + std::to_string(*o.coils) + " coils";
   char buf[160];
-  std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg", o.node_spacing_deg.value_or(4.0),
-                o.node_tolerance_deg.value_or(0.4));
+  if (o.node_spacing_deg || o.node_tolerance_deg)
+    std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg", o.node_spacing_deg.value_or(kNodes.spacing_deg),
+                  o.node_tolerance_deg.value_or(kNodes.tolerance_deg));
+  else
+    std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg (Fig 9 strong, severe: %g deg / %g deg)",
+                  kNodes.spacing_deg, kNodes.tolerance_deg, kCoarseNodes.spacing_deg, kCoarseNodes.tolerance_deg);
   s += buf;
   if (o.readout_segments) s += ", " + std::to_string(*o.readout_segments) + " readout segments";
   s += ", one fine grid per Fig 9 level and for all Fig 8 initial + corrected scans";

@@ -55,10 +55,6 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   // default (2° spacing, 0.1° tolerance, coils ≤ 1e-3) keep whole experiments affordable — 4° and
   // 0.4° give coils ≈ 6.5e-4 on a sweep and 2.8e-3 on an oscillation (docs/engine.md), far below
   // the differences Figs 8–9 show.
-  s.engine.node_rotation_deg = 4.0;
-  s.engine.node_translation_mm = 1.6;
-  s.engine.node_tolerance_deg = 0.4;
-  s.engine.node_tolerance_mm = 0.16;
   if (ctx.opt.quick) {
     // CI-sized: only the pose-independent effects, so every scan is one time node.
     s.engine.effects = seqsim::Effects::parse("noise,t2star");
@@ -68,10 +64,13 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   if (o.effects) s.engine.effects = seqsim::Effects::parse(*o.effects);
   if (o.coils) s.engine.n_coils = *o.coils;
   if (o.readout_segments) s.engine.readout_segments = *o.readout_segments;
-  // Translations scale with the rotations as in the defaults (0.4 mm per degree).
-  if (o.node_spacing_deg) s.engine.node_rotation_deg = *o.node_spacing_deg, s.engine.node_translation_mm = 0.4 * *o.node_spacing_deg;
-  if (o.node_tolerance_deg) s.engine.node_tolerance_deg = *o.node_tolerance_deg, s.engine.node_tolerance_mm = 0.4 * *o.node_tolerance_deg;
+  set_nodes(s.engine, {o.node_spacing_deg.value_or(kNodes.spacing_deg), o.node_tolerance_deg.value_or(kNodes.tolerance_deg)});
   return s;
+}
+
+void set_nodes(seqsim::EngineOptions& e, NodeSetting n) {
+  e.node_rotation_deg = n.spacing_deg, e.node_translation_mm = 0.4 * n.spacing_deg;
+  e.node_tolerance_deg = n.tolerance_deg, e.node_tolerance_mm = 0.4 * n.tolerance_deg;
 }
 
 void ensure_dir(const std::string& path) {
