@@ -23,7 +23,9 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   e.per_chunk = lay.coils_per_chunk;
   e.segments_per_chunk = lay.segments_per_chunk;
   e.n_chunks = lay.n_chunks();
-  e.nodes = int(seqsim::time_node_lines(plan, o).size());
+  const seqsim::TimeNodeSummary nodes = seqsim::time_node_summary(plan, o);
+  e.nodes = int(nodes.lines.size());
+  e.gathered = nodes.gathered_lines;
   return e;
 }
 

@@ -22,8 +22,12 @@ struct EnginePlan {
   double grid_gib() const {  // one chunk's grids: the engine's largest allocation
     return 8.0 * double(per_chunk) * segments_per_chunk * oversampled_points() / double(1ull << 30);
   }
-  // Gathered line-passes: a line between two nodes is gathered from both.
-  double gathered_lines() const { return nodes > 1 ? 2.0 * lines - nodes : double(lines); }
+  // Gathered line-passes: a line between two nodes is gathered from both, unless it sits at one
+  // node's pose (seqsim::time_node_summary). -1: not known, counted as if every line needed both.
+  long gathered = -1;
+  double gathered_lines() const {
+    return gathered >= 0 ? double(gathered) : nodes > 1 ? 2.0 * lines - nodes : double(lines);
+  }
 };
 
 // The engine's own choices (same functions and rules as seqsim::simulate). grid_plan: the plan whose

@@ -353,4 +353,11 @@ std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {
   return detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent()).lines;
 }
 
+TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) {
+  check_options(o);
+  detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  const long gathered = detail::gathered_lines(nodes, int(plan.lines.size()));
+  return {std::move(nodes.lines), gathered};
+}
+
 }  // namespace pmc::seqsim

@@ -136,6 +136,14 @@ int next_node_pose(const ScanPlan& plan, int i, const NodeRule& r) {
   return turn < good && ok(turn) ? turn : good;
 }
 
+// A line at (or within rounding of) a node's pose takes that node alone: its other share would be
+// below float precision of the samples anyway (λ·|s_{i+1} − s_i| ≤ 1e-7·|s|), and a zero share is
+// not gathered (node_lines), which halves the gather of a scan's still stretches.
+double snap(double lam) {
+  constexpr double kSnap = 1e-7;
+  return lam < kSnap ? 0.0 : lam > 1 - kSnap ? 1.0 : lam;
+}
+
 }  // namespace
 
 NodeRule node_rule(const EngineOptions& o) {
@@ -156,7 +164,7 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
     const int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, i, r) : next_node_time(plan, i, r);
     const Segment seg(plan, i, j, r);
     for (int l = i + 1; l < j; ++l)
-      out.next[size_t(l)] = r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l) : time_lambda(plan, i, j, l);
+      out.next[size_t(l)] = snap(r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l) : time_lambda(plan, i, j, l));
     out.lines.push_back(j);
     i = j;
   }
@@ -171,11 +179,22 @@ std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i
   }
   const int at = nodes.lines[i];
   if (i > 0)
-    for (int l = nodes.lines[i - 1] + 1; l < at; ++l) out.push_back({l, nodes.next[size_t(l)]});
+    for (int l = nodes.lines[i - 1] + 1; l < at; ++l)
+      if (nodes.next[size_t(l)] > 0) out.push_back({l, nodes.next[size_t(l)]});
   out.push_back({at, 1.0});
   if (i + 1 < nodes.lines.size())
-    for (int l = at + 1; l < nodes.lines[i + 1]; ++l) out.push_back({l, 1 - nodes.next[size_t(l)]});
+    for (int l = at + 1; l < nodes.lines[i + 1]; ++l)
+      if (nodes.next[size_t(l)] < 1) out.push_back({l, 1 - nodes.next[size_t(l)]});
   return out;
+}
+
+long gathered_lines(const TimeNodes& nodes, int n_lines) {
+  if (nodes.lines.size() == 1) return n_lines;
+  long n = long(nodes.lines.size());
+  for (size_t k = 0; k + 1 < nodes.lines.size(); ++k)
+    for (int l = nodes.lines[k] + 1; l < nodes.lines[k + 1]; ++l)
+      n += (nodes.next[size_t(l)] > 0) + (nodes.next[size_t(l)] < 1);
+  return n;
 }
 
 }  // namespace pmc::seqsim::detail

@@ -26,7 +26,8 @@ struct NodeRule {
 
 struct TimeNodes {
   std::vector<int> lines;     // node line indices, increasing, first and last line included
-  std::vector<double> next;   // per line between two nodes: its share λ of the later node (0 at nodes)
+  std::vector<double> next;   // per line between two nodes: its share λ of the later node (0 at nodes; snapped
+                              // to 0 or 1 within 1e-7)
 };
 
 struct LineWeight {
@@ -42,7 +43,9 @@ inline double angle_between(const Eigen::Quaterniond& a, const Eigen::Quaternion
 NodeRule node_rule(const EngineOptions& o);
 // One node without pose dependence or when every pose is within the tolerance of the first.
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent);
-// The lines node i contributes to, in time order, with their weights.
+// The lines node i contributes to, in time order, with their weights (none of weight 0).
 std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i);
+// Line gathers of all nodes together: Σ_i node_lines(…, i).size().
+long gathered_lines(const TimeNodes& nodes, int n_lines);
 
 }  // namespace pmc::seqsim::detail

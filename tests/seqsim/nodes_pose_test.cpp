@@ -88,6 +88,13 @@ TEST(PoseNodes, MinJerkMoveNeedsNodesOnlyBySpacing) {
   // First and last line and one node per 2° of the move: 3 by the angle, 4 on these discrete lines
   // (the nodes land at 1.86°, 3.77°, 5.71°); none at the ramps' ends.
   EXPECT_LE(time_node_lines(plan, coils_only(NodeInterpolation::pose)).size(), 6u);
+  // The holds (the first and last 20 % of the lines) sit at the first and the last node's pose: each
+  // of their lines is gathered from that node alone (the error above is with this in place).
+  const TimeNodeSummary nodes = time_node_summary(plan, coils_only(NodeInterpolation::pose));
+  const long lines = long(plan.lines.size()), both = 2 * lines - long(nodes.lines.size());
+  std::printf("min-jerk move: %ld line gathers of %ld if every line took both nodes\n", nodes.gathered_lines, both);
+  EXPECT_LE(nodes.gathered_lines, both - long(0.35 * double(lines)));
+  EXPECT_GE(nodes.gathered_lines, lines);
 }
 
 TEST(PoseNodes, OneAxisOscillationNeedsNodesOnlyAtItsTurningPoints) {

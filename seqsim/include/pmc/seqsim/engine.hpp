@@ -136,6 +136,13 @@ phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const p
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
 
 std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& options);
+// The node lines and the line gathers they take together (a line between two nodes is gathered from
+// each node whose share of it is not zero; a line at a node's pose only from that node).
+struct TimeNodeSummary {
+  std::vector<int> lines;
+  long gathered_lines = 0;
+};
+TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
 
 // Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} · FT[phantom](Aᵀk_S)
 // with the steady-state tissue values. One channel.
