@@ -15,7 +15,9 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   e.samples = plan.protocol.n_readout();
   e.channels = o.effects.coils ? o.n_coils : 1;
   e.segments = (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
-  const phantoms::Grid3 grid = seqsim::fine_grid_for({grid_plan ? grid_plan : &plan}, phantom, scanner, o);
+  const std::vector<const seqsim::ScanPlan*> grid_plans{grid_plan ? grid_plan : &plan};
+  const phantoms::Grid3 grid = seqsim::fine_grid_for(grid_plans, phantom, scanner, o);
+  e.pose_baked = seqsim::bakes_static_pose(grid_plans, phantom, scanner, o);
   e.fine_n = grid.n;
   e.oversampled_n = seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
   // seqsim's own chunk_layout: coils (or, when one coil does not fit, groups of a coil's segments) per chunk.

@@ -17,6 +17,7 @@ struct EnginePlan {
   int per_chunk = 1, n_chunks = 1;  // coils per chunk; chunks in all (coil groups × segment groups)
   int segments_per_chunk = 1;        // = segments unless one coil's segments exceed the memory budget
   std::array<int, 3> fine_n{}, oversampled_n{};
+  bool pose_baked = false;  // the static pose baked into the phantom (seqsim::bakes_static_pose)
   double fine_voxels() const { return double(fine_n[0]) * fine_n[1] * fine_n[2]; }
   double oversampled_points() const { return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2]; }
   double grid_gib() const {  // one chunk's grids: the engine's largest allocation

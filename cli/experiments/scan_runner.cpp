@@ -45,6 +45,7 @@ void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
                    o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm, o.coil_table_mm,
                    o.grid_memory_gib})
     f.num(v);
+  f.num(o.bake_static_pose ? 1 : 0);
   f.num(o.fine_grid ? 1 : 0);
   if (o.fine_grid) {
     for (int n : o.fine_grid->n) f.num(n);
@@ -113,22 +114,33 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
   kept_.resize(scans_.size());
 }
 
-// Each group's scans get the grid that all of their plans together need. Only the fine grid is
-// common: each scan keeps its own engine options otherwise (a group's options agree in practice).
+// Each group's scans get the grid that all of their plans together need. Only the fine grid (and the
+// frame it is in) is common: each scan keeps its own engine options otherwise (a group's options
+// agree in practice).
 void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
   std::vector<std::string> groups;
   for (const auto& s : scans_)
     if (!s.grid_group.empty() && std::find(groups.begin(), groups.end(), s.grid_group) == groups.end())
       groups.push_back(s.grid_group);
   for (const std::string& g : groups) {
+    std::vector<std::size_t> members;
     std::vector<const seqsim::ScanPlan*> plans;
-    std::size_t first = scans_.size();
     for (std::size_t i = 0; i < scans_.size(); ++i)
-      if (scans_[i].grid_group == g) plans.push_back(&results_[i].plan), first = std::min(first, i);
+      if (scans_[i].grid_group == g) members.push_back(i), plans.push_back(&results_[i].plan);
+    const std::size_t first = members.front();
+    // One grid is one frame: each scan, simulated alone on the group's grid, must pick the frame the
+    // group's grid is chosen in (baked only if all of them bake the same pose, which the group's own
+    // decision then implies: a baked group has one pose on every line). Otherwise none bakes.
+    const bool group_bakes = seqsim::bakes_static_pose(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
+    bool agree = true;
+    for (std::size_t i : members)
+      agree = agree && seqsim::bakes_static_pose({&results_[i].plan}, phantom, results_[i].scanner,
+                                                 scans_[i].spec.engine) == group_bakes;
+    if (!agree)
+      for (std::size_t i : members) scans_[i].spec.engine.bake_static_pose = false;
     const phantoms::Grid3 grid =
         seqsim::fine_grid_for(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
-    for (std::size_t i = 0; i < scans_.size(); ++i)
-      if (scans_[i].grid_group == g) scans_[i].spec.engine.fine_grid = grid;
+    for (std::size_t i : members) scans_[i].spec.engine.fine_grid = grid;
   }
 }
 
@@ -232,7 +244,8 @@ std::string ScanRunner::plan_table() const {
                     c.gather_s, c.other_s, r.tr_loop_cpu_s);
     } else {
       std::snprintf(buf, sizeof buf, "| %s | %d | %d | %s | %s | %d x %d x %d | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
-                    r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(), grid_text(e.oversampled_n).c_str(),
+                    r.label.c_str(), e.lines, e.nodes, (grid_text(e.fine_n) + (e.pose_baked ? " (pose baked)" : "")).c_str(),
+                    grid_text(e.oversampled_n).c_str(),
                     e.n_chunks, e.per_chunk, e.segments_per_chunk, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
                     c.gather_s, c.other_s, r.tr_loop_cpu_s);
     }

@@ -14,6 +14,7 @@
 #include "pmc/seqsim/fine_object.hpp"
 #include "node_work.hpp"
 #include "pmc/seqsim/nufft.hpp"
+#include "sim_frame.hpp"
 #include "time_nodes.hpp"
 
 namespace pmc::seqsim {
@@ -234,12 +235,15 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const ph
   return std::move(simulate_shared({&plan}, phantom, scanner, o, stats).front());
 }
 
-std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom_in,
                                     const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
                                     EngineStats* stats) {
   check_options(o);
   check_shared(plans);
-  const ScanPlan& plan = *plans.front();
+  // The frame to discretise in: the object frame, or the plans' one static pose baked into the phantom.
+  const detail::SimFrame frame(plans, phantom_in, scanner, o);
+  const phantoms::Phantom& phantom = frame.phantom();
+  const ScanPlan& plan = *frame.plans().front();
   const Protocol& p = plan.protocol;
   auto say = [&](const std::string& s) {
     if (o.progress) o.progress(s);
@@ -247,7 +251,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   EngineStats st;
   const int channels = channels_of(o);
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
-  const phantoms::Grid3 grid = fine_grid_for(plans, phantom, scanner, o);
+  const phantoms::Grid3 grid = frame.grid(o);
   FineObject obj = build_fine_object(plan, phantom, o, grid);
   VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
@@ -263,13 +267,15 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
       std::to_string(seg.t_s.size()) + " segment(s) in " + std::to_string(lay.n_chunks()) + " chunk(s) of " +
       std::to_string(lay.coils_per_chunk) + " x " + std::to_string(lay.segments_per_chunk) + ", " +
       std::to_string(nufft.bytes() >> 20) + " MiB" +
-      (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : ""));
+      (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : "") +
+      (frame.baked() ? ", static pose baked into the phantom (object frame: " + grid_text(frame.object_frame_need().n) + ")"
+                     : ""));
 
   std::vector<KSpace> out(plans.size(), KSpace{p.n_lines(), channels, p.n_readout(), {}, 0, 0});
   std::vector<Target> targets;
   for (size_t j = 0; j < plans.size(); ++j) {
     out[j].data.assign(size_t(p.n_lines()) * size_t(channels) * size_t(p.n_readout()), {});
-    targets.push_back({plans[j], &out[j]});
+    targets.push_back({frame.plans()[j], &out[j]});
   }
   std::unique_ptr<detail::GradnlWarp> gradnl;
   if (o.effects.gradnl && scanner.gradnl_strength != 0)
@@ -292,60 +298,10 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   st.fine_n = grid.n;
   st.oversampled_n = nufft.oversampled();
   st.fine_spacing_mm = grid.spacing_mm;
+  st.pose_baked = frame.baked();
   say(stage_text(st));
   if (stats) *stats = st;
   return out;
-}
-
-namespace {
-
-std::string vec_text(const Eigen::Vector3d& v) {
-  char b[96];
-  std::snprintf(b, sizeof b, "(%.4g, %.4g, %.4g)", v.x(), v.y(), v.z());
-  return b;
-}
-
-// `given` serves where `need` does: the object frame's axes, no coarser, and its voxel centres span
-// [lo, hi] (the object's box with its margin).
-void check_fine_grid(const phantoms::Grid3& given, const phantoms::Grid3& need, const Eigen::Vector3d& need_lo,
-                     const Eigen::Vector3d& need_hi) {
-  if (!given.direction.isApprox(Eigen::Matrix3d::Identity(), 1e-12))
-    throw bad_input("engine: fine_grid must have the object frame's axes (direction = identity)");
-  const Eigen::Vector3d lo = given.origin_mm, hi = given.position_mm(given.n[0] - 1, given.n[1] - 1, given.n[2] - 1);
-  const double tol = 1e-6;
-  for (int a = 0; a < 3; ++a) {
-    if (given.spacing_mm[a] > need.spacing_mm[a] * (1 + 1e-9))
-      throw bad_input("engine: fine_grid spacing " + vec_text(given.spacing_mm) + " mm is coarser than the " +
-                      vec_text(need.spacing_mm) + " mm the plan's k needs");
-    if (lo[a] > need_lo[a] + tol || hi[a] < need_hi[a] - tol)
-      throw bad_input("engine: fine_grid spans " + vec_text(lo) + " to " + vec_text(hi) + " mm but the object needs " +
-                      vec_text(need_lo) + " to " + vec_text(need_hi) + " mm");
-  }
-}
-
-}  // namespace
-
-phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  if (plans.empty()) throw bad_input("engine: fine_grid_for needs at least one plan");
-  const ScanPlan extent = lines_of_all(plans);  // the fine grid covers every plan's object-frame k
-  EngineOptions grid_options = o;  // gradnl: the margin must hold the apparent (displaced) object
-  if (o.effects.gradnl)
-    grid_options.margin_mm = std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
-  const phantoms::Grid3 need = choose_fine_grid(extent, phantom, grid_options);
-  if (!o.fine_grid) return need;
-  // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of the
-  // margin by up to one voxel on one side: ask the same of the given grid.
-  const Eigen::AlignedBox3d box = phantom.bounds_mm();
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(grid_options.margin_mm) - need.spacing_mm;
-  check_fine_grid(*o.fine_grid, need, box.min() - margin, box.max() + margin);
-  return *o.fine_grid;
-}
-
-ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {
-  ScanPlan u = *plans.front();
-  for (size_t j = 1; j < plans.size(); ++j) u.lines.insert(u.lines.end(), plans[j]->lines.begin(), plans[j]->lines.end());
-  return u;
 }
 
 std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {

@@ -58,10 +58,20 @@ struct EngineOptions {
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
   double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
-  // The fine object-frame grid to simulate on, instead of the one the plan's k extent chooses. Scans
-  // that are compared with each other (stationary / corrected / uncorrected) must share one: the B0
-  // model depends on the fine grid (docs/reproduce.md). It must be at least as fine and as large as
-  // the grid the plan needs (fine_grid_for), else simulate() throws.
+  // Static pose baked into the phantom (docs/engine.md): when every line of every plan has the same
+  // pose (A, d) and rotation centre c, bitwise, simulate the phantom moved rigidly into that pose,
+  // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if its
+  // fine grid has fewer voxels than the object frame's (a scan held at a rotated pose under G = I:
+  // its k is axis-aligned in the scanner frame, not in the object's). Never for a moving plan, nor
+  // when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which.
+  bool bake_static_pose = true;
+  // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
+  // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
+  // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
+  // in that same frame. Scans that are compared with each other (stationary / corrected /
+  // uncorrected) must share one: the B0 model depends on the fine grid (docs/reproduce.md) — and
+  // hence one frame (set bake_static_pose the same way for all of them). It must be at least as fine
+  // and as large as the grid the plan needs (fine_grid_for), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
   std::function<void(const std::string&)> progress;  // optional progress lines
   // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops and
@@ -89,6 +99,7 @@ struct EngineStats {
   double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;  // wall
   double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0, cpu_gather = 0;  // process CPU seconds (all threads)
   double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
+  bool pose_baked = false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
@@ -126,10 +137,17 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
 
 // The fine grid simulate_shared(plans, …) uses: options.fine_grid if set (checked against what the
 // plans need), else the coarsest grid that resolves every plan's object-frame k and holds the phantom
-// (with gradnl, its apparent displaced object). Throws pmc::Error for a fine_grid that is too coarse
+// (with gradnl, its apparent displaced object) — in the frame of bakes_static_pose(plans, …): when
+// baked, of the moved phantom and the identity poses. Throws pmc::Error for a fine_grid that is too coarse
 // or too small. For a common grid of several scans, call it with all of their plans.
 phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                               const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+
+// Whether simulate_shared(plans, …) bakes the plans' static pose into the phantom
+// (EngineOptions::bake_static_pose): options.bake_static_pose, one pose and centre on every line,
+// bitwise, and a baked fine grid of fewer voxels. fine_grid_for's grid is in the frame this picks.
+bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
 // The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
 // (a dry run's cost estimate must use the same).

@@ -1,0 +1,132 @@
+#include "sim_frame.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "gradnl_warp.hpp"
+#include "pmc/error.hpp"
+#include "pmc/seqsim/fine_object.hpp"
+
+namespace pmc::seqsim {
+
+namespace {
+
+std::string vec_text(const Eigen::Vector3d& v) {
+  char b[96];
+  std::snprintf(b, sizeof b, "(%.4g, %.4g, %.4g)", v.x(), v.y(), v.z());
+  return b;
+}
+
+// `given` serves where `need` does: the frame's axes, no coarser, and its voxel centres span
+// [lo, hi] (the object's box with its margin).
+void check_fine_grid(const phantoms::Grid3& given, const phantoms::Grid3& need, const Eigen::Vector3d& need_lo,
+                     const Eigen::Vector3d& need_hi) {
+  if (!given.direction.isApprox(Eigen::Matrix3d::Identity(), 1e-12))
+    throw bad_input("engine: fine_grid must have the object frame's axes (direction = identity)");
+  const Eigen::Vector3d lo = given.origin_mm, hi = given.position_mm(given.n[0] - 1, given.n[1] - 1, given.n[2] - 1);
+  const double tol = 1e-6;
+  for (int a = 0; a < 3; ++a) {
+    if (given.spacing_mm[a] > need.spacing_mm[a] * (1 + 1e-9))
+      throw bad_input("engine: fine_grid spacing " + vec_text(given.spacing_mm) + " mm is coarser than the " +
+                      vec_text(need.spacing_mm) + " mm the plan's k needs");
+    if (lo[a] > need_lo[a] + tol || hi[a] < need_hi[a] - tol)
+      throw bad_input("engine: fine_grid spans " + vec_text(lo) + " to " + vec_text(hi) + " mm but the object needs " +
+                      vec_text(need_lo) + " to " + vec_text(need_hi) + " mm");
+  }
+}
+
+// The one pose (and rotation centre) every line of every plan has, bitwise, if there is one.
+const phantoms::Pose* static_pose(const std::vector<const ScanPlan*>& plans) {
+  const ScanPlan& first = *plans.front();
+  const phantoms::Pose& p0 = first.lines.front().pose;
+  for (const ScanPlan* plan : plans) {
+    if (!(plan->centre_mm == first.centre_mm)) return nullptr;
+    for (const LinePlan& l : plan->lines)
+      if (!(l.pose.q_scanner_from_object.coeffs() == p0.q_scanner_from_object.coeffs()) || !(l.pose.d_mm == p0.d_mm))
+        return nullptr;
+  }
+  return &p0;
+}
+
+struct Need {
+  phantoms::Grid3 grid;
+  double margin_mm = 0;
+};
+
+// choose_fine_grid over every plan's lines; under gradnl the margin must hold the apparent
+// (displaced) object.
+Need need_of(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+             const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  const ScanPlan extent = lines_of_all(plans);
+  EngineOptions grid_options = o;
+  if (o.effects.gradnl)
+    grid_options.margin_mm = std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
+  return {choose_fine_grid(extent, phantom, grid_options), grid_options.margin_mm};
+}
+
+}  // namespace
+
+namespace detail {
+
+SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                   const phantoms::ScannerGeometry& scanner, const EngineOptions& o)
+    : phantom_(phantom), plans_(plans) {
+  if (plans.empty()) throw bad_input("engine: fine_grid_for needs at least one plan");
+  for (const ScanPlan* p : plans)
+    if (!p || p->lines.empty()) throw bad_input("engine: the scan plan has no lines");
+  const Need plain = need_of(plans, phantom, scanner, o);
+  need_ = object_need_ = plain.grid;
+  margin_mm_ = plain.margin_mm;
+  const phantoms::Pose* pose = o.bake_static_pose ? static_pose(plans) : nullptr;
+  if (!pose) return;
+  // The same rotation and shift as VoxelPhysics::frame: x_S = A·x_O + (c − A·c + d).
+  const Eigen::Matrix3d A = pose->q_scanner_from_object.normalized().toRotationMatrix();
+  const Eigen::Vector3d& c = plans.front()->centre_mm;
+  phantoms::Phantom moved = phantoms::transformed(phantom, A, c - A * c + pose->d_mm);
+  std::vector<ScanPlan> baked;
+  baked.reserve(plans.size());
+  for (const ScanPlan* p : plans) {
+    baked.push_back(*p);
+    for (LinePlan& l : baked.back().lines) l.pose = phantoms::Pose{};
+  }
+  std::vector<const ScanPlan*> baked_ptrs;
+  for (const ScanPlan& p : baked) baked_ptrs.push_back(&p);
+  const Need b = need_of(baked_ptrs, moved, scanner, o);
+  if (b.grid.size() >= plain.grid.size()) return;  // e.g. G = A: k_O is axis-aligned already
+  moved_ = std::move(moved);
+  baked_plans_ = std::move(baked);
+  plans_.clear();
+  for (const ScanPlan& p : baked_plans_) plans_.push_back(&p);
+  need_ = b.grid;
+  margin_mm_ = b.margin_mm;
+}
+
+phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
+  if (!o.fine_grid) return need_;
+  // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of the
+  // margin by up to one voxel on one side: ask the same of the given grid.
+  const Eigen::AlignedBox3d box = phantom().bounds_mm();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(margin_mm_) - need_.spacing_mm;
+  check_fine_grid(*o.fine_grid, need_, box.min() - margin, box.max() + margin);
+  return *o.fine_grid;
+}
+
+}  // namespace detail
+
+phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  return detail::SimFrame(plans, phantom, scanner, o).grid(o);
+}
+
+bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  return detail::SimFrame(plans, phantom, scanner, o).baked();
+}
+
+ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {
+  ScanPlan u = *plans.front();
+  for (size_t j = 1; j < plans.size(); ++j) u.lines.insert(u.lines.end(), plans[j]->lines.begin(), plans[j]->lines.end());
+  return u;
+}
+
+}  // namespace pmc::seqsim
