@@ -70,6 +70,33 @@ void BM_Fig9Gather(benchmark::State& state) {
   state.counters["samples_per_s"] = benchmark::Counter(64 * 512, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The gather as a scan does it: readouts in acquisition order (phase outer, partition inner) on
+// fig9's grid, tilted 0.05° (a tracker-corrected still object: not along x, so per-sample taps),
+// reading 2 segments × C coils of a chunk of 4 segments × C coils (C = 1, 2, 3: the 8×1×4, 4×2×4
+// and 3×3×4 chunk layouts of reproduce's scans).
+void BM_GatherInOrder(benchmark::State& state) {
+  const int C = int(state.range(0)), B = 4 * C;
+  seqsim::Nufft3 nufft(kFig9Fine, B, 7, 2.0, 2);
+  nufft.clear();
+  nufft.transform();
+  const auto m = nufft.oversampled();
+  std::vector<std::complex<float>> out(size_t(2 * C));
+  const double tilt = 0.05 * M_PI / 180;
+  const int lines = 96, samples = 512;
+  for (auto _ : state)
+    for (int l = 0; l < lines; ++l) {
+      const double uy = (l / 32 - 1) * 1.0 / m[1] * 1.9, uz = (l % 32 - 16) * 1.9 / m[2];
+      for (int n = 0; n < samples; ++n) {
+        const double x = (n - samples / 2) / double(samples) * 0.88;
+        const double u[3] = {x, uy + tilt * x, uz - 0.7 * tilt * x};
+        nufft.interpolate(u, C * (n * 3 / samples), 2 * C, out.data());
+        benchmark::DoNotOptimize(out.data());
+      }
+    }
+  state.counters["samples_per_s"] =
+      benchmark::Counter(double(lines) * samples, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_QuickNoEffects(benchmark::State& s) { run(s, "quick", "none", 1); }
 void BM_QuickAllEffects8Coils(benchmark::State& s) { run(s, "quick", "all", 8); }
 void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
@@ -79,6 +106,7 @@ void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
 BENCHMARK(BM_Fig9FftPruned)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9FftFull3d)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9Gather)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_GatherInOrder)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();

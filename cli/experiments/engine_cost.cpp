@@ -26,6 +26,7 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   const seqsim::TimeNodeSummary nodes = seqsim::time_node_summary(plan, o);
   e.nodes = int(nodes.lines.size());
   e.gathered = nodes.gathered_lines;
+  e.gathered_along_x = nodes.gathered_along_x;
   return e;
 }
 
@@ -36,7 +37,10 @@ CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   const double slot_points = slots * p.oversampled_points();
   c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_s_per_point_line * p.gathered_lines());
   c.per_node_s = c.fft_fill_s / p.nodes;
-  c.gather_s = m.gather_s_per_sample * p.gathered_lines() * p.samples * p.channels;
+  const double along_x = double(std::min<long>(p.gathered_along_x, long(p.gathered_lines())));
+  const int groups = (p.channels + p.per_chunk - 1) / p.per_chunk;
+  const double per_call = m.gather_s_per_call + m.gather_s_per_call_coil * p.per_chunk;
+  c.gather_s = per_call * groups * p.samples * (p.gathered_lines() - along_x + m.gather_along_x_factor * along_x);
   const double grid_gib = p.grid_gib();
   c.other_s = m.first_touch_s_per_gib * grid_gib + m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
   return c;

@@ -25,6 +25,7 @@ struct EnginePlan {
   // Gathered line-passes: a line between two nodes is gathered from both, unless it sits at one
   // node's pose (seqsim::time_node_summary). -1: not known, counted as if every line needed both.
   long gathered = -1;
+  long gathered_along_x = 0;  // of those, readouts along the object's x axis (cheaper per sample)
   double gathered_lines() const {
     return gathered >= 0 ? double(gathered) : nodes > 1 ? 2.0 * lines - nodes : double(lines);
   }
@@ -50,7 +51,15 @@ struct CostModel {
   // fig9-moderate 2.40 over 7 nodes of 32 × 675×400×128 (2.17e-9 with a test suite alongside; was 2.55).
   double fft_fill_s_per_point = 1.9e-9;
   double fft_s_per_point_line = 1.0e-12;       // + per gathered line, per basis slot × oversampled point
-  double gather_s_per_sample = 4.4e-7;         // per coil-sample gathered (W = 7)
+  // Gather, per sample and coil group (one kernel gather serves the group's coils), a + b·coils:
+  // 2026-12-12 21:05 at load ≈ 5, fig8 (4 groups of 2 coils) and fig9 (3 of 3) scans of a still
+  // object tilted 0.05°, 8 coils, all effects: 15.8 CPU-s for 29.9 M sample-groups and 7.8 for 11.2 M
+  // (0.53 / 0.70 µs; bench_seqsim BM_GatherInOrder: 1 coil ≈ 0.8 of 2).
+  double gather_s_per_call = 3.5e-7;
+  double gather_s_per_call_coil = 1.2e-7;
+  // Readouts along the object's x axis ((y, z) taps contracted once per line): fig9 stationary,
+  // same run conditions, 4.1 CPU-s for 11.2 M sample-groups against 7.8 per sample.
+  double gather_along_x_factor = 0.53;
   double first_touch_s_per_gib = 2.0;          // page faults of the grid, once per scan
   double recon_s_per_sample = 3.0e-8;          // SoS recon, per coil-sample
 };

@@ -73,7 +73,7 @@ struct NodeSetting {
   double spacing_deg, tolerance_deg;
 };
 inline constexpr NodeSetting kNodes{4.0, 0.4};        // Fig 8, Fig 9 mild and moderate
-inline constexpr NodeSetting kCoarseNodes{8.0, 1.0};  // Fig 9 strong and severe
+inline constexpr NodeSetting kCoarseNodes{12.0, 2.0};  // Fig 9 strong and severe
 void set_nodes(seqsim::EngineOptions& e, NodeSetting n);
 
 // The scans each experiment makes, in the order it makes them (labels as in scans.csv).

@@ -24,9 +24,10 @@ phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p, 
 namespace {
 
 // Time nodes per level (docs/reproduce.md, "Error budget per level"): measured against 1° / 0.05°
-// nodes on the quick protocol with all effects and 8 coils, 8° / 1° moves the corrected NRMSE by
-// 7e-5 at severe and 2.1e-4 at strong (≤ 1/6 of the 1.3e-3 budget) for 40 % fewer nodes than
-// 4° / 0.4°; at mild it would use 88 % of the budget, so mild and moderate keep 4° / 0.4°.
+// nodes on the quick protocol with all effects and 8 coils, 12° / 2° moves the corrected NRMSE by
+// +1.8e-4 at severe and −3.8e-4 at strong (≤ 0.3 of the 1.3e-3 budget; 16° / 3° is over it at
+// severe); mild at 8° / 1° uses 88 % of the budget and moderate at 8° / 1° is over it (−1.6e-3),
+// so mild and moderate keep 4° / 0.4°.
 ScanSpec level_spec(ScanSpec s, const std::string& level, const ReproduceOptions& o) {
   if (!o.node_spacing_deg && !o.node_tolerance_deg && (level == "strong" || level == "severe"))
     set_nodes(s.engine, kCoarseNodes);

@@ -107,6 +107,13 @@ void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int thread
   });
 }
 
+bool readout_along_x(const Protocol& p, const LinePlan& l) {
+  const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();  // as VoxelPhysics::frame
+  const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
+  const Eigen::Vector3d dko = A.transpose() * (l.G * (p.k_logical(l.phase, l.partition, 1) - kl0));
+  return dko.y() == 0 && dko.z() == 0;
+}
+
 // Same object-frame k per sample as gather_lines (the marks must match the taps it reads).
 std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines) {
@@ -143,6 +150,26 @@ Part part_of(const Chunk& ch, int s, int span) {
   return Part::none;
 }
 
+// The x taps of the samples this chunk takes part in, contracted over the line's (y, z) taps.
+// False when the chunk takes no sample of the line.
+bool contract_x_line(const Nufft3& nufft, const Protocol& p, const Segments& seg, const Chunk& ch, int span,
+                     const Eigen::Vector3d& ko0, const Eigen::Vector3d& dko, const Eigen::Vector3d& h,
+                     Nufft3::XLine& out) {
+  int lo = INT_MAX, hi = INT_MIN;
+  for (int n = 0; n < p.n_readout(); ++n) {
+    int s;
+    float frac;
+    seg.locate(p.sample_time_s(n), s, frac);
+    if (part_of(ch, s, span) == Part::none) continue;
+    const int first = nufft.first_x_tap((ko0.x() + n * dko.x()) * h.x());
+    lo = std::min(lo, first);
+    hi = std::max(hi, first);
+  }
+  if (lo > hi) return false;
+  nufft.contract_yz(ko0.y() * h.y(), ko0.z() * h.z(), lo, hi - lo + nufft.width(), out);
+  return true;
+}
+
 }  // namespace
 
 void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
@@ -155,6 +182,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
   const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1, ss = physics.object().supersample;
   detail::parallel_ranges(n_lines, threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
+    Nufft3::XLine xline;
     for (int q = b; q < e; ++q) {
       const int li = lines[q].line;
       const double weight = lines[q].weight;
@@ -165,6 +193,12 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const Eigen::Vector3d ko0 = f.A.transpose() * ks0, dko = f.A.transpose() * dks;
       std::complex<float>* dst = out.line(li);
       std::complex<float>* kept = carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
+      // A readout exactly along the object's x axis shares its (y, z) taps: contract them once.
+      const bool along_x = dko.y() == 0 && dko.z() == 0 && contract_x_line(nufft, p, seg, ch, span, ko0, dko, h, xline);
+      auto interpolate = [&](const double u[3], int b0, int count, std::complex<float>* to) {
+        if (along_x) nufft.interpolate_x(xline, u[0], b0, count, to);
+        else nufft.interpolate(u, b0, count, to);
+      };
       for (int n = 0; n < nro; ++n) {
         int s;
         float frac;
@@ -174,14 +208,14 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
         const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
         if (part == Part::carry_out) {
-          nufft.interpolate(u, (s - ch.s0) * ch.stride, ch.nc, kept + size_t(n) * size_t(ch.stride));
+          interpolate(u, (s - ch.s0) * ch.stride, ch.nc, kept + size_t(n) * size_t(ch.stride));
           continue;
         }
         const double box = voxel_filter(u, ss);
         const std::complex<double> factor =
             std::polar(weight * volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
-        if (part == Part::whole) nufft.interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
-        else nufft.interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
+        if (part == Part::whole) interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
+        else interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
           std::complex<float> v = part == Part::whole ? vals[size_t(c)] : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
           if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];

@@ -57,6 +57,10 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
                   const Segments& seg, int threads, NodeWeights& out);
 // The chunk's bases from the node's weights: slot (s − s0)·stride + c of a voxel = coil_c · phasor_s.
 void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int threads);
+// A readout exactly along the object's x axis (k_O's y and z fixed over the line: a still object
+// at the identity pose under unrotated gradients): gather_lines then contracts its (y, z) taps once
+// per line (Nufft3::contract_yz), ≈ 3× cheaper than the per-sample gather.
+bool readout_along_x(const Protocol& p, const LinePlan& l);
 // The (y, z) rows of the oversampled grid that gathering these lines reads (Nufft3::mark_rows).
 std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines);

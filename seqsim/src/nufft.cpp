@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <immintrin.h>
 
 #include "pmc/error.hpp"
 #include "pruned_fft.hpp"
@@ -41,7 +42,7 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 // TLB misses cost far less than on 4 KiB pages. Memory from here is released with std::free.
 std::complex<float>* allocate_huge(size_t bytes) {
   constexpr size_t kHuge = size_t(2) << 20;
-  const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+  const size_t rounded = (bytes + 64 + kHuge - 1) / kHuge * kHuge;  // + the gather's over-read (accumulate)
   void* p = std::aligned_alloc(kHuge, rounded);
   if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
   return static_cast<std::complex<float>*>(p);
@@ -156,22 +157,40 @@ void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) cons
 
 namespace {
 
-// Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, for n2 floats per grid point (N2 > 0: known at
-// compile time, so the inner loops are fully vectorised; N2 = 0: any n2 ≤ 128). Measured 2× faster
-// than the runtime-sized loops with double-precision weights (bench_seqsim BM_Fig9Gather).
-template <int N2>
-void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx,
-                const float* wyz, int W, int n2, float* acc) {
-  constexpr int kMax = N2 > 0 ? N2 : 128;
-  const int n = N2 > 0 ? N2 : n2;
+// The gather's tap loops. Until session 5 the widths of 1 and 2 coils × 2 segments (4 and 8 floats)
+// ran a runtime-sized loop: compiled per width they are 3.4× faster on a fig8 scan's gather
+// (54.5 → 15.8 CPU-s; bench_seqsim BM_GatherInOrder for the widths of 1–3 coils).
+// Four floats at a time with explicit fused multiply-adds: every width (a chunk's count of bases)
+// does the same operations on each float, so a layout that gathers a sample's bases in two calls
+// (gather_lines' carry) gives the same bits as one call — auto-vectorised loops did not (GCC chose
+// the contraction per width). A width that is not a multiple of 4 floats reads up to 2 floats past
+// the bases asked for (the next slots, or the grid's padding) and drops them.
+inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
+#ifdef __FMA__
+  return _mm_fmadd_ps(a, b, c);
+#else
+  return _mm_add_ps(_mm_mul_ps(a, b), c);
+#endif
+}
+
+// Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
+// known at compile time; 0: any n4 ≤ 32).
+template <int N4>
+void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W, int n4,
+                __m128* acc) {
+  constexpr int kMax = N4 > 0 ? N4 : 32;
+  const int n = N4 > 0 ? N4 : n4;
   for (int r = 0; r < W * W; ++r) {
     const float* base = g + rows[r];
-    float ra[kMax] = {};
+    __m128 ra[kMax];
+    for (int f = 0; f < n; ++f) ra[f] = _mm_setzero_ps();
     for (int qx = 0; qx < W; ++qx) {
+      const __m128 w = _mm_set1_ps(wx[qx]);
       const float* p = base + xo[qx];
-      for (int f = 0; f < n; ++f) ra[f] += wx[qx] * p[f];
+      for (int f = 0; f < n; ++f) ra[f] = fmadd(w, _mm_loadu_ps(p + 4 * f), ra[f]);
     }
-    for (int f = 0; f < n; ++f) acc[f] += wyz[r] * ra[f];
+    const __m128 w = _mm_set1_ps(wyz[r]);
+    for (int f = 0; f < n; ++f) acc[f] = fmadd(w, ra[f], acc[f]);
   }
 }
 
@@ -199,17 +218,76 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
       wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
   for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
-  const int n2 = 2 * count;
-  float acc[128] = {};
+  const int n4 = (2 * count + 3) / 4;
+  __m128 acc[32];
+  for (int f = 0; f < n4; ++f) acc[f] = _mm_setzero_ps();
   const float* g = reinterpret_cast<const float*>(grid_);
-  switch (n2) {
-    case 12: accumulate<12>(g, rows, xo, w[0], wyz, W, n2, acc); break;
-    case 16: accumulate<16>(g, rows, xo, w[0], wyz, W, n2, acc); break;
-    case 24: accumulate<24>(g, rows, xo, w[0], wyz, W, n2, acc); break;
-    case 32: accumulate<32>(g, rows, xo, w[0], wyz, W, n2, acc); break;
-    default: accumulate<0>(g, rows, xo, w[0], wyz, W, n2, acc);
+  switch (n4) {
+    case 1: accumulate<1>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    case 2: accumulate<2>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    case 3: accumulate<3>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    case 4: accumulate<4>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    case 6: accumulate<6>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    case 8: accumulate<8>(g, rows, xo, w[0], wyz, W, n4, acc); break;
+    default: accumulate<0>(g, rows, xo, w[0], wyz, W, n4, acc);
   }
-  for (int b = 0; b < count; ++b) out[b] = {acc[2 * b], acc[2 * b + 1]};
+  alignas(16) float sum[128];
+  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
+  for (int b = 0; b < count; ++b) out[b] = {sum[2 * b], sum[2 * b + 1]};
+}
+
+void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const {
+  const int W = kernel_.width();
+  const size_t B2 = 2 * size_t(n_bases_);
+  float w[2][16];
+  size_t row[2][16];  // the y and z taps' offsets of their rows, in floats
+  const double u[2] = {uy, uz};
+  for (int a = 0; a < 2; ++a) {
+    const int m = m_[size_t(a + 1)], first = first_tap(u[a], m);
+    const double t = u[a] * m;
+    for (int q = 0; q < W; ++q) {
+      w[a][q] = kernel_.value_f(float(t - (first + q)));
+      const int i = ((first + q) % m + m) % m;
+      row[a][q] = a == 0 ? size_t(m_[0]) * size_t(i) * B2 : size_t(m_[0]) * size_t(m_[1]) * size_t(i) * B2;
+    }
+  }
+  out.x_first = x_first;
+  out.nx = nx;
+  out.v.assign(size_t(nx) * B2 + 4, 0.0f);  // + the floats interpolate_x may read past the last basis
+  const float* g = reinterpret_cast<const float*>(grid_);
+  // The x range is contiguous in memory between wraps: a flat axpy per row and run.
+  for (int qz = 0; qz < W; ++qz)
+    for (int qy = 0; qy < W; ++qy) {
+      const float wyz = w[1][qz] * w[0][qy];
+      const float* r = g + row[1][qz] + row[0][qy];
+      float* v = out.v.data();
+      for (int done = 0, x = ((x_first % m_[0]) + m_[0]) % m_[0]; done < nx; x = 0) {
+        const int run = std::min(nx - done, m_[0] - x);
+        const float* p = r + size_t(x) * B2;
+        for (size_t f = 0, e = size_t(run) * B2; f < e; ++f) v[f] += wyz * p[f];
+        v += size_t(run) * B2;
+        done += run;
+      }
+    }
+}
+
+void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count, std::complex<float>* out) const {
+  const int W = kernel_.width();
+  const size_t B2 = 2 * size_t(n_bases_);
+  const int first = first_tap(ux, m_[0]);
+  const double t = ux * m_[0];
+  const int n4 = (2 * count + 3) / 4;  // as accumulate: whole vectors, the extra floats dropped
+  __m128 acc[32];
+  for (int f = 0; f < n4; ++f) acc[f] = _mm_setzero_ps();
+  const float* v = line.v.data() + size_t(first - line.x_first) * B2 + 2 * size_t(b0);
+  for (int q = 0; q < W; ++q) {
+    const __m128 wx = _mm_set1_ps(kernel_.value_f(float(t - (first + q))));
+    const float* p = v + size_t(q) * B2;
+    for (int f = 0; f < n4; ++f) acc[f] = fmadd(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
+  }
+  alignas(16) float sum[128];
+  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
+  for (int b = 0; b < count; ++b) out[b] = {sum[2 * b], sum[2 * b + 1]};
 }
 
 }  // namespace pmc::seqsim

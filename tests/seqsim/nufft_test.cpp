@@ -139,3 +139,48 @@ TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
     for (int q = 0; q < bases; ++q) ASSERT_LE(std::abs(a[q] - b[q]), 1e-6 * scale);
   }
 }
+
+TEST(Nufft, LineAlongXMatchesThePerSampleGatherAndTheDtft) {
+  // A readout along x (fixed u_y, u_z; u_x across the whole band, so its x taps wrap around the
+  // oversampled grid's edge): the contracted (y, z) taps give the per-sample gather's values up to
+  // float rounding, for every basis and for a sub-range of them.
+  const std::array<int, 3> n{21, 14, 9};
+  const int bases = 4;
+  std::mt19937 rng(11);
+  std::normal_distribution<float> g(0, 1);
+  std::vector<std::vector<std::complex<float>>> f(bases, std::vector<std::complex<float>>(size_t(n[0] * n[1] * n[2])));
+  for (auto& b : f)
+    for (auto& v : b) v = {g(rng), g(rng)};
+  Nufft3 nufft(n, bases, 7, 2.0, 1);
+  nufft.clear();
+  for (int b = 0; b < bases; ++b) nufft.load_basis(b, f[size_t(b)].data());
+  nufft.transform();
+  for (const auto& yz : {std::array<double, 2>{0.0, 0.0}, {-0.31, 0.47}, {0.45, -0.2}}) {
+    const int samples = 60;
+    const double ux0 = -0.46, dux = 0.92 / (samples - 1);
+    const int lo = nufft.first_x_tap(ux0), hi = nufft.first_x_tap(ux0 + (samples - 1) * dux);
+    Nufft3::XLine line;
+    nufft.contract_yz(yz[0], yz[1], lo, hi - lo + nufft.width(), line);
+    std::vector<std::complex<double>> per_sample, along, ref;
+    for (int s = 0; s < samples; ++s) {
+      const double u[3] = {ux0 + s * dux, yz[0], yz[1]};
+      std::complex<float> a[bases], b[bases], part[2];
+      nufft.interpolate(u, 0, bases, a);
+      nufft.interpolate_x(line, u[0], 0, bases, b);
+      nufft.interpolate_x(line, u[0], 1, 2, part);
+      EXPECT_EQ(part[0], b[1]);
+      EXPECT_EQ(part[1], b[2]);
+      for (int k = 0; k < bases; ++k) {
+        per_sample.push_back(a[k]);
+        along.push_back(b[k]);
+        ref.push_back(dtft(f[size_t(k)], n, u));
+      }
+    }
+    const auto e = seqsim_test::rel_error(along, per_sample), d = seqsim_test::rel_error(along, ref);
+    std::printf("line along x at u_y %.2f, u_z %.2f: vs per-sample gather %.2e (max %.2e), vs DTFT %.2e\n", yz[0],
+                yz[1], e.norm, e.max, d.norm);
+    EXPECT_LE(e.norm, 1e-6);
+    EXPECT_LE(e.max, 1e-6);
+    EXPECT_LE(d.norm, 1e-5);
+  }
+}

@@ -141,6 +141,7 @@ std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& opti
 struct TimeNodeSummary {
   std::vector<int> lines;
   long gathered_lines = 0;
+  long gathered_along_x = 0;  // of which readouts along the object's x axis (the cheaper gather)
 };
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
 

@@ -42,6 +42,7 @@ class Nufft3 {
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
   int n_bases() const { return n_bases_; }
+  int width() const { return kernel_.width(); }
   std::size_t bytes() const;
 
   void clear();  // zero the fine grid's part of the oversampled grid (the rest is never read)
@@ -70,6 +71,20 @@ class Nufft3 {
   const std::complex<float>* data() const { return grid_; }  // grid[(ix + Mx(iy + My·iz))·B + b]
   // out[0..count) = F_b(u) for b in [b0, b0+count). Reentrant (const).
   void interpolate(const double u[3], int b0, int count, std::complex<float>* out) const;
+
+  // Lines along x (a readout along an object axis: stationary scans): every sample of a line with
+  // fixed (u_y, u_z) reads the same W × W rows with the same weights. contract_yz sums them once per
+  // line, every basis, over the unwrapped x taps [x_first, x_first + nx); interpolate_x then gathers
+  // a sample of that line with W taps. The same sum as interpolate in another order (float rounding).
+  struct XLine {
+    int x_first = 0, nx = 0;
+    std::vector<float> v;  // [x − x_first][2·B]: re, im of every basis
+  };
+  int first_x_tap(double ux) const { return first_tap(ux, m_[0]); }
+  void contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const;
+  // F_b(ux, u_y, u_z) for b in [b0, b0+count), (u_y, u_z) those of `line`; its x taps must lie in
+  // the contracted range. Reentrant (const).
+  void interpolate_x(const XLine& line, double ux, int b0, int count, std::complex<float>* out) const;
 
  private:
   int first_tap(double u, int m) const { return int(std::ceil(u * m - 0.5 * kernel_.width())); }
