@@ -46,12 +46,15 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
 // fill + FFT has a fixed part and a part that grows with the lines it serves.
 struct CostModel {
   double raster_s_per_voxel = 1.5e-6;          // raster (ss³) + labels + coil table, per fine voxel
-  // fill + FFT per node, per basis slot × oversampled point. 2026-12-12 19:15, after the per-node voxel
-  // weights (docs/engine.md, "Per-node cost"): MAX_NODES=6 bash bench/seqsim_fig9.sh fig9 fig9-severe none
-  // gave 3.21 CPU-s a node over 7 nodes of 32 slots × 720×432×180 (1.79e-9; was 4.82, 2.69e-9), and
-  // fig9-moderate 2.40 over 7 nodes of 32 × 675×400×128 (2.17e-9 with a test suite alongside; was 2.55).
-  double fft_fill_s_per_point = 1.9e-9;
-  double fft_s_per_point_line = 1.0e-12;       // + per gathered line, per basis slot × oversampled point
+  // fill + FFT per node, per basis slot × oversampled point: a fixed part, and the part of the
+  // pruned FFT that grows with the rows the node's lines read, whole (every row) from about
+  // `fft_full_lines` gathered lines on. 2026-12-12 21:37 at load ≈ 1.7:
+  // `MAX_NODES=6 bash bench/seqsim_fig9.sh fig9 fig9-severe none` 3.06 CPU-s a node (32 slots ×
+  // 720×432×180, ≈ 146 lines a node); a fig8 still scan (1 node, 14592 lines) 10.6 CPU-s for 32
+  // slots × 625×384×135.
+  double fft_fill_s_per_point = 1.4e-9;
+  double fft_rows_s_per_point = 8.8e-9;
+  double fft_full_lines = 4100;
   // Gather, per sample and coil group (one kernel gather serves the group's coils), a + b·coils:
   // 2026-12-12 21:05 at load ≈ 5, fig8 (4 groups of 2 coils) and fig9 (3 of 3) scans of a still
   // object tilted 0.05°, 8 coils, all effects: 15.8 CPU-s for 29.9 M sample-groups and 7.8 for 11.2 M

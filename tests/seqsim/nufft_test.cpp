@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <random>
 
+#include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/nufft.hpp"
 #include "test_util.hpp"
 
@@ -183,4 +184,32 @@ TEST(Nufft, LineAlongXMatchesThePerSampleGatherAndTheDtft) {
     EXPECT_LE(e.max, 1e-6);
     EXPECT_LE(d.norm, 1e-5);
   }
+}
+
+TEST(Nufft, EngineDefaultsMatchExactDtftToOneInTenToTheFive) {
+  // The production setting (EngineOptions' kernel width and oversampling), on odd and even sizes.
+  const pmc::seqsim::EngineOptions o;
+  const std::array<int, 3> n{19, 16, 11};
+  std::mt19937 rng(5);
+  std::normal_distribution<float> g(0, 1);
+  std::uniform_real_distribution<double> uu(-0.46, 0.46);  // the fine grid keeps |u| ≤ 1/2.2
+  std::vector<std::complex<float>> f(size_t(n[0] * n[1] * n[2]));
+  for (auto& v : f) v = {g(rng), g(rng)};
+  Nufft3 nufft(n, 1, o.kernel_width, o.sigma, 1);
+  nufft.clear();
+  nufft.load_basis(0, f.data());
+  nufft.transform();
+  std::vector<std::complex<double>> ref, got;
+  for (int s = 0; s < 300; ++s) {
+    const double u[3] = {uu(rng), uu(rng), uu(rng)};
+    std::complex<float> out[1];
+    nufft.interpolate(u, 0, 1, out);
+    ref.push_back(dtft(f, n, u));
+    got.push_back(out[0]);
+  }
+  const auto e = seqsim_test::rel_error(got, ref);
+  std::printf("NUFFT W=%d sigma=%.2f (engine defaults) vs exact DTFT: normwise %.2e, max %.2e\n", o.kernel_width,
+              o.sigma, e.norm, e.max);
+  EXPECT_LE(e.norm, 1e-5);
+  EXPECT_LE(e.max, 1e-5);
 }

@@ -47,6 +47,9 @@ struct EngineOptions {
   double max_spacing_mm = 2.0;  // and never coarser than this (B0 dephasing lives on this grid)
   double margin_mm = 6;         // around the phantom's bounds
   int kernel_width = 7;         // ES kernel taps per axis (W = 6 reaches only ~1.3e-5)
+  // Grid oversampling. σ = 1.75 (W = 7: 2.9e-6 against the exact DTFT, σ = 2: 1.3e-6) was measured
+  // 10–15 % cheaper, but FFTW then rounds a chunk of 1 basis differently from a chunk of several,
+  // so the k-space would depend on the memory budget's chunk layout (docs/engine.md).
   double sigma = 2.0;
   int readout_segments = 4;     // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
   // Time nodes (docs/engine.md): neighbouring nodes at most the spacing apart, and every line between
