@@ -83,8 +83,9 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
                                      : i == 2 ? held_pose(motion, protocol.scan_duration_s())
                                               : motion;
       // Every initial and corrected image on one fine grid (column 2 compares them; the initial scans
-      // stay identical across tests where their plans are). The final image, rotated by up to 30°,
-      // needs a grid several times larger and keeps its own (docs/reproduce.md, "One fine grid").
+      // stay identical across tests where their plans are). The final image, held at a pose rotated
+      // by up to 30°, is simulated with that pose baked into the phantom (seqsim's bake_static_pose:
+      // a grid like the initial one, in another frame), so it keeps its own (docs/reproduce.md).
       out.push_back({scan_label(k, i), base_spec(ctx, protocol, m, Correction::kTracker),
                      i == 2 ? std::string() : std::string("fig8 initial+corrected")});
     }

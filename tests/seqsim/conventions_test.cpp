@@ -24,6 +24,9 @@ EngineOptions no_effects() {
   o.effects = Effects::none();
   o.supersample = 4;
   o.max_spacing_mm = 0.8;  // the raster's edge error scales with h: 5.5e-3 at 2 mm, 7.8e-4 at 1 mm
+  // These tests check the frames of the object-frame simulation: a static rotated pose must not be
+  // baked into the phantom (which would make G = I against the rotated phantom's scan trivial).
+  o.bake_static_pose = false;
   return o;
 }
 
