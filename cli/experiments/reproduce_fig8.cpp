@@ -86,8 +86,9 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
       // stay identical across tests where their plans are). The final image, held at a pose rotated
       // by up to 30°, is simulated with that pose baked into the phantom (seqsim's bake_static_pose:
       // a grid like the initial one, in another frame), so it keeps its own (docs/reproduce.md).
-      out.push_back({scan_label(k, i), base_spec(ctx, protocol, m, Correction::kTracker),
-                     i == 2 ? std::string() : std::string("fig8 initial+corrected")});
+      ScanSpec spec = base_spec(ctx, protocol, m, Correction::kTracker);
+      spec.engine.bake_static_pose = i == 2;
+      out.push_back({scan_label(k, i), spec, i == 2 ? std::string() : std::string("fig8 initial+corrected")});
     }
   }
   return out;

@@ -37,6 +37,7 @@ EngineOptions options(const char* effects) {
   o.grid_factor = 7;
   o.max_spacing_mm = 8;
   o.supersample = 4;
+  o.bake_static_pose = true;  // off by default (engine.hpp)
   return o;
 }
 

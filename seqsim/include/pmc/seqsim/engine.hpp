@@ -66,8 +66,11 @@ struct EngineOptions {
   // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if its
   // fine grid has fewer voxels than the object frame's (a scan held at a rotated pose under G = I:
   // its k is axis-aligned in the scanner frame, not in the object's). Never for a moving plan, nor
-  // when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which.
-  bool bake_static_pose = true;
+  // when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which. Off by
+  // default: a still scan compared with moving ones (truth- or tracker-corrected: their k_O is the
+  // still scan's) must share their frame and grid, or the comparison carries the raster's grid
+  // dependence (1e-2, tests/loop/closed_loop_test.cpp); reproduce turns it on for Fig 8's finals.
+  bool bake_static_pose = false;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
   // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
