@@ -40,7 +40,7 @@ CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   const double rows = std::min(double(p.nodes), p.gathered_lines() / m.fft_full_lines);  // Σ over nodes, ≤ 1 each
   c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_rows_s_per_point * rows);
   c.per_node_s = c.fft_fill_s / p.nodes;
-  const double along_x = double(std::min<long>(p.gathered_along_x, long(p.gathered_lines())));
+  const double along_x = double(p.gathered_along_x);  // a subset of the gathered lines
   const int groups = (p.channels + p.per_chunk - 1) / p.per_chunk;
   const double per_call = m.gather_s_per_call + m.gather_s_per_call_coil * p.per_chunk;
   c.gather_s = per_call * groups * p.samples * (p.gathered_lines() - along_x + m.gather_along_x_factor * along_x);

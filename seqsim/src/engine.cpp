@@ -312,15 +312,12 @@ std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) {
   check_options(o);
   detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
-  const int n = int(plan.lines.size());
   TimeNodeSummary out;
-  out.gathered_lines = detail::gathered_lines(nodes, n);
-  // Per line: gathered from its node, or from each neighbour whose share is not zero.
-  std::vector<std::uint8_t> is_node(size_t(n), nodes.lines.size() == 1);
-  for (int l : nodes.lines) is_node[size_t(l)] = 1;
-  for (int l = 0; l < n; ++l)
-    if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)]))
-      out.gathered_along_x += is_node[size_t(l)] ? 1 : (nodes.next[size_t(l)] > 0) + (nodes.next[size_t(l)] < 1);
+  for (int l = 0; l < int(plan.lines.size()); ++l) {
+    const int g = detail::gathers_of(nodes, l);
+    out.gathered_lines += g;
+    if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)])) out.gathered_along_x += g;
+  }
   out.lines = std::move(nodes.lines);
   return out;
 }

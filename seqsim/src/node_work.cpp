@@ -111,7 +111,7 @@ bool readout_along_x(const Protocol& p, const LinePlan& l) {
   const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();  // as VoxelPhysics::frame
   const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
   const Eigen::Vector3d dko = A.transpose() * (l.G * (p.k_logical(l.phase, l.partition, 1) - kl0));
-  return dko.y() == 0 && dko.z() == 0;
+  return along_x(dko);
 }
 
 // Same object-frame k per sample as gather_lines (the marks must match the taps it reads).
@@ -194,9 +194,9 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       std::complex<float>* dst = out.line(li);
       std::complex<float>* kept = carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
       // A readout exactly along the object's x axis shares its (y, z) taps: contract them once.
-      const bool along_x = dko.y() == 0 && dko.z() == 0 && contract_x_line(nufft, p, seg, ch, span, ko0, dko, h, xline);
+      const bool contracted = along_x(dko) && contract_x_line(nufft, p, seg, ch, span, ko0, dko, h, xline);
       auto interpolate = [&](const double u[3], int b0, int count, std::complex<float>* to) {
-        if (along_x) nufft.interpolate_x(xline, u[0], b0, count, to);
+        if (contracted) nufft.interpolate_x(xline, u[0], b0, count, to);
         else nufft.interpolate(u, b0, count, to);
       };
       for (int n = 0; n < nro; ++n) {

@@ -60,6 +60,7 @@ void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int thread
 // A readout exactly along the object's x axis (k_O's y and z fixed over the line: a still object
 // at the identity pose under unrotated gradients): gather_lines then contracts its (y, z) taps once
 // per line (Nufft3::contract_yz), ≈ 3× cheaper than the per-sample gather.
+inline bool along_x(const Eigen::Vector3d& dk_object) { return dk_object.y() == 0 && dk_object.z() == 0; }
 bool readout_along_x(const Protocol& p, const LinePlan& l);
 // The (y, z) rows of the oversampled grid that gathering these lines reads (Nufft3::mark_rows).
 std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,

@@ -188,13 +188,4 @@ std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i
   return out;
 }
 
-long gathered_lines(const TimeNodes& nodes, int n_lines) {
-  if (nodes.lines.size() == 1) return n_lines;
-  long n = long(nodes.lines.size());
-  for (size_t k = 0; k + 1 < nodes.lines.size(); ++k)
-    for (int l = nodes.lines[k] + 1; l < nodes.lines[k + 1]; ++l)
-      n += (nodes.next[size_t(l)] > 0) + (nodes.next[size_t(l)] < 1);
-  return n;
-}
-
 }  // namespace pmc::seqsim::detail

@@ -45,7 +45,10 @@ NodeRule node_rule(const EngineOptions& o);
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent);
 // The lines node i contributes to, in time order, with their weights (none of weight 0).
 std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i);
-// Line gathers of all nodes together: Σ_i node_lines(…, i).size().
-long gathered_lines(const TimeNodes& nodes, int n_lines);
+// The nodes line l is gathered from (Σ_i over node_lines(…, i)): 1 at a node, at a node's pose or
+// with a single node (next = 0 or 1), 2 between two nodes.
+inline int gathers_of(const TimeNodes& nodes, int l) {
+  return (nodes.next[size_t(l)] > 0) + (nodes.next[size_t(l)] < 1);
+}
 
 }  // namespace pmc::seqsim::detail

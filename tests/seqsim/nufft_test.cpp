@@ -24,32 +24,46 @@ std::complex<double> dtft(const std::vector<std::complex<float>>& f, std::array<
   return s;
 }
 
+using Bases = std::vector<std::vector<std::complex<float>>>;
+
+// `bases` grids of Gaussian noise on the NUFFT's fine grid, loaded (after a clear) and transformed.
+Bases load_random(Nufft3& nufft, int bases, std::mt19937& rng) {
+  const auto& n = nufft.n();
+  std::normal_distribution<float> g(0, 1);
+  Bases f(size_t(bases), std::vector<std::complex<float>>(size_t(n[0] * n[1] * n[2])));
+  for (auto& b : f)
+    for (auto& v : b) v = {g(rng), g(rng)};
+  nufft.clear();
+  for (int b = 0; b < bases; ++b) nufft.load_basis(b, f[size_t(b)].data());
+  nufft.transform();
+  return f;
+}
+
+// The gather of every basis at `samples` random u (|u_a| ≤ umax) against the exact DTFT.
+seqsim_test::Err versus_dtft(const Nufft3& nufft, const Bases& f, std::mt19937& rng, double umax, int samples) {
+  std::uniform_real_distribution<double> uu(-umax, umax);
+  std::vector<std::complex<double>> ref, got;
+  std::vector<std::complex<float>> out(f.size());
+  for (int s = 0; s < samples; ++s) {
+    const double u[3] = {uu(rng), uu(rng), uu(rng)};
+    nufft.interpolate(u, 0, int(f.size()), out.data());
+    for (size_t b = 0; b < f.size(); ++b) {
+      ref.push_back(dtft(f[b], nufft.n(), u));
+      got.push_back(out[b]);
+    }
+  }
+  return seqsim_test::rel_error(got, ref);
+}
+
 }  // namespace
 
 TEST(Nufft, MatchesExactDtftToOneInTenToTheFive) {
   const std::array<int, 3> n{19, 16, 11};  // odd and even sizes
   const int bases = 3;
   std::mt19937 rng(7);
-  std::normal_distribution<float> g(0, 1);
-  std::uniform_real_distribution<double> uu(-0.48, 0.48);
-  std::vector<std::vector<std::complex<float>>> f(bases, std::vector<std::complex<float>>(size_t(n[0] * n[1] * n[2])));
-  for (auto& b : f)
-    for (auto& v : b) v = {g(rng), g(rng)};
   Nufft3 nufft(n, bases, 7, 2.0, 1);
-  nufft.clear();
-  for (int b = 0; b < bases; ++b) nufft.load_basis(b, f[size_t(b)].data());
-  nufft.transform();
-  std::vector<std::complex<double>> ref, got;
-  for (int s = 0; s < 200; ++s) {
-    const double u[3] = {uu(rng), uu(rng), uu(rng)};
-    std::complex<float> out[bases];
-    nufft.interpolate(u, 0, bases, out);
-    for (int b = 0; b < bases; ++b) {
-      ref.push_back(dtft(f[size_t(b)], n, u));
-      got.push_back(out[b]);
-    }
-  }
-  const auto e = seqsim_test::rel_error(got, ref);
+  const Bases f = load_random(nufft, bases, rng);
+  const auto e = versus_dtft(nufft, f, rng, 0.48, 200);
   std::printf("NUFFT W=7 sigma=2 vs exact DTFT: normwise %.2e, max %.2e\n", e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
@@ -65,23 +79,9 @@ TEST(Nufft, NarrowKernelIsMeasurablyWorse) {
   // The accuracy test can fail: a W = 3 kernel misses 1e-5 on the same data.
   const std::array<int, 3> n{12, 12, 12};
   std::mt19937 rng(3);
-  std::normal_distribution<float> g(0, 1);
-  std::vector<std::complex<float>> f(size_t(12 * 12 * 12));
-  for (auto& v : f) v = {g(rng), g(rng)};
   Nufft3 nufft(n, 1, 3, 2.0, 1);
-  nufft.clear();
-  nufft.load_basis(0, f.data());
-  nufft.transform();
-  std::vector<std::complex<double>> ref, got;
-  std::uniform_real_distribution<double> uu(-0.45, 0.45);
-  for (int s = 0; s < 50; ++s) {
-    const double u[3] = {uu(rng), uu(rng), uu(rng)};
-    std::complex<float> out[1];
-    nufft.interpolate(u, 0, 1, out);
-    ref.push_back(dtft(f, n, u));
-    got.push_back(out[0]);
-  }
-  EXPECT_GT(seqsim_test::rel_error(got, ref).norm, 1e-5);
+  const Bases f = load_random(nufft, 1, rng);
+  EXPECT_GT(versus_dtft(nufft, f, rng, 0.45, 50).norm, 1e-5);
 }
 
 TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
@@ -148,14 +148,8 @@ TEST(Nufft, LineAlongXMatchesThePerSampleGatherAndTheDtft) {
   const std::array<int, 3> n{21, 14, 9};
   const int bases = 4;
   std::mt19937 rng(11);
-  std::normal_distribution<float> g(0, 1);
-  std::vector<std::vector<std::complex<float>>> f(bases, std::vector<std::complex<float>>(size_t(n[0] * n[1] * n[2])));
-  for (auto& b : f)
-    for (auto& v : b) v = {g(rng), g(rng)};
   Nufft3 nufft(n, bases, 7, 2.0, 1);
-  nufft.clear();
-  for (int b = 0; b < bases; ++b) nufft.load_basis(b, f[size_t(b)].data());
-  nufft.transform();
+  const Bases f = load_random(nufft, bases, rng);
   for (const auto& yz : {std::array<double, 2>{0.0, 0.0}, {-0.31, 0.47}, {0.45, -0.2}}) {
     const int samples = 60;
     const double ux0 = -0.46, dux = 0.92 / (samples - 1);
@@ -191,23 +185,9 @@ TEST(Nufft, EngineDefaultsMatchExactDtftToOneInTenToTheFive) {
   const pmc::seqsim::EngineOptions o;
   const std::array<int, 3> n{19, 16, 11};
   std::mt19937 rng(5);
-  std::normal_distribution<float> g(0, 1);
-  std::uniform_real_distribution<double> uu(-0.46, 0.46);  // the fine grid keeps |u| ≤ 1/2.2
-  std::vector<std::complex<float>> f(size_t(n[0] * n[1] * n[2]));
-  for (auto& v : f) v = {g(rng), g(rng)};
   Nufft3 nufft(n, 1, o.kernel_width, o.sigma, 1);
-  nufft.clear();
-  nufft.load_basis(0, f.data());
-  nufft.transform();
-  std::vector<std::complex<double>> ref, got;
-  for (int s = 0; s < 300; ++s) {
-    const double u[3] = {uu(rng), uu(rng), uu(rng)};
-    std::complex<float> out[1];
-    nufft.interpolate(u, 0, 1, out);
-    ref.push_back(dtft(f, n, u));
-    got.push_back(out[0]);
-  }
-  const auto e = seqsim_test::rel_error(got, ref);
+  const Bases f = load_random(nufft, 1, rng);
+  const auto e = versus_dtft(nufft, f, rng, 0.46, 300);  // the fine grid keeps |u| ≤ 1/2.2
   std::printf("NUFFT W=%d sigma=%.2f (engine defaults) vs exact DTFT: normwise %.2e, max %.2e\n", o.kernel_width,
               o.sigma, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
