@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <utility>
 #include <immintrin.h>
 
 #include "pmc/error.hpp"
@@ -39,14 +41,64 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 
 // The grid is GBs touched at random by the gather and in long strides by the FFT: on 2 MiB pages
 // (transparent huge pages, "madvise" mode on Debian) the page faults of its first touch and the
-// TLB misses cost far less than on 4 KiB pages. Memory from here is released with std::free.
-std::complex<float>* allocate_huge(size_t bytes) {
-  constexpr size_t kHuge = size_t(2) << 20;
-  const size_t rounded = (bytes + 64 + kHuge - 1) / kHuge * kHuge;  // + the gather's over-read (accumulate)
-  void* p = std::aligned_alloc(kHuge, rounded);
+// TLB misses cost far less than on 4 KiB pages.
+constexpr size_t kHugePage = size_t(2) << 20;
+
+void* allocate_huge(size_t rounded) {
+  void* p = std::aligned_alloc(kHugePage, rounded);
   if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
-  return static_cast<std::complex<float>*>(p);
+  return p;
 }
+
+// One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
+// runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of
+// system time per scan on this VM (the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
+// a fig9 scan's profile). The block's stale contents are never read: a node clears the fine part
+// before filling it, the FFT reads only that part, and the gather only the rows it produced (its
+// over-read of ≤ 2 floats is dropped). Concurrent engines (the ablation's threads) each get their
+// own block; the larger is kept when both come back.
+class GridStore {
+ public:
+  static GridStore& instance() {
+    static GridStore store;
+    return store;
+  }
+  std::complex<float>* take(size_t bytes, size_t& got) {
+    const size_t rounded = (bytes + 64 + kHugePage - 1) / kHugePage * kHugePage;  // + the gather's over-read
+    void* stale = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (block_ && bytes_ >= rounded) {
+        got = bytes_;
+        return static_cast<std::complex<float>*>(std::exchange(block_, nullptr));
+      }
+      stale = std::exchange(block_, nullptr);  // too small: release it before asking for more
+    }
+    std::free(stale);
+    got = rounded;
+    return static_cast<std::complex<float>*>(allocate_huge(rounded));
+  }
+  void give(std::complex<float>* p, size_t bytes) {
+    void* drop = p;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!block_ || bytes > bytes_) {
+        drop = std::exchange(block_, p);
+        bytes_ = bytes;
+      }
+    }
+    std::free(drop);
+  }
+  void release() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::free(std::exchange(block_, nullptr));
+  }
+
+ private:
+  std::mutex mutex_;
+  void* block_ = nullptr;
+  size_t bytes_ = 0;
+};
 
 int fft_size(int n) {  // next size with factors 2, 3, 5 only
   for (int m = n;; ++m) {
@@ -106,15 +158,17 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
-  grid_ = allocate_huge(count * sizeof(std::complex<float>));
+  grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
   fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
   fft_.reset();
-  std::free(grid_);
+  if (grid_) GridStore::instance().give(grid_, grid_bytes_);
 }
+
+void release_grid_memory() { GridStore::instance().release(); }
 
 std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
@@ -145,7 +199,10 @@ std::size_t Nufft3::point(int i, int j, int k) const {
 
 void Nufft3::transform() { fft_->execute(nullptr); }
 
-void Nufft3::transform(const std::uint8_t* rows) { fft_->execute(rows); }
+void Nufft3::transform(const std::uint8_t* rows, PassOrder order) {
+  using O = detail::PrunedFft3::Order;
+  fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic);
+}
 
 void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) const {
   const int W = kernel_.width();

@@ -83,20 +83,35 @@ void PrunedFft3::clear_fine() {
                     size_t(r.count) * B * sizeof(cfloat));
 }
 
-void PrunedFft3::execute(const std::uint8_t* rows) const {
+void PrunedFft3::execute(const std::uint8_t* rows, Order order) const {
   const size_t my = size_t(m_[1]), mz = size_t(m_[2]);
-  std::vector<std::uint8_t> wanted(mz, rows ? 0 : 1);
-  std::vector<int> planes, row_list;
+  std::vector<std::uint8_t> wanted(mz, rows ? 0 : 1), wanted_y(my, rows ? 0 : 1);
+  std::vector<int> planes, ys, row_list;
   for (size_t z = 0; z < mz; ++z)
     for (size_t y = 0; y < my; ++y)
       if (!rows || rows[y + my * z]) {
-        wanted[z] = 1;
+        wanted[z] = wanted_y[y] = 1;
         row_list.push_back(int(y + my * z));
       }
   for (size_t z = 0; z < mz; ++z)
     if (wanted[z]) planes.push_back(int(z));
-  pass_z(wanted);
-  pass_y(planes, rows);
+  for (size_t y = 0; y < my; ++y)
+    if (wanted_y[y]) ys.push_back(int(y));
+  if (order == Order::automatic) {
+    // Points copied in and out per non-zero x column: z first reads Y0·Z0 and writes Y0·Pz, then
+    // reads Y0·Pz and writes the rows; y first reads Y0·Z0 and writes Py·Z0, then reads Py·Z0 and
+    // writes the rows. (Each pass also transforms every column it reads: the same ranking.)
+    const size_t y0 = nonzero_index_[1].size(), z0 = nonzero_index_[2].size();
+    const size_t z_first = y0 * z0 + y0 * mz + planes.size() * my, y_first = y0 * z0 + z0 * my + ys.size() * mz;
+    order = rows && y_first < z_first ? Order::y_first : Order::z_first;
+  }
+  if (order == Order::y_first) {
+    pass_y_first(wanted_y);
+    pass_z_after_y(ys, rows);
+  } else {
+    pass_z(wanted);
+    pass_y(planes, rows);
+  }
   pass_x(row_list);
 }
 
@@ -138,6 +153,51 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
       for (size_t y = 0; y < my; ++y)
         if (!rows || rows[y + my * z])
           std::memcpy(static_cast<void*>(base + y * row), res + y * kTile, tile.count * sizeof(cfloat));
+    }
+  });
+}
+
+// y first: per non-zero z plane, pieces of ≤ kTile adjacent non-zero x columns; the non-zero y rows
+// are read, the wanted y values written back.
+void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const {
+  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
+  const size_t tiles = y_tiles_.size();
+  const std::vector<int>& zs = nonzero_index_[2];
+  parallel_slices(int(tiles * zs.size()), threads_, [&](int t, int b, int e) {
+    cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    for (int piece = b; piece < e; ++piece) {
+      const size_t z = size_t(zs[size_t(piece) / tiles]);
+      const Tile& tile = y_tiles_[size_t(piece) % tiles];
+      cfloat* base = grid_ + z * plane + tile.first;
+      std::fill(buf, buf + my * kTile, cfloat());
+      for (int y : nonzero_index_[1])
+        std::memcpy(static_cast<void*>(buf + size_t(y) * kTile), base + size_t(y) * row, tile.count * sizeof(cfloat));
+      run(plan_y_, buf, res);
+      for (size_t y = 0; y < my; ++y)
+        if (ys_wanted[y])
+          std::memcpy(static_cast<void*>(base + y * row), res + y * kTile, tile.count * sizeof(cfloat));
+    }
+  });
+}
+
+// z after y: per wanted y value, pieces of ≤ kTile adjacent non-zero x columns; the non-zero z
+// planes are read, the marked rows written back.
+void PrunedFft3::pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* rows) const {
+  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
+  const size_t tiles = y_tiles_.size();
+  parallel_slices(int(tiles * ys.size()), threads_, [&](int t, int b, int e) {
+    cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    for (int piece = b; piece < e; ++piece) {
+      const size_t y = size_t(ys[size_t(piece) / tiles]);
+      const Tile& tile = y_tiles_[size_t(piece) % tiles];
+      cfloat* base = grid_ + y * row + tile.first;
+      std::fill(buf, buf + size_t(m_[2]) * kTile, cfloat());
+      for (int z : nonzero_index_[2])
+        std::memcpy(static_cast<void*>(buf + size_t(z) * kTile), base + size_t(z) * plane, tile.count * sizeof(cfloat));
+      run(plan_z_, buf, res);
+      for (size_t z = 0; z < size_t(m_[2]); ++z)
+        if (!rows || rows[y + my * z])
+          std::memcpy(static_cast<void*>(base + z * plane), res + z * kTile, tile.count * sizeof(cfloat));
     }
   });
 }

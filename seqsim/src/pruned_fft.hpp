@@ -7,7 +7,11 @@
 // z pass measured ~10× slower). Passes: z over the non-zero (x, y) columns, y over the non-zero x
 // columns of every z plane wanted, x over every (y, z) row wanted. Given the rows a gather reads
 // (a time node of a moving scan reads a narrow band of them), only those rows are produced: z
-// writes back only their planes, y only their rows, x transforms only them. Deterministic: each
+// writes back only their planes, y only their rows, x transforms only them. When the wanted rows
+// lie on few y values (a node's lines span a narrow band of phase encodes), y goes first instead:
+// y over the non-zero (x, z) columns writing back only the wanted y values, then z over those
+// columns only, writing back the wanted rows — the order whose copies touch fewer points is taken
+// (it depends on the rows alone, so every chunk of a node takes the same one). Deterministic: each
 // piece is done by one thread.
 #include <array>
 #include <complex>
@@ -26,7 +30,9 @@ class PrunedFft3 {
 
   void clear_fine();  // zero the fine ranges (the only part execute() reads)
   // rows: My × Mz mask of the (y, z) rows wanted (nullptr: all); the others are left undefined.
-  void execute(const std::uint8_t* rows) const;
+  // The pass order (automatic: the cheaper for these rows; all rows: z first).
+  enum class Order { automatic, z_first, y_first };
+  void execute(const std::uint8_t* rows, Order order = Order::automatic) const;
 
  private:
   struct Range {
@@ -47,6 +53,10 @@ class PrunedFft3 {
   void pass_z(const std::vector<std::uint8_t>& planes) const;
   void pass_y(const std::vector<int>& planes, const std::uint8_t* rows) const;
   void pass_x(const std::vector<int>& rows) const;
+  // y first: y over the non-zero z planes writing back the y values in ys_wanted; then z over
+  // the non-zero x columns of those y values, writing back the marked rows.
+  void pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const;
+  void pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* rows) const;
 };
 
 }  // namespace pmc::seqsim::detail

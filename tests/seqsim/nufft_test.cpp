@@ -84,9 +84,10 @@ TEST(Nufft, NarrowKernelIsMeasurablyWorse) {
   EXPECT_GT(versus_dtft(nufft, f, rng, 0.45, 50).norm, 1e-5);
 }
 
-TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
-  // Rotated readout lines (up to ±20° about random axes) through a narrow band of ky, kz: the rows
-  // their gathers read are marked, the pruned transform must equal the full one on all of them.
+// Rotated readout lines (up to ±20° about random axes) through a narrow band of ky, kz: the rows
+// their gathers read are marked; the pruned transform, in either pass order, must equal the full
+// one on all of them.
+static void expect_pruned_equals_full(Nufft3::PassOrder order) {
   const std::array<int, 3> n{30, 24, 17};
   const int bases = 3;
   std::mt19937 rng(11);
@@ -115,7 +116,7 @@ TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
     }
   }
   full.transform();
-  pruned.transform(rows.data());
+  pruned.transform(rows.data(), order);
   const size_t row = size_t(m[0]) * bases;
   size_t marked = 0, differing_unmarked = 0;
   double worst = 0, scale = 0;
@@ -127,8 +128,8 @@ TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
       else differing_unmarked += a != b;
     }
   for (std::uint8_t r : rows) marked += r;
-  std::printf("pruned FFT: %zu of %zu rows marked, worst difference on them %.2e of max %.2e\n", marked, rows.size(),
-              worst, scale);
+  std::printf("pruned FFT (order %d): %zu of %zu rows marked, worst difference on them %.2e of max %.2e\n",
+              int(order), marked, rows.size(), worst, scale);
   EXPECT_GT(marked, 0u);
   EXPECT_LT(marked, rows.size() / 2);  // a real pruning
   EXPECT_GT(differing_unmarked, 0u);   // the other rows were indeed not transformed
@@ -139,6 +140,12 @@ TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
     pruned.interpolate(u.data(), 0, bases, b);
     for (int q = 0; q < bases; ++q) ASSERT_LE(std::abs(a[q] - b[q]), 1e-6 * scale);
   }
+}
+
+TEST(Nufft, PrunedTransformEqualsFullOnEveryRowItsLinesRead) {
+  expect_pruned_equals_full(Nufft3::PassOrder::automatic);
+  expect_pruned_equals_full(Nufft3::PassOrder::z_first);
+  expect_pruned_equals_full(Nufft3::PassOrder::y_first);
 }
 
 TEST(Nufft, LineAlongXMatchesThePerSampleGatherAndTheDtft) {
@@ -192,4 +199,61 @@ TEST(Nufft, EngineDefaultsMatchExactDtftToOneInTenToTheFive) {
               o.sigma, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
+}
+
+TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
+  // A destroyed Nufft3 leaves its grid to the next one: poison all of it (NaN everywhere, the
+  // padding too), and the next transform and gather (full, and pruned to a few rows) must give
+  // exactly what the same work gives on freshly allocated memory.
+  const std::array<int, 3> n{20, 16, 11};
+  const int bases = 3;
+  const double u[3] = {0.21, -0.13, 0.05};
+  auto run = [&](bool poisoned_reuse, const std::complex<float>** where) {
+    if (poisoned_reuse) {
+      Nufft3 first(n, bases, 7, 2.0, 2);
+      const auto& m = first.oversampled();
+      float* g = reinterpret_cast<float*>(const_cast<std::complex<float>*>(first.data()));
+      std::fill_n(g, size_t(m[0]) * size_t(m[1]) * size_t(m[2]) * bases * 2 + 16, std::nanf(""));
+    } else {
+      pmc::seqsim::release_grid_memory();
+    }
+    Nufft3 nufft(n, bases, 7, 2.0, 2);
+    *where = nufft.data();
+    std::mt19937 rng(5);
+    load_random(nufft, bases, rng);
+    std::vector<std::complex<float>> out(bases * 2);
+    nufft.interpolate(u, 0, bases, out.data());
+    // and a pruned transform of the rows this sample reads, on the same grid
+    nufft.clear();
+    rng.seed(6);
+    std::normal_distribution<float> g(0, 1);
+    std::vector<std::complex<float>> f(size_t(n[0] * n[1] * n[2]));
+    for (int b = 0; b < bases; ++b) {
+      for (auto& v : f) v = {g(rng), g(rng)};
+      nufft.load_basis(b, f.data());
+    }
+    const auto& m = nufft.oversampled();
+    std::vector<std::uint8_t> rows(size_t(m[1]) * size_t(m[2]), 0);
+    nufft.mark_rows(nufft.first_row_taps(u), rows.data());
+    nufft.transform(rows.data());
+    nufft.interpolate(u, 0, bases, out.data() + bases);
+    return out;
+  };
+  const std::complex<float>* fresh_at = nullptr;
+  const std::complex<float>* reused_at = nullptr;
+  const auto fresh = run(false, &fresh_at);
+  const auto reused = run(true, &reused_at);
+  pmc::seqsim::release_grid_memory();
+  ASSERT_EQ(fresh.size(), reused.size());
+  for (size_t i = 0; i < fresh.size(); ++i) {
+    EXPECT_TRUE(std::isfinite(reused[i].real()) && std::isfinite(reused[i].imag())) << i;
+    EXPECT_EQ(fresh[i], reused[i]) << i;
+  }
+  // the reuse itself: a destroyed grid's block goes to the next Nufft3 it is large enough for
+  const void* first_at = nullptr;
+  { Nufft3 x(n, bases, 7, 2.0, 2); first_at = x.data(); }
+  { Nufft3 y(std::array<int, 3>{10, 8, 6}, bases, 7, 2.0, 2); EXPECT_EQ(static_cast<const void*>(y.data()), first_at); }
+  pmc::seqsim::release_grid_memory();
+  (void)fresh_at;
+  (void)reused_at;
 }

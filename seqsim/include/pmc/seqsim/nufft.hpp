@@ -30,6 +30,11 @@ class EsKernel {
   double beta_, half_;
 };
 
+// The grid's memory is kept after a Nufft3 is destroyed and reused by the next one it is large
+// enough for (its first touch is seconds of system time per GB on this VM). This hands the kept
+// block back to the system.
+void release_grid_memory();
+
 class Nufft3 {
  public:
   Nufft3(std::array<int, 3> n, int n_bases, int width = 6, double sigma = 2.0, int fft_threads = 2);
@@ -61,7 +66,10 @@ class Nufft3 {
   void transform();  // forward FFT of every basis
   // Forward FFT exact only on the marked (y, z) rows, rows[y + My·z] != 0 (every basis, all x); the
   // other rows are left undefined. Cheaper when few rows are read (a time node of a moving scan).
-  void transform(const std::uint8_t* rows);
+  // The passes' order: z, y, x or (when the rows lie on few y values) y, z, x — the same transform,
+  // rounded differently. automatic takes the one that moves fewer points for these rows.
+  enum class PassOrder { automatic, z_first, y_first };
+  void transform(const std::uint8_t* rows, PassOrder order = PassOrder::automatic);
   // The first y and z kernel taps (unwrapped oversampled indices) the gather at u reads, and the
   // W × W rows from those taps, marked in a My × Mz mask: every row interpolate(u) reads.
   std::array<int, 2> first_row_taps(const double u[3]) const {
@@ -93,6 +101,7 @@ class Nufft3 {
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
+  std::size_t grid_bytes_ = 0;  // of the block holding the grid (it may be larger)
   std::unique_ptr<detail::PrunedFft3> fft_;
 };
 
