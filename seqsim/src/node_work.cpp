@@ -199,21 +199,35 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         if (contracted) nufft.interpolate_x(xline, u[0], b0, count, to);
         else nufft.interpolate(u, b0, count, to);
       };
-      for (int n = 0; n < nro; ++n) {
+      // Along the line u, and the phase of the factor, are linear in n: their sines and phasors
+      // advance by one complex rotation per sample (double; drift ≈ 1e-13 over a readout) instead
+      // of seven trigonometric calls per sample and chunk.
+      const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
+      std::complex<double> box_at[3][2], box_step[3][2];
+      for (int a = 0; a < 3; ++a)
+        for (int d = 0; d < 2; ++d) {
+          const double scale = M_PI / (d == 0 ? 1.0 : double(ss));
+          box_at[a][d] = std::polar(1.0, scale * u0[a]);
+          box_step[a][d] = std::polar(1.0, scale * du[a]);
+        }
+      std::complex<double> phase = std::polar(1.0, -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)));
+      const std::complex<double> phase_step = std::polar(1.0, -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+      auto sample = [&](int n) {
         int s;
         float frac;
         seg.locate(p.sample_time_s(n), s, frac);
         const Part part = part_of(ch, s, span);
-        if (part == Part::none) continue;
-        const Eigen::Vector3d ks = ks0 + n * dks, ko = ko0 + n * dko;
+        if (part == Part::none) return;
+        const Eigen::Vector3d ko = ko0 + n * dko;
         const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
         if (part == Part::carry_out) {
           interpolate(u, (s - ch.s0) * ch.stride, ch.nc, kept + size_t(n) * size_t(ch.stride));
-          continue;
+          return;
         }
-        const double box = voxel_filter(u, ss);
-        const std::complex<double> factor =
-            std::polar(weight * volume / box, -2 * M_PI * (ks.dot(f.shift_mm) + ko.dot(centre)));
+        double box = 1;  // voxel_filter(u, ss), from the advancing sines
+        for (int a = 0; a < 3; ++a)
+          if (std::abs(M_PI * u[a]) > 1e-6) box *= box_at[a][0].imag() / (ss * box_at[a][1].imag());
+        const std::complex<double> factor = (weight * volume / box) * phase;
         if (part == Part::whole) interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
         else interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
@@ -221,6 +235,12 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
           if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];
           dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] += std::complex<float>(factor * std::complex<double>(v));
         }
+      };
+      for (int n = 0; n < nro; ++n) {
+        sample(n);
+        for (int a = 0; a < 3; ++a)
+          for (int d = 0; d < 2; ++d) box_at[a][d] *= box_step[a][d];
+        phase *= phase_step;
       }
     }
   });

@@ -115,6 +115,39 @@ EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width)
   if (width < 2 || width > 16) throw bad_input("nufft: kernel width=" + std::to_string(width) + " must be in 2..16");
   if (!(sigma >= 1.25)) throw bad_input("nufft: oversampling sigma=" + std::to_string(sigma) + " must be >= 1.25");
   if (sigma < 1.9) beta_ = M_PI * std::sqrt(width * width / (sigma * sigma) * (sigma - 0.5) * (sigma - 0.5) - 0.8);
+  fit_weights();
+}
+
+// Tap q as a function of the offset d = first − (t − W/2) ∈ [0, 1): φ(W/2 − q − d). Interpolated at
+// the Chebyshev points of y = 2d − 1 in double, converted to powers of y (the coefficients stay
+// below 1.2 in sum: a smooth bump, so Horner in float loses nothing).
+void EsKernel::fit_weights() {
+  constexpr int N = kDegree + 1;
+  for (int q = 0; q < width_; ++q) {
+    double f[N], cheb[N] = {};
+    for (int j = 0; j < N; ++j) {
+      const double y = std::cos(M_PI * (j + 0.5) / N);
+      f[j] = (*this)(half_ - q - 0.5 * (y + 1));
+    }
+    for (int k = 0; k < N; ++k) {
+      for (int j = 0; j < N; ++j) cheb[k] += f[j] * std::cos(M_PI * k * (j + 0.5) / N);
+      cheb[k] *= (k == 0 ? 1.0 : 2.0) / N;
+    }
+    // Σ cheb_k T_k(y) in powers of y: T_{k+1} = 2y·T_k − T_{k−1}.
+    double t_prev[N] = {1}, t_cur[N] = {0, 1}, power[N] = {};
+    power[0] = cheb[0];
+    for (int i = 0; i < N; ++i) power[i] += cheb[1] * t_cur[i];
+    for (int k = 2; k < N; ++k) {
+      double t_next[N] = {};
+      for (int i = 0; i < N; ++i) t_next[i] = (i > 0 ? 2 * t_cur[i - 1] : 0) - t_prev[i];
+      for (int i = 0; i < N; ++i) {
+        power[i] += cheb[k] * t_next[i];
+        t_prev[i] = t_cur[i];
+        t_cur[i] = t_next[i];
+      }
+    }
+    for (int i = 0; i < N; ++i) horner_[size_t(i)][size_t(q)] = float(power[i]);
+  }
 }
 
 double EsKernel::operator()(double t) const {
@@ -260,8 +293,8 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   for (int a = 0; a < 3; ++a) {
     const double t = u[a] * m_[size_t(a)];
     const int first = first_tap(u[a], m_[size_t(a)]);
+    kernel_.weights_f(t, first, w[a]);
     for (int q = 0; q < W; ++q) {
-      w[a][q] = kernel_.value_f(float(t - (first + q)));
       int m = (first + q) % m_[size_t(a)];
       idx[a][q] = m < 0 ? m + m_[size_t(a)] : m;
     }
@@ -301,9 +334,8 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
   const double u[2] = {uy, uz};
   for (int a = 0; a < 2; ++a) {
     const int m = m_[size_t(a + 1)], first = first_tap(u[a], m);
-    const double t = u[a] * m;
+    kernel_.weights_f(u[a] * m, first, w[a]);
     for (int q = 0; q < W; ++q) {
-      w[a][q] = kernel_.value_f(float(t - (first + q)));
       const int i = ((first + q) % m + m) % m;
       row[a][q] = a == 0 ? size_t(m_[0]) * size_t(i) * B2 : size_t(m_[0]) * size_t(m_[1]) * size_t(i) * B2;
     }
@@ -332,13 +364,14 @@ void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count, std:
   const int W = kernel_.width();
   const size_t B2 = 2 * size_t(n_bases_);
   const int first = first_tap(ux, m_[0]);
-  const double t = ux * m_[0];
+  float wq[16];
+  kernel_.weights_f(ux * m_[0], first, wq);
   const int n4 = (2 * count + 3) / 4;  // as accumulate: whole vectors, the extra floats dropped
   __m128 acc[32];
   for (int f = 0; f < n4; ++f) acc[f] = _mm_setzero_ps();
   const float* v = line.v.data() + size_t(first - line.x_first) * B2 + 2 * size_t(b0);
   for (int q = 0; q < W; ++q) {
-    const __m128 wx = _mm_set1_ps(kernel_.value_f(float(t - (first + q))));
+    const __m128 wx = _mm_set1_ps(wq[q]);
     const float* p = v + size_t(q) * B2;
     for (int f = 0; f < n4; ++f) acc[f] = fmadd(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
   }

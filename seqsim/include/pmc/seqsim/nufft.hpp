@@ -22,12 +22,25 @@ class EsKernel {
   explicit EsKernel(int width = 6, double sigma = 2.0);
   int width() const { return width_; }
   double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
-  float value_f(float t) const;         // the same in float (the gather's weights)
+  float value_f(float t) const;         // the same in float
   double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
+  // The gather's weights: w[q] ≈ φ(t − (first + q)) for q < W, first = ⌈t − W/2⌉, in float from a
+  // degree-9 polynomial per tap in the offset (Chebyshev fit in double, Horner over all taps at
+  // once): within 1e-7 of φ (φ's maximum is 1), as close as value_f's float exp, at a fraction
+  // of the cost of W exp and sqrt. w needs room for 16 floats.
+  void weights_f(double t, int first, float* w) const {
+    const float y = float(2 * (double(first) - (t - half_)) - 1);  // the offset, mapped to [−1, 1]
+    for (int q = 0; q < 16; ++q) w[q] = horner_[kDegree][size_t(q)];
+    for (int k = kDegree - 1; k >= 0; --k)
+      for (int q = 0; q < 16; ++q) w[q] = w[q] * y + horner_[size_t(k)][size_t(q)];
+  }
 
  private:
+  static constexpr int kDegree = 9;
   int width_;
   double beta_, half_;
+  std::array<std::array<float, 16>, kDegree + 1> horner_{};  // [power of y][tap], taps ≥ W zero
+  void fit_weights();
 };
 
 // The grid's memory is kept after a Nufft3 is destroyed and reused by the next one it is large
