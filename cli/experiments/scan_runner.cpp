@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "pmc/error.hpp"
+#include "pmc/seqsim/object_cache.hpp"
 
 namespace pmc::experiments {
 
@@ -90,6 +91,7 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
     tr_loop_cpu_s.push_back(process_cpu_s() - cpu0);
   }
   assign_common_grids(phantom);
+  object_cache_ = std::make_shared<seqsim::ObjectCache>();
   std::vector<std::uint64_t> poses;
   for (std::size_t i = 0; i < scans_.size(); ++i) {
     ScanRecord rec;
@@ -184,6 +186,8 @@ ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& ph
       break;
     }
   rec.done = true;
+  // The last scan is run: no later one can reuse the cached object (~300 MB).
+  if (std::all_of(records_.begin(), records_.end(), [](const ScanRecord& x) { return x.done; })) object_cache_->clear();
   return r;
 }
 
@@ -192,6 +196,7 @@ void ScanRunner::run_engine(int i, ScanResult& r, const phantoms::Phantom& phant
   ScanRecord& rec = records_[size_t(i)];
   ScanSpec spec = scans_[size_t(i)].spec;
   spec.keep_kspace = false;
+  spec.engine.object_cache = object_cache_;
   const double n_lines = double(std::max<std::size_t>(1, r.plan.lines.size()));
   if (lines_done) spec.engine.lines_done = [&](int n) { lines_done(n / n_lines); };
   const auto wall0 = std::chrono::steady_clock::now();
@@ -258,17 +263,17 @@ std::string ScanRunner::csv() const {
   std::string s =
       "scan,lines,nodes,fine_grid,oversampled,chunks,coils_per_chunk,segments,reuse_of,est_cpu_s,est_fft_fill_s,"
       "est_gather_s,tr_loop_cpu_s,physics_cpu_s,physics_wall_s,cpu_raster_s,cpu_fill_s,cpu_fft_s,cpu_gather_s,"
-      "shares_nodes_with\n";
+      "object_reused,shares_nodes_with\n";
   char buf[512];
   for (const auto& r : records_) {
     const auto& e = r.engine;
     const auto& st = r.stats;
-    std::snprintf(buf, sizeof buf, "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%s\n",
+    std::snprintf(buf, sizeof buf, "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%s\n",
                   r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(), grid_text(e.oversampled_n).c_str(),
                   e.n_chunks, e.per_chunk, e.segments,
                   r.reuse_of >= 0 ? records_[size_t(r.reuse_of)].label.c_str() : "", r.estimate.total_s(),
                   r.estimate.fft_fill_s, r.estimate.gather_s, r.tr_loop_cpu_s, r.physics_cpu_s, r.physics_wall_s,
-                  st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather,
+                  st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather, st.object_reused ? 1 : 0,
                   r.shares_with >= 0 ? records_[size_t(r.shares_with)].label.c_str() : "");
     s += buf;
   }

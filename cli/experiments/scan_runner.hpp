@@ -8,6 +8,7 @@
 // drives `--dry-run`, the progress units and DIR/scans.csv (planned vs measured cost per scan).
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,8 @@ class ScanRunner {
   std::vector<ScanResult> results_;  // TR-loop halves, consumed by run()
   std::vector<ScanRecord> records_;
   std::vector<recon::Image3> kept_;  // images of scans that a later scan reuses
+  // The engine's raster stage, shared by this run's scans on one grid (seqsim/object_cache.hpp).
+  std::shared_ptr<seqsim::ObjectCache> object_cache_;
   void share(int lead, int companion, const phantoms::Phantom& phantom);
   void assign_common_grids(const phantoms::Phantom& phantom);
   void run_engine(int i, ScanResult& r, const phantoms::Phantom& phantom, const std::function<void(double)>& lines_done);

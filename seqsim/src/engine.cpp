@@ -14,6 +14,7 @@
 #include "pmc/seqsim/fine_object.hpp"
 #include "node_work.hpp"
 #include "pmc/seqsim/nufft.hpp"
+#include "pmc/seqsim/object_cache.hpp"
 #include "sim_frame.hpp"
 #include "time_nodes.hpp"
 
@@ -59,6 +60,7 @@ std::string stage_text(const EngineStats& st) {
                 st.seconds_raster, st.cpu_raster, st.seconds_fill, st.cpu_fill, st.seconds_fft, st.cpu_fft,
                 st.seconds_gather, st.cpu_gather);
   std::string text = buf;
+  if (st.object_reused) text += " (object reused)";
   if (st.cpu_gradnl > 0 || st.seconds_gradnl > 0) {
     std::snprintf(buf, sizeof buf, ", gradnl warp %.2f/%.2f", st.seconds_gradnl, st.cpu_gradnl);
     text += buf;
@@ -252,10 +254,12 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   const int channels = channels_of(o);
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
   const phantoms::Grid3 grid = frame.grid(o);
-  FineObject obj = build_fine_object(plan, phantom, o, grid);
-  VoxelPhysics physics(obj, phantom, scanner, p, o.effects, channels, plan.centre_mm, o.coil_table_mm, o.threads);
+  // A baked phantom is this scan's own: not worth a key, and it must not evict the entry the
+  // object-frame scans around it share.
+  const ScanObject scan = scan_object(plan, phantom, scanner, o, grid, channels, !frame.baked());
+  const VoxelPhysics& physics = scan.physics;
+  st.object_reused = scan.reused;
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
-  obj.df_ref_hz = mean_object_field_hz(obj, ref.b_object, scanner.larmor_hz_per_ppm());
   raster.reset();
   const Segments seg = detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
   const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());

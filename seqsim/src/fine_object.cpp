@@ -45,29 +45,48 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
   return obj;
 }
 
-VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
-                           const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
-                           int n_channels, const Eigen::Vector3d& centre_mm, double coil_table_mm, int threads)
-    : obj_(&obj), phantom_(phantom), scanner_(scanner), effects_(effects), n_channels_(n_channels),
-      centre_mm_(centre_mm), te_s_(protocol.te_ms * 1e-3), flip_rad_(protocol.flip_deg * M_PI / 180),
-      slab_mm_(protocol.slab_mm) {
+namespace {
+void check_channels(const phantoms::ScannerGeometry& scanner, const Effects& effects, int n_channels) {
   if (effects.coils && n_channels > int(scanner.coils.size()))
     throw bad_input("engine: " + std::to_string(n_channels) + " channels requested but the scanner has " +
                     std::to_string(scanner.coils.size()) + " coil elements");
+}
+}  // namespace
+
+std::shared_ptr<const detail::CoilMaps> make_coil_table(const phantoms::Grid3& g,
+                                                        const phantoms::ScannerGeometry& scanner,
+                                                        const Effects& effects, int n_channels,
+                                                        const Eigen::Vector3d& centre_mm, double coil_table_mm,
+                                                        int threads) {
+  check_channels(scanner, effects, n_channels);
+  if (!effects.coils || !(coil_table_mm > 0)) return nullptr;
+  // Cover every scanner position the object can reach: its grid corners about the centre, plus
+  // the centre's offset and a margin for translations.
+  double reach = 0;
+  for (int c = 0; c < 8; ++c)
+    reach = std::max(reach, (g.position_mm((c & 1) * (g.n[0] - 1), ((c >> 1) & 1) * (g.n[1] - 1),
+                                           (c >> 2) * (g.n[2] - 1)) - centre_mm).norm());
+  return std::make_shared<detail::CoilMaps>(scanner, n_channels, reach + centre_mm.norm() + 20, coil_table_mm,
+                                            threads);
+}
+
+VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
+                           const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
+                           int n_channels, const Eigen::Vector3d& centre_mm, double coil_table_mm, int threads)
+    : VoxelPhysics(obj, phantom, scanner, protocol, effects, n_channels, centre_mm,
+                   make_coil_table(obj.grid, scanner, effects, n_channels, centre_mm, coil_table_mm, threads)) {}
+
+VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
+                           const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
+                           int n_channels, const Eigen::Vector3d& centre_mm,
+                           std::shared_ptr<const detail::CoilMaps> coil_table)
+    : obj_(&obj), phantom_(phantom), scanner_(scanner), effects_(effects), n_channels_(n_channels),
+      centre_mm_(centre_mm), te_s_(protocol.te_ms * 1e-3), flip_rad_(protocol.flip_deg * M_PI / 180),
+      slab_mm_(protocol.slab_mm), coil_maps_(std::move(coil_table)) {
+  check_channels(scanner, effects, n_channels);
   for (const auto& t : phantom.tissues) {
     e1_.push_back(t.t1_ms > 0 ? std::exp(-protocol.tr_ms / t.t1_ms) : 0.0);
     r2s_.push_back(effects.t2star && t.t2star_ms > 0 ? 1e3 / t.t2star_ms : 0.0);
-  }
-  if (effects.coils && coil_table_mm > 0) {
-    // Cover every scanner position the object can reach: its grid corners about the centre, plus
-    // the centre's offset and a margin for translations.
-    double reach = 0;
-    const auto& g = obj.grid;
-    for (int c = 0; c < 8; ++c)
-      reach = std::max(reach, (g.position_mm((c & 1) * (g.n[0] - 1), ((c >> 1) & 1) * (g.n[1] - 1),
-                                             (c >> 2) * (g.n[2] - 1)) - centre_mm).norm());
-    coil_maps_ = std::make_shared<detail::CoilMaps>(scanner, n_channels, reach + centre_mm.norm() + 20,
-                                                    coil_table_mm, threads);
   }
 }
 
@@ -127,7 +146,7 @@ void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, Vo
     const auto& D = obj.dipole_ppm;
     const double ppm = b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) + b.z() * b.z() * double(D[2][v]) +
                        2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) + b.y() * b.z() * double(D[5][v]));
-    df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - obj.df_ref_hz;
+    df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - df_ref_hz();
   }
   out.df_hz = float(df);
   out.decay_per_s = float(r2s_[lab]);

@@ -138,7 +138,7 @@ void GradnlWarp::run_block(int block, const PoseFrame& f, std::vector<int>& cand
 
 const VoxelPhysics& GradnlWarp::at(const PoseFrame& f) {
   const phantoms::Grid3& g = apparent_.grid;
-  apparent_.df_ref_hz = base_.object().df_ref_hz;  // the scanner's centre frequency, set once per scan
+  apparent_.df_ref_hz = base_.df_ref_hz();  // the scanner's centre frequency, set once per scan
   const int total = ((g.n[0] + kBlock - 1) / kBlock) * ((g.n[1] + kBlock - 1) / kBlock) * ((g.n[2] + kBlock - 1) / kBlock);
   std::atomic<int> next{0};  // blocks differ in cost; each voxel is computed by one thread only
   parallel_slices(threads_, threads_, [&](int, int, int) {

@@ -11,6 +11,7 @@
 #include <complex>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +22,8 @@
 #include "pmc/seqsim/scan_plan.hpp"
 
 namespace pmc::seqsim {
+
+class ObjectCache;  // object_cache.hpp
 
 struct Effects {
   bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false, gradnl = false;
@@ -79,6 +82,10 @@ struct EngineOptions {
   // hence one frame (set bake_static_pose the same way for all of them). It must be at least as fine
   // and as large as the grid the plan needs (fine_grid_for), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
+  // Opt-in reuse of the raster stage (fine object + coil table) by later scans whose inputs equal an
+  // earlier one's (object_cache.hpp; bit-identical k-space). Null: every scan builds its own. Scans
+  // with a baked static pose neither use nor replace the cached entry.
+  std::shared_ptr<ObjectCache> object_cache;
   std::function<void(const std::string&)> progress;  // optional progress lines
   // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops and
   // returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
@@ -106,6 +113,7 @@ struct EngineStats {
   double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0, cpu_gather = 0;  // process CPU seconds (all threads)
   double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked = false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
+  bool object_reused = false;  // the fine object and coil table came from EngineOptions::object_cache
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids

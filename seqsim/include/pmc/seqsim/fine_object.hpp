@@ -8,6 +8,7 @@
 #include <complex>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "pmc/phantoms/grid.hpp"
@@ -64,18 +65,34 @@ struct VoxelTerms {
   Eigen::Vector3d gradnl_mm = Eigen::Vector3d::Zero();  // encoding displacement, scanner frame
 };
 
+// The receive-field table VoxelPhysics tabulates for an object on `grid` (null without coils or for
+// coil_table_mm = 0: fields exact per voxel). Throws pmc::Error for more channels than coil elements.
+std::shared_ptr<const detail::CoilMaps> make_coil_table(const phantoms::Grid3& grid,
+                                                        const phantoms::ScannerGeometry& scanner,
+                                                        const Effects& effects, int n_channels,
+                                                        const Eigen::Vector3d& centre_mm, double coil_table_mm,
+                                                        int threads);
+
 class VoxelPhysics {
  public:
   // coil_table_mm > 0: receive fields tabulated at that spacing (production); 0: exact per voxel.
   VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
                const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                double coil_table_mm = 0, int threads = 2);
+  // With a table make_coil_table built for obj.grid, these coils and centre (e.g. an ObjectCache's).
+  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
+               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
+               std::shared_ptr<const detail::CoilMaps> coil_table);
   PoseFrame frame(const phantoms::Pose& pose) const;
   int n_channels() const { return n_channels_; }
   // Terms of voxel v for channels [c0, c0+nc).
   void terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const;
   double te_s() const { return te_s_; }
   const FineObject& object() const { return *obj_; }
+  // The centre frequency b0 is relative to: object().df_ref_hz unless set here — the engine sets it
+  // per scan, so that an object shared by several scans (ObjectCache) is never written to.
+  double df_ref_hz() const { return df_ref_hz_ ? *df_ref_hz_ : obj_->df_ref_hz; }
+  void set_df_ref_hz(double hz) { df_ref_hz_ = hz; }
   // The same physics and per-scan tables (coil table, tissue constants) on another object of the
   // same grid, e.g. a node's apparent object under gradient nonlinearity. obj must outlive the copy.
   VoxelPhysics with_object(const FineObject& obj) const;
@@ -90,6 +107,7 @@ class VoxelPhysics {
   double te_s_, flip_rad_, slab_mm_;
   std::vector<double> e1_, r2s_;
   std::shared_ptr<const detail::CoilMaps> coil_maps_;
+  std::optional<double> df_ref_hz_;
 };
 
 // Weight at time t (s since excitation): amp·coil·exp(−i2πΔf·t − (t − TE)/T2*).
