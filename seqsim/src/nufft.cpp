@@ -232,6 +232,8 @@ std::size_t Nufft3::point(int i, int j, int k) const {
 
 void Nufft3::transform() { fft_->execute(nullptr); }
 
+std::string Nufft3::fft_plans() const { return fft_->describe(); }
+
 void Nufft3::transform(const std::uint8_t* rows, PassOrder order) {
   using O = detail::PrunedFft3::Order;
   fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic);

@@ -3,6 +3,7 @@
 #include <fftw3.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 
@@ -25,6 +26,19 @@ void* plan_batch(int n, int howmany, cfloat* in, cfloat* out) {
   if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
   return p;
 }
+
+// Plans made in its scope are single-threaded; the planner's setting is restored after.
+struct SingleThreadedPlanner {
+  const int before = fftwf_planner_nthreads();
+  SingleThreadedPlanner() {
+    if (before > 1) fftwf_plan_with_nthreads(1);  // > 1 only after fftwf_init_threads
+  }
+  ~SingleThreadedPlanner() {
+    if (before > 1) fftwf_plan_with_nthreads(before);
+  }
+  SingleThreadedPlanner(const SingleThreadedPlanner&) = delete;
+  SingleThreadedPlanner& operator=(const SingleThreadedPlanner&) = delete;
+};
 
 void run(void* plan, cfloat* in, cfloat* out) {
   fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
@@ -57,6 +71,11 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
     if (!buffers_.back()) throw runtime_failure("nufft: cannot allocate the FFT pass buffers");
   }
   std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+  // Single-threaded plans: each pass already runs on `threads` workers. The planner's thread count
+  // is global, and recon sets it to 2 for its own transforms (fft_plan.cpp): planned after a recon,
+  // these small batch plans split every execute over FFTW's threads as well — in `reproduce`, every
+  // scan after the first spent ≈ 1.8× the FFT CPU and made ≈ 25 M context switches.
+  const SingleThreadedPlanner single;
   // fftwf_malloc: every buffer has the same alignment, so the plans serve every thread's pair.
   // x stays in place: its batch is the chunk's B bases, and FFTW's out-of-place plans for B = 1 and
   // B > 1 round differently, which would make the k-space depend on the chunk layout (chunks_test).
@@ -72,6 +91,16 @@ PrunedFft3::~PrunedFft3() {
       if (p) fftwf_destroy_plan(static_cast<fftwf_plan>(p));
   }
   for (cfloat* b : buffers_) fftwf_free(b);
+}
+
+std::string PrunedFft3::describe() const {
+  std::string out;
+  for (void* p : {plan_x_, plan_y_, plan_z_}) {
+    char* text = fftwf_sprint_plan(static_cast<fftwf_plan>(p));
+    if (text) out += std::string(text) + "\n";
+    std::free(text);
+  }
+  return out;
 }
 
 void PrunedFft3::clear_fine() {

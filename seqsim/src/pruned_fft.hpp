@@ -17,6 +17,7 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace pmc::seqsim::detail {
@@ -33,6 +34,7 @@ class PrunedFft3 {
   // The pass order (automatic: the cheaper for these rows; all rows: z first).
   enum class Order { automatic, z_first, y_first };
   void execute(const std::uint8_t* rows, Order order = Order::automatic) const;
+  std::string describe() const;  // FFTW's description of the three pass plans (tests)
 
  private:
   struct Range {

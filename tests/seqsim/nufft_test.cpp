@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <fftw3.h>
 #include <random>
 
 #include "pmc/seqsim/engine.hpp"
@@ -256,4 +257,32 @@ TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
   pmc::seqsim::release_grid_memory();
   (void)fresh_at;
   (void)reused_at;
+}
+
+TEST(Nufft, TransformDoesNotDependOnTheFftwPlannerThreadsSetElsewhere) {
+  // recon sets FFTW's global planner to 2 threads for its own plans; the engine's pass plans must
+  // stay single-threaded (its passes already run on their own workers) and give the same bits.
+  const std::array<int, 3> n{24, 18, 12};
+  const double u[3] = {0.17, -0.29, 0.08};
+  std::string plans;
+  auto sample = [&] {
+    Nufft3 nufft(n, 2, 7, 2.0, 2);
+    plans = nufft.fft_plans();
+    std::mt19937 rng(3);
+    load_random(nufft, 2, rng);
+    std::complex<float> out[2];
+    nufft.interpolate(u, 0, 2, out);
+    return std::array<std::complex<float>, 2>{out[0], out[1]};
+  };
+  const int before = fftwf_planner_nthreads();
+  const auto single = sample();
+  fftwf_init_threads();
+  fftwf_plan_with_nthreads(2);
+  const auto after_recon = sample();
+  EXPECT_FALSE(plans.empty());
+  EXPECT_EQ(plans.find("thr"), std::string::npos) << plans;  // FFTW names threaded plans dft-thr-…
+  EXPECT_EQ(fftwf_planner_nthreads(), 2);  // the setting is the caller's and is left as it was
+  fftwf_plan_with_nthreads(before);
+  EXPECT_EQ(single[0], after_recon[0]);
+  EXPECT_EQ(single[1], after_recon[1]);
 }

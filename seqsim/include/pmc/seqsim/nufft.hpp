@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace pmc::seqsim {
@@ -83,6 +84,7 @@ class Nufft3 {
   // rounded differently. automatic takes the one that moves fewer points for these rows.
   enum class PassOrder { automatic, z_first, y_first };
   void transform(const std::uint8_t* rows, PassOrder order = PassOrder::automatic);
+  std::string fft_plans() const;  // FFTW's description of the pass plans (tests)
   // The first y and z kernel taps (unwrapped oversampled indices) the gather at u reads, and the
   // W × W rows from those taps, marked in a My × Mz mask: every row interpolate(u) reads.
   std::array<int, 2> first_row_taps(const double u[3]) const {
