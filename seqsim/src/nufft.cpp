@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <utility>
 #include <immintrin.h>
 
 #include "pmc/error.hpp"
@@ -39,14 +41,64 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 
 // The grid is GBs touched at random by the gather and in long strides by the FFT: on 2 MiB pages
 // (transparent huge pages, "madvise" mode on Debian) the page faults of its first touch and the
-// TLB misses cost far less than on 4 KiB pages. Memory from here is released with std::free.
-std::complex<float>* allocate_huge(size_t bytes) {
-  constexpr size_t kHuge = size_t(2) << 20;
-  const size_t rounded = (bytes + 64 + kHuge - 1) / kHuge * kHuge;  // + the gather's over-read (accumulate)
-  void* p = std::aligned_alloc(kHuge, rounded);
+// TLB misses cost far less than on 4 KiB pages.
+constexpr size_t kHugePage = size_t(2) << 20;
+
+void* allocate_huge(size_t rounded) {
+  void* p = std::aligned_alloc(kHugePage, rounded);
   if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
-  return static_cast<std::complex<float>*>(p);
+  return p;
 }
+
+// One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
+// runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of
+// system time per scan on this VM (the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
+// a fig9 scan's profile). The block's stale contents are never read: a node clears the fine part
+// before filling it, the FFT reads only that part, and the gather only the rows it produced (its
+// over-read of ≤ 2 floats is dropped). Concurrent engines (the ablation's threads) each get their
+// own block; the larger is kept when both come back.
+class GridStore {
+ public:
+  static GridStore& instance() {
+    static GridStore store;
+    return store;
+  }
+  std::complex<float>* take(size_t bytes, size_t& got) {
+    const size_t rounded = (bytes + 64 + kHugePage - 1) / kHugePage * kHugePage;  // + the gather's over-read
+    void* stale = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (block_ && bytes_ >= rounded) {
+        got = bytes_;
+        return static_cast<std::complex<float>*>(std::exchange(block_, nullptr));
+      }
+      stale = std::exchange(block_, nullptr);  // too small: release it before asking for more
+    }
+    std::free(stale);
+    got = rounded;
+    return static_cast<std::complex<float>*>(allocate_huge(rounded));
+  }
+  void give(std::complex<float>* p, size_t bytes) {
+    void* drop = p;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!block_ || bytes > bytes_) {
+        drop = std::exchange(block_, p);
+        bytes_ = bytes;
+      }
+    }
+    std::free(drop);
+  }
+  void release() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::free(std::exchange(block_, nullptr));
+  }
+
+ private:
+  std::mutex mutex_;
+  void* block_ = nullptr;
+  size_t bytes_ = 0;
+};
 
 int fft_size(int n) {  // next size with factors 2, 3, 5 only
   for (int m = n;; ++m) {
@@ -63,6 +115,39 @@ EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width)
   if (width < 2 || width > 16) throw bad_input("nufft: kernel width=" + std::to_string(width) + " must be in 2..16");
   if (!(sigma >= 1.25)) throw bad_input("nufft: oversampling sigma=" + std::to_string(sigma) + " must be >= 1.25");
   if (sigma < 1.9) beta_ = M_PI * std::sqrt(width * width / (sigma * sigma) * (sigma - 0.5) * (sigma - 0.5) - 0.8);
+  fit_weights();
+}
+
+// Tap q as a function of the offset d = first − (t − W/2) ∈ [0, 1): φ(W/2 − q − d). Interpolated at
+// the Chebyshev points of y = 2d − 1 in double, converted to powers of y (the coefficients stay
+// below 1.2 in sum: a smooth bump, so Horner in float loses nothing).
+void EsKernel::fit_weights() {
+  constexpr int N = kDegree + 1;
+  for (int q = 0; q < width_; ++q) {
+    double f[N], cheb[N] = {};
+    for (int j = 0; j < N; ++j) {
+      const double y = std::cos(M_PI * (j + 0.5) / N);
+      f[j] = (*this)(half_ - q - 0.5 * (y + 1));
+    }
+    for (int k = 0; k < N; ++k) {
+      for (int j = 0; j < N; ++j) cheb[k] += f[j] * std::cos(M_PI * k * (j + 0.5) / N);
+      cheb[k] *= (k == 0 ? 1.0 : 2.0) / N;
+    }
+    // Σ cheb_k T_k(y) in powers of y: T_{k+1} = 2y·T_k − T_{k−1}.
+    double t_prev[N] = {1}, t_cur[N] = {0, 1}, power[N] = {};
+    power[0] = cheb[0];
+    for (int i = 0; i < N; ++i) power[i] += cheb[1] * t_cur[i];
+    for (int k = 2; k < N; ++k) {
+      double t_next[N] = {};
+      for (int i = 0; i < N; ++i) t_next[i] = (i > 0 ? 2 * t_cur[i - 1] : 0) - t_prev[i];
+      for (int i = 0; i < N; ++i) {
+        power[i] += cheb[k] * t_next[i];
+        t_prev[i] = t_cur[i];
+        t_cur[i] = t_next[i];
+      }
+    }
+    for (int i = 0; i < N; ++i) horner_[size_t(i)][size_t(q)] = float(power[i]);
+  }
 }
 
 double EsKernel::operator()(double t) const {
@@ -106,15 +191,17 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
-  grid_ = allocate_huge(count * sizeof(std::complex<float>));
+  grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
   fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
   fft_.reset();
-  std::free(grid_);
+  if (grid_) GridStore::instance().give(grid_, grid_bytes_);
 }
+
+void release_grid_memory() { GridStore::instance().release(); }
 
 std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
@@ -145,7 +232,12 @@ std::size_t Nufft3::point(int i, int j, int k) const {
 
 void Nufft3::transform() { fft_->execute(nullptr); }
 
-void Nufft3::transform(const std::uint8_t* rows) { fft_->execute(rows); }
+std::string Nufft3::fft_plans() const { return fft_->describe(); }
+
+void Nufft3::transform(const std::uint8_t* rows, PassOrder order) {
+  using O = detail::PrunedFft3::Order;
+  fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic);
+}
 
 void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) const {
   const int W = kernel_.width();
@@ -203,8 +295,8 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   for (int a = 0; a < 3; ++a) {
     const double t = u[a] * m_[size_t(a)];
     const int first = first_tap(u[a], m_[size_t(a)]);
+    kernel_.weights_f(t, first, w[a]);
     for (int q = 0; q < W; ++q) {
-      w[a][q] = kernel_.value_f(float(t - (first + q)));
       int m = (first + q) % m_[size_t(a)];
       idx[a][q] = m < 0 ? m + m_[size_t(a)] : m;
     }
@@ -244,9 +336,8 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
   const double u[2] = {uy, uz};
   for (int a = 0; a < 2; ++a) {
     const int m = m_[size_t(a + 1)], first = first_tap(u[a], m);
-    const double t = u[a] * m;
+    kernel_.weights_f(u[a] * m, first, w[a]);
     for (int q = 0; q < W; ++q) {
-      w[a][q] = kernel_.value_f(float(t - (first + q)));
       const int i = ((first + q) % m + m) % m;
       row[a][q] = a == 0 ? size_t(m_[0]) * size_t(i) * B2 : size_t(m_[0]) * size_t(m_[1]) * size_t(i) * B2;
     }
@@ -275,13 +366,14 @@ void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count, std:
   const int W = kernel_.width();
   const size_t B2 = 2 * size_t(n_bases_);
   const int first = first_tap(ux, m_[0]);
-  const double t = ux * m_[0];
+  float wq[16];
+  kernel_.weights_f(ux * m_[0], first, wq);
   const int n4 = (2 * count + 3) / 4;  // as accumulate: whole vectors, the extra floats dropped
   __m128 acc[32];
   for (int f = 0; f < n4; ++f) acc[f] = _mm_setzero_ps();
   const float* v = line.v.data() + size_t(first - line.x_first) * B2 + 2 * size_t(b0);
   for (int q = 0; q < W; ++q) {
-    const __m128 wx = _mm_set1_ps(kernel_.value_f(float(t - (first + q))));
+    const __m128 wx = _mm_set1_ps(wq[q]);
     const float* p = v + size_t(q) * B2;
     for (int f = 0; f < n4; ++f) acc[f] = fmadd(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
   }

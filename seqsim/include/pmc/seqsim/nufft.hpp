@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace pmc::seqsim {
@@ -22,13 +23,31 @@ class EsKernel {
   explicit EsKernel(int width = 6, double sigma = 2.0);
   int width() const { return width_; }
   double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
-  float value_f(float t) const;         // the same in float (the gather's weights)
+  float value_f(float t) const;         // the same in float
   double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
+  // The gather's weights: w[q] ≈ φ(t − (first + q)) for q < W, first = ⌈t − W/2⌉, in float from a
+  // degree-9 polynomial per tap in the offset (Chebyshev fit in double, Horner over all taps at
+  // once): within 1e-7 of φ (φ's maximum is 1), as close as value_f's float exp, at a fraction
+  // of the cost of W exp and sqrt. w needs room for 16 floats.
+  void weights_f(double t, int first, float* w) const {
+    const float y = float(2 * (double(first) - (t - half_)) - 1);  // the offset, mapped to [−1, 1]
+    for (int q = 0; q < 16; ++q) w[q] = horner_[kDegree][size_t(q)];
+    for (int k = kDegree - 1; k >= 0; --k)
+      for (int q = 0; q < 16; ++q) w[q] = w[q] * y + horner_[size_t(k)][size_t(q)];
+  }
 
  private:
+  static constexpr int kDegree = 9;
   int width_;
   double beta_, half_;
+  std::array<std::array<float, 16>, kDegree + 1> horner_{};  // [power of y][tap], taps ≥ W zero
+  void fit_weights();
 };
+
+// The grid's memory is kept after a Nufft3 is destroyed and reused by the next one it is large
+// enough for (its first touch is seconds of system time per GB on this VM). This hands the kept
+// block back to the system.
+void release_grid_memory();
 
 class Nufft3 {
  public:
@@ -61,7 +80,11 @@ class Nufft3 {
   void transform();  // forward FFT of every basis
   // Forward FFT exact only on the marked (y, z) rows, rows[y + My·z] != 0 (every basis, all x); the
   // other rows are left undefined. Cheaper when few rows are read (a time node of a moving scan).
-  void transform(const std::uint8_t* rows);
+  // The passes' order: z, y, x or (when the rows lie on few y values) y, z, x — the same transform,
+  // rounded differently. automatic takes the one that moves fewer points for these rows.
+  enum class PassOrder { automatic, z_first, y_first };
+  void transform(const std::uint8_t* rows, PassOrder order = PassOrder::automatic);
+  std::string fft_plans() const;  // FFTW's description of the pass plans (tests)
   // The first y and z kernel taps (unwrapped oversampled indices) the gather at u reads, and the
   // W × W rows from those taps, marked in a My × Mz mask: every row interpolate(u) reads.
   std::array<int, 2> first_row_taps(const double u[3]) const {
@@ -93,6 +116,7 @@ class Nufft3 {
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
+  std::size_t grid_bytes_ = 0;  // of the block holding the grid (it may be larger)
   std::unique_ptr<detail::PrunedFft3> fft_;
 };
 
