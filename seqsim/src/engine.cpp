@@ -160,8 +160,10 @@ struct NodeRun {
     const ScanPlan& plan = *targets.front().plan;
     const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
     const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
-    // A single node reads (nearly) every row: its FFT is not pruned.
-    const std::vector<std::uint8_t> rows = nodes.lines.size() > 1 ? rows_read(lines) : std::vector<std::uint8_t>();
+    // Only the rows the node's lines read are transformed: a moving node's narrow band, and for a
+    // single node still about half the z rows when the partitions are coarser than the fine grid
+    // (fig9: 4 mm partitions against its 2 mm z spacing). Same values on those rows as unpruned.
+    const std::vector<std::uint8_t> rows = rows_read(lines);
     // Lines after this node's own still wait for the next node's share.
     const int final_lines = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
     const VoxelPhysics* node_physics = &physics;
