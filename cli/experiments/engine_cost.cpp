@@ -37,8 +37,7 @@ CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   const double slots = double(p.n_chunks) * p.per_chunk * p.segments_per_chunk;  // idle slots of a last chunk still cost
   c.raster_s = m.raster_s_per_voxel * p.fine_voxels();
   const double slot_points = slots * p.oversampled_points();
-  const double rows = std::min(double(p.nodes), p.gathered_lines() / m.fft_full_lines);  // Σ over nodes, ≤ 1 each
-  c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_rows_s_per_point * rows);
+  c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_rows_s_per_point);
   c.per_node_s = c.fft_fill_s / p.nodes;
   const double along_x = double(p.gathered_along_x);  // a subset of the gathered lines
   const int groups = (p.channels + p.per_chunk - 1) / p.per_chunk;

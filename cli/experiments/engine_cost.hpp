@@ -39,33 +39,34 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
                        const phantoms::ScannerGeometry& scanner, const seqsim::EngineOptions& o,
                        const seqsim::ScanPlan* grid_plan = nullptr);
 
-// CPU seconds (user + sys, all threads) per unit of work. Defaults: fitted to the engine's stage
-// times of full-size fig9-mild scans (stationary: 1 node, corrected/uncorrected: 10 nodes) with the
-// pose-rule nodes and per-node pruned FFT, 2026-12-12 15:42–15:49 at load averages 6–11
-// (docs/reproduce.md, "Cost model"). A node's FFT only transforms the rows its lines read, so its
-// fill + FFT has a fixed part and a part that grows with the lines it serves.
+// CPU seconds (user + sys, all threads) per unit of work. Fitted to the stage times in scans.csv of
+// the full `reproduce all` of session 6 (2026-12-13 00:34–00:44, idle 2 cores, 1010 CPU-s in all;
+// docs/reproduce.md, "Cost model"): every fill + FFT and gather figure below is from that run.
 struct CostModel {
-  double raster_s_per_voxel = 1.5e-6;          // raster (ss³) + labels + coil table, per fine voxel
-  // fill + FFT per node, per basis slot × oversampled point: a fixed part, and the part of the
-  // pruned FFT that grows with the rows the node's lines read, whole (every row) from about
-  // `fft_full_lines` gathered lines on. 2026-12-12 21:37 at load ≈ 1.7:
-  // `MAX_NODES=6 bash bench/seqsim_fig9.sh fig9 fig9-severe none` 3.06 CPU-s a node (32 slots ×
-  // 720×432×180, ≈ 146 lines a node); a fig8 still scan (1 node, 14592 lines) 10.6 CPU-s for 32
-  // slots × 625×384×135.
-  double fft_fill_s_per_point = 1.4e-9;
-  double fft_rows_s_per_point = 8.8e-9;
-  double fft_full_lines = 4100;
+  // Raster (ss³) + labels + dipole maps + coil table, per fine voxel, when the scan builds its
+  // object (fig8 308×190×66: 8.6–9.5 CPU-s). A scan of the same grid group as an earlier one
+  // reuses it (seqsim::ObjectCache): ScanRunner then counts 0.
+  double raster_s_per_voxel = 2.3e-6;
+  // fill + FFT per basis slot × oversampled point: a part per node (clear, fill, the passes over
+  // the non-zero columns), and the rows the nodes' lines read, about the whole grid once per scan
+  // whatever the node count (a moving node reads a narrow band). Fit: a fig8 still scan (1 node,
+  // 32 slots × 625×384×135) 7.2 CPU-s, fig9-severe (50 nodes, 32 × 720×432×180) 121 CPU-s;
+  // fig9-moderate / strong (29 nodes) 39 / 53 (model 48 / 54), fig8 corrected scans (3–9 nodes)
+  // 8.4–19.4 (model 9.9–17.9).
+  double fft_fill_s_per_point = 1.3e-9;
+  double fft_rows_s_per_point = 5.6e-9;
   // Gather, per sample and coil group (one kernel gather serves the group's coils), a + b·coils:
-  // 2026-12-12 21:05 at load ≈ 5, fig8 (4 groups of 2 coils) and fig9 (3 of 3) scans of a still
-  // object tilted 0.05°, 8 coils, all effects: 15.8 CPU-s for 29.9 M sample-groups and 7.8 for 11.2 M
-  // (0.53 / 0.70 µs; bench_seqsim BM_GatherInOrder: 1 coil ≈ 0.8 of 2).
-  double gather_s_per_call = 3.5e-7;
+  // fig8 still scans (4 groups of 2 coils) 12.1–13.1 CPU-s for 29.9 M sample-groups, fig9 (3 of 3)
+  // 6.0 for 11.2 M, fig9-severe (8 of 1) 7.6 for 29.9 M (model 9.0).
+  double gather_s_per_call = 1.8e-7;
   double gather_s_per_call_coil = 1.2e-7;
   // Readouts along the object's x axis ((y, z) taps contracted once per line): fig9 stationary,
-  // same run conditions, 4.1 CPU-s for 11.2 M sample-groups against 7.8 per sample.
+  // session 5, 4.1 CPU-s for 11.2 M sample-groups against 7.8 per sample.
   double gather_along_x_factor = 0.53;
-  double first_touch_s_per_gib = 2.0;          // page faults of the grid, once per scan
-  double recon_s_per_sample = 3.0e-8;          // SoS recon, per coil-sample
+  // Page faults of the grid: its block is kept for the next scan (seqsim::release_grid_memory), so
+  // only growth faults; 50 s of system time in the whole run.
+  double first_touch_s_per_gib = 0.5;
+  double recon_s_per_sample = 3.0e-8;  // SoS recon, per coil-sample
 };
 
 struct CostEstimate {

@@ -99,6 +99,10 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
     rec.tr_loop_cpu_s = tr_loop_cpu_s[i];
     rec.engine = plan_engine(results_[i].plan, phantom, results_[i].scanner, scans_[i].spec.engine);
     rec.estimate = estimate_cost(rec.engine);
+    // The object cache: a scan of an earlier simulated scan's grid group (and not baked: a baked
+    // scan neither uses nor evicts the entry) reuses its raster stage.
+    for (std::size_t j = 0; j < i && !rec.engine.pose_baked && !scans_[i].grid_group.empty(); ++j)
+      if (scans_[j].grid_group == scans_[i].grid_group && !records_[j].engine.pose_baked) rec.estimate.raster_s = 0;
     rec.fingerprint = physics_fingerprint(results_[i], scans_[i].spec);
     poses.push_back(physics_fingerprint(results_[i], scans_[i].spec, false));
     for (std::size_t j = 0; j < i; ++j)
