@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <iostream>
+#include <optional>
 
 #include "command.hpp"
 #include "experiments/reproduce.hpp"
@@ -11,6 +12,7 @@ namespace {
 
 const char* kUsage =
     "usage: pmcsim reproduce [fig8|table1|fig9|all] [--quick] [--dry-run] [--out DIR] [--seed N] [--threads N]\n"
+    "                        [--no-overlap]\n"
     "Reproduces the paper's Fig 8, Table I, Fig 9 and an ablation of the device's imperfections,\n"
     "each against the ground truth, and writes DIR/report.html (default: all into results/).\n"
     "--quick uses the `quick` protocol for every scan (CI-sized; the numbers are not the paper's).\n"
@@ -20,6 +22,8 @@ const char* kUsage =
     "--node-spacing-deg X (default 4), --node-tolerance-deg X (default 0.4), --readout-segments N\n"
     "(default 4), --levels LIST (Fig 9 levels, default mild,moderate,strong,severe),\n"
     "--tests LIST (Fig 8 tests, default 0,1,2,3,4).\n"
+    "Registrations, comparisons and plots of finished scans run on an idle-priority thread while the\n"
+    "next scans run (same results); --no-overlap runs them in line, between the scans.\n"
     "Files: DIR/table1.csv, table1.md, fig9_metrics.csv, ablation.csv, fig8/, fig9/, figures/, report.html";
 
 std::vector<std::string> split_commas(const std::string& text) {
@@ -58,6 +62,7 @@ int run_reproduce(pmc::cli::Args& args) {
     throw pmc::bad_input("reproduce: target " + o.what + " must be fig8, table1, fig9 or all");
   o.quick = args.flag("--quick");
   o.dry_run = args.flag("--dry-run");
+  const bool overlap = !args.flag("--no-overlap");
   o.out_dir = args.get_or("--out", "results");
   const long seed = args.get_int("--seed", 1);
   o.threads = int(args.get_int("--threads", 2));
@@ -102,6 +107,15 @@ int run_reproduce(pmc::cli::Args& args) {
   }
   Progress progress(scans.estimated_cpu_s() + other_units);
   ctx.progress = &progress;
+  std::optional<IdleWorker> worker;  // after progress: its tasks report to it
+  if (overlap) {
+    worker.emplace();
+    ctx.worker = &*worker;
+    ctx.summary["post_processing"] = worker->idle_class() ? "overlapped with the scans (SCHED_IDLE thread)"
+                                                          : "overlapped with the scans (nice 19 thread)";
+  } else {
+    ctx.summary["post_processing"] = "in line (--no-overlap)";
+  }
   ensure_dir(o.out_dir);
   if (fig8) run_fig8(ctx);
   if (fig9) run_fig9(ctx);
@@ -117,4 +131,4 @@ int run_reproduce(pmc::cli::Args& args) {
 }  // namespace
 
 PMC_REGISTER_COMMAND("reproduce", "reproduce the paper's Fig 8, Table I, Fig 9 (+ ablation, report.html)", kUsage,
-                     {"--quick", "--dry-run"}, run_reproduce);
+                     {"--quick", "--dry-run", "--no-overlap"}, run_reproduce);

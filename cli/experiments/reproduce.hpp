@@ -1,12 +1,15 @@
 #pragma once
 // `pmcsim reproduce`: the paper's Fig 8, Table I, Fig 9 and the ablation, with ground truth.
 #include <chrono>
+#include <functional>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "experiment.hpp"
+#include "idle_worker.hpp"
 #include "scan_runner.hpp"
 
 namespace pmc::experiments {
@@ -41,6 +44,7 @@ class Progress {
 
  private:
   void print(const std::string& stage, double done) const;
+  mutable std::mutex mu_;  // the idle worker's tasks report too
   double total_, done_ = 0, last_partial_s_ = 0;
   std::chrono::steady_clock::time_point start_;
 };
@@ -57,6 +61,10 @@ struct Context {
   phantoms::Phantom phantom;
   Progress* progress = nullptr;
   ScanRunner* scans = nullptr;
+  // Post-processing of finished scans (registrations, comparisons, panels, plots) runs here, at idle
+  // priority, overlapping the next scans; null: inline. Experiments wait for it before they write
+  // what their tasks computed.
+  IdleWorker* worker = nullptr;
   double ablation_job_units = 0.1;  // ≈ CPU s of one ablation TR loop (measured while planning)
   std::map<std::string, std::string> summary;  // -> summary.csv (report's "measured" column)
   std::vector<std::string> written;            // files written, for the final summary
@@ -94,6 +102,14 @@ void ensure_dir(const std::string& path);
 float image_max(const recon::Image3& img);
 void write_text_atomic(const std::string& path, const std::string& text);
 void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args);
+// Runs `task` on ctx.worker (or inline when there is none).
+void post_task(Context& ctx, std::function<void()> task);
+// Waits for ctx.worker's tasks when it goes out of scope, however the scope is left (the tasks refer
+// to the scope's locals); an exception of a task is rethrown only by an explicit ctx.worker->wait().
+struct WorkerDrain {
+  Context& ctx;
+  ~WorkerDrain();
+};
 // Mean of the applied rotations over the final-orientation window (after the truth last moved).
 Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,
                                          const phantoms::Trajectory& truth, bool applied);

@@ -1,7 +1,9 @@
 // Fig 8 / Table I: per test, images at the initial orientation, corrected with the move, and at
 // the final orientation; registrations as in Section IV-B; sensor rotation from the replies the
 // scanner received; all of it against the true rotation.
+#include <array>
 #include <cstdio>
+#include <memory>
 #include <sstream>
 
 #include "pmc/recon/compare.hpp"
@@ -100,49 +102,63 @@ void run_fig8(Context& ctx) {
   ensure_dir(dir);
   ensure_dir(figs);
   const seqsim::Protocol protocol = fig8_protocol(ctx.opt);
-  std::vector<TableRow> rows;
-  double worst_angle_gap = 0, worst_axis_gap = 0;
-  bool sensor_smaller = true;
-  for (int k : ctx.opt.fig8_tests) {
+  const std::size_t n_tests = ctx.opt.fig8_tests.size();
+  std::vector<TableRow> rows(n_tests);
+  WorkerDrain drain{ctx};  // after `rows`: the tasks write into it
+  for (std::size_t t = 0; t < n_tests; ++t) {
+    const int k = ctx.opt.fig8_tests[t];
     const std::string name = "fig8-test" + std::to_string(k);
     const auto motion = fig8_motion(ctx, protocol, k);
     const std::string stem = dir + "/test" + std::to_string(k);
-    ScanResult img[3];
+    auto img = std::make_shared<std::array<ScanResult, 3>>();
     for (int i = 0; i < 3; ++i) {
-      img[i] = ctx.scans->run(scan_label(k, i), ctx.phantom, [&](double f) {
+      (*img)[i] = ctx.scans->run(scan_label(k, i), ctx.phantom, [&](double f) {
         ctx.progress->partial(scan_label(k, i) + " scan", f * ctx.scans->units(scan_label(k, i)));
       });
-      recon::write_nifti(img[i].image, stem + "_" + kImages[i] + ".nii.gz");
-      seqsim::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", img[i].log, img[i].summary);
+      recon::write_nifti((*img)[i].image, stem + "_" + kImages[i] + ".nii.gz");
+      seqsim::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log, (*img)[i].summary);
       ctx.progress->step(scan_label(k, i) + " scan", ctx.scans->units(scan_label(k, i)));
     }
-    recon::RegistrationSettings rigid;
-    // Coil sum-of-squares shading and B1+ stay in the scanner frame while the object turns: plain
-    // mean squares is pulled towards zero motion (issue 6, docs/registration.md).
-    rigid.intensity = recon::RegistrationIntensity::kFlatten;
-    const auto reg3 = recon::register_images(img[0].image, img[2].image, rigid);
-    recon::RegistrationSettings trans;
-    trans.mode = recon::RegistrationMode::kTranslation;
-    const auto reg2 = recon::register_images(img[0].image, img[1].image, trans);
-    ctx.progress->step(name + " registrations", kRegistrationUnits);
-    const auto diff2 = recon::difference_display(reg2.resampled, img[0].image);
-    const auto diff3 = recon::difference_display(reg3.resampled, img[0].image);
-    write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", img[0].image, img[1].image, img[2].image,
-                 diff2, diff3);
-    run_python(ctx, "plots.py",
-               {"scanlog", stem + "_corrected.scanlog.csv", figs + "/fig8_test" + std::to_string(k) + "_orientation.png",
-                "--title", "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
-    TableRow row;
-    row.test = k;
-    row.reg = reg3.rotation;
-    row.sensor = recon::axis_angle_of(final_window_rotation(img[1].log, motion, true).toRotationMatrix());
-    row.truth = recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
-                                      motion.at(0.0).q_scanner_from_object.conjugate())
-                                         .toRotationMatrix());
+    // Registrations, difference panels and the orientation plot overlap the next test's scans (on
+    // the idle worker: one ITK work unit, so nothing of it runs outside that thread).
+    const int reg_threads = ctx.worker ? 1 : std::max(1, ctx.opt.threads);
+    post_task(ctx, [&ctx, &rows, t, k, img, motion, protocol, stem, name, figs, reg_threads] {
+      recon::RegistrationSettings rigid;
+      // Coil sum-of-squares shading and B1+ stay in the scanner frame while the object turns: plain
+      // mean squares is pulled towards zero motion (issue 6, docs/registration.md).
+      rigid.intensity = recon::RegistrationIntensity::kFlatten;
+      rigid.threads = reg_threads;
+      const auto& im = *img;
+      const auto reg3 = recon::register_images(im[0].image, im[2].image, rigid);
+      recon::RegistrationSettings trans;
+      trans.mode = recon::RegistrationMode::kTranslation;
+      trans.threads = reg_threads;
+      const auto reg2 = recon::register_images(im[0].image, im[1].image, trans);
+      ctx.progress->step(name + " registrations", kRegistrationUnits);
+      const auto diff2 = recon::difference_display(reg2.resampled, im[0].image);
+      const auto diff3 = recon::difference_display(reg3.resampled, im[0].image);
+      write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", im[0].image, im[1].image, im[2].image,
+                   diff2, diff3);
+      run_python(ctx, "plots.py",
+                 {"scanlog", stem + "_corrected.scanlog.csv", figs + "/fig8_test" + std::to_string(k) + "_orientation.png",
+                  "--title", "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
+      TableRow row;
+      row.test = k;
+      row.reg = reg3.rotation;
+      row.sensor = recon::axis_angle_of(final_window_rotation(im[1].log, motion, true).toRotationMatrix());
+      row.truth = recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
+                                        motion.at(0.0).q_scanner_from_object.conjugate())
+                                           .toRotationMatrix());
+      rows[t] = row;
+    });
+  }
+  if (ctx.worker) ctx.worker->wait();  // rethrows a task's failure
+  double worst_angle_gap = 0, worst_axis_gap = 0;
+  bool sensor_smaller = true;
+  for (const auto& row : rows) {
     worst_angle_gap = std::max(worst_angle_gap, std::abs(row.sensor.angle_deg - row.reg.angle_deg));
     worst_axis_gap = std::max(worst_axis_gap, axis_gap_deg(row.sensor.axis, row.reg.axis));
     sensor_smaller = sensor_smaller && row.sensor.angle_deg < row.reg.angle_deg;
-    rows.push_back(row);
   }
   std::string csv =
       "test,reg_angle_deg,reg_axis_x,reg_axis_y,reg_axis_z,sensor_angle_deg,sensor_axis_x,sensor_axis_y,"

@@ -1,6 +1,8 @@
 // Fig 9: stationary, corrected and uncorrected (the same motion replayed without updates) for
 // motion from mild to severe, with orientation and angular-rate plots.
+#include <array>
 #include <cstdio>
+#include <memory>
 
 #include "pmc/recon/compare.hpp"
 #include "pmc/recon/nifti.hpp"
@@ -63,40 +65,50 @@ void run_fig9(Context& ctx) {
                     "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms\n";
   int total_misses = 0, total_trs = 0;
   double age_max = 0;
-  for (const std::string& level : ctx.opt.fig9_levels) {
+  const std::size_t n_levels = ctx.opt.fig9_levels.size();
+  std::vector<std::string> lines(n_levels);
+  WorkerDrain drain{ctx};  // after `lines`: the tasks write into it
+  for (std::size_t l = 0; l < n_levels; ++l) {
+    const std::string& level = ctx.opt.fig9_levels[l];
     const std::string stem = dir + "/" + level;
-    ScanResult r[3];
+    auto r = std::make_shared<std::array<ScanResult, 3>>();
     for (int i = 0; i < 3; ++i) {
-      r[i] = ctx.scans->run(scan_label(level, i), ctx.phantom, [&](double f) {
+      (*r)[i] = ctx.scans->run(scan_label(level, i), ctx.phantom, [&](double f) {
         ctx.progress->partial(scan_label(level, i) + " scan", f * ctx.scans->units(scan_label(level, i)));
       });
       // Each image as soon as it exists: a long run that is stopped keeps what it has computed.
-      recon::write_nifti(r[i].image, stem + "_" + kKinds[i] + ".nii.gz");
-      if (i > 0) seqsim::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", r[i].log, r[i].summary);
+      recon::write_nifti((*r)[i].image, stem + "_" + kKinds[i] + ".nii.gz");
+      if (i > 0) seqsim::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
       ctx.progress->step(scan_label(level, i) + " scan", ctx.scans->units(scan_label(level, i)));
     }
-    const ScanResult &stat = r[0], &corr = r[1], &unc = r[2];
-    const auto mc = recon::compare_images(corr.image, stat.image);
-    const auto mu = recon::compare_images(unc.image, stat.image);
-    const double hi = image_max(stat.image);
-    const int z = stat.image.n[2] / 2;
-    recon::write_png(recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
-                                   recon::render_slice(recon::difference_display(corr.image, stat.image), 2, z, 0, 1.0),
-                                   recon::render_slice(recon::difference_display(unc.image, stat.image), 2, z, 0, 1.0)}}),
-                     figs + "/fig9_" + level + "_panels.png");
-    run_python(ctx, "plots.py",
-               {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png", "--title",
-                "Fig 9 " + level + ": orientation and angular rate"});
-    char buf[512];
-    const auto& s = corr.summary;
-    std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n", level.c_str(), mc.nrmse, mu.nrmse,
-                  mc.ssim, mu.ssim, s.misses, s.trs, s.age_p50_ms, s.age_max_ms, s.err_rms_deg, s.err_max_deg,
-                  s.delay_fit_ms);
-    csv += buf;
+    const auto& s = (*r)[1].summary;
     total_misses += s.misses;
     total_trs += s.trs;
     age_max = std::max(age_max, s.age_max_ms);
+    // Metrics, panels and plots overlap the next level's scans (idle worker).
+    post_task(ctx, [&ctx, &lines, l, level, stem, figs, r] {
+      const ScanResult &stat = (*r)[0], &corr = (*r)[1], &unc = (*r)[2];
+      const auto mc = recon::compare_images(corr.image, stat.image);
+      const auto mu = recon::compare_images(unc.image, stat.image);
+      const double hi = image_max(stat.image);
+      const int z = stat.image.n[2] / 2;
+      recon::write_png(recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
+                                     recon::render_slice(recon::difference_display(corr.image, stat.image), 2, z, 0, 1.0),
+                                     recon::render_slice(recon::difference_display(unc.image, stat.image), 2, z, 0, 1.0)}}),
+                       figs + "/fig9_" + level + "_panels.png");
+      run_python(ctx, "plots.py",
+                 {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png", "--title",
+                  "Fig 9 " + level + ": orientation and angular rate"});
+      char buf[512];
+      const auto& cs = corr.summary;
+      std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n", level.c_str(), mc.nrmse,
+                    mu.nrmse, mc.ssim, mu.ssim, cs.misses, cs.trs, cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg,
+                    cs.err_max_deg, cs.delay_fit_ms);
+      lines[l] = buf;
+    });
   }
+  if (ctx.worker) ctx.worker->wait();  // rethrows a task's failure
+  for (const auto& line : lines) csv += line;
   write_text_atomic(ctx.opt.out_dir + "/fig9_metrics.csv", csv);
   ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " + std::to_string(total_trs) + " (" +
                                  std::to_string(ctx.opt.fig9_levels.size()) + " corrected scans)";

@@ -1,11 +1,16 @@
 // GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug 105329).
 #pragma GCC diagnostic ignored "-Wrestrict"
+#include <fcntl.h>
+#include <spawn.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 
@@ -21,12 +26,14 @@ double Progress::elapsed_s() const {
 }
 
 void Progress::step(const std::string& stage, double units) {
+  std::lock_guard<std::mutex> lock(mu_);
   done_ += units;
   last_partial_s_ = elapsed_s();
   print(stage, done_);
 }
 
 void Progress::partial(const std::string& stage, double units) {
+  std::lock_guard<std::mutex> lock(mu_);
   if (elapsed_s() - last_partial_s_ < 10) return;
   last_partial_s_ = elapsed_s();
   print(stage, done_ + units);
@@ -112,11 +119,43 @@ std::string shell_quote(const std::string& s) {
 }  // namespace
 
 void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args) {
-  std::string cmd = shell_quote(ctx.opt.python) + " " + shell_quote(ctx.opt.scripts_dir + "/" + script);
-  for (const auto& a : args) cmd += " " + shell_quote(a);
-  cmd += " >/dev/null";
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0) throw runtime_failure("reproduce: plotting failed (" + cmd + ")");
+  // posix_spawn, not std::system: system() ignores SIGINT in the whole process while it waits, and
+  // plots run on the idle worker while the main thread scans.
+  std::vector<std::string> argv_s{ctx.opt.python, ctx.opt.scripts_dir + "/" + script};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::string cmd;
+  for (const auto& a : argv_s) cmd += (cmd.empty() ? "" : " ") + shell_quote(a);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (err != 0) throw runtime_failure("reproduce: cannot start the plotting interpreter (" + cmd + "): " + std::strerror(err));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) throw runtime_failure("reproduce: waiting for plotting failed (" + cmd + ")");
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw runtime_failure("reproduce: plotting failed (" + cmd + ")");
+}
+
+void post_task(Context& ctx, std::function<void()> task) {
+  if (ctx.worker)
+    ctx.worker->post(std::move(task));
+  else
+    task();
+}
+
+WorkerDrain::~WorkerDrain() {
+  if (!ctx.worker) return;
+  try {
+    ctx.worker->wait();
+  } catch (...) {
+    // The scope is being left by another exception, or the caller waited already.
+  }
 }
 
 Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,

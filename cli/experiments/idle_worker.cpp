@@ -1,0 +1,88 @@
+#include "idle_worker.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+namespace pmc::experiments {
+
+IdleWorker::IdleWorker(bool idle) : thread_([this, idle] { loop(idle); }) {
+  std::unique_lock<std::mutex> lock(m_);
+  done_cv_.wait(lock, [this] { return started_; });
+}
+
+IdleWorker::~IdleWorker() {
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+bool IdleWorker::idle_class() const {
+  std::lock_guard<std::mutex> lock(m_);
+  return idle_class_;
+}
+
+void IdleWorker::post(std::function<void()> task) {
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    queue_.push_back(std::move(task));
+  }
+  cv_.notify_all();
+}
+
+void IdleWorker::wait() {
+  std::unique_lock<std::mutex> lock(m_);
+  done_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+  if (error_) {
+    auto e = error_;
+    error_ = nullptr;
+    std::rethrow_exception(e);
+  }
+}
+
+void IdleWorker::loop(bool idle) {
+  bool got_idle = false;
+  if (idle) {
+    sched_param p{};
+    p.sched_priority = 0;
+    got_idle = pthread_setschedparam(pthread_self(), SCHED_IDLE, &p) == 0;
+    // Linux: nice is per thread; the fallback where SCHED_IDLE is refused.
+    if (!got_idle) setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), 19);
+  }
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    idle_class_ = got_idle;
+    started_ = true;
+  }
+  done_cv_.notify_all();
+  for (;;) {
+    std::function<void()> task;
+    {
+      std::unique_lock<std::mutex> lock(m_);
+      cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stop_ and nothing left
+      task = std::move(queue_.front());
+      queue_.pop_front();
+      busy_ = true;
+    }
+    std::exception_ptr err;
+    try {
+      task();
+    } catch (...) {
+      err = std::current_exception();
+    }
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      busy_ = false;
+      if (err && !error_) error_ = err;
+    }
+    done_cv_.notify_all();
+  }
+}
+
+}  // namespace pmc::experiments

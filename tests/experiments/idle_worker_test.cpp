@@ -1,0 +1,81 @@
+// The idle worker that overlaps reproduce's post-processing with the next scans.
+#include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
+
+#include <atomic>
+#include <chrono>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "experiments/idle_worker.hpp"
+
+namespace pmc::experiments {
+
+TEST(IdleWorker, RunsTasksInPostedOrderOnOneOtherThreadAtTheIdleClass) {
+  IdleWorker w;
+  std::vector<int> order;  // written by the worker only, read after wait()
+  std::vector<std::thread::id> ids;
+  int policy = -1;
+  for (int i = 0; i < 20; ++i)
+    w.post([&, i] {
+      order.push_back(i);
+      ids.push_back(std::this_thread::get_id());
+      sched_param p{};
+      pthread_getschedparam(pthread_self(), &policy, &p);
+    });
+  w.wait();
+  ASSERT_EQ(order.size(), 20u);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(order[i], i);
+  for (const auto& id : ids) {
+    EXPECT_EQ(id, ids.front());
+    EXPECT_NE(id, std::this_thread::get_id());
+  }
+  // Linux lets any thread lower itself to SCHED_IDLE; the fallback (nice 19) is reported.
+  if (w.idle_class()) {
+    EXPECT_EQ(policy, SCHED_IDLE);
+  } else {
+    EXPECT_EQ(policy, SCHED_OTHER);
+  }
+  // The caller's own thread is left as it was.
+  int mine = -1;
+  sched_param mp{};
+  pthread_getschedparam(pthread_self(), &mine, &mp);
+  EXPECT_NE(mine, SCHED_IDLE);
+}
+
+TEST(IdleWorker, WaitRethrowsTheFirstFailureAndStillRunsTheLaterTasks) {
+  IdleWorker w;
+  std::atomic<int> ran{0};
+  w.post([&] { ++ran; });
+  w.post([] { throw std::runtime_error("first"); });
+  w.post([] { throw std::runtime_error("second"); });
+  w.post([&] { ++ran; });
+  try {
+    w.wait();
+    FAIL() << "wait() did not rethrow";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "first");
+  }
+  EXPECT_EQ(ran.load(), 2);
+  w.wait();  // the failure was collected: the worker is usable again
+  w.post([&] { ++ran; });
+  w.wait();
+  EXPECT_EQ(ran.load(), 3);
+}
+
+TEST(IdleWorker, DestructorFinishesEveryPostedTask) {
+  std::atomic<int> ran{0};
+  {
+    IdleWorker w(false);
+    for (int i = 0; i < 5; ++i)
+      w.post([&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        ++ran;
+      });
+  }
+  EXPECT_EQ(ran.load(), 5);
+}
+
+}  // namespace pmc::experiments
