@@ -1,11 +1,11 @@
 #pragma once
 // A worker thread for reproduce's post-processing (registrations, comparisons, panels, plots) that
-// runs at the scheduler's idle class (SCHED_IDLE): it gets a core only when the engine's two threads
-// leave one idle (a static split waiting for its slower half, the serial parts of a node), so it
-// overlaps the next scans without slowing them. Tasks run in the order they are posted; wait()
-// returns when all are done and rethrows the first exception one of them threw (later tasks still
-// run, so that what they write is complete). Results must not depend on scheduling: every task is
-// given all it reads and writes only its own outputs.
+// runs at the scheduler's idle class (SCHED_IDLE): it gets a core only when the engine's two
+// threads leave one idle (a static split waiting for its slower half, the serial parts of a node),
+// so it overlaps the next scans without slowing them. Tasks run in the order they are posted;
+// wait() returns when all are done and rethrows the first exception one of them threw (later tasks
+// still run, so that what they write is complete). Results must not depend on scheduling: every
+// task is given all it reads and writes only its own outputs.
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -19,14 +19,15 @@ class IdleWorker {
  public:
   // idle = false runs tasks at the caller's priority (for comparison runs and tests).
   explicit IdleWorker(bool idle = true);
-  ~IdleWorker();  // waits for the posted tasks; never throws (an exception not collected by wait() is dropped)
+  ~IdleWorker();  // waits for the posted tasks; never throws (an exception not collected by wait()
+                  // is dropped)
   IdleWorker(const IdleWorker&) = delete;
   IdleWorker& operator=(const IdleWorker&) = delete;
 
   void post(std::function<void()> task);
   void wait();
-  // Whether the worker thread got the idle class (false where the system refuses it: it then runs at
-  // the lowest nice value instead).
+  // Whether the worker thread got the idle class (false where the system refuses it: it then runs
+  // at the lowest nice value instead).
   bool idle_class() const;
 
  private:

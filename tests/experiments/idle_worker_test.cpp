@@ -1,4 +1,6 @@
 // The idle worker that overlaps reproduce's post-processing with the next scans.
+#include "experiments/idle_worker.hpp"
+
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <sched.h>
@@ -8,8 +10,6 @@
 #include <stdexcept>
 #include <thread>
 #include <vector>
-
-#include "experiments/idle_worker.hpp"
 
 namespace pmc::experiments {
 
