@@ -22,8 +22,8 @@ const char* kUsage =
     "--node-spacing-deg X (default 4), --node-tolerance-deg X (default 0.4), --readout-segments N\n"
     "(default 4), --levels LIST (Fig 9 levels, default mild,moderate,strong,severe),\n"
     "--tests LIST (Fig 8 tests, default 0,1,2,3,4).\n"
-    "Registrations, comparisons and plots of finished scans run on an idle-priority thread while the\n"
-    "next scans run (same results); --no-overlap runs them in line, between the scans.\n"
+    "Registrations, comparisons and plots of finished scans, and the ablation's TR loops, run on an\n"
+    "idle-priority thread while the next scans run (same results); --no-overlap runs them in line.\n"
     "Files: DIR/table1.csv, table1.md, fig9_metrics.csv, ablation.csv, fig8/, fig9/, figures/, report.html";
 
 std::vector<std::string> split_commas(const std::string& text) {
@@ -118,8 +118,11 @@ int run_reproduce(pmc::cli::Args& args) {
   }
   ensure_dir(o.out_dir);
   if (fig8) run_fig8(ctx);
+  // The ablation's 105 TR loops (no physics, virtual clock: the same results however they are
+  // scheduled) overlap Fig 9's scans on the idle worker; in line without one.
+  if (ablation) post_task(ctx, [&ctx] { run_ablation(ctx); });
   if (fig9) run_fig9(ctx);
-  if (ablation) run_ablation(ctx);
+  if (ctx.worker) ctx.worker->wait();
   write_text_atomic(o.out_dir + "/scans.csv", scans.csv());
   write_report(ctx);
   std::printf("reproduce: %s%s in %.1f s -> %s/report.html\n", o.what.c_str(), o.quick ? " (quick)" : "",
