@@ -5,7 +5,10 @@
 // so it overlaps the next scans without slowing them. Tasks run in the order they are posted;
 // wait() returns when all are done and rethrows the first exception one of them threw (later tasks
 // still run, so that what they write is complete). Results must not depend on scheduling: every
-// task is given all it reads and writes only its own outputs.
+// task is given all it reads and writes only its own outputs. Tasks must not make FFTW plans: the
+// recon and the engine guard FFTW's planner with mutexes of their own, so a plan made here could
+// race with one of the scan running meanwhile (registrations, metrics, panels, plots and TR loops
+// make none).
 #include <condition_variable>
 #include <deque>
 #include <exception>
