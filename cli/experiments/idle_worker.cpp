@@ -35,9 +35,46 @@ void IdleWorker::post(std::function<void()> task) {
   cv_.notify_all();
 }
 
+void IdleWorker::run_one(std::function<void()>& task) {
+  std::exception_ptr err;
+  try {
+    task();
+  } catch (...) {
+    err = std::current_exception();
+  }
+  if (err) {
+    std::lock_guard<std::mutex> lock(m_);
+    if (!error_) error_ = err;
+  }
+}
+
 void IdleWorker::wait() {
-  std::unique_lock<std::mutex> lock(m_);
-  done_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+  // The caller has nothing else to do: it runs what is still queued itself, at its own priority, so
+  // that other processes keeping every core busy cannot stall it behind an idle-class thread.
+  for (;;) {
+    std::function<void()> task;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      if (queue_.empty()) break;
+      task = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    run_one(task);
+  }
+  // The task the worker is running now: lift the worker to the normal class meanwhile where the
+  // system allows it (root, or RLIMIT_NICE), and back to idle after.
+  sched_param normal{};
+  const bool lifted =
+      idle_class() && pthread_setschedparam(thread_.native_handle(), SCHED_OTHER, &normal) == 0;
+  {
+    std::unique_lock<std::mutex> lock(m_);
+    done_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+  }
+  if (lifted) {
+    sched_param idle{};
+    pthread_setschedparam(thread_.native_handle(), SCHED_IDLE, &idle);
+  }
+  std::lock_guard<std::mutex> lock(m_);
   if (error_) {
     auto e = error_;
     error_ = nullptr;
@@ -70,16 +107,10 @@ void IdleWorker::loop(bool idle) {
       queue_.pop_front();
       busy_ = true;
     }
-    std::exception_ptr err;
-    try {
-      task();
-    } catch (...) {
-      err = std::current_exception();
-    }
+    run_one(task);
     {
       std::lock_guard<std::mutex> lock(m_);
       busy_ = false;
-      if (err && !error_) error_ = err;
     }
     done_cv_.notify_all();
   }

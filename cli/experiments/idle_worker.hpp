@@ -2,13 +2,15 @@
 // A worker thread for reproduce's post-processing (registrations, comparisons, panels, plots) that
 // runs at the scheduler's idle class (SCHED_IDLE): it gets a core only when the engine's two
 // threads leave one idle (a static split waiting for its slower half, the serial parts of a node),
-// so it overlaps the next scans without slowing them. Tasks run in the order they are posted;
-// wait() returns when all are done and rethrows the first exception one of them threw (later tasks
-// still run, so that what they write is complete). Results must not depend on scheduling: every
-// task is given all it reads and writes only its own outputs. Tasks must not make FFTW plans: the
-// recon and the engine guard FFTW's planner with mutexes of their own, so a plan made here could
-// race with one of the scan running meanwhile (registrations, metrics, panels, plots and TR loops
-// make none).
+// so it overlaps the next scans without slowing them. Tasks start in the order they are posted.
+// wait() runs the tasks still queued in the calling thread (so a worker starved by other processes
+// cannot stall the caller), lifts the worker to the normal class for its running task where the
+// system allows it, returns when all are done and rethrows the first exception one of them threw
+// (later tasks still run, so that what they write is complete). Tasks may thus run two at a time.
+// Results must not depend on scheduling: every task is given all it reads and writes only its own
+// outputs. Tasks must not make FFTW plans: the recon and the engine guard FFTW's planner with
+// mutexes of their own, so a plan made here could race with one of the scan running meanwhile
+// (registrations, metrics, panels, plots and TR loops make none).
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -35,6 +37,7 @@ class IdleWorker {
 
  private:
   void loop(bool idle);
+  void run_one(std::function<void()>& task);  // runs it, keeping its exception if it is the first
   mutable std::mutex m_;
   std::condition_variable cv_, done_cv_;
   std::deque<std::function<void()>> queue_;

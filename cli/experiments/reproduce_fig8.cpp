@@ -115,12 +115,10 @@ void run_fig8(Context& ctx) {
       (*img)[i] = ctx.scans->run(scan_label(k, i), ctx.phantom, [&](double f) {
         ctx.progress->partial(scan_label(k, i) + " scan", f * ctx.scans->units(scan_label(k, i)));
       });
-      // Written by the idle worker while the next scan runs (gzip of the NIfTI is serial).
-      post_task(ctx, [img, i, stem] {
-        const ScanResult& r = (*img)[i];
-        recon::write_nifti(r.image, stem + "_" + kImages[i] + ".nii.gz");
-        seqsim::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", r.log, r.summary);
-      });
+      // The scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
+      // idle worker while the next scan runs (its gzip is serial).
+      seqsim::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log, (*img)[i].summary);
+      post_task(ctx, [img, i, stem] { recon::write_nifti((*img)[i].image, stem + "_" + kImages[i] + ".nii.gz"); });
       ctx.progress->step(scan_label(k, i) + " scan", ctx.scans->units(scan_label(k, i)));
     }
     // Registrations, difference panels and the orientation plot overlap the next test's scans (on

@@ -76,13 +76,11 @@ void run_fig9(Context& ctx) {
       (*r)[i] = ctx.scans->run(scan_label(level, i), ctx.phantom, [&](double f) {
         ctx.progress->partial(scan_label(level, i) + " scan", f * ctx.scans->units(scan_label(level, i)));
       });
-      // Each image as soon as it exists (a long run that is stopped keeps what it has computed),
-      // written by the idle worker while the next scan runs (gzip of the NIfTI is serial).
-      post_task(ctx, [r, i, stem] {
-        const ScanResult& res = (*r)[i];
-        recon::write_nifti(res.image, stem + "_" + kKinds[i] + ".nii.gz");
-        if (i > 0) seqsim::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", res.log, res.summary);
-      });
+      // Each image as soon as it exists (a long run that is stopped keeps what it has computed):
+      // the scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
+      // idle worker while the next scan runs (its gzip is serial).
+      if (i > 0) seqsim::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
+      post_task(ctx, [r, i, stem] { recon::write_nifti((*r)[i].image, stem + "_" + kKinds[i] + ".nii.gz"); });
       ctx.progress->step(scan_label(level, i) + " scan", ctx.scans->units(scan_label(level, i)));
     }
     const auto& s = (*r)[1].summary;

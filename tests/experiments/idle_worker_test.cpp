@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <future>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -18,13 +19,17 @@ TEST(IdleWorker, RunsTasksInPostedOrderOnOneOtherThreadAtTheIdleClass) {
   std::vector<int> order;  // written by the worker only, read after wait()
   std::vector<std::thread::id> ids;
   int policy = -1;
+  std::atomic<int> done{0};
   for (int i = 0; i < 20; ++i)
     w.post([&, i] {
       order.push_back(i);
       ids.push_back(std::this_thread::get_id());
       sched_param p{};
       pthread_getschedparam(pthread_self(), &policy, &p);
+      ++done;
     });
+  // Not wait() at once: it would run what is still queued in this thread.
+  while (done.load() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   w.wait();
   ASSERT_EQ(order.size(), 20u);
   for (int i = 0; i < 20; ++i) EXPECT_EQ(order[i], i);
@@ -45,12 +50,12 @@ TEST(IdleWorker, RunsTasksInPostedOrderOnOneOtherThreadAtTheIdleClass) {
   EXPECT_NE(mine, SCHED_IDLE);
 }
 
-TEST(IdleWorker, WaitRethrowsTheFirstFailureAndStillRunsTheLaterTasks) {
+TEST(IdleWorker, WaitRethrowsAFailureAndStillRunsTheLaterTasks) {
   IdleWorker w;
   std::atomic<int> ran{0};
   w.post([&] { ++ran; });
   w.post([] { throw std::runtime_error("first"); });
-  w.post([] { throw std::runtime_error("second"); });
+  w.post([&] { ++ran; });
   w.post([&] { ++ran; });
   try {
     w.wait();
@@ -58,11 +63,17 @@ TEST(IdleWorker, WaitRethrowsTheFirstFailureAndStillRunsTheLaterTasks) {
   } catch (const std::runtime_error& e) {
     EXPECT_STREQ(e.what(), "first");
   }
-  EXPECT_EQ(ran.load(), 2);
-  w.wait();  // the failure was collected: the worker is usable again
-  w.post([&] { ++ran; });
-  w.wait();
   EXPECT_EQ(ran.load(), 3);
+  w.wait();  // the failure was collected: the worker is usable again
+  w.post([] { throw std::runtime_error("second"); });
+  w.post([&] { ++ran; });
+  try {
+    w.wait();
+    FAIL() << "wait() did not rethrow";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "second");
+  }
+  EXPECT_EQ(ran.load(), 4);
 }
 
 TEST(IdleWorker, DestructorFinishesEveryPostedTask) {
@@ -76,6 +87,29 @@ TEST(IdleWorker, DestructorFinishesEveryPostedTask) {
       });
   }
   EXPECT_EQ(ran.load(), 5);
+}
+
+TEST(IdleWorker, WaitRunsWhatIsQueuedInTheCallerSoAStarvedWorkerCannotStallIt) {
+  IdleWorker w;
+  // The first task blocks the worker until the second has run: only the caller, in wait(), can run
+  // the second (or the worker, if the caller took the first). Either way wait() returns.
+  std::promise<void> second_ran;
+  auto gate = second_ran.get_future().share();
+  std::atomic<bool> first_saw_second{false};
+  std::atomic<int> ran{0};
+  std::thread::id second_thread;
+  w.post([&] {
+    first_saw_second = gate.wait_for(std::chrono::seconds(120)) == std::future_status::ready;
+    ++ran;
+  });
+  w.post([&] {
+    second_thread = std::this_thread::get_id();
+    second_ran.set_value();
+    ++ran;
+  });
+  w.wait();
+  EXPECT_EQ(ran.load(), 2);
+  EXPECT_TRUE(first_saw_second.load());
 }
 
 }  // namespace pmc::experiments
