@@ -8,7 +8,7 @@
 
 namespace pmc::experiments {
 
-IdleWorker::IdleWorker(bool idle) : thread_([this, idle] { loop(idle); }) {
+IdleWorker::IdleWorker() : thread_([this] { loop(); }) {
   std::unique_lock<std::mutex> lock(m_);
   done_cv_.wait(lock, [this] { return started_; });
 }
@@ -82,15 +82,11 @@ void IdleWorker::wait() {
   }
 }
 
-void IdleWorker::loop(bool idle) {
-  bool got_idle = false;
-  if (idle) {
-    sched_param p{};
-    p.sched_priority = 0;
-    got_idle = pthread_setschedparam(pthread_self(), SCHED_IDLE, &p) == 0;
-    // Linux: nice is per thread; the fallback where SCHED_IDLE is refused.
-    if (!got_idle) setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), 19);
-  }
+void IdleWorker::loop() {
+  sched_param p{};
+  const bool got_idle = pthread_setschedparam(pthread_self(), SCHED_IDLE, &p) == 0;
+  // Linux: nice is per thread; the fallback where SCHED_IDLE is refused.
+  if (!got_idle) setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), 19);
   {
     std::lock_guard<std::mutex> lock(m_);
     idle_class_ = got_idle;

@@ -22,8 +22,7 @@ namespace pmc::experiments {
 
 class IdleWorker {
  public:
-  // idle = false runs tasks at the caller's priority (for comparison runs and tests).
-  explicit IdleWorker(bool idle = true);
+  IdleWorker();
   ~IdleWorker();  // waits for the posted tasks; never throws (an exception not collected by wait()
                   // is dropped)
   IdleWorker(const IdleWorker&) = delete;
@@ -36,7 +35,7 @@ class IdleWorker {
   bool idle_class() const;
 
  private:
-  void loop(bool idle);
+  void loop();
   void run_one(std::function<void()>& task);  // runs it, keeping its exception if it is the first
   mutable std::mutex m_;
   std::condition_variable cv_, done_cv_;

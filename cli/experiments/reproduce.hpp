@@ -61,9 +61,9 @@ struct Context {
   phantoms::Phantom phantom;
   Progress* progress = nullptr;
   ScanRunner* scans = nullptr;
-  // Post-processing of finished scans (registrations, comparisons, panels, plots) runs here, at idle
-  // priority, overlapping the next scans; null: inline. Experiments wait for it before they write
-  // what their tasks computed.
+  // Post-processing of finished scans (registrations, comparisons, panels, plots, NIfTI writes) and
+  // the ablation run here, at idle priority, overlapping the next scans; null: in line. Experiments
+  // wait for it before they write what their tasks computed.
   IdleWorker* worker = nullptr;
   double ablation_job_units = 0.1;  // ≈ CPU s of one ablation TR loop (measured while planning)
   std::map<std::string, std::string> summary;  // -> summary.csv (report's "measured" column)

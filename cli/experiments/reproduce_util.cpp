@@ -132,7 +132,7 @@ void run_python(const Context& ctx, const std::string& script, const std::vector
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
   pid_t pid = 0;
-  const int err = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  const int err = posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), environ);  // PATH, as the shell did
   posix_spawn_file_actions_destroy(&fa);
   if (err != 0) throw runtime_failure("reproduce: cannot start the plotting interpreter (" + cmd + "): " + std::strerror(err));
   int status = 0;

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <future>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -50,6 +51,16 @@ TEST(IdleWorker, RunsTasksInPostedOrderOnOneOtherThreadAtTheIdleClass) {
   EXPECT_NE(mine, SCHED_IDLE);
 }
 
+// The message wait() rethrows, or "" when it returns normally.
+std::string wait_failure(IdleWorker& w) {
+  try {
+    w.wait();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(IdleWorker, WaitRethrowsAFailureAndStillRunsTheLaterTasks) {
   IdleWorker w;
   std::atomic<int> ran{0};
@@ -57,29 +68,19 @@ TEST(IdleWorker, WaitRethrowsAFailureAndStillRunsTheLaterTasks) {
   w.post([] { throw std::runtime_error("first"); });
   w.post([&] { ++ran; });
   w.post([&] { ++ran; });
-  try {
-    w.wait();
-    FAIL() << "wait() did not rethrow";
-  } catch (const std::runtime_error& e) {
-    EXPECT_STREQ(e.what(), "first");
-  }
+  EXPECT_EQ(wait_failure(w), "first");
   EXPECT_EQ(ran.load(), 3);
-  w.wait();  // the failure was collected: the worker is usable again
+  EXPECT_EQ(wait_failure(w), "");  // the failure was collected: the worker is usable again
   w.post([] { throw std::runtime_error("second"); });
   w.post([&] { ++ran; });
-  try {
-    w.wait();
-    FAIL() << "wait() did not rethrow";
-  } catch (const std::runtime_error& e) {
-    EXPECT_STREQ(e.what(), "second");
-  }
+  EXPECT_EQ(wait_failure(w), "second");
   EXPECT_EQ(ran.load(), 4);
 }
 
 TEST(IdleWorker, DestructorFinishesEveryPostedTask) {
   std::atomic<int> ran{0};
   {
-    IdleWorker w(false);
+    IdleWorker w;
     for (int i = 0; i < 5; ++i)
       w.post([&] {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
