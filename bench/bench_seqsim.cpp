@@ -38,6 +38,21 @@ void BM_Fig9FftPruned(benchmark::State& state) {
   nufft.clear();
   for (auto _ : state) nufft.transform();
 }
+// One time node of fig9-moderate's FFT (2 coils × 4 segments = 8 bases, 675×400×128 grid): its
+// lines span a few phase encodes, so the rows read are a band of 25 y values × the ~71 z rows of the
+// partitions (y first) — the per-node cost of a moving scan. Arg(1): every row (a single node, z first).
+void BM_Fig9ModerateNodeFft(benchmark::State& state) {
+  seqsim::Nufft3 nufft({337, 200, 64}, 8, 7, 2.0, 2);
+  const auto m = nufft.oversampled();
+  std::vector<std::uint8_t> rows(size_t(m[1]) * size_t(m[2]), state.range(0) ? 1 : 0);
+  if (!state.range(0))
+    for (int z = 0; z < m[2]; ++z)
+      for (int y = 100; y < 125; ++y)
+        if (z <= 35 || z >= m[2] - 35) rows[size_t(y) + size_t(m[1]) * size_t(z)] = 1;
+  nufft.clear();
+  for (auto _ : state) nufft.transform(rows.data());
+}
+BENCHMARK(BM_Fig9ModerateNodeFft)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(4)->MeasureProcessCPUTime()->UseRealTime();
 void BM_Fig9FftFull3d(benchmark::State& state) {
   const auto m = seqsim::Nufft3::oversampled_size(kFig9Fine, 2.0, 7);
   const int B = 4, dims[3] = {m[2], m[1], m[0]};

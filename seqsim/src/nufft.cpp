@@ -267,9 +267,50 @@ inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
 
 // Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
 // known at compile time; 0: any n4 ≤ 32).
+#if defined(__AVX__) && defined(__FMA__)
+// The same sums 8 floats at a time (4 where the width leaves a half): each float gets the same fused
+// multiply-adds in the same order as in the 4-float loop below, so the bits do not change — only
+// half the instructions and loads (fig9-moderate's 2-coil chunks read 8 floats a tap).
+template <int N4>
+void accumulate_avx(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W,
+                    __m128* acc) {
+  constexpr int N8 = N4 / 2;
+  constexpr bool kHalf = N4 % 2 != 0;
+  __m256 a8[N8];
+  __m128 a4 = _mm_setzero_ps();
+  for (int f = 0; f < N8; ++f) a8[f] = _mm256_setzero_ps();
+  for (int r = 0; r < W * W; ++r) {
+    const float* base = g + rows[r];
+    __m256 r8[N8];
+    __m128 r4 = _mm_setzero_ps();
+    for (int f = 0; f < N8; ++f) r8[f] = _mm256_setzero_ps();
+    for (int qx = 0; qx < W; ++qx) {
+      const __m256 w = _mm256_set1_ps(wx[qx]);
+      const float* p = base + xo[qx];
+      for (int f = 0; f < N8; ++f) r8[f] = _mm256_fmadd_ps(w, _mm256_loadu_ps(p + 8 * f), r8[f]);
+      if constexpr (kHalf) r4 = _mm_fmadd_ps(_mm256_castps256_ps128(w), _mm_loadu_ps(p + 8 * N8), r4);
+    }
+    const __m256 w = _mm256_set1_ps(wyz[r]);
+    for (int f = 0; f < N8; ++f) a8[f] = _mm256_fmadd_ps(w, r8[f], a8[f]);
+    if constexpr (kHalf) a4 = _mm_fmadd_ps(_mm256_castps256_ps128(w), r4, a4);
+  }
+  for (int f = 0; f < N8; ++f) {
+    acc[2 * f] = _mm256_castps256_ps128(a8[f]);
+    acc[2 * f + 1] = _mm256_extractf128_ps(a8[f], 1);
+  }
+  if constexpr (kHalf) acc[2 * N8] = a4;
+}
+#endif
+
 template <int N4>
 void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W, int n4,
                 __m128* acc) {
+#if defined(__AVX__) && defined(__FMA__)
+  if constexpr (N4 >= 2) {
+    accumulate_avx<N4>(g, rows, xo, wx, wyz, W, acc);
+    return;
+  }
+#endif
   constexpr int kMax = N4 > 0 ? N4 : 32;
   const int n = N4 > 0 ? N4 : n4;
   for (int r = 0; r < W * W; ++r) {

@@ -17,16 +17,6 @@ using cfloat = std::complex<float>;
 
 fftwf_complex* fc(cfloat* p) { return reinterpret_cast<fftwf_complex*>(p); }
 
-// Plans a batch of `howmany` transforms of length n at stride `howmany` (a [n][howmany] buffer),
-// the layout every pass works in. The y and z passes run out of place: in place, FFTW copies every
-// batch through a buffer of its own (fftwf_cpy2d, 12 % of a moving fig9 scan's CPU in perf).
-void* plan_batch(int n, int howmany, cfloat* in, cfloat* out) {
-  const fftwf_iodim dim{n, howmany, howmany}, vec{howmany, 1, 1};
-  fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(in), fc(out), FFTW_FORWARD, FFTW_ESTIMATE);
-  if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
-  return p;
-}
-
 // Plans made in its scope are single-threaded; the planner's setting is restored after.
 struct SingleThreadedPlanner {
   const int before = fftwf_planner_nthreads();
@@ -39,6 +29,17 @@ struct SingleThreadedPlanner {
   SingleThreadedPlanner(const SingleThreadedPlanner&) = delete;
   SingleThreadedPlanner& operator=(const SingleThreadedPlanner&) = delete;
 };
+
+// Plans `howmany` contiguous transforms of length n, one after another (a [howmany][n] buffer): the
+// layout of the y and z passes. FFTW's estimated plans for it run 1.5–3× faster here than for
+// the interleaved [n][howmany] layout (e.g. n = 400: 1.6 against 4.8–7.1 ns a point), and each
+// column's arithmetic is the same whatever its place in the batch.
+void* plan_columns(int n, int howmany, cfloat* in, cfloat* out) {
+  const fftwf_iodim dim{n, 1, 1}, vec{howmany, n, n};
+  fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(in), fc(out), FFTW_FORWARD, FFTW_ESTIMATE);
+  if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
+  return p;
+}
 
 void run(void* plan, cfloat* in, cfloat* out) {
   fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
@@ -58,6 +59,8 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
     if (n[a] / 2 > 0) nonzero_[a].push_back({m[a] - n[a] / 2, n[a] / 2});
     for (const Range& r : nonzero_[a])
       for (int i = r.first; i < r.first + r.count; ++i) nonzero_index_[a].push_back(i);
+    const int zero_end = n[a] / 2 > 0 ? m[a] - n[a] / 2 : m[a];
+    if (n[a] - n[a] / 2 < zero_end) zero_[a].push_back({n[a] - n[a] / 2, zero_end - (n[a] - n[a] / 2)});
   }
   const size_t B = size_t(b_);
   for (const Range& r : nonzero_[0])
@@ -65,7 +68,8 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
       y_tiles_.push_back({c, std::min<size_t>(kTile, end - c)});
   for (int y : nonzero_index_[1])
     for (const Tile& t : y_tiles_) z_tiles_.push_back({size_t(y) * size_t(m[0]) * B + t.first, t.count});
-  const size_t words = std::max({size_t(m[0]) * size_t(b_), size_t(m[1]) * kTile, size_t(m[2]) * kTile});
+  x_stride_ = (size_t(m[0]) + 7) / 8 * 8;  // 64 bytes: every basis's row aligned like the first
+  const size_t words = std::max({x_stride_ * size_t(b_), size_t(m[1]) * kTile, size_t(m[2]) * kTile});
   for (int t = 0; t < 2 * threads_; ++t) {  // per thread: input, output
     buffers_.push_back(static_cast<cfloat*>(fftwf_malloc(words * sizeof(cfloat))));
     if (!buffers_.back()) throw runtime_failure("nufft: cannot allocate the FFT pass buffers");
@@ -77,11 +81,10 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
   // scan after the first spent ≈ 1.8× the FFT CPU and made ≈ 25 M context switches.
   const SingleThreadedPlanner single;
   // fftwf_malloc: every buffer has the same alignment, so the plans serve every thread's pair.
-  // x stays in place: its batch is the chunk's B bases, and FFTW's out-of-place plans for B = 1 and
-  // B > 1 round differently, which would make the k-space depend on the chunk layout (chunks_test).
-  plan_x_ = plan_batch(m[0], b_, buffers_[0], buffers_[0]);
-  plan_y_ = plan_batch(m[1], kTile, buffers_[0], buffers_[1]);
-  plan_z_ = plan_batch(m[2], kTile, buffers_[0], buffers_[1]);
+  // x: one transform, run per basis (pass_x), so that the result does not depend on the chunk's B.
+  plan_x_ = plan_columns(m[0], 1, buffers_[0], buffers_[1]);
+  plan_y_ = plan_columns(m[1], kTile, buffers_[0], buffers_[1]);
+  plan_z_ = plan_columns(m[2], kTile, buffers_[0], buffers_[1]);
 }
 
 PrunedFft3::~PrunedFft3() {
@@ -144,6 +147,48 @@ void PrunedFft3::execute(const std::uint8_t* rows, Order order) const {
   pass_x(row_list);
 }
 
+namespace {
+
+// One piece of a y or z pass: `count` ≤ `tile` adjacent columns from `base`, element i of column c
+// at base[i·stride + c]. The elements in the `nonzero` ranges are read, the `zero` ranges are known
+// to be zero; each column is transformed contiguously in the buffer ([column][i]: see plan_columns),
+// and element i is written back where keep(i). The copy in moves 4 elements of a column at a time.
+template <class Keep>
+void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::Range>& nonzero,
+                     const std::vector<PrunedFft3::Range>& zero, cfloat* base, size_t stride, size_t count, cfloat* buf,
+                     cfloat* res, const Keep& keep) {
+  const size_t len = size_t(n);
+  for (size_t c = 0; c < count; ++c)
+    for (const PrunedFft3::Range& r : zero) std::fill_n(buf + c * len + size_t(r.first), size_t(r.count), cfloat());
+  if (count < size_t(tile)) std::fill(buf + count * len, buf + size_t(tile) * len, cfloat());  // unused columns
+  for (const PrunedFft3::Range& r : nonzero) {
+    size_t i = size_t(r.first);
+    const size_t end = i + size_t(r.count);
+    for (; i + 4 <= end; i += 4) {
+      const cfloat *s0 = base + i * stride, *s1 = s0 + stride, *s2 = s1 + stride, *s3 = s2 + stride;
+      for (size_t c = 0; c < count; ++c) {
+        cfloat* d = buf + c * len + i;
+        d[0] = s0[c];
+        d[1] = s1[c];
+        d[2] = s2[c];
+        d[3] = s3[c];
+      }
+    }
+    for (; i < end; ++i) {
+      const cfloat* src = base + i * stride;
+      for (size_t c = 0; c < count; ++c) buf[c * len + i] = src[c];
+    }
+  }
+  run(plan, buf, res);
+  for (int i = 0; i < n; ++i)
+    if (keep(i)) {
+      cfloat* dst = base + size_t(i) * stride;
+      for (size_t c = 0; c < count; ++c) dst[c] = res[c * len + size_t(i)];
+    }
+}
+
+}  // namespace
+
 // z: pieces of ≤ kTile adjacent non-zero (x, y) columns; only the non-zero z planes are read and
 // only the wanted ones written back.
 void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
@@ -152,14 +197,8 @@ void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int piece = b; piece < e; ++piece) {
       const Tile& tile = z_tiles_[size_t(piece)];
-      std::fill(buf, buf + size_t(m_[2]) * kTile, cfloat());
-      for (int z : nonzero_index_[2])
-        std::memcpy(static_cast<void*>(buf + size_t(z) * kTile), grid_ + size_t(z) * plane + tile.first,
-                    tile.count * sizeof(cfloat));
-      run(plan_z_, buf, res);
-      for (size_t z = 0; z < size_t(m_[2]); ++z)
-        if (planes[z])
-          std::memcpy(static_cast<void*>(grid_ + z * plane + tile.first), res + z * kTile, tile.count * sizeof(cfloat));
+      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], zero_[2], grid_ + tile.first, plane, tile.count, buf, res,
+                      [&](int z) { return planes[size_t(z)] != 0; });
     }
   });
 }
@@ -174,14 +213,8 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
     for (int piece = b; piece < e; ++piece) {
       const size_t z = size_t(planes[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      cfloat* base = grid_ + z * plane + tile.first;
-      std::fill(buf, buf + my * kTile, cfloat());
-      for (int y : nonzero_index_[1])
-        std::memcpy(static_cast<void*>(buf + size_t(y) * kTile), base + size_t(y) * row, tile.count * sizeof(cfloat));
-      run(plan_y_, buf, res);
-      for (size_t y = 0; y < my; ++y)
-        if (!rows || rows[y + my * z])
-          std::memcpy(static_cast<void*>(base + y * row), res + y * kTile, tile.count * sizeof(cfloat));
+      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], zero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
+                      res, [&](int y) { return !rows || rows[size_t(y) + my * z]; });
     }
   });
 }
@@ -189,7 +222,7 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
 // y first: per non-zero z plane, pieces of ≤ kTile adjacent non-zero x columns; the non-zero y rows
 // are read, the wanted y values written back.
 void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const {
-  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
+  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   const std::vector<int>& zs = nonzero_index_[2];
   parallel_slices(int(tiles * zs.size()), threads_, [&](int t, int b, int e) {
@@ -197,14 +230,8 @@ void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const 
     for (int piece = b; piece < e; ++piece) {
       const size_t z = size_t(zs[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      cfloat* base = grid_ + z * plane + tile.first;
-      std::fill(buf, buf + my * kTile, cfloat());
-      for (int y : nonzero_index_[1])
-        std::memcpy(static_cast<void*>(buf + size_t(y) * kTile), base + size_t(y) * row, tile.count * sizeof(cfloat));
-      run(plan_y_, buf, res);
-      for (size_t y = 0; y < my; ++y)
-        if (ys_wanted[y])
-          std::memcpy(static_cast<void*>(base + y * row), res + y * kTile, tile.count * sizeof(cfloat));
+      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], zero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
+                      res, [&](int y) { return ys_wanted[size_t(y)] != 0; });
     }
   });
 }
@@ -219,31 +246,30 @@ void PrunedFft3::pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* 
     for (int piece = b; piece < e; ++piece) {
       const size_t y = size_t(ys[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      cfloat* base = grid_ + y * row + tile.first;
-      std::fill(buf, buf + size_t(m_[2]) * kTile, cfloat());
-      for (int z : nonzero_index_[2])
-        std::memcpy(static_cast<void*>(buf + size_t(z) * kTile), base + size_t(z) * plane, tile.count * sizeof(cfloat));
-      run(plan_z_, buf, res);
-      for (size_t z = 0; z < size_t(m_[2]); ++z)
-        if (!rows || rows[y + my * z])
-          std::memcpy(static_cast<void*>(base + z * plane), res + z * kTile, tile.count * sizeof(cfloat));
+      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], zero_[2], grid_ + y * row + tile.first, plane, tile.count, buf,
+                      res, [&](int z) { return !rows || rows[y + my * size_t(z)]; });
     }
   });
 }
 
-// x: every wanted row, its non-zero x ranges read, all of it written.
+// x: every wanted row, its non-zero x ranges read, all of it written. Each basis of the row is
+// transformed on its own, contiguous at a 64-byte-aligned offset of the buffer (x_stride_), with the
+// one plan for a single transform: so a basis's arithmetic does not depend on how many bases the
+// chunk interleaves (the chunk layouts stay bit-identical), and FFTW's contiguous plans are the fast ones.
 void PrunedFft3::pass_x(const std::vector<int>& rows) const {
-  const size_t B = size_t(b_), row = size_t(m_[0]) * B;
+  const size_t B = size_t(b_), row = size_t(m_[0]) * B, mx = size_t(m_[0]), ld = x_stride_;
   parallel_slices(int(rows.size()), threads_, [&](int t, int b, int e) {
-    cfloat* buf = buffers_[2 * size_t(t)];
+    cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int r = b; r < e; ++r) {
       cfloat* src = grid_ + size_t(rows[size_t(r)]) * row;  // row index y + My·z
-      std::fill(buf, buf + row, cfloat());
+      for (size_t j = 0; j < B; ++j)
+        for (const Range& z : zero_[0]) std::fill_n(buf + j * ld + size_t(z.first), size_t(z.count), cfloat());
       for (const Range& x : nonzero_[0])
-        std::memcpy(static_cast<void*>(buf + size_t(x.first) * B), src + size_t(x.first) * B,
-                    size_t(x.count) * B * sizeof(cfloat));
-      run(plan_x_, buf, buf);
-      std::memcpy(static_cast<void*>(src), buf, row * sizeof(cfloat));
+        for (size_t i = size_t(x.first), end = i + size_t(x.count); i < end; ++i)
+          for (size_t j = 0; j < B; ++j) buf[j * ld + i] = src[i * B + j];
+      for (size_t j = 0; j < B; ++j) run(plan_x_, buf + j * ld, res + j * ld);
+      for (size_t i = 0; i < mx; ++i)
+        for (size_t j = 0; j < B; ++j) src[i * B + j] = res[j * ld + i];
     }
   });
 }

@@ -36,10 +36,11 @@ class PrunedFft3 {
   void execute(const std::uint8_t* rows, Order order = Order::automatic) const;
   std::string describe() const;  // FFTW's description of the three pass plans (tests)
 
- private:
-  struct Range {
+ struct Range {  // [first, first + count) of one axis
     int first, count;
   };
+
+ private:
   struct Tile {
     size_t first, count;  // complex values, contiguous within a plane (z pass) or a row (y pass)
   };
@@ -49,7 +50,9 @@ class PrunedFft3 {
   int b_, threads_;
   std::array<std::vector<Range>, 3> nonzero_;
   std::array<std::vector<int>, 3> nonzero_index_;  // all indices in the ranges, per axis
+  std::array<std::vector<Range>, 3> zero_;         // the rest of each axis
   std::vector<std::complex<float>*> buffers_;       // two per thread: a pass's input, its output
+  size_t x_stride_ = 0;                             // per basis in the x pass's buffers (Mx rounded up to 8)
   void *plan_x_ = nullptr, *plan_y_ = nullptr, *plan_z_ = nullptr;
   std::vector<Tile> z_tiles_, y_tiles_;  // the non-zero (x, y) columns / x columns, ≤ kTile wide
   void pass_z(const std::vector<std::uint8_t>& planes) const;
