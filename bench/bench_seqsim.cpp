@@ -38,7 +38,7 @@ void BM_Fig9FftPruned(benchmark::State& state) {
   nufft.clear();
   for (auto _ : state) nufft.transform();
 }
-// One time node of fig9-moderate's FFT (2 coils × 4 segments = 8 bases, 675×400×128 grid): its
+// One time node of fig9-moderate's FFT (2 coils × 4 segments = 8 bases, its 337×200×64 fine grid): its
 // lines span a few phase encodes, so the rows read are a band of 25 y values × the ~71 z rows of the
 // partitions (y first) — the per-node cost of a moving scan. Arg(1): every row (a single node, z first).
 void BM_Fig9ModerateNodeFft(benchmark::State& state) {

@@ -63,7 +63,7 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
   const auto& g = obj.grid;
   const size_t n_vox = obj.active.size(), S = seg.t_s.size();
   const std::array<int, 3>& m = nufft.oversampled();
-  if (double(m[0]) * m[1] * m[2] > double(UINT32_MAX))
+  if (double(nufft.pitch()) * m[1] * m[2] > double(UINT32_MAX))
     throw runtime_failure("engine: oversampled grid " + std::to_string(m[0]) + "x" + std::to_string(m[1]) + "x" +
                           std::to_string(m[2]) + " has more points than 32-bit voxel indices hold");
   out.segments = int(S);

@@ -3,6 +3,8 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <array>
+#include <climits>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -11,6 +13,7 @@
 #include <immintrin.h>
 
 #include "pmc/error.hpp"
+#include "fft_sizes.hpp"
 #include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
@@ -100,13 +103,30 @@ class GridStore {
   size_t bytes_ = 0;
 };
 
-int fft_size(int n) {  // next size with factors 2, 3, 5 only
-  for (int m = n;; ++m) {
-    int r = m;
-    for (int f : {2, 3, 5})
-      while (r % f == 0) r /= f;
-    if (r == 1) return m;
+// The gather reads W × W rows of W taps (B bases a point). When the row stride is a multiple of
+// 4 KiB — Mx = 640 with 8 bases, a length FFTW is fast at (fft_sizes.hpp) — the rows map to the same
+// sets of the L1 cache and evict each other: bench_seqsim's gather ran 30 % slower at Mx = 640 than
+// at 625. So rows are padded to the pitch in [Mx, Mx + min(32, Mx/10)] whose W × W tap blocks
+// load the 64 sets of a 32 KiB 8-way L1 most evenly (the most lines in one set; ties: the
+// shortest). Memory only: the FFT length and the arithmetic do not change.
+int row_pitch(int mx, int my, int bases, int width) {
+  const size_t point = 8 * size_t(bases), block = size_t(width) * point, line = 64;
+  int best = mx, best_load = INT_MAX;
+  for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {
+    const size_t row = size_t(px) * point, plane = row * size_t(my);
+    std::array<int, 64> sets{};
+    for (int l = 0; l < width; ++l)
+      for (int k = 0; k < width; ++k) {
+        const size_t start = size_t(k) * row + size_t(l) * plane;
+        for (size_t c = start / line; c <= (start + block - 1) / line; ++c) ++sets[c % sets.size()];
+      }
+    const int load = *std::max_element(sets.begin(), sets.end());
+    if (load < best_load) {
+      best_load = load;
+      best = px;
+    }
   }
+  return best;
 }
 
 }  // namespace
@@ -175,7 +195,7 @@ double EsKernel::fourier(double xi) const {
 
 std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
   std::array<int, 3> m{};
-  for (size_t a = 0; a < 3; ++a) m[a] = fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+  for (size_t a = 0; a < 3; ++a) m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
   return m;
 }
 
@@ -190,10 +210,11 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
-  const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
+  px_ = row_pitch(m_[0], m_[1], n_bases, width);
+  const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
-  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
+  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, px_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
@@ -203,7 +224,7 @@ Nufft3::~Nufft3() {
 
 void release_grid_memory() { GridStore::instance().release(); }
 
-std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
+std::size_t Nufft3::bytes() const { return size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
 void Nufft3::clear() { fft_->clear_fine(); }
 
@@ -215,7 +236,7 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
       const int jc = j - n_[1] / 2, mj = (jc + m_[1]) % m_[1];
       const float dkj = deapod_[2][size_t(k)] * deapod_[1][size_t(j)];
       const std::complex<float>* src = values + size_t(n_[0]) * (size_t(j) + size_t(n_[1]) * size_t(k));
-      std::complex<float>* row = grid_ + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
+      std::complex<float>* row = grid_ + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
       for (int i = 0; i < n_[0]; ++i) {
         const int mi = (i - n_[0] / 2 + m_[0]) % m_[0];
         row[size_t(mi) * B] = src[i] * (dkj * deapod_[0][size_t(i)]);
@@ -227,7 +248,7 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
 std::size_t Nufft3::point(int i, int j, int k) const {
   const int mi = (i - n_[0] / 2 + m_[0]) % m_[0], mj = (j - n_[1] / 2 + m_[1]) % m_[1],
             mk = (k - n_[2] / 2 + m_[2]) % m_[2];
-  return size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
+  return size_t(mi) + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
 }
 
 void Nufft3::transform() { fft_->execute(nullptr); }
@@ -267,50 +288,9 @@ inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
 
 // Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
 // known at compile time; 0: any n4 ≤ 32).
-#if defined(__AVX__) && defined(__FMA__)
-// The same sums 8 floats at a time (4 where the width leaves a half): each float gets the same fused
-// multiply-adds in the same order as in the 4-float loop below, so the bits do not change — only
-// half the instructions and loads (fig9-moderate's 2-coil chunks read 8 floats a tap).
-template <int N4>
-void accumulate_avx(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W,
-                    __m128* acc) {
-  constexpr int N8 = N4 / 2;
-  constexpr bool kHalf = N4 % 2 != 0;
-  __m256 a8[N8];
-  __m128 a4 = _mm_setzero_ps();
-  for (int f = 0; f < N8; ++f) a8[f] = _mm256_setzero_ps();
-  for (int r = 0; r < W * W; ++r) {
-    const float* base = g + rows[r];
-    __m256 r8[N8];
-    __m128 r4 = _mm_setzero_ps();
-    for (int f = 0; f < N8; ++f) r8[f] = _mm256_setzero_ps();
-    for (int qx = 0; qx < W; ++qx) {
-      const __m256 w = _mm256_set1_ps(wx[qx]);
-      const float* p = base + xo[qx];
-      for (int f = 0; f < N8; ++f) r8[f] = _mm256_fmadd_ps(w, _mm256_loadu_ps(p + 8 * f), r8[f]);
-      if constexpr (kHalf) r4 = _mm_fmadd_ps(_mm256_castps256_ps128(w), _mm_loadu_ps(p + 8 * N8), r4);
-    }
-    const __m256 w = _mm256_set1_ps(wyz[r]);
-    for (int f = 0; f < N8; ++f) a8[f] = _mm256_fmadd_ps(w, r8[f], a8[f]);
-    if constexpr (kHalf) a4 = _mm_fmadd_ps(_mm256_castps256_ps128(w), r4, a4);
-  }
-  for (int f = 0; f < N8; ++f) {
-    acc[2 * f] = _mm256_castps256_ps128(a8[f]);
-    acc[2 * f + 1] = _mm256_extractf128_ps(a8[f], 1);
-  }
-  if constexpr (kHalf) acc[2 * N8] = a4;
-}
-#endif
-
 template <int N4>
 void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W, int n4,
                 __m128* acc) {
-#if defined(__AVX__) && defined(__FMA__)
-  if constexpr (N4 >= 2) {
-    accumulate_avx<N4>(g, rows, xo, wx, wyz, W, acc);
-    return;
-  }
-#endif
   constexpr int kMax = N4 > 0 ? N4 : 32;
   const int n = N4 > 0 ? N4 : n4;
   for (int r = 0; r < W * W; ++r) {
@@ -347,7 +327,7 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   float wyz[256];
   for (int qz = 0; qz < W; ++qz)
     for (int qy = 0; qy < W; ++qy) {
-      rows[qz * W + qy] = (size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
+      rows[qz * W + qy] = (size_t(px_) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
       wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
   for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
@@ -380,7 +360,7 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
     kernel_.weights_f(u[a] * m, first, w[a]);
     for (int q = 0; q < W; ++q) {
       const int i = ((first + q) % m + m) % m;
-      row[a][q] = a == 0 ? size_t(m_[0]) * size_t(i) * B2 : size_t(m_[0]) * size_t(m_[1]) * size_t(i) * B2;
+      row[a][q] = a == 0 ? size_t(px_) * size_t(i) * B2 : size_t(px_) * size_t(m_[1]) * size_t(i) * B2;
     }
   }
   out.x_first = x_first;

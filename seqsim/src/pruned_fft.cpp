@@ -52,8 +52,8 @@ std::mutex& fftw_planner_mutex() {
   return m;
 }
 
-PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m, int n_bases, int threads)
-    : grid_(grid), n_(n), m_(m), b_(n_bases), threads_(std::max(1, threads)) {
+PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch, int n_bases, int threads)
+    : grid_(grid), n_(n), m_(m), px_(pitch), b_(n_bases), threads_(std::max(1, threads)) {
   for (size_t a = 0; a < 3; ++a) {
     nonzero_[a].push_back({0, n[a] - n[a] / 2});
     if (n[a] / 2 > 0) nonzero_[a].push_back({m[a] - n[a] / 2, n[a] / 2});
@@ -67,7 +67,7 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
     for (size_t c = size_t(r.first) * B, end = size_t(r.first + r.count) * B; c < end; c += kTile)
       y_tiles_.push_back({c, std::min<size_t>(kTile, end - c)});
   for (int y : nonzero_index_[1])
-    for (const Tile& t : y_tiles_) z_tiles_.push_back({size_t(y) * size_t(m[0]) * B + t.first, t.count});
+    for (const Tile& t : y_tiles_) z_tiles_.push_back({size_t(y) * size_t(px_) * B + t.first, t.count});
   x_stride_ = (size_t(m[0]) + 7) / 8 * 8;  // 64 bytes: every basis's row aligned like the first
   const size_t words = std::max({x_stride_ * size_t(b_), size_t(m[1]) * kTile, size_t(m[2]) * kTile});
   for (int t = 0; t < 2 * threads_; ++t) {  // per thread: input, output
@@ -107,7 +107,7 @@ std::string PrunedFft3::describe() const {
 }
 
 void PrunedFft3::clear_fine() {
-  const size_t B = size_t(b_), sy = size_t(m_[0]) * B, sz = sy * size_t(m_[1]);
+  const size_t B = size_t(b_), sy = size_t(px_) * B, sz = sy * size_t(m_[1]);
   for (int k : nonzero_index_[2])
     for (int j : nonzero_index_[1])
       for (const Range& r : nonzero_[0])
@@ -192,7 +192,7 @@ void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::
 // z: pieces of ≤ kTile adjacent non-zero (x, y) columns; only the non-zero z planes are read and
 // only the wanted ones written back.
 void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
-  const size_t plane = size_t(m_[0]) * size_t(m_[1]) * size_t(b_);
+  const size_t plane = size_t(px_) * size_t(m_[1]) * size_t(b_);
   parallel_slices(int(z_tiles_.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int piece = b; piece < e; ++piece) {
@@ -206,7 +206,7 @@ void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
 // y: per wanted plane, pieces of ≤ kTile adjacent non-zero x columns; the non-zero y rows are read,
 // the wanted ones written back.
 void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows) const {
-  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
+  const size_t row = size_t(px_) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   parallel_slices(int(tiles * planes.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
@@ -222,7 +222,7 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
 // y first: per non-zero z plane, pieces of ≤ kTile adjacent non-zero x columns; the non-zero y rows
 // are read, the wanted y values written back.
 void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const {
-  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]);
+  const size_t row = size_t(px_) * size_t(b_), plane = row * size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   const std::vector<int>& zs = nonzero_index_[2];
   parallel_slices(int(tiles * zs.size()), threads_, [&](int t, int b, int e) {
@@ -239,7 +239,7 @@ void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const 
 // z after y: per wanted y value, pieces of ≤ kTile adjacent non-zero x columns; the non-zero z
 // planes are read, the marked rows written back.
 void PrunedFft3::pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* rows) const {
-  const size_t row = size_t(m_[0]) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
+  const size_t row = size_t(px_) * size_t(b_), plane = row * size_t(m_[1]), my = size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   parallel_slices(int(tiles * ys.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
@@ -257,7 +257,7 @@ void PrunedFft3::pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* 
 // one plan for a single transform: so a basis's arithmetic does not depend on how many bases the
 // chunk interleaves (the chunk layouts stay bit-identical), and FFTW's contiguous plans are the fast ones.
 void PrunedFft3::pass_x(const std::vector<int>& rows) const {
-  const size_t B = size_t(b_), row = size_t(m_[0]) * B, mx = size_t(m_[0]), ld = x_stride_;
+  const size_t B = size_t(b_), row = size_t(px_) * B, mx = size_t(m_[0]), ld = x_stride_;
   parallel_slices(int(rows.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     for (int r = b; r < e; ++r) {

@@ -1,8 +1,10 @@
 #pragma once
 // In-place forward 3D FFT of B interleaved bases on an oversampled grid M that is non-zero only on
 // the fine grid's index ranges [0, n − n/2) and [M − n/2, M) per axis (1/σ³ of it when σ = 2).
-// Every pass copies a cache-sized piece into a contiguous per-thread buffer, fills the part known
-// to be zero there, transforms (y, z: out of place into a second buffer) and writes back: so nothing outside the fine ranges is ever read
+// Every pass copies a cache-sized piece into a contiguous per-thread buffer — each column (a y or z
+// pass) or each basis of a row (the x pass) contiguous there, the layout FFTW's estimated plans are
+// fastest on — fills the part known to be zero, transforms out of place into a second buffer and
+// writes back: so nothing outside the fine ranges is ever read
 // (no clearing of the whole grid between uses) and FFTW never strides through GBs (a plain strided
 // z pass measured ~10× slower). Passes: z over the non-zero (x, y) columns, y over the non-zero x
 // columns of every z plane wanted, x over every (y, z) row wanted. Given the rows a gather reads
@@ -24,7 +26,8 @@ namespace pmc::seqsim::detail {
 
 class PrunedFft3 {
  public:
-  PrunedFft3(std::complex<float>* grid, std::array<int, 3> n, std::array<int, 3> m, int n_bases, int threads);
+  // pitch: points per x row in memory (≥ m[0]; Nufft3::pitch).
+  PrunedFft3(std::complex<float>* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch, int n_bases, int threads);
   ~PrunedFft3();
   PrunedFft3(const PrunedFft3&) = delete;
   PrunedFft3& operator=(const PrunedFft3&) = delete;
@@ -47,7 +50,7 @@ class PrunedFft3 {
   static constexpr int kTile = 32;  // columns per y/z piece (measured best of 4..256 for the z pass)
   std::complex<float>* grid_;
   std::array<int, 3> n_, m_;
-  int b_, threads_;
+  int px_, b_, threads_;
   std::array<std::vector<Range>, 3> nonzero_;
   std::array<std::vector<int>, 3> nonzero_index_;  // all indices in the ranges, per axis
   std::array<std::vector<Range>, 3> zero_;         // the rest of each axis

@@ -118,11 +118,11 @@ static void expect_pruned_equals_full(Nufft3::PassOrder order) {
   }
   full.transform();
   pruned.transform(rows.data(), order);
-  const size_t row = size_t(m[0]) * bases;
+  const size_t row = size_t(full.pitch()) * bases, used = size_t(m[0]) * bases;  // the rest of a row is padding
   size_t marked = 0, differing_unmarked = 0;
   double worst = 0, scale = 0;
   for (size_t r = 0; r < rows.size(); ++r)
-    for (size_t i = 0; i < row; ++i) {
+    for (size_t i = 0; i < used; ++i) {
       const std::complex<float> a = full.data()[r * row + i], b = pruned.data()[r * row + i];
       scale = std::max(scale, double(std::abs(a)));
       if (rows[r]) worst = std::max(worst, double(std::abs(a - b)));
@@ -214,7 +214,7 @@ TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
       Nufft3 first(n, bases, 7, 2.0, 2);
       const auto& m = first.oversampled();
       float* g = reinterpret_cast<float*>(const_cast<std::complex<float>*>(first.data()));
-      std::fill_n(g, size_t(m[0]) * size_t(m[1]) * size_t(m[2]) * bases * 2 + 16, std::nanf(""));
+      std::fill_n(g, size_t(first.pitch()) * size_t(m[1]) * size_t(m[2]) * bases * 2 + 16, std::nanf(""));
     } else {
       pmc::seqsim::release_grid_memory();
     }

@@ -56,10 +56,15 @@ class Nufft3 {
   Nufft3(const Nufft3&) = delete;
   Nufft3& operator=(const Nufft3&) = delete;
 
-  // Oversampled FFT sizes for a fine grid n (σ·n rounded up to factors 2, 3, 5; at least 2W).
+  // Oversampled FFT sizes for a fine grid n: σ·n (at least 2W) rounded up to factors 2, 3, 5, or a
+  // few percent more where FFTW is much faster there (fft_sizes.hpp).
   static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width);
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
+  // Points per x row in memory (≥ Mx: rows are padded so that the gather's W × W rows do not all
+  // map to the same cache sets; the FFT length stays Mx). Point (ix, iy, iz) is at
+  // ix + pitch·(iy + My·iz).
+  int pitch() const { return px_; }
   int n_bases() const { return n_bases_; }
   int width() const { return kernel_.width(); }
   std::size_t bytes() const;
@@ -91,7 +96,7 @@ class Nufft3 {
     return {first_tap(u[1], m_[1]), first_tap(u[2], m_[2])};
   }
   void mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) const;
-  const std::complex<float>* data() const { return grid_; }  // grid[(ix + Mx(iy + My·iz))·B + b]
+  const std::complex<float>* data() const { return grid_; }  // grid[(ix + pitch·(iy + My·iz))·B + b]
   // out[0..count) = F_b(u) for b in [b0, b0+count). Reentrant (const).
   void interpolate(const double u[3], int b0, int count, std::complex<float>* out) const;
 
@@ -113,6 +118,7 @@ class Nufft3 {
   int first_tap(double u, int m) const { return int(std::ceil(u * m - 0.5 * kernel_.width())); }
   std::array<int, 3> n_, m_;
   int n_bases_;
+  int px_ = 0;  // pitch()
   EsKernel kernel_;
   std::array<std::vector<float>, 3> deapod_;  // 1/φ̂((v − n/2)/M) per axis
   std::complex<float>* grid_ = nullptr;
