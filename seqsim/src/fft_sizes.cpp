@@ -1,6 +1,8 @@
 #include "fft_sizes.hpp"
 
 #include <algorithm>
+#include <array>
+#include <climits>
 #include <iterator>
 
 namespace pmc::seqsim::detail {
@@ -61,6 +63,32 @@ int fast_fft_size(int n) {
     }
   }
   return best_cost <= 0.75 * first_cost ? best : first;
+}
+
+// The gather reads W × W rows of W taps (B bases a point). When the row stride is a multiple of
+// 4 KiB — Mx = 640 with 8 bases, a length FFTW is fast at (fft_sizes.hpp) — the rows map to the same
+// sets of the L1 cache and evict each other: bench_seqsim's gather ran 30 % slower at Mx = 640 than
+// at 625. So rows are padded to the pitch in [Mx, Mx + min(32, Mx/10)] whose W × W tap blocks
+// load the 64 sets of a 32 KiB 8-way L1 most evenly (the most lines in one set; ties: the
+// shortest). Memory only: the FFT length and the arithmetic do not change.
+int row_pitch(int mx, int my, int bases, int width) {
+  const size_t point = 8 * size_t(bases), block = size_t(width) * point, line = 64;
+  int best = mx, best_load = INT_MAX;
+  for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {
+    const size_t row = size_t(px) * point, plane = row * size_t(my);
+    std::array<int, 64> sets{};
+    for (int l = 0; l < width; ++l)
+      for (int k = 0; k < width; ++k) {
+        const size_t start = size_t(k) * row + size_t(l) * plane;
+        for (size_t c = start / line; c <= (start + block - 1) / line; ++c) ++sets[c % sets.size()];
+      }
+    const int load = *std::max_element(sets.begin(), sets.end());
+    if (load < best_load) {
+      best_load = load;
+      best = px;
+    }
+  }
+  return best;
 }
 
 }  // namespace pmc::seqsim::detail

@@ -3,8 +3,6 @@
 #include <sys/mman.h>
 
 #include <algorithm>
-#include <array>
-#include <climits>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -103,32 +101,6 @@ class GridStore {
   size_t bytes_ = 0;
 };
 
-// The gather reads W × W rows of W taps (B bases a point). When the row stride is a multiple of
-// 4 KiB — Mx = 640 with 8 bases, a length FFTW is fast at (fft_sizes.hpp) — the rows map to the same
-// sets of the L1 cache and evict each other: bench_seqsim's gather ran 30 % slower at Mx = 640 than
-// at 625. So rows are padded to the pitch in [Mx, Mx + min(32, Mx/10)] whose W × W tap blocks
-// load the 64 sets of a 32 KiB 8-way L1 most evenly (the most lines in one set; ties: the
-// shortest). Memory only: the FFT length and the arithmetic do not change.
-int row_pitch(int mx, int my, int bases, int width) {
-  const size_t point = 8 * size_t(bases), block = size_t(width) * point, line = 64;
-  int best = mx, best_load = INT_MAX;
-  for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {
-    const size_t row = size_t(px) * point, plane = row * size_t(my);
-    std::array<int, 64> sets{};
-    for (int l = 0; l < width; ++l)
-      for (int k = 0; k < width; ++k) {
-        const size_t start = size_t(k) * row + size_t(l) * plane;
-        for (size_t c = start / line; c <= (start + block - 1) / line; ++c) ++sets[c % sets.size()];
-      }
-    const int load = *std::max_element(sets.begin(), sets.end());
-    if (load < best_load) {
-      best_load = load;
-      best = px;
-    }
-  }
-  return best;
-}
-
 }  // namespace
 
 EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width), half_(0.5 * width) {
@@ -210,7 +182,7 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
-  px_ = row_pitch(m_[0], m_[1], n_bases, width);
+  px_ = detail::row_pitch(m_[0], m_[1], n_bases, width);
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
@@ -223,6 +195,8 @@ Nufft3::~Nufft3() {
 }
 
 void release_grid_memory() { GridStore::instance().release(); }
+
+int Nufft3::row_pitch(int mx, int my, int bases, int width) { return detail::row_pitch(mx, my, bases, width); }
 
 std::size_t Nufft3::bytes() const { return size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 

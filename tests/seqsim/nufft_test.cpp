@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <fftw3.h>
 #include <random>
@@ -285,4 +287,48 @@ TEST(Nufft, TransformDoesNotDependOnTheFftwPlannerThreadsSetElsewhere) {
   fftwf_plan_with_nthreads(before);
   EXPECT_EQ(single[0], after_recon[0]);
   EXPECT_EQ(single[1], after_recon[1]);
+}
+
+namespace {
+bool smooth_235(int n) {
+  for (int f : {2, 3, 5})
+    while (n % f == 0) n /= f;
+  return n == 1;
+}
+int smallest_smooth(int n) {
+  while (!smooth_235(n)) ++n;
+  return n;
+}
+}  // namespace
+
+// The oversampled lengths (fft_sizes.hpp): 2,3,5-smooth, at least σ·n and 2W, at most 20 % longer
+// than the smallest such length; the table picks FFTW's fast lengths for the grids the figures use.
+TEST(Nufft, OversampledLengthsAreSmoothAndAtMostAFifthLonger) {
+  for (int n = 1; n <= 1100; ++n) {
+    const int target = std::max(2 * n, 14), m = Nufft3::oversampled_size({n, n, n}, 2.0, 7)[0];
+    ASSERT_TRUE(smooth_235(m)) << n << " -> " << m;
+    ASSERT_GE(m, target) << n;
+    ASSERT_LE(m, std::max(smallest_smooth(target), target + target / 5)) << n << " -> " << m;
+  }
+  // fig9 stationary, fig9-moderate, fig9-severe fine grids (docs/engine.md, "Session 8")
+  EXPECT_EQ(Nufft3::oversampled_size({304, 189, 59}, 2.0, 7), (std::array<int, 3>{640, 384, 120}));
+  EXPECT_EQ(Nufft3::oversampled_size({325, 197, 64}, 2.0, 7), (std::array<int, 3>{768, 400, 128}));
+  EXPECT_EQ(Nufft3::oversampled_size({357, 208, 86}, 2.0, 7), (std::array<int, 3>{720, 432, 192}));
+}
+
+// Rows padded so that the gather's W × W rows do not share cache sets: a 640-point row of 8 bases
+// (40 KiB, a multiple of 4 KiB) is padded, by at most min(32, Mx/10) points; the grid indexes by it.
+TEST(Nufft, RowPitchAvoidsRowStridesOfWholePagesAndStaysClose) {
+  const int p = Nufft3::row_pitch(640, 384, 8, 7);
+  EXPECT_GT(p, 640);
+  EXPECT_NE(size_t(p) * 8 * 8 % 4096, 0u);
+  for (int mx : {16, 40, 121, 384, 625, 640, 675, 768, 1024})
+    for (int bases : {1, 4, 8, 12, 32}) {
+      const int q = Nufft3::row_pitch(mx, 400, bases, 7);
+      EXPECT_GE(q, mx);
+      EXPECT_LE(q, mx + std::min(32, mx / 10));
+    }
+  Nufft3 small({20, 14, 9}, 3, 7, 2.0, 1);
+  EXPECT_EQ(small.pitch(), Nufft3::row_pitch(small.oversampled()[0], small.oversampled()[1], 3, 7));
+  EXPECT_EQ(small.bytes(), size_t(small.pitch()) * small.oversampled()[1] * small.oversampled()[2] * 3 * 8);
 }

@@ -65,6 +65,7 @@ class Nufft3 {
   // map to the same cache sets; the FFT length stays Mx). Point (ix, iy, iz) is at
   // ix + pitch·(iy + My·iz).
   int pitch() const { return px_; }
+  static int row_pitch(int mx, int my, int bases, int width);  // the pitch such a grid takes
   int n_bases() const { return n_bases_; }
   int width() const { return kernel_.width(); }
   std::size_t bytes() const;
