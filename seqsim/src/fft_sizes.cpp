@@ -73,8 +73,16 @@ int fast_fft_size(int n) {
 // shortest). Memory only: the FFT length and the arithmetic do not change.
 int row_pitch(int mx, int my, int bases, int width) {
   const size_t point = 8 * size_t(bases), block = size_t(width) * point, line = 64;
+  const int cap = mx + std::min(32, mx / 10);
+  // Measured first (bench_seqsim BM_GatherInOrder, 8 bases, Mx = 640, every pitch 640–671 twice):
+  // the fast pitches put consecutive rows 15 or 17 cache lines apart modulo 4 KiB (655, 657: 3.1–3.2 M
+  // samples/s, as Mx = 625 unpadded, whose rows are −15 lines apart), most others 2.2–2.7.
+  for (int px = mx; px <= cap; ++px) {
+    const size_t offset = size_t(px) * point % 4096;
+    if (offset == 15 * line || offset == 4096 - 15 * line) return px;
+  }
   int best = mx, best_load = INT_MAX;
-  for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {
+  for (int px = mx; px <= cap; ++px) {
     const size_t row = size_t(px) * point, plane = row * size_t(my);
     std::array<int, 64> sets{};
     for (int l = 0; l < width; ++l)
