@@ -53,8 +53,11 @@ struct CostModel {
   // 32 slots × 625×384×135) 7.2 CPU-s, fig9-severe (50 nodes, 32 × 720×432×180) 121 CPU-s;
   // fig9-moderate / strong (29 nodes) 39 / 53 (model 48 / 54), fig8 corrected scans (3–9 nodes)
   // 8.4–19.4 (model 9.9–17.9).
-  double fft_fill_s_per_point = 1.3e-9;
-  double fft_rows_s_per_point = 5.6e-9;
+  // Session 8 (contiguous pass layout, FFT lengths for FFTW's speed, fft_sizes.hpp): both scaled by
+  // 0.63, the measured fill + FFT of a full `reproduce all` (297 CPU-s) over the old constants'
+  // estimate for the same scans (472); the gather constants are as fitted.
+  double fft_fill_s_per_point = 0.82e-9;
+  double fft_rows_s_per_point = 3.5e-9;
   // Gather, per sample and coil group (one kernel gather serves the group's coils), a + b·coils:
   // fig8 still scans (4 groups of 2 coils) 12.1–13.1 CPU-s for 29.9 M sample-groups, fig9 (3 of 3)
   // 6.0 for 11.2 M, fig9-severe (8 of 1) 7.6 for 29.9 M (model 9.0).
