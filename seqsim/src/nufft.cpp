@@ -11,6 +11,7 @@
 #include <immintrin.h>
 
 #include "pmc/error.hpp"
+#include "fft_sizes.hpp"
 #include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
@@ -100,15 +101,6 @@ class GridStore {
   size_t bytes_ = 0;
 };
 
-int fft_size(int n) {  // next size with factors 2, 3, 5 only
-  for (int m = n;; ++m) {
-    int r = m;
-    for (int f : {2, 3, 5})
-      while (r % f == 0) r /= f;
-    if (r == 1) return m;
-  }
-}
-
 }  // namespace
 
 EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width), half_(0.5 * width) {
@@ -175,7 +167,7 @@ double EsKernel::fourier(double xi) const {
 
 std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
   std::array<int, 3> m{};
-  for (size_t a = 0; a < 3; ++a) m[a] = fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+  for (size_t a = 0; a < 3; ++a) m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
   return m;
 }
 
@@ -190,10 +182,11 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
-  const size_t count = size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases);
+  px_ = detail::row_pitch(m_[0], m_[1], n_bases, width);
+  const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
-  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, n_bases_, fft_threads);
+  fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, px_, n_bases_, fft_threads);
 }
 
 Nufft3::~Nufft3() {
@@ -203,7 +196,9 @@ Nufft3::~Nufft3() {
 
 void release_grid_memory() { GridStore::instance().release(); }
 
-std::size_t Nufft3::bytes() const { return size_t(m_[0]) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
+int Nufft3::row_pitch(int mx, int my, int bases, int width) { return detail::row_pitch(mx, my, bases, width); }
+
+std::size_t Nufft3::bytes() const { return size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 
 void Nufft3::clear() { fft_->clear_fine(); }
 
@@ -215,7 +210,7 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
       const int jc = j - n_[1] / 2, mj = (jc + m_[1]) % m_[1];
       const float dkj = deapod_[2][size_t(k)] * deapod_[1][size_t(j)];
       const std::complex<float>* src = values + size_t(n_[0]) * (size_t(j) + size_t(n_[1]) * size_t(k));
-      std::complex<float>* row = grid_ + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
+      std::complex<float>* row = grid_ + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
       for (int i = 0; i < n_[0]; ++i) {
         const int mi = (i - n_[0] / 2 + m_[0]) % m_[0];
         row[size_t(mi) * B] = src[i] * (dkj * deapod_[0][size_t(i)]);
@@ -227,7 +222,7 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
 std::size_t Nufft3::point(int i, int j, int k) const {
   const int mi = (i - n_[0] / 2 + m_[0]) % m_[0], mj = (j - n_[1] / 2 + m_[1]) % m_[1],
             mk = (k - n_[2] / 2 + m_[2]) % m_[2];
-  return size_t(mi) + size_t(m_[0]) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
+  return size_t(mi) + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
 }
 
 void Nufft3::transform() { fft_->execute(nullptr); }
@@ -306,7 +301,7 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   float wyz[256];
   for (int qz = 0; qz < W; ++qz)
     for (int qy = 0; qy < W; ++qy) {
-      rows[qz * W + qy] = (size_t(m_[0]) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
+      rows[qz * W + qy] = (size_t(px_) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
       wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
   for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
@@ -339,7 +334,7 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
     kernel_.weights_f(u[a] * m, first, w[a]);
     for (int q = 0; q < W; ++q) {
       const int i = ((first + q) % m + m) % m;
-      row[a][q] = a == 0 ? size_t(m_[0]) * size_t(i) * B2 : size_t(m_[0]) * size_t(m_[1]) * size_t(i) * B2;
+      row[a][q] = a == 0 ? size_t(px_) * size_t(i) * B2 : size_t(px_) * size_t(m_[1]) * size_t(i) * B2;
     }
   }
   out.x_first = x_first;
