@@ -1,8 +1,7 @@
 #include "fft_sizes.hpp"
 
 #include <algorithm>
-#include <array>
-#include <climits>
+#include <cstdlib>
 #include <iterator>
 
 namespace pmc::seqsim::detail {
@@ -33,8 +32,6 @@ constexpr Rate kRates[] = {
     {1080, 1.20f},
 };
 
-}  // namespace
-
 int smallest_fft_size(int n) {
   for (int m = std::max(n, 1);; ++m) {
     int r = m;
@@ -47,8 +44,10 @@ int smallest_fft_size(int n) {
 double fft_ns_per_point(int n) {
   const Rate* end = std::end(kRates);
   const Rate* it = std::lower_bound(std::begin(kRates), end, n, [](const Rate& r, int v) { return r.n < v; });
-  return it != end && it->n == n ? double(it->ns) : 1.5;
+  return it != end && it->n == n ? double(it->ns) : 1.5;  // lengths outside the table
 }
+
+}  // namespace
 
 int fast_fft_size(int n) {
   const int first = smallest_fft_size(n);
@@ -65,34 +64,22 @@ int fast_fft_size(int n) {
   return best_cost <= 0.75 * first_cost ? best : first;
 }
 
-// The gather reads W × W rows of W taps (B bases a point). When the row stride is a multiple of
-// 4 KiB — Mx = 640 with 8 bases, a length FFTW is fast at (fft_sizes.hpp) — the rows map to the same
-// sets of the L1 cache and evict each other: bench_seqsim's gather ran 30 % slower at Mx = 640 than
-// at 625. So rows are padded to the pitch in [Mx, Mx + min(32, Mx/10)] whose W × W tap blocks
-// load the 64 sets of a 32 KiB 8-way L1 most evenly (the most lines in one set; ties: the
+// Rows are padded in memory so that consecutive rows start 15 cache lines apart modulo 4 KiB (or
+// −15), the offset that was fastest when measured: bench_seqsim BM_GatherInOrder, 8 bases, Mx = 640,
+// every pitch 640–671 twice — 655 and 657 gave 3.1–3.2 M samples/s, as did Mx = 625 unpadded (rows
+// −15 lines apart), most others 2.2–2.7, and 640 itself (rows a whole 4 KiB apart) 2.2. A model of
+// the L1's sets (rows 7 lines apart, 647) was no better than the rest, so the rule is the measured
+// one: the pitch in [mx, mx + min(32, mx/10)] whose row offset is nearest to ±15 lines (ties: the
 // shortest). Memory only: the FFT length and the arithmetic do not change.
-int row_pitch(int mx, int my, int bases, int width) {
-  const size_t point = 8 * size_t(bases), block = size_t(width) * point, line = 64;
-  const int cap = mx + std::min(32, mx / 10);
-  // Measured first (bench_seqsim BM_GatherInOrder, 8 bases, Mx = 640, every pitch 640–671 twice):
-  // the fast pitches put consecutive rows 15 or 17 cache lines apart modulo 4 KiB (655, 657: 3.1–3.2 M
-  // samples/s, as Mx = 625 unpadded, whose rows are −15 lines apart), most others 2.2–2.7.
-  for (int px = mx; px <= cap; ++px) {
-    const size_t offset = size_t(px) * point % 4096;
-    if (offset == 15 * line || offset == 4096 - 15 * line) return px;
-  }
-  int best = mx, best_load = INT_MAX;
-  for (int px = mx; px <= cap; ++px) {
-    const size_t row = size_t(px) * point, plane = row * size_t(my);
-    std::array<int, 64> sets{};
-    for (int l = 0; l < width; ++l)
-      for (int k = 0; k < width; ++k) {
-        const size_t start = size_t(k) * row + size_t(l) * plane;
-        for (size_t c = start / line; c <= (start + block - 1) / line; ++c) ++sets[c % sets.size()];
-      }
-    const int load = *std::max_element(sets.begin(), sets.end());
-    if (load < best_load) {
-      best_load = load;
+int row_pitch(int mx, int bases) {
+  const long point = 8L * bases, page = 4096, target = 15 * 64;
+  int best = mx;
+  long best_miss = page;
+  for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {
+    const long offset = px * point % page;
+    const long miss = std::min(std::labs(offset - target), std::labs(offset - (page - target)));
+    if (miss < best_miss) {
+      best_miss = miss;
       best = px;
     }
   }

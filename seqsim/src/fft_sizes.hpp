@@ -9,11 +9,9 @@
 // coils into more chunks and so more gathers).
 namespace pmc::seqsim::detail {
 
-int smallest_fft_size(int n);  // the next length ≥ n with factors 2, 3, 5 only
-int fast_fft_size(int n);      // the length the oversampled grid takes for an axis of at least n
-double fft_ns_per_point(int n);  // the table's rate (ns a point; lengths outside it: 1.5)
-// Points per x row in memory for an Mx × My × … grid of `bases` interleaved bases gathered with
-// W taps (Nufft3::pitch): in [mx, mx + min(32, mx/10)], see fft_sizes.cpp.
-int row_pitch(int mx, int my, int bases, int width);
+int fast_fft_size(int n);  // the length the oversampled grid takes for an axis of at least n
+// Points per x row in memory for a grid of Mx points a row and `bases` interleaved bases
+// (Nufft3::pitch): in [mx, mx + min(32, mx/10)], see fft_sizes.cpp.
+int row_pitch(int mx, int bases);
 
 }  // namespace pmc::seqsim::detail

@@ -182,7 +182,7 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
-  px_ = detail::row_pitch(m_[0], m_[1], n_bases, width);
+  px_ = detail::row_pitch(m_[0], n_bases);
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
@@ -196,7 +196,7 @@ Nufft3::~Nufft3() {
 
 void release_grid_memory() { GridStore::instance().release(); }
 
-int Nufft3::row_pitch(int mx, int my, int bases, int width) { return detail::row_pitch(mx, my, bases, width); }
+int Nufft3::row_pitch(int mx, int bases) { return detail::row_pitch(mx, bases); }
 
 std::size_t Nufft3::bytes() const { return size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
 

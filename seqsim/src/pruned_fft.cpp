@@ -149,17 +149,23 @@ void PrunedFft3::execute(const std::uint8_t* rows, Order order) const {
 
 namespace {
 
-// One piece of a y or z pass: `count` ≤ `tile` adjacent columns from `base`, element i of column c
-// at base[i·stride + c]. The elements in the `nonzero` ranges are read, the `zero` ranges are known
-// to be zero; each column is transformed contiguously in the buffer ([column][i]: see plan_columns),
-// and element i is written back where keep(i). The copy in moves 4 elements of a column at a time.
-template <class Keep>
-void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::Range>& nonzero,
-                     const std::vector<PrunedFft3::Range>& zero, cfloat* base, size_t stride, size_t count, cfloat* buf,
-                     cfloat* res, const Keep& keep) {
-  const size_t len = size_t(n);
-  for (size_t c = 0; c < count; ++c)
+// Zeroes the `zero` ranges of `columns` columns of length `len`, one after another in `buf`. A pass
+// does it once per thread before its pieces: the copies in write only the non-zero ranges and the
+// transforms run out of place (FFTW preserves a complex out-of-place input), so they stay zero.
+void zero_columns(cfloat* buf, size_t len, size_t columns, const std::vector<PrunedFft3::Range>& zero) {
+  for (size_t c = 0; c < columns; ++c)
     for (const PrunedFft3::Range& r : zero) std::fill_n(buf + c * len + size_t(r.first), size_t(r.count), cfloat());
+}
+
+// One piece of a y or z pass: `count` ≤ `tile` adjacent columns from `base`, element i of column c
+// at base[i·stride + c]. The elements in the `nonzero` ranges are read, the rest of each buffer
+// column is zero already (zero_columns); each column is transformed contiguously in the buffer
+// ([column][i]: see plan_columns), and element i is written back where keep(i). The copy in moves
+// 4 elements of a column at a time.
+template <class Keep>
+void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::Range>& nonzero, cfloat* base,
+                     size_t stride, size_t count, cfloat* buf, cfloat* res, const Keep& keep) {
+  const size_t len = size_t(n);
   if (count < size_t(tile)) std::fill(buf + count * len, buf + size_t(tile) * len, cfloat());  // unused columns
   for (const PrunedFft3::Range& r : nonzero) {
     size_t i = size_t(r.first);
@@ -195,9 +201,10 @@ void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
   const size_t plane = size_t(px_) * size_t(m_[1]) * size_t(b_);
   parallel_slices(int(z_tiles_.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    zero_columns(buf, size_t(m_[2]), kTile, zero_[2]);
     for (int piece = b; piece < e; ++piece) {
       const Tile& tile = z_tiles_[size_t(piece)];
-      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], zero_[2], grid_ + tile.first, plane, tile.count, buf, res,
+      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], grid_ + tile.first, plane, tile.count, buf, res,
                       [&](int z) { return planes[size_t(z)] != 0; });
     }
   });
@@ -210,10 +217,11 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
   const size_t tiles = y_tiles_.size();
   parallel_slices(int(tiles * planes.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    zero_columns(buf, size_t(m_[1]), kTile, zero_[1]);
     for (int piece = b; piece < e; ++piece) {
       const size_t z = size_t(planes[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], zero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
+      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
                       res, [&](int y) { return !rows || rows[size_t(y) + my * z]; });
     }
   });
@@ -227,10 +235,11 @@ void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const 
   const std::vector<int>& zs = nonzero_index_[2];
   parallel_slices(int(tiles * zs.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    zero_columns(buf, size_t(m_[1]), kTile, zero_[1]);
     for (int piece = b; piece < e; ++piece) {
       const size_t z = size_t(zs[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], zero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
+      transform_piece(plan_y_, m_[1], kTile, nonzero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
                       res, [&](int y) { return ys_wanted[size_t(y)] != 0; });
     }
   });
@@ -243,10 +252,11 @@ void PrunedFft3::pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* 
   const size_t tiles = y_tiles_.size();
   parallel_slices(int(tiles * ys.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    zero_columns(buf, size_t(m_[2]), kTile, zero_[2]);
     for (int piece = b; piece < e; ++piece) {
       const size_t y = size_t(ys[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
-      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], zero_[2], grid_ + y * row + tile.first, plane, tile.count, buf,
+      transform_piece(plan_z_, m_[2], kTile, nonzero_[2], grid_ + y * row + tile.first, plane, tile.count, buf,
                       res, [&](int z) { return !rows || rows[y + my * size_t(z)]; });
     }
   });
@@ -260,10 +270,9 @@ void PrunedFft3::pass_x(const std::vector<int>& rows) const {
   const size_t B = size_t(b_), row = size_t(px_) * B, mx = size_t(m_[0]), ld = x_stride_;
   parallel_slices(int(rows.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
+    zero_columns(buf, ld, B, zero_[0]);
     for (int r = b; r < e; ++r) {
       cfloat* src = grid_ + size_t(rows[size_t(r)]) * row;  // row index y + My·z
-      for (size_t j = 0; j < B; ++j)
-        for (const Range& z : zero_[0]) std::fill_n(buf + j * ld + size_t(z.first), size_t(z.count), cfloat());
       for (const Range& x : nonzero_[0])
         for (size_t i = size_t(x.first), end = i + size_t(x.count); i < end; ++i)
           for (size_t j = 0; j < B; ++j) buf[j * ld + i] = src[i * B + j];

@@ -316,19 +316,19 @@ TEST(Nufft, OversampledLengthsAreSmoothAndAtMostAFifthLonger) {
   EXPECT_EQ(Nufft3::oversampled_size({357, 208, 86}, 2.0, 7), (std::array<int, 3>{720, 432, 192}));
 }
 
-// Rows padded so that the gather's W × W rows do not share cache sets: a 640-point row of 8 bases
-// (40 KiB, a multiple of 4 KiB) is padded, by at most min(32, Mx/10) points; the grid indexes by it.
+// Rows padded to the measured fast offset between rows: a 640-point row of 8 bases (40 KiB, a whole
+// number of 4 KiB pages) is padded, by at most min(32, Mx/10) points; the grid indexes by the pitch.
 TEST(Nufft, RowPitchAvoidsRowStridesOfWholePagesAndStaysClose) {
-  const int p = Nufft3::row_pitch(640, 384, 8, 7);
+  const int p = Nufft3::row_pitch(640, 8);
   EXPECT_GT(p, 640);
   EXPECT_NE(size_t(p) * 8 * 8 % 4096, 0u);
   for (int mx : {16, 40, 121, 384, 625, 640, 675, 768, 1024})
     for (int bases : {1, 4, 8, 12, 32}) {
-      const int q = Nufft3::row_pitch(mx, 400, bases, 7);
+      const int q = Nufft3::row_pitch(mx, bases);
       EXPECT_GE(q, mx);
       EXPECT_LE(q, mx + std::min(32, mx / 10));
     }
   Nufft3 small({20, 14, 9}, 3, 7, 2.0, 1);
-  EXPECT_EQ(small.pitch(), Nufft3::row_pitch(small.oversampled()[0], small.oversampled()[1], 3, 7));
+  EXPECT_EQ(small.pitch(), Nufft3::row_pitch(small.oversampled()[0], 3));
   EXPECT_EQ(small.bytes(), size_t(small.pitch()) * small.oversampled()[1] * small.oversampled()[2] * 3 * 8);
 }

@@ -61,11 +61,10 @@ class Nufft3 {
   static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width);
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
-  // Points per x row in memory (≥ Mx: rows are padded so that the gather's W × W rows do not all
-  // map to the same cache sets; the FFT length stays Mx). Point (ix, iy, iz) is at
-  // ix + pitch·(iy + My·iz).
+  // Points per x row in memory (≥ Mx: rows are padded to the offset between rows at which the
+  // gather measured fastest; the FFT length stays Mx). Point (ix, iy, iz) is at ix + pitch·(iy + My·iz).
   int pitch() const { return px_; }
-  static int row_pitch(int mx, int my, int bases, int width);  // the pitch such a grid takes
+  static int row_pitch(int mx, int bases);  // the pitch a grid of Mx points a row and B bases takes
   int n_bases() const { return n_bases_; }
   int width() const { return kernel_.width(); }
   std::size_t bytes() const;
