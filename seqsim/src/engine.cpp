@@ -15,6 +15,7 @@
 #include "node_work.hpp"
 #include "pmc/seqsim/nufft.hpp"
 #include "pmc/seqsim/object_cache.hpp"
+#include "separable.hpp"
 #include "sim_frame.hpp"
 #include "time_nodes.hpp"
 
@@ -110,6 +111,7 @@ struct NodeRun {
   EngineStats& st;
   const detail::TimeNodes& nodes;
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
+  detail::SeparableNode* separable;  // non-null: every line runs along the object's x axis (separable.hpp)
   detail::NodeWeights weights{};  // reused by every node
 
   bool cancelled() const { return o.cancel && o.cancel->load(); }
@@ -160,6 +162,26 @@ struct NodeRun {
     const ScanPlan& plan = *targets.front().plan;
     const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
     const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
+    const int final_lines_of_node = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
+    if (separable) {
+      const VoxelPhysics* node_physics = &physics;
+      if (gradnl) {
+        Stage s(st.seconds_gradnl, st.cpu_gradnl);
+        node_physics = &gradnl->at(f);
+      }
+      {
+        Stage s(st.seconds_fill, st.cpu_fill);
+        detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
+      }
+      std::vector<detail::SeparableTarget> sep_targets;
+      for (const Target& t : targets) sep_targets.push_back({t.plan, t.ks});
+      const bool finished = separable->run(sep_targets, *node_physics, weights, lines, kBlock, [&](int line) {
+        complete(std::min(line + 1, final_lines_of_node));
+        return !cancelled();
+      });
+      if (finished) complete(final_lines_of_node);
+      return;
+    }
     // Only the rows the node's lines read are transformed: a moving node's narrow band, and for a
     // single node still about half the z rows when the partitions are coarser than the fine grid
     // (fig9: 4 mm partitions against its 2 mm z spacing). Same values on those rows as unpruned.
@@ -265,14 +287,22 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   raster.reset();
   const Segments seg = detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
   const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the separable
+  // path, which needs no oversampled grid (separable.hpp).
+  const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans(), physics);
   const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
-  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads);
+  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable);
+  std::unique_ptr<detail::SeparableNode> sep;
+  if (separable) sep = std::make_unique<detail::SeparableNode>(nufft, channels, seg, o.grid_memory_gib, o.threads);
+  const std::string layout =
+      separable ? "separable (every readout along the object's x axis)"
+                : "in " + std::to_string(lay.n_chunks()) + " chunk(s) of " + std::to_string(lay.coils_per_chunk) +
+                      " x " + std::to_string(lay.segments_per_chunk) + ", " + std::to_string(nufft.bytes() >> 20) +
+                      " MiB";
   say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) + "), " +
       std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) + " channel(s) x " +
-      std::to_string(seg.t_s.size()) + " segment(s) in " + std::to_string(lay.n_chunks()) + " chunk(s) of " +
-      std::to_string(lay.coils_per_chunk) + " x " + std::to_string(lay.segments_per_chunk) + ", " +
-      std::to_string(nufft.bytes() >> 20) + " MiB" +
+      std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " + grid_text(frame.object_frame_need().n) + ")"
                      : ""));
@@ -286,7 +316,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   std::unique_ptr<detail::GradnlWarp> gradnl;
   if (o.effects.gradnl && scanner.gradnl_strength != 0)
     gradnl = std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.threads);
-  NodeRun run{targets, physics, o, seg, chunks, nufft, st, nodes, gradnl.get()};
+  NodeRun run{targets, physics, o, seg, chunks, nufft, st, nodes, gradnl.get(), sep.get()};
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
   for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {
@@ -297,9 +327,17 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   }
   const double noise_sd = o.effects.noise ? noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr) : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
+  if (sep) {
+    const detail::SeparableTimes& t = sep->times();
+    st.seconds_fft += t.fft_wall;
+    st.cpu_fft += t.fft_cpu;
+    st.seconds_gather += t.gather_wall;
+    st.cpu_gather += t.gather_cpu;
+  }
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());
-  st.n_chunks = lay.n_chunks();
+  st.n_chunks = separable ? 1 : lay.n_chunks();
+  st.separable = separable;
   st.segments = int(seg.t_s.size());
   st.fine_n = grid.n;
   st.oversampled_n = nufft.oversampled();

@@ -171,7 +171,7 @@ std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double 
   return m;
 }
 
-Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads)
+Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads, bool with_grid)
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
     if (n[size_t(a)] < 1) throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
@@ -183,6 +183,7 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   }
   if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   px_ = detail::row_pitch(m_[0], n_bases);
+  if (!with_grid) return;
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
   if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
@@ -198,7 +199,7 @@ void release_grid_memory() { GridStore::instance().release(); }
 
 int Nufft3::row_pitch(int mx, int bases) { return detail::row_pitch(mx, bases); }
 
-std::size_t Nufft3::bytes() const { return size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8; }
+std::size_t Nufft3::bytes() const { return grid_ ? size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8 : 0; }
 
 void Nufft3::clear() { fft_->clear_fine(); }
 

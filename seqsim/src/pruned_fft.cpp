@@ -52,6 +52,19 @@ std::mutex& fftw_planner_mutex() {
   return m;
 }
 
+void* plan_contiguous(int n, int howmany, cfloat* in, cfloat* out) {
+  std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+  const SingleThreadedPlanner single;
+  return plan_columns(n, howmany, in, out);
+}
+
+void run_plan(void* plan, cfloat* in, cfloat* out) { run(plan, in, out); }
+
+void destroy_plan(void* plan) {
+  std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+  if (plan) fftwf_destroy_plan(static_cast<fftwf_plan>(plan));
+}
+
 PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch, int n_bases, int threads)
     : grid_(grid), n_(n), m_(m), px_(pitch), b_(n_bases), threads_(std::max(1, threads)) {
   for (size_t a = 0; a < 3; ++a) {

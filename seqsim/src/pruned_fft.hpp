@@ -24,6 +24,13 @@
 
 namespace pmc::seqsim::detail {
 
+// A forward FFTW plan (FFTW_ESTIMATE, single-threaded whatever the planner's global setting, made
+// under the planner's lock) of `howmany` contiguous transforms of length n one after another in a
+// [howmany][n] buffer, out of place; valid for any buffers of fftwf_malloc's alignment.
+void* plan_contiguous(int n, int howmany, std::complex<float>* in, std::complex<float>* out);
+void run_plan(void* plan, std::complex<float>* in, std::complex<float>* out);
+void destroy_plan(void* plan);
+
 class PrunedFft3 {
  public:
   // pitch: points per x row in memory (≥ m[0]; Nufft3::pitch).

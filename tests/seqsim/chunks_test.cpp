@@ -20,7 +20,13 @@ ScanPlan sweep(bool corrected) {
                                     corrected);
 }
 
-EngineOptions options() { return seqsim_test::small_case("coils,b0,t2star", 3); }
+// The general path's chunks (the corrected sweep would take the separable path, which has coil
+// groups instead: separable_test.cpp).
+EngineOptions options() {
+  EngineOptions o = seqsim_test::small_case("coils,b0,t2star", 3);
+  o.separable_lines = false;
+  return o;
+}
 
 // The budget that holds `bases` grids of the plan's fine grid (and a little to spare).
 double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {

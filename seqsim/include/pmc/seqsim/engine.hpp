@@ -74,6 +74,11 @@ struct EngineOptions {
   // still scan's) must share their frame and grid, or the comparison carries the raster's grid
   // dependence (1e-2, tests/loop/closed_loop_test.cpp); reproduce turns it on for Fig 8's finals.
   bool bake_static_pose = false;
+  // When every line of every plan reads k_O along the object's x axis (scans corrected with the true
+  // pose from an identity first pose; still scans at the identity without correction): transform
+  // axis by axis, each axis's kernel taps right after its FFT, no oversampled grid (docs/engine.md,
+  // Separable path). The same NUFFT to float rounding; false: the general 3D path (for comparison).
+  bool separable_lines = true;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
   // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
@@ -114,6 +119,7 @@ struct EngineStats {
   double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked = false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
   bool object_reused = false;  // the fine object and coil table came from EngineOptions::object_cache
+  bool separable = false;      // the separable path ran (EngineOptions::separable_lines)
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids

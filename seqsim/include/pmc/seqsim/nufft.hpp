@@ -51,7 +51,10 @@ void release_grid_memory();
 
 class Nufft3 {
  public:
-  Nufft3(std::array<int, 3> n, int n_bases, int width = 6, double sigma = 2.0, int fft_threads = 2);
+  // with_grid = false: sizes, kernel and deapodisation only — no grid, no FFT (grid access and
+  // transforms are then invalid); the separable path (separable.hpp) needs no more.
+  Nufft3(std::array<int, 3> n, int n_bases, int width = 6, double sigma = 2.0, int fft_threads = 2,
+         bool with_grid = true);
   ~Nufft3();
   Nufft3(const Nufft3&) = delete;
   Nufft3& operator=(const Nufft3&) = delete;
@@ -109,6 +112,14 @@ class Nufft3 {
     std::vector<float> v;  // [x − x_first][2·B]: re, im of every basis
   };
   int first_x_tap(double ux) const { return first_tap(ux, m_[0]); }
+  // The W kernel weights of axis a at u (cycles per fine sample) into w (room for 16 floats) and the
+  // first tap's unwrapped oversampled index; tap q reads index (first + q) mod M_a.
+  int taps(int a, double u, float* w) const {
+    const int first = first_tap(u, m_[size_t(a)]);
+    kernel_.weights_f(u * m_[size_t(a)], first, w);
+    return first;
+  }
+  float deapod_axis(int a, int v) const { return deapod_[size_t(a)][size_t(v)]; }
   void contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const;
   // F_b(ux, u_y, u_z) for b in [b0, b0+count), (u_y, u_z) those of `line`; its x taps must lie in
   // the contracted range. Reentrant (const).

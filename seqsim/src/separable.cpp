@@ -1,0 +1,360 @@
+#include "separable.hpp"
+
+#include <fftw3.h>
+#include <time.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "parallel.hpp"
+#include "pmc/error.hpp"
+#include "pruned_fft.hpp"
+
+namespace pmc::seqsim::detail {
+namespace {
+
+using cfloat = std::complex<float>;
+constexpr int kCols = 32;           // columns per y or z piece (the plans' fixed batch)
+constexpr double kAlong = 1e-10;    // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
+constexpr double kSameU = 1e-11;    // u values (cycles per fine sample) closer than this share their taps
+
+using Clock = std::chrono::steady_clock;
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+struct Timer {
+  double &wall, &cpu;
+  Clock::time_point t0 = Clock::now();
+  double c0 = process_cpu_s();
+  ~Timer() {
+    wall += std::chrono::duration<double>(Clock::now() - t0).count();
+    cpu += process_cpu_s() - c0;
+  }
+};
+
+// W wrapped tap indices and weights of one u on one axis.
+struct Taps {
+  int index[16];
+  float w[16];
+};
+Taps taps_of(const Nufft3& nufft, int axis, double u) {
+  Taps t{};
+  const int m = nufft.oversampled()[size_t(axis)], first = nufft.taps(axis, u, t.w);
+  for (int q = 0; q < nufft.width(); ++q) t.index[q] = ((first + q) % m + m) % m;
+  return t;
+}
+
+// A line's k_O at sample 0 and its step per sample, as gather_lines computes them.
+void line_k(const Protocol& p, const LinePlan& l, const PoseFrame& f, Eigen::Vector3d& ks0, Eigen::Vector3d& dks,
+            Eigen::Vector3d& ko0, Eigen::Vector3d& dko) {
+  const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
+  ks0 = l.G * kl0;
+  dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
+  ko0 = f.A.transpose() * ks0;
+  dko = f.A.transpose() * dks;
+}
+
+// Fine index i of an axis of n points ↦ its oversampled index (as Nufft3::point).
+inline int wrap_index(int i, int n, int m) { return (i - n / 2 + m) % m; }
+
+}  // namespace
+
+bool lines_along_object_x(const std::vector<const ScanPlan*>& plans, const VoxelPhysics& physics) {
+  for (const ScanPlan* plan : plans)
+    for (const LinePlan& l : plan->lines) {
+      Eigen::Vector3d ks0, dks, ko0, dko;
+      line_k(plan->protocol, l, physics.frame(l.pose), ks0, dks, ko0, dko);
+      const double tol = kAlong * dko.norm();
+      if (!(std::abs(dko.y()) <= tol && std::abs(dko.z()) <= tol)) return false;
+    }
+  return true;
+}
+
+struct SeparableNode::Impl {
+  const Nufft3& nufft;
+  int channels, segments, threads;
+  const Segments& seg;
+  double budget_bytes;
+  std::array<int, 3> n{}, m{};
+  size_t ldx = 0;  // per basis in the x pass's buffers: Mx rounded up to 8 (64-byte aligned rows)
+  void *plan_x = nullptr, *plan_y = nullptr, *plan_z = nullptr;
+  std::vector<cfloat*> buffers;  // per thread: input, output
+  std::vector<std::int32_t> dense;  // fine voxel → its index in the node's active list, or −1
+  std::vector<cfloat> t1, t2;       // the y pass's and the z pass's results (kept: no fresh pages per node)
+  SeparableTimes times;
+
+  Impl(const Nufft3& nu, int ch, const Segments& sg, double gib, int th)
+      : nufft(nu), channels(ch), segments(int(sg.t_s.size())), threads(std::max(1, th)), seg(sg),
+        budget_bytes(gib * double(1ull << 30)), n(nu.n()), m(nu.oversampled()) {
+    ldx = (size_t(m[0]) + 7) / 8 * 8;
+    const size_t words =
+        std::max({size_t(kCols) * size_t(m[1]), size_t(kCols) * size_t(m[2]), ldx * size_t(channels * segments)});
+    for (int t = 0; t < 2 * threads; ++t) {
+      buffers.push_back(static_cast<cfloat*>(fftwf_malloc(words * sizeof(cfloat))));
+      if (!buffers.back()) throw runtime_failure("engine: cannot allocate the separable path's FFT buffers");
+      std::fill_n(buffers.back(), words, cfloat());
+    }
+    plan_x = plan_contiguous(m[0], 1, buffers[0], buffers[1]);
+    plan_y = plan_contiguous(m[1], kCols, buffers[0], buffers[1]);
+    plan_z = plan_contiguous(m[2], kCols, buffers[0], buffers[1]);
+    if (!plan_x || !plan_y || !plan_z) throw runtime_failure("engine: FFTW could not plan the separable passes");
+  }
+  ~Impl() {
+    for (void* p : {plan_x, plan_y, plan_z}) destroy_plan(p);
+    for (cfloat* b : buffers) fftwf_free(b);
+  }
+};
+
+SeparableNode::SeparableNode(const Nufft3& nufft, int channels, const Segments& seg, double memory_gib, int threads)
+    : impl_(new Impl(nufft, channels, seg, memory_gib, threads)) {}
+
+SeparableNode::~SeparableNode() { delete impl_; }
+
+const SeparableTimes& SeparableNode::times() const { return impl_->times; }
+
+int SeparableNode::coils_per_group(size_t n_y, size_t n_pairs) const {
+  const Impl& d = *impl_;
+  const double per_coil =
+      8.0 * double(d.segments) * double(d.n[0]) * (double(n_y) * double(d.n[2]) + double(n_pairs));
+  return std::clamp(int(d.budget_bytes / per_coil), 1, d.channels);
+}
+
+bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const VoxelPhysics& physics,
+                             const NodeWeights& w, const std::vector<LineWeight>& lines, size_t block,
+                             bool (*done)(void*, int), void* ctx) {
+  Impl& d = *impl_;
+  const Nufft3& nufft = d.nufft;
+  const int W = nufft.width(), S = d.segments;
+  const int nx = d.n[0], ny = d.n[1], nz = d.n[2], Mx = d.m[0], My = d.m[1], Mz = d.m[2];
+  const FineObject& obj = physics.object();
+  const Eigen::Vector3d h = obj.grid.spacing_mm;
+
+  // The node's (u_y, u_z) per line and target, clustered into y slots and, per slot, (y, z) pairs.
+  struct Ref {
+    int target, q;
+    double uy, uz;
+    int slot = 0, pair = 0;
+  };
+  std::vector<Ref> refs;
+  refs.reserve(lines.size() * targets.size());
+  for (size_t q = 0; q < lines.size(); ++q)
+    for (size_t t = 0; t < targets.size(); ++t) {
+      const ScanPlan& plan = *targets[t].plan;
+      const LinePlan& l = plan.lines[size_t(lines[q].line)];
+      Eigen::Vector3d ks0, dks, ko0, dko;
+      line_k(plan.protocol, l, physics.frame(l.pose), ks0, dks, ko0, dko);
+      const Eigen::Vector3d mid = ko0 + 0.5 * plan.protocol.n_readout() * dko;  // y, z fixed to ~1e-10
+      refs.push_back({int(t), int(q), mid.y() * h.y(), mid.z() * h.z()});
+    }
+  std::vector<size_t> order(refs.size());
+  std::iota(order.begin(), order.end(), size_t(0));
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return refs[a].uy < refs[b].uy || (refs[a].uy == refs[b].uy && refs[a].uz < refs[b].uz);
+  });
+  std::vector<Taps> y_taps, z_taps;
+  std::vector<int> pair_slot;            // per pair: its y slot
+  std::vector<size_t> slot_pairs{0};     // pairs of slot s: [slot_pairs[s], slot_pairs[s+1])
+  {
+    double slot_u = 0;
+    size_t i = 0;
+    while (i < order.size()) {  // one y slot: the run of u_y within kSameU of its first
+      slot_u = refs[order[i]].uy;
+      size_t j = i;
+      while (j < order.size() && refs[order[j]].uy - slot_u <= kSameU) ++j;
+      const int slot = int(y_taps.size());
+      y_taps.push_back(taps_of(nufft, 1, slot_u));
+      std::sort(order.begin() + std::ptrdiff_t(i), order.begin() + std::ptrdiff_t(j),
+                [&](size_t a, size_t b) { return refs[a].uz < refs[b].uz; });
+      for (size_t k = i; k < j;) {
+        const double pair_u = refs[order[k]].uz;
+        const int pair = int(z_taps.size());
+        z_taps.push_back(taps_of(nufft, 2, pair_u));
+        pair_slot.push_back(slot);
+        for (; k < j && refs[order[k]].uz - pair_u <= kSameU; ++k) {
+          refs[order[k]].slot = slot;
+          refs[order[k]].pair = pair;
+        }
+      }
+      slot_pairs.push_back(z_taps.size());
+      i = j;
+    }
+  }
+  const size_t n_slots = y_taps.size(), n_pairs = z_taps.size();
+
+  // Fine voxel → active index of the node's object (the weights are per active voxel).
+  d.dense.assign(size_t(nx) * size_t(ny) * size_t(nz), -1);
+  for (size_t a = 0; a < obj.active.size(); ++a) d.dense[obj.active[a]] = std::int32_t(a);
+
+  const int group = coils_per_group(n_slots, n_pairs);
+  std::vector<cfloat>&t1 = d.t1, &t2 = d.t2;
+  for (int c0 = 0; c0 < d.channels; c0 += group) {
+    const int nc = std::min(group, d.channels - c0), nb = nc * S;
+    const bool last_group = c0 + nc >= d.channels;
+    const size_t cols = size_t(nx) * size_t(nb);  // (x, basis) columns of a plane, basis fastest
+    const int pieces = int((cols + kCols - 1) / kCols);
+    t1.resize(n_slots * size_t(nz) * cols);  // every value is written below
+    t2.resize(n_pairs * cols);
+    {
+      // y: per z plane and piece of kCols (x, basis) columns, filled from the weights.
+      Timer timer{d.times.fft_wall, d.times.fft_cpu};
+      parallel_slices(nz * pieces, d.threads, [&](int t, int b, int e) {
+        cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
+        std::fill_n(in, size_t(kCols) * size_t(My), cfloat());  // the zero part of every column stays zero
+        for (int item = b; item < e; ++item) {
+          const int z = item / pieces;
+          const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
+          int col_x[kCols];
+          const cfloat *col_coil[kCols], *col_phasor[kCols];
+          for (size_t c = 0; c < count; ++c) {
+            const size_t col = c_first + c, basis = col % size_t(nb);
+            col_x[c] = int(col / size_t(nb));
+            col_coil[c] = w.coil.data() + (size_t(c0) + basis % size_t(nc)) * w.voxels;
+            col_phasor[c] = w.phasor.data() + basis / size_t(nc);
+          }
+          bool any = false;
+          for (int y = 0; y < ny; ++y) {
+            const size_t my = size_t(wrap_index(y, ny, My));
+            const std::int32_t* row = d.dense.data() + size_t(nx) * (size_t(y) + size_t(ny) * size_t(z));
+            for (size_t c = 0; c < count; ++c) {
+              const std::int32_t a = row[col_x[c]];
+              cfloat v{};
+              if (a >= 0) {
+                v = col_coil[c][a] * col_phasor[c][size_t(a) * size_t(S)];
+                any = true;
+              }
+              in[c * size_t(My) + my] = v;
+            }
+          }
+          if (!any) {  // an empty piece: zero in t1
+            for (size_t slot = 0; slot < n_slots; ++slot)
+              std::fill_n(t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
+            continue;
+          }
+          run_plan(d.plan_y, in, out);
+          for (size_t slot = 0; slot < n_slots; ++slot) {
+            const Taps& tp = y_taps[slot];
+            cfloat* dst = t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first;
+            for (size_t c = 0; c < count; ++c) {
+              const cfloat* src = out + c * size_t(My);
+              cfloat acc{};
+              for (int q = 0; q < W; ++q) acc += tp.w[q] * src[tp.index[q]];
+              dst[c] = acc;
+            }
+          }
+        }
+      });
+    }
+    {
+      // z: per y slot and piece of (x, basis) columns.
+      Timer timer{d.times.fft_wall, d.times.fft_cpu};
+      parallel_slices(int(n_slots) * pieces, d.threads, [&](int t, int b, int e) {
+        cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
+        std::fill_n(in, size_t(kCols) * size_t(Mz), cfloat());
+        for (int item = b; item < e; ++item) {
+          const size_t slot = size_t(item / pieces);
+          const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
+          for (int z = 0; z < nz; ++z) {
+            const cfloat* src = t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first;
+            const size_t mz = size_t(wrap_index(z, nz, Mz));
+            for (size_t c = 0; c < count; ++c) in[c * size_t(Mz) + mz] = src[c];
+          }
+          run_plan(d.plan_z, in, out);
+          for (size_t pair = slot_pairs[slot]; pair < slot_pairs[slot + 1]; ++pair) {
+            const Taps& tp = z_taps[pair];
+            cfloat* dst = t2.data() + pair * cols + c_first;
+            for (size_t c = 0; c < count; ++c) {
+              const cfloat* col = out + c * size_t(Mz);
+              cfloat acc{};
+              for (int q = 0; q < W; ++q) acc += tp.w[q] * col[tp.index[q]];
+              dst[c] = acc;
+            }
+          }
+        }
+      });
+    }
+    // x: per line (and target) in time order, in blocks after which the last group's lines are final.
+    const size_t per_block = last_group ? block * targets.size() : refs.size();
+    for (size_t r0 = 0; r0 < refs.size(); r0 += per_block) {
+      const size_t r1 = std::min(refs.size(), r0 + per_block);
+      {
+        Timer timer{d.times.gather_wall, d.times.gather_cpu};
+        parallel_slices(int(r1 - r0), d.threads, [&](int t, int b, int e) {
+          cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
+          for (int bb = 0; bb < nb; ++bb) std::fill_n(in + size_t(bb) * d.ldx, size_t(Mx), cfloat());
+          for (int item = b; item < e; ++item) {
+            const Ref& ref = refs[r0 + size_t(item)];
+            const SeparableTarget& target = targets[size_t(ref.target)];
+            const ScanPlan& plan = *target.plan;
+            const Protocol& p = plan.protocol;
+            const int li = lines[size_t(ref.q)].line, nro = p.n_readout();
+            const double weight = lines[size_t(ref.q)].weight;
+            const LinePlan& l = plan.lines[size_t(li)];
+            const PoseFrame f = physics.frame(l.pose);
+            Eigen::Vector3d ks0, dks, ko0, dko;
+            line_k(p, l, f, ks0, dks, ko0, dko);
+            const cfloat* src = t2.data() + size_t(ref.pair) * cols;
+            for (int x = 0; x < nx; ++x) {
+              const size_t mx = size_t(wrap_index(x, nx, Mx));
+              for (int bb = 0; bb < nb; ++bb) in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];
+            }
+            for (int bb = 0; bb < nb; ++bb) run_plan(d.plan_x, in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
+            // The sample's factor exactly as gather_lines: voxel filter and phase advanced by rotations.
+            const auto& g = obj.grid;
+            const Eigen::Vector3d centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
+            const double volume = h.prod();
+            const int ss = obj.supersample, span = S > 1 ? 2 : 1;
+            const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
+            std::complex<double> box_at[3][2], box_step[3][2];
+            for (int a = 0; a < 3; ++a)
+              for (int k = 0; k < 2; ++k) {
+                const double scale = M_PI / (k == 0 ? 1.0 : double(ss));
+                box_at[a][k] = std::polar(1.0, scale * u0[a]);
+                box_step[a][k] = std::polar(1.0, scale * du[a]);
+              }
+            std::complex<double> phase = std::polar(1.0, -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)));
+            const std::complex<double> phase_step =
+                std::polar(1.0, -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+            std::complex<float>* dst = target.ks->line(li);
+            for (int smp = 0; smp < nro; ++smp) {
+              int s;
+              float frac;
+              d.seg.locate(p.sample_time_s(smp), s, frac);
+              const double ux = (ko0.x() + smp * dko.x()) * h.x(), u[3] = {ux, u0[1] + smp * du[1], u0[2] + smp * du[2]};
+              double box = 1;
+              for (int a = 0; a < 3; ++a)
+                if (std::abs(M_PI * u[a]) > 1e-6) box *= box_at[a][0].imag() / (ss * box_at[a][1].imag());
+              const std::complex<double> factor = (weight * volume / box) * phase;
+              const Taps tp = taps_of(nufft, 0, ux);
+              for (int c = 0; c < nc; ++c) {
+                const cfloat* r0p = out + size_t(s * nc + c) * d.ldx;
+                cfloat v{};
+                for (int q = 0; q < W; ++q) v += tp.w[q] * r0p[tp.index[q]];
+                if (span == 2) {
+                  const cfloat* r1p = out + size_t((s + 1) * nc + c) * d.ldx;
+                  cfloat v1{};
+                  for (int q = 0; q < W; ++q) v1 += tp.w[q] * r1p[tp.index[q]];
+                  v = (1.0f - frac) * v + frac * v1;
+                }
+                dst[size_t(c0 + c) * size_t(nro) + size_t(smp)] += std::complex<float>(factor * std::complex<double>(v));
+              }
+              for (int a = 0; a < 3; ++a)
+                for (int k = 0; k < 2; ++k) box_at[a][k] *= box_step[a][k];
+              phase *= phase_step;
+            }
+          }
+        });
+      }
+      if (!last_group) continue;
+      const bool go_on = done(ctx, lines[size_t(refs[r1 - 1].q)].line);
+      if (!go_on && r1 < refs.size()) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace pmc::seqsim::detail
