@@ -4,12 +4,15 @@
 // adjustment at the reference pose anyway (FineObject::df_ref_hz).
 #include <fftw3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <mutex>
 
+#include "parallel.hpp"
 #include "pmc/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
+#include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
 namespace {
@@ -21,11 +24,6 @@ int even_fft_size(int n) {
       while (r % f == 0) r /= f;
     if (r == 1) return m;
   }
-}
-
-std::mutex& plan_mutex() {
-  static std::mutex m;
-  return m;
 }
 
 struct FftwBuffer {
@@ -47,12 +45,13 @@ std::vector<float> label_chi(const phantoms::Phantom& phantom, const phantoms::G
 
 }  // namespace
 
-std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid) {
+std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid, int threads) {
   std::array<int, 3> np{};
   for (int a = 0; a < 3; ++a) np[size_t(a)] = even_fft_size(int(std::ceil(1.5 * grid.n[size_t(a)])));
   const phantoms::Grid3 padded = phantoms::Grid3::centred(np, grid.spacing_mm, grid.position_mm(grid.n[0] / 2, grid.n[1] / 2, grid.n[2] / 2));
   std::vector<double> chi_values;
   for (const auto& t : phantom.tissues) chi_values.push_back(t.chi_ppm);
+  threads = std::max(1, threads);
   // Additive phantoms have no meaningful sum of susceptibilities: take the label's.
   const std::vector<float> chi = phantom.additive ? label_chi(phantom, padded, chi_values)
                                                   : phantoms::rasterize(phantom, padded, chi_values, 2, false);
@@ -61,41 +60,69 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
   for (size_t v = 0; v < total; ++v) chi_k.p[v] = chi[v];
   fftwf_plan fwd, inv;
   {
-    std::lock_guard<std::mutex> lock(plan_mutex());
+    // The engine's planner lock (pruned_fft.hpp); the plans run on FFTW's threads (the 3D transforms
+    // of a padded fig9 grid were 1.8 s of a scan's serial set-up on one thread).
+    std::lock_guard<std::mutex> lock(detail::fftw_planner_mutex());
+    static const bool fftw_threads = fftwf_init_threads() != 0;
+    const int before = fftwf_planner_nthreads();
+    if (fftw_threads) fftwf_plan_with_nthreads(std::max(1, threads));
     auto* a = reinterpret_cast<fftwf_complex*>(chi_k.p);
     auto* b = reinterpret_cast<fftwf_complex*>(work.p);
     fwd = fftwf_plan_dft_3d(np[2], np[1], np[0], a, a, FFTW_FORWARD, FFTW_ESTIMATE);
     inv = fftwf_plan_dft_3d(np[2], np[1], np[0], b, b, FFTW_BACKWARD, FFTW_ESTIMATE);
+    if (fftw_threads) fftwf_plan_with_nthreads(before);
   }
+  if (!fwd || !inv) throw runtime_failure("dipole maps: FFTW could not plan the padded grid's transforms");
   fftwf_execute(fwd);
   const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
   const std::array<int, 3> off{np[0] / 2 - grid.n[0] / 2, np[1] / 2 - grid.n[1] / 2, np[2] / 2 - grid.n[2] / 2};
   std::array<std::vector<float>, 6> maps;
-  for (int m = 0; m < 6; ++m) {
-    const int a = pairs[m][0], b = pairs[m][1];
-    for (int k = 0; k < np[2]; ++k)
-      for (int j = 0; j < np[1]; ++j)
-        for (int i = 0; i < np[0]; ++i) {
-          const int idx[3] = {i, j, k};
-          double kv[3];
-          for (int q = 0; q < 3; ++q) {
-            const int c = idx[q] < np[size_t(q)] / 2 ? idx[q] : idx[q] - np[size_t(q)];
-            kv[q] = c / (np[size_t(q)] * grid.spacing_mm[q]);
+  // Two maps per inverse transform: both are real (a real, even kernel times the transform of a real
+  // χ), so IFFT[K_m·χ̂ + i·K_m'·χ̂] is map m in its real part and map m' in its imaginary part. (One
+  // map per transform, taking the real part, was the same maps: the real part keeps the kernel's even
+  // part only.)
+  for (int m = 0; m < 6; m += 2) {
+    const int a0 = pairs[m][0], b0 = pairs[m][1], a1 = pairs[m + 1][0], b1 = pairs[m + 1][1];
+    detail::parallel_ranges(np[2], threads, [&](int k0, int k1) {
+      for (int k = k0; k < k1; ++k)
+        for (int j = 0; j < np[1]; ++j)
+          for (int i = 0; i < np[0]; ++i) {
+            const int idx[3] = {i, j, k};
+            double kv[3];
+            for (int q = 0; q < 3; ++q) {
+              const int c = idx[q] < np[size_t(q)] / 2 ? idx[q] : idx[q] - np[size_t(q)];
+              kv[q] = c / (np[size_t(q)] * grid.spacing_mm[q]);
+            }
+            const double k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
+            const size_t v = padded.index(i, j, k);
+            // At a Nyquist index (even sizes) −k is k itself on that axis, so an off-diagonal k_a·k_b
+            // is odd there: its even part, the only part a real map takes, is 0.
+            auto kernel = [&](int a, int b) {
+              if (!(k2 > 0)) return 0.0;
+              if (a == b) return 1.0 / 3 - kv[a] * kv[a] / k2;
+              if (2 * idx[a] == np[size_t(a)] || 2 * idx[b] == np[size_t(b)]) return 0.0;
+              return -kv[a] * kv[b] / k2;
+            };
+            const double kern0 = kernel(a0, b0), kern1 = kernel(a1, b1);
+            work.p[v] = chi_k.p[v] * std::complex<float>(float(kern0 / double(total)), float(kern1 / double(total)));
           }
-          const double k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
-          const size_t v = padded.index(i, j, k);
-          const double kernel = k2 > 0 ? (a == b ? 1.0 / 3 : 0.0) - kv[a] * kv[b] / k2 : 0.0;
-          work.p[v] = chi_k.p[v] * float(kernel / double(total));
-        }
+    });
     fftwf_execute(inv);
-    auto& out = maps[size_t(m)];
-    out.resize(grid.size());
-    for (int k = 0; k < grid.n[2]; ++k)
-      for (int j = 0; j < grid.n[1]; ++j)
-        for (int i = 0; i < grid.n[0]; ++i)
-          out[grid.index(i, j, k)] = work.p[padded.index(i + off[0], j + off[1], k + off[2])].real();
+    auto& out0 = maps[size_t(m)];
+    auto& out1 = maps[size_t(m + 1)];
+    out0.resize(grid.size());
+    out1.resize(grid.size());
+    detail::parallel_ranges(grid.n[2], threads, [&](int k0, int k1) {
+      for (int k = k0; k < k1; ++k)
+        for (int j = 0; j < grid.n[1]; ++j)
+          for (int i = 0; i < grid.n[0]; ++i) {
+            const std::complex<float> z = work.p[padded.index(i + off[0], j + off[1], k + off[2])];
+            out0[grid.index(i, j, k)] = z.real();
+            out1[grid.index(i, j, k)] = z.imag();
+          }
+    });
   }
-  std::lock_guard<std::mutex> lock(plan_mutex());
+  std::lock_guard<std::mutex> lock(detail::fftw_planner_mutex());
   fftwf_destroy_plan(fwd);
   fftwf_destroy_plan(inv);
   return maps;

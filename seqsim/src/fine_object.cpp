@@ -41,7 +41,7 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
   for (size_t v = 0; v < labels.size(); ++v) obj.label[v] = std::uint16_t(labels[v]);
   for (size_t v = 0; v < obj.m0.size(); ++v)
     if (obj.m0[v] != 0.0f) obj.active.push_back(std::uint32_t(v));
-  if (o.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid);
+  if (o.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid, o.threads);
   return obj;
 }
 
@@ -76,6 +76,10 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
     : VoxelPhysics(obj, phantom, scanner, protocol, effects, n_channels, centre_mm,
                    make_coil_table(obj.grid, scanner, effects, n_channels, centre_mm, coil_table_mm, threads)) {}
 
+namespace {
+double ernst(double flip, double e1) { return std::sin(flip) * (1 - e1) / (1 - std::cos(flip) * e1); }
+}  // namespace
+
 VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
                            const phantoms::ScannerGeometry& scanner, const Protocol& protocol, const Effects& effects,
                            int n_channels, const Eigen::Vector3d& centre_mm,
@@ -86,6 +90,7 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
   check_channels(scanner, effects, n_channels);
   for (const auto& t : phantom.tissues) {
     e1_.push_back(t.t1_ms > 0 ? std::exp(-protocol.tr_ms / t.t1_ms) : 0.0);
+    ernst_nominal_.push_back(ernst(flip_rad_, e1_.back()));  // the B1 ratio's denominator, per tissue
     r2s_.push_back(effects.t2star && t.t2star_ms > 0 ? 1e3 / t.t2star_ms : 0.0);
   }
 }
@@ -117,10 +122,6 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b, dou
   return sw > 0 ? larmor_hz_per_ppm * s / sw : 0;
 }
 
-namespace {
-double ernst(double flip, double e1) { return std::sin(flip) * (1 - e1) / (1 - std::cos(flip) * e1); }
-}  // namespace
-
 void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const {
   const FineObject& obj = *obj_;
   const phantoms::Grid3& g = obj.grid;
@@ -131,7 +132,7 @@ void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, Vo
   const Eigen::Vector3d x_s = f.A * x_o + f.shift_mm;
   const std::uint16_t lab = obj.label[v];
   double amp = obj.m0[v];
-  if (effects_.b1 && e1_[lab] > 0) amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst(flip_rad_, e1_[lab]);
+  if (effects_.b1 && e1_[lab] > 0) amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst_nominal_[lab];
   if (effects_.slab) {
     // Ideal profile, partial volume over the voxel's extent along scanner z.
     const double half = 0.5 * (std::abs(f.A(2, 0)) * g.spacing_mm.x() + std::abs(f.A(2, 1)) * g.spacing_mm.y() +

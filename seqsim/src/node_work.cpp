@@ -67,12 +67,16 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
     throw runtime_failure("engine: oversampled grid " + std::to_string(m[0]) + "x" + std::to_string(m[1]) + "x" +
                           std::to_string(m[2]) + " has more points than 32-bit voxel indices hold");
   out.segments = int(S);
+  out.channels = channels;
   out.voxels = n_vox;
   out.point.resize(n_vox);
   out.phasor.resize(n_vox * S);
   out.coil.resize(n_vox * size_t(channels));
   detail::parallel_ranges(int(n_vox), threads, [&](int b, int e) {
     VoxelTerms t;
+    // Decay factors depend on the tissue's T2* alone: kept while consecutive voxels share it.
+    float last_decay = -1;
+    double decay_t0 = 1, decay_step = 1;
     for (int a = b; a < e; ++a) {
       const std::uint32_t v = obj.active[size_t(a)];
       physics.terms(v, f, 0, channels, t);
@@ -81,13 +85,21 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
       out.point[size_t(a)] = std::uint32_t(nufft.point(i, j, k));
       // Segment times are equispaced: one phasor step instead of a polar() per segment and coil.
       const double t0 = seg.t_s[0];
-      std::complex<double> w = std::polar(double(t.amp) * std::exp(-(t0 - physics.te_s()) * double(t.decay_per_s)),
-                                          -2 * M_PI * double(t.df_hz) * t0);
-      const std::complex<double> step = std::polar(std::exp(-seg.step * double(t.decay_per_s)),
-                                                    -2 * M_PI * double(t.df_hz) * seg.step);
+      if (t.decay_per_s != last_decay) {
+        last_decay = t.decay_per_s;
+        decay_t0 = std::exp(-(t0 - physics.te_s()) * double(t.decay_per_s));
+        decay_step = std::exp(-seg.step * double(t.decay_per_s));
+      }
+      // The off-resonance phases in float (≤ 1e-6 rad at the phases here; the double sincos was
+      // 10 % of a fig9 scan's profile).
+      float s0, c0, s1, c1;
+      sincosf(float(-2 * M_PI * double(t.df_hz) * t0), &s0, &c0);
+      sincosf(float(-2 * M_PI * double(t.df_hz) * seg.step), &s1, &c1);
+      std::complex<double> w = double(t.amp) * decay_t0 * std::complex<double>(c0, s0);
+      const std::complex<double> step = decay_step * std::complex<double>(c1, s1);
       w *= double(nufft.deapod(i, j, k));
       for (size_t s = 0; s < S; ++s, w *= step) out.phasor[size_t(a) * S + s] = std::complex<float>(w);
-      for (int c = 0; c < channels; ++c) out.coil[size_t(c) * n_vox + size_t(a)] = t.coil[size_t(c)];
+      for (int c = 0; c < channels; ++c) out.coil[size_t(a) * size_t(channels) + size_t(c)] = t.coil[size_t(c)];
     }
   });
 }
@@ -102,7 +114,7 @@ void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int thread
       const std::complex<float>* ph = w.phasor.data() + size_t(a) * S + size_t(ch.s0);
       for (int s = 0; s < ch.ns; ++s)
         for (int c = 0; c < ch.nc; ++c)
-          slot[size_t(s) * stride + size_t(c)] = w.coil[size_t(ch.c0 + c) * w.voxels + size_t(a)] * ph[s];
+          slot[size_t(s) * stride + size_t(c)] = w.coil[size_t(a) * size_t(w.channels) + size_t(ch.c0 + c)] * ph[s];
     }
   });
 }

@@ -47,11 +47,11 @@ std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments)
 // per active voxel its grid point, its segment phasors (amplitude · decay · off-resonance phase ·
 // deapodisation, as complex<float>) and every channel's coil value.
 struct NodeWeights {
-  int segments = 0;
+  int segments = 0, channels = 0;
   size_t voxels = 0;
   std::vector<std::uint32_t> point;         // ix + Mx·(iy + My·iz) of the oversampled grid
   std::vector<std::complex<float>> phasor;  // [voxel][segment]
-  std::vector<std::complex<float>> coil;    // [channel][voxel]
+  std::vector<std::complex<float>> coil;    // [voxel][channel]: a voxel's channels in one or two cache lines
 };
 void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
                   const Segments& seg, int threads, NodeWeights& out);

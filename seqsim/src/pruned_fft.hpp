@@ -19,6 +19,7 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,8 @@ namespace pmc::seqsim::detail {
 void* plan_contiguous(int n, int howmany, std::complex<float>* in, std::complex<float>* out);
 void run_plan(void* plan, std::complex<float>* in, std::complex<float>* out);
 void destroy_plan(void* plan);
+// The lock every FFTW planner call of the engine goes through (FFTW's planner is not thread-safe).
+std::mutex& fftw_planner_mutex();
 
 class PrunedFft3 {
  public:

@@ -1,12 +1,14 @@
 #include "separable.hpp"
 
 #include <fftw3.h>
+#include <sys/mman.h>
 #include <time.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <cstdlib>
 #include <string>
 
 #include "parallel.hpp"
@@ -85,7 +87,28 @@ struct SeparableNode::Impl {
   void *plan_x = nullptr, *plan_y = nullptr, *plan_z = nullptr;
   std::vector<cfloat*> buffers;  // per thread: input, output
   std::vector<std::int32_t> dense;  // fine voxel → its index in the node's active list, or −1
-  std::vector<cfloat> t1, t2;       // the y pass's and the z pass's results (kept: no fresh pages per node)
+  // The y pass's and the z pass's results. Kept from node to node and grown without copying, on huge
+  // pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page, 0.2–0.4 s
+  // a node on this VM.
+  struct Buffer {
+    cfloat* p = nullptr;
+    size_t capacity = 0;
+    ~Buffer() { std::free(p); }
+    cfloat* reserve(size_t n) {
+      if (n > capacity) {
+        std::free(p);
+        p = nullptr;
+        const size_t bytes = (std::max(n, capacity + capacity / 2) * sizeof(cfloat) + kHuge - 1) / kHuge * kHuge;
+        p = static_cast<cfloat*>(std::aligned_alloc(kHuge, bytes));
+        if (!p) throw runtime_failure("engine: cannot allocate " + std::to_string(bytes >> 20) + " MiB for the separable passes");
+        madvise(p, bytes, MADV_HUGEPAGE);  // advice only
+        capacity = bytes / sizeof(cfloat);
+      }
+      return p;
+    }
+  };
+  static constexpr size_t kHuge = size_t(2) << 20;
+  Buffer t1, t2;
   SeparableTimes times;
 
   Impl(const Nufft3& nu, int ch, const Segments& sg, double gib, int th)
@@ -157,6 +180,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     return refs[a].uy < refs[b].uy || (refs[a].uy == refs[b].uy && refs[a].uz < refs[b].uz);
   });
   std::vector<Taps> y_taps, z_taps;
+  std::vector<double> slot_uy;           // per y slot: its u_y
   std::vector<int> pair_slot;            // per pair: its y slot
   std::vector<size_t> slot_pairs{0};     // pairs of slot s: [slot_pairs[s], slot_pairs[s+1])
   {
@@ -168,6 +192,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
       while (j < order.size() && refs[order[j]].uy - slot_u <= kSameU) ++j;
       const int slot = int(y_taps.size());
       y_taps.push_back(taps_of(nufft, 1, slot_u));
+      slot_uy.push_back(slot_u);
       std::sort(order.begin() + std::ptrdiff_t(i), order.begin() + std::ptrdiff_t(j),
                 [&](size_t a, size_t b) { return refs[a].uz < refs[b].uz; });
       for (size_t k = i; k < j;) {
@@ -191,59 +216,75 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
   for (size_t a = 0; a < obj.active.size(); ++a) d.dense[obj.active[a]] = std::int32_t(a);
 
   const int group = coils_per_group(n_slots, n_pairs);
-  std::vector<cfloat>&t1 = d.t1, &t2 = d.t2;
   for (int c0 = 0; c0 < d.channels; c0 += group) {
     const int nc = std::min(group, d.channels - c0), nb = nc * S;
     const bool last_group = c0 + nc >= d.channels;
     const size_t cols = size_t(nx) * size_t(nb);  // (x, basis) columns of a plane, basis fastest
     const int pieces = int((cols + kCols - 1) / kCols);
-    t1.resize(n_slots * size_t(nz) * cols);  // every value is written below
-    t2.resize(n_pairs * cols);
+    cfloat* const t1 = d.t1.reserve(n_slots * size_t(nz) * cols);  // every value is written below
+    cfloat* const t2 = d.t2.reserve(n_pairs * cols);
     {
-      // y: per z plane and piece of kCols (x, basis) columns, filled from the weights.
+      // y: per z plane and piece of kCols (x, basis) columns, filled from the node's weights (a piece's
+      // columns are runs of one x: its voxel's channels and segment phasors are one or two cache
+      // lines), then the FFT and the W taps at each u_y.
       Timer timer{d.times.fft_wall, d.times.fft_cpu};
       parallel_slices(nz * pieces, d.threads, [&](int t, int b, int e) {
         cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
         std::fill_n(in, size_t(kCols) * size_t(My), cfloat());  // the zero part of every column stays zero
+        const std::int32_t* const dense = d.dense.data();
+        const cfloat* const coil = w.coil.data();
+        const cfloat* const phasor = w.phasor.data();
+        const size_t C = size_t(w.channels);
+        struct Run {  // columns [j0, j1) of the piece: one x
+          int x, j0, j1;
+        };
         for (int item = b; item < e; ++item) {
           const int z = item / pieces;
           const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
-          int col_x[kCols];
-          const cfloat *col_coil[kCols], *col_phasor[kCols];
-          for (size_t c = 0; c < count; ++c) {
-            const size_t col = c_first + c, basis = col % size_t(nb);
-            col_x[c] = int(col / size_t(nb));
-            col_coil[c] = w.coil.data() + (size_t(c0) + basis % size_t(nc)) * w.voxels;
-            col_phasor[c] = w.phasor.data() + basis / size_t(nc);
+          Run runs[kCols];
+          int n_runs = 0, coil_of[kCols], seg_of[kCols];
+          for (size_t j = 0; j < count; ++j) {
+            const size_t col = c_first + j, basis = col % size_t(nb);
+            const int x = int(col / size_t(nb));
+            coil_of[j] = c0 + int(basis % size_t(nc));
+            seg_of[j] = int(basis / size_t(nc));
+            if (n_runs == 0 || runs[n_runs - 1].x != x) runs[n_runs++] = {x, int(j), int(j)};
+            runs[n_runs - 1].j1 = int(j) + 1;
           }
           bool any = false;
           for (int y = 0; y < ny; ++y) {
-            const size_t my = size_t(wrap_index(y, ny, My));
-            const std::int32_t* row = d.dense.data() + size_t(nx) * (size_t(y) + size_t(ny) * size_t(z));
-            for (size_t c = 0; c < count; ++c) {
-              const std::int32_t a = row[col_x[c]];
-              cfloat v{};
-              if (a >= 0) {
-                v = col_coil[c][a] * col_phasor[c][size_t(a) * size_t(S)];
-                any = true;
+            const std::int32_t* row = dense + size_t(nx) * (size_t(y) + size_t(ny) * size_t(z));
+            cfloat* dst = in + size_t(wrap_index(y, ny, My));
+            for (int r = 0; r < n_runs; ++r) {
+              const std::int32_t a = row[runs[r].x];
+              if (a < 0) {
+                for (int j = runs[r].j0; j < runs[r].j1; ++j) dst[size_t(j) * size_t(My)] = cfloat();
+                continue;
               }
-              in[c * size_t(My) + my] = v;
+              any = true;
+              const cfloat* u = coil + size_t(a) * C;
+              const cfloat* q = phasor + size_t(a) * size_t(S);
+              for (int j = runs[r].j0; j < runs[r].j1; ++j) {
+                const cfloat uc = u[coil_of[j]], qs = q[seg_of[j]];
+                dst[size_t(j) * size_t(My)] = {uc.real() * qs.real() - uc.imag() * qs.imag(),
+                                               uc.real() * qs.imag() + uc.imag() * qs.real()};
+              }
             }
           }
           if (!any) {  // an empty piece: zero in t1
             for (size_t slot = 0; slot < n_slots; ++slot)
-              std::fill_n(t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
+              std::fill_n(t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
             continue;
           }
           run_plan(d.plan_y, in, out);
           for (size_t slot = 0; slot < n_slots; ++slot) {
             const Taps& tp = y_taps[slot];
-            cfloat* dst = t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first;
-            for (size_t c = 0; c < count; ++c) {
-              const cfloat* src = out + c * size_t(My);
+            cfloat* to = t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first;
+            for (size_t j = 0; j < count; ++j) {
+              const cfloat* src = out + j * size_t(My);
               cfloat acc{};
               for (int q = 0; q < W; ++q) acc += tp.w[q] * src[tp.index[q]];
-              dst[c] = acc;
+              to[j] = acc;
             }
           }
         }
@@ -259,14 +300,14 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
           const size_t slot = size_t(item / pieces);
           const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
           for (int z = 0; z < nz; ++z) {
-            const cfloat* src = t1.data() + (slot * size_t(nz) + size_t(z)) * cols + c_first;
+            const cfloat* src = t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first;
             const size_t mz = size_t(wrap_index(z, nz, Mz));
             for (size_t c = 0; c < count; ++c) in[c * size_t(Mz) + mz] = src[c];
           }
           run_plan(d.plan_z, in, out);
           for (size_t pair = slot_pairs[slot]; pair < slot_pairs[slot + 1]; ++pair) {
             const Taps& tp = z_taps[pair];
-            cfloat* dst = t2.data() + pair * cols + c_first;
+            cfloat* dst = t2 + pair * cols + c_first;
             for (size_t c = 0; c < count; ++c) {
               const cfloat* col = out + c * size_t(Mz);
               cfloat acc{};
@@ -297,7 +338,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
             const PoseFrame f = physics.frame(l.pose);
             Eigen::Vector3d ks0, dks, ko0, dko;
             line_k(p, l, f, ks0, dks, ko0, dko);
-            const cfloat* src = t2.data() + size_t(ref.pair) * cols;
+            const cfloat* src = t2 + size_t(ref.pair) * cols;
             for (int x = 0; x < nx; ++x) {
               const size_t mx = size_t(wrap_index(x, nx, Mx));
               for (int bb = 0; bb < nb; ++bb) in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];

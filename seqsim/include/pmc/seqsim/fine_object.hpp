@@ -49,7 +49,8 @@ phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& 
 FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o,
                              const phantoms::Grid3& grid);
 // Six dipole-kernel maps D_ij (ppm of B0 per unit susceptibility ppm), padded FFT with air around.
-std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid);
+std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid,
+                                             int threads = 2);
 
 struct PoseFrame {
   Eigen::Matrix3d A = Eigen::Matrix3d::Identity();  // scanner_from_object
@@ -105,7 +106,7 @@ class VoxelPhysics {
   int n_channels_;
   Eigen::Vector3d centre_mm_;
   double te_s_, flip_rad_, slab_mm_;
-  std::vector<double> e1_, r2s_;
+  std::vector<double> e1_, r2s_, ernst_nominal_;
   std::shared_ptr<const detail::CoilMaps> coil_maps_;
   std::optional<double> df_ref_hz_;
 };
