@@ -15,14 +15,33 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGammaHzPerTesla = 42.577478518e6;  // proton γ/2π (CODATA 2018)
 
+// Complete elliptic integrals K(k) and E(k) of modulus k by the arithmetic–geometric mean (Abramowitz
+// & Stegun 17.6): K = π / (2·AGM(1, k')), E = K·(1 − Σ 2^(n−1) c_n²). Converges quadratically — ≤ 7
+// steps to double precision for k ≤ 1 − 1e-15 — where libstdc++'s comp_ellint_1/2 (Carlson's
+// iterations) were a quarter of a fig9 scan's set-up (the coil table's 3 M field evaluations).
+void elliptic_ke(double k, double& K, double& E) {
+  double a = 1, b = std::sqrt((1 - k) * (1 + k)), c = k, sum = 0.5 * k * k, weight = 0.5;
+  for (int n = 0; n < 64 && std::abs(c) > 1e-17 * a; ++n) {
+    c = 0.5 * (a - b);
+    const double a_next = 0.5 * (a + b);
+    b = std::sqrt(a * b);
+    a = a_next;
+    weight *= 2;
+    sum += weight * c * c;
+  }
+  K = std::numbers::pi / (2 * a);
+  E = K * (1 - sum);
+}
+
 // Field of a circular loop (radius a, axis +z, centred at 0) at (ρ, z), in units where the field
-// at the loop centre is 1: B = (μ0 I/2a)·b. Closed form with complete elliptic integrals
-// (Jackson / Simpson et al. 2001); std::comp_ellint_* take the modulus k, not m = k².
+// at the loop centre is 1: B = (μ0 I/2a)·b. Closed form with complete elliptic integrals of the
+// modulus k (Jackson / Simpson et al. 2001).
 void loop_field(double a, double rho, double z, double& b_rho, double& b_z) {
   const double ap2 = (a + rho) * (a + rho) + z * z;
   const double am2 = (a - rho) * (a - rho) + z * z;
   const double k = std::sqrt(std::min(4.0 * a * rho / ap2, 1.0 - 1e-15));
-  const double K = std::comp_ellint_1(k), E = std::comp_ellint_2(k);
+  double K, E;
+  elliptic_ke(k, K, E);
   const double c = a / (std::numbers::pi * std::sqrt(ap2));  // (μ0I/2π)/sqrt(ap2) over μ0I/2a
   b_z = c * (K + (a * a - rho * rho - z * z) / am2 * E);
   b_rho = rho < 1e-9 * a ? 0.0 : c * z / rho * (-K + (a * a + rho * rho + z * z) / am2 * E);

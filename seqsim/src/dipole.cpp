@@ -3,10 +3,12 @@
 // The k = 0 term is set to zero: a uniform field offset is taken out by the centre-frequency
 // adjustment at the reference pose anyway (FineObject::df_ref_hz).
 #include <fftw3.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdlib>
 #include <mutex>
 
 #include "parallel.hpp"
@@ -26,14 +28,20 @@ int even_fft_size(int n) {
   }
 }
 
+// On transparent huge pages (2 MiB-aligned, so aligned for FFTW too): the two ~90 MB buffers of a
+// fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages on this VM.
 struct FftwBuffer {
-  explicit FftwBuffer(size_t n) : p(static_cast<std::complex<float>*>(fftwf_malloc(n * sizeof(std::complex<float>)))) {
+  static constexpr size_t kHuge = size_t(2) << 20;
+  explicit FftwBuffer(size_t n) {
+    const size_t bytes = (n * sizeof(std::complex<float>) + kHuge - 1) / kHuge * kHuge;
+    p = static_cast<std::complex<float>*>(std::aligned_alloc(kHuge, bytes));
     if (!p) throw runtime_failure("dipole maps: out of memory");
+    madvise(p, bytes, MADV_HUGEPAGE);  // advice only
   }
-  ~FftwBuffer() { fftwf_free(p); }
+  ~FftwBuffer() { std::free(p); }
   FftwBuffer(const FftwBuffer&) = delete;
   FftwBuffer& operator=(const FftwBuffer&) = delete;
-  std::complex<float>* p;
+  std::complex<float>* p = nullptr;
 };
 
 std::vector<float> label_chi(const phantoms::Phantom& phantom, const phantoms::Grid3& g, const std::vector<double>& chi) {
@@ -75,6 +83,9 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
   if (!fwd || !inv) throw runtime_failure("dipole maps: FFTW could not plan the padded grid's transforms");
   fftwf_execute(fwd);
   const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  std::array<std::vector<double>, 3> kvec;  // per axis, the frequency of each index (cycles per mm)
+  for (size_t q = 0; q < 3; ++q)
+    for (int i = 0; i < np[q]; ++i) kvec[q].push_back((i < np[q] / 2 ? i : i - np[q]) / (np[q] * grid.spacing_mm[int(q)]));
   const std::array<int, 3> off{np[0] / 2 - grid.n[0] / 2, np[1] / 2 - grid.n[1] / 2, np[2] / 2 - grid.n[2] / 2};
   std::array<std::vector<float>, 6> maps;
   // Two maps per inverse transform: both are real (a real, even kernel times the transform of a real
@@ -85,16 +96,13 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
     const int a0 = pairs[m][0], b0 = pairs[m][1], a1 = pairs[m + 1][0], b1 = pairs[m + 1][1];
     detail::parallel_ranges(np[2], threads, [&](int k0, int k1) {
       for (int k = k0; k < k1; ++k)
-        for (int j = 0; j < np[1]; ++j)
+        for (int j = 0; j < np[1]; ++j) {
+          std::complex<float>* w = work.p + padded.index(0, j, k);
+          const std::complex<float>* x = chi_k.p + padded.index(0, j, k);
           for (int i = 0; i < np[0]; ++i) {
             const int idx[3] = {i, j, k};
-            double kv[3];
-            for (int q = 0; q < 3; ++q) {
-              const int c = idx[q] < np[size_t(q)] / 2 ? idx[q] : idx[q] - np[size_t(q)];
-              kv[q] = c / (np[size_t(q)] * grid.spacing_mm[q]);
-            }
+            const double kv[3] = {kvec[0][size_t(i)], kvec[1][size_t(j)], kvec[2][size_t(k)]};
             const double k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
-            const size_t v = padded.index(i, j, k);
             // At a Nyquist index (even sizes) −k is k itself on that axis, so an off-diagonal k_a·k_b
             // is odd there: its even part, the only part a real map takes, is 0.
             auto kernel = [&](int a, int b) {
@@ -103,9 +111,9 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
               if (2 * idx[a] == np[size_t(a)] || 2 * idx[b] == np[size_t(b)]) return 0.0;
               return -kv[a] * kv[b] / k2;
             };
-            const double kern0 = kernel(a0, b0), kern1 = kernel(a1, b1);
-            work.p[v] = chi_k.p[v] * std::complex<float>(float(kern0 / double(total)), float(kern1 / double(total)));
+            w[i] = x[i] * std::complex<float>(float(kernel(a0, b0) / double(total)), float(kernel(a1, b1) / double(total)));
           }
+        }
     });
     fftwf_execute(inv);
     auto& out0 = maps[size_t(m)];
