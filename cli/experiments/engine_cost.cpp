@@ -29,11 +29,24 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   e.nodes = int(nodes.lines.size());
   e.gathered = nodes.gathered_lines;
   e.gathered_along_x = nodes.gathered_along_x;
+  e.separable = seqsim::takes_separable_path(grid_plans, phantom, scanner, o);
+  e.y_slots = nodes.phase_slots;
   return e;
 }
 
 CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   CostEstimate c;
+  if (p.separable) {  // seqsim/src/separable.hpp: no oversampled grid, no coil chunks
+    const double bases = double(p.channels) * p.segments;
+    c.raster_s = m.raster_s_per_voxel * p.fine_voxels();
+    c.fft_fill_s = m.sep_weights_s_per_voxel * p.fine_voxels() * p.nodes +
+                   m.sep_y_s_per_point * p.fine_voxels() * bases * p.nodes +
+                   m.sep_slot_s_per_column * double(p.y_slots) * p.fine_n[0] * p.fine_n[2] * bases;
+    c.per_node_s = c.fft_fill_s / p.nodes;
+    c.gather_s = m.sep_x_s_per_sample * p.gathered_lines() * p.samples * p.channels;
+    c.other_s = m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
+    return c;
+  }
   const double slots = double(p.n_chunks) * p.per_chunk * p.segments_per_chunk;  // idle slots of a last chunk still cost
   c.raster_s = m.raster_s_per_voxel * p.fine_voxels();
   const double slot_points = slots * p.oversampled_points();

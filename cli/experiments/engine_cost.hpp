@@ -18,6 +18,8 @@ struct EnginePlan {
   int segments_per_chunk = 1;        // = segments unless one coil's segments exceed the memory budget
   std::array<int, 3> fine_n{}, oversampled_n{};
   bool pose_baked = false;  // the static pose baked into the phantom (seqsim::bakes_static_pose)
+  bool separable = false;   // every readout along the object's x axis (seqsim::takes_separable_path)
+  long y_slots = 0;         // Σ over nodes of their phase encodes (seqsim::TimeNodeSummary::phase_slots)
   double fine_voxels() const { return double(fine_n[0]) * fine_n[1] * fine_n[2]; }
   double oversampled_points() const { return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2]; }
   double grid_gib() const {  // one chunk's grids: the engine's largest allocation
@@ -70,6 +72,15 @@ struct CostModel {
   // only growth faults; 50 s of system time in the whole run.
   double first_touch_s_per_gib = 0.5;
   double recon_s_per_sample = 3.0e-8;  // SoS recon, per coil-sample
+  // The separable path (session 9; fig9-moderate truth, 33 nodes, and fig9 still truth, 1 node, both
+  // 304×189×59 and 8 coils × 4 segments, idle 2 cores): node weights per fine voxel and node (3.65
+  // CPU-s / 33 nodes); y and z passes per fine voxel × basis × node (the y FFTs) plus per y slot ×
+  // fine (x, z) column × basis (the y taps and the z pass): 6.3 and 3.4 CPU-s; x pass and samples
+  // per gathered sample × channel: 1.0 and 0.6 CPU-s.
+  double sep_weights_s_per_voxel = 3.3e-8;
+  double sep_y_s_per_point = 4.0e-10;
+  double sep_slot_s_per_column = 2.6e-8;
+  double sep_x_s_per_sample = 2.5e-8;
 };
 
 struct CostEstimate {

@@ -252,10 +252,14 @@ std::string ScanRunner::plan_table() const {
                     r.label.c_str(), e.lines, e.nodes, records_[size_t(r.shares_with)].label.c_str(), c.total_s(),
                     c.gather_s, c.other_s, r.tr_loop_cpu_s);
     } else {
-      std::snprintf(buf, sizeof buf, "| %s | %d | %d | %s | %s | %d x %d x %d | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
+      char layout[64];
+      if (e.separable)  // seqsim's separable path: no oversampled grid, every coil at once
+        std::snprintf(layout, sizeof layout, "separable (%d x %d)", e.channels, e.segments);
+      else
+        std::snprintf(layout, sizeof layout, "%d x %d x %d", e.n_chunks, e.per_chunk, e.segments_per_chunk);
+      std::snprintf(buf, sizeof buf, "| %s | %d | %d | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
                     r.label.c_str(), e.lines, e.nodes, (grid_text(e.fine_n) + (e.pose_baked ? " (pose baked)" : "")).c_str(),
-                    grid_text(e.oversampled_n).c_str(),
-                    e.n_chunks, e.per_chunk, e.segments_per_chunk, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
+                    grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
                     c.gather_s, c.other_s, r.tr_loop_cpu_s);
     }
     t += buf;

@@ -3,6 +3,7 @@
 // object-frame k for the lines around the node, weighted by their pose share of it (time_nodes.hpp).
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -289,7 +290,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the separable
   // path, which needs no oversampled grid (separable.hpp).
-  const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans(), physics);
+  const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
   const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
   Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable);
@@ -353,6 +354,11 @@ std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {
   return detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent()).lines;
 }
 
+bool takes_separable_path(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                          const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  return o.separable_lines && detail::lines_along_object_x(detail::SimFrame(plans, phantom, scanner, o).plans());
+}
+
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) {
   check_options(o);
   detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
@@ -361,6 +367,13 @@ TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) 
     const int g = detail::gathers_of(nodes, l);
     out.gathered_lines += g;
     if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)])) out.gathered_along_x += g;
+  }
+  for (size_t i = 0; i < nodes.lines.size(); ++i) {
+    std::vector<int> phases;
+    for (const LineWeight& lw : detail::node_lines(nodes, int(plan.lines.size()), i))
+      phases.push_back(plan.lines[size_t(lw.line)].phase);
+    std::sort(phases.begin(), phases.end());
+    out.phase_slots += long(std::unique(phases.begin(), phases.end()) - phases.begin());
   }
   out.lines = std::move(nodes.lines);
   return out;

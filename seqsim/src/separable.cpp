@@ -66,11 +66,13 @@ inline int wrap_index(int i, int n, int m) { return (i - n / 2 + m) % m; }
 
 }  // namespace
 
-bool lines_along_object_x(const std::vector<const ScanPlan*>& plans, const VoxelPhysics& physics) {
+bool lines_along_object_x(const std::vector<const ScanPlan*>& plans) {
   for (const ScanPlan* plan : plans)
     for (const LinePlan& l : plan->lines) {
+      PoseFrame f;  // only A matters here: as VoxelPhysics::frame
+      f.A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
       Eigen::Vector3d ks0, dks, ko0, dko;
-      line_k(plan->protocol, l, physics.frame(l.pose), ks0, dks, ko0, dko);
+      line_k(plan->protocol, l, f, ks0, dks, ko0, dko);
       const double tol = kAlong * dko.norm();
       if (!(std::abs(dko.y()) <= tol && std::abs(dko.z()) <= tol)) return false;
     }

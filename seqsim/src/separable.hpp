@@ -31,7 +31,7 @@ namespace pmc::seqsim::detail {
 
 // True when every line of every plan reads k_O along the object's x axis in the frame `physics`
 // discretises in (|dk_O,y|, |dk_O,z| ≤ 1e-10·|dk_O| per sample: rounding of G = A·A₀ᵀ is ~1e-16).
-bool lines_along_object_x(const std::vector<const ScanPlan*>& plans, const VoxelPhysics& physics);
+bool lines_along_object_x(const std::vector<const ScanPlan*>& plans);
 
 // One node of the separable path, for every target: adds each line's samples, weighted by its node
 // share, into the target's k-space. `nufft` provides the sizes, kernel and deapodisation (its grid

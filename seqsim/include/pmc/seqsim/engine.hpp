@@ -169,6 +169,11 @@ phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const p
 bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                        const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
+// Whether simulate_shared(plans, …) takes the separable path (EngineOptions::separable_lines): every
+// line of every plan, in the frame bakes_static_pose picks, reads k_O along the object's x axis.
+bool takes_separable_path(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                          const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+
 // The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
 // (a dry run's cost estimate must use the same).
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
@@ -180,6 +185,7 @@ struct TimeNodeSummary {
   std::vector<int> lines;
   long gathered_lines = 0;
   long gathered_along_x = 0;  // of which readouts along the object's x axis (the cheaper gather)
+  long phase_slots = 0;       // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
 };
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
 
