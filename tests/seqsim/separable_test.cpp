@@ -44,6 +44,22 @@ TEST(Separable, CorrectedMotionEqualsTheGeneralPath) {
   EXPECT_LE(e.max, 1e-5);
 }
 
+TEST(Separable, CorrectedMotionUnderGradientNonlinearityEqualsTheGeneralPath) {
+  // gradnl rebuilds the apparent object per node: its own active voxels and weights.
+  const ScanPlan plan = corrected_sweep();
+  EngineOptions o = seqsim_test::small_case("coils,b1,slab,t2star,gradnl", 2);
+  EngineStats sep_st, gen_st;
+  const KSpace sep = run(plan, o, &sep_st);
+  o.separable_lines = false;
+  const KSpace gen = run(plan, o, &gen_st);
+  ASSERT_TRUE(sep_st.separable);
+  ASSERT_GT(sep_st.n_nodes, 2);
+  const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
+  std::printf("separable vs general path with gradnl, %d nodes: normwise %.2e, max %.2e\n", sep_st.n_nodes, e.norm, e.max);
+  EXPECT_LE(e.norm, 1e-5);
+  EXPECT_LE(e.max, 1e-5);
+}
+
 TEST(Separable, StillScanUnderNoCorrectionEqualsTheGeneralPathAndTheDirectSum) {
   const ScanPlan plan = plan_fixed(seqsim_test::tiny(), {}, Eigen::Matrix3d::Identity());
   EngineOptions o = seqsim_test::small_case("coils,b0", 4);
