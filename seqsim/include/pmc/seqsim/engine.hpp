@@ -74,6 +74,11 @@ struct EngineOptions {
   // still scan's) must share their frame and grid, or the comparison carries the raster's grid
   // dependence (1e-2, tests/loop/closed_loop_test.cpp); reproduce turns it on for Fig 8's finals.
   bool bake_static_pose = false;
+  // When every line of every plan reads k_O along the object's x axis (scans corrected with the true
+  // pose from an identity first pose; still scans at the identity without correction): transform
+  // axis by axis, each axis's kernel taps right after its FFT, no oversampled grid (docs/engine.md,
+  // Separable path). The same NUFFT to float rounding; false: the general 3D path (for comparison).
+  bool separable_lines = true;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
   // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
@@ -114,6 +119,7 @@ struct EngineStats {
   double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked = false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
   bool object_reused = false;  // the fine object and coil table came from EngineOptions::object_cache
+  bool separable = false;      // the separable path ran (EngineOptions::separable_lines)
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
@@ -163,6 +169,11 @@ phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const p
 bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                        const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
+// Whether simulate_shared(plans, …) takes the separable path (EngineOptions::separable_lines): every
+// line of every plan, in the frame bakes_static_pose picks, reads k_O along the object's x axis.
+bool takes_separable_path(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                          const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+
 // The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
 // (a dry run's cost estimate must use the same).
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
@@ -174,6 +185,7 @@ struct TimeNodeSummary {
   std::vector<int> lines;
   long gathered_lines = 0;
   long gathered_along_x = 0;  // of which readouts along the object's x axis (the cheaper gather)
+  long phase_slots = 0;       // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
 };
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
 
