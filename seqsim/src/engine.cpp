@@ -114,6 +114,8 @@ struct NodeRun {
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
   detail::SeparableNode* separable;  // non-null: every line runs along the object's x axis (separable.hpp)
   detail::NodeWeights weights{};  // reused by every node
+  std::vector<std::int32_t> dense{};  // fine voxel → active index of dense_of (detail::dense_index)
+  const FineObject* dense_of = nullptr;
 
   bool cancelled() const { return o.cancel && o.cancel->load(); }
   int n_lines_complete() const { return targets.front().ks->n_lines_complete; }
@@ -198,16 +200,18 @@ struct NodeRun {
     {
       Stage s(st.seconds_fill, st.cpu_fill);
       detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
+      if (gradnl || dense_of != &node_physics->object()) {  // gradnl's apparent object changes per node
+        detail::dense_index(node_physics->object(), dense);
+        dense_of = &node_physics->object();
+      }
     }
     for (size_t c = 0; c < chunks.size(); ++c) {
       {
-        Stage s(st.seconds_fill, st.cpu_fill);
-        detail::fill_bases(nufft, weights, chunks[c], o.threads);
-      }
-      {
+        // The chunk's bases are filled from the weights inside the first pass (fft stage).
         Stage s(st.seconds_fft, st.cpu_fft);
-        if (rows.empty()) nufft.transform();
-        else nufft.transform(rows.data());
+        const detail::NodeSource source(nufft, weights, chunks[c], dense);
+        if (rows.empty()) nufft.transform(&source);
+        else nufft.transform(rows.data(), Nufft3::PassOrder::automatic, &source);
       }
       if (!gather(chunks[c], c + 1 == chunks.size(), lines, carry, final_lines)) return;
     }

@@ -104,19 +104,44 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
   });
 }
 
-void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int threads) {
-  nufft.clear();
-  std::complex<float>* grid = nufft.slot(nufft.n()[0] / 2, nufft.n()[1] / 2, nufft.n()[2] / 2);  // point 0
-  const size_t B = size_t(nufft.n_bases()), S = size_t(w.segments), stride = size_t(ch.stride);
-  detail::parallel_ranges(int(w.voxels), threads, [&](int b, int e) {
-    for (int a = b; a < e; ++a) {
-      std::complex<float>* slot = grid + size_t(w.point[size_t(a)]) * B;
-      const std::complex<float>* ph = w.phasor.data() + size_t(a) * S + size_t(ch.s0);
-      for (int s = 0; s < ch.ns; ++s)
-        for (int c = 0; c < ch.nc; ++c)
-          slot[size_t(s) * stride + size_t(c)] = w.coil[size_t(a) * size_t(w.channels) + size_t(ch.c0 + c)] * ph[s];
+void dense_index(const FineObject& obj, std::vector<std::int32_t>& dense) {
+  dense.assign(obj.grid.size(), -1);
+  for (size_t a = 0; a < obj.active.size(); ++a) dense[obj.active[a]] = std::int32_t(a);
+}
+
+NodeSource::NodeSource(const Nufft3& nufft, const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense)
+    : w_(w), ch_(ch), dense_(dense), n_(nufft.n()), m_(nufft.oversampled()), bases_(nufft.n_bases()) {}
+
+void NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
+  const int nx = n_[0], ny = n_[1], nz = n_[2];
+  const size_t C = size_t(w_.channels), S = size_t(w_.segments);
+  // Per column: its fine x, and its coil and segment, or −1 for a chunk's unused slot (zero).
+  int col_i[64], col_c[64], col_s[64];
+  for (size_t c = 0; c < count; ++c) {
+    const size_t off = first + c, b = off % size_t(bases_);
+    col_i[c] = (int(off / size_t(bases_)) + nx / 2) % m_[0];
+    const int s_local = int(b) / ch_.stride, cc = int(b) % ch_.stride;
+    const bool used = cc < ch_.nc && s_local < ch_.ns;
+    col_c[c] = used ? ch_.c0 + cc : -1;
+    col_s[c] = ch_.s0 + s_local;
+  }
+  const std::complex<float>* coil = w_.coil.data();
+  const std::complex<float>* phasor = w_.phasor.data();
+  const std::int32_t* dense = dense_.data();
+  // axis 1: columns along y in the plane at fine z; axis 2: along z in the row at fine y.
+  const int fixed = axis == 1 ? (other + nz / 2) % m_[2] : (other + ny / 2) % m_[1];
+  const int n_along = axis == 1 ? ny : nz, m_along = axis == 1 ? m_[1] : m_[2];
+  for (int e = 0; e < n_along; ++e) {
+    const size_t row = axis == 1 ? size_t(nx) * (size_t(e) + size_t(ny) * size_t(fixed))
+                                 : size_t(nx) * (size_t(fixed) + size_t(ny) * size_t(e));
+    std::complex<float>* dst = buf + size_t((e - n_along / 2 + m_along) % m_along);
+    for (size_t c = 0; c < count; ++c) {
+      const std::int32_t a = dense[row + size_t(col_i[c])];
+      dst[c * len] = a < 0 || col_c[c] < 0
+                         ? std::complex<float>()
+                         : coil[size_t(a) * C + size_t(col_c[c])] * phasor[size_t(a) * S + size_t(col_s[c])];
     }
-  });
+  }
 }
 
 bool readout_along_x(const Protocol& p, const LinePlan& l) {
@@ -211,19 +236,9 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         if (contracted) nufft.interpolate_x(xline, u[0], b0, count, to);
         else nufft.interpolate(u, b0, count, to);
       };
-      // Along the line u, and the phase of the factor, are linear in n: their sines and phasors
-      // advance by one complex rotation per sample (double; drift ≈ 1e-13 over a readout) instead
-      // of seven trigonometric calls per sample and chunk.
-      const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
-      std::complex<double> box_at[3][2], box_step[3][2];
-      for (int a = 0; a < 3; ++a)
-        for (int d = 0; d < 2; ++d) {
-          const double scale = M_PI / (d == 0 ? 1.0 : double(ss));
-          box_at[a][d] = std::polar(1.0, scale * u0[a]);
-          box_step[a][d] = std::polar(1.0, scale * du[a]);
-        }
-      std::complex<double> phase = std::polar(1.0, -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)));
-      const std::complex<double> phase_step = std::polar(1.0, -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+      LineFactor factor_of(weight * volume, ss, ko0.cwiseProduct(h), dko.cwiseProduct(h),
+                           -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)),
+                           -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
       auto sample = [&](int n) {
         int s;
         float frac;
@@ -236,10 +251,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
           interpolate(u, (s - ch.s0) * ch.stride, ch.nc, kept + size_t(n) * size_t(ch.stride));
           return;
         }
-        double box = 1;  // voxel_filter(u, ss), from the advancing sines
-        for (int a = 0; a < 3; ++a)
-          if (std::abs(M_PI * u[a]) > 1e-6) box *= box_at[a][0].imag() / (ss * box_at[a][1].imag());
-        const std::complex<double> factor = (weight * volume / box) * phase;
+        const std::complex<double> factor = factor_of.at(u);
         if (part == Part::whole) interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
         else interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
@@ -250,9 +262,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       };
       for (int n = 0; n < nro; ++n) {
         sample(n);
-        for (int a = 0; a < 3; ++a)
-          for (int d = 0; d < 2; ++d) box_at[a][d] *= box_step[a][d];
-        phase *= phase_step;
+        factor_of.advance();
       }
     }
   });

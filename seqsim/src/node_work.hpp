@@ -2,6 +2,7 @@
 // The per-node work of the production path (engine.cpp): fill a chunk's weighted bases at the node's
 // pose, mark the grid rows its lines read, and gather those lines at their exact object-frame k.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <cstdint>
@@ -9,6 +10,7 @@
 
 #include "pmc/seqsim/fine_object.hpp"
 #include "pmc/seqsim/nufft.hpp"
+#include "pruned_fft.hpp"
 #include "time_nodes.hpp"
 
 namespace pmc::seqsim::detail {
@@ -55,8 +57,60 @@ struct NodeWeights {
 };
 void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
                   const Segments& seg, int threads, NodeWeights& out);
-// The chunk's bases from the node's weights: slot (s − s0)·stride + c of a voxel = coil_c · phasor_s.
-void fill_bases(Nufft3& nufft, const NodeWeights& w, const Chunk& ch, int threads);
+// The factor each sample of a line carries besides its kernel sum: the node share, the voxel volume,
+// the raster's voxel filter divided out (voxel_filter at the sample's u) and the phase
+// e^{−i2π(k_S·shift + k_O·centre)}. Along the line u and the phase are linear in the sample index,
+// so the filter's sines and the phasor advance by one complex rotation per sample (double; drift
+// ≈ 1e-13 over a readout) instead of seven trigonometric calls per sample. Shared by the 3D gather
+// and the separable path (the same arithmetic).
+class LineFactor {
+ public:
+  LineFactor(double weight_volume, int supersample, const Eigen::Vector3d& u0, const Eigen::Vector3d& du,
+             double phase0, double phase_step)
+      : scale_(weight_volume), ss_(supersample), phase_(std::polar(1.0, phase0)), phase_step_(std::polar(1.0, phase_step)) {
+    for (int a = 0; a < 3; ++a)
+      for (int d = 0; d < 2; ++d) {
+        const double f = M_PI / (d == 0 ? 1.0 : double(ss_));
+        box_at_[a][d] = std::polar(1.0, f * u0[a]);
+        box_step_[a][d] = std::polar(1.0, f * du[a]);
+      }
+  }
+  // At the current sample, whose u is given (the filter is 1 on an axis where π·u ≤ 1e-6).
+  std::complex<double> at(const double u[3]) const {
+    double box = 1;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(M_PI * u[a]) > 1e-6) box *= box_at_[a][0].imag() / (ss_ * box_at_[a][1].imag());
+    return (scale_ / box) * phase_;
+  }
+  void advance() {
+    for (int a = 0; a < 3; ++a)
+      for (int d = 0; d < 2; ++d) box_at_[a][d] *= box_step_[a][d];
+    phase_ *= phase_step_;
+  }
+
+ private:
+  double scale_;
+  int ss_;
+  std::complex<double> box_at_[3][2], box_step_[3][2], phase_, phase_step_;
+};
+
+// Fine voxel → its index in obj.active, or −1 (for NodeSource and the separable path).
+void dense_index(const FineObject& obj, std::vector<std::int32_t>& dense);
+// The chunk's bases from the node's weights, straight into the first FFT pass's buffers: slot
+// (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero (what the grid's
+// fine part held after a clear and a scatter, before session 9: the same values, so the same bits).
+class NodeSource final : public FirstPassSource {
+ public:
+  NodeSource(const Nufft3& nufft, const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense);
+  void fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const override;
+
+ private:
+  const NodeWeights& w_;
+  const Chunk& ch_;
+  const std::vector<std::int32_t>& dense_;
+  std::array<int, 3> n_, m_;
+  int bases_;
+};
 // A readout exactly along the object's x axis (k_O's y and z fixed over the line: a still object
 // at the identity pose under unrotated gradients): gather_lines then contracts its (y, z) taps once
 // per line (Nufft3::contract_yz), ≈ 3× cheaper than the per-sample gather.

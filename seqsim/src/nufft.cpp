@@ -226,13 +226,16 @@ std::size_t Nufft3::point(int i, int j, int k) const {
   return size_t(mi) + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk));
 }
 
-void Nufft3::transform() { fft_->execute(nullptr); }
+void Nufft3::transform(const detail::FirstPassSource* source) {
+  fft_->execute(nullptr, detail::PrunedFft3::Order::automatic, source);
+}
 
 std::string Nufft3::fft_plans() const { return fft_->describe(); }
 
-void Nufft3::transform(const std::uint8_t* rows, PassOrder order) {
+void Nufft3::transform(const std::uint8_t* rows, PassOrder order, const detail::FirstPassSource* source) {
   using O = detail::PrunedFft3::Order;
-  fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic);
+  fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic,
+                source);
 }
 
 void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) const {

@@ -128,7 +128,7 @@ void PrunedFft3::clear_fine() {
                     size_t(r.count) * B * sizeof(cfloat));
 }
 
-void PrunedFft3::execute(const std::uint8_t* rows, Order order) const {
+void PrunedFft3::execute(const std::uint8_t* rows, Order order, const FirstPassSource* source) const {
   const size_t my = size_t(m_[1]), mz = size_t(m_[2]);
   std::vector<std::uint8_t> wanted(mz, rows ? 0 : 1), wanted_y(my, rows ? 0 : 1);
   std::vector<int> planes, ys, row_list;
@@ -151,10 +151,10 @@ void PrunedFft3::execute(const std::uint8_t* rows, Order order) const {
     order = rows && y_first < z_first ? Order::y_first : Order::z_first;
   }
   if (order == Order::y_first) {
-    pass_y_first(wanted_y);
+    pass_y_first(wanted_y, source);
     pass_z_after_y(ys, rows);
   } else {
-    pass_z(wanted);
+    pass_z(wanted, source);
     pass_y(planes, rows);
   }
   pass_x(row_list);
@@ -175,12 +175,15 @@ void zero_columns(cfloat* buf, size_t len, size_t columns, const std::vector<Pru
 // column is zero already (zero_columns); each column is transformed contiguously in the buffer
 // ([column][i]: see plan_columns), and element i is written back where keep(i). The copy in moves
 // 4 elements of a column at a time.
+// With a FirstPassSource (source_axis ≠ 0) the piece's input comes from it instead of base.
 template <class Keep>
 void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::Range>& nonzero, cfloat* base,
-                     size_t stride, size_t count, cfloat* buf, cfloat* res, const Keep& keep) {
+                     size_t stride, size_t count, cfloat* buf, cfloat* res, const Keep& keep,
+                     const FirstPassSource* source = nullptr, int source_axis = 0, int other = 0, size_t first = 0) {
   const size_t len = size_t(n);
   if (count < size_t(tile)) std::fill(buf + count * len, buf + size_t(tile) * len, cfloat());  // unused columns
-  for (const PrunedFft3::Range& r : nonzero) {
+  if (source) source->fill(source_axis, other, first, count, buf, len);
+  else for (const PrunedFft3::Range& r : nonzero) {
     size_t i = size_t(r.first);
     const size_t end = i + size_t(r.count);
     for (; i + 4 <= end; i += 4) {
@@ -210,15 +213,16 @@ void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::
 
 // z: pieces of ≤ kTile adjacent non-zero (x, y) columns; only the non-zero z planes are read and
 // only the wanted ones written back.
-void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes) const {
-  const size_t plane = size_t(px_) * size_t(m_[1]) * size_t(b_);
+void PrunedFft3::pass_z(const std::vector<std::uint8_t>& planes, const FirstPassSource* source) const {
+  const size_t plane = size_t(px_) * size_t(m_[1]) * size_t(b_), row = size_t(px_) * size_t(b_);
   parallel_slices(int(z_tiles_.size()), threads_, [&](int t, int b, int e) {
     cfloat *buf = buffers_[2 * size_t(t)], *res = buffers_[2 * size_t(t) + 1];
     zero_columns(buf, size_t(m_[2]), kTile, zero_[2]);
     for (int piece = b; piece < e; ++piece) {
       const Tile& tile = z_tiles_[size_t(piece)];
       transform_piece(plan_z_, m_[2], kTile, nonzero_[2], grid_ + tile.first, plane, tile.count, buf, res,
-                      [&](int z) { return planes[size_t(z)] != 0; });
+                      [&](int z) { return planes[size_t(z)] != 0; }, source, 2, int(tile.first / row),
+                      tile.first % row);
     }
   });
 }
@@ -242,7 +246,7 @@ void PrunedFft3::pass_y(const std::vector<int>& planes, const std::uint8_t* rows
 
 // y first: per non-zero z plane, pieces of ≤ kTile adjacent non-zero x columns; the non-zero y rows
 // are read, the wanted y values written back.
-void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const {
+void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted, const FirstPassSource* source) const {
   const size_t row = size_t(px_) * size_t(b_), plane = row * size_t(m_[1]);
   const size_t tiles = y_tiles_.size();
   const std::vector<int>& zs = nonzero_index_[2];
@@ -253,7 +257,7 @@ void PrunedFft3::pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const 
       const size_t z = size_t(zs[size_t(piece) / tiles]);
       const Tile& tile = y_tiles_[size_t(piece) % tiles];
       transform_piece(plan_y_, m_[1], kTile, nonzero_[1], grid_ + z * plane + tile.first, row, tile.count, buf,
-                      res, [&](int y) { return ys_wanted[size_t(y)] != 0; });
+                      res, [&](int y) { return ys_wanted[size_t(y)] != 0; }, source, 1, int(z), tile.first);
     }
   });
 }

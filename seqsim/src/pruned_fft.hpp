@@ -34,6 +34,18 @@ void destroy_plan(void* plan);
 // The lock every FFTW planner call of the engine goes through (FFTW's planner is not thread-safe).
 std::mutex& fftw_planner_mutex();
 
+// Where the first pass's input comes from instead of the grid's fine part (the engine fills it
+// from a node's voxel weights: no clearing and no scatter into the grid, which then holds only the
+// passes' results). fill writes, for `count` columns one after another in buf (column c at
+// buf + c·len), every element in the fine index range of `axis` (1: y, 2: z), at its oversampled
+// index (as the grid holds it: (i − n/2) mod M): the columns at interleaved offsets
+// [first, first + count) (x·B + basis) of the row at oversampled `other` (z for axis y, y for axis z).
+class FirstPassSource {
+ public:
+  virtual ~FirstPassSource() = default;
+  virtual void fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const = 0;
+};
+
 class PrunedFft3 {
  public:
   // pitch: points per x row in memory (≥ m[0]; Nufft3::pitch).
@@ -46,7 +58,7 @@ class PrunedFft3 {
   // rows: My × Mz mask of the (y, z) rows wanted (nullptr: all); the others are left undefined.
   // The pass order (automatic: the cheaper for these rows; all rows: z first).
   enum class Order { automatic, z_first, y_first };
-  void execute(const std::uint8_t* rows, Order order = Order::automatic) const;
+  void execute(const std::uint8_t* rows, Order order = Order::automatic, const FirstPassSource* source = nullptr) const;
   std::string describe() const;  // FFTW's description of the three pass plans (tests)
 
  struct Range {  // [first, first + count) of one axis
@@ -68,12 +80,12 @@ class PrunedFft3 {
   size_t x_stride_ = 0;                             // per basis in the x pass's buffers (Mx rounded up to 8)
   void *plan_x_ = nullptr, *plan_y_ = nullptr, *plan_z_ = nullptr;
   std::vector<Tile> z_tiles_, y_tiles_;  // the non-zero (x, y) columns / x columns, ≤ kTile wide
-  void pass_z(const std::vector<std::uint8_t>& planes) const;
+  void pass_z(const std::vector<std::uint8_t>& planes, const FirstPassSource* source) const;
   void pass_y(const std::vector<int>& planes, const std::uint8_t* rows) const;
   void pass_x(const std::vector<int>& rows) const;
   // y first: y over the non-zero z planes writing back the y values in ys_wanted; then z over
   // the non-zero x columns of those y values, writing back the marked rows.
-  void pass_y_first(const std::vector<std::uint8_t>& ys_wanted) const;
+  void pass_y_first(const std::vector<std::uint8_t>& ys_wanted, const FirstPassSource* source) const;
   void pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* rows) const;
 };
 

@@ -182,8 +182,6 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     return refs[a].uy < refs[b].uy || (refs[a].uy == refs[b].uy && refs[a].uz < refs[b].uz);
   });
   std::vector<Taps> y_taps, z_taps;
-  std::vector<double> slot_uy;           // per y slot: its u_y
-  std::vector<int> pair_slot;            // per pair: its y slot
   std::vector<size_t> slot_pairs{0};     // pairs of slot s: [slot_pairs[s], slot_pairs[s+1])
   {
     double slot_u = 0;
@@ -194,14 +192,12 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
       while (j < order.size() && refs[order[j]].uy - slot_u <= kSameU) ++j;
       const int slot = int(y_taps.size());
       y_taps.push_back(taps_of(nufft, 1, slot_u));
-      slot_uy.push_back(slot_u);
       std::sort(order.begin() + std::ptrdiff_t(i), order.begin() + std::ptrdiff_t(j),
                 [&](size_t a, size_t b) { return refs[a].uz < refs[b].uz; });
       for (size_t k = i; k < j;) {
         const double pair_u = refs[order[k]].uz;
         const int pair = int(z_taps.size());
         z_taps.push_back(taps_of(nufft, 2, pair_u));
-        pair_slot.push_back(slot);
         for (; k < j && refs[order[k]].uz - pair_u <= kSameU; ++k) {
           refs[order[k]].slot = slot;
           refs[order[k]].pair = pair;
@@ -214,8 +210,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
   const size_t n_slots = y_taps.size(), n_pairs = z_taps.size();
 
   // Fine voxel → active index of the node's object (the weights are per active voxel).
-  d.dense.assign(size_t(nx) * size_t(ny) * size_t(nz), -1);
-  for (size_t a = 0; a < obj.active.size(); ++a) d.dense[obj.active[a]] = std::int32_t(a);
+  dense_index(obj, d.dense);
 
   const int group = coils_per_group(n_slots, n_pairs);
   for (int c0 = 0; c0 < d.channels; c0 += group) {
@@ -346,32 +341,21 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
               for (int bb = 0; bb < nb; ++bb) in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];
             }
             for (int bb = 0; bb < nb; ++bb) run_plan(d.plan_x, in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
-            // The sample's factor exactly as gather_lines: voxel filter and phase advanced by rotations.
+            // The sample's factor exactly as gather_lines'.
             const auto& g = obj.grid;
             const Eigen::Vector3d centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
-            const double volume = h.prod();
-            const int ss = obj.supersample, span = S > 1 ? 2 : 1;
+            const int span = S > 1 ? 2 : 1;
             const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
-            std::complex<double> box_at[3][2], box_step[3][2];
-            for (int a = 0; a < 3; ++a)
-              for (int k = 0; k < 2; ++k) {
-                const double scale = M_PI / (k == 0 ? 1.0 : double(ss));
-                box_at[a][k] = std::polar(1.0, scale * u0[a]);
-                box_step[a][k] = std::polar(1.0, scale * du[a]);
-              }
-            std::complex<double> phase = std::polar(1.0, -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)));
-            const std::complex<double> phase_step =
-                std::polar(1.0, -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+            LineFactor factor_of(weight * h.prod(), obj.supersample, u0, du,
+                                 -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)),
+                                 -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
             std::complex<float>* dst = target.ks->line(li);
             for (int smp = 0; smp < nro; ++smp) {
               int s;
               float frac;
               d.seg.locate(p.sample_time_s(smp), s, frac);
               const double ux = (ko0.x() + smp * dko.x()) * h.x(), u[3] = {ux, u0[1] + smp * du[1], u0[2] + smp * du[2]};
-              double box = 1;
-              for (int a = 0; a < 3; ++a)
-                if (std::abs(M_PI * u[a]) > 1e-6) box *= box_at[a][0].imag() / (ss * box_at[a][1].imag());
-              const std::complex<double> factor = (weight * volume / box) * phase;
+              const std::complex<double> factor = factor_of.at(u);
               const Taps tp = taps_of(nufft, 0, ux);
               for (int c = 0; c < nc; ++c) {
                 const cfloat* r0p = out + size_t(s * nc + c) * d.ldx;
@@ -385,9 +369,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
                 }
                 dst[size_t(c0 + c) * size_t(nro) + size_t(smp)] += std::complex<float>(factor * std::complex<double>(v));
               }
-              for (int a = 0; a < 3; ++a)
-                for (int k = 0; k < 2; ++k) box_at[a][k] *= box_step[a][k];
-              phase *= phase_step;
+              factor_of.advance();
             }
           }
         });

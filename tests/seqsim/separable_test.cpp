@@ -25,9 +25,11 @@ KSpace run(const ScanPlan& plan, const EngineOptions& o, EngineStats* st, const 
 
 }  // namespace
 
-TEST(Separable, CorrectedMotionEqualsTheGeneralPath) {
+// The corrected sweep with these effects on both paths: both must place the same nodes (several)
+// and agree to float rounding.
+static void corrected_sweep_on_both_paths(const char* effects, int coils, const char* what) {
   const ScanPlan plan = corrected_sweep();
-  EngineOptions o = seqsim_test::small_case("coils,b0,b1,slab,t2star", 3);
+  EngineOptions o = seqsim_test::small_case(effects, coils);
   EngineStats sep_st, gen_st;
   const KSpace sep = run(plan, o, &sep_st);
   o.separable_lines = false;
@@ -38,26 +40,19 @@ TEST(Separable, CorrectedMotionEqualsTheGeneralPath) {
   EXPECT_EQ(sep_st.n_nodes, gen_st.n_nodes);
   ASSERT_EQ(sep.n_lines_complete, sep.n_lines);
   const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
-  std::printf("separable vs general path, corrected 0-6 deg sweep, %d nodes, all effects but noise: normwise %.2e, max %.2e\n",
-              sep_st.n_nodes, e.norm, e.max);
+  std::printf("separable vs general path, corrected 0-6 deg sweep, %d nodes, %s: normwise %.2e, max %.2e\n",
+              sep_st.n_nodes, what, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
 }
 
+TEST(Separable, CorrectedMotionEqualsTheGeneralPath) {
+  corrected_sweep_on_both_paths("coils,b0,b1,slab,t2star", 3, "all effects but noise");
+}
+
 TEST(Separable, CorrectedMotionUnderGradientNonlinearityEqualsTheGeneralPath) {
   // gradnl rebuilds the apparent object per node: its own active voxels and weights.
-  const ScanPlan plan = corrected_sweep();
-  EngineOptions o = seqsim_test::small_case("coils,b1,slab,t2star,gradnl", 2);
-  EngineStats sep_st, gen_st;
-  const KSpace sep = run(plan, o, &sep_st);
-  o.separable_lines = false;
-  const KSpace gen = run(plan, o, &gen_st);
-  ASSERT_TRUE(sep_st.separable);
-  ASSERT_GT(sep_st.n_nodes, 2);
-  const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
-  std::printf("separable vs general path with gradnl, %d nodes: normwise %.2e, max %.2e\n", sep_st.n_nodes, e.norm, e.max);
-  EXPECT_LE(e.norm, 1e-5);
-  EXPECT_LE(e.max, 1e-5);
+  corrected_sweep_on_both_paths("coils,b1,slab,t2star,gradnl", 2, "gradnl");
 }
 
 TEST(Separable, StillScanUnderNoCorrectionEqualsTheGeneralPathAndTheDirectSum) {

@@ -16,6 +16,7 @@
 namespace pmc::seqsim {
 namespace detail {
 class PrunedFft3;
+class FirstPassSource;
 }
 
 class EsKernel {
@@ -85,13 +86,16 @@ class Nufft3 {
   float deapod(int i, int j, int k) const {
     return deapod_[0][size_t(i)] * deapod_[1][size_t(j)] * deapod_[2][size_t(k)];
   }
-  void transform();  // forward FFT of every basis
+  // Forward FFT of every basis. With a source, the first pass reads its input from it instead of the
+  // fine part of the grid (pruned_fft.hpp: the engine's fill straight from a node's weights).
+  void transform(const detail::FirstPassSource* source = nullptr);
   // Forward FFT exact only on the marked (y, z) rows, rows[y + My·z] != 0 (every basis, all x); the
   // other rows are left undefined. Cheaper when few rows are read (a time node of a moving scan).
   // The passes' order: z, y, x or (when the rows lie on few y values) y, z, x — the same transform,
   // rounded differently. automatic takes the one that moves fewer points for these rows.
   enum class PassOrder { automatic, z_first, y_first };
-  void transform(const std::uint8_t* rows, PassOrder order = PassOrder::automatic);
+  void transform(const std::uint8_t* rows, PassOrder order = PassOrder::automatic,
+                 const detail::FirstPassSource* source = nullptr);
   std::string fft_plans() const;  // FFTW's description of the pass plans (tests)
   // The first y and z kernel taps (unwrapped oversampled indices) the gather at u reads, and the
   // W × W rows from those taps, marked in a My × Mz mask: every row interpolate(u) reads.
