@@ -115,15 +115,21 @@ NodeSource::NodeSource(const Nufft3& nufft, const NodeWeights& w, const Chunk& c
 void NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
   const int nx = n_[0], ny = n_[1], nz = n_[2];
   const size_t C = size_t(w_.channels), S = size_t(w_.segments);
-  // Per column: its fine x, and its coil and segment, or −1 for a chunk's unused slot (zero).
-  int col_i[64], col_c[64], col_s[64];
+  // The columns in runs of one x (interleaved bases of a point are adjacent): per run its fine x, per
+  // column its coil and segment, or a coil of −1 for a chunk's unused slot (zero).
+  struct Run {
+    int i, c0, c1;
+  };
+  Run runs[64];
+  int n_runs = 0, col_c[64], col_s[64];
   for (size_t c = 0; c < count; ++c) {
     const size_t off = first + c, b = off % size_t(bases_);
-    col_i[c] = (int(off / size_t(bases_)) + nx / 2) % m_[0];
+    const int i = (int(off / size_t(bases_)) + nx / 2) % m_[0];
     const int s_local = int(b) / ch_.stride, cc = int(b) % ch_.stride;
-    const bool used = cc < ch_.nc && s_local < ch_.ns;
-    col_c[c] = used ? ch_.c0 + cc : -1;
+    col_c[c] = cc < ch_.nc && s_local < ch_.ns ? ch_.c0 + cc : -1;
     col_s[c] = ch_.s0 + s_local;
+    if (n_runs == 0 || runs[n_runs - 1].i != i) runs[n_runs++] = {i, int(c), int(c)};
+    runs[n_runs - 1].c1 = int(c) + 1;
   }
   const std::complex<float>* coil = w_.coil.data();
   const std::complex<float>* phasor = w_.phasor.data();
@@ -135,11 +141,22 @@ void NodeSource::fill(int axis, int other, size_t first, size_t count, std::comp
     const size_t row = axis == 1 ? size_t(nx) * (size_t(e) + size_t(ny) * size_t(fixed))
                                  : size_t(nx) * (size_t(fixed) + size_t(ny) * size_t(e));
     std::complex<float>* dst = buf + size_t((e - n_along / 2 + m_along) % m_along);
-    for (size_t c = 0; c < count; ++c) {
-      const std::int32_t a = dense[row + size_t(col_i[c])];
-      dst[c * len] = a < 0 || col_c[c] < 0
-                         ? std::complex<float>()
-                         : coil[size_t(a) * C + size_t(col_c[c])] * phasor[size_t(a) * S + size_t(col_s[c])];
+    for (int r = 0; r < n_runs; ++r) {
+      const std::int32_t a = dense[row + size_t(runs[r].i)];
+      if (a < 0) {
+        for (int c = runs[r].c0; c < runs[r].c1; ++c) dst[size_t(c) * len] = std::complex<float>();
+        continue;
+      }
+      const std::complex<float>* u = coil + size_t(a) * C;
+      const std::complex<float>* q = phasor + size_t(a) * S;
+      for (int c = runs[r].c0; c < runs[r].c1; ++c) {
+        if (col_c[c] < 0) {
+          dst[size_t(c) * len] = std::complex<float>();
+          continue;
+        }
+        const std::complex<float> uc = u[col_c[c]], qs = q[col_s[c]];
+        dst[size_t(c) * len] = {uc.real() * qs.real() - uc.imag() * qs.imag(), uc.real() * qs.imag() + uc.imag() * qs.real()};
+      }
     }
   }
 }
