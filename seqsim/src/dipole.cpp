@@ -3,7 +3,6 @@
 // The k = 0 term is set to zero: a uniform field offset is taken out by the centre-frequency
 // adjustment at the reference pose anyway (FineObject::df_ref_hz).
 #include <fftw3.h>
-#include <sys/mman.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +10,7 @@
 #include <cstdlib>
 #include <mutex>
 
+#include "huge_pages.hpp"
 #include "parallel.hpp"
 #include "pmc/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
@@ -31,12 +31,9 @@ int even_fft_size(int n) {
 // On transparent huge pages (2 MiB-aligned, so aligned for FFTW too): the two ~90 MB buffers of a
 // fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages on this VM.
 struct FftwBuffer {
-  static constexpr size_t kHuge = size_t(2) << 20;
-  explicit FftwBuffer(size_t n) {
-    const size_t bytes = (n * sizeof(std::complex<float>) + kHuge - 1) / kHuge * kHuge;
-    p = static_cast<std::complex<float>*>(std::aligned_alloc(kHuge, bytes));
+  explicit FftwBuffer(size_t n)
+      : p(static_cast<std::complex<float>*>(detail::allocate_huge(detail::huge_rounded(n * sizeof(std::complex<float>))))) {
     if (!p) throw runtime_failure("dipole maps: out of memory");
-    madvise(p, bytes, MADV_HUGEPAGE);  // advice only
   }
   ~FftwBuffer() { std::free(p); }
   FftwBuffer(const FftwBuffer&) = delete;
@@ -73,7 +70,7 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, 
     std::lock_guard<std::mutex> lock(detail::fftw_planner_mutex());
     static const bool fftw_threads = fftwf_init_threads() != 0;
     const int before = fftwf_planner_nthreads();
-    if (fftw_threads) fftwf_plan_with_nthreads(std::max(1, threads));
+    if (fftw_threads) fftwf_plan_with_nthreads(threads);
     auto* a = reinterpret_cast<fftwf_complex*>(chi_k.p);
     auto* b = reinterpret_cast<fftwf_complex*>(work.p);
     fwd = fftwf_plan_dft_3d(np[2], np[1], np[0], a, a, FFTW_FORWARD, FFTW_ESTIMATE);

@@ -1,10 +1,7 @@
 // Production path: fine object grid → per time node and coil chunk: weighted bases (channels ×
 // readout time segments) → a pruned FFT of the rows the node reads → kernel gathers at exact
 // object-frame k for the lines around the node, weighted by their pose share of it (time_nodes.hpp).
-#include <time.h>
-
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cmath>
 #include <memory>
@@ -17,6 +14,7 @@
 #include "pmc/seqsim/nufft.hpp"
 #include "pmc/seqsim/object_cache.hpp"
 #include "separable.hpp"
+#include "stage.hpp"
 #include "sim_frame.hpp"
 #include "time_nodes.hpp"
 
@@ -30,30 +28,8 @@ namespace {
 using detail::Chunk;
 using detail::LineWeight;
 using detail::Segments;
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-double process_cpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
-}
-
-// Wall and process-CPU time of a stage, added to the stats' pair of counters.
-class Stage {
- public:
-  Stage(double& wall, double& cpu) : wall_(wall), cpu_(cpu), t0_(Clock::now()), c0_(process_cpu_s()) {}
-  ~Stage() {
-    wall_ += since(t0_);
-    cpu_ += process_cpu_s() - c0_;
-  }
-  Stage(const Stage&) = delete;
-  Stage& operator=(const Stage&) = delete;
-
- private:
-  double &wall_, &cpu_;
-  Clock::time_point t0_;
-  double c0_;
-};
+using detail::Stage;
+using detail::Target;
 
 std::string stage_text(const EngineStats& st) {
   char buf[400];
@@ -90,12 +66,6 @@ void check_options(const EngineOptions& o) {
   if (o.supersample < 1 || o.supersample > 8)
     throw bad_input("engine: supersample=" + std::to_string(o.supersample) + " must be in 1..8");
 }
-
-// A plan and the k-space its lines are gathered into.
-struct Target {
-  const ScanPlan* plan;
-  KSpace* ks;
-};
 
 // One node: per chunk fill, FFT, gather of the node's lines into the output of every target (plans
 // of the same poses share the node's grids). The last chunk gathers in blocks of lines in time
@@ -165,30 +135,6 @@ struct NodeRun {
     const ScanPlan& plan = *targets.front().plan;
     const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
     const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
-    const int final_lines_of_node = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
-    if (separable) {
-      const VoxelPhysics* node_physics = &physics;
-      if (gradnl) {
-        Stage s(st.seconds_gradnl, st.cpu_gradnl);
-        node_physics = &gradnl->at(f);
-      }
-      {
-        Stage s(st.seconds_fill, st.cpu_fill);
-        detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
-      }
-      std::vector<detail::SeparableTarget> sep_targets;
-      for (const Target& t : targets) sep_targets.push_back({t.plan, t.ks});
-      const bool finished = separable->run(sep_targets, *node_physics, weights, lines, kBlock, [&](int line) {
-        complete(std::min(line + 1, final_lines_of_node));
-        return !cancelled();
-      });
-      if (finished) complete(final_lines_of_node);
-      return;
-    }
-    // Only the rows the node's lines read are transformed: a moving node's narrow band, and for a
-    // single node still about half the z rows when the partitions are coarser than the fine grid
-    // (fig9: 4 mm partitions against its 2 mm z spacing). Same values on those rows as unpruned.
-    const std::vector<std::uint8_t> rows = rows_read(lines);
     // Lines after this node's own still wait for the next node's share.
     const int final_lines = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
     const VoxelPhysics* node_physics = &physics;
@@ -196,7 +142,6 @@ struct NodeRun {
       Stage s(st.seconds_gradnl, st.cpu_gradnl);
       node_physics = &gradnl->at(f);  // the node's apparent object; per-scan tables shared
     }
-    std::vector<std::vector<std::complex<float>>> carry = carry_for(lines.size());
     {
       Stage s(st.seconds_fill, st.cpu_fill);
       detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
@@ -205,11 +150,24 @@ struct NodeRun {
         dense_of = &node_physics->object();
       }
     }
+    if (separable) {
+      const bool finished = separable->run(targets, *node_physics, weights, dense, lines, kBlock, st, [&](int line) {
+        complete(std::min(line + 1, final_lines));
+        return !cancelled();
+      });
+      if (finished) complete(final_lines);
+      return;
+    }
+    // Only the rows the node's lines read are transformed: a moving node's narrow band, and for a
+    // single node still about half the z rows when the partitions are coarser than the fine grid
+    // (fig9: 4 mm partitions against its 2 mm z spacing). Same values on those rows as unpruned.
+    const std::vector<std::uint8_t> rows = rows_read(lines);
+    std::vector<std::vector<std::complex<float>>> carry = carry_for(lines.size());
     for (size_t c = 0; c < chunks.size(); ++c) {
       {
         // The chunk's bases are filled from the weights inside the first pass (fft stage).
         Stage s(st.seconds_fft, st.cpu_fft);
-        const detail::NodeSource source(nufft, weights, chunks[c], dense);
+        const detail::NodeSource source(weights, chunks[c], dense, nufft.n(), nufft.oversampled(), nufft.n_bases());
         if (rows.empty()) nufft.transform(&source);
         else nufft.transform(rows.data(), Nufft3::PassOrder::automatic, &source);
       }
@@ -332,13 +290,6 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   }
   const double noise_sd = o.effects.noise ? noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr) : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
-  if (sep) {
-    const detail::SeparableTimes& t = sep->times();
-    st.seconds_fft += t.fft_wall;
-    st.cpu_fft += t.fft_cpu;
-    st.seconds_gather += t.gather_wall;
-    st.cpu_gather += t.gather_cpu;
-  }
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());
   st.n_chunks = separable ? 1 : lay.n_chunks();

@@ -62,14 +62,9 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
   const size_t n_vox = obj.active.size(), S = seg.t_s.size();
-  const std::array<int, 3>& m = nufft.oversampled();
-  if (double(nufft.pitch()) * m[1] * m[2] > double(UINT32_MAX))
-    throw runtime_failure("engine: oversampled grid " + std::to_string(m[0]) + "x" + std::to_string(m[1]) + "x" +
-                          std::to_string(m[2]) + " has more points than 32-bit voxel indices hold");
   out.segments = int(S);
   out.channels = channels;
   out.voxels = n_vox;
-  out.point.resize(n_vox);
   out.phasor.resize(n_vox * S);
   out.coil.resize(n_vox * size_t(channels));
   detail::parallel_ranges(int(n_vox), threads, [&](int b, int e) {
@@ -82,7 +77,6 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
       physics.terms(v, f, 0, channels, t);
       const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                 k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
-      out.point[size_t(a)] = std::uint32_t(nufft.point(i, j, k));
       // Segment times are equispaced: one phasor step instead of a polar() per segment and coil.
       const double t0 = seg.t_s[0];
       if (t.decay_per_s != last_decay) {
@@ -105,15 +99,30 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
 }
 
 void dense_index(const FineObject& obj, std::vector<std::int32_t>& dense) {
+  if (obj.grid.size() > size_t(INT32_MAX))
+    throw runtime_failure("engine: fine grid " + std::to_string(obj.grid.n[0]) + "x" + std::to_string(obj.grid.n[1]) +
+                          "x" + std::to_string(obj.grid.n[2]) + " has more voxels than 32-bit voxel indices hold");
   dense.assign(obj.grid.size(), -1);
   for (size_t a = 0; a < obj.active.size(); ++a) dense[obj.active[a]] = std::int32_t(a);
 }
 
-NodeSource::NodeSource(const Nufft3& nufft, const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense)
-    : w_(w), ch_(ch), dense_(dense), n_(nufft.n()), m_(nufft.oversampled()), bases_(nufft.n_bases()) {}
+NodeSource::NodeSource(const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense,
+                       const std::array<int, 3>& n, const std::array<int, 3>& m, int bases)
+    : w_(w), ch_(ch), dense_(dense), n_(n), m_(m), bases_(bases) {}
 
-void NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
-  const int nx = n_[0], ny = n_[1], nz = n_[2];
+bool NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
+  // The grid's offsets and row are oversampled indices: to fine ones.
+  const int fixed = axis == 1 ? (other + n_[2] / 2) % m_[2] : (other + n_[1] / 2) % m_[1];
+  return columns(axis, fixed, first, count, true, buf, len);
+}
+
+bool NodeSource::fill_fine(int axis, int fixed, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
+  return columns(axis, fixed, first, count, false, buf, len);
+}
+
+bool NodeSource::columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x, std::complex<float>* buf,
+                         size_t len) const {
+  const int nx = n_[0], ny = n_[1];
   const size_t C = size_t(w_.channels), S = size_t(w_.segments);
   // The columns in runs of one x (interleaved bases of a point are adjacent): per run its fine x, per
   // column its coil and segment, or a coil of −1 for a chunk's unused slot (zero).
@@ -124,7 +133,7 @@ void NodeSource::fill(int axis, int other, size_t first, size_t count, std::comp
   int n_runs = 0, col_c[64], col_s[64];
   for (size_t c = 0; c < count; ++c) {
     const size_t off = first + c, b = off % size_t(bases_);
-    const int i = (int(off / size_t(bases_)) + nx / 2) % m_[0];
+    const int x = int(off / size_t(bases_)), i = oversampled_x ? (x + nx / 2) % m_[0] : x;
     const int s_local = int(b) / ch_.stride, cc = int(b) % ch_.stride;
     col_c[c] = cc < ch_.nc && s_local < ch_.ns ? ch_.c0 + cc : -1;
     col_s[c] = ch_.s0 + s_local;
@@ -134,9 +143,9 @@ void NodeSource::fill(int axis, int other, size_t first, size_t count, std::comp
   const std::complex<float>* coil = w_.coil.data();
   const std::complex<float>* phasor = w_.phasor.data();
   const std::int32_t* dense = dense_.data();
-  // axis 1: columns along y in the plane at fine z; axis 2: along z in the row at fine y.
-  const int fixed = axis == 1 ? (other + nz / 2) % m_[2] : (other + ny / 2) % m_[1];
-  const int n_along = axis == 1 ? ny : nz, m_along = axis == 1 ? m_[1] : m_[2];
+  // axis 1: columns along y in the plane at fine z = fixed; axis 2: along z in the row at fine y = fixed.
+  const int n_along = axis == 1 ? ny : n_[2], m_along = axis == 1 ? m_[1] : m_[2];
+  bool any = false;
   for (int e = 0; e < n_along; ++e) {
     const size_t row = axis == 1 ? size_t(nx) * (size_t(e) + size_t(ny) * size_t(fixed))
                                  : size_t(nx) * (size_t(fixed) + size_t(ny) * size_t(e));
@@ -147,6 +156,7 @@ void NodeSource::fill(int axis, int other, size_t first, size_t count, std::comp
         for (int c = runs[r].c0; c < runs[r].c1; ++c) dst[size_t(c) * len] = std::complex<float>();
         continue;
       }
+      any = true;
       const std::complex<float>* u = coil + size_t(a) * C;
       const std::complex<float>* q = phasor + size_t(a) * S;
       for (int c = runs[r].c0; c < runs[r].c1; ++c) {
@@ -159,13 +169,12 @@ void NodeSource::fill(int axis, int other, size_t first, size_t count, std::comp
       }
     }
   }
+  return any;
 }
 
 bool readout_along_x(const Protocol& p, const LinePlan& l) {
-  const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();  // as VoxelPhysics::frame
-  const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
-  const Eigen::Vector3d dko = A.transpose() * (l.G * (p.k_logical(l.phase, l.partition, 1) - kl0));
-  return along_x(dko);
+  // A as VoxelPhysics::frame computes it.
+  return along_x(line_k(p, l, l.pose.q_scanner_from_object.normalized().toRotationMatrix()).dko);
 }
 
 // Same object-frame k per sample as gather_lines (the marks must match the taps it reads).
@@ -176,10 +185,8 @@ std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, c
   std::vector<std::uint8_t> rows(size_t(nufft.oversampled()[1]) * size_t(nufft.oversampled()[2]), 0);
   for (const LineWeight& lw : lines) {
     const LinePlan& l = plan.lines[size_t(lw.line)];
-    const PoseFrame f = physics.frame(l.pose);
-    const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
-    const Eigen::Vector3d ks0 = l.G * kl0, dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
-    const Eigen::Vector3d ko0 = f.A.transpose() * ks0, dko = f.A.transpose() * dks;
+    const LineK k = line_k(p, l, physics.frame(l.pose).A);
+    const Eigen::Vector3d &ko0 = k.ko0, &dko = k.dko;
     std::array<int, 2> last{INT_MIN, INT_MIN};
     for (int n = 0; n < p.n_readout(); ++n) {
       const Eigen::Vector3d ko = ko0 + n * dko;
@@ -242,9 +249,8 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const double weight = lines[q].weight;
       const LinePlan& l = plan.lines[size_t(li)];
       const PoseFrame f = physics.frame(l.pose);
-      const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
-      const Eigen::Vector3d ks0 = l.G * kl0, dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
-      const Eigen::Vector3d ko0 = f.A.transpose() * ks0, dko = f.A.transpose() * dks;
+      const LineK k = line_k(p, l, f.A);
+      const Eigen::Vector3d &ks0 = k.ks0, &dks = k.dks, &ko0 = k.ko0, &dko = k.dko;
       std::complex<float>* dst = out.line(li);
       std::complex<float>* kept = carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
       // A readout exactly along the object's x axis shares its (y, z) taps: contract them once.

@@ -46,12 +46,11 @@ std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments)
 
 // The node's voxel weights, computed once for all its chunks (the pose-dependent physics — B1, slab,
 // B0, decay, coil lookup — is the costly part of a fill, and a chunk needs only its coils' share):
-// per active voxel its grid point, its segment phasors (amplitude · decay · off-resonance phase ·
+// per active voxel its segment phasors (amplitude · decay · off-resonance phase ·
 // deapodisation, as complex<float>) and every channel's coil value.
 struct NodeWeights {
   int segments = 0, channels = 0;
   size_t voxels = 0;
-  std::vector<std::uint32_t> point;         // ix + Mx·(iy + My·iz) of the oversampled grid
   std::vector<std::complex<float>> phasor;  // [voxel][segment]
   std::vector<std::complex<float>> coil;    // [voxel][channel]: a voxel's channels in one or two cache lines
 };
@@ -96,15 +95,43 @@ class LineFactor {
 
 // Fine voxel → its index in obj.active, or −1 (for NodeSource and the separable path).
 void dense_index(const FineObject& obj, std::vector<std::int32_t>& dense);
+
+// A plan and the k-space its lines are gathered into.
+struct Target {
+  const ScanPlan* plan;
+  KSpace* ks;
+};
+
+// A line's k (cycles/mm) at sample 0 and its step per sample: in the scanner frame k_S = G·k_L, in the
+// object frame k_O = Aᵀ·k_S (A: scanner_from_object, PoseFrame::A).
+struct LineK {
+  Eigen::Vector3d ks0, dks, ko0, dko;
+};
+inline LineK line_k(const Protocol& p, const LinePlan& l, const Eigen::Matrix3d& A) {
+  const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
+  LineK k;
+  k.ks0 = l.G * kl0;
+  k.dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
+  k.ko0 = A.transpose() * k.ks0;
+  k.dko = A.transpose() * k.dks;
+  return k;
+}
 // The chunk's bases from the node's weights, straight into the first FFT pass's buffers: slot
 // (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero (what the grid's
 // fine part held after a clear and a scatter, before session 9: the same values, so the same bits).
 class NodeSource final : public FirstPassSource {
  public:
-  NodeSource(const Nufft3& nufft, const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense);
-  void fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const override;
+  // n, m: the fine and oversampled sizes; bases: interleaved per point (a chunk's stride × segments).
+  NodeSource(const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense, const std::array<int, 3>& n,
+             const std::array<int, 3>& m, int bases);
+  bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const override;
+  // The same with fine indices: the columns at offsets [first, first + count) of fine x·bases +
+  // basis, in the plane at fine z (axis 1) or the row at fine y (axis 2) `fixed` (the separable path).
+  bool fill_fine(int axis, int fixed, size_t first, size_t count, std::complex<float>* buf, size_t len) const;
 
  private:
+  bool columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x, std::complex<float>* buf,
+               size_t len) const;
   const NodeWeights& w_;
   const Chunk& ch_;
   const std::vector<std::int32_t>& dense_;

@@ -1,7 +1,5 @@
 #include "pmc/seqsim/nufft.hpp"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +10,7 @@
 
 #include "pmc/error.hpp"
 #include "fft_sizes.hpp"
+#include "huge_pages.hpp"
 #include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
@@ -40,16 +39,10 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
   }
 }
 
-// The grid is GBs touched at random by the gather and in long strides by the FFT: on 2 MiB pages
-// (transparent huge pages, "madvise" mode on Debian) the page faults of its first touch and the
-// TLB misses cost far less than on 4 KiB pages.
-constexpr size_t kHugePage = size_t(2) << 20;
-
-void* allocate_huge(size_t rounded) {
-  void* p = std::aligned_alloc(kHugePage, rounded);
-  if (p) madvise(p, rounded, MADV_HUGEPAGE);  // advice only: its failure changes nothing
-  return p;
-}
+// The grid is GBs touched at random by the gather and in long strides by the FFT: on huge pages
+// (huge_pages.hpp).
+using detail::allocate_huge;
+using detail::kHugePage;
 
 // One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
 // runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of

@@ -41,10 +41,6 @@ void* plan_columns(int n, int howmany, cfloat* in, cfloat* out) {
   return p;
 }
 
-void run(void* plan, cfloat* in, cfloat* out) {
-  fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
-}
-
 }  // namespace
 
 std::mutex& fftw_planner_mutex() {
@@ -52,13 +48,19 @@ std::mutex& fftw_planner_mutex() {
   return m;
 }
 
+// Single-threaded plans: every pass already runs on the engine's own workers. The planner's thread
+// count is global, and recon sets it to 2 for its own transforms (fft_plan.cpp): planned after a
+// recon, these small batch plans split every execute over FFTW's threads as well — in `reproduce`,
+// every scan after the first spent ≈ 1.8× the FFT CPU and made ≈ 25 M context switches.
 void* plan_contiguous(int n, int howmany, cfloat* in, cfloat* out) {
   std::lock_guard<std::mutex> lock(fftw_planner_mutex());
   const SingleThreadedPlanner single;
   return plan_columns(n, howmany, in, out);
 }
 
-void run_plan(void* plan, cfloat* in, cfloat* out) { run(plan, in, out); }
+void run_plan(void* plan, cfloat* in, cfloat* out) {
+  fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
+}
 
 void destroy_plan(void* plan) {
   std::lock_guard<std::mutex> lock(fftw_planner_mutex());
@@ -87,25 +89,15 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
     buffers_.push_back(static_cast<cfloat*>(fftwf_malloc(words * sizeof(cfloat))));
     if (!buffers_.back()) throw runtime_failure("nufft: cannot allocate the FFT pass buffers");
   }
-  std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-  // Single-threaded plans: each pass already runs on `threads` workers. The planner's thread count
-  // is global, and recon sets it to 2 for its own transforms (fft_plan.cpp): planned after a recon,
-  // these small batch plans split every execute over FFTW's threads as well — in `reproduce`, every
-  // scan after the first spent ≈ 1.8× the FFT CPU and made ≈ 25 M context switches.
-  const SingleThreadedPlanner single;
   // fftwf_malloc: every buffer has the same alignment, so the plans serve every thread's pair.
   // x: one transform, run per basis (pass_x), so that the result does not depend on the chunk's B.
-  plan_x_ = plan_columns(m[0], 1, buffers_[0], buffers_[1]);
-  plan_y_ = plan_columns(m[1], kTile, buffers_[0], buffers_[1]);
-  plan_z_ = plan_columns(m[2], kTile, buffers_[0], buffers_[1]);
+  plan_x_ = plan_contiguous(m[0], 1, buffers_[0], buffers_[1]);
+  plan_y_ = plan_contiguous(m[1], kTile, buffers_[0], buffers_[1]);
+  plan_z_ = plan_contiguous(m[2], kTile, buffers_[0], buffers_[1]);
 }
 
 PrunedFft3::~PrunedFft3() {
-  {
-    std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-    for (void* p : {plan_x_, plan_y_, plan_z_})
-      if (p) fftwf_destroy_plan(static_cast<fftwf_plan>(p));
-  }
+  for (void* p : {plan_x_, plan_y_, plan_z_}) destroy_plan(p);
   for (cfloat* b : buffers_) fftwf_free(b);
 }
 
@@ -201,7 +193,7 @@ void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::
       for (size_t c = 0; c < count; ++c) buf[c * len + i] = src[c];
     }
   }
-  run(plan, buf, res);
+  run_plan(plan, buf, res);
   for (int i = 0; i < n; ++i)
     if (keep(i)) {
       cfloat* dst = base + size_t(i) * stride;
@@ -293,7 +285,7 @@ void PrunedFft3::pass_x(const std::vector<int>& rows) const {
       for (const Range& x : nonzero_[0])
         for (size_t i = size_t(x.first), end = i + size_t(x.count); i < end; ++i)
           for (size_t j = 0; j < B; ++j) buf[j * ld + i] = src[i * B + j];
-      for (size_t j = 0; j < B; ++j) run(plan_x_, buf + j * ld, res + j * ld);
+      for (size_t j = 0; j < B; ++j) run_plan(plan_x_, buf + j * ld, res + j * ld);
       for (size_t i = 0; i < mx; ++i)
         for (size_t j = 0; j < B; ++j) src[i * B + j] = res[j * ld + i];
     }

@@ -40,10 +40,11 @@ std::mutex& fftw_planner_mutex();
 // buf + c·len), every element in the fine index range of `axis` (1: y, 2: z), at its oversampled
 // index (as the grid holds it: (i − n/2) mod M): the columns at interleaved offsets
 // [first, first + count) (x·B + basis) of the row at oversampled `other` (z for axis y, y for axis z).
+// It returns false when every value it wrote is zero.
 class FirstPassSource {
  public:
   virtual ~FirstPassSource() = default;
-  virtual void fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const = 0;
+  virtual bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const = 0;
 };
 
 class PrunedFft3 {

@@ -1,11 +1,8 @@
 #include "separable.hpp"
 
 #include <fftw3.h>
-#include <sys/mman.h>
-#include <time.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <cstdlib>
@@ -13,7 +10,9 @@
 
 #include "parallel.hpp"
 #include "pmc/error.hpp"
+#include "huge_pages.hpp"
 #include "pruned_fft.hpp"
+#include "stage.hpp"
 
 namespace pmc::seqsim::detail {
 namespace {
@@ -22,22 +21,6 @@ using cfloat = std::complex<float>;
 constexpr int kCols = 32;           // columns per y or z piece (the plans' fixed batch)
 constexpr double kAlong = 1e-10;    // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
 constexpr double kSameU = 1e-11;    // u values (cycles per fine sample) closer than this share their taps
-
-using Clock = std::chrono::steady_clock;
-double process_cpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
-}
-struct Timer {
-  double &wall, &cpu;
-  Clock::time_point t0 = Clock::now();
-  double c0 = process_cpu_s();
-  ~Timer() {
-    wall += std::chrono::duration<double>(Clock::now() - t0).count();
-    cpu += process_cpu_s() - c0;
-  }
-};
 
 // W wrapped tap indices and weights of one u on one axis.
 struct Taps {
@@ -51,16 +34,6 @@ Taps taps_of(const Nufft3& nufft, int axis, double u) {
   return t;
 }
 
-// A line's k_O at sample 0 and its step per sample, as gather_lines computes them.
-void line_k(const Protocol& p, const LinePlan& l, const PoseFrame& f, Eigen::Vector3d& ks0, Eigen::Vector3d& dks,
-            Eigen::Vector3d& ko0, Eigen::Vector3d& dko) {
-  const Eigen::Vector3d kl0 = p.k_logical(l.phase, l.partition, 0);
-  ks0 = l.G * kl0;
-  dks = l.G * (p.k_logical(l.phase, l.partition, 1) - kl0);
-  ko0 = f.A.transpose() * ks0;
-  dko = f.A.transpose() * dks;
-}
-
 // Fine index i of an axis of n points ↦ its oversampled index (as Nufft3::point).
 inline int wrap_index(int i, int n, int m) { return (i - n / 2 + m) % m; }
 
@@ -69,10 +42,8 @@ inline int wrap_index(int i, int n, int m) { return (i - n / 2 + m) % m; }
 bool lines_along_object_x(const std::vector<const ScanPlan*>& plans) {
   for (const ScanPlan* plan : plans)
     for (const LinePlan& l : plan->lines) {
-      PoseFrame f;  // only A matters here: as VoxelPhysics::frame
-      f.A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
-      Eigen::Vector3d ks0, dks, ko0, dko;
-      line_k(plan->protocol, l, f, ks0, dks, ko0, dko);
+      // A as VoxelPhysics::frame computes it.
+      const Eigen::Vector3d dko = line_k(plan->protocol, l, l.pose.q_scanner_from_object.normalized().toRotationMatrix()).dko;
       const double tol = kAlong * dko.norm();
       if (!(std::abs(dko.y()) <= tol && std::abs(dko.z()) <= tol)) return false;
     }
@@ -88,7 +59,6 @@ struct SeparableNode::Impl {
   size_t ldx = 0;  // per basis in the x pass's buffers: Mx rounded up to 8 (64-byte aligned rows)
   void *plan_x = nullptr, *plan_y = nullptr, *plan_z = nullptr;
   std::vector<cfloat*> buffers;  // per thread: input, output
-  std::vector<std::int32_t> dense;  // fine voxel → its index in the node's active list, or −1
   // The y pass's and the z pass's results. Kept from node to node and grown without copying, on huge
   // pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page, 0.2–0.4 s
   // a node on this VM.
@@ -99,19 +69,16 @@ struct SeparableNode::Impl {
     cfloat* reserve(size_t n) {
       if (n > capacity) {
         std::free(p);
-        p = nullptr;
-        const size_t bytes = (std::max(n, capacity + capacity / 2) * sizeof(cfloat) + kHuge - 1) / kHuge * kHuge;
-        p = static_cast<cfloat*>(std::aligned_alloc(kHuge, bytes));
+        const size_t bytes = huge_rounded(std::max(n, capacity + capacity / 2) * sizeof(cfloat));
+        p = static_cast<cfloat*>(allocate_huge(bytes));
+        capacity = 0;
         if (!p) throw runtime_failure("engine: cannot allocate " + std::to_string(bytes >> 20) + " MiB for the separable passes");
-        madvise(p, bytes, MADV_HUGEPAGE);  // advice only
         capacity = bytes / sizeof(cfloat);
       }
       return p;
     }
   };
-  static constexpr size_t kHuge = size_t(2) << 20;
   Buffer t1, t2;
-  SeparableTimes times;
 
   Impl(const Nufft3& nu, int ch, const Segments& sg, double gib, int th)
       : nufft(nu), channels(ch), segments(int(sg.t_s.size())), threads(std::max(1, th)), seg(sg),
@@ -127,35 +94,31 @@ struct SeparableNode::Impl {
     plan_x = plan_contiguous(m[0], 1, buffers[0], buffers[1]);
     plan_y = plan_contiguous(m[1], kCols, buffers[0], buffers[1]);
     plan_z = plan_contiguous(m[2], kCols, buffers[0], buffers[1]);
-    if (!plan_x || !plan_y || !plan_z) throw runtime_failure("engine: FFTW could not plan the separable passes");
   }
   ~Impl() {
     for (void* p : {plan_x, plan_y, plan_z}) destroy_plan(p);
     for (cfloat* b : buffers) fftwf_free(b);
   }
+  // Coils per group (all segments) whose T1 and T2 fit the budget, for a node of n_y distinct u_y
+  // and n_pairs distinct (u_y, u_z).
+  int coils_per_group(size_t n_y, size_t n_pairs) const {
+    const double per_coil = 8.0 * double(segments) * double(n[0]) * (double(n_y) * double(n[2]) + double(n_pairs));
+    return std::clamp(int(budget_bytes / per_coil), 1, channels);
+  }
 };
 
 SeparableNode::SeparableNode(const Nufft3& nufft, int channels, const Segments& seg, double memory_gib, int threads)
-    : impl_(new Impl(nufft, channels, seg, memory_gib, threads)) {}
+    : impl_(std::make_unique<Impl>(nufft, channels, seg, memory_gib, threads)) {}
 
-SeparableNode::~SeparableNode() { delete impl_; }
+SeparableNode::~SeparableNode() = default;
 
-const SeparableTimes& SeparableNode::times() const { return impl_->times; }
-
-int SeparableNode::coils_per_group(size_t n_y, size_t n_pairs) const {
-  const Impl& d = *impl_;
-  const double per_coil =
-      8.0 * double(d.segments) * double(d.n[0]) * (double(n_y) * double(d.n[2]) + double(n_pairs));
-  return std::clamp(int(d.budget_bytes / per_coil), 1, d.channels);
-}
-
-bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const VoxelPhysics& physics,
-                             const NodeWeights& w, const std::vector<LineWeight>& lines, size_t block,
-                             bool (*done)(void*, int), void* ctx) {
+bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& physics, const NodeWeights& w,
+                        const std::vector<std::int32_t>& dense_of_object, const std::vector<LineWeight>& lines,
+                        size_t block, EngineStats& st, const std::function<bool(int)>& block_done) {
   Impl& d = *impl_;
   const Nufft3& nufft = d.nufft;
   const int W = nufft.width(), S = d.segments;
-  const int nx = d.n[0], ny = d.n[1], nz = d.n[2], Mx = d.m[0], My = d.m[1], Mz = d.m[2];
+  const int nx = d.n[0], nz = d.n[2], Mx = d.m[0], My = d.m[1], Mz = d.m[2];
   const FineObject& obj = physics.object();
   const Eigen::Vector3d h = obj.grid.spacing_mm;
 
@@ -163,7 +126,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
   struct Ref {
     int target, q;
     double uy, uz;
-    int slot = 0, pair = 0;
+    int pair = 0;
   };
   std::vector<Ref> refs;
   refs.reserve(lines.size() * targets.size());
@@ -171,9 +134,8 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     for (size_t t = 0; t < targets.size(); ++t) {
       const ScanPlan& plan = *targets[t].plan;
       const LinePlan& l = plan.lines[size_t(lines[q].line)];
-      Eigen::Vector3d ks0, dks, ko0, dko;
-      line_k(plan.protocol, l, physics.frame(l.pose), ks0, dks, ko0, dko);
-      const Eigen::Vector3d mid = ko0 + 0.5 * plan.protocol.n_readout() * dko;  // y, z fixed to ~1e-10
+      const LineK k = line_k(plan.protocol, l, physics.frame(l.pose).A);
+      const Eigen::Vector3d mid = k.ko0 + 0.5 * plan.protocol.n_readout() * k.dko;  // y, z fixed to ~1e-10
       refs.push_back({int(t), int(q), mid.y() * h.y(), mid.z() * h.z()});
     }
   std::vector<size_t> order(refs.size());
@@ -190,7 +152,6 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
       slot_u = refs[order[i]].uy;
       size_t j = i;
       while (j < order.size() && refs[order[j]].uy - slot_u <= kSameU) ++j;
-      const int slot = int(y_taps.size());
       y_taps.push_back(taps_of(nufft, 1, slot_u));
       std::sort(order.begin() + std::ptrdiff_t(i), order.begin() + std::ptrdiff_t(j),
                 [&](size_t a, size_t b) { return refs[a].uz < refs[b].uz; });
@@ -199,7 +160,6 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
         const int pair = int(z_taps.size());
         z_taps.push_back(taps_of(nufft, 2, pair_u));
         for (; k < j && refs[order[k]].uz - pair_u <= kSameU; ++k) {
-          refs[order[k]].slot = slot;
           refs[order[k]].pair = pair;
         }
       }
@@ -209,10 +169,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
   }
   const size_t n_slots = y_taps.size(), n_pairs = z_taps.size();
 
-  // Fine voxel → active index of the node's object (the weights are per active voxel).
-  dense_index(obj, d.dense);
-
-  const int group = coils_per_group(n_slots, n_pairs);
+  const int group = d.coils_per_group(n_slots, n_pairs);
   for (int c0 = 0; c0 < d.channels; c0 += group) {
     const int nc = std::min(group, d.channels - c0), nb = nc * S;
     const bool last_group = c0 + nc >= d.channels;
@@ -221,54 +178,19 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     cfloat* const t1 = d.t1.reserve(n_slots * size_t(nz) * cols);  // every value is written below
     cfloat* const t2 = d.t2.reserve(n_pairs * cols);
     {
-      // y: per z plane and piece of kCols (x, basis) columns, filled from the node's weights (a piece's
-      // columns are runs of one x: its voxel's channels and segment phasors are one or two cache
-      // lines), then the FFT and the W taps at each u_y.
-      Timer timer{d.times.fft_wall, d.times.fft_cpu};
+      // y: per z plane and piece of kCols (x, basis) columns, filled from the node's weights
+      // (NodeSource), then the FFT and the W taps at each u_y.
+      Stage stage(st.seconds_fft, st.cpu_fft);
       parallel_slices(nz * pieces, d.threads, [&](int t, int b, int e) {
         cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
         std::fill_n(in, size_t(kCols) * size_t(My), cfloat());  // the zero part of every column stays zero
-        const std::int32_t* const dense = d.dense.data();
-        const cfloat* const coil = w.coil.data();
-        const cfloat* const phasor = w.phasor.data();
-        const size_t C = size_t(w.channels);
-        struct Run {  // columns [j0, j1) of the piece: one x
-          int x, j0, j1;
-        };
+        // A group is the chunk of its coils × every segment: basis s·nc + c, as the 3D path's chunks.
+        const Chunk group_chunk{c0, nc, nc, 0, S};
+        const NodeSource source(w, group_chunk, dense_of_object, d.n, d.m, nb);
         for (int item = b; item < e; ++item) {
           const int z = item / pieces;
           const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
-          Run runs[kCols];
-          int n_runs = 0, coil_of[kCols], seg_of[kCols];
-          for (size_t j = 0; j < count; ++j) {
-            const size_t col = c_first + j, basis = col % size_t(nb);
-            const int x = int(col / size_t(nb));
-            coil_of[j] = c0 + int(basis % size_t(nc));
-            seg_of[j] = int(basis / size_t(nc));
-            if (n_runs == 0 || runs[n_runs - 1].x != x) runs[n_runs++] = {x, int(j), int(j)};
-            runs[n_runs - 1].j1 = int(j) + 1;
-          }
-          bool any = false;
-          for (int y = 0; y < ny; ++y) {
-            const std::int32_t* row = dense + size_t(nx) * (size_t(y) + size_t(ny) * size_t(z));
-            cfloat* dst = in + size_t(wrap_index(y, ny, My));
-            for (int r = 0; r < n_runs; ++r) {
-              const std::int32_t a = row[runs[r].x];
-              if (a < 0) {
-                for (int j = runs[r].j0; j < runs[r].j1; ++j) dst[size_t(j) * size_t(My)] = cfloat();
-                continue;
-              }
-              any = true;
-              const cfloat* u = coil + size_t(a) * C;
-              const cfloat* q = phasor + size_t(a) * size_t(S);
-              for (int j = runs[r].j0; j < runs[r].j1; ++j) {
-                const cfloat uc = u[coil_of[j]], qs = q[seg_of[j]];
-                dst[size_t(j) * size_t(My)] = {uc.real() * qs.real() - uc.imag() * qs.imag(),
-                                               uc.real() * qs.imag() + uc.imag() * qs.real()};
-              }
-            }
-          }
-          if (!any) {  // an empty piece: zero in t1
+          if (!source.fill_fine(1, z, c_first, count, in, size_t(My))) {  // empty: zero in t1
             for (size_t slot = 0; slot < n_slots; ++slot)
               std::fill_n(t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
             continue;
@@ -289,7 +211,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     }
     {
       // z: per y slot and piece of (x, basis) columns.
-      Timer timer{d.times.fft_wall, d.times.fft_cpu};
+      Stage stage(st.seconds_fft, st.cpu_fft);
       parallel_slices(int(n_slots) * pieces, d.threads, [&](int t, int b, int e) {
         cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
         std::fill_n(in, size_t(kCols) * size_t(Mz), cfloat());
@@ -320,21 +242,21 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
     for (size_t r0 = 0; r0 < refs.size(); r0 += per_block) {
       const size_t r1 = std::min(refs.size(), r0 + per_block);
       {
-        Timer timer{d.times.gather_wall, d.times.gather_cpu};
+        Stage stage(st.seconds_gather, st.cpu_gather);
         parallel_slices(int(r1 - r0), d.threads, [&](int t, int b, int e) {
           cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
           for (int bb = 0; bb < nb; ++bb) std::fill_n(in + size_t(bb) * d.ldx, size_t(Mx), cfloat());
           for (int item = b; item < e; ++item) {
             const Ref& ref = refs[r0 + size_t(item)];
-            const SeparableTarget& target = targets[size_t(ref.target)];
+            const Target& target = targets[size_t(ref.target)];
             const ScanPlan& plan = *target.plan;
             const Protocol& p = plan.protocol;
             const int li = lines[size_t(ref.q)].line, nro = p.n_readout();
             const double weight = lines[size_t(ref.q)].weight;
             const LinePlan& l = plan.lines[size_t(li)];
             const PoseFrame f = physics.frame(l.pose);
-            Eigen::Vector3d ks0, dks, ko0, dko;
-            line_k(p, l, f, ks0, dks, ko0, dko);
+            const LineK k = line_k(p, l, f.A);
+            const Eigen::Vector3d &ks0 = k.ks0, &dks = k.dks, &ko0 = k.ko0, &dko = k.dko;
             const cfloat* src = t2 + size_t(ref.pair) * cols;
             for (int x = 0; x < nx; ++x) {
               const size_t mx = size_t(wrap_index(x, nx, Mx));
@@ -375,7 +297,7 @@ bool SeparableNode::run_impl(const std::vector<SeparableTarget>& targets, const 
         });
       }
       if (!last_group) continue;
-      const bool go_on = done(ctx, lines[size_t(refs[r1 - 1].q)].line);
+      const bool go_on = block_done(lines[size_t(refs[r1 - 1].q)].line);
       if (!go_on && r1 < refs.size()) return false;
     }
   }

@@ -23,27 +23,23 @@
 // count of contiguous columns (or one basis), so the k-space does not depend on the grouping.
 #include <complex>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <vector>
 
 #include "node_work.hpp"
 
 namespace pmc::seqsim::detail {
 
-// True when every line of every plan reads k_O along the object's x axis in the frame `physics`
-// discretises in (|dk_O,y|, |dk_O,z| ≤ 1e-10·|dk_O| per sample: rounding of G = A·A₀ᵀ is ~1e-16).
+// True when every line of every plan reads k_O along the object's x axis in the plans' frame
+// (|dk_O,y|, |dk_O,z| ≤ 1e-10·|dk_O| per sample: rounding of G = A·A₀ᵀ is ~1e-16).
 bool lines_along_object_x(const std::vector<const ScanPlan*>& plans);
 
 // One node of the separable path, for every target: adds each line's samples, weighted by its node
 // share, into the target's k-space. `nufft` provides the sizes, kernel and deapodisation (its grid
-// is never touched: constructed without one). block_done(last_line_done_index) is called after each
-// block of `block` lines of the last group, in time order; it returns false to stop (cancel).
-struct SeparableTarget {
-  const ScanPlan* plan;
-  KSpace* ks;
-};
-struct SeparableTimes {
-  double fill_wall = 0, fill_cpu = 0, fft_wall = 0, fft_cpu = 0, gather_wall = 0, gather_cpu = 0;
-};
+// is never touched: constructed without one). The y and z passes count as the fft stage, the x
+// passes and samples as the gather stage of `st`. block_done(last line index done) is called after
+// each block of `block` lines of the last group, in time order; it returns false to stop (cancel).
 class SeparableNode {
  public:
   SeparableNode(const Nufft3& nufft, int channels, const Segments& seg, double memory_gib, int threads);
@@ -51,26 +47,14 @@ class SeparableNode {
   SeparableNode(const SeparableNode&) = delete;
   SeparableNode& operator=(const SeparableNode&) = delete;
 
-  // Coils per group for a node whose lines have n_y distinct u_y and n_pairs distinct (u_y, u_z).
-  int coils_per_group(size_t n_y, size_t n_pairs) const;
-  const SeparableTimes& times() const;  // y and z passes (fft), x pass and samples (gather), summed
-  template <class BlockDone>
-  bool run(const std::vector<SeparableTarget>& targets, const VoxelPhysics& physics, const NodeWeights& w,
-           const std::vector<LineWeight>& lines, size_t block, const BlockDone& block_done);
+  // dense: dense_index of physics.object(), the object w was computed for.
+  bool run(const std::vector<Target>& targets, const VoxelPhysics& physics, const NodeWeights& w,
+           const std::vector<std::int32_t>& dense, const std::vector<LineWeight>& lines, size_t block,
+           EngineStats& st, const std::function<bool(int)>& block_done);
 
  private:
   struct Impl;
-  Impl* impl_;
-  bool run_impl(const std::vector<SeparableTarget>& targets, const VoxelPhysics& physics, const NodeWeights& w,
-                const std::vector<LineWeight>& lines, size_t block, bool (*done)(void*, int), void* ctx);
+  std::unique_ptr<Impl> impl_;
 };
-
-template <class BlockDone>
-bool SeparableNode::run(const std::vector<SeparableTarget>& targets, const VoxelPhysics& physics,
-                        const NodeWeights& w, const std::vector<LineWeight>& lines, size_t block,
-                        const BlockDone& block_done) {
-  auto call = [](void* ctx, int line) { return (*static_cast<const BlockDone*>(ctx))(line); };
-  return run_impl(targets, physics, w, lines, block, call, const_cast<void*>(static_cast<const void*>(&block_done)));
-}
 
 }  // namespace pmc::seqsim::detail

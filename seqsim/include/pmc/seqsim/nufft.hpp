@@ -123,7 +123,6 @@ class Nufft3 {
     kernel_.weights_f(u * m_[size_t(a)], first, w);
     return first;
   }
-  float deapod_axis(int a, int v) const { return deapod_[size_t(a)][size_t(v)]; }
   void contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const;
   // F_b(ux, u_y, u_z) for b in [b0, b0+count), (u_y, u_z) those of `line`; its x taps must lie in
   // the contracted range. Reentrant (const).
