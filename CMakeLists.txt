@@ -19,11 +19,13 @@ include(PmcCcache)
 include(PmcWarnings)
 include(PmcDependencies)
 
+add_subdirectory(core)
 add_subdirectory(firmware)
 add_subdirectory(phantoms)
 add_subdirectory(firmware/board)
 add_subdirectory(tracker)
 add_subdirectory(seqsim)
+add_subdirectory(loop)
 add_subdirectory(recon)
 add_subdirectory(cli)
 

@@ -3,7 +3,7 @@ file(GLOB PMC_EXPERIMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e
 add_library(pmc_experiments STATIC ${PMC_EXPERIMENT_SOURCES})
 add_library(pmc::experiments ALIAS pmc_experiments)
 target_include_directories(pmc_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pmc_experiments PUBLIC pmc::recon pmc::seqsim pmc::tracker pmc::board pmc::phantoms
+target_link_libraries(pmc_experiments PUBLIC pmc::recon pmc::loop pmc::seqsim pmc::tracker pmc::board pmc::phantoms
   pmc::firmware Threads::Threads)
 pmc_set_warnings(pmc_experiments)
 

@@ -3,7 +3,7 @@
 
 #include "command.hpp"
 #include "pmc/board/calibration_log.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace {
 

@@ -3,7 +3,7 @@
 
 #include "command.hpp"
 #include "pmc/board/device_run.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace {
 

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "command.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/recon/nifti.hpp"
 

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "command.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/client.hpp"
 
 namespace {

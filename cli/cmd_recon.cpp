@@ -2,7 +2,7 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/kspace.hpp"
 #include "pmc/recon/nifti.hpp"
 #include "pmc/recon/panels.hpp"

@@ -6,7 +6,7 @@
 
 #include "command.hpp"
 #include "experiments/reproduce.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace {
 

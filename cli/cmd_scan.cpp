@@ -8,13 +8,13 @@
 
 #include "command.hpp"
 #include "experiments/scan_source.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
-#include "pmc/seqsim/scan_log.hpp"
+#include "pmc/loop/scan_log.hpp"
 
 namespace {
 
@@ -153,13 +153,13 @@ int run_scan(pmc::cli::Args& cli_args) {
   seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source);
   const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
   const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
-  const auto log_rows = seqsim::build_scan_log(plan, choice.records(), choice.status);
-  const auto summary = seqsim::summarize_scan_log(log_rows, motion);
+  const auto log_rows = loop::build_scan_log(plan, choice.records(), choice.status);
+  const auto summary = loop::summarize_scan_log(log_rows, motion);
   seqsim::RawInfo info{a.phantom, a.motion, a.correction, a.engine.effects.str(), a.engine.seed,
                        a.engine.effects.noise ? a.engine.snr : 0.0, Eigen::Vector3d::Zero()};
   if (complete) seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
   else seqsim::write_ismrmrd_incomplete(a.out, plan, sim.ks, info, protocol.n_lines());
-  if (!a.log.empty()) seqsim::write_scan_log(a.log, log_rows, summary, complete);
+  if (!a.log.empty()) loop::write_scan_log(a.log, log_rows, summary, complete);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
               protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils, a.engine.effects.str().c_str(),

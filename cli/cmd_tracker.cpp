@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/service.hpp"
 
 namespace {

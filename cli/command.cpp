@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::cli {
 

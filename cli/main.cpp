@@ -5,7 +5,7 @@
 #include <iostream>
 
 #include "command.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace {
 

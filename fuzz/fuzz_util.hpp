@@ -11,7 +11,7 @@
 #include <exception>
 #include <string>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::fuzz {
 

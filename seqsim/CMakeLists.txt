@@ -1,7 +1,7 @@
 # Scan protocols, TR loop, orientation sources, Bloch-lite k-space engine, ISMRMRD writer.
 file(GLOB PMC_SEQSIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 pmc_add_library(seqsim SOURCES ${PMC_SEQSIM_SOURCES})
-target_link_libraries(pmc_seqsim PUBLIC pmc::phantoms pmc::board pmc::tracker Eigen3::Eigen
+target_link_libraries(pmc_seqsim PUBLIC pmc::phantoms pmc::core Eigen3::Eigen
   ISMRMRD::ISMRMRD PkgConfig::FFTW3F ${FFTW3F_THREADS_LIB} tomlplusplus::tomlplusplus Threads::Threads)
 # The raw writer silences HDF5's own error printing and keeps HDF5's exit-time cleanup from
 # touching a file whose close failed (docs/RELIABILITY.md, full disk).

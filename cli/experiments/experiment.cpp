@@ -1,6 +1,6 @@
 #include "experiment.hpp"
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/reconstruct.hpp"
 
 namespace pmc::experiments {
@@ -86,14 +86,14 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
                                          device.board.mech);
   const double t_ref = seqsim::tr_timing(spec.protocol, 0).t_echo_s;
   std::unique_ptr<seqsim::OrientationSource> source;
-  seqsim::VirtualTrackerSource* tracker_source = nullptr;
+  loop::VirtualTrackerSource* tracker_source = nullptr;
   std::string status = "NONE";
   if (spec.correction == Correction::kTracker) {
-    seqsim::ClosedLoopConfig cfg;
+    loop::ClosedLoopConfig cfg;
     cfg.device = device;
     cfg.tracker = spec.tracker;
     cfg.tracker.seed = spec.seed;
-    auto src = seqsim::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);
+    auto src = loop::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);
     tracker_source = src.get();
     source = std::move(src);
   } else {
@@ -102,8 +102,8 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
     status = spec.correction == Correction::kTruth ? "TRUTH" : "NONE";
   }
   out.plan = seqsim::plan_scan(spec.protocol, spec.motion, *source);
-  out.log = seqsim::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
-  out.summary = seqsim::summarize_scan_log(out.log, spec.motion);
+  out.log = loop::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
+  out.summary = loop::summarize_scan_log(out.log, spec.motion);
   if (tracker_source) out.counters = tracker_source->parser_counters();
   return out;
 }

@@ -11,9 +11,9 @@
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/recon/image.hpp"
 #include "pmc/recon/kspace.hpp"
-#include "pmc/seqsim/closed_loop.hpp"
+#include "pmc/loop/closed_loop.hpp"
 #include "pmc/seqsim/engine.hpp"
-#include "pmc/seqsim/scan_log.hpp"
+#include "pmc/loop/scan_log.hpp"
 
 namespace pmc::experiments {
 
@@ -27,7 +27,7 @@ struct ScanSpec {
   board::Imperfections imperfections = board::Imperfections::kAll;
   // Applied to the device configuration after the imperfection profile (ablation, tests).
   std::function<void(board::DeviceConfig&)> tweak_device;
-  seqsim::VirtualTrackerSettings tracker;
+  loop::VirtualTrackerSettings tracker;
   seqsim::EngineOptions engine;
   std::uint64_t seed = 1;
   bool physics = true;  // false: run the TR loop only (the ablation needs no images)
@@ -36,8 +36,8 @@ struct ScanSpec {
 
 struct ScanResult {
   seqsim::ScanPlan plan;
-  std::vector<seqsim::ScanLogRow> log;
-  seqsim::ScanLogSummary summary;
+  std::vector<loop::ScanLogRow> log;
+  loop::ScanLogSummary summary;
   std::optional<tracker::ParserCounters> counters;  // tracker correction only
   seqsim::KSpace kspace;                            // empty unless physics
   recon::Image3 image;                              // empty unless physics

@@ -111,7 +111,7 @@ struct WorkerDrain {
   ~WorkerDrain();
 };
 // Mean of the applied rotations over the final-orientation window (after the truth last moved).
-Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,
+Eigen::Quaterniond final_window_rotation(const std::vector<loop::ScanLogRow>& log,
                                          const phantoms::Trajectory& truth, bool applied);
 
 }  // namespace pmc::experiments

@@ -117,7 +117,7 @@ void run_fig8(Context& ctx) {
       });
       // The scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
       // idle worker while the next scan runs (its gzip is serial).
-      seqsim::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log, (*img)[i].summary);
+      loop::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log, (*img)[i].summary);
       post_task(ctx, [img, i, stem] { recon::write_nifti((*img)[i].image, stem + "_" + kImages[i] + ".nii.gz"); });
       ctx.progress->step(scan_label(k, i) + " scan", ctx.scans->units(scan_label(k, i)));
     }

@@ -79,7 +79,7 @@ void run_fig9(Context& ctx) {
       // Each image as soon as it exists (a long run that is stopped keeps what it has computed):
       // the scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
       // idle worker while the next scan runs (its gzip is serial).
-      if (i > 0) seqsim::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
+      if (i > 0) loop::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
       post_task(ctx, [r, i, stem] { recon::write_nifti((*r)[i].image, stem + "_" + kKinds[i] + ".nii.gz"); });
       ctx.progress->step(scan_label(level, i) + " scan", ctx.scans->units(scan_label(level, i)));
     }

@@ -29,7 +29,7 @@ std::string protocols_text(const ReproduceOptions& o) {
 
 void write_report(Context& ctx) {
   if (!ctx.summary.count("query_reply_ms")) {
-    seqsim::QueryDelayModel d;
+    loop::QueryDelayModel d;
     char buf[96];
     std::snprintf(buf, sizeof buf, "%.2f (virtual clock: modelled mean round trip)", d.base_ms + d.jitter_mean_ms);
     ctx.summary["query_reply_ms"] = buf;

@@ -14,7 +14,7 @@
 #include <fstream>
 #include <iostream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "reproduce.hpp"
 
 namespace pmc::experiments {
@@ -158,13 +158,13 @@ WorkerDrain::~WorkerDrain() {
   }
 }
 
-Eigen::Quaterniond final_window_rotation(const std::vector<seqsim::ScanLogRow>& log,
+Eigen::Quaterniond final_window_rotation(const std::vector<loop::ScanLogRow>& log,
                                          const phantoms::Trajectory& truth, bool applied) {
   // The window starts 0.5 s after the truth last turned faster than 0.5 deg/s (tremor excluded).
   double t_settle = log.front().t_echo_s;
   const double dt = 5e-3;
   for (const auto& r : log) {
-    const double rate = seqsim::angle_between_deg(truth.at(r.t_echo_s + dt).q_scanner_from_object,
+    const double rate = loop::angle_between_deg(truth.at(r.t_echo_s + dt).q_scanner_from_object,
                                                   truth.at(r.t_echo_s - dt).q_scanner_from_object) / (2 * dt);
     if (rate > 0.5) t_settle = r.t_echo_s;
   }

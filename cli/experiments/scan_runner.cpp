@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/object_cache.hpp"
 
 namespace pmc::experiments {

@@ -1,11 +1,11 @@
 #include "scan_source.hpp"
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/endpoint.hpp"
 
 namespace pmc::experiments {
 
-const std::vector<seqsim::TrRecord>* SourceChoice::records() const {
+const std::vector<loop::TrRecord>* SourceChoice::records() const {
   if (virtual_tracker) return &virtual_tracker->records();
   if (realtime_tracker) return &realtime_tracker->records();
   return nullptr;
@@ -16,7 +16,7 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   SourceChoice c;
   if (req.clock != "virtual" && req.clock != "realtime")
     throw bad_input("scan: --clock=" + req.clock + " must be virtual or realtime");
-  const seqsim::MissPolicy policy = seqsim::parse_miss_policy(req.miss_policy);
+  const loop::MissPolicy policy = loop::parse_miss_policy(req.miss_policy);
   if (!(req.query_offset_ms >= 0 && req.query_offset_ms < protocol.tr_ms))
     throw bad_input("scan: --query-offset-ms=" + std::to_string(req.query_offset_ms) + " must be in [0, tr_ms=" +
                     std::to_string(protocol.tr_ms) + ")");
@@ -29,25 +29,25 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   }
   if (req.clock == "realtime") {
     if (req.tracker_endpoint.empty()) throw bad_input("scan: --clock realtime needs --tracker ADDR:PORT");
-    seqsim::RealtimeSettings s;
+    loop::RealtimeSettings s;
     s.policy = policy;
     s.query_offset_ms = req.query_offset_ms;
     s.tr_s = protocol.tr_ms * 1e-3;
     s.epoch_unix_s = req.epoch_unix_s;
     s.cancel = req.cancel;
-    auto src = std::make_unique<seqsim::RealtimeTrackerSource>(tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
+    auto src = std::make_unique<loop::RealtimeTrackerSource>(tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
     c.realtime_tracker = src.get();
     c.source = std::move(src);
     c.scanner = scanner;
     return c;
   }
-  seqsim::ClosedLoopConfig cfg;
+  loop::ClosedLoopConfig cfg;
   cfg.device = board::DeviceConfig::defaults(board::parse_imperfections(req.imperfections), req.seed);
   cfg.tracker.policy = policy;
   cfg.tracker.query_offset_ms = req.query_offset_ms;
   cfg.tracker.seed = req.seed;
   c.scanner = board::scanner_for_board(scanner, cfg.device.board.mech);
-  auto src = seqsim::make_virtual_tracker(protocol, motion, c.scanner, cfg);
+  auto src = loop::make_virtual_tracker(protocol, motion, c.scanner, cfg);
   c.virtual_tracker = src.get();
   c.source = std::move(src);
   return c;

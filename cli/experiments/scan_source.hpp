@@ -6,9 +6,9 @@
 #include <optional>
 #include <string>
 
-#include "pmc/seqsim/closed_loop.hpp"
-#include "pmc/seqsim/realtime_tracker.hpp"
-#include "pmc/seqsim/scan_log.hpp"
+#include "pmc/loop/closed_loop.hpp"
+#include "pmc/loop/realtime_tracker.hpp"
+#include "pmc/loop/scan_log.hpp"
 
 namespace pmc::experiments {
 
@@ -26,11 +26,11 @@ struct SourceRequest {
 
 struct SourceChoice {
   std::unique_ptr<seqsim::OrientationSource> source;
-  seqsim::VirtualTrackerSource* virtual_tracker = nullptr;
-  seqsim::RealtimeTrackerSource* realtime_tracker = nullptr;
+  loop::VirtualTrackerSource* virtual_tracker = nullptr;
+  loop::RealtimeTrackerSource* realtime_tracker = nullptr;
   std::string status = "TRUTH";
   phantoms::ScannerGeometry scanner;
-  const std::vector<seqsim::TrRecord>* records() const;
+  const std::vector<loop::TrRecord>* records() const;
 };
 
 SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::phantoms {
 namespace {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "shapes.hpp"
 

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <thread>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "shapes.hpp"
 
 namespace pmc::phantoms {

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::phantoms {
 namespace {

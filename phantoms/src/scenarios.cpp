@@ -9,7 +9,7 @@
 #include <random>
 #include <string>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/motion.hpp"
 
 namespace pmc::phantoms {

@@ -7,7 +7,7 @@
 #include <thread>
 #include <utility>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::recon::detail {
 namespace {

@@ -10,7 +10,7 @@
 #include <mutex>
 
 #include "ismrmrd_bulk.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/image.hpp"
 #include "pmc/recon/kspace.hpp"
 

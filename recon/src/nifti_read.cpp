@@ -11,7 +11,7 @@
 #include <memory>
 
 #include "nifti_header.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/nifti.hpp"
 
 namespace pmc::recon {

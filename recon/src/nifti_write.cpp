@@ -10,7 +10,7 @@
 #include <limits>
 
 #include "nifti_header.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/nifti.hpp"
 
 namespace pmc::recon {

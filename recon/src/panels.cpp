@@ -9,7 +9,7 @@
 #include <cstring>
 #include <memory>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::recon {
 namespace {

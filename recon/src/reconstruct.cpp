@@ -6,7 +6,7 @@
 #include <numbers>
 
 #include "fft_plan.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::recon {
 namespace {

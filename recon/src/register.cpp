@@ -8,7 +8,7 @@
 
 #include <Eigen/Geometry>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "register_internal.hpp"
 
 namespace pmc::recon {

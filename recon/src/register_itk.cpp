@@ -20,7 +20,7 @@
 #include <itkTranslationTransform.h>
 #include <itkVersorRigid3DTransform.h>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/register.hpp"
 #include "register_internal.hpp"
 #include "register_itk_parts.hpp"

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/register.hpp"
 
 namespace pmc::recon {

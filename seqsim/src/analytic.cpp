@@ -1,6 +1,6 @@
 // Analytic path: exact for additive phantoms with effects off (no grid anywhere).
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim {

@@ -10,9 +10,9 @@
 #include <cstdlib>
 #include <mutex>
 
-#include "huge_pages.hpp"
+#include "pmc/core/huge_pages.hpp"
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 #include "pruned_fft.hpp"
 
@@ -32,7 +32,7 @@ int even_fft_size(int n) {
 // fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages on this VM.
 struct FftwBuffer {
   explicit FftwBuffer(size_t n)
-      : p(static_cast<std::complex<float>*>(detail::allocate_huge(detail::huge_rounded(n * sizeof(std::complex<float>))))) {
+      : p(static_cast<std::complex<float>*>(core::allocate_huge(core::huge_rounded(n * sizeof(std::complex<float>))))) {
     if (!p) throw runtime_failure("dipole maps: out of memory");
   }
   ~FftwBuffer() { std::free(p); }

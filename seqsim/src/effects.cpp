@@ -1,7 +1,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim {

@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "gradnl_warp.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 #include "node_work.hpp"

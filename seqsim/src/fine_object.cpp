@@ -5,7 +5,7 @@
 
 #include "coil_maps.hpp"
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim {
 

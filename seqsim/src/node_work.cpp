@@ -6,7 +6,7 @@
 #include <string>
 
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim::detail {
 

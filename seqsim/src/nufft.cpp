@@ -8,9 +8,9 @@
 #include <utility>
 #include <immintrin.h>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "fft_sizes.hpp"
-#include "huge_pages.hpp"
+#include "pmc/core/huge_pages.hpp"
 #include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
@@ -41,8 +41,8 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 
 // The grid is GBs touched at random by the gather and in long strides by the FFT: on huge pages
 // (huge_pages.hpp).
-using detail::allocate_huge;
-using detail::kHugePage;
+using core::allocate_huge;
+using core::kHugePage;
 
 // One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
 // runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of

@@ -1,6 +1,6 @@
 #include "pmc/seqsim/orientation.hpp"
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim {
 namespace {

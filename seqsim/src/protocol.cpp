@@ -3,7 +3,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim {
 namespace {

@@ -8,7 +8,7 @@
 #include <mutex>
 
 #include "parallel.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim::detail {
 namespace {

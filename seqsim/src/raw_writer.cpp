@@ -11,7 +11,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::seqsim {
 namespace {

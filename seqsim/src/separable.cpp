@@ -9,8 +9,8 @@
 #include <string>
 
 #include "parallel.hpp"
-#include "pmc/error.hpp"
-#include "huge_pages.hpp"
+#include "pmc/core/error.hpp"
+#include "pmc/core/huge_pages.hpp"
 #include "pruned_fft.hpp"
 #include "stage.hpp"
 
@@ -18,6 +18,8 @@ namespace pmc::seqsim::detail {
 namespace {
 
 using cfloat = std::complex<float>;
+using core::allocate_huge;
+using core::huge_rounded;
 constexpr int kCols = 32;           // columns per y or z piece (the plans' fixed batch)
 constexpr double kAlong = 1e-10;    // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
 constexpr double kSameU = 1e-11;    // u values (cycles per fine sample) closer than this share their taps

@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "gradnl_warp.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 
 namespace pmc::seqsim {

@@ -1,3 +1,3 @@
 pmc_add_test_suite(test_board
-  SOURCES test_ellipsoid_fit.cpp test_calibration.cpp test_accuracy.cpp test_emulator.cpp test_device_cli.cpp test_table1.cpp
+  SOURCES ellipsoid_fit_test.cpp calibration_test.cpp accuracy_test.cpp emulator_test.cpp device_cli_test.cpp table1_test.cpp
   LIBS pmc::board pmc::firmware pmc::phantoms Eigen3::Eigen)

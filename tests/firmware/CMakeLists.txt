@@ -1,3 +1,3 @@
 pmc_add_test_suite(test_firmware
-  SOURCES test_vector_math.cpp test_triad.cpp test_filter.cpp test_no_heap.cpp
+  SOURCES vector_math_test.cpp triad_test.cpp filter_test.cpp no_heap_test.cpp
   LIBS pmc::firmware Eigen3::Eigen)

@@ -6,10 +6,10 @@
 #include <cstring>
 
 #include "pmc/firmware/packet.hpp"
-#include "pmc/seqsim/scan_log.hpp"
-#include "pmc/seqsim/virtual_tracker.hpp"
+#include "pmc/loop/scan_log.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 namespace {
 
 // 300 Hz on a device clock running 2000 ppm slow (as the board's default): the packet phase then
@@ -53,7 +53,7 @@ VirtualTrackerSettings exact_settings() {
 }
 
 std::vector<TrRecord> run(VirtualTrackerSource& src, int n) {
-  for (int tr = 0; tr < n; ++tr) src.rotation(TrTiming{tr, tr * kTr_s, tr * kTr_s + 3.76e-3});
+  for (int tr = 0; tr < n; ++tr) src.rotation(seqsim::TrTiming{tr, tr * kTr_s, tr * kTr_s + 3.76e-3});
   return src.records();
 }
 
@@ -157,4 +157,4 @@ TEST(ScanLog, SummaryLineHasTheContractKeys) {
 }
 
 }  // namespace
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <numbers>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/motion.hpp"
 
 namespace pp = pmc::phantoms;

@@ -6,7 +6,7 @@
 #include <numbers>
 #include <random>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/phantom.hpp"
 
 namespace pp = pmc::phantoms;

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 

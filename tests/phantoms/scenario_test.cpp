@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <numbers>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 

@@ -9,7 +9,7 @@
 #include <map>
 #include <thread>
 
-#include "pmc/seqsim/realtime_tracker.hpp"
+#include "pmc/loop/realtime_tracker.hpp"
 #include "realtime_util.hpp"
 
 namespace pmc::realtime_test {
@@ -43,11 +43,11 @@ Eigen::Quaterniond quat(const std::array<float, 4>& q) {
   return Eigen::Quaterniond(double(q[0]), double(q[1]), double(q[2]), double(q[3])).normalized();
 }
 
-bool applied(const seqsim::TrRecord& r) {
+bool applied(const loop::TrRecord& r) {
   return !r.miss && (r.status == tracker::EstimateStatus::kOk || r.status == tracker::EstimateStatus::kStale);
 }
 
-void play(seqsim::RealtimeTrackerSource& src, int from, int to) {
+void play(loop::RealtimeTrackerSource& src, int from, int to) {
   for (int tr = from; tr < to; ++tr) src.rotation(timing(tr));
 }
 
@@ -56,11 +56,11 @@ TEST(RealtimeSource, AppliesServedPacketsAsTheVirtualSourceDoes) {
   const Replay replay(dir);
   e2e::RunningTracker t(replay.args());
   ASSERT_FALSE(t.endpoint.empty());
-  seqsim::RealtimeTrackerSource src(t.ep(), seqsim::RealtimeSettings{});
+  loop::RealtimeTrackerSource src(t.ep(), loop::RealtimeSettings{});
   play(src, 0, 400);
   const auto& recs = src.records();
   ASSERT_EQ(recs.size(), 400u);
-  const seqsim::TrRecord* ref = nullptr;
+  const loop::TrRecord* ref = nullptr;
   int n_applied = 0, misses = 0;
   for (std::size_t i = 0; i < recs.size(); ++i) {
     const auto& r = recs[i];
@@ -92,9 +92,9 @@ TEST(RealtimeSource, CancelStopsTheLoopAndLaterTrsAreNotPlayed) {
   e2e::RunningTracker t(replay.args());
   ASSERT_FALSE(t.endpoint.empty());
   std::atomic<bool> cancel{false};
-  seqsim::RealtimeSettings s;
+  loop::RealtimeSettings s;
   s.cancel = &cancel;
-  seqsim::RealtimeTrackerSource src(t.ep(), s);
+  loop::RealtimeTrackerSource src(t.ep(), s);
   play(src, 0, 50);
   cancel = true;
   const Eigen::Quaterniond last = src.records().back().g;
@@ -109,7 +109,7 @@ TEST(RealtimeSource, DeadTrackerIsMissedWithGHeldAndARestartedOneIsUsed) {
   auto t = std::make_unique<e2e::RunningTracker>(replay.args());
   ASSERT_FALSE(t->endpoint.empty());
   const std::string listen = "127.0.0.1:" + t->port();
-  seqsim::RealtimeTrackerSource src(t->ep(), seqsim::RealtimeSettings{});
+  loop::RealtimeTrackerSource src(t->ep(), loop::RealtimeSettings{});
   play(src, 0, 100);
   t->proc.signal(SIGKILL);
   t->proc.wait();

@@ -4,7 +4,7 @@
 
 #include <random>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/compare.hpp"
 
 namespace {

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/kspace.hpp"
 #include "pmc/recon/nifti.hpp"
 #include "pmc/recon/reconstruct.hpp"

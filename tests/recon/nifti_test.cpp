@@ -9,7 +9,7 @@
 #include <fstream>
 #include <random>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/nifti.hpp"
 #include "recon_test_util.hpp"
 

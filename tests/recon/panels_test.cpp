@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/panels.hpp"
 #include "recon_test_util.hpp"
 

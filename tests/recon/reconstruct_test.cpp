@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/reconstruct.hpp"
 #include "recon_test_util.hpp"
 #include "synthetic_raw.hpp"

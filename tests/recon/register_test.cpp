@@ -11,7 +11,7 @@
 
 #include <Eigen/Geometry>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/compare.hpp"
 #include "pmc/recon/register.hpp"
 #include "register_test_phantom.hpp"

@@ -7,7 +7,7 @@
 #include <cstdio>
 
 #include "direct_util.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 using namespace pmc;
 using namespace pmc::seqsim;

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "direct_util.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/nufft.hpp"
 
 using namespace pmc;

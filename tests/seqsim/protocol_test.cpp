@@ -2,7 +2,7 @@
 
 #include <fstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/seqsim/protocol.hpp"
 #include "test_util.hpp"
 

@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/recon/kspace.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
 #include "test_util.hpp"

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "direct_util.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 using namespace pmc;
 using namespace pmc::seqsim;

@@ -5,7 +5,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <cstdlib>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 namespace {

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <system_error>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 

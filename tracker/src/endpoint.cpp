@@ -2,7 +2,7 @@
 
 #include <cstdlib>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 

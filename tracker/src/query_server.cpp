@@ -6,7 +6,7 @@
 #include <cstring>
 
 #include "core.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker::detail {
 namespace {

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "core.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 

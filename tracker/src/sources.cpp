@@ -5,7 +5,7 @@
 #include <iterator>
 
 #include "core.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker::detail {
 namespace {

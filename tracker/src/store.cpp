@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::tracker {
 

@@ -1,6 +1,6 @@
 #include "pmc/board/board_config.hpp"
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "pmc/board/calibration_run.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

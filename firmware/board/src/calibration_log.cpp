@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "pmc/board/virtual_board.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 

@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

@@ -6,7 +6,7 @@
 
 #include "device_log.hpp"
 #include "pmc/board/device_output.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <string>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

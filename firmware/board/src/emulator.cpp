@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

@@ -7,9 +7,9 @@
 
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/seqsim/scan_plan.hpp"
-#include "pmc/seqsim/virtual_tracker.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 struct ScanLogRow {
   int tr = 0;
@@ -32,7 +32,7 @@ struct ScanLogSummary {
 };
 
 // records: the tracker source's per-TR records (nullptr for none/truth/file: status_name is used).
-std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<TrRecord>* records,
+std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan, const std::vector<TrRecord>* records,
                                        const std::string& status_name);
 ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth);
 // Written via PATH.partial and renamed; the last line is "# " + summary.line(). complete = false
@@ -41,4 +41,4 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
                     bool complete = true);
 double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

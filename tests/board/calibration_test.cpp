@@ -7,7 +7,7 @@
 
 #include "pmc/board/calibration_run.hpp"
 #include "pmc/board/virtual_board.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <cstdlib>
 
-namespace pmc::seqsim::detail {
+namespace pmc::core {
 
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 
@@ -21,4 +21,4 @@ inline void* allocate_huge(std::size_t rounded) {
   return p;
 }
 
-}  // namespace pmc::seqsim::detail
+}  // namespace pmc::core

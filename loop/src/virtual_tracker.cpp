@@ -1,15 +1,15 @@
 // The virtual-clock closed loop. Everything happens in scan time: packets are fed to the parser at
 // their arrival time, each query reads the store at the instant the request reaches the server,
 // and its reply counts only if it is back before the next gradient update (else: a miss).
-#include "pmc/seqsim/virtual_tracker.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 
 #include <cmath>
 #include <limits>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/protocol.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 double QueryDelayModel::sample_ms(std::mt19937_64& rng) const {
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -103,7 +103,7 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
   return r;
 }
 
-Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
+Eigen::Quaterniond VirtualTrackerSource::rotation(const seqsim::TrTiming& timing) {
   const double t_u = timing.t_update_s;
   if (!pending_) {
     // Before the first TR the sequence asks once, one TR ahead, as it does in every later TR.
@@ -140,4 +140,4 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const TrTiming& timing) {
   return rec.g;
 }
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

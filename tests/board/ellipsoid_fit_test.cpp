@@ -4,7 +4,7 @@
 #include <random>
 
 #include "pmc/board/ellipsoid_fit.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

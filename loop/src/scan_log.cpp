@@ -1,4 +1,4 @@
-#include "pmc/seqsim/scan_log.hpp"
+#include "pmc/loop/scan_log.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,23 +8,23 @@
 #include <iomanip>
 #include <sstream>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   const double d = std::min(1.0, std::abs(a.normalized().dot(b.normalized())));
   return 2.0 * std::acos(d) * 180.0 / M_PI;
 }
 
-std::vector<ScanLogRow> build_scan_log(const ScanPlan& plan, const std::vector<TrRecord>* records,
+std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan, const std::vector<TrRecord>* records,
                                        const std::string& status_name) {
   std::vector<ScanLogRow> rows;
   if (plan.lines.empty()) return rows;
   const Eigen::Quaterniond a0 = plan.lines.front().pose.q_scanner_from_object;
   rows.reserve(plan.lines.size());
   for (std::size_t i = 0; i < plan.lines.size(); ++i) {
-    const LinePlan& l = plan.lines[i];
+    const seqsim::LinePlan& l = plan.lines[i];
     ScanLogRow r;
     r.tr = l.tr;
     r.t_echo_s = l.t_echo_s;
@@ -155,4 +155,4 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("scan log: cannot rename " + tmp);
 }
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <random>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/protocol.hpp"
 #include "pmc/tracker/store.hpp"
 #include "stream_maker.hpp"

@@ -1,7 +1,7 @@
 // Real-time loop. Age is the host-receipt lower bound: the tracker's receipt of the newest packet
 // (its server_time_us − age_us, on the same CLOCK_MONOTONIC when the tracker runs on this host) to
 // the gradient update; the serial link and the device's filter time are not visible here.
-#include "pmc/seqsim/realtime_tracker.hpp"
+#include "pmc/loop/realtime_tracker.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -9,9 +9,9 @@
 #include <limits>
 #include <thread>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 namespace {
 
@@ -46,7 +46,7 @@ bool RealtimeTrackerSource::sleep_until_scan_time(double t_scan_s) {
   }
 }
 
-void RealtimeTrackerSource::start(const TrTiming& first) {
+void RealtimeTrackerSource::start(const seqsim::TrTiming& first) {
   const double first_query_scan_s = first.t_update_s - settings_.tr_s + settings_.query_offset_ms * 1e-3;
   const double steady_now = tracker::host_now_s();
   if (settings_.epoch_unix_s) {
@@ -128,7 +128,7 @@ void RealtimeTrackerSource::record(TrRecord rec, double drift_ms) {
   stats_.mean_drift_ms = drift_sum_ms_ / double(records_.size());
 }
 
-Eigen::Quaterniond RealtimeTrackerSource::rotation(const TrTiming& timing) {
+Eigen::Quaterniond RealtimeTrackerSource::rotation(const seqsim::TrTiming& timing) {
   if (!stopped_ && !started_) start(timing);
   if (stopped_ || !sleep_until_scan_time(timing.t_update_s)) {
     stopped_ = true;  // cancelled: this and later TRs are not played
@@ -157,4 +157,4 @@ Eigen::Quaterniond RealtimeTrackerSource::rotation(const TrTiming& timing) {
   return rec.g;
 }
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

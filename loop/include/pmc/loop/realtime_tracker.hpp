@@ -8,11 +8,11 @@
 #include <memory>
 #include <optional>
 
-#include "pmc/seqsim/virtual_tracker.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 #include "pmc/tracker/client.hpp"
 #include "pmc/tracker/endpoint.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 struct RealtimeSettings {
   MissPolicy policy = MissPolicy::kHold;
@@ -32,10 +32,10 @@ struct RealtimeStats {
   int no_data = 0;           // NO_DATA replies
 };
 
-class RealtimeTrackerSource : public OrientationSource {
+class RealtimeTrackerSource : public seqsim::OrientationSource {
  public:
   RealtimeTrackerSource(tracker::Endpoint server, RealtimeSettings settings);
-  Eigen::Quaterniond rotation(const TrTiming& timing) override;
+  Eigen::Quaterniond rotation(const seqsim::TrTiming& timing) override;
   std::string name() const override { return "tracker(realtime)"; }
   // One record per TR played, in TR order; fewer than the protocol's lines when cancelled.
   const std::vector<TrRecord>& records() const { return records_; }
@@ -44,7 +44,7 @@ class RealtimeTrackerSource : public OrientationSource {
 
  private:
   double steady_of_scan_time(double t_scan_s) const { return steady_at_scan_zero_ + t_scan_s; }
-  void start(const TrTiming& first);
+  void start(const seqsim::TrTiming& first);
   bool sleep_until_scan_time(double t_scan_s);  // false when cancelled
   bool cancelled() const { return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed); }
   void send_query_at(double t_scan_send_s);
@@ -70,4 +70,4 @@ class RealtimeTrackerSource : public OrientationSource {
   double drift_sum_ms_ = 0;
 };
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "board_util.hpp"
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 
 namespace pmc::board {
 namespace {

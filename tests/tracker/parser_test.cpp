@@ -6,7 +6,7 @@
 #include <set>
 #include <string>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/parser.hpp"
 #include "stream_maker.hpp"
 

@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <thread>
 
-#include "pmc/error.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/tracker/allow_list.hpp"
 #include "pmc/tracker/client.hpp"
 #include "pmc/tracker/service.hpp"

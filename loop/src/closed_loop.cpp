@@ -1,10 +1,10 @@
-#include "pmc/seqsim/closed_loop.hpp"
+#include "pmc/loop/closed_loop.hpp"
 
 #include <algorithm>
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
-std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& protocol,
+std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protocol& protocol,
                                                            const phantoms::Trajectory& motion,
                                                            const phantoms::ScannerGeometry& scanner,
                                                            ClosedLoopConfig config) {
@@ -25,4 +25,4 @@ std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& proto
   return std::make_unique<VirtualTrackerSource>(std::move(producer), config.tracker);
 }
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

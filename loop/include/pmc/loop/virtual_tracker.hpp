@@ -17,7 +17,7 @@
 #include "pmc/tracker/parser.hpp"
 #include "pmc/tracker/store.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 // One packet as the device put it on the wire.
 struct WirePacket {
@@ -71,10 +71,10 @@ struct TrRecord {
   Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
 };
 
-class VirtualTrackerSource : public OrientationSource {
+class VirtualTrackerSource : public seqsim::OrientationSource {
  public:
   VirtualTrackerSource(PacketProducer producer, VirtualTrackerSettings settings);
-  Eigen::Quaterniond rotation(const TrTiming& timing) override;
+  Eigen::Quaterniond rotation(const seqsim::TrTiming& timing) override;
   std::string name() const override { return "tracker(virtual)"; }
 
   const std::vector<TrRecord>& records() const { return records_; }
@@ -112,4 +112,4 @@ class VirtualTrackerSource : public OrientationSource {
   std::uint32_t request_id_ = 0;
 };
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop

@@ -8,9 +8,9 @@
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/protocol.hpp"
-#include "pmc/seqsim/virtual_tracker.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::loop {
 
 struct ClosedLoopConfig {
   board::DeviceConfig device = board::DeviceConfig::defaults(board::Imperfections::kAll);
@@ -19,9 +19,9 @@ struct ClosedLoopConfig {
 
 // The device's scan activity (vibration, gradient fields) and the first query's lead are set from
 // the protocol. The emulator runs its pre-roll (start-up and calibration) when created.
-std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const Protocol& protocol,
+std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protocol& protocol,
                                                            const phantoms::Trajectory& motion,
                                                            const phantoms::ScannerGeometry& scanner,
                                                            ClosedLoopConfig config);
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::loop
