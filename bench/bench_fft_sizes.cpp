@@ -16,8 +16,10 @@
 namespace {
 
 double ns_per_point(int n, int howmany) {
-  auto* in = static_cast<fftwf_complex*>(fftwf_malloc(sizeof(fftwf_complex) * size_t(n) * size_t(howmany)));
-  auto* out = static_cast<fftwf_complex*>(fftwf_malloc(sizeof(fftwf_complex) * size_t(n) * size_t(howmany)));
+  auto* in = static_cast<fftwf_complex*>(
+      fftwf_malloc(sizeof(fftwf_complex) * size_t(n) * size_t(howmany)));
+  auto* out = static_cast<fftwf_complex*>(
+      fftwf_malloc(sizeof(fftwf_complex) * size_t(n) * size_t(howmany)));
   const fftwf_iodim dim{n, 1, 1}, vec{howmany, n, n};
   fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, in, out, FFTW_FORWARD, FFTW_ESTIMATE);
   for (int i = 0; i < n * howmany; ++i) {
@@ -29,7 +31,8 @@ double ns_per_point(int n, int howmany) {
   for (int k = 0; k < 7; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     for (int r = 0; r < reps; ++r) fftwf_execute(p);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
     best = std::min(best, s);
   }
   fftwf_destroy_plan(p);

@@ -47,10 +47,12 @@ void BM_Emulator60s(benchmark::State& state) {
   double wall = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    pmc::board::DeviceConfig cfg = pmc::board::DeviceConfig::defaults(pmc::board::Imperfections::kAll, 1);
+    pmc::board::DeviceConfig cfg =
+        pmc::board::DeviceConfig::defaults(pmc::board::Imperfections::kAll, 1);
     cfg.scan = {0.0075, 0.0, 60.0};
-    pmc::board::DeviceEmulator dev(cfg, traj,
-                                   pmc::board::scanner_for_board(pmc::phantoms::ScannerGeometry::defaults(), cfg.board.mech));
+    pmc::board::DeviceEmulator dev(
+        cfg, traj,
+        pmc::board::scanner_for_board(pmc::phantoms::ScannerGeometry::defaults(), cfg.board.mech));
     std::size_t bytes = 0;
     while (dev.next_sample_time_s() < 60.0) bytes += dev.next().size;
     benchmark::DoNotOptimize(bytes);
@@ -63,8 +65,9 @@ BENCHMARK(BM_Emulator60s)->Unit(benchmark::kMillisecond)->Iterations(3);
 // `pmcsim device --pty` for 10 s read by termios at 460800 baud: packets per second of scan time.
 void BM_PtyPacketRate(benchmark::State& state) {
   for (auto _ : state) {
-    const std::string cmd = std::string(PMCSIM_EXE) +
-                            " device --pty --pre-roll-s 0.5 --duration-s 10 --packet extended --imperfections all";
+    const std::string cmd =
+        std::string(PMCSIM_EXE) +
+        " device --pty --pre-roll-s 0.5 --duration-s 10 --packet extended --imperfections all";
     std::FILE* dev = popen(cmd.c_str(), "r");
     char line[256];
     if (!std::fgets(line, sizeof line, dev)) {
@@ -89,7 +92,9 @@ void BM_PtyPacketRate(benchmark::State& state) {
       const ssize_t n = read(fd, chunk, sizeof chunk);
       if (n <= 0) break;
       buf.append(chunk, std::size_t(n));
-      const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+      const double now =
+          std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+              .count();
       for (std::size_t i = 0; i + 45 <= buf.size();) {
         pmc::firmware::PacketData d{};
         if (pmc::firmware::decode_extended(reinterpret_cast<const uint8_t*>(buf.data() + i), &d)) {

@@ -1,6 +1,7 @@
 // N filter updates on a recorded-like sample stream, for instruction counting under callgrind:
 //   valgrind --tool=callgrind --callgrind-out-file=/dev/null bench_firmware_callgrind N
-// (instructions per update = (Ir(N2) − Ir(N1)) / (N2 − N1), which removes start-up and process costs).
+// (instructions per update = (Ir(N2) − Ir(N1)) / (N2 − N1), which removes start-up and process
+// costs).
 #include <cstdio>
 #include <cstdlib>
 

@@ -18,7 +18,8 @@ void run_timed(benchmark::State& state, F&& f) {
   const std::clock_t c0 = std::clock();
   for (auto _ : state) f();
   state.counters["cpu_s_all_threads"] =
-      double(std::clock() - c0) / CLOCKS_PER_SEC / double(std::max<benchmark::IterationCount>(1, state.iterations()));
+      double(std::clock() - c0) / CLOCKS_PER_SEC /
+      double(std::max<benchmark::IterationCount>(1, state.iterations()));
 }
 
 void BM_RasterPineapple(benchmark::State& state) {
@@ -30,7 +31,8 @@ void BM_RasterPineapple(benchmark::State& state) {
   const int ss = int(state.range(3));
   run_timed(state, [&] { benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, ss, true).data()); });
   state.counters["voxels"] = double(g.size());
-  state.counters["voxels_per_s"] = benchmark::Counter(double(g.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["voxels_per_s"] =
+      benchmark::Counter(double(g.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_RasterPineapple)
     ->Args({256, 228, 32, 1})
@@ -46,12 +48,19 @@ BENCHMARK(BM_RasterPineapple)
 // ≤ 2 mm, phantom bounds + 6 mm), rasterised at the engine's default ss = 3.
 void BM_RasterPineappleEngineGrid(benchmark::State& state) {
   const pp::Phantom ph = pp::make_phantom("pineapple");
-  const pp::Grid3 g = pp::Grid3::centred({312, 187, 58}, Eigen::Vector3d(0.636, 0.636, 2.0), ph.bounds_mm().center());
+  const pp::Grid3 g = pp::Grid3::centred({312, 187, 58}, Eigen::Vector3d(0.636, 0.636, 2.0),
+                                         ph.bounds_mm().center());
   const auto pd = pp::tissue_property(ph, pp::TissueProperty::kPd);
-  run_timed(state, [&] { benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, int(state.range(0)), true).data()); });
+  run_timed(state, [&] {
+    benchmark::DoNotOptimize(pp::rasterize(ph, g, pd, int(state.range(0)), true).data());
+  });
   state.counters["voxels"] = double(g.size());
 }
-BENCHMARK(BM_RasterPineappleEngineGrid)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RasterPineappleEngineGrid)
+    ->Arg(2)
+    ->Arg(3)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_RasterLabels(benchmark::State& state) {
   const pp::Phantom ph = pp::make_phantom("pineapple");

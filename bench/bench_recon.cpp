@@ -37,18 +37,21 @@ struct Fig9 {
   // BART: dims 512 x 228 x 32 x 8, column-major complex float (read fastest, then phase, ...).
   void write_cfl() const {
     std::ofstream hdr(dir / "ksp.hdr");
-    hdr << "# Dimensions\n" << ks.nro << " " << ks.ny << " " << ks.nz << " " << ks.ncoils
+    hdr << "# Dimensions\n"
+        << ks.nro << " " << ks.ny << " " << ks.nz << " " << ks.ncoils
         << " 1 1 1 1 1 1 1 1 1 1 1 1\n";
     std::vector<std::complex<float>> cfl(ks.data.size());
     const std::size_t nro = std::size_t(ks.nro), ny = std::size_t(ks.ny), nz = std::size_t(ks.nz);
     for (std::size_t l = 0; l < ks.lines.size(); ++l)
       for (int c = 0; c < ks.ncoils; ++c) {
         const std::size_t base = ((std::size_t(c) * nz + std::size_t(ks.lines[l].step2)) * ny +
-                                  std::size_t(ks.lines[l].step1)) * nro;
+                                  std::size_t(ks.lines[l].step1)) *
+                                 nro;
         std::copy_n(ks.line_data(l, c), nro, cfl.begin() + std::ptrdiff_t(base));
       }
     std::ofstream out(dir / "ksp.cfl", std::ios::binary);
-    out.write(reinterpret_cast<const char*>(cfl.data()), std::streamsize(cfl.size() * sizeof(cfl[0])));
+    out.write(reinterpret_cast<const char*>(cfl.data()),
+              std::streamsize(cfl.size() * sizeof(cfl[0])));
   }
 };
 
@@ -67,7 +70,8 @@ void BM_ReconFileToFile(benchmark::State& state) {
   auto& f = fig9();
   const std::string raw = (f.dir / "raw.h5").string(), out = (f.dir / "img.nii.gz").string();
   pmc::recon::reconstruct_sos(f.ks);
-  for (auto _ : state) pmc::recon::write_nifti(pmc::recon::reconstruct_sos(pmc::recon::read_ismrmrd(raw)), out);
+  for (auto _ : state)
+    pmc::recon::write_nifti(pmc::recon::reconstruct_sos(pmc::recon::read_ismrmrd(raw)), out);
 }
 
 void BM_ReadIsmrmrd(benchmark::State& state) {
@@ -91,14 +95,17 @@ void run_bart(benchmark::State& state, const std::string& args) {
     if (std::system(cmd.c_str()) != 0) state.SkipWithError(("bart " + args + " failed").c_str());
 }
 void BM_BartFftInverse(benchmark::State& state) { run_bart(state, "fft -i 7 ksp img"); }
-void BM_BartFftInverseRss(benchmark::State& state) { run_bart(state, "fft -i 7 ksp img && bart rss 8 img sos"); }
+void BM_BartFftInverseRss(benchmark::State& state) {
+  run_bart(state, "fft -i 7 ksp img && bart rss 8 img sos");
+}
 
 // With FFTW_MEASURE plans (planned once here, wisdom saved to ~/.cache/pmcsim for later runs).
 void BM_ReconSos_MeasuredPlan(benchmark::State& state) {
   auto& f = fig9();
   const auto t0 = std::chrono::steady_clock::now();
   pmc::recon::measure_fft_plan(f.ks);
-  state.counters["plan_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  state.counters["plan_s"] =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (auto _ : state) benchmark::DoNotOptimize(pmc::recon::reconstruct_sos(f.ks).data.data());
 }
 

@@ -37,7 +37,8 @@ struct Pair {
   fs::path dir;
 };
 
-Image3 render(const pmc::phantoms::Phantom& p, const pmc::phantoms::Grid3& g, const RigidPose& pose) {
+Image3 render(const pmc::phantoms::Phantom& p, const pmc::phantoms::Grid3& g,
+              const RigidPose& pose) {
   // Object-frame position of scanner voxel x: Rᵀ(x − t) — the grid itself is moved, no resampling.
   pmc::phantoms::Grid3 object_grid = g;
   object_grid.origin_mm = pose.R_scanner.transpose() * (g.origin_mm - pose.t_scanner_mm);
@@ -47,7 +48,8 @@ Image3 render(const pmc::phantoms::Phantom& p, const pmc::phantoms::Grid3& g, co
   img.spacing_mm = g.spacing_mm;
   img.origin_mm = g.origin_mm;
   img.direction = g.direction;
-  img.data = pmc::phantoms::rasterize(p, object_grid, pmc::phantoms::tissue_property(p, pmc::phantoms::TissueProperty::kPd), 3);
+  img.data = pmc::phantoms::rasterize(
+      p, object_grid, pmc::phantoms::tissue_property(p, pmc::phantoms::TissueProperty::kPd), 3);
   return img;
 }
 
@@ -57,7 +59,8 @@ const Pair& pair() {
     const auto p = pmc::phantoms::make_phantom("pineapple");
     const auto g = pmc::phantoms::Grid3::centred({256, 228, 32}, {0.7, 0.7, 4.0});
     const Eigen::Vector3d axis = Eigen::Vector3d(0.35, -0.55, 0.76).normalized();
-    out.truth = {Eigen::AngleAxisd(14.96 * std::numbers::pi / 180, axis).toRotationMatrix(), {1.8, -2.4, 1.1}};
+    out.truth = {Eigen::AngleAxisd(14.96 * std::numbers::pi / 180, axis).toRotationMatrix(),
+                 {1.8, -2.4, 1.1}};
     out.fixed = render(p, g, RigidPose{});
     out.moving = render(p, g, out.truth);
     out.dir = fs::temp_directory_path() / ("pmc_bench_register_" + std::to_string(::getpid()));
@@ -82,12 +85,14 @@ double cpu_seconds(int who) {
 void report(benchmark::State& state, const RigidPose& reg, double seconds) {
   const auto& t = pair().truth;
   const auto err = pmc::recon::axis_angle_of(reg.R_scanner.transpose() * t.R_scanner);
-  const auto a_reg = pmc::recon::axis_angle_of(reg.R_scanner), a_true = pmc::recon::axis_angle_of(t.R_scanner);
+  const auto a_reg = pmc::recon::axis_angle_of(reg.R_scanner),
+             a_true = pmc::recon::axis_angle_of(t.R_scanner);
   state.counters["seconds"] = seconds;
   state.counters["angle_err_deg"] = err.angle_deg;
   state.counters["angle_deg"] = a_reg.angle_deg;
   state.counters["axis_err_deg"] =
-      std::atan2(a_reg.axis.cross(a_true.axis).norm(), a_reg.axis.dot(a_true.axis)) * 180 / std::numbers::pi;
+      std::atan2(a_reg.axis.cross(a_true.axis).norm(), a_reg.axis.dot(a_true.axis)) * 180 /
+      std::numbers::pi;
   state.counters["t_err_mm"] = (reg.t_scanner_mm - t.t_scanner_mm).norm();
   double load[1] = {0};
   if (getloadavg(load, 1) == 1) state.counters["load1"] = load[0];  // the machine is shared
@@ -165,18 +170,34 @@ void BM_PmcRigidOneThread(benchmark::State& state) {
 }
 
 constexpr const char* kElastixParams[] = {
-    "(FixedInternalImagePixelType \"float\")", "(MovingInternalImagePixelType \"float\")",
-    "(FixedImageDimension 3)", "(MovingImageDimension 3)", "(UseDirectionCosines \"true\")",
-    "(Registration \"MultiResolutionRegistration\")", "(Interpolator \"BSplineInterpolator\")",
-    "(ResampleInterpolator \"FinalBSplineInterpolator\")", "(Resampler \"DefaultResampler\")",
-    "(FixedImagePyramid \"FixedSmoothingImagePyramid\")", "(MovingImagePyramid \"MovingSmoothingImagePyramid\")",
-    "(Optimizer \"AdaptiveStochasticGradientDescent\")", "(Transform \"EulerTransform\")",
-    "(Metric \"AdvancedMattesMutualInformation\")", "(NumberOfHistogramBins 32)",
-    "(AutomaticScalesEstimation \"true\")", "(AutomaticTransformInitialization \"true\")",
-    "(AutomaticTransformInitializationMethod \"CenterOfGravity\")", "(HowToCombineTransforms \"Compose\")",
-    "(NumberOfResolutions 3)", "(MaximumNumberOfIterations 2000)", "(ImageSampler \"RandomCoordinate\")",
-    "(NumberOfSpatialSamples 4096)", "(NewSamplesEveryIteration \"true\")", "(BSplineInterpolationOrder 1)",
-    "(FinalBSplineInterpolationOrder 3)", "(DefaultPixelValue 0)", "(WriteResultImage \"false\")",
+    "(FixedInternalImagePixelType \"float\")",
+    "(MovingInternalImagePixelType \"float\")",
+    "(FixedImageDimension 3)",
+    "(MovingImageDimension 3)",
+    "(UseDirectionCosines \"true\")",
+    "(Registration \"MultiResolutionRegistration\")",
+    "(Interpolator \"BSplineInterpolator\")",
+    "(ResampleInterpolator \"FinalBSplineInterpolator\")",
+    "(Resampler \"DefaultResampler\")",
+    "(FixedImagePyramid \"FixedSmoothingImagePyramid\")",
+    "(MovingImagePyramid \"MovingSmoothingImagePyramid\")",
+    "(Optimizer \"AdaptiveStochasticGradientDescent\")",
+    "(Transform \"EulerTransform\")",
+    "(Metric \"AdvancedMattesMutualInformation\")",
+    "(NumberOfHistogramBins 32)",
+    "(AutomaticScalesEstimation \"true\")",
+    "(AutomaticTransformInitialization \"true\")",
+    "(AutomaticTransformInitializationMethod \"CenterOfGravity\")",
+    "(HowToCombineTransforms \"Compose\")",
+    "(NumberOfResolutions 3)",
+    "(MaximumNumberOfIterations 2000)",
+    "(ImageSampler \"RandomCoordinate\")",
+    "(NumberOfSpatialSamples 4096)",
+    "(NewSamplesEveryIteration \"true\")",
+    "(BSplineInterpolationOrder 1)",
+    "(FinalBSplineInterpolationOrder 3)",
+    "(DefaultPixelValue 0)",
+    "(WriteResultImage \"false\")",
     "(ResultImageFormat \"nii\")"};
 
 std::vector<double> numbers_of(const std::string& text, const std::string& key) {
@@ -195,11 +216,13 @@ RigidPose elastix_pose(const fs::path& transform_file) {
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
-  const auto p = numbers_of(text, "TransformParameters"), c = numbers_of(text, "CenterOfRotationPoint");
+  const auto p = numbers_of(text, "TransformParameters"),
+             c = numbers_of(text, "CenterOfRotationPoint");
   if (p.size() != 6 || c.size() != 3) return {};
   const Eigen::Matrix3d R = (Eigen::AngleAxisd(p[2], Eigen::Vector3d::UnitZ()) *
                              Eigen::AngleAxisd(p[0], Eigen::Vector3d::UnitX()) *
-                             Eigen::AngleAxisd(p[1], Eigen::Vector3d::UnitY())).toRotationMatrix();
+                             Eigen::AngleAxisd(p[1], Eigen::Vector3d::UnitY()))
+                                .toRotationMatrix();
   const Eigen::Vector3d centre(c[0], c[1], c[2]), t(p[3], p[4], p[5]);
   const Eigen::Matrix3d P = pmc::recon::lps_from_scanner_matrix();
   return {P * R * P, pmc::recon::scanner_from_lps(centre - R * centre + t)};
@@ -214,8 +237,9 @@ void BM_ElastixRigid(benchmark::State& state) {
     for (const char* line : kElastixParams) params << line << "\n";
   }
   const std::string cmd = "elastix -f " + (pr.dir / "fixed.nii.gz").string() + " -m " +
-                          (pr.dir / "moving.nii.gz").string() + " -p " + (pr.dir / "rigid.txt").string() +
-                          " -out " + out.string() + " -threads 2 > " + (pr.dir / "elastix.log").string() + " 2>&1";
+                          (pr.dir / "moving.nii.gz").string() + " -p " +
+                          (pr.dir / "rigid.txt").string() + " -out " + out.string() +
+                          " -threads 2 > " + (pr.dir / "elastix.log").string() + " 2>&1";
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     const double cpu0 = cpu_seconds(RUSAGE_CHILDREN);

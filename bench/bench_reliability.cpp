@@ -61,8 +61,9 @@ pid_t start_tracker(const std::string& replay, const std::string& log_dir, std::
     ::dup2(fds[1], 1);
     ::close(fds[0]);
     const std::string mb = std::to_string(kLogMaxMb);
-    ::execl(PMCSIM_EXE, PMCSIM_EXE, "tracker", "--replay", replay.c_str(), "--listen", "127.0.0.1:0",
-            "--log-dir", log_dir.c_str(), "--log-max-mb", mb.c_str(), "--idle-timeout-s", "30", nullptr);
+    ::execl(PMCSIM_EXE, PMCSIM_EXE, "tracker", "--replay", replay.c_str(), "--listen",
+            "127.0.0.1:0", "--log-dir", log_dir.c_str(), "--log-max-mb", mb.c_str(),
+            "--idle-timeout-s", "30", nullptr);
     ::_exit(127);
   }
   ::close(fds[1]);
@@ -85,12 +86,14 @@ long queries(QueryClient& client, long n) {
 
 double dir_mb(const std::string& dir) {
   double bytes = 0;
-  for (const auto& e : fs::directory_iterator(dir)) bytes += static_cast<double>(fs::file_size(e.path()));
+  for (const auto& e : fs::directory_iterator(dir))
+    bytes += static_cast<double>(fs::file_size(e.path()));
   return bytes / 1048576.0;
 }
 
 void BM_TrackerRssSoak(benchmark::State& state) {
-  const std::string dir = (fs::temp_directory_path() / ("pmc_soak_" + std::to_string(::getpid()))).string();
+  const std::string dir =
+      (fs::temp_directory_path() / ("pmc_soak_" + std::to_string(::getpid()))).string();
   fs::create_directories(dir + "/logs");
   write_replay(dir + "/replay.bin", 300 * 200);  // 200 s of packets: longer than the soak
   for (auto _ : state) {
@@ -115,17 +118,23 @@ void BM_TrackerRssSoak(benchmark::State& state) {
     state.counters["rss_warm_kB"] = static_cast<double>(warm);
     state.counters["rss_after_1M_kB"] = static_cast<double>(soaked);
     state.counters["rss_after_churn_kB"] = static_cast<double>(churned);
-    state.counters["growth_1M_pct"] = 100.0 * static_cast<double>(soaked - warm) / static_cast<double>(warm);
-    state.counters["growth_churn_pct"] = 100.0 * static_cast<double>(churned - warm) / static_cast<double>(warm);
+    state.counters["growth_1M_pct"] =
+        100.0 * static_cast<double>(soaked - warm) / static_cast<double>(warm);
+    state.counters["growth_churn_pct"] =
+        100.0 * static_cast<double>(churned - warm) / static_cast<double>(warm);
     state.counters["query_errors"] = static_cast<double>(errors);
     state.counters["logs_MB"] = dir_mb(dir + "/logs");
     state.counters["log_bound_MB_each"] = kLogMaxMb;
-    std::printf("tracker RSS: warm %ld kB, after 1M queries %ld kB (%+.2f %%), after 20k connections %ld kB "
-                "(%+.2f %%); errors %ld; logs %.2f MB in %s (bound %.1f MB per file)\n",
-                warm, soaked, state.counters["growth_1M_pct"].value, churned,
-                state.counters["growth_churn_pct"].value, errors, dir_mb(dir + "/logs"), dir.c_str(), kLogMaxMb);
+    std::printf(
+        "tracker RSS: warm %ld kB, after 1M queries %ld kB (%+.2f %%), after 20k connections %ld "
+        "kB "
+        "(%+.2f %%); errors %ld; logs %.2f MB in %s (bound %.1f MB per file)\n",
+        warm, soaked, state.counters["growth_1M_pct"].value, churned,
+        state.counters["growth_churn_pct"].value, errors, dir_mb(dir + "/logs"), dir.c_str(),
+        kLogMaxMb);
     for (const auto& e : fs::directory_iterator(dir + "/logs"))
-      std::printf("  %s %.3f MB\n", e.path().filename().c_str(), static_cast<double>(fs::file_size(e.path())) / 1048576.0);
+      std::printf("  %s %.3f MB\n", e.path().filename().c_str(),
+                  static_cast<double>(fs::file_size(e.path())) / 1048576.0);
   }
   fs::remove_all(dir);
 }

@@ -12,7 +12,8 @@ using namespace pmc;
 
 namespace {
 
-void run(benchmark::State& state, const std::string& protocol, const std::string& effects, int coils) {
+void run(benchmark::State& state, const std::string& protocol, const std::string& effects,
+         int coils) {
   const seqsim::Protocol p = seqsim::preset_protocol(protocol);
   const seqsim::ScanPlan plan = seqsim::plan_fixed(p, {}, Eigen::Matrix3d::Identity());
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
@@ -21,9 +22,11 @@ void run(benchmark::State& state, const std::string& protocol, const std::string
   o.effects = seqsim::Effects::parse(effects);
   o.n_coils = coils;
   seqsim::EngineStats st;
-  for (auto _ : state) benchmark::DoNotOptimize(seqsim::simulate(plan, ph, scanner, o, &st).data.data());
+  for (auto _ : state)
+    benchmark::DoNotOptimize(seqsim::simulate(plan, ph, scanner, o, &st).data.data());
   const double per_coil = double(p.n_lines()) * p.n_readout() * (o.effects.coils ? coils : 1);
-  state.counters["samples_per_s_per_coil"] = benchmark::Counter(per_coil, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["samples_per_s_per_coil"] =
+      benchmark::Counter(per_coil, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["gather_s"] = st.seconds_gather;
   state.counters["fft_s"] = st.seconds_fft;
   state.counters["fill_s"] = st.seconds_fill;
@@ -38,9 +41,10 @@ void BM_Fig9FftPruned(benchmark::State& state) {
   nufft.clear();
   for (auto _ : state) nufft.transform();
 }
-// One time node of fig9-moderate's FFT (2 coils × 4 segments = 8 bases, its 337×200×64 fine grid): its
-// lines span a few phase encodes, so the rows read are a band of 25 y values × the ~71 z rows of the
-// partitions (y first) — the per-node cost of a moving scan. Arg(1): every row (a single node, z first).
+// One time node of fig9-moderate's FFT (2 coils × 4 segments = 8 bases, its 337×200×64 fine grid):
+// its lines span a few phase encodes, so the rows read are a band of 25 y values × the ~71 z rows
+// of the partitions (y first) — the per-node cost of a moving scan. Arg(1): every row (a single
+// node, z first).
 void BM_Fig9ModerateNodeFft(benchmark::State& state) {
   seqsim::Nufft3 nufft({337, 200, 64}, 8, 7, 2.0, 2);
   const auto m = nufft.oversampled();
@@ -52,7 +56,13 @@ void BM_Fig9ModerateNodeFft(benchmark::State& state) {
   nufft.clear();
   for (auto _ : state) nufft.transform(rows.data());
 }
-BENCHMARK(BM_Fig9ModerateNodeFft)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(4)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9ModerateNodeFft)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(4)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 void BM_Fig9FftFull3d(benchmark::State& state) {
   const auto m = seqsim::Nufft3::oversampled_size(kFig9Fine, 2.0, 7);
   const int B = 4, dims[3] = {m[2], m[1], m[0]};
@@ -60,7 +70,8 @@ void BM_Fig9FftFull3d(benchmark::State& state) {
   auto* g = static_cast<fftwf_complex*>(fftwf_malloc(count * sizeof(fftwf_complex)));
   fftwf_init_threads();
   fftwf_plan_with_nthreads(2);
-  fftwf_plan plan = fftwf_plan_many_dft(3, dims, B, g, nullptr, B, 1, g, nullptr, B, 1, FFTW_FORWARD, FFTW_ESTIMATE);
+  fftwf_plan plan = fftwf_plan_many_dft(3, dims, B, g, nullptr, B, 1, g, nullptr, B, 1,
+                                        FFTW_FORWARD, FFTW_ESTIMATE);
   std::fill_n(reinterpret_cast<float*>(g), 2 * count, 0.0f);
   for (auto _ : state) fftwf_execute(plan);
   fftwf_destroy_plan(plan);
@@ -82,7 +93,8 @@ void BM_Fig9Gather(benchmark::State& state) {
         nufft.interpolate(u, 3 * (n / 171), 6, out.data());
         benchmark::DoNotOptimize(out.data());
       }
-  state.counters["samples_per_s"] = benchmark::Counter(64 * 512, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["samples_per_s"] =
+      benchmark::Counter(64 * 512, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 // The gather as a scan does it: readouts in acquisition order (phase outer, partition inner) on
@@ -118,11 +130,31 @@ void BM_Fig9NoEffects(benchmark::State& s) { run(s, "fig9", "none", 1); }
 
 }  // namespace
 
-BENCHMARK(BM_Fig9FftPruned)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
-BENCHMARK(BM_Fig9FftFull3d)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Fig9FftPruned)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(2)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
+BENCHMARK(BM_Fig9FftFull3d)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(2)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 BENCHMARK(BM_Fig9Gather)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_GatherInOrder)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(40);
-BENCHMARK(BM_QuickNoEffects)->Unit(benchmark::kSecond)->Iterations(2)->MeasureProcessCPUTime()->UseRealTime();
-BENCHMARK(BM_QuickAllEffects8Coils)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
-BENCHMARK(BM_Fig9NoEffects)->Unit(benchmark::kSecond)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_QuickNoEffects)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(2)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
+BENCHMARK(BM_QuickAllEffects8Coils)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
+BENCHMARK(BM_Fig9NoEffects)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 BENCHMARK_MAIN();

@@ -25,17 +25,19 @@ namespace {
 using cf = std::complex<float>;
 const int kN[3] = {256, 228, 32};
 
-void write_cfl(const std::string& base, const std::vector<long>& dims, const std::vector<cf>& data) {
+void write_cfl(const std::string& base, const std::vector<long>& dims,
+               const std::vector<cf>& data) {
   std::ofstream h(base + ".hdr");
   h << "# Dimensions\n";
   for (size_t i = 0; i < 16; ++i) h << (i < dims.size() ? dims[i] : 1) << (i < 15 ? " " : "\n");
-  std::ofstream(base + ".cfl", std::ios::binary).write(reinterpret_cast<const char*>(data.data()),
-                                                       std::streamsize(data.size() * sizeof(cf)));
+  std::ofstream(base + ".cfl", std::ios::binary)
+      .write(reinterpret_cast<const char*>(data.data()), std::streamsize(data.size() * sizeof(cf)));
 }
 
 std::vector<cf> read_cfl(const std::string& base, size_t n) {
   std::vector<cf> d(n);
-  std::ifstream(base + ".cfl", std::ios::binary).read(reinterpret_cast<char*>(d.data()), std::streamsize(n * sizeof(cf)));
+  std::ifstream(base + ".cfl", std::ios::binary)
+      .read(reinterpret_cast<char*>(d.data()), std::streamsize(n * sizeof(cf)));
   return d;
 }
 
@@ -44,7 +46,8 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 }
 
 // Error after the best complex scale a: min ‖a·x − ref‖/‖ref‖.
-double fitted_error(const std::vector<std::complex<double>>& x, const std::vector<std::complex<double>>& ref) {
+double fitted_error(const std::vector<std::complex<double>>& x,
+                    const std::vector<std::complex<double>>& ref) {
   std::complex<double> xr = 0;
   double xx = 0, rr = 0;
   for (size_t i = 0; i < x.size(); ++i) {
@@ -63,7 +66,8 @@ double fitted_error(const std::vector<std::complex<double>>& x, const std::vecto
 int main(int argc, char** argv) {
   const std::string dir = argc > 1 ? argv[1] : "/tmp";
   const pmc::seqsim::Protocol p = pmc::seqsim::preset_protocol("fig9");
-  const size_t nvox = size_t(kN[0]) * kN[1] * kN[2], nro = size_t(p.n_readout()), nl = size_t(p.n_lines());
+  const size_t nvox = size_t(kN[0]) * kN[1] * kN[2], nro = size_t(p.n_readout()),
+               nl = size_t(p.n_lines());
   std::mt19937 rng(1);
   std::normal_distribution<float> g(0, 1);
   std::vector<cf> img(nvox);
@@ -85,7 +89,8 @@ int main(int argc, char** argv) {
   write_cfl(dir + "/bart_img", {kN[0], kN[1], kN[2]}, img);
   write_cfl(dir + "/bart_traj", {3, long(nro), long(nl)}, traj);
   auto t0 = std::chrono::steady_clock::now();
-  const int rc = std::system(("bart nufft " + dir + "/bart_traj " + dir + "/bart_img " + dir + "/bart_ksp").c_str());
+  const int rc = std::system(
+      ("bart nufft " + dir + "/bart_traj " + dir + "/bart_img " + dir + "/bart_ksp").c_str());
   const double t_bart = seconds_since(t0);
   const std::vector<cf> bart = rc == 0 ? read_cfl(dir + "/bart_ksp", nro * nl) : std::vector<cf>();
 
@@ -115,8 +120,11 @@ int main(int argc, char** argv) {
       for (int z = 0; z < kN[2]; ++z)
         for (int y = 0; y < kN[1]; ++y)
           for (int x = 0; x < kN[0]; ++x) {
-            const double ph = -2 * M_PI * (u[i][0] * (x - kN[0] / 2) + u[i][1] * (y - kN[1] / 2) + u[i][2] * (z - kN[2] / 2));
-            acc += std::complex<double>(img[size_t(x) + size_t(kN[0]) * (size_t(y) + size_t(kN[1]) * size_t(z))]) *
+            const double ph =
+                -2 * M_PI *
+                (u[i][0] * (x - kN[0] / 2) + u[i][1] * (y - kN[1] / 2) + u[i][2] * (z - kN[2] / 2));
+            acc += std::complex<double>(
+                       img[size_t(x) + size_t(kN[0]) * (size_t(y) + size_t(kN[1]) * size_t(z))]) *
                    std::polar(1.0, ph);
           }
       ref.push_back(acc);
@@ -124,7 +132,8 @@ int main(int argc, char** argv) {
       if (!bart.empty()) theirs.push_back(bart[i]);
     }
     const double err = fitted_error(mine, ref);
-    std::printf("ours W=%d: %.2f s incl. FFT (2 threads), error vs exact DTFT %.2e\n", width, t_ours, err);
+    std::printf("ours W=%d: %.2f s incl. FFT (2 threads), error vs exact DTFT %.2e\n", width,
+                t_ours, err);
     if (!bart.empty() && bart_error < 0) {
       bart_error = fitted_error(theirs, ref);
       std::printf("bart error vs exact DTFT (best complex scale) %.2e\n", bart_error);
@@ -136,7 +145,7 @@ int main(int argc, char** argv) {
     }
   }
   if (matched_width)
-    std::printf("matched accuracy: ours W=%d (error <= bart's %.2e): bart/ours time ratio %.1f\n", matched_width,
-                bart_error, matched_ratio);
+    std::printf("matched accuracy: ours W=%d (error <= bart's %.2e): bart/ours time ratio %.1f\n",
+                matched_width, bart_error, matched_ratio);
   return 0;
 }

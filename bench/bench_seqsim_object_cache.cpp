@@ -23,12 +23,16 @@ double cpu_s() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-// Fig 8 test k's motion, or (held) its first pose held still, about the motion's centre: reproduce's
-// initial scan (cli/experiments/experiment.cpp, held_pose).
-seqsim::ScanPlan plan_of(const seqsim::Protocol& p, int test, bool held, const std::string& correction) {
-  phantoms::Trajectory motion = phantoms::make_scenario("fig8-test" + std::to_string(test), p.scan_duration_s(), 1);
-  if (held) motion = phantoms::Trajectory({phantoms::PoseSample{0.0, motion.at(0.0)}}, motion.centre_mm());
-  auto source = seqsim::make_orientation_source(correction, motion, seqsim::tr_timing(p, 0).t_echo_s);
+// Fig 8 test k's motion, or (held) its first pose held still, about the motion's centre:
+// reproduce's initial scan (cli/experiments/experiment.cpp, held_pose).
+seqsim::ScanPlan plan_of(const seqsim::Protocol& p, int test, bool held,
+                         const std::string& correction) {
+  phantoms::Trajectory motion =
+      phantoms::make_scenario("fig8-test" + std::to_string(test), p.scan_duration_s(), 1);
+  if (held)
+    motion = phantoms::Trajectory({phantoms::PoseSample{0.0, motion.at(0.0)}}, motion.centre_mm());
+  auto source =
+      seqsim::make_orientation_source(correction, motion, seqsim::tr_timing(p, 0).t_echo_s);
   return seqsim::plan_scan(p, motion, *source);
 }
 
@@ -47,7 +51,8 @@ int main(int argc, char** argv) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(o.n_coils);
   // reproduce's common grid: test 0's initial scan and the five tests' corrected scans together
-  // (corrected by the truth here: their k extent is the tracker-corrected scans' within the grid step).
+  // (corrected by the truth here: their k extent is the tracker-corrected scans' within the grid
+  // step).
   std::vector<seqsim::ScanPlan> plans{plan_of(p, 0, true, "none")};
   for (int k = 0; k < 5; ++k) plans.push_back(plan_of(p, k, false, "truth"));
   std::vector<const seqsim::ScanPlan*> ptrs;
@@ -55,24 +60,29 @@ int main(int argc, char** argv) {
   o.fine_grid = seqsim::fine_grid_for(ptrs, ph, scanner, o);
   o.object_cache = std::make_shared<seqsim::ObjectCache>();
   const auto& n = o.fine_grid->n;
-  std::printf("protocol %s, fine grid %dx%dx%d, effects %s, %d coils, threads %d\n", p.name.c_str(), n[0], n[1], n[2],
-              o.effects.str().c_str(), o.n_coils, o.threads);
+  std::printf("protocol %s, fine grid %dx%dx%d, effects %s, %d coils, threads %d\n", p.name.c_str(),
+              n[0], n[1], n[2], o.effects.str().c_str(), o.n_coils, o.threads);
   for (int run = 0; run < 3; ++run) {
     const seqsim::ScanPlan& plan = plans[size_t(run)];  // other motions: other first poses
     const double c0 = cpu_s();
     const auto w0 = std::chrono::steady_clock::now();
-    const seqsim::ScanObject s = seqsim::scan_object(plan, ph, scanner, o, *o.fine_grid, o.n_coils, true);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-    std::printf("scan %d: %s, raster stage CPU %.3f s, wall %.3f s (object %.0f MiB, %zu active voxels, df_ref %.3f Hz)\n",
-                run, s.reused ? "hit " : "miss", cpu_s() - c0, wall, object_mib(*s.object), s.object->active.size(),
-                s.physics.df_ref_hz());
+    const seqsim::ScanObject s =
+        seqsim::scan_object(plan, ph, scanner, o, *o.fine_grid, o.n_coils, true);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    std::printf(
+        "scan %d: %s, raster stage CPU %.3f s, wall %.3f s (object %.0f MiB, %zu active voxels, "
+        "df_ref %.3f Hz)\n",
+        run, s.reused ? "hit " : "miss", cpu_s() - c0, wall, object_mib(*s.object),
+        s.object->active.size(), s.physics.df_ref_hz());
   }
   // A miss's parts: the raster (object) and the coil table.
   const double c0 = cpu_s();
   const seqsim::FineObject obj = seqsim::build_fine_object(plans[0], ph, o, *o.fine_grid);
   const double c1 = cpu_s();
-  const auto table = seqsim::make_coil_table(obj.grid, scanner, o.effects, o.n_coils, plans[0].centre_mm,
-                                             o.coil_table_mm, o.threads);
-  std::printf("miss parts: build_fine_object CPU %.3f s, make_coil_table CPU %.3f s\n", c1 - c0, cpu_s() - c1);
+  const auto table = seqsim::make_coil_table(obj.grid, scanner, o.effects, o.n_coils,
+                                             plans[0].centre_mm, o.coil_table_mm, o.threads);
+  std::printf("miss parts: build_fine_object CPU %.3f s, make_coil_table CPU %.3f s\n", c1 - c0,
+              cpu_s() - c1);
   return 0;
 }

@@ -4,9 +4,9 @@
 #include <fcntl.h>
 #include <pthread.h>
 #include <stdlib.h>
-#include <unistd.h>
 #include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
@@ -29,16 +29,18 @@ namespace {
 bool echo_ok(const uint8_t*) { return true; }
 bool tracker_ok(const uint8_t* reply) {
   pr::Response r;
-  return pr::decode_response(reply, &r) && r.status == pr::ResponseStatus::kOk && r.q_wxyz[0] == 0.6f;
+  return pr::decode_response(reply, &r) && r.status == pr::ResponseStatus::kOk &&
+         r.q_wxyz[0] == 0.6f;
 }
 
 void print_row(const char* name, const pmc::bench::LoadResult& r, double server_cpu_s = -1.0) {
   const LatencySummary s = summarize_latencies(r.rtt_us);
-  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld", name,
-              r.rtt_us.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us,
+  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld",
+              name, r.rtt_us.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us,
               static_cast<double>(r.rtt_us.size()) / r.elapsed_s, r.errors);
   if (server_cpu_s >= 0.0 && !r.rtt_us.empty()) {
-    std::printf("  server %.2f us CPU/query", 1e6 * server_cpu_s / static_cast<double>(r.rtt_us.size()));
+    std::printf("  server %.2f us CPU/query",
+                1e6 * server_cpu_s / static_cast<double>(r.rtt_us.size()));
   }
   std::printf("\n");
 }
@@ -59,11 +61,13 @@ class BenchTracker {
     thread_.join();
   }
   uint16_t port() const { return service_.listen_endpoint().port; }
-  // CPU seconds consumed so far by the server's I/O thread (independent of how loaded the machine is).
+  // CPU seconds consumed so far by the server's I/O thread (independent of how loaded the machine
+  // is).
   double server_cpu_s() {
     clockid_t id{};
     timespec ts{};
-    if (pthread_getcpuclockid(thread_.native_handle(), &id) != 0 || clock_gettime(id, &ts) != 0) return 0.0;
+    if (pthread_getcpuclockid(thread_.native_handle(), &id) != 0 || clock_gettime(id, &ts) != 0)
+      return 0.0;
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
   }
 
@@ -99,8 +103,10 @@ void latency_suite(int n) {
   {
     pmc::bench::Abuser abuse(tracker.port(), 1000);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    print_row("tracker, 1 client, under abuse", pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok));
-    print_row("tracker, 8 clients, under abuse", pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok));
+    print_row("tracker, 1 client, under abuse",
+              pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok));
+    print_row("tracker, 8 clients, under abuse",
+              pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok));
     std::printf("abuse actions during the runs: %ld\n", abuse.actions());
   }
   QueryClient client(Endpoint{"127.0.0.1", tracker.port()});
@@ -111,8 +117,9 @@ void latency_suite(int n) {
     if (r) rtt.push_back((host_now_s() - a) * 1e6);
   }
   const LatencySummary s = summarize_latencies(rtt);
-  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us\n", "QueryClient (poll-based), 1 client",
-              rtt.size(), s.p50_us, s.p99_us, s.p999_us, s.max_us);
+  std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us\n",
+              "QueryClient (poll-based), 1 client", rtt.size(), s.p50_us, s.p99_us, s.p999_us,
+              s.max_us);
 }
 
 double cpu_s() {
@@ -127,8 +134,10 @@ void report_ingest(const char* what, BenchTracker& t, double seconds) {
   const double c0 = cpu_s(), w0 = host_now_s(), t0 = t.server_cpu_s();
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
   const double c1 = cpu_s(), w1 = host_now_s(), t1 = t.server_cpu_s();
-  std::printf("ingest at 300 packets/s, %s: server thread %.3f %% of a core (whole process %.3f %%) over %.1f s\n",
-              what, 100.0 * (t1 - t0) / (w1 - w0), 100.0 * (c1 - c0) / (w1 - w0), w1 - w0);
+  std::printf(
+      "ingest at 300 packets/s, %s: server thread %.3f %% of a core (whole process %.3f %%) over "
+      "%.1f s\n",
+      what, 100.0 * (t1 - t0) / (w1 - w0), 100.0 * (c1 - c0) / (w1 - w0), w1 - w0);
 }
 
 std::vector<uint8_t> extended_stream(int packets) {
@@ -203,7 +212,8 @@ BENCHMARK(BM_ParseAndStore)->Arg(0)->Arg(1);
 
 void BM_AnswerRequest(benchmark::State& state) {
   EstimateStore store;
-  store.update(ParsedPacket{fw::PacketData{{1.0f, 0, 0, 0}, {}, 0, 0}, PacketFormat::kExtended, 0.0});
+  store.update(
+      ParsedPacket{fw::PacketData{{1.0f, 0, 0, 0}, {}, 0, 0}, PacketFormat::kExtended, 0.0});
   uint8_t req[16];
   pr::encode_request(pr::Request{}, req);
   uint8_t out[pr::kMaxResponseBytes];

@@ -152,7 +152,8 @@ void Abuser::loop(int kind) {
     }
     if (kind == 1) {
       uint8_t junk[512];
-      for (std::size_t i = 0; i < sizeof junk; ++i) junk[i] = static_cast<uint8_t>(i * 37 + actions_);
+      for (std::size_t i = 0; i < sizeof junk; ++i)
+        junk[i] = static_cast<uint8_t>(i * 37 + actions_);
       ::send(fd, junk, sizeof junk, MSG_NOSIGNAL);
     } else if (kind == 2) {
       ::send(fd, req, (actions_ % 2) ? 16 : 11, MSG_NOSIGNAL);

@@ -10,9 +10,12 @@ namespace {
 constexpr const char* kUsage =
     "usage: pmcsim calibrate LOG.csv [-o CAL.txt] [--skip-before-s T] [--plot FIG.png]\n"
     "Fits ellipsoids (Li & Griffiths 2004) to the raw accelerometer and magnetometer counts of a\n"
-    "`pmcsim device --log` file (e.g. `pmcsim device --motion calibration --duration-s 120 --scan-s 0\n"
-    "--out /dev/null --log L.csv`: no gradient activity) and writes the calibration `pmcsim device --calibration CAL.txt` loads (Eqs. 5-6).\n"
-    "Prints the fit residuals (RMS of |calibrated| - 1). --plot draws raw and calibrated points against\n"
+    "`pmcsim device --log` file (e.g. `pmcsim device --motion calibration --duration-s 120 "
+    "--scan-s 0\n"
+    "--out /dev/null --log L.csv`: no gradient activity) and writes the calibration `pmcsim device "
+    "--calibration CAL.txt` loads (Eqs. 5-6).\n"
+    "Prints the fit residuals (RMS of |calibrated| - 1). --plot draws raw and calibrated points "
+    "against\n"
     "the unit sphere (the paper's Fig. 3) with /usr/bin/python3. Default -o: calibration.txt.";
 
 int run_calibrate(pmc::cli::Args& a) {
@@ -32,5 +35,6 @@ int run_calibrate(pmc::cli::Args& a) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("calibrate", "fit the device's sensor calibration (ellipsoids) from a device log", kUsage, {},
-                     run_calibrate);
+PMC_REGISTER_COMMAND("calibrate",
+                     "fit the device's sensor calibration (ellipsoids) from a device log", kUsage,
+                     {}, run_calibrate);

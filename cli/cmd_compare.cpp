@@ -37,4 +37,5 @@ int run_compare(pmc::cli::Args& args) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("compare", "NRMSE, SSIM and edge strength against a reference image", kUsage, {}, run_compare);
+PMC_REGISTER_COMMAND("compare", "NRMSE, SSIM and edge strength against a reference image", kUsage,
+                     {}, run_compare);

@@ -8,17 +8,25 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: pmcsim device [--motion NAME|FILE.csv] [--duration-s T] [--pty [--pty-link PATH] | --tcp ADDR:PORT\n"
-    "                     | --out FILE] [--realtime] [--packet paper|extended] [--imperfections all|calibratable|none]\n"
-    "                     [--scan-tr-ms TR --scan-s S] [--seed N] [--log FILE.csv] [--pre-roll-s 5]\n"
+    "usage: pmcsim device [--motion NAME|FILE.csv] [--duration-s T] [--pty [--pty-link PATH] | "
+    "--tcp ADDR:PORT\n"
+    "                     | --out FILE] [--realtime] [--packet paper|extended] [--imperfections "
+    "all|calibratable|none]\n"
+    "                     [--scan-tr-ms TR --scan-s S] [--seed N] [--log FILE.csv] [--pre-roll-s "
+    "5]\n"
     "                     [--calibration FILE]\n"
-    "Runs the device firmware on the virtual board along a motion (a scenario name, 'calibration' for a\n"
-    "tumble, or a motion CSV) after a pre-roll held still, one packet per 300 Hz sample. pty and TCP output\n"
+    "Runs the device firmware on the virtual board along a motion (a scenario name, 'calibration' "
+    "for a\n"
+    "tumble, or a motion CSV) after a pre-roll held still, one packet per 300 Hz sample. pty and "
+    "TCP output\n"
     "are paced as a 460800-baud UART; file output runs as fast as possible unless --realtime.\n"
-    "stdout: pty=PATH (or tcp=ADDR:PORT), then epoch_unix_s=T (wall clock of scan time 0) when paced,\n"
-    "then packets=N dropped=D. Log columns: t_s,true_qw..qz,est_qw..qz (scan time, scanner_from_device),\n"
+    "stdout: pty=PATH (or tcp=ADDR:PORT), then epoch_unix_s=T (wall clock of scan time 0) when "
+    "paced,\n"
+    "then packets=N dropped=D. Log columns: t_s,true_qw..qz,est_qw..qz (scan time, "
+    "scanner_from_device),\n"
     "seq, device time, send time, raw counts, true and estimated gyro bias.\n"
-    "Default: --motion stationary --duration-s 30 --packet paper --imperfections all (needs one output).";
+    "Default: --motion stationary --duration-s 30 --packet paper --imperfections all (needs one "
+    "output).";
 
 int run_device_cmd(pmc::cli::Args& a) {
   pmc::board::DeviceRunOptions o;
@@ -49,5 +57,5 @@ int run_device_cmd(pmc::cli::Args& a) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("device", "emulate the orientation device (firmware on the virtual board)", kUsage,
-                     {"--pty", "--realtime"}, run_device_cmd);
+PMC_REGISTER_COMMAND("device", "emulate the orientation device (firmware on the virtual board)",
+                     kUsage, {"--pty", "--realtime"}, run_device_cmd);

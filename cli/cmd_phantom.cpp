@@ -34,10 +34,13 @@ std::array<double, 3> parse_triplet(const std::string& option, const std::string
     char* end = nullptr;
     const double d = std::strtod(part.c_str(), &end);
     if (n >= 3 || part.empty() || *end != '\0' || !std::isfinite(d) || d <= 0)
-      throw pmc::bad_input("phantom: " + option + "=" + text + " must be three positive numbers X,Y,Z");
+      throw pmc::bad_input("phantom: " + option + "=" + text +
+                           " must be three positive numbers X,Y,Z");
     v[std::size_t(n++)] = d;
   }
-  if (n != 3) throw pmc::bad_input("phantom: " + option + "=" + text + " must be three positive numbers X,Y,Z");
+  if (n != 3)
+    throw pmc::bad_input("phantom: " + option + "=" + text +
+                         " must be three positive numbers X,Y,Z");
   return v;
 }
 
@@ -47,7 +50,8 @@ void check_output_path(const std::string& path) {
   std::filesystem::path dir = std::filesystem::path(path).parent_path();
   if (dir.empty()) dir = ".";
   if (!std::filesystem::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0)
-    throw pmc::bad_input("phantom: output " + path + ": directory " + dir.string() + " does not exist or is not writable");
+    throw pmc::bad_input("phantom: output " + path + ": directory " + dir.string() +
+                         " does not exist or is not writable");
 }
 
 pmc::recon::Image3 image_of(const pp::Grid3& g, std::vector<float> data) {
@@ -74,20 +78,26 @@ int run_phantom(pmc::cli::Args& args) {
       throw pmc::bad_input("phantom: --matrix entries must be integers in 1..4096");
     n[a] = int(matrix[a]);
   }
-  if (ss < 1 || ss > 16) throw pmc::bad_input("phantom: --supersample=" + std::to_string(ss) + " must be in 1..16");
+  if (ss < 1 || ss > 16)
+    throw pmc::bad_input("phantom: --supersample=" + std::to_string(ss) + " must be in 1..16");
   const pp::Phantom ph = pp::make_phantom(name);
   check_output_path(out);
   const std::string prefix = maps.value_or("");
   if (maps) check_output_path(prefix + "_labels.nii.gz");
   const pp::Grid3 grid = pp::Grid3::centred(n, Eigen::Vector3d(voxel[0], voxel[1], voxel[2]));
-  const auto pd = pp::rasterize(ph, grid, pp::tissue_property(ph, pp::TissueProperty::kPd), int(ss), true);
+  const auto pd =
+      pp::rasterize(ph, grid, pp::tissue_property(ph, pp::TissueProperty::kPd), int(ss), true);
   pmc::recon::write_nifti(image_of(grid, pd), out);
-  std::cout << "wrote " << out << " (" << name << ", " << n[0] << "x" << n[1] << "x" << n[2] << ")\n";
+  std::cout << "wrote " << out << " (" << name << ", " << n[0] << "x" << n[1] << "x" << n[2]
+            << ")\n";
   if (!maps) return 0;
   const auto labels = pp::rasterize_labels(ph, grid);
-  pmc::recon::write_nifti(image_of(grid, std::vector<float>(labels.begin(), labels.end())), prefix + "_labels.nii.gz");
+  pmc::recon::write_nifti(image_of(grid, std::vector<float>(labels.begin(), labels.end())),
+                          prefix + "_labels.nii.gz");
   const std::pair<const char*, pp::TissueProperty> props[] = {
-      {"_t1", pp::TissueProperty::kT1}, {"_t2star", pp::TissueProperty::kT2star}, {"_chi", pp::TissueProperty::kChi}};
+      {"_t1", pp::TissueProperty::kT1},
+      {"_t2star", pp::TissueProperty::kT2star},
+      {"_chi", pp::TissueProperty::kChi}};
   for (const auto& [suffix, what] : props)
     pmc::recon::write_nifti(image_of(grid, pp::rasterize_property(ph, grid, what, int(ss))),
                             prefix + suffix + ".nii.gz");
@@ -97,5 +107,5 @@ int run_phantom(pmc::cli::Args& args) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("phantom", "rasterise a built-in phantom to NIfTI (PD, optional tissue maps)", kUsage, {},
-                     run_phantom);
+PMC_REGISTER_COMMAND("phantom", "rasterise a built-in phantom to NIfTI (PD, optional tissue maps)",
+                     kUsage, {}, run_phantom);

@@ -18,22 +18,24 @@ void print_reply(const protocol::Response& r) {
     return;
   }
   const AxisAngle a = axis_angle_deg(r.q_wxyz);
-  std::printf("status=%s q=%.9g,%.9g,%.9g,%.9g angle_deg=%.6f axis=%.6f,%.6f,%.6f age_us=%" PRIu32 "\n",
-              protocol::response_status_name(r.status), static_cast<double>(r.q_wxyz[0]),
-              static_cast<double>(r.q_wxyz[1]), static_cast<double>(r.q_wxyz[2]),
-              static_cast<double>(r.q_wxyz[3]), a.angle_deg, a.axis[0], a.axis[1], a.axis[2], r.age_us);
+  std::printf(
+      "status=%s q=%.9g,%.9g,%.9g,%.9g angle_deg=%.6f axis=%.6f,%.6f,%.6f age_us=%" PRIu32 "\n",
+      protocol::response_status_name(r.status), static_cast<double>(r.q_wxyz[0]),
+      static_cast<double>(r.q_wxyz[1]), static_cast<double>(r.q_wxyz[2]),
+      static_cast<double>(r.q_wxyz[3]), a.angle_deg, a.axis[0], a.axis[1], a.axis[2], r.age_us);
 }
 
 int run_stats(QueryClient& client, double timeout_s) {
   const auto s = client.stats(timeout_s);
-  if (!s) throw pmc::runtime_failure("query: no stats reply within " + std::to_string(timeout_s) + " s");
+  if (!s)
+    throw pmc::runtime_failure("query: no stats reply within " + std::to_string(timeout_s) + " s");
   std::printf("packets_good=%" PRIu64 " packets_rejected=%" PRIu64 " resync_bytes=%" PRIu64
               " packets_lost=%" PRIu64 " bytes_in=%" PRIu64 " queries_answered=%" PRIu64
               " requests_bad=%" PRIu64 " connections_accepted=%" PRIu64
               " connections_timed_out=%" PRIu64 " connections_open=%" PRIu64 "\n",
               s->packets_good, s->packets_rejected, s->resync_bytes, s->packets_lost, s->bytes_in,
-              s->queries_answered, s->requests_bad, s->connections_accepted, s->connections_timed_out,
-              s->connections_open);
+              s->queries_answered, s->requests_bad, s->connections_accepted,
+              s->connections_timed_out, s->connections_open);
   return 0;
 }
 
@@ -52,8 +54,8 @@ int run_count(QueryClient& client, long count, double timeout_s) {
     rtt_us.push_back((t1 - t0) * 1e6);
   }
   const LatencySummary s = summarize_latencies(rtt_us);
-  std::printf("queries=%ld errors=%ld p50_us=%.1f p99_us=%.1f p999_us=%.1f max_us=%.1f\n", count, errors,
-              s.p50_us, s.p99_us, s.p999_us, s.max_us);
+  std::printf("queries=%ld errors=%ld p50_us=%.1f p99_us=%.1f p999_us=%.1f max_us=%.1f\n", count,
+              errors, s.p50_us, s.p99_us, s.p999_us, s.max_us);
   return errors == 0 ? 0 : 1;
 }
 
@@ -68,13 +70,15 @@ int run_query(pmc::cli::Args& args) {
   if (!(timeout_s > 0.0)) throw pmc::bad_input("query: --timeout-ms must be > 0");
   std::signal(SIGPIPE, SIG_IGN);
   QueryClient client(server);
-  if (!client.connect(timeout_s)) throw pmc::runtime_failure("query: cannot connect to " + format_endpoint(server));
+  if (!client.connect(timeout_s))
+    throw pmc::runtime_failure("query: cannot connect to " + format_endpoint(server));
   if (stats) return run_stats(client, timeout_s);
   if (count > 0) return run_count(client, count, timeout_s);
   const auto r = client.query(timeout_s);
   if (!r) throw pmc::runtime_failure("query: no reply from " + format_endpoint(server));
   if (protocol::is_error(r->status)) {
-    throw pmc::runtime_failure(std::string("query: server answered ") + protocol::response_status_name(r->status));
+    throw pmc::runtime_failure(std::string("query: server answered ") +
+                               protocol::response_status_name(r->status));
   }
   print_reply(*r);
   return 0;
@@ -86,6 +90,7 @@ PMC_REGISTER_COMMAND("query", "query a running tracker",
                      "usage: pmcsim query ADDR:PORT [--count N] [--stats] [--timeout-ms 1000]\n"
                      "  prints status=OK|STALE|NO_DATA q=W,X,Y,Z angle_deg=A axis=X,Y,Z age_us=N\n"
                      "  (q as stored, w first; angle in [0,180] from |w|; no q with NO_DATA)\n"
-                     "  --count N   N queries back to back, then queries=N errors=E p50_us= p99_us= p999_us= max_us=\n"
+                     "  --count N   N queries back to back, then queries=N errors=E p50_us= "
+                     "p99_us= p999_us= max_us=\n"
                      "  --stats     the server's counters",
                      {"--stats"}, run_query);

@@ -12,7 +12,8 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: pmcsim recon RAW.h5 -o IMG.nii.gz [--png MONTAGE.png]\n"
-    "  Reads ISMRMRD k-space (docs/CONVENTIONS.md layout), inverse 3D FFT per coil, removes the 2x\n"
+    "  Reads ISMRMRD k-space (docs/CONVENTIONS.md layout), inverse 3D FFT per coil, removes the "
+    "2x\n"
     "  readout oversampling, combines coils by sum of squares and writes a float32 NIfTI whose\n"
     "  world is the scanner frame in mm. --png adds a montage of the orthogonal mid-slices\n"
     "  (window 0..max). Exit 0 ok, 2 bad usage or input, 1 runtime failure.";
@@ -24,8 +25,9 @@ std::string default_output(const std::string& raw) {
 
 int run_recon(pmc::cli::Args& args) {
   const auto& pos = args.positionals();
-  if (pos.size() != 1) throw pmc::bad_input("recon: expected exactly one RAW.h5 argument, got " + std::to_string(pos.size()) +
-                         " (see pmcsim recon --help)");
+  if (pos.size() != 1)
+    throw pmc::bad_input("recon: expected exactly one RAW.h5 argument, got " +
+                         std::to_string(pos.size()) + " (see pmcsim recon --help)");
   const std::string out = args.get_or("-o", default_output(pos[0]));
   const auto png = args.get("--png");
   args.finish();
@@ -42,4 +44,5 @@ int run_recon(pmc::cli::Args& args) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("recon", "reconstruct ISMRMRD k-space to a NIfTI magnitude image", kUsage, {}, run_recon);
+PMC_REGISTER_COMMAND("recon", "reconstruct ISMRMRD k-space to a NIfTI magnitude image", kUsage, {},
+                     run_recon);

@@ -14,25 +14,36 @@ constexpr const char* kUsage =
     "                       [--json T.json]\n"
     "  Finds the object's motion from FIXED to MOVING, x_moving = R*x_fixed + t in scanner mm\n"
     "  (ITK v4 versor rigid or translation, moments initialisation, shrink 4/2/1, smoothing 2/1/0\n"
-    "  voxels, voxels near the object only; --robust re-runs the levels without residual outliers).\n"
+    "  voxels, voxels near the object only; --robust re-runs the levels without residual "
+    "outliers).\n"
     "  --flatten divides both images by their own masked local mean (Gaussian sigma = X times the\n"
-    "  largest voxel spacing, default X = 3) before registering: removes coil/B1 shading that stays\n"
-    "  in the scanner frame and pulls plain mean squares towards zero motion; what `pmcsim reproduce`\n"
+    "  largest voxel spacing, default X = 3) before registering: removes coil/B1 shading that "
+    "stays\n"
+    "  in the scanner frame and pulls plain mean squares towards zero motion; what `pmcsim "
+    "reproduce`\n"
     "  uses for Table I.\n"
-    "  Prints angle_deg, axis, quaternion (w first, w >= 0) and translation_mm; --json writes them\n"
+    "  Prints angle_deg, axis, quaternion (w first, w >= 0) and translation_mm; --json writes "
+    "them\n"
     "  (docs/registration.md);\n"
-    "  -o writes MOVING resampled onto FIXED's grid. Exit 0 ok, 2 bad usage or input, 1 runtime failure.";
+    "  -o writes MOVING resampled onto FIXED's grid. Exit 0 ok, 2 bad usage or input, 1 runtime "
+    "failure.";
 
 pmc::recon::RegistrationSettings settings_from(pmc::cli::Args& args) {
   pmc::recon::RegistrationSettings s;
   const std::string mode = args.get_or("--mode", "rigid");
-  if (mode == "rigid") s.mode = pmc::recon::RegistrationMode::kRigid;
-  else if (mode == "translation") s.mode = pmc::recon::RegistrationMode::kTranslation;
-  else throw pmc::bad_input("register: --mode " + mode + " must be rigid or translation");
+  if (mode == "rigid")
+    s.mode = pmc::recon::RegistrationMode::kRigid;
+  else if (mode == "translation")
+    s.mode = pmc::recon::RegistrationMode::kTranslation;
+  else
+    throw pmc::bad_input("register: --mode " + mode + " must be rigid or translation");
   const std::string metric = args.get_or("--metric", "meansquares");
-  if (metric == "meansquares") s.metric = pmc::recon::RegistrationMetric::kMeanSquares;
-  else if (metric == "mattes") s.metric = pmc::recon::RegistrationMetric::kMattesMutualInformation;
-  else throw pmc::bad_input("register: --metric " + metric + " must be meansquares or mattes");
+  if (metric == "meansquares")
+    s.metric = pmc::recon::RegistrationMetric::kMeanSquares;
+  else if (metric == "mattes")
+    s.metric = pmc::recon::RegistrationMetric::kMattesMutualInformation;
+  else
+    throw pmc::bad_input("register: --metric " + metric + " must be meansquares or mattes");
   if (args.flag("--robust")) s.robust_passes = 2;
   if (args.flag("--flatten")) s.intensity = pmc::recon::RegistrationIntensity::kFlatten;
   s.flatten_sigma_voxels = args.get_double("--flatten-sigma-voxels", s.flatten_sigma_voxels);
@@ -59,5 +70,5 @@ int run_register(pmc::cli::Args& args) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("register", "rigid/translation registration of two NIfTI images", kUsage, {"--robust", "--flatten"},
-                     run_register);
+PMC_REGISTER_COMMAND("register", "rigid/translation registration of two NIfTI images", kUsage,
+                     {"--robust", "--flatten"}, run_register);

@@ -1,5 +1,5 @@
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <optional>
@@ -11,26 +11,33 @@
 namespace {
 
 const char* kUsage =
-    "usage: pmcsim reproduce [fig8|table1|fig9|all] [--quick] [--dry-run] [--out DIR] [--seed N] [--threads N]\n"
+    "usage: pmcsim reproduce [fig8|table1|fig9|all] [--quick] [--dry-run] [--out DIR] [--seed N] "
+    "[--threads N]\n"
     "                        [--no-overlap]\n"
     "Reproduces the paper's Fig 8, Table I, Fig 9 and an ablation of the device's imperfections,\n"
     "each against the ground truth, and writes DIR/report.html (default: all into results/).\n"
-    "--quick uses the `quick` protocol for every scan (CI-sized; the numbers are not the paper's).\n"
+    "--quick uses the `quick` protocol for every scan (CI-sized; the numbers are not the "
+    "paper's).\n"
     "--dry-run runs only the TR loops and lists every scan's engine plan (time nodes, fine grid,\n"
     "chunks) with an estimated CPU cost and the total; writes nothing.\n"
     "Engine overrides (error-budget studies, docs/reproduce.md): --effects LIST, --coils N,\n"
     "--node-spacing-deg X (default 4), --node-tolerance-deg X (default 0.4), --readout-segments N\n"
     "(default 4), --levels LIST (Fig 9 levels, default mild,moderate,strong,severe),\n"
     "--tests LIST (Fig 8 tests, default 0,1,2,3,4).\n"
-    "Registrations, comparisons and plots of finished scans, and the ablation's TR loops, run on an\n"
-    "idle-priority thread while the next scans run (same results); --no-overlap runs them in line.\n"
-    "Files: DIR/table1.csv, table1.md, fig9_metrics.csv, ablation.csv, fig8/, fig9/, figures/, report.html";
+    "Registrations, comparisons and plots of finished scans, and the ablation's TR loops, run on "
+    "an\n"
+    "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
+    "line.\n"
+    "Files: DIR/table1.csv, table1.md, fig9_metrics.csv, ablation.csv, fig8/, fig9/, figures/, "
+    "report.html";
 
 std::vector<std::string> split_commas(const std::string& text) {
   std::vector<std::string> out(1);
   for (char c : text) {
-    if (c == ',') out.emplace_back();
-    else out.back() += c;
+    if (c == ',')
+      out.emplace_back();
+    else
+      out.back() += c;
   }
   return out;
 }
@@ -39,7 +46,8 @@ std::vector<std::string> parse_levels(const std::string& text) {
   std::vector<std::string> out = split_commas(text);
   for (const std::string& item : out)
     if (item != "mild" && item != "moderate" && item != "strong" && item != "severe")
-      throw pmc::bad_input("reproduce: --levels item '" + item + "' must be mild, moderate, strong or severe");
+      throw pmc::bad_input("reproduce: --levels item '" + item +
+                           "' must be mild, moderate, strong or severe");
   return out;
 }
 
@@ -56,7 +64,8 @@ std::vector<int> parse_tests(const std::string& text) {
 int run_reproduce(pmc::cli::Args& args) {
   using namespace pmc::experiments;
   ReproduceOptions o;
-  if (args.positionals().size() > 1) throw pmc::bad_input("reproduce: takes one target, got several");
+  if (args.positionals().size() > 1)
+    throw pmc::bad_input("reproduce: takes one target, got several");
   if (!args.positionals().empty()) o.what = args.positionals()[0];
   if (o.what != "fig8" && o.what != "table1" && o.what != "fig9" && o.what != "all")
     throw pmc::bad_input("reproduce: target " + o.what + " must be fig8, table1, fig9 or all");
@@ -68,18 +77,25 @@ int run_reproduce(pmc::cli::Args& args) {
   o.threads = int(args.get_int("--threads", 2));
   if (auto e = args.get("--effects")) o.effects = *e;
   if (args.get("--coils")) o.coils = int(args.get_int("--coils", 8));
-  if (args.get("--readout-segments")) o.readout_segments = int(args.get_int("--readout-segments", 4));
+  if (args.get("--readout-segments"))
+    o.readout_segments = int(args.get_int("--readout-segments", 4));
   if (auto l = args.get("--levels")) o.fig9_levels = parse_levels(*l);
   if (auto t = args.get("--tests")) o.fig8_tests = parse_tests(*t);
-  if (args.get("--node-spacing-deg")) o.node_spacing_deg = args.get_double("--node-spacing-deg", 4.0);
-  if (args.get("--node-tolerance-deg")) o.node_tolerance_deg = args.get_double("--node-tolerance-deg", 0.4);
+  if (args.get("--node-spacing-deg"))
+    o.node_spacing_deg = args.get_double("--node-spacing-deg", 4.0);
+  if (args.get("--node-tolerance-deg"))
+    o.node_tolerance_deg = args.get_double("--node-tolerance-deg", 0.4);
   args.finish();
   if (seed < 0) throw pmc::bad_input("reproduce: --seed=" + std::to_string(seed) + " must be >= 0");
-  if (o.threads < 1 || o.threads > 64) throw pmc::bad_input("reproduce: --threads must be in 1..64");
+  if (o.threads < 1 || o.threads > 64)
+    throw pmc::bad_input("reproduce: --threads must be in 1..64");
   if (o.coils && (*o.coils < 1 || *o.coils > 64))
     throw pmc::bad_input("reproduce: --coils=" + std::to_string(*o.coils) + " must be in 1..64");
-  for (const auto& [name, v] : {std::pair{"--node-spacing-deg", o.node_spacing_deg}, {"--node-tolerance-deg", o.node_tolerance_deg}})
-    if (v && !(*v > 0 && *v <= 90)) throw pmc::bad_input(std::string("reproduce: ") + name + "=" + std::to_string(*v) + " must be in (0, 90]");
+  for (const auto& [name, v] : {std::pair{"--node-spacing-deg", o.node_spacing_deg},
+                                {"--node-tolerance-deg", o.node_tolerance_deg}})
+    if (v && !(*v > 0 && *v <= 90))
+      throw pmc::bad_input(std::string("reproduce: ") + name + "=" + std::to_string(*v) +
+                           " must be in (0, 90]");
   o.seed = std::uint64_t(seed);
   const char* scripts = std::getenv("PMCSIM_SCRIPTS_DIR");
   o.scripts_dir = scripts ? scripts : PMC_SOURCE_DIR "/scripts";
@@ -111,8 +127,9 @@ int run_reproduce(pmc::cli::Args& args) {
   if (overlap) {
     worker.emplace();
     ctx.worker = &*worker;
-    ctx.summary["post_processing"] = worker->idle_class() ? "overlapped with the scans (SCHED_IDLE thread)"
-                                                          : "overlapped with the scans (nice 19 thread)";
+    ctx.summary["post_processing"] = worker->idle_class()
+                                         ? "overlapped with the scans (SCHED_IDLE thread)"
+                                         : "overlapped with the scans (nice 19 thread)";
   } else {
     ctx.summary["post_processing"] = "in line (--no-overlap)";
   }
@@ -125,13 +142,14 @@ int run_reproduce(pmc::cli::Args& args) {
   if (ctx.worker) ctx.worker->wait();
   write_text_atomic(o.out_dir + "/scans.csv", scans.csv());
   write_report(ctx);
-  std::printf("reproduce: %s%s in %.1f s -> %s/report.html\n", o.what.c_str(), o.quick ? " (quick)" : "",
-              progress.elapsed_s(), o.out_dir.c_str());
+  std::printf("reproduce: %s%s in %.1f s -> %s/report.html\n", o.what.c_str(),
+              o.quick ? " (quick)" : "", progress.elapsed_s(), o.out_dir.c_str());
   for (const auto& [k, v] : ctx.summary) std::printf("  %s = %s\n", k.c_str(), v.c_str());
   return 0;
 }
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("reproduce", "reproduce the paper's Fig 8, Table I, Fig 9 (+ ablation, report.html)", kUsage,
-                     {"--quick", "--dry-run", "--no-overlap"}, run_reproduce);
+PMC_REGISTER_COMMAND("reproduce",
+                     "reproduce the paper's Fig 8, Table I, Fig 9 (+ ablation, report.html)",
+                     kUsage, {"--quick", "--dry-run", "--no-overlap"}, run_reproduce);

@@ -9,33 +9,44 @@
 #include "command.hpp"
 #include "experiments/scan_source.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/loop/scan_log.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
-#include "pmc/loop/scan_log.hpp"
 
 namespace {
 
 const char* kUsage =
-    "usage: pmcsim scan [--protocol fig8|fig9|quick|FILE.toml] [--phantom NAME] [--motion NAME|FILE.csv]\n"
-    "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects all|none|LIST]\n"
+    "usage: pmcsim scan [--protocol fig8|fig9|quick|FILE.toml] [--phantom NAME] [--motion "
+    "NAME|FILE.csv]\n"
+    "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
+    "all|none|LIST]\n"
     "                   [--seed N] [--threads N] -o RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
-    "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils 8\n"
-    "          --snr 40 --effects all (= coils,b0,b1,slab,noise,t2star; gradnl is opt-in) --seed 1\n"
+    "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
+    "8\n"
+    "          --snr 40 --effects all (= coils,b0,b1,slab,noise,t2star; gradnl is opt-in) --seed "
+    "1\n"
     "          --threads 2 -o scan.h5\n"
     "Closed loop (issue 5): --correction tracker [--clock virtual|realtime] [--tracker ADDR:PORT]\n"
-    "          [--epoch-unix-s T] [--imperfections all|calibratable|none] [--miss-policy hold|reference|abort]\n"
-    "          [--query-offset-ms X] [--log SCANLOG.csv]. virtual (default) runs device, link, tracker parser,\n"
-    "          store and protocol on the scan's clock in-process; realtime queries a running `pmcsim tracker`\n"
-    "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... err_... delay_fit_ms=).\n"
-    "--effects LIST: comma list of coils,b0,b1,slab,noise,t2star,gradnl (the effects that are on);\n"
-    "          all,gradnl = the defaults plus gradient nonlinearity (the scanner's 2 mm at 100 mm, rebuilt per\n"
+    "          [--epoch-unix-s T] [--imperfections all|calibratable|none] [--miss-policy "
+    "hold|reference|abort]\n"
+    "          [--query-offset-ms X] [--log SCANLOG.csv]. virtual (default) runs device, link, "
+    "tracker parser,\n"
+    "          store and protocol on the scan's clock in-process; realtime queries a running "
+    "`pmcsim tracker`\n"
+    "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... "
+    "err_... delay_fit_ms=).\n"
+    "--effects LIST: comma list of coils,b0,b1,slab,noise,t2star,gradnl (the effects that are "
+    "on);\n"
+    "          all,gradnl = the defaults plus gradient nonlinearity (the scanner's 2 mm at 100 mm, "
+    "rebuilt per\n"
     "          time node: docs/engine.md).\n"
     "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.\n"
-    "SIGINT: the lines done so far are written to RAW.h5.partial, whose header says 'incomplete: N of M\n"
+    "SIGINT: the lines done so far are written to RAW.h5.partial, whose header says 'incomplete: N "
+    "of M\n"
     "          lines'; exit 130; nothing under RAW.h5. A second SIGINT exits at once.";
 
 // Set by SIGINT; SA_RESETHAND makes a second SIGINT take the default action (exit at once).
@@ -52,7 +63,8 @@ void install_sigint_handler() {
 }
 
 pmc::phantoms::Trajectory load_motion(const std::string& spec, double duration_s, unsigned seed) {
-  if (spec.size() > 4 && spec.substr(spec.size() - 4) == ".csv") return pmc::phantoms::read_motion_csv(spec);
+  if (spec.size() > 4 && spec.substr(spec.size() - 4) == ".csv")
+    return pmc::phantoms::read_motion_csv(spec);
   return pmc::phantoms::make_scenario(spec, duration_s, seed);
 }
 
@@ -86,10 +98,12 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.engine.threads = int(args.get_int("--threads", 2));
   args.finish();
   const auto& e = a.engine;
-  if (e.n_coils < 1 || e.n_coils > 32) throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in 1..32");
+  if (e.n_coils < 1 || e.n_coils > 32)
+    throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in 1..32");
   if (!(e.snr > 0)) throw bad_input("--snr=" + std::to_string(e.snr) + " must be > 0");
   if (seed < 0) throw bad_input("--seed=" + std::to_string(seed) + " must be >= 0");
-  if (e.threads < 1 || e.threads > 64) throw bad_input("--threads=" + std::to_string(e.threads) + " must be in 1..64");
+  if (e.threads < 1 || e.threads > 64)
+    throw bad_input("--threads=" + std::to_string(e.threads) + " must be in 1..64");
   a.engine.seed = std::uint64_t(seed);
   req.seed = std::uint64_t(seed);
   return a;
@@ -99,13 +113,14 @@ void print_loop_stats(const pmc::experiments::SourceChoice& choice) {
   if (choice.virtual_tracker) {
     const auto& c = choice.virtual_tracker->parser_counters();
     std::printf("tracker: packets_good=%llu rejected=%llu resync_bytes=%llu lost=%llu\n",
-                (unsigned long long)c.good, (unsigned long long)c.rejected, (unsigned long long)c.resync_bytes,
-                (unsigned long long)c.lost);
+                (unsigned long long)c.good, (unsigned long long)c.rejected,
+                (unsigned long long)c.resync_bytes, (unsigned long long)c.lost);
   }
   if (choice.realtime_tracker) {
     const auto& st = choice.realtime_tracker->stats();
-    std::printf("realtime: tr_grid_drift_max_ms=%.3f mean_ms=%.3f last_ms=%.3f reconnects=%d no_data=%d\n",
-                st.max_drift_ms, st.mean_drift_ms, st.last_drift_ms, st.reconnects, st.no_data);
+    std::printf(
+        "realtime: tr_grid_drift_max_ms=%.3f mean_ms=%.3f last_ms=%.3f reconnects=%d no_data=%d\n",
+        st.max_drift_ms, st.mean_drift_ms, st.last_drift_ms, st.reconnects, st.no_data);
   }
 }
 
@@ -120,7 +135,8 @@ struct Simulated {
 };
 
 Simulated simulate_played(pmc::seqsim::ScanPlan& plan, const pmc::phantoms::Phantom& phantom,
-                          const pmc::experiments::SourceChoice& choice, pmc::seqsim::EngineOptions engine) {
+                          const pmc::experiments::SourceChoice& choice,
+                          pmc::seqsim::EngineOptions engine) {
   Simulated s;
   const bool loop_stopped = g_interrupted.load();
   if (choice.realtime_tracker) plan.lines.resize(choice.realtime_tracker->records().size());
@@ -128,7 +144,8 @@ Simulated simulate_played(pmc::seqsim::ScanPlan& plan, const pmc::phantoms::Phan
   if (plan.lines.empty()) return s;
   if (!loop_stopped) engine.cancel = &g_interrupted;
   s.ks = pmc::seqsim::simulate(plan, phantom, choice.scanner, engine, &s.stats);
-  s.done = std::min(int(plan.lines.size()), s.ks.n_lines);  // the engine sizes k-space by the protocol
+  s.done =
+      std::min(int(plan.lines.size()), s.ks.n_lines);  // the engine sizes k-space by the protocol
   if (!loop_stopped && g_interrupted.load()) s.done = std::min(s.done, s.ks.n_lines_complete);
   plan.lines.resize(std::size_t(s.done));
   return s;
@@ -143,36 +160,49 @@ int run_scan(pmc::cli::Args& cli_args) {
   a.source.cancel = &g_interrupted;
   const seqsim::Protocol protocol = seqsim::resolve_protocol(a.protocol);
   const phantoms::Phantom phantom = phantoms::make_phantom(a.phantom);
-  const phantoms::Trajectory motion = load_motion(a.motion, protocol.scan_duration_s(), unsigned(a.engine.seed));
+  const phantoms::Trajectory motion =
+      load_motion(a.motion, protocol.scan_duration_s(), unsigned(a.engine.seed));
   seqsim::check_writable(a.out);
-  auto choice = experiments::make_scan_source(a.source, protocol, motion,
-                                              phantoms::ScannerGeometry::defaults(std::max(a.engine.n_coils, 1)));
-  std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x " << protocol.n_readout()
-            << " samples, phantom " << a.phantom << ", motion " << a.motion << ", correction "
-            << choice.source->name() << ", effects " << a.engine.effects.str() << "\n";
+  auto choice = experiments::make_scan_source(
+      a.source, protocol, motion,
+      phantoms::ScannerGeometry::defaults(std::max(a.engine.n_coils, 1)));
+  std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x "
+            << protocol.n_readout() << " samples, phantom " << a.phantom << ", motion " << a.motion
+            << ", correction " << choice.source->name() << ", effects " << a.engine.effects.str()
+            << "\n";
   seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source);
   const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
   const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
   const auto log_rows = loop::build_scan_log(plan, choice.records(), choice.status);
   const auto summary = loop::summarize_scan_log(log_rows, motion);
-  seqsim::RawInfo info{a.phantom, a.motion, a.correction, a.engine.effects.str(), a.engine.seed,
-                       a.engine.effects.noise ? a.engine.snr : 0.0, Eigen::Vector3d::Zero()};
-  if (complete) seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
-  else seqsim::write_ismrmrd_incomplete(a.out, plan, sim.ks, info, protocol.n_lines());
+  seqsim::RawInfo info{a.phantom,
+                       a.motion,
+                       a.correction,
+                       a.engine.effects.str(),
+                       a.engine.seed,
+                       a.engine.effects.noise ? a.engine.snr : 0.0,
+                       Eigen::Vector3d::Zero()};
+  if (complete)
+    seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
+  else
+    seqsim::write_ismrmrd_incomplete(a.out, plan, sim.ks, info, protocol.n_lines());
   if (!a.log.empty()) loop::write_scan_log(a.log, log_rows, summary, complete);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
-              protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils, a.engine.effects.str().c_str(),
-              sim.stats.n_nodes, wall, (complete ? a.out : a.out + ".partial").c_str());
+  std::printf(
+      "scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
+      protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils,
+      a.engine.effects.str().c_str(), sim.stats.n_nodes, wall,
+      (complete ? a.out : a.out + ".partial").c_str());
   print_loop_stats(choice);
   std::printf("%s\n", summary.line().c_str());
   if (complete) return 0;
   std::fflush(stdout);
-  std::cerr << "pmcsim scan: interrupted: " << a.out << ".partial holds " << sim.done << " of " << protocol.n_lines()
-            << " lines (incomplete; nothing written to " << a.out << ")\n";
+  std::cerr << "pmcsim scan: interrupted: " << a.out << ".partial holds " << sim.done << " of "
+            << protocol.n_lines() << " lines (incomplete; nothing written to " << a.out << ")\n";
   return 130;
 }
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("scan", "simulate a 3D GRE scan of a moving phantom -> ISMRMRD raw data", kUsage, {}, run_scan);
+PMC_REGISTER_COMMAND("scan", "simulate a 3D GRE scan of a moving phantom -> ISMRMRD raw data",
+                     kUsage, {}, run_scan);

@@ -28,7 +28,8 @@ Args::Args(std::string command, std::vector<std::string> argv, std::vector<std::
       help_ = true;
       continue;
     }
-    if (a.size() > 1 && a[0] == '-' && !(a.size() > 1 && (std::isdigit(static_cast<unsigned char>(a[1])) || a[1] == '.'))) {
+    if (a.size() > 1 && a[0] == '-' &&
+        !(a.size() > 1 && (std::isdigit(static_cast<unsigned char>(a[1])) || a[1] == '.'))) {
       std::string name = a;
       std::optional<std::string> value;
       if (auto eq = a.find('='); eq != std::string::npos && a.rfind("--", 0) == 0) {
@@ -41,8 +42,7 @@ Args::Args(std::string command, std::vector<std::string> argv, std::vector<std::
         continue;
       }
       if (!value) {
-        if (i + 1 >= argv.size())
-          throw bad_input(command_ + ": option " + name + " needs a value");
+        if (i + 1 >= argv.size()) throw bad_input(command_ + ": option " + name + " needs a value");
         value = argv[++i];
       }
       if (options_.count(name)) throw bad_input(command_ + ": option " + name + " given twice");
@@ -95,10 +95,12 @@ bool Args::flag(const std::string& name) {
 void Args::finish() const {
   for (const auto& [name, value] : options_)
     if (!read_.count(name))
-      throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ + " --help)");
+      throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ +
+                      " --help)");
   for (const auto& [name, value] : flags_)
     if (!read_.count(name))
-      throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ + " --help)");
+      throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ +
+                      " --help)");
 }
 
 }  // namespace pmc::cli

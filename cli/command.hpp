@@ -36,8 +36,8 @@ class Args {
 
 struct Command {
   std::string name;
-  std::string summary;  // one line for `pmcsim --help`
-  std::string usage;    // full text for `pmcsim NAME --help`
+  std::string summary;             // one line for `pmcsim --help`
+  std::string usage;               // full text for `pmcsim NAME --help`
   std::vector<std::string> flags;  // options that take no value, e.g. "--fast"
   std::function<int(Args&)> run;
 };
@@ -52,5 +52,7 @@ struct Registrar {
 
 #define PMC_CONCAT_INNER(a, b) a##b
 #define PMC_CONCAT(a, b) PMC_CONCAT_INNER(a, b)
-#define PMC_REGISTER_COMMAND(...) \
-  static const ::pmc::cli::Registrar PMC_CONCAT(pmc_registrar_, __LINE__){::pmc::cli::Command{__VA_ARGS__}}
+#define PMC_REGISTER_COMMAND(...)                                           \
+  static const ::pmc::cli::Registrar PMC_CONCAT(pmc_registrar_, __LINE__) { \
+    ::pmc::cli::Command { __VA_ARGS__ }                                     \
+  }

@@ -10,8 +10,9 @@
 namespace {
 
 void print_overview() {
-  std::cout << "pmcsim — prospective motion correction simulator (VectOrient, IEEE TMI 2017)\n\n"
-               "usage: pmcsim COMMAND [options]   (pmcsim COMMAND --help for details)\n\ncommands:\n";
+  std::cout
+      << "pmcsim — prospective motion correction simulator (VectOrient, IEEE TMI 2017)\n\n"
+         "usage: pmcsim COMMAND [options]   (pmcsim COMMAND --help for details)\n\ncommands:\n";
   for (const auto& [name, cmd] : pmc::cli::registry())
     std::cout << "  " << name << std::string(name.size() < 12 ? 12 - name.size() : 1, ' ')
               << cmd.summary << "\n";

@@ -40,12 +40,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* raw, size_t raw_size) {
   const auto format = static_cast<PacketFormat>(raw[0] % 3);
   const std::size_t chunk = 1 + raw[1] % 64;
   std::vector<uint8_t> bytes = (raw[0] & 0x80) ? corrupted_stream(raw + 2, raw_size - 2)
-                                                : std::vector<uint8_t>(raw + 2, raw + raw_size);
+                                               : std::vector<uint8_t>(raw + 2, raw + raw_size);
   const uint8_t* data = bytes.data();
   const std::size_t size = bytes.size();
   StreamParser parser(format);
   std::vector<ParsedPacket> out;
-  for (std::size_t i = 0; i < size; i += chunk) parser.feed(data + i, std::min(chunk, size - i), 0.0, &out);
+  for (std::size_t i = 0; i < size; i += chunk)
+    parser.feed(data + i, std::min(chunk, size - i), 0.0, &out);
   const auto& c = parser.counters();
   check(c.bytes == size);
   check(c.bytes == 36 * c.good_paper + 45 * c.good_extended + c.resync_bytes + parser.pending());

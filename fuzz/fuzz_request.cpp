@@ -34,7 +34,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     check(r.status == a.status);
     check(r.request_id == req.request_id);
     check((d == pr::DecodeResult::kOk) == !pr::is_error(a.status));
-    check(a.close_after == (d == pr::DecodeResult::kBadMagic || d == pr::DecodeResult::kBadVersion));
+    check(a.close_after ==
+          (d == pr::DecodeResult::kBadMagic || d == pr::DecodeResult::kBadVersion));
   }
   if (size >= pr::kResponseBytes) {
     pr::Response r;

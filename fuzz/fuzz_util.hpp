@@ -19,7 +19,8 @@ namespace pmc::fuzz {
 // (-jobs=N) never share a file.
 inline std::string temp_path(const char* suffix) {
   const char* dir = std::getenv("TMPDIR");
-  return std::string(dir && *dir ? dir : "/tmp") + "/pmc_fuzz_" + std::to_string(::getpid()) + suffix;
+  return std::string(dir && *dir ? dir : "/tmp") + "/pmc_fuzz_" + std::to_string(::getpid()) +
+         suffix;
 }
 
 inline bool write_file(const std::string& path, const uint8_t* data, size_t size) {

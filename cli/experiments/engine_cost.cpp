@@ -20,7 +20,8 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   e.pose_baked = seqsim::bakes_static_pose(grid_plans, phantom, scanner, o);
   e.fine_n = grid.n;
   e.oversampled_n = seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
-  // seqsim's own chunk_layout: coils (or, when one coil does not fit, groups of a coil's segments) per chunk.
+  // seqsim's own chunk_layout: coils (or, when one coil does not fit, groups of a coil's segments)
+  // per chunk.
   const seqsim::ChunkLayout lay = seqsim::chunk_layout(grid.n, o, e.channels, e.segments);
   e.per_chunk = lay.coils_per_chunk;
   e.segments_per_chunk = lay.segments_per_chunk;
@@ -47,7 +48,8 @@ CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
     c.other_s = m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
     return c;
   }
-  const double slots = double(p.n_chunks) * p.per_chunk * p.segments_per_chunk;  // idle slots of a last chunk still cost
+  const double slots = double(p.n_chunks) * p.per_chunk *
+                       p.segments_per_chunk;  // idle slots of a last chunk still cost
   c.raster_s = m.raster_s_per_voxel * p.fine_voxels();
   const double slot_points = slots * p.oversampled_points();
   c.fft_fill_s = slot_points * (m.fft_fill_s_per_point * p.nodes + m.fft_rows_s_per_point);
@@ -55,9 +57,11 @@ CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   const double along_x = double(p.gathered_along_x);  // a subset of the gathered lines
   const int groups = (p.channels + p.per_chunk - 1) / p.per_chunk;
   const double per_call = m.gather_s_per_call + m.gather_s_per_call_coil * p.per_chunk;
-  c.gather_s = per_call * groups * p.samples * (p.gathered_lines() - along_x + m.gather_along_x_factor * along_x);
+  c.gather_s = per_call * groups * p.samples *
+               (p.gathered_lines() - along_x + m.gather_along_x_factor * along_x);
   const double grid_gib = p.grid_gib();
-  c.other_s = m.first_touch_s_per_gib * grid_gib + m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
+  c.other_s = m.first_touch_s_per_gib * grid_gib +
+              m.recon_s_per_sample * double(p.lines) * p.samples * p.channels;
   return c;
 }
 

@@ -13,15 +13,17 @@ namespace pmc::experiments {
 
 struct EnginePlan {
   int lines = 0, samples = 0, channels = 0, segments = 1;
-  int nodes = 1;           // time nodes (docs/engine.md): each repeats fill + FFT of every chunk
+  int nodes = 1;  // time nodes (docs/engine.md): each repeats fill + FFT of every chunk
   int per_chunk = 1, n_chunks = 1;  // coils per chunk; chunks in all (coil groups × segment groups)
-  int segments_per_chunk = 1;        // = segments unless one coil's segments exceed the memory budget
+  int segments_per_chunk = 1;  // = segments unless one coil's segments exceed the memory budget
   std::array<int, 3> fine_n{}, oversampled_n{};
   bool pose_baked = false;  // the static pose baked into the phantom (seqsim::bakes_static_pose)
-  bool separable = false;   // every readout along the object's x axis (seqsim::takes_separable_path)
-  long y_slots = 0;         // Σ over nodes of their phase encodes (seqsim::TimeNodeSummary::phase_slots)
+  bool separable = false;  // every readout along the object's x axis (seqsim::takes_separable_path)
+  long y_slots = 0;  // Σ over nodes of their phase encodes (seqsim::TimeNodeSummary::phase_slots)
   double fine_voxels() const { return double(fine_n[0]) * fine_n[1] * fine_n[2]; }
-  double oversampled_points() const { return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2]; }
+  double oversampled_points() const {
+    return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2];
+  }
   double grid_gib() const {  // one chunk's grids: the engine's largest allocation
     return 8.0 * double(per_chunk) * segments_per_chunk * oversampled_points() / double(1ull << 30);
   }
@@ -34,9 +36,9 @@ struct EnginePlan {
   }
 };
 
-// The engine's own choices (same functions and rules as seqsim::simulate). grid_plan: the plan whose
-// k extent sets the fine grid, if not `plan` (simulate_shared: every shared plan's lines); o.fine_grid
-// (a common grid) overrides both, as in the engine.
+// The engine's own choices (same functions and rules as seqsim::simulate). grid_plan: the plan
+// whose k extent sets the fine grid, if not `plan` (simulate_shared: every shared plan's lines);
+// o.fine_grid (a common grid) overrides both, as in the engine.
 EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& phantom,
                        const phantoms::ScannerGeometry& scanner, const seqsim::EngineOptions& o,
                        const seqsim::ScanPlan* grid_plan = nullptr);
@@ -72,11 +74,11 @@ struct CostModel {
   // only growth faults; 50 s of system time in the whole run.
   double first_touch_s_per_gib = 0.5;
   double recon_s_per_sample = 3.0e-8;  // SoS recon, per coil-sample
-  // The separable path (session 9; fig9-moderate truth, 33 nodes, and fig9 still truth, 1 node, both
-  // 304×189×59 and 8 coils × 4 segments, idle 2 cores): node weights per fine voxel and node (3.65
-  // CPU-s / 33 nodes); y and z passes per fine voxel × basis × node (the y FFTs) plus per y slot ×
-  // fine (x, z) column × basis (the y taps and the z pass): 6.3 and 3.4 CPU-s; x pass and samples
-  // per gathered sample × channel: 1.0 and 0.6 CPU-s.
+  // The separable path (session 9; fig9-moderate truth, 33 nodes, and fig9 still truth, 1 node,
+  // both 304×189×59 and 8 coils × 4 segments, idle 2 cores): node weights per fine voxel and node
+  // (3.65 CPU-s / 33 nodes); y and z passes per fine voxel × basis × node (the y FFTs) plus per y
+  // slot × fine (x, z) column × basis (the y taps and the z pass): 6.3 and 3.4 CPU-s; x pass and
+  // samples per gathered sample × channel: 1.0 and 0.6 CPU-s.
   double sep_weights_s_per_voxel = 3.3e-8;
   double sep_y_s_per_point = 4.0e-10;
   double sep_slot_s_per_column = 2.6e-8;

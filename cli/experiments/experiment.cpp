@@ -57,7 +57,8 @@ ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom) {
   return out;
 }
 
-void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom& phantom, seqsim::EngineStats* stats) {
+void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom& phantom,
+                 seqsim::EngineStats* stats) {
   seqsim::EngineOptions opt = spec.engine;
   opt.seed = spec.seed;
   out.kspace = seqsim::simulate(out.plan, phantom, out.scanner, opt, stats);
@@ -65,13 +66,14 @@ void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom&
   if (!spec.keep_kspace) out.kspace = seqsim::KSpace{};
 }
 
-void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec, const phantoms::Phantom& phantom,
-                        seqsim::EngineStats* stats) {
+void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
+                        const phantoms::Phantom& phantom, seqsim::EngineStats* stats) {
   seqsim::EngineOptions opt = spec.engine;
   opt.seed = spec.seed;
   std::vector<const seqsim::ScanPlan*> plans;
   for (const ScanResult* r : scans) plans.push_back(&r->plan);
-  std::vector<seqsim::KSpace> ks = seqsim::simulate_shared(plans, phantom, scans.front()->scanner, opt, stats);
+  std::vector<seqsim::KSpace> ks =
+      seqsim::simulate_shared(plans, phantom, scans.front()->scanner, opt, stats);
   for (std::size_t i = 0; i < scans.size(); ++i) {
     scans[i]->image = recon::reconstruct_sos(to_recon_kspace(scans[i]->plan, ks[i]));
     if (spec.keep_kspace) scans[i]->kspace = std::move(ks[i]);
@@ -82,8 +84,8 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
   ScanResult out;
   const board::DeviceConfig device = device_for(spec);
   // The scanner both the device and the engine see: defaults with the device profile's tilts.
-  out.scanner = board::scanner_for_board(phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1)),
-                                         device.board.mech);
+  out.scanner = board::scanner_for_board(
+      phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1)), device.board.mech);
   const double t_ref = seqsim::tr_timing(spec.protocol, 0).t_echo_s;
   std::unique_ptr<seqsim::OrientationSource> source;
   loop::VirtualTrackerSource* tracker_source = nullptr;
@@ -97,12 +99,13 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
     tracker_source = src.get();
     source = std::move(src);
   } else {
-    source = seqsim::make_orientation_source(spec.correction == Correction::kTruth ? "truth" : "none", spec.motion,
-                                             t_ref);
+    source = seqsim::make_orientation_source(
+        spec.correction == Correction::kTruth ? "truth" : "none", spec.motion, t_ref);
     status = spec.correction == Correction::kTruth ? "TRUTH" : "NONE";
   }
   out.plan = seqsim::plan_scan(spec.protocol, spec.motion, *source);
-  out.log = loop::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
+  out.log =
+      loop::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
   out.summary = loop::summarize_scan_log(out.log, spec.motion);
   if (tracker_source) out.counters = tracker_source->parser_counters();
   return out;

@@ -6,14 +6,14 @@
 #include <string>
 
 #include "pmc/board/emulator.hpp"
+#include "pmc/loop/closed_loop.hpp"
+#include "pmc/loop/scan_log.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/recon/image.hpp"
 #include "pmc/recon/kspace.hpp"
-#include "pmc/loop/closed_loop.hpp"
 #include "pmc/seqsim/engine.hpp"
-#include "pmc/loop/scan_log.hpp"
 
 namespace pmc::experiments {
 
@@ -31,7 +31,8 @@ struct ScanSpec {
   seqsim::EngineOptions engine;
   std::uint64_t seed = 1;
   bool physics = true;  // false: run the TR loop only (the ablation needs no images)
-  bool keep_kspace = true;  // false: drop the k-space once reconstructed (reproduce keeps only images)
+  bool keep_kspace =
+      true;  // false: drop the k-space once reconstructed (reproduce keeps only images)
 };
 
 struct ScanResult {
@@ -56,8 +57,8 @@ void run_physics(ScanResult& r, const ScanSpec& spec, const phantoms::Phantom& p
 // The physics of several scans of the same motion at once (seqsim::simulate_shared): each time
 // node's fill and FFT serve all of them. The scans must have identical poses, scanner and engine
 // options (spec is any one of their specs); only their gradient rotations differ.
-void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec, const phantoms::Phantom& phantom,
-                        seqsim::EngineStats* stats = nullptr);
+void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
+                        const phantoms::Phantom& phantom, seqsim::EngineStats* stats = nullptr);
 
 // In-memory conversion of the engine's k-space to the reconstruction's, in the raw-file layout.
 recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace& ks);

@@ -29,8 +29,9 @@ struct ReproduceOptions {
   std::optional<int> coils;
   std::optional<double> node_spacing_deg, node_tolerance_deg;
   std::optional<int> readout_segments;
-  std::vector<std::string> fig9_levels{"mild", "moderate", "strong", "severe"};  // --levels (studies)
-  std::vector<int> fig8_tests{0, 1, 2, 3, 4};                                    // --tests (studies)
+  std::vector<std::string> fig9_levels{"mild", "moderate", "strong",
+                                       "severe"};  // --levels (studies)
+  std::vector<int> fig8_tests{0, 1, 2, 3, 4};      // --tests (studies)
 };
 
 // Stage, percent and time left on stderr; work is counted in arbitrary units planned up front.
@@ -48,7 +49,6 @@ class Progress {
   double total_, done_ = 0, last_partial_s_ = 0;
   std::chrono::steady_clock::time_point start_;
 };
-
 
 // Progress units (≈ CPU s) of one Fig 8 test's two registrations (docs/registration.md: ≈ 3 CPU-s
 // per rigid registration at fig9 size; fig8 volumes are twice as large).
@@ -72,40 +72,45 @@ struct Context {
 
 seqsim::Protocol fig8_protocol(const ReproduceOptions& o);
 seqsim::Protocol fig9_protocol(const ReproduceOptions& o);
-ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms::Trajectory& motion,
-                   Correction c);
+ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
+                   const phantoms::Trajectory& motion, Correction c);
 
 // Time nodes reproduce uses (docs/reproduce.md, error budgets); node translations scale with the
 // rotations at 0.4 mm per degree.
 struct NodeSetting {
   double spacing_deg, tolerance_deg;
 };
-inline constexpr NodeSetting kNodes{4.0, 0.4};        // Fig 8, Fig 9 mild and moderate
+inline constexpr NodeSetting kNodes{4.0, 0.4};         // Fig 8, Fig 9 mild and moderate
 inline constexpr NodeSetting kCoarseNodes{12.0, 2.0};  // Fig 9 strong and severe
 void set_nodes(seqsim::EngineOptions& e, NodeSetting n);
 
 // The scans each experiment makes, in the order it makes them (labels as in scans.csv).
 std::vector<PlannedScan> fig8_scans(const Context& ctx);  // test<k> {initial, corrected, final}
-std::vector<PlannedScan> fig9_scans(const Context& ctx);  // <level> {stationary, corrected, uncorrected}
+std::vector<PlannedScan> fig9_scans(
+    const Context& ctx);  // <level> {stationary, corrected, uncorrected}
 phantoms::Trajectory fig8_motion(const Context& ctx, const seqsim::Protocol& p, int test);
-phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p, const std::string& level);
+phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p,
+                                 const std::string& level);
 
-void run_fig8(Context& ctx);      // also writes table1.csv / table1.md
+void run_fig8(Context& ctx);  // also writes table1.csv / table1.md
 void run_fig9(Context& ctx);
 void run_ablation(Context& ctx);
 void write_report(Context& ctx);
 // The dry run's listing: the plan table, the totals and the estimated wall time on `threads` cores.
-std::string plan_summary(const ScanRunner& scans, double other_cpu_s, int threads);  // summary.csv, plots, report.html
+std::string plan_summary(const ScanRunner& scans, double other_cpu_s,
+                         int threads);  // summary.csv, plots, report.html
 
 // Small shared helpers.
 void ensure_dir(const std::string& path);
 float image_max(const recon::Image3& img);
 void write_text_atomic(const std::string& path, const std::string& text);
-void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args);
+void run_python(const Context& ctx, const std::string& script,
+                const std::vector<std::string>& args);
 // Runs `task` on ctx.worker (or inline when there is none).
 void post_task(Context& ctx, std::function<void()> task);
-// Waits for ctx.worker's tasks when it goes out of scope, however the scope is left (the tasks refer
-// to the scope's locals); an exception of a task is rethrown only by an explicit ctx.worker->wait().
+// Waits for ctx.worker's tasks when it goes out of scope, however the scope is left (the tasks
+// refer to the scope's locals); an exception of a task is rethrown only by an explicit
+// ctx.worker->wait().
 struct WorkerDrain {
   Context& ctx;
   ~WorkerDrain();

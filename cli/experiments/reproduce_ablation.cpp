@@ -24,7 +24,8 @@ std::vector<Imperfection> imperfections() {
       {"accel_noise", [](B& b) { b.accel.noise = true; }},
       {"accel_affine", [](B& b) { b.accel.affine = true; }},
       {"accel_kinematic", [](B& b) { b.accel.kinematic = true; }},
-      {"quantisation", [](B& b) { b.accel.quantisation = b.gyro.quantisation = b.mag.quantisation = true; }},
+      {"quantisation",
+       [](B& b) { b.accel.quantisation = b.gyro.quantisation = b.mag.quantisation = true; }},
       {"imu_lpf_delay", [](B& b) { b.accel.lpf_delay = b.gyro.lpf_delay = true; }},
       {"gyro_noise", [](B& b) { b.gyro.noise = true; }},
       {"gyro_turn_on_bias", [](B& b) { b.gyro.turn_on_bias = true; }},
@@ -53,15 +54,18 @@ struct Job {
 std::string run_job(const Job& job, const seqsim::Protocol& protocol) {
   const phantoms::Phantom none;  // physics off: the phantom is not used
   const ScanResult r = run_scan(job.spec, none);
-  const auto sensor = recon::axis_angle_of(final_window_rotation(r.log, job.spec.motion, true).toRotationMatrix());
-  const auto truth = recon::axis_angle_of((job.spec.motion.at(protocol.scan_duration_s()).q_scanner_from_object *
-                                           job.spec.motion.at(0.0).q_scanner_from_object.conjugate())
-                                              .toRotationMatrix());
+  const auto sensor =
+      recon::axis_angle_of(final_window_rotation(r.log, job.spec.motion, true).toRotationMatrix());
+  const auto truth =
+      recon::axis_angle_of((job.spec.motion.at(protocol.scan_duration_s()).q_scanner_from_object *
+                            job.spec.motion.at(0.0).q_scanner_from_object.conjugate())
+                               .toRotationMatrix());
   const double axis_err =
       std::acos(std::clamp(sensor.axis.dot(truth.axis), -1.0, 1.0)) * 180.0 / M_PI;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%s,%d,%.4f,%.4f,%+.4f,%.3f,%.4f\n", job.name.c_str(), job.test, sensor.angle_deg,
-                truth.angle_deg, sensor.angle_deg - truth.angle_deg, axis_err, r.summary.err_rms_deg);
+  std::snprintf(buf, sizeof buf, "%s,%d,%.4f,%.4f,%+.4f,%.3f,%.4f\n", job.name.c_str(), job.test,
+                sensor.angle_deg, truth.angle_deg, sensor.angle_deg - truth.angle_deg, axis_err,
+                r.summary.err_rms_deg);
   return buf;
 }
 
@@ -74,8 +78,8 @@ void run_ablation(Context& ctx) {
   list.push_back({"all", nullptr});
   for (const auto& imp : list) {
     for (int k = 0; k < 5; ++k) {
-      const auto motion = phantoms::make_scenario("fig8-test" + std::to_string(k), protocol.scan_duration_s(),
-                                                  unsigned(ctx.opt.seed + k));
+      const auto motion = phantoms::make_scenario(
+          "fig8-test" + std::to_string(k), protocol.scan_duration_s(), unsigned(ctx.opt.seed + k));
       Job j;
       j.name = imp.name;
       j.test = k;
@@ -104,15 +108,19 @@ void run_ablation(Context& ctx) {
         }
         jobs[i].line = run_job(jobs[i], protocol);
         std::lock_guard<std::mutex> lock(m);
-        ctx.progress->step("ablation " + jobs[i].name + " test " + std::to_string(jobs[i].test), ctx.ablation_job_units);
+        ctx.progress->step("ablation " + jobs[i].name + " test " + std::to_string(jobs[i].test),
+                           ctx.ablation_job_units);
       }
     });
   for (auto& t : pool) t.join();
-  std::string csv = "imperfection,test,sensor_angle_deg,true_angle_deg,angle_err_deg,axis_err_deg,err_rms_deg\n";
+  std::string csv =
+      "imperfection,test,sensor_angle_deg,true_angle_deg,angle_err_deg,axis_err_deg,err_rms_deg\n";
   for (const auto& j : jobs) csv += j.line;
   write_text_atomic(ctx.opt.out_dir + "/ablation.csv", csv);
   ensure_dir(ctx.opt.out_dir + "/figures");
-  run_python(ctx, "plots.py", {"ablation", ctx.opt.out_dir + "/ablation.csv", ctx.opt.out_dir + "/figures/ablation.png"});
+  run_python(
+      ctx, "plots.py",
+      {"ablation", ctx.opt.out_dir + "/ablation.csv", ctx.opt.out_dir + "/figures/ablation.png"});
 }
 
 }  // namespace pmc::experiments

@@ -27,26 +27,28 @@ double axis_gap_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 
 std::string csv_row(const TableRow& r) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f\n", r.test,
-                r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(), r.sensor.angle_deg, r.sensor.axis.x(),
-                r.sensor.axis.y(), r.sensor.axis.z(), r.truth.angle_deg, r.truth.axis.x(), r.truth.axis.y(),
-                r.truth.axis.z());
+  std::snprintf(buf, sizeof buf, "%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f,%.3f,%.4f,%.4f,%.4f\n",
+                r.test, r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(),
+                r.sensor.angle_deg, r.sensor.axis.x(), r.sensor.axis.y(), r.sensor.axis.z(),
+                r.truth.angle_deg, r.truth.axis.x(), r.truth.axis.y(), r.truth.axis.z());
   return buf;
 }
 
 std::string markdown(const std::vector<TableRow>& rows) {
   std::ostringstream s;
-  s << "| test | reg angle (deg) | reg axis | sensor angle (deg) | sensor axis | true angle (deg) | true axis | "
+  s << "| test | reg angle (deg) | reg axis | sensor angle (deg) | sensor axis | true angle (deg) "
+       "| true axis | "
        "sensor−reg (deg) | axis gap sensor/reg (deg) |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
     char buf[512];
     std::snprintf(buf, sizeof buf,
-                  "| %d | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, %.3f, %.3f) | %+.2f | "
+                  "| %d | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, %.3f, %.3f) | %.2f | (%.3f, "
+                  "%.3f, %.3f) | %+.2f | "
                   "%.2f |\n",
-                  r.test, r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(), r.sensor.angle_deg,
-                  r.sensor.axis.x(), r.sensor.axis.y(), r.sensor.axis.z(), r.truth.angle_deg, r.truth.axis.x(),
-                  r.truth.axis.y(), r.truth.axis.z(), r.sensor.angle_deg - r.reg.angle_deg,
-                  axis_gap_deg(r.sensor.axis, r.reg.axis));
+                  r.test, r.reg.angle_deg, r.reg.axis.x(), r.reg.axis.y(), r.reg.axis.z(),
+                  r.sensor.angle_deg, r.sensor.axis.x(), r.sensor.axis.y(), r.sensor.axis.z(),
+                  r.truth.angle_deg, r.truth.axis.x(), r.truth.axis.y(), r.truth.axis.z(),
+                  r.sensor.angle_deg - r.reg.angle_deg, axis_gap_deg(r.sensor.axis, r.reg.axis));
     s << buf;
   }
   return s.str();
@@ -56,23 +58,26 @@ recon::Gray8 axial(const recon::Image3& img, double hi) {
   return recon::render_slice(img, 2, img.n[2] / 2, 0.0, hi);
 }
 
-
 void write_panels(const std::string& path, const recon::Image3& i1, const recon::Image3& i2,
                   const recon::Image3& i3, const recon::Image3& d2, const recon::Image3& d3) {
   const double hi = image_max(i1);
   // d2, d3 are Fig 8's difference displays: 1 = 25 % of the initial image's maximum.
-  recon::write_png(recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 1.0), axial(d3, 1.0)}}),
-                   path);
+  recon::write_png(
+      recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 1.0), axial(d3, 1.0)}}),
+      path);
 }
 
 const char* const kImages[3] = {"initial", "corrected", "final"};
 
-std::string scan_label(int test, int image) { return "fig8 test" + std::to_string(test) + " " + kImages[image]; }
+std::string scan_label(int test, int image) {
+  return "fig8 test" + std::to_string(test) + " " + kImages[image];
+}
 
 }  // namespace
 
 phantoms::Trajectory fig8_motion(const Context& ctx, const seqsim::Protocol& p, int test) {
-  return phantoms::make_scenario("fig8-test" + std::to_string(test), p.scan_duration_s(), unsigned(ctx.opt.seed + test));
+  return phantoms::make_scenario("fig8-test" + std::to_string(test), p.scan_duration_s(),
+                                 unsigned(ctx.opt.seed + test));
 }
 
 std::vector<PlannedScan> fig8_scans(const Context& ctx) {
@@ -84,13 +89,15 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
       const phantoms::Trajectory m = i == 0   ? held_pose(motion, 0.0)
                                      : i == 2 ? held_pose(motion, protocol.scan_duration_s())
                                               : motion;
-      // Every initial and corrected image on one fine grid (column 2 compares them; the initial scans
-      // stay identical across tests where their plans are). The final image, held at a pose rotated
-      // by up to 30°, is simulated with that pose baked into the phantom (seqsim's bake_static_pose:
-      // a grid like the initial one, in another frame), so it keeps its own (docs/reproduce.md).
+      // Every initial and corrected image on one fine grid (column 2 compares them; the initial
+      // scans stay identical across tests where their plans are). The final image, held at a pose
+      // rotated by up to 30°, is simulated with that pose baked into the phantom (seqsim's
+      // bake_static_pose: a grid like the initial one, in another frame), so it keeps its own
+      // (docs/reproduce.md).
       ScanSpec spec = base_spec(ctx, protocol, m, Correction::kTracker);
       spec.engine.bake_static_pose = i == 2;
-      out.push_back({scan_label(k, i), spec, i == 2 ? std::string() : std::string("fig8 initial+corrected")});
+      out.push_back(
+          {scan_label(k, i), spec, i == 2 ? std::string() : std::string("fig8 initial+corrected")});
     }
   }
   return out;
@@ -117,8 +124,11 @@ void run_fig8(Context& ctx) {
       });
       // The scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
       // idle worker while the next scan runs (its gzip is serial).
-      loop::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log, (*img)[i].summary);
-      post_task(ctx, [img, i, stem] { recon::write_nifti((*img)[i].image, stem + "_" + kImages[i] + ".nii.gz"); });
+      loop::write_scan_log(stem + "_" + kImages[i] + ".scanlog.csv", (*img)[i].log,
+                           (*img)[i].summary);
+      post_task(ctx, [img, i, stem] {
+        recon::write_nifti((*img)[i].image, stem + "_" + kImages[i] + ".nii.gz");
+      });
       ctx.progress->step(scan_label(k, i) + " scan", ctx.scans->units(scan_label(k, i)));
     }
     // Registrations, difference panels and the orientation plot overlap the next test's scans (on
@@ -139,18 +149,21 @@ void run_fig8(Context& ctx) {
       ctx.progress->step(name + " registrations", kRegistrationUnits);
       const auto diff2 = recon::difference_display(reg2.resampled, im[0].image);
       const auto diff3 = recon::difference_display(reg3.resampled, im[0].image);
-      write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", im[0].image, im[1].image, im[2].image,
-                   diff2, diff3);
+      write_panels(figs + "/fig8_test" + std::to_string(k) + "_panels.png", im[0].image,
+                   im[1].image, im[2].image, diff2, diff3);
       run_python(ctx, "plots.py",
-                 {"scanlog", stem + "_corrected.scanlog.csv", figs + "/fig8_test" + std::to_string(k) + "_orientation.png",
-                  "--title", "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
+                 {"scanlog", stem + "_corrected.scanlog.csv",
+                  figs + "/fig8_test" + std::to_string(k) + "_orientation.png", "--title",
+                  "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
       TableRow row;
       row.test = k;
       row.reg = reg3.rotation;
-      row.sensor = recon::axis_angle_of(final_window_rotation(im[1].log, motion, true).toRotationMatrix());
-      row.truth = recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
-                                        motion.at(0.0).q_scanner_from_object.conjugate())
-                                           .toRotationMatrix());
+      row.sensor =
+          recon::axis_angle_of(final_window_rotation(im[1].log, motion, true).toRotationMatrix());
+      row.truth =
+          recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
+                                motion.at(0.0).q_scanner_from_object.conjugate())
+                                   .toRotationMatrix());
       rows[t] = row;
     });
   }
@@ -163,7 +176,8 @@ void run_fig8(Context& ctx) {
     sensor_smaller = sensor_smaller && row.sensor.angle_deg < row.reg.angle_deg;
   }
   std::string csv =
-      "test,reg_angle_deg,reg_axis_x,reg_axis_y,reg_axis_z,sensor_angle_deg,sensor_axis_x,sensor_axis_y,"
+      "test,reg_angle_deg,reg_axis_x,reg_axis_y,reg_axis_z,sensor_angle_deg,sensor_axis_x,sensor_"
+      "axis_y,"
       "sensor_axis_z,true_angle_deg,true_axis_x,true_axis_y,true_axis_z\n";
   for (const auto& r : rows) csv += csv_row(r);
   write_text_atomic(ctx.opt.out_dir + "/table1.csv", csv);

@@ -15,11 +15,14 @@ namespace {
 
 const char* const kKinds[3] = {"stationary", "corrected", "uncorrected"};
 
-std::string scan_label(const std::string& level, int kind) { return "fig9 " + level + " " + kKinds[kind]; }
+std::string scan_label(const std::string& level, int kind) {
+  return "fig9 " + level + " " + kKinds[kind];
+}
 
 }  // namespace
 
-phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p, const std::string& level) {
+phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p,
+                                 const std::string& level) {
   return phantoms::make_scenario("fig9-" + level, p.scan_duration_s(), unsigned(ctx.opt.seed));
 }
 
@@ -44,7 +47,8 @@ std::vector<PlannedScan> fig9_scans(const Context& ctx) {
   for (const std::string& level : ctx.opt.fig9_levels) {
     const auto motion = fig9_motion(ctx, protocol, level);
     // The stationary reference holds the first pose; the scanner runs its closed loop as usual.
-    // One fine grid per level: the differences are then physics, not the B0 model's grid dependence.
+    // One fine grid per level: the differences are then physics, not the B0 model's grid
+    // dependence.
     const std::string grid = "fig9 " + level;
     auto spec = [&](const phantoms::Trajectory& m, Correction c) {
       return level_spec(base_spec(ctx, protocol, m, c), level, ctx.opt);
@@ -61,8 +65,9 @@ void run_fig9(Context& ctx) {
   const std::string figs = ctx.opt.out_dir + "/figures";
   ensure_dir(dir);
   ensure_dir(figs);
-  std::string csv = "level,nrmse_corrected,nrmse_uncorrected,ssim_corrected,ssim_uncorrected,misses,trs,"
-                    "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms\n";
+  std::string csv =
+      "level,nrmse_corrected,nrmse_uncorrected,ssim_corrected,ssim_uncorrected,misses,trs,"
+      "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms\n";
   int total_misses = 0, total_trs = 0;
   double age_max = 0;
   const std::size_t n_levels = ctx.opt.fig9_levels.size();
@@ -74,13 +79,17 @@ void run_fig9(Context& ctx) {
     auto r = std::make_shared<std::array<ScanResult, 3>>();
     for (int i = 0; i < 3; ++i) {
       (*r)[i] = ctx.scans->run(scan_label(level, i), ctx.phantom, [&](double f) {
-        ctx.progress->partial(scan_label(level, i) + " scan", f * ctx.scans->units(scan_label(level, i)));
+        ctx.progress->partial(scan_label(level, i) + " scan",
+                              f * ctx.scans->units(scan_label(level, i)));
       });
       // Each image as soon as it exists (a long run that is stopped keeps what it has computed):
       // the scan log here (the plot task reads it; tasks may run two at a time), the NIfTI by the
       // idle worker while the next scan runs (its gzip is serial).
-      if (i > 0) loop::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
-      post_task(ctx, [r, i, stem] { recon::write_nifti((*r)[i].image, stem + "_" + kKinds[i] + ".nii.gz"); });
+      if (i > 0)
+        loop::write_scan_log(stem + "_" + kKinds[i] + ".scanlog.csv", (*r)[i].log, (*r)[i].summary);
+      post_task(ctx, [r, i, stem] {
+        recon::write_nifti((*r)[i].image, stem + "_" + kKinds[i] + ".nii.gz");
+      });
       ctx.progress->step(scan_label(level, i) + " scan", ctx.scans->units(scan_label(level, i)));
     }
     const auto& s = (*r)[1].summary;
@@ -94,26 +103,31 @@ void run_fig9(Context& ctx) {
       const auto mu = recon::compare_images(unc.image, stat.image);
       const double hi = image_max(stat.image);
       const int z = stat.image.n[2] / 2;
-      recon::write_png(recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
-                                     recon::render_slice(recon::difference_display(corr.image, stat.image), 2, z, 0, 1.0),
-                                     recon::render_slice(recon::difference_display(unc.image, stat.image), 2, z, 0, 1.0)}}),
-                       figs + "/fig9_" + level + "_panels.png");
-      run_python(ctx, "plots.py",
-                 {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png", "--title",
-                  "Fig 9 " + level + ": orientation and angular rate"});
+      recon::write_png(
+          recon::tile({{recon::render_slice(stat.image, 2, z, 0, hi),
+                        recon::render_slice(recon::difference_display(corr.image, stat.image), 2, z,
+                                            0, 1.0),
+                        recon::render_slice(recon::difference_display(unc.image, stat.image), 2, z,
+                                            0, 1.0)}}),
+          figs + "/fig9_" + level + "_panels.png");
+      run_python(
+          ctx, "plots.py",
+          {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png",
+           "--title", "Fig 9 " + level + ": orientation and angular rate"});
       char buf[512];
       const auto& cs = corr.summary;
-      std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n", level.c_str(), mc.nrmse,
-                    mu.nrmse, mc.ssim, mu.ssim, cs.misses, cs.trs, cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg,
-                    cs.err_max_deg, cs.delay_fit_ms);
+      std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n",
+                    level.c_str(), mc.nrmse, mu.nrmse, mc.ssim, mu.ssim, cs.misses, cs.trs,
+                    cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg, cs.err_max_deg, cs.delay_fit_ms);
       lines[l] = buf;
     });
   }
   if (ctx.worker) ctx.worker->wait();  // rethrows a task's failure
   for (const auto& line : lines) csv += line;
   write_text_atomic(ctx.opt.out_dir + "/fig9_metrics.csv", csv);
-  ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " + std::to_string(total_trs) + " (" +
-                                 std::to_string(ctx.opt.fig9_levels.size()) + " corrected scans)";
+  ctx.summary["missed_updates"] = std::to_string(total_misses) + " of " +
+                                  std::to_string(total_trs) + " (" +
+                                  std::to_string(ctx.opt.fig9_levels.size()) + " corrected scans)";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2f (max age, sample to gradient update)", age_max);
   ctx.summary["latency_bound_ms"] = buf;

@@ -10,15 +10,19 @@ namespace {
 // What the scans ran with, overrides included (the report states it beside the numbers).
 std::string protocols_text(const ReproduceOptions& o) {
   std::string s = o.quick ? "quick protocol (CI-sized)" : "fig8 / fig9 presets";
-  s += ", effects " + (o.effects ? *o.effects : std::string(o.quick ? "noise,t2star" : "all (default)"));
+  s += ", effects " +
+       (o.effects ? *o.effects : std::string(o.quick ? "noise,t2star" : "all (default)"));
   if (o.coils) s += ", " + std::to_string(*o.coils) + " coils";
   char buf[160];
   if (o.node_spacing_deg || o.node_tolerance_deg)
-    std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg", o.node_spacing_deg.value_or(kNodes.spacing_deg),
+    std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg",
+                  o.node_spacing_deg.value_or(kNodes.spacing_deg),
                   o.node_tolerance_deg.value_or(kNodes.tolerance_deg));
   else
-    std::snprintf(buf, sizeof buf, ", time nodes %g deg / %g deg (Fig 9 strong, severe: %g deg / %g deg)",
-                  kNodes.spacing_deg, kNodes.tolerance_deg, kCoarseNodes.spacing_deg, kCoarseNodes.tolerance_deg);
+    std::snprintf(buf, sizeof buf,
+                  ", time nodes %g deg / %g deg (Fig 9 strong, severe: %g deg / %g deg)",
+                  kNodes.spacing_deg, kNodes.tolerance_deg, kCoarseNodes.spacing_deg,
+                  kCoarseNodes.tolerance_deg);
   s += buf;
   if (o.readout_segments) s += ", " + std::to_string(*o.readout_segments) + " readout segments";
   s += ", one fine grid per Fig 9 level and for all Fig 8 initial + corrected scans";
@@ -31,7 +35,8 @@ void write_report(Context& ctx) {
   if (!ctx.summary.count("query_reply_ms")) {
     loop::QueryDelayModel d;
     char buf[96];
-    std::snprintf(buf, sizeof buf, "%.2f (virtual clock: modelled mean round trip)", d.base_ms + d.jitter_mean_ms);
+    std::snprintf(buf, sizeof buf, "%.2f (virtual clock: modelled mean round trip)",
+                  d.base_ms + d.jitter_mean_ms);
     ctx.summary["query_reply_ms"] = buf;
   }
   ctx.summary["packet_rate_hz"] = "300 (emulated device, 460800 baud)";
@@ -54,20 +59,25 @@ std::string plan_summary(const ScanRunner& scans, double other_cpu_s, int thread
   int unique = 0, reused = 0, nodes = 0, shared = 0;
   double tr_loops = 0;
   for (const auto& r : scans.records()) {
-    if (r.reuse_of >= 0) ++reused;
-    else if (r.shares_with >= 0) ++shared;
-    else ++unique, nodes += r.engine.nodes;
+    if (r.reuse_of >= 0)
+      ++reused;
+    else if (r.shares_with >= 0)
+      ++shared;
+    else
+      ++unique, nodes += r.engine.nodes;
     tr_loops += r.tr_loop_cpu_s;
   }
   const double physics = scans.estimated_cpu_s(), total = physics + other_cpu_s + tr_loops;
   char buf[640];
   std::snprintf(buf, sizeof buf,
-                "\n%d scans: %d simulated (%d time nodes in all), %d more computed at an earlier scan's time nodes "
+                "\n%d scans: %d simulated (%d time nodes in all), %d more computed at an earlier "
+                "scan's time nodes "
                 "(same poses), %d reused from an identical earlier scan.\n"
-                "estimated CPU: physics %.0f s + TR loops %.1f s (measured) + registrations and ablation %.0f s "
+                "estimated CPU: physics %.0f s + TR loops %.1f s (measured) + registrations and "
+                "ablation %.0f s "
                 "= %.0f s; on %d idle cores ≈ %.1f min wall if the threads scale.\n",
-                int(scans.records().size()), unique, nodes, shared, reused, physics, tr_loops, other_cpu_s, total, threads,
-                total / std::max(1, threads) / 60.0);
+                int(scans.records().size()), unique, nodes, shared, reused, physics, tr_loops,
+                other_cpu_s, total, threads, total / std::max(1, threads) / 60.0);
   return s + buf;
 }
 

@@ -1,4 +1,5 @@
-// GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug 105329).
+// GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug
+// 105329).
 #pragma GCC diagnostic ignored "-Wrestrict"
 #include <fcntl.h>
 #include <spawn.h>
@@ -19,7 +20,8 @@
 
 namespace pmc::experiments {
 
-Progress::Progress(double total_units) : total_(total_units), start_(std::chrono::steady_clock::now()) {}
+Progress::Progress(double total_units)
+    : total_(total_units), start_(std::chrono::steady_clock::now()) {}
 
 double Progress::elapsed_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -43,14 +45,20 @@ void Progress::print(const std::string& stage, double done) const {
   const double frac = total_ > 0 ? std::min(1.0, done / total_) : 1.0;
   const double el = elapsed_s();
   const double left = frac > 0 ? el * (1 - frac) / frac : 0;
-  std::fprintf(stderr, "[%5.1f%%] %-44s elapsed %6.1f s, ~%5.0f s left\n", 100 * frac, stage.c_str(), el, left);
+  std::fprintf(stderr, "[%5.1f%%] %-44s elapsed %6.1f s, ~%5.0f s left\n", 100 * frac,
+               stage.c_str(), el, left);
   std::fflush(stderr);
 }
 
-seqsim::Protocol fig8_protocol(const ReproduceOptions& o) { return seqsim::preset_protocol(o.quick ? "quick" : "fig8"); }
-seqsim::Protocol fig9_protocol(const ReproduceOptions& o) { return seqsim::preset_protocol(o.quick ? "quick" : "fig9"); }
+seqsim::Protocol fig8_protocol(const ReproduceOptions& o) {
+  return seqsim::preset_protocol(o.quick ? "quick" : "fig8");
+}
+seqsim::Protocol fig9_protocol(const ReproduceOptions& o) {
+  return seqsim::preset_protocol(o.quick ? "quick" : "fig9");
+}
 
-ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms::Trajectory& motion, Correction c) {
+ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
+                   const phantoms::Trajectory& motion, Correction c) {
   ScanSpec s;
   s.protocol = p;
   s.motion = motion;
@@ -58,10 +66,10 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   s.seed = ctx.opt.seed;
   s.engine.threads = ctx.opt.threads;
   // Scanner-frame effects are evaluated at time nodes and every node repeats the fill and FFT of
-  // all basis grids, so continuous motion is paid per node: coarser nodes than the engine's accuracy
-  // default (2° spacing, 0.1° tolerance, coils ≤ 1e-3) keep whole experiments affordable — 4° and
-  // 0.4° give coils ≈ 6.5e-4 on a sweep and 2.8e-3 on an oscillation (docs/engine.md), far below
-  // the differences Figs 8–9 show.
+  // all basis grids, so continuous motion is paid per node: coarser nodes than the engine's
+  // accuracy default (2° spacing, 0.1° tolerance, coils ≤ 1e-3) keep whole experiments affordable —
+  // 4° and 0.4° give coils ≈ 6.5e-4 on a sweep and 2.8e-3 on an oscillation (docs/engine.md), far
+  // below the differences Figs 8–9 show.
   if (ctx.opt.quick) {
     // CI-sized: only the pose-independent effects, so every scan is one time node.
     s.engine.effects = seqsim::Effects::parse("noise,t2star");
@@ -71,7 +79,8 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p, const phantoms
   if (o.effects) s.engine.effects = seqsim::Effects::parse(*o.effects);
   if (o.coils) s.engine.n_coils = *o.coils;
   if (o.readout_segments) s.engine.readout_segments = *o.readout_segments;
-  set_nodes(s.engine, {o.node_spacing_deg.value_or(kNodes.spacing_deg), o.node_tolerance_deg.value_or(kNodes.tolerance_deg)});
+  set_nodes(s.engine, {o.node_spacing_deg.value_or(kNodes.spacing_deg),
+                       o.node_tolerance_deg.value_or(kNodes.tolerance_deg)});
   return s;
 }
 
@@ -103,22 +112,26 @@ void write_text_atomic(const std::string& path, const std::string& text) {
     f.flush();
     if (!f) throw runtime_failure("reproduce: cannot write " + tmp);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("reproduce: cannot rename " + tmp);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw runtime_failure("reproduce: cannot rename " + tmp);
 }
 
 namespace {
 std::string shell_quote(const std::string& s) {
   std::string q(1, '\'');
   for (char c : s) {
-    if (c == '\'') q.append("'\\''");
-    else q.push_back(c);
+    if (c == '\'')
+      q.append("'\\''");
+    else
+      q.push_back(c);
   }
   q.push_back('\'');
   return q;
 }
 }  // namespace
 
-void run_python(const Context& ctx, const std::string& script, const std::vector<std::string>& args) {
+void run_python(const Context& ctx, const std::string& script,
+                const std::vector<std::string>& args) {
   // posix_spawn, not std::system: system() ignores SIGINT in the whole process while it waits, and
   // plots run on the idle worker while the main thread scans.
   std::vector<std::string> argv_s{ctx.opt.python, ctx.opt.scripts_dir + "/" + script};
@@ -132,14 +145,19 @@ void run_python(const Context& ctx, const std::string& script, const std::vector
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
   pid_t pid = 0;
-  const int err = posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), environ);  // PATH, as the shell did
+  const int err =
+      posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), environ);  // PATH, as the shell did
   posix_spawn_file_actions_destroy(&fa);
-  if (err != 0) throw runtime_failure("reproduce: cannot start the plotting interpreter (" + cmd + "): " + std::strerror(err));
+  if (err != 0)
+    throw runtime_failure("reproduce: cannot start the plotting interpreter (" + cmd +
+                          "): " + std::strerror(err));
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) throw runtime_failure("reproduce: waiting for plotting failed (" + cmd + ")");
+    if (errno != EINTR)
+      throw runtime_failure("reproduce: waiting for plotting failed (" + cmd + ")");
   }
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) throw runtime_failure("reproduce: plotting failed (" + cmd + ")");
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw runtime_failure("reproduce: plotting failed (" + cmd + ")");
 }
 
 void post_task(Context& ctx, std::function<void()> task) {
@@ -165,7 +183,8 @@ Eigen::Quaterniond final_window_rotation(const std::vector<loop::ScanLogRow>& lo
   const double dt = 5e-3;
   for (const auto& r : log) {
     const double rate = loop::angle_between_deg(truth.at(r.t_echo_s + dt).q_scanner_from_object,
-                                                  truth.at(r.t_echo_s - dt).q_scanner_from_object) / (2 * dt);
+                                                truth.at(r.t_echo_s - dt).q_scanner_from_object) /
+                        (2 * dt);
     if (rate > 0.5) t_settle = r.t_echo_s;
   }
   t_settle += 0.5;

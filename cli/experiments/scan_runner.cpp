@@ -1,4 +1,5 @@
-// GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug 105329).
+// GCC 12 reports a false -Wrestrict inside <char_traits> for std::string concatenation (GCC bug
+// 105329).
 #pragma GCC diagnostic ignored "-Wrestrict"
 #include "scan_runner.hpp"
 
@@ -32,19 +33,22 @@ struct Fnv {
 };
 
 void hash_scanner(Fnv& f, const phantoms::ScannerGeometry& s) {
-  for (double v : {s.b0_tesla, s.b0_tilt_deg, s.b0_tilt_azimuth_deg, s.gravity_tilt_deg, s.b1_gradient_per_mm,
-                   s.b1_quadratic_per_mm2, s.shim_offset_hz, s.gradnl_strength})
+  for (double v :
+       {s.b0_tesla, s.b0_tilt_deg, s.b0_tilt_azimuth_deg, s.gravity_tilt_deg, s.b1_gradient_per_mm,
+        s.b1_quadratic_per_mm2, s.shim_offset_hz, s.gradnl_strength})
     f.num(v);
-  f.mat(s.b0_nominal), f.mat(s.b1_linear_per_mm), f.mat(s.shim_linear_hz_per_mm), f.mat(s.shim_quadratic_hz_per_mm2);
-  for (const auto& c : s.coils) f.mat(c.centre_mm), f.mat(c.normal), f.num(c.radius_mm), f.num(c.phase_rad);
+  f.mat(s.b0_nominal), f.mat(s.b1_linear_per_mm), f.mat(s.shim_linear_hz_per_mm),
+      f.mat(s.shim_quadratic_hz_per_mm2);
+  for (const auto& c : s.coils)
+    f.mat(c.centre_mm), f.mat(c.normal), f.num(c.radius_mm), f.num(c.phase_rad);
 }
 
 void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
   f.str(o.effects.str());
   f.num(o.n_coils), f.num(o.supersample), f.num(o.kernel_width), f.num(o.readout_segments);
-  for (double v : {o.snr, o.grid_factor, o.max_spacing_mm, o.margin_mm, o.sigma, o.node_rotation_deg,
-                   o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm, o.coil_table_mm,
-                   o.grid_memory_gib})
+  for (double v : {o.snr, o.grid_factor, o.max_spacing_mm, o.margin_mm, o.sigma,
+                   o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg,
+                   o.node_tolerance_mm, o.coil_table_mm, o.grid_memory_gib})
     f.num(v);
   f.num(o.bake_static_pose ? 1 : 0);
   f.num(o.fine_grid ? 1 : 0);
@@ -102,11 +106,13 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
     // The object cache: a scan of an earlier simulated scan's grid group (and not baked: a baked
     // scan neither uses nor evicts the entry) reuses its raster stage.
     for (std::size_t j = 0; j < i && !rec.engine.pose_baked && !scans_[i].grid_group.empty(); ++j)
-      if (scans_[j].grid_group == scans_[i].grid_group && !records_[j].engine.pose_baked) rec.estimate.raster_s = 0;
+      if (scans_[j].grid_group == scans_[i].grid_group && !records_[j].engine.pose_baked)
+        rec.estimate.raster_s = 0;
     rec.fingerprint = physics_fingerprint(results_[i], scans_[i].spec);
     poses.push_back(physics_fingerprint(results_[i], scans_[i].spec, false));
     for (std::size_t j = 0; j < i; ++j)
-      if (records_[j].fingerprint == rec.fingerprint && records_[j].reuse_of < 0) rec.reuse_of = int(j);
+      if (records_[j].fingerprint == rec.fingerprint && records_[j].reuse_of < 0)
+        rec.reuse_of = int(j);
     // Only moving scans gain: a single-node scan pays its gather, not its fill + FFT.
     for (std::size_t j = 0; j < i && rec.reuse_of < 0 && rec.engine.nodes > 1; ++j)
       if (poses[j] == poses[i] && records_[j].reuse_of < 0 && records_[j].shares_with < 0) {
@@ -120,13 +126,14 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
   kept_.resize(scans_.size());
 }
 
-// Each group's scans get the grid that all of their plans together need. Only the fine grid (and the
-// frame it is in) is common: each scan keeps its own engine options otherwise (a group's options
-// agree in practice).
+// Each group's scans get the grid that all of their plans together need. Only the fine grid (and
+// the frame it is in) is common: each scan keeps its own engine options otherwise (a group's
+// options agree in practice).
 void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
   std::vector<std::string> groups;
   for (const auto& s : scans_)
-    if (!s.grid_group.empty() && std::find(groups.begin(), groups.end(), s.grid_group) == groups.end())
+    if (!s.grid_group.empty() &&
+        std::find(groups.begin(), groups.end(), s.grid_group) == groups.end())
       groups.push_back(s.grid_group);
   for (const std::string& g : groups) {
     std::vector<std::size_t> members;
@@ -134,10 +141,12 @@ void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
     for (std::size_t i = 0; i < scans_.size(); ++i)
       if (scans_[i].grid_group == g) members.push_back(i), plans.push_back(&results_[i].plan);
     const std::size_t first = members.front();
-    // One grid is one frame: each scan, simulated alone on the group's grid, must pick the frame the
-    // group's grid is chosen in (baked only if all of them bake the same pose, which the group's own
-    // decision then implies: a baked group has one pose on every line). Otherwise none bakes.
-    const bool group_bakes = seqsim::bakes_static_pose(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
+    // One grid is one frame: each scan, simulated alone on the group's grid, must pick the frame
+    // the group's grid is chosen in (baked only if all of them bake the same pose, which the
+    // group's own decision then implies: a baked group has one pose on every line). Otherwise none
+    // bakes.
+    const bool group_bakes = seqsim::bakes_static_pose(plans, phantom, results_[first].scanner,
+                                                       scans_[first].spec.engine);
     bool agree = true;
     for (std::size_t i : members)
       agree = agree && seqsim::bakes_static_pose({&results_[i].plan}, phantom, results_[i].scanner,
@@ -157,8 +166,8 @@ void ScanRunner::share(int j, int i, const phantoms::Phantom& phantom) {
   std::vector<const seqsim::ScanPlan*> plans{&results_[size_t(j)].plan};
   for (int c : lead.companions) plans.push_back(&results_[size_t(c)].plan);
   const seqsim::ScanPlan all = seqsim::lines_of_all(plans);
-  lead.engine =
-      plan_engine(results_[size_t(j)].plan, phantom, results_[size_t(j)].scanner, scans_[size_t(j)].spec.engine, &all);
+  lead.engine = plan_engine(results_[size_t(j)].plan, phantom, results_[size_t(j)].scanner,
+                            scans_[size_t(j)].spec.engine, &all);
   lead.estimate = estimate_cost(lead.engine);
 }
 
@@ -175,12 +184,14 @@ ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& ph
   if (rec.done) throw runtime_failure("reproduce: scan '" + label + "' was already run");
   ScanResult r = std::move(results_[size_t(i)]);
   if (rec.reuse_of >= 0) {
-    if (!records_[size_t(rec.reuse_of)].done) throw runtime_failure("reproduce: scan '" + label + "' reused too early");
+    if (!records_[size_t(rec.reuse_of)].done)
+      throw runtime_failure("reproduce: scan '" + label + "' reused too early");
     r.image = kept_[size_t(rec.reuse_of)];
   } else if (rec.shares_with >= 0) {
     // Computed (image in place) by the engine run of the scan it shares its time nodes with.
     if (!records_[size_t(rec.shares_with)].done)
-      throw runtime_failure("reproduce: scan '" + label + "' run before the scan it shares its time nodes with");
+      throw runtime_failure("reproduce: scan '" + label +
+                            "' run before the scan it shares its time nodes with");
   } else {
     run_engine(i, r, phantom, lines_done);
   }
@@ -191,7 +202,8 @@ ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& ph
     }
   rec.done = true;
   // The last scan is run: no later one can reuse the cached object (~300 MB).
-  if (std::all_of(records_.begin(), records_.end(), [](const ScanRecord& x) { return x.done; })) object_cache_->clear();
+  if (std::all_of(records_.begin(), records_.end(), [](const ScanRecord& x) { return x.done; }))
+    object_cache_->clear();
   return r;
 }
 
@@ -213,7 +225,8 @@ void ScanRunner::run_engine(int i, ScanResult& r, const phantoms::Phantom& phant
     run_physics_shared(group, spec, phantom, &rec.stats);
   }
   rec.physics_cpu_s = process_cpu_s() - cpu0;
-  rec.physics_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  rec.physics_wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
 }
 
 double ScanRunner::units(const std::string& label) const {
@@ -238,29 +251,39 @@ double ScanRunner::mean_tr_loop_cpu_s(const std::string& prefix) const {
 
 std::string ScanRunner::plan_table() const {
   std::string t =
-      "| scan | lines | nodes | fine grid | oversampled | chunks x (coils x segments) per chunk | per node CPU s | est. CPU s "
-      "(raster / fill+FFT / gather / other) | TR loop CPU s |\n|---|---|---|---|---|---|---|---|---|\n";
+      "| scan | lines | nodes | fine grid | oversampled | chunks x (coils x segments) per chunk | "
+      "per node CPU s | est. CPU s "
+      "(raster / fill+FFT / gather / other) | TR loop CPU s "
+      "|\n|---|---|---|---|---|---|---|---|---|\n";
   char buf[512];
   for (const auto& r : records_) {
     const auto& e = r.engine;
     const auto& c = r.estimate;
     if (r.reuse_of >= 0) {
-      std::snprintf(buf, sizeof buf, "| %s | %d | — | — | — | — | — | 0 (same plan as %s) | %.2f |\n", r.label.c_str(),
-                    e.lines, records_[size_t(r.reuse_of)].label.c_str(), r.tr_loop_cpu_s);
+      std::snprintf(
+          buf, sizeof buf, "| %s | %d | — | — | — | — | — | 0 (same plan as %s) | %.2f |\n",
+          r.label.c_str(), e.lines, records_[size_t(r.reuse_of)].label.c_str(), r.tr_loop_cpu_s);
     } else if (r.shares_with >= 0) {
-      std::snprintf(buf, sizeof buf, "| %s | %d | %d (shared with %s) | — | — | — | — | %.0f (gather %.0f / other %.0f) | %.2f |\n",
-                    r.label.c_str(), e.lines, e.nodes, records_[size_t(r.shares_with)].label.c_str(), c.total_s(),
-                    c.gather_s, c.other_s, r.tr_loop_cpu_s);
+      std::snprintf(buf, sizeof buf,
+                    "| %s | %d | %d (shared with %s) | — | — | — | — | %.0f (gather %.0f / other "
+                    "%.0f) | %.2f |\n",
+                    r.label.c_str(), e.lines, e.nodes,
+                    records_[size_t(r.shares_with)].label.c_str(), c.total_s(), c.gather_s,
+                    c.other_s, r.tr_loop_cpu_s);
     } else {
       char layout[64];
       if (e.separable)  // seqsim's separable path: no oversampled grid, every coil at once
         std::snprintf(layout, sizeof layout, "separable (%d x %d)", e.channels, e.segments);
       else
-        std::snprintf(layout, sizeof layout, "%d x %d x %d", e.n_chunks, e.per_chunk, e.segments_per_chunk);
-      std::snprintf(buf, sizeof buf, "| %s | %d | %d | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
-                    r.label.c_str(), e.lines, e.nodes, (grid_text(e.fine_n) + (e.pose_baked ? " (pose baked)" : "")).c_str(),
-                    grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s, c.fft_fill_s,
-                    c.gather_s, c.other_s, r.tr_loop_cpu_s);
+        std::snprintf(layout, sizeof layout, "%d x %d x %d", e.n_chunks, e.per_chunk,
+                      e.segments_per_chunk);
+      std::snprintf(
+          buf, sizeof buf,
+          "| %s | %d | %d | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
+          r.label.c_str(), e.lines, e.nodes,
+          (grid_text(e.fine_n) + (e.pose_baked ? " (pose baked)" : "")).c_str(),
+          grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s,
+          c.fft_fill_s, c.gather_s, c.other_s, r.tr_loop_cpu_s);
     }
     t += buf;
   }
@@ -269,20 +292,25 @@ std::string ScanRunner::plan_table() const {
 
 std::string ScanRunner::csv() const {
   std::string s =
-      "scan,lines,nodes,fine_grid,oversampled,chunks,coils_per_chunk,segments,reuse_of,est_cpu_s,est_fft_fill_s,"
-      "est_gather_s,tr_loop_cpu_s,physics_cpu_s,physics_wall_s,cpu_raster_s,cpu_fill_s,cpu_fft_s,cpu_gather_s,"
+      "scan,lines,nodes,fine_grid,oversampled,chunks,coils_per_chunk,segments,reuse_of,est_cpu_s,"
+      "est_fft_fill_s,"
+      "est_gather_s,tr_loop_cpu_s,physics_cpu_s,physics_wall_s,cpu_raster_s,cpu_fill_s,cpu_fft_s,"
+      "cpu_gather_s,"
       "object_reused,shares_nodes_with\n";
   char buf[512];
   for (const auto& r : records_) {
     const auto& e = r.engine;
     const auto& st = r.stats;
-    std::snprintf(buf, sizeof buf, "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%s\n",
-                  r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(), grid_text(e.oversampled_n).c_str(),
-                  e.n_chunks, e.per_chunk, e.segments,
-                  r.reuse_of >= 0 ? records_[size_t(r.reuse_of)].label.c_str() : "", r.estimate.total_s(),
-                  r.estimate.fft_fill_s, r.estimate.gather_s, r.tr_loop_cpu_s, r.physics_cpu_s, r.physics_wall_s,
-                  st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather, st.object_reused ? 1 : 0,
-                  r.shares_with >= 0 ? records_[size_t(r.shares_with)].label.c_str() : "");
+    std::snprintf(
+        buf, sizeof buf,
+        "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%s\n",
+        r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(),
+        grid_text(e.oversampled_n).c_str(), e.n_chunks, e.per_chunk, e.segments,
+        r.reuse_of >= 0 ? records_[size_t(r.reuse_of)].label.c_str() : "", r.estimate.total_s(),
+        r.estimate.fft_fill_s, r.estimate.gather_s, r.tr_loop_cpu_s, r.physics_cpu_s,
+        r.physics_wall_s, st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather,
+        st.object_reused ? 1 : 0,
+        r.shares_with >= 0 ? records_[size_t(r.shares_with)].label.c_str() : "");
     s += buf;
   }
   return s;

@@ -2,8 +2,8 @@
 // The scans of a reproduce run, planned up front: every TR loop is run first (cheap), the engine's
 // plan and a CPU estimate are computed for each (engine_cost.hpp), and scans whose plans are
 // identical — same poses, gradient rotations, engine options, seed and scanner — are simulated once
-// and their image reused (e.g. Fig 9's stationary scan is the same at every level), and scans of the
-// same motion that differ only in their gradient rotations (Fig 9's corrected and uncorrected
+// and their image reused (e.g. Fig 9's stationary scan is the same at every level), and scans of
+// the same motion that differ only in their gradient rotations (Fig 9's corrected and uncorrected
 // scans) share the engine's time nodes: one fill + FFT per node serves both. The same list
 // drives `--dry-run`, the progress units and DIR/scans.csv (planned vs measured cost per scan).
 #include <cstdint>
@@ -32,7 +32,8 @@ struct ScanRecord {
   CostEstimate estimate;
   std::uint64_t fingerprint = 0;
   int reuse_of = -1;  // index of the identical earlier scan, or -1
-  int shares_with = -1;  // index of the earlier scan of the same poses whose engine run computes this one, or -1
+  int shares_with =
+      -1;  // index of the earlier scan of the same poses whose engine run computes this one, or -1
   std::vector<int> companions;  // the later scans this one's engine run computes too
   double tr_loop_cpu_s = 0, physics_cpu_s = 0, physics_wall_s = 0;
   seqsim::EngineStats stats;
@@ -43,14 +44,16 @@ class ScanRunner {
  public:
   // Runs every TR loop and plans the engine for each scan (no physics).
   void prepare(std::vector<PlannedScan> scans, const phantoms::Phantom& phantom);
-  // The scan's result with its image: simulated, or the identical earlier scan's image. Each label once.
-  // `lines_done(fraction)` is called as the engine finishes lines (progress within a long scan).
+  // The scan's result with its image: simulated, or the identical earlier scan's image. Each label
+  // once. `lines_done(fraction)` is called as the engine finishes lines (progress within a long
+  // scan).
   ScanResult run(const std::string& label, const phantoms::Phantom& phantom,
                  const std::function<void(double)>& lines_done = {});
 
   const std::vector<ScanRecord>& records() const { return records_; }
-  double units(const std::string& label) const;  // progress units: the scan's estimated CPU s (1 if reused)
-  double estimated_cpu_s() const;  // physics of the scans that are not reused
+  double units(
+      const std::string& label) const;  // progress units: the scan's estimated CPU s (1 if reused)
+  double estimated_cpu_s() const;       // physics of the scans that are not reused
   double mean_tr_loop_cpu_s(const std::string& label_prefix) const;
   std::string plan_table() const;  // the dry run's listing (markdown)
   std::string csv() const;         // DIR/scans.csv
@@ -65,12 +68,14 @@ class ScanRunner {
   std::shared_ptr<seqsim::ObjectCache> object_cache_;
   void share(int lead, int companion, const phantoms::Phantom& phantom);
   void assign_common_grids(const phantoms::Phantom& phantom);
-  void run_engine(int i, ScanResult& r, const phantoms::Phantom& phantom, const std::function<void(double)>& lines_done);
+  void run_engine(int i, ScanResult& r, const phantoms::Phantom& phantom,
+                  const std::function<void(double)>& lines_done);
 };
 
 // Identity of what the engine would compute from this plan (FNV-1a of every input it reads).
 // with_gradients = false: what scans sharing their time nodes must have in common (all but G).
-std::uint64_t physics_fingerprint(const ScanResult& tr_loop, const ScanSpec& spec, bool with_gradients = true);
+std::uint64_t physics_fingerprint(const ScanResult& tr_loop, const ScanSpec& spec,
+                                  bool with_gradients = true);
 
 double process_cpu_s();
 

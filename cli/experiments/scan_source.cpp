@@ -12,37 +12,43 @@ const std::vector<loop::TrRecord>* SourceChoice::records() const {
 }
 
 SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
-                              const phantoms::Trajectory& motion, phantoms::ScannerGeometry scanner) {
+                              const phantoms::Trajectory& motion,
+                              phantoms::ScannerGeometry scanner) {
   SourceChoice c;
   if (req.clock != "virtual" && req.clock != "realtime")
     throw bad_input("scan: --clock=" + req.clock + " must be virtual or realtime");
   const loop::MissPolicy policy = loop::parse_miss_policy(req.miss_policy);
   if (!(req.query_offset_ms >= 0 && req.query_offset_ms < protocol.tr_ms))
-    throw bad_input("scan: --query-offset-ms=" + std::to_string(req.query_offset_ms) + " must be in [0, tr_ms=" +
-                    std::to_string(protocol.tr_ms) + ")");
+    throw bad_input("scan: --query-offset-ms=" + std::to_string(req.query_offset_ms) +
+                    " must be in [0, tr_ms=" + std::to_string(protocol.tr_ms) + ")");
   if (req.correction != "tracker") {
-    if (req.clock == "realtime") throw bad_input("scan: --clock realtime needs --correction tracker");
+    if (req.clock == "realtime")
+      throw bad_input("scan: --clock realtime needs --correction tracker");
     c.scanner = scanner;
-    c.source = seqsim::make_orientation_source(req.correction, motion, seqsim::tr_timing(protocol, 0).t_echo_s);
+    c.source = seqsim::make_orientation_source(req.correction, motion,
+                                               seqsim::tr_timing(protocol, 0).t_echo_s);
     c.status = req.correction == "none" ? "NONE" : req.correction == "truth" ? "TRUTH" : "FILE";
     return c;
   }
   if (req.clock == "realtime") {
-    if (req.tracker_endpoint.empty()) throw bad_input("scan: --clock realtime needs --tracker ADDR:PORT");
+    if (req.tracker_endpoint.empty())
+      throw bad_input("scan: --clock realtime needs --tracker ADDR:PORT");
     loop::RealtimeSettings s;
     s.policy = policy;
     s.query_offset_ms = req.query_offset_ms;
     s.tr_s = protocol.tr_ms * 1e-3;
     s.epoch_unix_s = req.epoch_unix_s;
     s.cancel = req.cancel;
-    auto src = std::make_unique<loop::RealtimeTrackerSource>(tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
+    auto src = std::make_unique<loop::RealtimeTrackerSource>(
+        tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
     c.realtime_tracker = src.get();
     c.source = std::move(src);
     c.scanner = scanner;
     return c;
   }
   loop::ClosedLoopConfig cfg;
-  cfg.device = board::DeviceConfig::defaults(board::parse_imperfections(req.imperfections), req.seed);
+  cfg.device =
+      board::DeviceConfig::defaults(board::parse_imperfections(req.imperfections), req.seed);
   cfg.tracker.policy = policy;
   cfg.tracker.query_offset_ms = req.query_offset_ms;
   cfg.tracker.seed = req.seed;

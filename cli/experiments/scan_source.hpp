@@ -1,6 +1,6 @@
 #pragma once
-// `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time clock),
-// with the scanner geometry the device and the engine share.
+// `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time
+// clock), with the scanner geometry the device and the engine share.
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -34,6 +34,7 @@ struct SourceChoice {
 };
 
 SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
-                              const phantoms::Trajectory& motion, phantoms::ScannerGeometry scanner);
+                              const phantoms::Trajectory& motion,
+                              phantoms::ScannerGeometry scanner);
 
 }  // namespace pmc::experiments

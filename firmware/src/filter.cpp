@@ -6,7 +6,8 @@ namespace pmc::firmware {
 namespace {
 
 Vec3 counts(const RawSample& s, int first, float per_count) {
-  return {static_cast<float>(s.raw[first]) * per_count, static_cast<float>(s.raw[first + 1]) * per_count,
+  return {static_cast<float>(s.raw[first]) * per_count,
+          static_cast<float>(s.raw[first + 1]) * per_count,
           static_cast<float>(s.raw[first + 2]) * per_count};
 }
 
@@ -19,7 +20,8 @@ Vec3 b0_error(const FilterState& st, Vec3 mag_unit) {
 // z = h3·R(q̂)·â) and puts the rest, √(1 − z²), on h2, so an acceleration along B0 or a gravity
 // that is not ⊥ B0 produces no error; the remaining error acts (almost, exactly with projection)
 // only about B0.
-Vec3 gravity_error(const FilterState& st, const FilterSettings& cfg, Vec3 accel_unit, Vec3 mag_unit) {
+Vec3 gravity_error(const FilterState& st, const FilterSettings& cfg, Vec3 accel_unit,
+                   Vec3 mag_unit) {
   const Quat q = st.q_scanner_from_device;
   Vec3 up_scanner{};
   if (cfg.gravity_mode == GravityMode::kPlainMahony) {
@@ -35,7 +37,8 @@ Vec3 gravity_error(const FilterState& st, const FilterSettings& cfg, Vec3 accel_
 }
 
 void integrate(FilterState* st, Vec3 omega_rad_s, float dt_s) {
-  const Quat dq{0.0f, omega_rad_s.x * 0.5f * dt_s, omega_rad_s.y * 0.5f * dt_s, omega_rad_s.z * 0.5f * dt_s};
+  const Quat dq{0.0f, omega_rad_s.x * 0.5f * dt_s, omega_rad_s.y * 0.5f * dt_s,
+                omega_rad_s.z * 0.5f * dt_s};
   const Quat q = st->q_scanner_from_device;
   const Quat d = q_mul(q, dq);
   st->q_scanner_from_device = q_normalized({q.w + d.w, q.x + d.x, q.y + d.y, q.z + d.z});
@@ -69,8 +72,10 @@ void filter_init(FilterState* state, const FilterSettings& settings) {
   *state = FilterState{};
   state->q_scanner_from_device = kQuatIdentity;
   const bool ok = make_reference_frame(settings.b0_scanner, settings.gravity_scanner, &state->h);
-  if (!ok) state->phase = FilterPhase::kBadConfig;
-  else state->phase = settings.startup_enabled ? FilterPhase::kWaiting : FilterPhase::kRunning;
+  if (!ok)
+    state->phase = FilterPhase::kBadConfig;
+  else
+    state->phase = settings.startup_enabled ? FilterPhase::kWaiting : FilterPhase::kRunning;
 }
 
 SensorVectors sensor_vectors(const FilterSettings& cfg, const RawSample& s) {

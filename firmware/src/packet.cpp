@@ -111,7 +111,8 @@ std::size_t encode_extended(const PacketData& data, uint8_t out[kExtendedPacketB
   put_u16(out + extended_offset::kSeq, data.seq);
   put_u32(out + extended_offset::kTime, data.device_time_us);
   put_payload(data, out + extended_offset::kQuat, out + extended_offset::kRaw);
-  put_u16(out + extended_offset::kCrc, crc16_ccitt_false(out + kExtendedCrcBegin, kExtendedCrcBytes));
+  put_u16(out + extended_offset::kCrc,
+          crc16_ccitt_false(out + kExtendedCrcBegin, kExtendedCrcBytes));
   return kExtendedPacketBytes;
 }
 

@@ -22,8 +22,8 @@ double system_now_s() {
 }
 
 Eigen::Quaterniond to_quat(const float q[4]) {
-  return Eigen::Quaterniond{static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]),
-                            static_cast<double>(q[3])}
+  return Eigen::Quaterniond{static_cast<double>(q[0]), static_cast<double>(q[1]),
+                            static_cast<double>(q[2]), static_cast<double>(q[3])}
       .normalized();
 }
 
@@ -42,22 +42,26 @@ bool RealtimeTrackerSource::sleep_until_scan_time(double t_scan_s) {
     if (left <= 0) return true;
     // Sleep most of the way (in slices, so a cancel is seen within 10 ms), then spin the last
     // 200 µs: the TR grid needs sub-ms accuracy and sleep_for overshoots by ~50–100 µs.
-    if (left > 3e-4) std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left - 2e-4, 0.01)));
+    if (left > 3e-4)
+      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left - 2e-4, 0.01)));
   }
 }
 
 void RealtimeTrackerSource::start(const seqsim::TrTiming& first) {
-  const double first_query_scan_s = first.t_update_s - settings_.tr_s + settings_.query_offset_ms * 1e-3;
+  const double first_query_scan_s =
+      first.t_update_s - settings_.tr_s + settings_.query_offset_ms * 1e-3;
   const double steady_now = tracker::host_now_s();
   if (settings_.epoch_unix_s) {
     const double ahead_s = *settings_.epoch_unix_s - system_now_s();
     if (ahead_s + first_query_scan_s < 0)
       throw bad_input("scan: --epoch-unix-s=" + std::to_string(*settings_.epoch_unix_s) + " is " +
                       std::to_string(-ahead_s) + " s in the past (the first query leaves " +
-                      std::to_string(-first_query_scan_s) + " s before scan time 0): start the scan earlier");
+                      std::to_string(-first_query_scan_s) +
+                      " s before scan time 0): start the scan earlier");
     if (ahead_s > 3600)
       throw bad_input("scan: --epoch-unix-s=" + std::to_string(*settings_.epoch_unix_s) + " is " +
-                      std::to_string(ahead_s) + " s ahead (more than an hour): not the device's epoch?");
+                      std::to_string(ahead_s) +
+                      " s ahead (more than an hour): not the device's epoch?");
     steady_at_scan_zero_ = steady_now + ahead_s;
   } else {
     steady_at_scan_zero_ = steady_now - first_query_scan_s;  // the first query leaves now
@@ -91,13 +95,15 @@ std::optional<proto::Response> RealtimeTrackerSource::collect_reply() {
   // Only when every reply still owed is whole in the socket buffer: receive() then reads them,
   // skipping the late ones, without waiting. Otherwise this TR misses and the connection is kept,
   // so a late reply costs one miss, not a reconnect.
-  if (!pending_id_ || client_.bytes_available() < unanswered_ * proto::kResponseBytes) return std::nullopt;
+  if (!pending_id_ || client_.bytes_available() < unanswered_ * proto::kResponseBytes)
+    return std::nullopt;
   auto reply = client_.receive(*pending_id_, 0.0);
   unanswered_ = 0;
   return reply;
 }
 
-void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now_steady_s, TrRecord& rec) {
+void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now_steady_s,
+                                        TrRecord& rec) {
   if (reply.status != proto::ResponseStatus::kOk && reply.status != proto::ResponseStatus::kStale) {
     rec.status = tracker::EstimateStatus::kNoData;  // nothing to apply: G held
     ++stats_.no_data;
@@ -107,10 +113,13 @@ void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now
                                                           : tracker::EstimateStatus::kStale;
   for (std::size_t i = 0; i < 4; ++i) rec.q_wxyz[i] = reply.q_wxyz[i];
   // The tracker's clock is ours when it runs on this host (its reply lies between our send and
-  // now); otherwise its receipt is placed at our send time, which makes the age a lower bound still.
+  // now); otherwise its receipt is placed at our send time, which makes the age a lower bound
+  // still.
   const double server_s = double(reply.server_time_us) * 1e-6;
-  const bool same_clock = server_s >= pending_sent_steady_s_ - 1e-3 && server_s <= now_steady_s + 1e-3;
-  last_receipt_steady_s_ = (same_clock ? server_s : pending_sent_steady_s_) - double(reply.age_us) * 1e-6;
+  const bool same_clock =
+      server_s >= pending_sent_steady_s_ - 1e-3 && server_s <= now_steady_s + 1e-3;
+  last_receipt_steady_s_ =
+      (same_clock ? server_s : pending_sent_steady_s_) - double(reply.age_us) * 1e-6;
   const Eigen::Quaterniond q_scanner_from_device = to_quat(reply.q_wxyz);
   if (!have_reference_) {
     q_scanner_from_device_t0_ = q_scanner_from_device;
@@ -150,7 +159,8 @@ Eigen::Quaterniond RealtimeTrackerSource::rotation(const seqsim::TrTiming& timin
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
   }
-  rec.age_ms = have_reference_ ? (now - last_receipt_steady_s_) * 1e3 : std::numeric_limits<double>::quiet_NaN();
+  rec.age_ms = have_reference_ ? (now - last_receipt_steady_s_) * 1e3
+                               : std::numeric_limits<double>::quiet_NaN();
   rec.t_sample_s = timing.t_update_s - rec.age_ms * 1e-3;
   record(rec, (now - steady_of_scan_time(timing.t_update_s)) * 1e3);
   send_query_at(timing.t_update_s + settings_.query_offset_ms * 1e-3);

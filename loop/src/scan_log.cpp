@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <limits>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "pmc/core/error.hpp"
@@ -17,7 +17,8 @@ double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& 
   return 2.0 * std::acos(d) * 180.0 / M_PI;
 }
 
-std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan, const std::vector<TrRecord>* records,
+std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
+                                       const std::vector<TrRecord>* records,
                                        const std::string& status_name) {
   std::vector<ScanLogRow> rows;
   if (plan.lines.empty()) return rows;
@@ -62,7 +63,8 @@ double delay_cost(const std::vector<ScanLogRow>& rows, const std::vector<std::si
   const Eigen::Quaterniond a0 = truth.at(t0 - tau).q_scanner_from_object;
   double sum = 0;
   for (auto i : moving) {
-    const Eigen::Quaterniond ideal = truth.at(rows[i].t_echo_s - tau).q_scanner_from_object * a0.conjugate();
+    const Eigen::Quaterniond ideal =
+        truth.at(rows[i].t_echo_s - tau).q_scanner_from_object * a0.conjugate();
     const double e = angle_between_deg(rows[i].applied, ideal);
     sum += e * e;
   }
@@ -75,7 +77,8 @@ double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Traject
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const double t = rows[i].t_echo_s;
     const double rate = angle_between_deg(truth.at(t + dt).q_scanner_from_object,
-                                          truth.at(t - dt).q_scanner_from_object) / (2 * dt);
+                                          truth.at(t - dt).q_scanner_from_object) /
+                        (2 * dt);
     if (rate > 1.0) moving.push_back(i);  // deg/s: only lines acquired during motion tell a delay
   }
   if (moving.size() < 10) return kNaN;
@@ -102,7 +105,8 @@ std::string fmt(double v, int precision) {
 
 }  // namespace
 
-ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth) {
+ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
+                                  const phantoms::Trajectory& truth) {
   ScanLogSummary s;
   s.trs = int(rows.size());
   std::vector<double> ages;
@@ -122,26 +126,27 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const pha
 }
 
 std::string ScanLogSummary::line() const {
-  return "trs=" + std::to_string(trs) + " misses=" + std::to_string(misses) + " age_p50_ms=" + fmt(age_p50_ms, 3) +
-         " age_p999_ms=" + fmt(age_p999_ms, 3) + " age_max_ms=" + fmt(age_max_ms, 3) +
-         " err_rms_deg=" + fmt(err_rms_deg, 4) + " err_max_deg=" + fmt(err_max_deg, 4) +
-         " delay_fit_ms=" + fmt(delay_fit_ms, 2);
+  return "trs=" + std::to_string(trs) + " misses=" + std::to_string(misses) +
+         " age_p50_ms=" + fmt(age_p50_ms, 3) + " age_p999_ms=" + fmt(age_p999_ms, 3) +
+         " age_max_ms=" + fmt(age_max_ms, 3) + " err_rms_deg=" + fmt(err_rms_deg, 4) +
+         " err_max_deg=" + fmt(err_max_deg, 4) + " delay_fit_ms=" + fmt(delay_fit_ms, 2);
 }
 
-void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary,
-                    bool complete) {
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows,
+                    const ScanLogSummary& summary, bool complete) {
   const std::string tmp = path + ".partial";
   {
     std::ofstream f(tmp);
     if (!f) throw runtime_failure("scan log: cannot write " + tmp);
-    f << "tr,t_echo_s,ideal_qw,ideal_qx,ideal_qy,ideal_qz,applied_qw,applied_qx,applied_qy,applied_qz,age_ms,"
+    f << "tr,t_echo_s,ideal_qw,ideal_qx,ideal_qy,ideal_qz,applied_qw,applied_qx,applied_qy,applied_"
+         "qz,age_ms,"
          "err_deg,status,miss\n";
     f << std::setprecision(9);
     for (const auto& r : rows) {
-      f << r.tr << ',' << r.t_echo_s << ',' << r.ideal.w() << ',' << r.ideal.x() << ',' << r.ideal.y() << ','
-        << r.ideal.z() << ',' << r.applied.w() << ',' << r.applied.x() << ',' << r.applied.y() << ','
-        << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg << ',' << r.status << ','
-        << (r.miss ? 1 : 0) << '\n';
+      f << r.tr << ',' << r.t_echo_s << ',' << r.ideal.w() << ',' << r.ideal.x() << ','
+        << r.ideal.y() << ',' << r.ideal.z() << ',' << r.applied.w() << ',' << r.applied.x() << ','
+        << r.applied.y() << ',' << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg
+        << ',' << r.status << ',' << (r.miss ? 1 : 0) << '\n';
     }
     if (!complete) f << "# incomplete: interrupted after " << rows.size() << " TRs\n";
     f << "# " << summary.line() << '\n';
@@ -152,7 +157,8 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
     }
   }
   if (!complete) return;
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw runtime_failure("scan log: cannot rename " + tmp);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw runtime_failure("scan log: cannot rename " + tmp);
 }
 
 }  // namespace pmc::loop

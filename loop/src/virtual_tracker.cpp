@@ -13,7 +13,8 @@ namespace pmc::loop {
 
 double QueryDelayModel::sample_ms(std::mt19937_64& rng) const {
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  if (long_probability > 0 && u(rng) < long_probability) return long_min_ms + (long_max_ms - long_min_ms) * u(rng);
+  if (long_probability > 0 && u(rng) < long_probability)
+    return long_min_ms + (long_max_ms - long_min_ms) * u(rng);
   double tail = jitter_mean_ms > 0 ? -jitter_mean_ms * std::log(1.0 - u(rng)) : 0.0;
   return base_ms + tail;
 }
@@ -29,8 +30,8 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 Eigen::Quaterniond to_quat(const std::array<float, 4>& q) {
-  Eigen::Quaterniond e{static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]),
-                       static_cast<double>(q[3])};  // (w, x, y, z)
+  Eigen::Quaterniond e{static_cast<double>(q[0]), static_cast<double>(q[1]),
+                       static_cast<double>(q[2]), static_cast<double>(q[3])};  // (w, x, y, z)
   return e.normalized();
 }
 }  // namespace
@@ -62,15 +63,17 @@ void VirtualTrackerSource::ingest_until(double t_s) {
     if (t_arrive > t_s) return;
     WirePacket wire = next_;
     corrupt(wire);
-    parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive, [this](const tracker::ParsedPacket& pkt) {
-      store_.update(pkt);
-      // A packet completes only when its own last byte arrives, so it is the one just fed.
-      sample_time_by_count_.push_back(next_.t_sample_s);
-      if (sample_time_by_count_.size() > 4096) {
-        sample_time_by_count_.pop_front();
-        ++count_offset_;
-      }
-    });
+    parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive,
+                 [this](const tracker::ParsedPacket& pkt) {
+                   store_.update(pkt);
+                   // A packet completes only when its own last byte arrives, so it is the one just
+                   // fed.
+                   sample_time_by_count_.push_back(next_.t_sample_s);
+                   if (sample_time_by_count_.size() > 4096) {
+                     sample_time_by_count_.pop_front();
+                     ++count_offset_;
+                   }
+                 });
     have_next_ = false;
   }
 }
@@ -81,18 +84,21 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
   const double t_server = t_send_s + settings_.delay.server_fraction * delay_s;
   ingest_until(t_server);
   uint8_t request[proto::kRequestBytes];
-  proto::encode_request(proto::Request{proto::kVersion, proto::RequestType::kOrientation, ++request_id_}, request);
+  proto::encode_request(
+      proto::Request{proto::kVersion, proto::RequestType::kOrientation, ++request_id_}, request);
   uint8_t out[proto::kMaxResponseBytes];
-  const auto answer = proto::answer(request, store_, t_server, uint64_t(std::llround(t_server * 1e6 + 1e9)),
-                                    proto::StatsCounters{}, out);
+  const auto answer =
+      proto::answer(request, store_, t_server, uint64_t(std::llround(t_server * 1e6 + 1e9)),
+                    proto::StatsCounters{}, out);
   proto::Response resp;
-  if (answer.bytes != proto::kResponseBytes || !proto::decode_response(out, &resp) || resp.request_id != request_id_)
+  if (answer.bytes != proto::kResponseBytes || !proto::decode_response(out, &resp) ||
+      resp.request_id != request_id_)
     throw runtime_failure("virtual tracker: the query protocol returned an invalid reply");
   Reply r;
   r.t_arrive_s = t_send_s + delay_s;
   r.status = resp.status == proto::ResponseStatus::kOk      ? tracker::EstimateStatus::kOk
              : resp.status == proto::ResponseStatus::kStale ? tracker::EstimateStatus::kStale
-                                                             : tracker::EstimateStatus::kNoData;
+                                                            : tracker::EstimateStatus::kNoData;
   r.q_wxyz = {resp.q_wxyz[0], resp.q_wxyz[1], resp.q_wxyz[2], resp.q_wxyz[3]};
   if (r.status != tracker::EstimateStatus::kNoData) {
     const std::uint64_t count = store_.packet_count();

@@ -28,7 +28,8 @@ Eigen::Quaterniond slerp_shortest(const Eigen::Quaterniond& a, Eigen::Quaternion
     return q.normalized();
   }
   const double theta = std::acos(std::min(1.0, d));
-  const double sa = std::sin((1 - s) * theta) / std::sin(theta), sb = std::sin(s * theta) / std::sin(theta);
+  const double sa = std::sin((1 - s) * theta) / std::sin(theta),
+               sb = std::sin(s * theta) / std::sin(theta);
   Eigen::Quaterniond q(a.coeffs() * sa + b.coeffs() * sb);
   return q.normalized();
 }
@@ -54,7 +55,8 @@ double parse_number(const std::string& text, const std::string& where, const std
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || end != text.c_str() + text.size())
     throw bad_input(where + ": column " + column + " value '" + text + "' is not a number");
-  if (!std::isfinite(v)) throw bad_input(where + ": column " + column + " value '" + text + "' is not finite");
+  if (!std::isfinite(v))
+    throw bad_input(where + ": column " + column + " value '" + text + "' is not finite");
   return v;
 }
 
@@ -63,22 +65,24 @@ Eigen::Vector3d parse_centre(const std::string& line, const std::string& where) 
   const auto parts = split(body, ',');
   if (parts.size() != 3)
     throw bad_input(where + ": '# centre_mm=' needs 3 comma-separated values, got '" + body + "'");
-  return {parse_number(parts[0], where, "centre_x_mm"), parse_number(parts[1], where, "centre_y_mm"),
+  return {parse_number(parts[0], where, "centre_x_mm"),
+          parse_number(parts[1], where, "centre_y_mm"),
           parse_number(parts[2], where, "centre_z_mm")};
 }
 
 PoseSample parse_row(const std::string& line, const std::string& where) {
   const auto f = split(line, ',');
   if (f.size() != 8)
-    throw bad_input(where + ": expected 8 columns (" + kHeader + "), got " + std::to_string(f.size()));
+    throw bad_input(where + ": expected 8 columns (" + kHeader + "), got " +
+                    std::to_string(f.size()));
   double v[8];
   for (int c = 0; c < 8; ++c) v[c] = parse_number(f[std::size_t(c)], where, kColumns[c]);
   Eigen::Quaterniond q(v[1], v[2], v[3], v[4]);  // Eigen's constructor takes (w, x, y, z)
   const double norm = q.norm();
   if (std::abs(norm - 1.0) > 1e-3) {
     std::ostringstream msg;
-    msg << where << ": quaternion (qw,qx,qy,qz)=(" << f[1] << "," << f[2] << "," << f[3] << "," << f[4]
-        << ") has norm " << norm << ", expected 1 within 1e-3";
+    msg << where << ": quaternion (qw,qx,qy,qz)=(" << f[1] << "," << f[2] << "," << f[3] << ","
+        << f[4] << ") has norm " << norm << ", expected 1 within 1e-3";
     throw bad_input(msg.str());
   }
   PoseSample s;
@@ -99,8 +103,8 @@ Trajectory::Trajectory(std::vector<PoseSample> samples, Eigen::Vector3d centre_m
                       " must be finite and greater than the previous sample's");
     const double n = s.pose.q_scanner_from_object.norm();
     if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-3)
-      throw bad_input("trajectory: sample " + std::to_string(i) + " quaternion norm " + std::to_string(n) +
-                      " must be 1 within 1e-3");
+      throw bad_input("trajectory: sample " + std::to_string(i) + " quaternion norm " +
+                      std::to_string(n) + " must be 1 within 1e-3");
     s.pose.q_scanner_from_object.normalize();
     if (!s.pose.d_mm.allFinite())
       throw bad_input("trajectory: sample " + std::to_string(i) + " d_mm must be finite");
@@ -117,7 +121,8 @@ Pose Trajectory::at(double t_s) const {
   const auto lo = hi - 1;
   const double s = (t_s - lo->t_s) / (hi->t_s - lo->t_s);
   Pose p;
-  p.q_scanner_from_object = slerp_shortest(lo->pose.q_scanner_from_object, hi->pose.q_scanner_from_object, s);
+  p.q_scanner_from_object =
+      slerp_shortest(lo->pose.q_scanner_from_object, hi->pose.q_scanner_from_object, s);
   p.d_mm = lo->pose.d_mm + s * (hi->pose.d_mm - lo->pose.d_mm);
   return p;
 }
@@ -159,11 +164,13 @@ Trajectory read_motion_csv(const std::string& path) {
     }
     PoseSample s = parse_row(t, where);
     if (!samples.empty() && !(s.t_s > samples.back().t_s))
-      throw bad_input(where + ": column t_s value " + split(t, ',')[0] + " must be greater than the previous row's " +
+      throw bad_input(where + ": column t_s value " + split(t, ',')[0] +
+                      " must be greater than the previous row's " +
                       std::to_string(samples.back().t_s));
     samples.push_back(s);
   }
-  if (samples.empty()) throw bad_input("motion csv " + path + ": no data rows (empty file or header only)");
+  if (samples.empty())
+    throw bad_input("motion csv " + path + ": no data rows (empty file or header only)");
   return Trajectory(std::move(samples), centre);
 }
 
@@ -171,13 +178,14 @@ void write_motion_csv(const Trajectory& traj, const std::string& path) {
   const std::string partial = path + ".partial";
   {
     std::FILE* f = std::fopen(partial.c_str(), "w");
-    if (!f) throw runtime_failure("motion csv " + path + ": cannot open " + partial + " for writing");
+    if (!f)
+      throw runtime_failure("motion csv " + path + ": cannot open " + partial + " for writing");
     const auto& c = traj.centre_mm();
     std::fprintf(f, "# centre_mm=%.17g,%.17g,%.17g\n%s\n", c.x(), c.y(), c.z(), kHeader);
     for (const auto& s : traj.samples()) {
       const auto& q = s.pose.q_scanner_from_object;  // written w-first
-      std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", s.t_s, q.w(), q.x(), q.y(), q.z(),
-                   s.pose.d_mm.x(), s.pose.d_mm.y(), s.pose.d_mm.z());
+      std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", s.t_s, q.w(), q.x(),
+                   q.y(), q.z(), s.pose.d_mm.x(), s.pose.d_mm.y(), s.pose.d_mm.z());
     }
     const bool ok = std::ferror(f) == 0;
     if (std::fclose(f) != 0 || !ok) {
@@ -189,7 +197,8 @@ void write_motion_csv(const Trajectory& traj, const std::string& path) {
   std::filesystem::rename(partial, path, ec);
   if (ec) {
     std::remove(partial.c_str());
-    throw runtime_failure("motion csv " + path + ": rename from " + partial + " failed: " + ec.message());
+    throw runtime_failure("motion csv " + path + ": rename from " + partial +
+                          " failed: " + ec.message());
   }
 }
 

@@ -13,7 +13,8 @@ namespace {
 void check_values(const Phantom& p, const std::vector<double>& values) {
   if (values.size() < p.tissues.size())
     throw bad_input("phantom " + p.name + ": tissue_values has " + std::to_string(values.size()) +
-                    " entries, expected " + std::to_string(p.tissues.size()) + " (one per tissue label)");
+                    " entries, expected " + std::to_string(p.tissues.size()) +
+                    " (one per tissue label)");
 }
 
 bool textured(const Phantom& p, int label, bool with_texture) {
@@ -23,12 +24,14 @@ bool textured(const Phantom& p, int label, bool with_texture) {
 }  // namespace
 
 Eigen::Matrix3d rotation_deg(const Eigen::Vector3d& axis, double angle_deg) {
-  return Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180.0, axis.normalized()).toRotationMatrix();
+  return Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180.0, axis.normalized())
+      .toRotationMatrix();
 }
 
 Eigen::Matrix3d frame_with_z(const Eigen::Vector3d& axis_z) {
   const Eigen::Vector3d z = axis_z.normalized();
-  const Eigen::Vector3d helper = std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d helper =
+      std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d x = (helper - helper.dot(z) * z).normalized();
   Eigen::Matrix3d R;
   R.col(0) = x;
@@ -37,7 +40,8 @@ Eigen::Matrix3d frame_with_z(const Eigen::Vector3d& axis_z) {
   return R;
 }
 
-Primitive make_primitive(ShapeKind kind, const Eigen::Vector3d& centre_mm, const Eigen::Vector3d& semi_axes_mm,
+Primitive make_primitive(ShapeKind kind, const Eigen::Vector3d& centre_mm,
+                         const Eigen::Vector3d& semi_axes_mm,
                          const Eigen::Matrix3d& R_object_from_local, int tissue, double amplitude) {
   Primitive p;
   p.kind = kind;
@@ -75,7 +79,8 @@ double Phantom::value_at(const Eigen::Vector3d& x_mm, const std::vector<double>&
 std::complex<double> Phantom::fourier(const Eigen::Vector3d& k_per_mm,
                                       const std::vector<double>& tissue_values) const {
   if (!additive)
-    throw bad_input("phantom " + name + ": the analytic Fourier transform needs an additive phantom "
+    throw bad_input("phantom " + name +
+                    ": the analytic Fourier transform needs an additive phantom "
                     "(painter phantoms are rasterised)");
   check_values(*this, tissue_values);
   std::complex<double> sum = 0;
@@ -104,17 +109,26 @@ std::vector<double> tissue_property(const Phantom& p, TissueProperty what) {
   v.reserve(p.tissues.size());
   for (const auto& t : p.tissues) {
     switch (what) {
-      case TissueProperty::kPd: v.push_back(t.pd); break;
-      case TissueProperty::kT1: v.push_back(t.t1_ms); break;
-      case TissueProperty::kT2star: v.push_back(t.t2star_ms); break;
-      case TissueProperty::kChi: v.push_back(t.chi_ppm); break;
+      case TissueProperty::kPd:
+        v.push_back(t.pd);
+        break;
+      case TissueProperty::kT1:
+        v.push_back(t.t1_ms);
+        break;
+      case TissueProperty::kT2star:
+        v.push_back(t.t2star_ms);
+        break;
+      case TissueProperty::kChi:
+        v.push_back(t.chi_ppm);
+        break;
     }
   }
   return v;
 }
 
 Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vector3d& t_mm) {
-  if (!A.allFinite() || (A.transpose() * A - Eigen::Matrix3d::Identity()).norm() > 1e-9 || A.determinant() < 0)
+  if (!A.allFinite() || (A.transpose() * A - Eigen::Matrix3d::Identity()).norm() > 1e-9 ||
+      A.determinant() < 0)
     throw bad_input("phantom " + p.name + ": transformed() needs a proper rotation matrix A");
   Phantom out = p;
   for (auto& prim : out.primitives) {
@@ -123,12 +137,16 @@ Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vec
   }
   if (p.pd_texture) {
     const Eigen::Matrix3d At = A.transpose();
-    out.pd_texture = [tex = p.pd_texture, At, t_mm](const Eigen::Vector3d& x) { return tex(At * (x - t_mm)); };
+    out.pd_texture = [tex = p.pd_texture, At, t_mm](const Eigen::Vector3d& x) {
+      return tex(At * (x - t_mm));
+    };
   }
   return out;
 }
 
-std::vector<std::string> phantom_names() { return {"pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan"}; }
+std::vector<std::string> phantom_names() {
+  return {"pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan"};
+}
 
 Phantom make_phantom(const std::string& name) {
   if (name == "pineapple") return make_pineapple();

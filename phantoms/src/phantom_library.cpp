@@ -21,7 +21,8 @@ Phantom make_sphere() {
   p.name = "sphere";
   p.additive = true;
   p.tissues = {air(), gel("gel", 1.0, 800.0, 40.0)};
-  p.primitives = {make_primitive(ShapeKind::kEllipsoid, V::Zero(), V::Constant(50.0), Eigen::Matrix3d::Identity(), 1)};
+  p.primitives = {make_primitive(ShapeKind::kEllipsoid, V::Zero(), V::Constant(50.0),
+                                 Eigen::Matrix3d::Identity(), 1)};
   return p;
 }
 
@@ -33,10 +34,14 @@ Phantom make_ellipsoids() {
                gel("gel-c", 0.6, 500.0, 20.0), gel("gel-d", 0.9, 1500.0, 60.0)};
   // Off-centre, obliquely rotated, partly overlapping: exercises every term of the pose formula.
   p.primitives = {
-      make_primitive(ShapeKind::kEllipsoid, V(20, -10, 5), V(35, 22, 18), rotation_deg(V(1, 1, 0), 30), 1),
-      make_primitive(ShapeKind::kEllipsoid, V(-35, 15, -10), V(25, 15, 12), rotation_deg(V(0, 1, 1), 50), 2),
-      make_primitive(ShapeKind::kEllipsoid, V(-10, -30, 20), V(15, 10, 8), rotation_deg(V(1, -1, 1), 70), 3),
-      make_primitive(ShapeKind::kEllipsoid, V(45, 35, -15), V(12, 20, 10), rotation_deg(V(0, 0, 1), 20), 4),
+      make_primitive(ShapeKind::kEllipsoid, V(20, -10, 5), V(35, 22, 18),
+                     rotation_deg(V(1, 1, 0), 30), 1),
+      make_primitive(ShapeKind::kEllipsoid, V(-35, 15, -10), V(25, 15, 12),
+                     rotation_deg(V(0, 1, 1), 50), 2),
+      make_primitive(ShapeKind::kEllipsoid, V(-10, -30, 20), V(15, 10, 8),
+                     rotation_deg(V(1, -1, 1), 70), 3),
+      make_primitive(ShapeKind::kEllipsoid, V(45, 35, -15), V(12, 20, 10),
+                     rotation_deg(V(0, 0, 1), 20), 4),
   };
   return p;
 }
@@ -47,7 +52,8 @@ Phantom make_cylinder() {
   p.additive = true;
   p.tissues = {air(), gel("gel", 1.0, 800.0, 40.0)};
   // Radius 40 mm, 120 mm long along X (the readout axis, like the pineapple).
-  p.primitives = {make_primitive(ShapeKind::kCylinder, V::Zero(), V(40, 40, 60), frame_with_z(V::UnitX()), 1)};
+  p.primitives = {
+      make_primitive(ShapeKind::kCylinder, V::Zero(), V(40, 40, 60), frame_with_z(V::UnitX()), 1)};
   return p;
 }
 
@@ -77,9 +83,9 @@ Phantom make_shepp_logan() {
     const Row& r = kRows[i];
     // One label per ellipsoid so label maps show the structure; PD 1 so value = Σ rho.
     p.tissues.push_back(gel("sl-" + std::to_string(i + 1), 1.0, 1000.0, 50.0));
-    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, kScaleMm * V(r.x, r.y, r.z),
-                                          kScaleMm * V(r.a, r.b, r.c), rotation_deg(V::UnitZ(), r.theta_deg),
-                                          int(i + 1), r.rho));
+    p.primitives.push_back(make_primitive(
+        ShapeKind::kEllipsoid, kScaleMm * V(r.x, r.y, r.z), kScaleMm * V(r.a, r.b, r.c),
+        rotation_deg(V::UnitZ(), r.theta_deg), int(i + 1), r.rho));
   }
   return p;
 }

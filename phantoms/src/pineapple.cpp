@@ -65,8 +65,8 @@ void add_bumps(Phantom& p) {
   for (int n = 0; n < kFruitlets; ++n) {
     const Site s = fruitlet_site(n);
     // A flattened lens centred 1 mm under the surface: ~3 mm of relief, ~15 mm across.
-    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, s.point - 1.0 * s.normal, V(8.0, 7.0, 4.0),
-                                          site_frame(s), kRind));
+    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, s.point - 1.0 * s.normal,
+                                          V(8.0, 7.0, 4.0), site_frame(s), kRind));
   }
 }
 
@@ -76,11 +76,12 @@ void add_bracts_and_cavities(Phantom& p) {
     const M3 R = site_frame(s);
     // The bract: a thin scale on the lower (−X) side of each eye, tilted 25° off the surface.
     const M3 tilt = rotation_deg(R.col(1), -25.0);
-    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, s.point + 2.0 * s.normal - 4.0 * s.up,
-                                          V(4.5, 4.0, 0.9), tilt * R, kBract));
+    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid,
+                                          s.point + 2.0 * s.normal - 4.0 * s.up, V(4.5, 4.0, 0.9),
+                                          tilt * R, kBract));
     // The floral cavity: a small air pocket just under the eye, elongated along the normal.
-    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, s.point - 2.5 * s.normal, V(1.6, 1.4, 2.6), R,
-                                          kCavity));
+    p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, s.point - 2.5 * s.normal,
+                                          V(1.6, 1.4, 2.6), R, kCavity));
   }
 }
 
@@ -98,10 +99,11 @@ void add_crown(Phantom& p) {
     const double t = tilt_deg * std::numbers::pi / 180.0;
     const V dir = std::cos(t) * V::UnitX() + std::sin(t) * radial;
     M3 R;
-    R.col(2) = dir;                                // leaf length
-    R.col(0) = V::UnitX().cross(radial);           // leaf width: tangential
-    R.col(1) = R.col(2).cross(R.col(0));           // leaf thickness
-    p.primitives.push_back(make_primitive(ShapeKind::kBox, base + 0.5 * length_mm * dir + 3.0 * radial,
+    R.col(2) = dir;                       // leaf length
+    R.col(0) = V::UnitX().cross(radial);  // leaf width: tangential
+    R.col(1) = R.col(2).cross(R.col(0));  // leaf thickness
+    p.primitives.push_back(make_primitive(ShapeKind::kBox,
+                                          base + 0.5 * length_mm * dir + 3.0 * radial,
                                           V(2.6, 0.7, 0.5 * length_mm), R, kLeaf));
   }
 }
@@ -117,7 +119,8 @@ struct Cis {
 // rasteriser's time, as the texture is evaluated for every flesh sub-sample).
 Cis cis(double theta) {
   const double z = theta / 16.0, z2 = z * z;
-  Cis e{1.0 - z2 / 2.0 * (1.0 - z2 / 12.0 * (1.0 - z2 / 30.0)), z * (1.0 - z2 / 6.0 * (1.0 - z2 / 20.0 * (1.0 - z2 / 42.0)))};
+  Cis e{1.0 - z2 / 2.0 * (1.0 - z2 / 12.0 * (1.0 - z2 / 30.0)),
+        z * (1.0 - z2 / 6.0 * (1.0 - z2 / 20.0 * (1.0 - z2 / 42.0)))};
   for (int i = 0; i < 4; ++i) e = e * e;
   return e;
 }
@@ -132,7 +135,8 @@ double fibre_texture(const V& x) {
   const Cis e1{x.y() * inv_r, x.z() * inv_r};
   const Cis e2 = e1 * e1, e4 = e2 * e2, e8 = e4 * e4, e16 = e8 * e8, e32 = e16 * e16;
   const Cis e48 = e32 * e16, e77 = (e32 * e32) * (e8 * e4) * e1;
-  return 1.0 + 0.036 * (e48 * cis(0.05 * r2 * inv_r)).re + 0.024 * (e77 * cis(0.9 - 0.03 * x.x())).re;
+  return 1.0 + 0.036 * (e48 * cis(0.05 * r2 * inv_r)).re +
+         0.024 * (e77 * cis(0.9 - 0.03 * x.x())).re;
 }
 
 }  // namespace
@@ -145,9 +149,10 @@ Phantom make_pineapple() {
   const M3 I = M3::Identity();
   p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, V::Zero(), kBodySemiMm, I, kRind));
   add_bumps(p);
-  p.primitives.push_back(
-      make_primitive(ShapeKind::kEllipsoid, V::Zero(), kBodySemiMm - V::Constant(kRindMm), I, kFlesh));
-  p.primitives.push_back(make_primitive(ShapeKind::kCylinder, V::Zero(), V(kCoreRadiusMm, kCoreRadiusMm, 64.0),
+  p.primitives.push_back(make_primitive(ShapeKind::kEllipsoid, V::Zero(),
+                                        kBodySemiMm - V::Constant(kRindMm), I, kFlesh));
+  p.primitives.push_back(make_primitive(ShapeKind::kCylinder, V::Zero(),
+                                        V(kCoreRadiusMm, kCoreRadiusMm, 64.0),
                                         frame_with_z(V::UnitX()), kCore));
   add_bracts_and_cavities(p);
   add_crown(p);

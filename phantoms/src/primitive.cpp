@@ -70,7 +70,8 @@ double unit_fourier(ShapeKind kind, const Eigen::Vector3d& q) {
       return kTwoPi * jinc_kernel(kTwoPi * rho) * 2.0 * sinc_kernel(kTwoPi * q.z());
     }
     case ShapeKind::kBox:
-      return 8.0 * sinc_kernel(kTwoPi * q.x()) * sinc_kernel(kTwoPi * q.y()) * sinc_kernel(kTwoPi * q.z());
+      return 8.0 * sinc_kernel(kTwoPi * q.x()) * sinc_kernel(kTwoPi * q.y()) *
+             sinc_kernel(kTwoPi * q.z());
   }
   return 0.0;
 }
@@ -95,9 +96,12 @@ std::complex<double> Primitive::fourier(const Eigen::Vector3d& k_per_mm) const {
 double Primitive::volume_mm3() const {
   const double abc = std::abs(semi_axes_mm.prod());
   switch (kind) {
-    case ShapeKind::kEllipsoid: return 4.0 / 3.0 * std::numbers::pi * abc;
-    case ShapeKind::kCylinder: return 2.0 * std::numbers::pi * abc;
-    case ShapeKind::kBox: return 8.0 * abc;
+    case ShapeKind::kEllipsoid:
+      return 4.0 / 3.0 * std::numbers::pi * abc;
+    case ShapeKind::kCylinder:
+      return 2.0 * std::numbers::pi * abc;
+    case ShapeKind::kBox:
+      return 8.0 * abc;
   }
   return 0.0;
 }
@@ -110,9 +114,15 @@ Eigen::AlignedBox3d Primitive::bounds_mm() const {
   for (int i = 0; i < 3; ++i) {
     const Eigen::Vector3d r = M.row(i).transpose();
     switch (kind) {
-      case ShapeKind::kEllipsoid: half[i] = r.norm(); break;
-      case ShapeKind::kBox: half[i] = r.cwiseAbs().sum(); break;
-      case ShapeKind::kCylinder: half[i] = std::hypot(r.x(), r.y()) + std::abs(r.z()); break;
+      case ShapeKind::kEllipsoid:
+        half[i] = r.norm();
+        break;
+      case ShapeKind::kBox:
+        half[i] = r.cwiseAbs().sum();
+        break;
+      case ShapeKind::kCylinder:
+        half[i] = std::hypot(r.x(), r.y()) + std::abs(r.z());
+        break;
     }
   }
   return Eigen::AlignedBox3d(centre_mm - half, centre_mm + half);

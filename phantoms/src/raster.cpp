@@ -28,20 +28,30 @@ struct FastPrim {
 enum class Mode { kValue, kLabelValue, kLabel };
 
 std::array<int, 3> block_counts(const Grid3& g) {
-  return {(g.n[0] + kBlock - 1) / kBlock, (g.n[1] + kBlock - 1) / kBlock, (g.n[2] + kBlock - 1) / kBlock};
+  return {(g.n[0] + kBlock - 1) / kBlock, (g.n[1] + kBlock - 1) / kBlock,
+          (g.n[2] + kBlock - 1) / kBlock};
 }
 
 std::vector<FastPrim> prepare(const Phantom& p, const Grid3& g) {
   // Voxel index of a point: u = diag(1/h)·Dᵀ·(x − origin) (direction columns are orthonormal).
-  const Eigen::Matrix3d to_index = g.spacing_mm.cwiseInverse().asDiagonal() * g.direction.transpose();
+  const Eigen::Matrix3d to_index =
+      g.spacing_mm.cwiseInverse().asDiagonal() * g.direction.transpose();
   std::vector<FastPrim> out;
   for (const auto& prim : p.primitives) {
-    FastPrim f{(prim.semi_axes_mm.cwiseInverse().asDiagonal() * prim.R_object_from_local.transpose()),
-               prim.centre_mm, prim.kind, prim.tissue, prim.amplitude, 1.0 / prim.semi_axes_mm.minCoeff(), {}, {}};
+    FastPrim f{
+        (prim.semi_axes_mm.cwiseInverse().asDiagonal() * prim.R_object_from_local.transpose()),
+        prim.centre_mm,
+        prim.kind,
+        prim.tissue,
+        prim.amplitude,
+        1.0 / prim.semi_axes_mm.minCoeff(),
+        {},
+        {}};
     const Eigen::AlignedBox3d box = prim.bounds_mm();
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d idx = to_index * (box.corner(Eigen::AlignedBox3d::CornerType(c)) - g.origin_mm);
+      const Eigen::Vector3d idx =
+          to_index * (box.corner(Eigen::AlignedBox3d::CornerType(c)) - g.origin_mm);
       lo = lo.cwiseMin(idx);
       hi = hi.cwiseMax(idx);
     }
@@ -77,7 +87,8 @@ struct Job {
   void set_voxel_geometry() {
     for (int c = 0; c < 8; ++c)
       corner_offsets[std::size_t(c)] =
-          grid.position_mm((c & 1) ? 0.5 : -0.5, (c & 2) ? 0.5 : -0.5, (c & 4) ? 0.5 : -0.5) - grid.origin_mm;
+          grid.position_mm((c & 1) ? 0.5 : -0.5, (c & 2) ? 0.5 : -0.5, (c & 4) ? 0.5 : -0.5) -
+          grid.origin_mm;
     voxel_radius_mm = 0.5 * grid.spacing_mm.norm() * 1.000001;
   }
 };
@@ -100,14 +111,15 @@ bool textured(const Job& job, int label) {
 
 enum class Relation { kOutside, kInside, kCrossing };
 
-Relation relation(const FastPrim& f, const std::array<Eigen::Vector3d, 8>& corners, const Eigen::Vector3d& centre,
-                  double radius_mm) {
+Relation relation(const FastPrim& f, const std::array<Eigen::Vector3d, 8>& corners,
+                  const Eigen::Vector3d& centre, double radius_mm) {
   // A ball of radius r maps into a ball of radius r·max(1/a) in unit coordinates.
   const Eigen::Vector3d u = f.to_unit * (centre - f.centre);
   const double ru = radius_mm * f.inv_min_semi;
   const double d = f.kind == ShapeKind::kEllipsoid ? u.norm() - 1
-                   : f.kind == ShapeKind::kBox     ? u.cwiseAbs().maxCoeff() - 1
-                                                   : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
+                   : f.kind == ShapeKind::kBox
+                       ? u.cwiseAbs().maxCoeff() - 1
+                       : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
   if (d > ru) return Relation::kOutside;
   for (const auto& c : corners)
     if (!inside(f, c)) return Relation::kCrossing;
@@ -133,15 +145,17 @@ void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
   const Grid3& g = job.grid;
   std::array<Eigen::Vector3d, 8> corners;
   for (int c = 0; c < 8; ++c)
-    corners[std::size_t(c)] = g.position_mm((c & 1) ? r[1] + 0.5 : r[0] - 0.5, (c & 2) ? r[3] + 0.5 : r[2] - 0.5,
-                                            (c & 4) ? r[5] + 0.5 : r[4] - 0.5);
+    corners[std::size_t(c)] =
+        g.position_mm((c & 1) ? r[1] + 0.5 : r[0] - 0.5, (c & 2) ? r[3] + 0.5 : r[2] - 0.5,
+                      (c & 4) ? r[5] + 0.5 : r[4] - 0.5);
   const Eigen::Vector3d centre = 0.5 * (corners[0] + corners[7]);
   const double radius = 0.5 * (corners[7] - corners[0]).norm() * 1.000001;
   plan.cand.clear();
   plan.base_label = 0;
   plan.base_sum = 0;
   for (const auto& f : job.prims) {
-    if (f.lo[0] > r[1] || f.hi[0] < r[0] || f.lo[1] > r[3] || f.hi[1] < r[2] || f.lo[2] > r[5] || f.hi[2] < r[4])
+    if (f.lo[0] > r[1] || f.hi[0] < r[0] || f.lo[1] > r[3] || f.hi[1] < r[2] || f.lo[2] > r[5] ||
+        f.hi[2] < r[4])
       continue;
     classify(job, f, corners, centre, radius, plan);
   }
@@ -149,18 +163,21 @@ void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
 
 // The same refinement for one voxel of a block that primitives cross: most candidates of the
 // block miss or swallow any single voxel, so sub-samples only test the few that cut it.
-void plan_voxel(const Job& job, const BlockPlan& block, const Eigen::Vector3d& centre, BlockPlan& plan) {
+void plan_voxel(const Job& job, const BlockPlan& block, const Eigen::Vector3d& centre,
+                BlockPlan& plan) {
   std::array<Eigen::Vector3d, 8> corners;
   for (std::size_t c = 0; c < 8; ++c) corners[c] = centre + job.corner_offsets[c];
   plan.cand.clear();
   plan.base_label = block.base_label;
   plan.base_sum = block.base_sum;
-  for (const FastPrim* f : block.cand) classify(job, *f, corners, centre, job.voxel_radius_mm, plan);
+  for (const FastPrim* f : block.cand)
+    classify(job, *f, corners, centre, job.voxel_radius_mm, plan);
 }
 
 bool uniform(const Job& job, const BlockPlan& plan) {
   const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
-  return plan.cand.empty() && (job.mode == Mode::kLabel || sum_mode || !textured(job, plan.base_label));
+  return plan.cand.empty() &&
+         (job.mode == Mode::kLabel || sum_mode || !textured(job, plan.base_label));
 }
 
 double uniform_value(const Job& job, const BlockPlan& plan) {
@@ -219,7 +236,8 @@ void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan, BlockPla
         for (int c = 0; c < ss; ++c)
           for (int b = 0; b < ss; ++b)
             for (int a = 0; a < ss; ++a) {
-              const double off_a = (a + 0.5) / ss - 0.5, off_b = (b + 0.5) / ss - 0.5, off_c = (c + 0.5) / ss - 0.5;
+              const double off_a = (a + 0.5) / ss - 0.5, off_b = (b + 0.5) / ss - 0.5,
+                           off_c = (c + 0.5) / ss - 0.5;
               acc += sample(job, *use, g.position_mm(i + off_a, j + off_b, k + off_c), &label);
             }
         if (job.out_value) job.out_value[idx] = float(acc * inv);
@@ -248,31 +266,37 @@ void run(Job& job) {
 void check_grid(const Grid3& g, int supersample) {
   for (int a = 0; a < 3; ++a)
     if (g.n[std::size_t(a)] <= 0 || !(g.spacing_mm[a] > 0))
-      throw bad_input("rasterize: grid n=" + std::to_string(g.n[std::size_t(a)]) + " spacing_mm=" +
-                      std::to_string(g.spacing_mm[a]) + " on axis " + std::to_string(a) + " must be > 0");
+      throw bad_input("rasterize: grid n=" + std::to_string(g.n[std::size_t(a)]) +
+                      " spacing_mm=" + std::to_string(g.spacing_mm[a]) + " on axis " +
+                      std::to_string(a) + " must be > 0");
   if (supersample < 1 || supersample > 16)
     throw bad_input("rasterize: supersample=" + std::to_string(supersample) + " must be in 1..16");
 }
 
 }  // namespace
 
-std::vector<float> rasterize(const Phantom& p, const Grid3& grid, const std::vector<double>& tissue_values,
-                             int supersample, bool with_texture) {
+std::vector<float> rasterize(const Phantom& p, const Grid3& grid,
+                             const std::vector<double>& tissue_values, int supersample,
+                             bool with_texture) {
   check_grid(grid, supersample);
   if (tissue_values.size() < p.tissues.size())
-    throw bad_input("rasterize: tissue_values has " + std::to_string(tissue_values.size()) + " entries, expected " +
-                    std::to_string(p.tissues.size()));
+    throw bad_input("rasterize: tissue_values has " + std::to_string(tissue_values.size()) +
+                    " entries, expected " + std::to_string(p.tissues.size()));
   std::vector<float> out(grid.size());
-  Job job{p, grid, &tissue_values, supersample, with_texture, Mode::kValue, prepare(p, grid), out.data(), nullptr};
+  Job job{
+      p,          grid,   &tissue_values, supersample, with_texture, Mode::kValue, prepare(p, grid),
+      out.data(), nullptr};
   run(job);
   return out;
 }
 
-std::vector<float> rasterize_property(const Phantom& p, const Grid3& grid, TissueProperty what, int supersample) {
+std::vector<float> rasterize_property(const Phantom& p, const Grid3& grid, TissueProperty what,
+                                      int supersample) {
   check_grid(grid, supersample);
   const std::vector<double> values = tissue_property(p, what);
   std::vector<float> out(grid.size());
-  Job job{p, grid, &values, supersample, false, Mode::kLabelValue, prepare(p, grid), out.data(), nullptr};
+  Job job{p,          grid,   &values, supersample, false, Mode::kLabelValue, prepare(p, grid),
+          out.data(), nullptr};
   run(job);
   return out;
 }

@@ -15,10 +15,11 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGammaHzPerTesla = 42.577478518e6;  // proton γ/2π (CODATA 2018)
 
-// Complete elliptic integrals K(k) and E(k) of modulus k by the arithmetic–geometric mean (Abramowitz
-// & Stegun 17.6): K = π / (2·AGM(1, k')), E = K·(1 − Σ 2^(n−1) c_n²). Converges quadratically — ≤ 7
-// steps to double precision for k ≤ 1 − 1e-15 — where libstdc++'s comp_ellint_1/2 (Carlson's
-// iterations) were a quarter of a fig9 scan's set-up (the coil table's 3 M field evaluations).
+// Complete elliptic integrals K(k) and E(k) of modulus k by the arithmetic–geometric mean
+// (Abramowitz & Stegun 17.6): K = π / (2·AGM(1, k')), E = K·(1 − Σ 2^(n−1) c_n²). Converges
+// quadratically — ≤ 7 steps to double precision for k ≤ 1 − 1e-15 — where libstdc++'s
+// comp_ellint_1/2 (Carlson's iterations) were a quarter of a fig9 scan's set-up (the coil table's 3
+// M field evaluations).
 void elliptic_ke(double k, double& K, double& E) {
   double a = 1, b = std::sqrt((1 - k) * (1 + k)), c = k, sum = 0.5 * k * k, weight = 0.5;
   for (int n = 0; n < 64 && std::abs(c) > 1e-17 * a; ++n) {
@@ -57,16 +58,20 @@ Eigen::Vector3d ScannerGeometry::b0_direction() const {
 
 Eigen::Vector3d ScannerGeometry::gravity_direction() const {
   // Rotating about the bore axis Z tips g out of the YZ plane by exactly gravity_tilt_deg.
-  return (Eigen::AngleAxisd(gravity_tilt_deg * kDeg, Eigen::Vector3d::UnitZ()) * gravity_nominal).normalized();
+  return (Eigen::AngleAxisd(gravity_tilt_deg * kDeg, Eigen::Vector3d::UnitZ()) * gravity_nominal)
+      .normalized();
 }
 
 double ScannerGeometry::b1_scale(const Eigen::Vector3d& x_mm) const {
-  return 1.0 + b1_linear_per_mm.dot(x_mm) + b1_gradient_per_mm * x_mm.z() + b1_quadratic_per_mm2 * x_mm.squaredNorm();
+  return 1.0 + b1_linear_per_mm.dot(x_mm) + b1_gradient_per_mm * x_mm.z() +
+         b1_quadratic_per_mm2 * x_mm.squaredNorm();
 }
 
-std::complex<double> ScannerGeometry::coil_sensitivity(int coil, const Eigen::Vector3d& x_mm) const {
+std::complex<double> ScannerGeometry::coil_sensitivity(int coil,
+                                                       const Eigen::Vector3d& x_mm) const {
   if (coil < 0 || coil >= int(coils.size()))
-    throw bad_input("scanner: coil " + std::to_string(coil) + " out of range 0.." + std::to_string(int(coils.size()) - 1));
+    throw bad_input("scanner: coil " + std::to_string(coil) + " out of range 0.." +
+                    std::to_string(int(coils.size()) - 1));
   const CoilElement& c = coils[std::size_t(coil)];
   const Eigen::Vector3d r = x_mm - c.centre_mm;
   const double z = r.dot(c.normal);
@@ -83,7 +88,8 @@ std::complex<double> ScannerGeometry::coil_sensitivity(int coil, const Eigen::Ve
 }
 
 double ScannerGeometry::shim_residual_hz(const Eigen::Vector3d& x_mm) const {
-  return shim_offset_hz + shim_linear_hz_per_mm.dot(x_mm) + x_mm.dot(shim_quadratic_hz_per_mm2 * x_mm);
+  return shim_offset_hz + shim_linear_hz_per_mm.dot(x_mm) +
+         x_mm.dot(shim_quadratic_hz_per_mm2 * x_mm);
 }
 
 Eigen::Vector3d ScannerGeometry::gradnl_displacement_mm(const Eigen::Vector3d& x_mm) const {
@@ -92,7 +98,8 @@ Eigen::Vector3d ScannerGeometry::gradnl_displacement_mm(const Eigen::Vector3d& x
   // displacement (mm) of a point 100 mm off-centre along X.
   const Eigen::Vector3d u = x_mm / 100.0;
   const double rt2 = u.x() * u.x() + u.y() * u.y();
-  return gradnl_strength * Eigen::Vector3d(u.x() * rt2, u.y() * rt2, u.z() * (u.z() * u.z() - 0.5 * rt2));
+  return gradnl_strength *
+         Eigen::Vector3d(u.x() * rt2, u.y() * rt2, u.z() * (u.z() * u.z() - 0.5 * rt2));
 }
 
 double ScannerGeometry::larmor_hz_per_ppm() const { return kGammaHzPerTesla * b0_tesla * 1e-6; }

@@ -21,7 +21,9 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kFig8NominalS = 145.9;
 constexpr double kFig9NominalS = 54.7;
 
-Q about(const V& axis, double angle_deg) { return Q(Eigen::AngleAxisd(angle_deg * kDeg, axis.normalized())); }
+Q about(const V& axis, double angle_deg) {
+  return Q(Eigen::AngleAxisd(angle_deg * kDeg, axis.normalized()));
+}
 
 // Minimum-jerk profile: zero velocity and acceleration at both ends; peak rate 1.875·angle/T.
 double min_jerk(double tau) {
@@ -56,17 +58,21 @@ std::function<Q(double)> tremor(unsigned seed) {
   std::vector<Term> terms;
   for (int i = 0; i < 3; ++i) {
     const V axis = V(g(rng), g(rng), g(rng)).normalized();
-    terms.push_back({axis, 4.0 + 4.0 * u(rng), 2 * std::numbers::pi * u(rng), 0.05 + 0.03 * u(rng)});
+    terms.push_back(
+        {axis, 4.0 + 4.0 * u(rng), 2 * std::numbers::pi * u(rng), 0.05 + 0.03 * u(rng)});
   }
   return [terms](double t) {
     V w = V::Zero();
-    for (const Term& term : terms) w += term.amp_deg * kDeg * std::sin(2 * std::numbers::pi * term.f_hz * t + term.phase) * term.axis;
+    for (const Term& term : terms)
+      w += term.amp_deg * kDeg * std::sin(2 * std::numbers::pi * term.f_hz * t + term.phase) *
+           term.axis;
     const double a = w.norm();
     return a > 0 ? Q(Eigen::AngleAxisd(a, w / a)) : Q::Identity();
   };
 }
 
-Trajectory sample(double duration_s, double dt_s, const std::function<Q(double)>& q_of_t, const V& centre) {
+Trajectory sample(double duration_s, double dt_s, const std::function<Q(double)>& q_of_t,
+                  const V& centre) {
   const int n = std::max(2, int(std::ceil(duration_s / dt_s)) + 1);
   std::vector<PoseSample> s;
   s.reserve(std::size_t(n));
@@ -120,7 +126,8 @@ std::vector<Move> fig9_moves(const Fig9Level& lv, double scale, unsigned seed) {
   std::normal_distribution<double> g(0.0, 1.0);
   std::vector<double> angles;
   for (int i = 0; i < lv.n_large; ++i) angles.push_back(lv.large_deg * (0.9 + 0.2 * u(rng)));
-  for (int i = 0; i < lv.n_small; ++i) angles.push_back(lv.small_lo_deg + (lv.small_hi_deg - lv.small_lo_deg) * u(rng));
+  for (int i = 0; i < lv.n_small; ++i)
+    angles.push_back(lv.small_lo_deg + (lv.small_hi_deg - lv.small_lo_deg) * u(rng));
   std::shuffle(angles.begin(), angles.end(), rng);
   double moving_s = 0;
   for (double a : angles) moving_s += 1.875 * a / lv.peak_rate_dps;
@@ -150,15 +157,18 @@ std::vector<Move> fig9_moves(const Fig9Level& lv, double scale, unsigned seed) {
 Trajectory fig9(const Fig9Level& lv, double duration_s, unsigned seed) {
   const double scale = duration_s / kFig9NominalS;
   const auto moves = fig9_moves(lv, scale, seed);
-  return sample(duration_s, 0.01 * scale, [&](double t) { return moves_at(moves, t); }, scenario_pivot_mm());
+  return sample(
+      duration_s, 0.01 * scale, [&](double t) { return moves_at(moves, t); }, scenario_pivot_mm());
 }
 
 // ±15° about one oblique, mostly-Z axis; 20 dps peak: f = 20 / (2π·15) Hz.
 Trajectory wobble(double duration_s) {
   const double f_hz = 20.0 / (2 * std::numbers::pi * 15.0);
   const V axis = V(0.2, 0.3, 0.93).normalized();
-  return sample(duration_s, 0.02, [&](double t) { return about(axis, 15.0 * std::sin(2 * std::numbers::pi * f_hz * t)); },
-                scenario_pivot_mm());
+  return sample(
+      duration_s, 0.02,
+      [&](double t) { return about(axis, 15.0 * std::sin(2 * std::numbers::pi * f_hz * t)); },
+      scenario_pivot_mm());
 }
 
 // Respiratory 0.25 Hz (±0.057°) and cardiac 1 Hz with a harmonic (±0.025°): ~0.14° peak to peak.
@@ -197,12 +207,13 @@ const std::map<std::string, Fig9Level>& fig9_levels() {
 }  // namespace
 
 std::vector<std::string> scenario_names() {
-  return {"stationary", "fig8-test0", "fig8-test1", "fig8-test2", "fig8-test3", "fig8-test4", "fig9-mild",
-          "fig9-moderate", "fig9-strong", "fig9-severe", "wobble", "physio"};
+  return {"stationary", "fig8-test0",    "fig8-test1",  "fig8-test2",  "fig8-test3", "fig8-test4",
+          "fig9-mild",  "fig9-moderate", "fig9-strong", "fig9-severe", "wobble",     "physio"};
 }
 
 double scenario_nominal_duration_s(const std::string& name) {
-  if (name.rfind("fig8-test", 0) == 0 && name.size() == 10 && name[9] >= '0' && name[9] <= '4') return kFig8NominalS;
+  if (name.rfind("fig8-test", 0) == 0 && name.size() == 10 && name[9] >= '0' && name[9] <= '4')
+    return kFig8NominalS;
   for (const auto& n : scenario_names())
     if (n == name) return kFig9NominalS;
   unknown(name);
@@ -234,7 +245,8 @@ Trajectory make_scenario(const std::string& name, double duration_s, unsigned se
   if (name == "stationary") return Trajectory({PoseSample{0.0, {}}, PoseSample{duration_s, {}}});
   if (name.rfind("fig8-test", 0) == 0 && name.size() == 10 && name[9] >= '0' && name[9] <= '4')
     return fig8(name[9] - '0', duration_s, seed);
-  if (const auto it = fig9_levels().find(name); it != fig9_levels().end()) return fig9(it->second, duration_s, seed);
+  if (const auto it = fig9_levels().find(name); it != fig9_levels().end())
+    return fig9(it->second, duration_s, seed);
   if (name == "wobble") return wobble(duration_s);
   if (name == "physio") return physio(duration_s, seed);
   unknown(name);

@@ -19,10 +19,11 @@ void check_same_grid(const Image3& a, const Image3& ref) {
   if (a.data.size() != a.size() || ref.data.size() != ref.size())
     throw bad_input("compare: image data size does not match its dimensions");
   if (a.n != ref.n)
-    throw bad_input("compare: image size " + size_str(a) + " differs from the reference's " + size_str(ref) +
-                    " (register or resample first)");
+    throw bad_input("compare: image size " + size_str(a) + " differs from the reference's " +
+                    size_str(ref) + " (register or resample first)");
   if ((a.spacing_mm - ref.spacing_mm).cwiseAbs().maxCoeff() > 1e-3 * ref.spacing_mm.minCoeff())
-    throw bad_input("compare: voxel spacing differs from the reference's (register or resample first)");
+    throw bad_input(
+        "compare: voxel spacing differs from the reference's (register or resample first)");
 }
 
 double max_of(const Image3& img) {
@@ -34,8 +35,11 @@ double max_of(const Image3& img) {
 void blur_axis(std::vector<double>& v, const std::array<int, 3>& n, int axis, double sigma) {
   const int r = static_cast<int>(std::ceil(3.5 * sigma));
   std::vector<double> w(static_cast<std::size_t>(2 * r + 1));
-  for (int t = -r; t <= r; ++t) w[static_cast<std::size_t>(t + r)] = std::exp(-0.5 * t * t / (sigma * sigma));
-  const std::size_t stride = axis == 0 ? 1 : axis == 1 ? std::size_t(n[0]) : std::size_t(n[0]) * n[1];
+  for (int t = -r; t <= r; ++t)
+    w[static_cast<std::size_t>(t + r)] = std::exp(-0.5 * t * t / (sigma * sigma));
+  const std::size_t stride = axis == 0   ? 1
+                             : axis == 1 ? std::size_t(n[0])
+                                         : std::size_t(n[0]) * n[1];
   const int len = n[axis];
   std::vector<double> line(static_cast<std::size_t>(len));
   const std::size_t lines = v.size() / static_cast<std::size_t>(len);
@@ -64,7 +68,8 @@ std::vector<double> blur(std::vector<double> v, const std::array<int, 3>& n, dou
 
 std::vector<double> product(const Image3& a, const Image3& b) {
   std::vector<double> out(a.size());
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<double>(a.data[i]) * static_cast<double>(b.data[i]);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = static_cast<double>(a.data[i]) * static_cast<double>(b.data[i]);
   return out;
 }
 
@@ -73,7 +78,8 @@ double gradient_component(const Image3& img, int i, int j, int k, int axis) {
   lo[axis] = std::max(0, lo[axis] - 1);
   hi[axis] = std::min(img.n[axis] - 1, hi[axis] + 1);
   if (hi[axis] == lo[axis]) return 0.0;
-  const double diff = static_cast<double>(img.at(hi[0], hi[1], hi[2])) - static_cast<double>(img.at(lo[0], lo[1], lo[2]));
+  const double diff = static_cast<double>(img.at(hi[0], hi[1], hi[2])) -
+                      static_cast<double>(img.at(lo[0], lo[1], lo[2]));
   return diff / ((hi[axis] - lo[axis]) * img.spacing_mm[axis]);
 }
 
@@ -81,9 +87,11 @@ double gradient_component(const Image3& img, int i, int j, int k, int axis) {
 
 std::vector<unsigned char> object_mask(const Image3& ref, double fraction) {
   const double peak = max_of(ref);
-  if (!(peak > 0)) throw bad_input("compare: reference maximum " + std::to_string(peak) + " must be > 0");
+  if (!(peak > 0))
+    throw bad_input("compare: reference maximum " + std::to_string(peak) + " must be > 0");
   std::vector<unsigned char> mask(ref.size());
-  for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = static_cast<double>(ref.data[i]) > fraction * peak ? 1 : 0;
+  for (std::size_t i = 0; i < mask.size(); ++i)
+    mask[i] = static_cast<double>(ref.data[i]) > fraction * peak ? 1 : 0;
   return mask;
 }
 
@@ -99,7 +107,9 @@ Image3 difference_display(const Image3& a, const Image3& ref) {
   const auto mask = object_mask(ref);
   const double scale = 0.25 * max_of(ref);
   for (std::size_t i = 0; i < out.data.size(); ++i)
-    out.data[i] = mask[i] ? static_cast<float>(std::min(1.0, static_cast<double>(out.data[i]) / scale)) : 0.0f;
+    out.data[i] = mask[i]
+                      ? static_cast<float>(std::min(1.0, static_cast<double>(out.data[i]) / scale))
+                      : 0.0f;
   return out;
 }
 
@@ -116,20 +126,24 @@ double nrmse(const Image3& a, const Image3& ref, const std::vector<unsigned char
   return std::sqrt(num / den);
 }
 
-double ssim(const Image3& a, const Image3& ref, const std::vector<unsigned char>& mask, const SsimSettings& s) {
+double ssim(const Image3& a, const Image3& ref, const std::vector<unsigned char>& mask,
+            const SsimSettings& s) {
   check_same_grid(a, ref);
   if (!(s.sigma_voxels > 0)) throw bad_input("compare: ssim sigma_voxels must be > 0");
   const double L = max_of(ref);
   const double c1 = (s.k1 * L) * (s.k1 * L), c2 = (s.k2 * L) * (s.k2 * L);
-  const std::vector<double> a_d(a.data.begin(), a.data.end()), r_d(ref.data.begin(), ref.data.end());
+  const std::vector<double> a_d(a.data.begin(), a.data.end()),
+      r_d(ref.data.begin(), ref.data.end());
   const auto mu_a = blur(a_d, a.n, s.sigma_voxels), mu_r = blur(r_d, a.n, s.sigma_voxels);
-  const auto aa = blur(product(a, a), a.n, s.sigma_voxels), rr = blur(product(ref, ref), a.n, s.sigma_voxels);
+  const auto aa = blur(product(a, a), a.n, s.sigma_voxels),
+             rr = blur(product(ref, ref), a.n, s.sigma_voxels);
   const auto ar = blur(product(a, ref), a.n, s.sigma_voxels);
   double sum = 0;
   std::size_t count = 0;
   for (std::size_t i = 0; i < ref.size(); ++i) {
     if (!mask[i]) continue;
-    const double va = aa[i] - mu_a[i] * mu_a[i], vr = rr[i] - mu_r[i] * mu_r[i], cov = ar[i] - mu_a[i] * mu_r[i];
+    const double va = aa[i] - mu_a[i] * mu_a[i], vr = rr[i] - mu_r[i] * mu_r[i],
+                 cov = ar[i] - mu_a[i] * mu_r[i];
     sum += ((2 * mu_a[i] * mu_r[i] + c1) * (2 * cov + c2)) /
            ((mu_a[i] * mu_a[i] + mu_r[i] * mu_r[i] + c1) * (va + vr + c2));
     ++count;
@@ -145,7 +159,8 @@ double edge_strength(const Image3& img, const std::vector<unsigned char>& mask) 
     for (int j = 0; j < img.n[1]; ++j)
       for (int i = 0; i < img.n[0]; ++i) {
         if (!mask[img.index(i, j, k)]) continue;
-        const double gx = gradient_component(img, i, j, k, 0), gy = gradient_component(img, i, j, k, 1),
+        const double gx = gradient_component(img, i, j, k, 0),
+                     gy = gradient_component(img, i, j, k, 1),
                      gz = gradient_component(img, i, j, k, 2);
         sum += std::sqrt(gx * gx + gy * gy + gz * gz);
         ++count;

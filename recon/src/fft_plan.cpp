@@ -38,7 +38,7 @@ std::map<std::array<int, 4>, std::shared_ptr<Ifft3Plan>>& cache() {
 std::string wisdom_path() {
   const char* xdg = std::getenv("XDG_CACHE_HOME");
   const char* home = std::getenv("HOME");
-  std::filesystem::path base = (xdg && *xdg) ? std::filesystem::path(xdg)
+  std::filesystem::path base = (xdg && *xdg)     ? std::filesystem::path(xdg)
                                : (home && *home) ? std::filesystem::path(home) / ".cache"
                                                  : std::filesystem::temp_directory_path();
   return (base / "pmcsim" / "fftw3f-wisdom").string();
@@ -58,24 +58,27 @@ Ifft3Plan::Ifft3Plan(const std::array<int, 4>& dims, bool measure) {
   const int nz = dims[0], ny = dims[1], nx = dims[2], keep = dims[3];
   size_ = std::size_t(nz) * std::size_t(ny) * std::size_t(nx);
   buf_ = static_cast<std::complex<float>*>(fftwf_malloc(size_ * sizeof(std::complex<float>)));
-  if (!buf_) throw runtime_failure("fft: cannot allocate a " + std::to_string(size_) + "-sample grid");
+  if (!buf_)
+    throw runtime_failure("fft: cannot allocate a " + std::to_string(size_) + "-sample grid");
   auto* b = reinterpret_cast<fftwf_complex*>(buf_);
   auto* centre = b + (nx / 2 - keep / 2);
   measured_ = true;
   // Pass 1: every row along x. Pass 2: (z, y) transforms of the kept columns only.
   plan_x_ = plan_with_fallback(measure, measured_, [&](unsigned flags) {
-    return fftwf_plan_many_dft(1, &nx, ny * nz, b, nullptr, 1, nx, b, nullptr, 1, nx, FFTW_BACKWARD, flags);
+    return fftwf_plan_many_dft(1, &nx, ny * nz, b, nullptr, 1, nx, b, nullptr, 1, nx, FFTW_BACKWARD,
+                               flags);
   });
   const int n_zy[2] = {nz, ny};
   plan_zy_ = plan_with_fallback(measure, measured_, [&](unsigned flags) {
-    return fftwf_plan_many_dft(2, n_zy, keep, centre, n_zy, nx, 1, centre, n_zy, nx, 1, FFTW_BACKWARD, flags);
+    return fftwf_plan_many_dft(2, n_zy, keep, centre, n_zy, nx, 1, centre, n_zy, nx, 1,
+                               FFTW_BACKWARD, flags);
   });
   if (!plan_x_ || !plan_zy_) {
     if (plan_x_) fftwf_destroy_plan(plan_x_);
     if (plan_zy_) fftwf_destroy_plan(plan_zy_);
     fftwf_free(buf_);
-    throw runtime_failure("fft: FFTW could not plan a " + std::to_string(nx) + "x" + std::to_string(ny) + "x" +
-                          std::to_string(nz) + " transform");
+    throw runtime_failure("fft: FFTW could not plan a " + std::to_string(nx) + "x" +
+                          std::to_string(ny) + "x" + std::to_string(nz) + " transform");
   }
 }
 

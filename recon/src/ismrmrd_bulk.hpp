@@ -29,8 +29,10 @@ struct AcqHead {
 // Calls visit(index, head, samples, count) for every acquisition of `group`/data in file order;
 // samples are channel-major complex floats, count of them. Throws std::runtime_error with
 // the HDF5 message on a read failure (the caller translates it).
-using AcqVisitor = std::function<void(std::uint32_t, const AcqHead&, const std::complex<float>*, std::size_t)>;
-void for_each_acquisition(const std::string& path, const std::string& group, const AcqVisitor& visit);
+using AcqVisitor =
+    std::function<void(std::uint32_t, const AcqHead&, const std::complex<float>*, std::size_t)>;
+void for_each_acquisition(const std::string& path, const std::string& group,
+                          const AcqVisitor& visit);
 // Number of acquisitions in `group`/data, read from its dataspace with our own checks (libismrmrd's
 // getNumberOfAcquisitions() dereferences a failed malloc on a corrupt dataspace). Throws
 // std::runtime_error on a missing, non-1-D or absurd dataspace.

@@ -58,8 +58,16 @@ static_assert(offsetof(Nifti1Header, magic) == 344);
 
 // NIfTI-1 datatype codes we read (complex and RGB are not scalar images).
 enum NiftiType : int16_t {
-  kUint8 = 2, kInt16 = 4, kInt32 = 8, kFloat32 = 16, kFloat64 = 64, kInt8 = 256,
-  kUint16 = 512, kUint32 = 768, kInt64 = 1024, kUint64 = 1280,
+  kUint8 = 2,
+  kInt16 = 4,
+  kInt32 = 8,
+  kFloat32 = 16,
+  kFloat64 = 64,
+  kInt8 = 256,
+  kUint16 = 512,
+  kUint32 = 768,
+  kInt64 = 1024,
+  kUint64 = 1280,
 };
 
 // Bytes per voxel of a supported datatype, 0 when unsupported.

@@ -62,17 +62,21 @@ Nifti1Header read_header(gzFile f, const std::string& path, bool& swapped) {
 }
 
 std::array<int, 3> checked_dims(const Nifti1Header& h, const std::string& path) {
-  if (h.dim[0] < 1 || h.dim[0] > 7) fail(path, "dim[0]=" + std::to_string(h.dim[0]) + " must be 1..7");
+  if (h.dim[0] < 1 || h.dim[0] > 7)
+    fail(path, "dim[0]=" + std::to_string(h.dim[0]) + " must be 1..7");
   std::array<int, 3> n{1, 1, 1};
   std::int64_t total = 1;
   for (int a = 1; a <= h.dim[0]; ++a) {
-    if (h.dim[a] <= 0) fail(path, "dim[" + std::to_string(a) + "]=" + std::to_string(h.dim[a]) + " must be > 0");
+    if (h.dim[a] <= 0)
+      fail(path, "dim[" + std::to_string(a) + "]=" + std::to_string(h.dim[a]) + " must be > 0");
     if (a > 3 && h.dim[a] != 1)
-      fail(path, "dim[" + std::to_string(a) + "]=" + std::to_string(h.dim[a]) + ": only 3D scalar images are read");
+      fail(path, "dim[" + std::to_string(a) + "]=" + std::to_string(h.dim[a]) +
+                     ": only 3D scalar images are read");
     if (a <= 3) n[a - 1] = h.dim[a];
     total *= h.dim[a];
   }
-  if (total > kMaxVoxels) fail(path, "dim gives " + std::to_string(total) + " voxels, more than 2^31");
+  if (total > kMaxVoxels)
+    fail(path, "dim gives " + std::to_string(total) + " voxels, more than 2^31");
   return n;
 }
 
@@ -92,19 +96,31 @@ void convert_as(const std::vector<unsigned char>& raw, bool swapped, double slop
 
 void convert(const std::vector<unsigned char>& raw, const Nifti1Header& h, bool swapped,
              std::vector<float>& out) {
-  const bool scaled = std::isfinite(h.scl_slope) && h.scl_slope != 0.0f && std::isfinite(h.scl_inter);
-  const double slope = scaled ? double(h.scl_slope) : 1.0, inter = scaled ? double(h.scl_inter) : 0.0;
+  const bool scaled =
+      std::isfinite(h.scl_slope) && h.scl_slope != 0.0f && std::isfinite(h.scl_inter);
+  const double slope = scaled ? double(h.scl_slope) : 1.0,
+               inter = scaled ? double(h.scl_inter) : 0.0;
   switch (h.datatype) {
-    case detail::kUint8: return convert_as<uint8_t>(raw, swapped, slope, inter, out);
-    case detail::kInt8: return convert_as<int8_t>(raw, swapped, slope, inter, out);
-    case detail::kInt16: return convert_as<int16_t>(raw, swapped, slope, inter, out);
-    case detail::kUint16: return convert_as<uint16_t>(raw, swapped, slope, inter, out);
-    case detail::kInt32: return convert_as<int32_t>(raw, swapped, slope, inter, out);
-    case detail::kUint32: return convert_as<uint32_t>(raw, swapped, slope, inter, out);
-    case detail::kFloat32: return convert_as<float>(raw, swapped, slope, inter, out);
-    case detail::kFloat64: return convert_as<double>(raw, swapped, slope, inter, out);
-    case detail::kInt64: return convert_as<int64_t>(raw, swapped, slope, inter, out);
-    default: return convert_as<uint64_t>(raw, swapped, slope, inter, out);
+    case detail::kUint8:
+      return convert_as<uint8_t>(raw, swapped, slope, inter, out);
+    case detail::kInt8:
+      return convert_as<int8_t>(raw, swapped, slope, inter, out);
+    case detail::kInt16:
+      return convert_as<int16_t>(raw, swapped, slope, inter, out);
+    case detail::kUint16:
+      return convert_as<uint16_t>(raw, swapped, slope, inter, out);
+    case detail::kInt32:
+      return convert_as<int32_t>(raw, swapped, slope, inter, out);
+    case detail::kUint32:
+      return convert_as<uint32_t>(raw, swapped, slope, inter, out);
+    case detail::kFloat32:
+      return convert_as<float>(raw, swapped, slope, inter, out);
+    case detail::kFloat64:
+      return convert_as<double>(raw, swapped, slope, inter, out);
+    case detail::kInt64:
+      return convert_as<int64_t>(raw, swapped, slope, inter, out);
+    default:
+      return convert_as<uint64_t>(raw, swapped, slope, inter, out);
   }
 }
 
@@ -131,10 +147,12 @@ void set_geometry(Image3& img, const Nifti1Header& h, const std::string& path) {
       m.col(c) = rot.col(c) * ((s > 0 && std::isfinite(s)) ? s : 1.0);
     }
   }
-  if (!m.allFinite() || !img.origin_mm.allFinite()) fail(path, "sform/qform holds non-finite values");
+  if (!m.allFinite() || !img.origin_mm.allFinite())
+    fail(path, "sform/qform holds non-finite values");
   for (int c = 0; c < 3; ++c) {
     img.spacing_mm[c] = m.col(c).norm();
-    if (!(img.spacing_mm[c] > 0)) fail(path, "srow column " + std::to_string(c) + " is zero (degenerate sform)");
+    if (!(img.spacing_mm[c] > 0))
+      fail(path, "srow column " + std::to_string(c) + " is zero (degenerate sform)");
     img.direction.col(c) = m.col(c) / img.spacing_mm[c];
   }
 }

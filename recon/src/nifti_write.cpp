@@ -17,14 +17,15 @@ namespace pmc::recon {
 namespace {
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 void validate_image(const Image3& img, const std::string& path) {
   for (int a = 0; a < 3; ++a) {
     if (img.n[a] <= 0 || img.n[a] > std::numeric_limits<int16_t>::max())
-      throw bad_input("write_nifti " + path + ": n[" + std::to_string(a) + "]=" +
-                      std::to_string(img.n[a]) + " must be in 1..32767");
+      throw bad_input("write_nifti " + path + ": n[" + std::to_string(a) +
+                      "]=" + std::to_string(img.n[a]) + " must be in 1..32767");
     if (!(img.spacing_mm[a] > 0) || !std::isfinite(img.spacing_mm[a]))
       throw bad_input("write_nifti " + path + ": spacing_mm[" + std::to_string(a) +
                       "] must be finite and > 0");
@@ -104,8 +105,11 @@ void write_nifti(const Image3& img, const std::string& path) {
   const std::string partial = path + ".partial";
   // "T" writes a plain file through the same zlib calls when the name asks for no compression.
   gzFile f = gzopen(partial.c_str(), ends_with(path, ".gz") ? "wb6" : "wbT");
-  // An output path that cannot be created is the caller's input error; a failure while writing is not.
-  if (!f) throw bad_input("write_nifti: cannot create " + partial + " for writing: " + std::strerror(errno));
+  // An output path that cannot be created is the caller's input error; a failure while writing is
+  // not.
+  if (!f)
+    throw bad_input("write_nifti: cannot create " + partial +
+                    " for writing: " + std::strerror(errno));
   const char extender[4] = {0, 0, 0, 0};
   bool ok = write_all(f, &h, sizeof h) && write_all(f, extender, sizeof extender) &&
             write_all(f, img.data.data(), img.data.size() * sizeof(float));

@@ -41,8 +41,9 @@ bool write_png_file(const Gray8& image, std::FILE* f) {
   if (!w.info) return false;
   if (setjmp(png_jmpbuf(w.png))) return false;
   png_init_io(w.png, f);
-  png_set_IHDR(w.png, w.info, png_uint_32(image.width), png_uint_32(image.height), 8, PNG_COLOR_TYPE_GRAY,
-               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(w.png, w.info, png_uint_32(image.width), png_uint_32(image.height), 8,
+               PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
   png_write_info(w.png, w.info);
   for (int y = 0; y < image.height; ++y)
     png_write_row(w.png, image.px.data() + std::size_t(y) * std::size_t(image.width));
@@ -52,19 +53,26 @@ bool write_png_file(const Gray8& image, std::FILE* f) {
 
 }  // namespace
 
-Gray8 render_slice(const Image3& img, int normal_axis, int index, double lo, double hi, double pixel_mm) {
-  if (normal_axis < 0 || normal_axis > 2) throw bad_input("render_slice: normal_axis=" + std::to_string(normal_axis) + " must be 0, 1 or 2");
+Gray8 render_slice(const Image3& img, int normal_axis, int index, double lo, double hi,
+                   double pixel_mm) {
+  if (normal_axis < 0 || normal_axis > 2)
+    throw bad_input("render_slice: normal_axis=" + std::to_string(normal_axis) +
+                    " must be 0, 1 or 2");
   if (index < 0 || index >= img.n[std::size_t(normal_axis)])
-    throw bad_input("render_slice: index=" + std::to_string(index) + " outside 0.." + std::to_string(img.n[std::size_t(normal_axis)] - 1));
+    throw bad_input("render_slice: index=" + std::to_string(index) + " outside 0.." +
+                    std::to_string(img.n[std::size_t(normal_axis)] - 1));
   if (!(hi > lo)) throw bad_input("render_slice: window hi must be > lo");
-  if (img.data.size() != img.size()) throw bad_input("render_slice: image data size does not match its dimensions");
+  if (img.data.size() != img.size())
+    throw bad_input("render_slice: image data size does not match its dimensions");
   const int ra = kRight[normal_axis], ua = kUp[normal_axis];
   if (!(pixel_mm > 0)) pixel_mm = std::min(img.spacing_mm[ra], img.spacing_mm[ua]);
-  const double w_mm = img.n[std::size_t(ra)] * img.spacing_mm[ra], h_mm = img.n[std::size_t(ua)] * img.spacing_mm[ua];
+  const double w_mm = img.n[std::size_t(ra)] * img.spacing_mm[ra],
+               h_mm = img.n[std::size_t(ua)] * img.spacing_mm[ua];
   Gray8 out;
   out.width = std::max(1, int(std::lround(w_mm / pixel_mm)));
   out.height = std::max(1, int(std::lround(h_mm / pixel_mm)));
-  if (double(out.width) * out.height > 1e8) throw bad_input("render_slice: pixel_mm too small for a panel");
+  if (double(out.width) * out.height > 1e8)
+    throw bad_input("render_slice: pixel_mm too small for a panel");
   out.px.resize(std::size_t(out.width) * std::size_t(out.height));
   std::array<int, 3> v{};
   v[std::size_t(normal_axis)] = index;
@@ -72,7 +80,8 @@ Gray8 render_slice(const Image3& img, int normal_axis, int index, double lo, dou
     const double up_mm = (out.height - 1 - y + 0.5) * h_mm / out.height;  // row 0 is the top
     v[std::size_t(ua)] = std::min(img.n[std::size_t(ua)] - 1, int(up_mm / img.spacing_mm[ua]));
     for (int x = 0; x < out.width; ++x) {
-      v[std::size_t(ra)] = std::min(img.n[std::size_t(ra)] - 1, int((x + 0.5) * w_mm / out.width / img.spacing_mm[ra]));
+      v[std::size_t(ra)] = std::min(img.n[std::size_t(ra)] - 1,
+                                    int((x + 0.5) * w_mm / out.width / img.spacing_mm[ra]));
       out.at(x, y) = grey(double(img.at(v[0], v[1], v[2])), lo, hi);
     }
   }
@@ -115,11 +124,14 @@ Gray8 tile(const std::vector<std::vector<Gray8>>& rows, int gap_px, std::uint8_t
 }
 
 void write_png(const Gray8& image, const std::string& path) {
-  if (image.width <= 0 || image.height <= 0 || image.px.size() != std::size_t(image.width) * std::size_t(image.height))
+  if (image.width <= 0 || image.height <= 0 ||
+      image.px.size() != std::size_t(image.width) * std::size_t(image.height))
     throw bad_input("write_png " + path + ": image size does not match its pixels");
   const std::string partial = path + ".partial";
   std::FILE* f = std::fopen(partial.c_str(), "wb");
-  if (!f) throw bad_input("write_png: cannot create " + partial + " for writing: " + std::strerror(errno));
+  if (!f)
+    throw bad_input("write_png: cannot create " + partial +
+                    " for writing: " + std::strerror(errno));
   const bool ok = write_png_file(image, f);
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {

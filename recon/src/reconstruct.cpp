@@ -35,7 +35,9 @@ struct Centring {
   std::vector<cf> ro, y, z;
   cf global;
   explicit Centring(const KSpace& ks)
-      : ro(centring_phase(ks.nro)), y(centring_phase(ks.ny)), z(centring_phase(ks.nz)),
+      : ro(centring_phase(ks.nro)),
+        y(centring_phase(ks.ny)),
+        z(centring_phase(ks.nz)),
         global(global_phase(ks.nro) * global_phase(ks.ny) * global_phase(ks.nz)) {}
 };
 
@@ -48,7 +50,8 @@ double image_scale(const KSpace& ks) {
 // whole 30 MB grid per coil was 7 % of a fig9 recon).
 std::vector<std::size_t> empty_rows(const KSpace& ks) {
   std::vector<char> filled(std::size_t(ks.ny) * std::size_t(ks.nz), 0);
-  for (const auto& line : ks.lines) filled[std::size_t(line.step2) * std::size_t(ks.ny) + std::size_t(line.step1)] = 1;
+  for (const auto& line : ks.lines)
+    filled[std::size_t(line.step2) * std::size_t(ks.ny) + std::size_t(line.step1)] = 1;
   std::vector<std::size_t> rows;
   for (std::size_t r = 0; r < filled.size(); ++r)
     if (!filled[r]) rows.push_back(r);
@@ -56,8 +59,8 @@ std::vector<std::size_t> empty_rows(const KSpace& ks) {
 }
 
 // Fills the plan's buffer (layout [p][j][n]) with coil c's lines, pre-modulated.
-void place_coil(const KSpace& ks, int coil, const Centring& cz, const std::vector<std::size_t>& empty,
-                detail::Ifft3Plan& plan) {
+void place_coil(const KSpace& ks, int coil, const Centring& cz,
+                const std::vector<std::size_t>& empty, detail::Ifft3Plan& plan) {
   cf* grid = plan.buffer();
   const std::size_t nro = std::size_t(ks.nro);
   for (std::size_t r : empty) std::fill(grid + r * nro, grid + (r + 1) * nro, cf(0));
@@ -81,9 +84,9 @@ int readout_offset(const KSpace& ks) { return ks.nro / 2 - ks.nx / 2; }
 Image3 recon_geometry(const KSpace& ks) {
   validate_kspace(ks, "recon");
   if (ks.lines.empty()) throw bad_input("recon: k-space holds no lines");
-  const auto ref = std::min_element(ks.lines.begin(), ks.lines.end(), [](const auto& a, const auto& b) {
-    return a.scan_counter < b.scan_counter;
-  });
+  const auto ref = std::min_element(
+      ks.lines.begin(), ks.lines.end(),
+      [](const auto& a, const auto& b) { return a.scan_counter < b.scan_counter; });
   Image3 img;
   img.n = {ks.nx, ks.ny, ks.nz};
   img.spacing_mm = ks.voxel_mm();
@@ -119,8 +122,10 @@ std::vector<ComplexImage3> reconstruct_coils(const KSpace& ks) {
     for (int k = 0; k < ks.nz; ++k)
       for (int j = 0; j < ks.ny; ++j) {
         const cf post = cz.global * cz.y[std::size_t(j)] * cz.z[std::size_t(k)] * scale;
-        const cf* row = g + (std::size_t(k) * std::size_t(ks.ny) + std::size_t(j)) * std::size_t(ks.nro) + off;
-        for (int i = 0; i < ks.nx; ++i) im.data[im.index(i, j, k)] = row[i] * (cz.ro[std::size_t(i + off)] * post);
+        const cf* row =
+            g + (std::size_t(k) * std::size_t(ks.ny) + std::size_t(j)) * std::size_t(ks.nro) + off;
+        for (int i = 0; i < ks.nx; ++i)
+          im.data[im.index(i, j, k)] = row[i] * (cz.ro[std::size_t(i + off)] * post);
       }
   }
   return out;
@@ -154,7 +159,8 @@ Image3 reconstruct_sos(const KSpace& ks) {
 
 Coverage coverage(const KSpace& ks) {
   std::vector<unsigned> hits(std::size_t(ks.ny) * std::size_t(ks.nz), 0);
-  for (const auto& line : ks.lines) ++hits[std::size_t(line.step2) * std::size_t(ks.ny) + std::size_t(line.step1)];
+  for (const auto& line : ks.lines)
+    ++hits[std::size_t(line.step2) * std::size_t(ks.ny) + std::size_t(line.step1)];
   Coverage c;
   for (unsigned h : hits) {
     if (h == 0) ++c.missing;

@@ -17,21 +17,23 @@ namespace {
 void check_image(const Image3& img, const char* which) {
   const std::string name = std::string("register: ") + which;
   if (img.n[0] < 4 || img.n[1] < 4 || img.n[2] < 4)
-    throw bad_input(name + " image size " + std::to_string(img.n[0]) + "x" + std::to_string(img.n[1]) + "x" +
-                    std::to_string(img.n[2]) + " must be at least 4x4x4");
+    throw bad_input(name + " image size " + std::to_string(img.n[0]) + "x" +
+                    std::to_string(img.n[1]) + "x" + std::to_string(img.n[2]) +
+                    " must be at least 4x4x4");
   if (img.data.size() != img.size())
     throw bad_input(name + " image has " + std::to_string(img.data.size()) + " values, expected " +
                     std::to_string(img.size()));
-  if (!(img.spacing_mm.minCoeff() > 0))
-    throw bad_input(name + " spacing_mm must be > 0");
+  if (!(img.spacing_mm.minCoeff() > 0)) throw bad_input(name + " spacing_mm must be > 0");
   const float peak = *std::max_element(img.data.begin(), img.data.end());
-  if (!(peak > 0)) throw bad_input(name + " image has no positive voxel (max " + std::to_string(peak) + ")");
+  if (!(peak > 0))
+    throw bad_input(name + " image has no positive voxel (max " + std::to_string(peak) + ")");
 }
 
 void check_settings(const RegistrationSettings& s) {
   if (s.shrink_factors.empty() || s.shrink_factors.size() != s.smoothing_sigmas_voxels.size())
     throw bad_input("register: shrink_factors (" + std::to_string(s.shrink_factors.size()) +
-                    ") and smoothing_sigmas_voxels (" + std::to_string(s.smoothing_sigmas_voxels.size()) +
+                    ") and smoothing_sigmas_voxels (" +
+                    std::to_string(s.smoothing_sigmas_voxels.size()) +
                     ") must be non-empty and of equal length");
   for (int f : s.shrink_factors)
     if (f < 1) throw bad_input("register: shrink factor " + std::to_string(f) + " must be >= 1");
@@ -39,21 +41,26 @@ void check_settings(const RegistrationSettings& s) {
     throw bad_input("register: relaxation=" + std::to_string(s.relaxation) + " must be in (0, 1)");
   const std::size_t levels = s.shrink_factors.size();
   if (s.first_step_mm.size() != levels || s.min_step_mm.size() != levels)
-    throw bad_input("register: first_step_mm (" + std::to_string(s.first_step_mm.size()) + ") and min_step_mm (" +
-                    std::to_string(s.min_step_mm.size()) + ") need one value per level (" + std::to_string(levels) + ")");
+    throw bad_input("register: first_step_mm (" + std::to_string(s.first_step_mm.size()) +
+                    ") and min_step_mm (" + std::to_string(s.min_step_mm.size()) +
+                    ") need one value per level (" + std::to_string(levels) + ")");
   for (std::size_t l = 0; l < levels; ++l)
     if (!(s.min_step_mm[l] > 0) || !(s.min_step_mm[l] < s.first_step_mm[l]))
-      throw bad_input("register: level " + std::to_string(l) + " needs 0 < min_step_mm=" +
-                      std::to_string(s.min_step_mm[l]) + " < first_step_mm=" + std::to_string(s.first_step_mm[l]));
+      throw bad_input("register: level " + std::to_string(l) +
+                      " needs 0 < min_step_mm=" + std::to_string(s.min_step_mm[l]) +
+                      " < first_step_mm=" + std::to_string(s.first_step_mm[l]));
   if (s.max_iterations_per_level < 1 || s.threads < 1 || !(s.mask_margin_mm >= 0))
-    throw bad_input("register: need max_iterations_per_level >= 1, threads >= 1 and mask_margin_mm >= 0");
+    throw bad_input(
+        "register: need max_iterations_per_level >= 1, threads >= 1 and mask_margin_mm >= 0");
   for (int st : s.regular_stride)
     if (st < 1) throw bad_input("register: regular_stride " + std::to_string(st) + " must be >= 1");
   if (!(s.flatten_sigma_voxels > 0) || s.flatten_passes < 1)
     throw bad_input("register: flatten_sigma_voxels=" + std::to_string(s.flatten_sigma_voxels) +
-                    " must be > 0 and flatten_passes=" + std::to_string(s.flatten_passes) + " >= 1");
+                    " must be > 0 and flatten_passes=" + std::to_string(s.flatten_passes) +
+                    " >= 1");
   if (s.robust_passes < 0 || !(s.robust_cutoff > 0) || !(s.robust_floor >= 0))
-    throw bad_input("register: robust_passes must be >= 0, robust_cutoff > 0 and robust_floor >= 0");
+    throw bad_input(
+        "register: robust_passes must be >= 0, robust_cutoff > 0 and robust_floor >= 0");
 }
 
 // Trilinear at continuous index ijk; 0 outside [0, n−1] per axis (a rounding hair outside the
@@ -105,13 +112,15 @@ Image3 resample_rigid(const Image3& moving, const Image3& grid, const RigidPose&
   return out;
 }
 
-std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff, double floor) {
+std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff,
+                                       double floor) {
   const float peak = *std::max_element(fixed.data.begin(), fixed.data.end());
   std::vector<float> residuals;
   std::vector<unsigned char> keep(fixed.size(), 1);
   const float object = 0.1f * peak;
   for (std::size_t v = 0; v < fixed.size(); ++v)
-    if (fixed.data[v] > object || warped.data[v] > object) residuals.push_back(std::abs(fixed.data[v] - warped.data[v]));
+    if (fixed.data[v] > object || warped.data[v] > object)
+      residuals.push_back(std::abs(fixed.data[v] - warped.data[v]));
   if (residuals.empty()) return keep;
   auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
   std::nth_element(residuals.begin(), mid, residuals.end());
@@ -124,7 +133,8 @@ std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped
   return keep;
 }
 
-RegistrationResult register_images(const Image3& fixed, const Image3& moving, const RegistrationSettings& settings) {
+RegistrationResult register_images(const Image3& fixed, const Image3& moving,
+                                   const RegistrationSettings& settings) {
   check_image(fixed, "fixed");
   check_image(moving, "moving");
   check_settings(settings);

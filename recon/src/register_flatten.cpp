@@ -42,7 +42,8 @@ void block_mean(Blocks& b, const Image3& img, const std::vector<float>& values) 
         sum[c] += static_cast<double>(values[img.index(i, j, k)]);
         ++count[c];
       }
-  for (std::size_t c = 0; c < sum.size(); ++c) b.grid.data[c] = static_cast<float>(sum[c] / std::max(1, count[c]));
+  for (std::size_t c = 0; c < sum.size(); ++c)
+    b.grid.data[c] = static_cast<float>(sum[c] / std::max(1, count[c]));
 }
 
 // Trilinear lookup of the coarse grid at fine voxel (i, j, k): coarse centre I sits at fine
@@ -53,7 +54,8 @@ double coarse_at(const Blocks& b, int i, int j, int k) {
   double w[3];
   for (int d = 0; d < 3; ++d) {
     const int n = b.grid.n[d];
-    const double x = std::clamp((ijk[d] - 0.5 * (b.f[d] - 1)) / b.f[d], 0.0, static_cast<double>(n - 1));
+    const double x =
+        std::clamp((ijk[d] - 0.5 * (b.f[d] - 1)) / b.f[d], 0.0, static_cast<double>(n - 1));
     i0[d] = std::min(static_cast<int>(x), std::max(0, n - 2));
     w[d] = n > 1 ? x - i0[d] : 0.0;
   }
@@ -70,7 +72,8 @@ double coarse_at(const Blocks& b, int i, int j, int k) {
 
 // out = img / L, L = G_σ∗(mask·img) / G_σ∗mask. Far from the mask L falls back to the object's
 // global mean (weight kEps), so the background stays dim instead of being divided by ~0.
-void divide_by_local_mean(const Image3& img, const std::vector<float>& mask, double sigma_mm, Image3& out) {
+void divide_by_local_mean(const Image3& img, const std::vector<float>& mask, double sigma_mm,
+                          Image3& out) {
   constexpr double kEps = 0.01;
   std::vector<float> masked(img.size());
   double total = 0, count = 0;
@@ -88,7 +91,8 @@ void divide_by_local_mean(const Image3& img, const std::vector<float>& mask, dou
   for (int k = 0; k < img.n[2]; ++k)
     for (int j = 0; j < img.n[1]; ++j)
       for (int i = 0; i < img.n[0]; ++i) {
-        const double local = (coarse_at(num, i, j, k) + kEps * global) / (coarse_at(den, i, j, k) + kEps);
+        const double local =
+            (coarse_at(num, i, j, k) + kEps * global) / (coarse_at(den, i, j, k) + kEps);
         const std::size_t v = img.index(i, j, k);
         out.data[v] = static_cast<float>(static_cast<double>(img.data[v]) / local);
       }
@@ -107,7 +111,8 @@ Image3 flatten_intensity(const Image3& img, double sigma_mm, int passes) {
     // ramp (0 below 0.25, 1 above 0.75) rather than a cut at 0.5: a binary mask's edge is quantised
     // on the scanner's voxel grid, a scanner-fixed pattern of its own (measured: 0.08 → 0.07° on
     // the effects-off tests, Table I test 2 0.18 → 0.15° short of the truth).
-    for (std::size_t v = 0; v < img.size(); ++v) mask[v] = std::clamp((out.data[v] - 0.25f) / 0.5f, 0.0f, 1.0f);
+    for (std::size_t v = 0; v < img.size(); ++v)
+      mask[v] = std::clamp((out.data[v] - 0.25f) / 0.5f, 0.0f, 1.0f);
   }
   // What is left of the field is its variation within σ, b = B/(G∗B); dividing the result by its
   // own local mean once more takes out most of that (measured, Table I test 2: 0.15 → 0.09° short

@@ -16,12 +16,13 @@ void dilate_mm(std::vector<unsigned char>& mask, const Image3& grid, double marg
 std::vector<unsigned char> object_region(const Image3& fixed, double margin_mm);
 
 // img / (its masked local mean): Gaussian sigma_mm evaluated on blocks of ~sigma/2, trilinear back
-// onto img's grid; the mask is re-estimated on the result `passes` times, then the result is divided
-// by its own local mean once more (register_flatten.cpp).
+// onto img's grid; the mask is re-estimated on the result `passes` times, then the result is
+// divided by its own local mean once more (register_flatten.cpp).
 Image3 flatten_intensity(const Image3& img, double sigma_mm, int passes);
 
 // Fills pose, iterations, final_metric, stop_condition (ITK; may throw pmc::Error runtime).
-RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const RegistrationSettings& s);
+RegistrationResult register_itk(const Image3& fixed, const Image3& moving,
+                                const RegistrationSettings& s);
 
 }  // namespace pmc::recon::detail
 
@@ -29,5 +30,6 @@ namespace pmc::recon {
 // 1 where the voxel is kept: |fixed − warped| ≤ cutoff·1.4826·MAD of the residuals inside the
 // union of both objects (> 10 % of the fixed maximum), or ≤ floor × that maximum; 0 elsewhere
 // inside the union; 1 outside.
-std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff, double floor);
+std::vector<unsigned char> inlier_mask(const Image3& fixed, const Image3& warped, double cutoff,
+                                       double floor);
 }  // namespace pmc::recon

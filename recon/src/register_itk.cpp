@@ -87,38 +87,42 @@ std::array<int, 3> shrink_per_axis(const Image3& fixed, int shrink) {
 }
 
 // Voxels of the level grid (every stride-th) whose full-resolution voxel is in keep (empty: all).
-PointSet::Pointer sample_points(const Image3& level, const std::array<int, 3>& factors, const std::array<int, 3>& stride,
-                                const Image3& full, const std::vector<unsigned char>& keep) {
+PointSet::Pointer sample_points(const Image3& level, const std::array<int, 3>& factors,
+                                const std::array<int, 3>& stride, const Image3& full,
+                                const std::vector<unsigned char>& keep) {
   auto points = PointSet::New();
   points->Initialize();
   itk::IdentifierType id = 0;
   for (int k = 0; k < level.n[2]; k += stride[2])
     for (int j = 0; j < level.n[1]; j += stride[1])
       for (int i = 0; i < level.n[0]; i += stride[0]) {
-        if (!keep.empty() && !keep[full.index(i * factors[0], j * factors[1], k * factors[2])]) continue;
+        if (!keep.empty() && !keep[full.index(i * factors[0], j * factors[1], k * factors[2])])
+          continue;
         const Eigen::Vector3d p = lps_from_scanner(level.position_mm(i, j, k));
         PointSet::PointType q;
-        for (int d = 0; d < 3; ++d) q[static_cast<unsigned>(d)] = static_cast<PointSet::PointType::ValueType>(p[d]);
+        for (int d = 0; d < 3; ++d)
+          q[static_cast<unsigned>(d)] = static_cast<PointSet::PointType::ValueType>(p[d]);
         points->SetPoint(id++, q);
       }
   if (id == 0) throw bad_input("register: no fixed voxel left to sample (object region empty)");
   return points;
 }
 
-Level make_level(const Image3& fixed, const Image3& moving, const RegistrationSettings& s, std::size_t l,
-                 const std::vector<unsigned char>& keep) {
+Level make_level(const Image3& fixed, const Image3& moving, const RegistrationSettings& s,
+                 std::size_t l, const std::vector<unsigned char>& keep) {
   const auto factors = shrink_per_axis(fixed, s.shrink_factors[l]);
   const double sigma_mm = s.smoothing_sigmas_voxels[l] * fixed.spacing_mm.minCoeff();
   const Image3 f = detail::smooth_and_shrink(fixed, sigma_mm, factors);
   const bool full_res = factors == std::array<int, 3>{1, 1, 1};
-  const std::array<int, 3> stride = s.sampling == RegistrationSampling::kRegular && full_res ? s.regular_stride
-                                                                                             : std::array<int, 3>{1, 1, 1};
+  const std::array<int, 3> stride = s.sampling == RegistrationSampling::kRegular && full_res
+                                        ? s.regular_stride
+                                        : std::array<int, 3>{1, 1, 1};
   return {to_itk(f), to_itk(detail::smooth_and_shrink(moving, sigma_mm, factors)),
           sample_points(f, factors, stride, fixed, keep), s.first_step_mm[l], s.min_step_mm[l]};
 }
 
-Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* metric, const Level& level,
-                                  LevelMonitor* monitor) {
+Optimizer::Pointer make_optimizer(const RegistrationSettings& s, MetricBase* metric,
+                                  const Level& level, LevelMonitor* monitor) {
   auto optimizer = Optimizer::New();
   optimizer->SetMetric(metric);
   optimizer->SetLearningRate(1.0);  // estimated at the first iteration
@@ -152,8 +156,8 @@ struct ItkOutcome {
 };
 
 // Optimises transform in place on one level; adds to out.
-void run_level(const Level& level, MetricBase::MovingTransformType* transform, const RegistrationSettings& s,
-               ItkOutcome& out) {
+void run_level(const Level& level, MetricBase::MovingTransformType* transform,
+               const RegistrationSettings& s, ItkOutcome& out) {
   auto metric = make_metric(s);
   metric->SetFixedImage(level.fixed);
   metric->SetMovingImage(level.moving);
@@ -167,8 +171,9 @@ void run_level(const Level& level, MetricBase::MovingTransformType* transform, c
   optimizer->StartOptimization();
   out.metric = optimizer->GetValue();
   out.iterations += monitor->count;
-  out.stop = monitor->converged ? "converged: step below " + std::to_string(level.min_step_mm) + " mm"
-                                : optimizer->GetStopConditionDescription();
+  out.stop = monitor->converged
+                 ? "converged: step below " + std::to_string(level.min_step_mm) + " mm"
+                 : optimizer->GetStopConditionDescription();
 }
 
 // Both transforms are affine: read M and the offset off T(0) and T(e_c) − T(0), LPS → scanner.
@@ -190,7 +195,8 @@ RigidPose pose_of(const MetricBase::MovingTransformType& transform) {
 }
 
 // Centred moments initialisation (never the true pose); translation mode keeps its offset only.
-MetricBase::MovingTransformType::Pointer initial_transform(const Image3& fixed, const Image3& moving,
+MetricBase::MovingTransformType::Pointer initial_transform(const Image3& fixed,
+                                                           const Image3& moving,
                                                            RegistrationMode mode) {
   auto versor = Versor::New();
   auto init = itk::CenteredTransformInitializer<Versor, ItkImage, ItkImage>::New();
@@ -210,8 +216,9 @@ MetricBase::MovingTransformType::Pointer initial_transform(const Image3& fixed, 
 // region ∧ ¬(outliers dilated by margin_mm): an outlier's partial-volume rim, and the reach the
 // metric's moving-gradient filter (ITK's default, σ = the largest spacing) gives it, are outliers
 // too, though their residuals are smaller. Measured (tests): a 2σ margin.
-std::vector<unsigned char> inliers_in(const std::vector<unsigned char>& region, const std::vector<unsigned char>& keep,
-                                      const Image3& grid, double margin_mm) {
+std::vector<unsigned char> inliers_in(const std::vector<unsigned char>& region,
+                                      const std::vector<unsigned char>& keep, const Image3& grid,
+                                      double margin_mm) {
   std::vector<unsigned char> out(keep.size());
   for (std::size_t v = 0; v < keep.size(); ++v) out[v] = keep[v] ? 0 : 1;
   detail::dilate_mm(out, grid, margin_mm);
@@ -223,12 +230,14 @@ std::vector<unsigned char> inliers_in(const std::vector<unsigned char>& region, 
 
 namespace detail {
 
-RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const RegistrationSettings& s) {
+RegistrationResult register_itk(const Image3& fixed, const Image3& moving,
+                                const RegistrationSettings& s) {
   RegistrationResult result;
   try {
     auto transform = initial_transform(fixed, moving, s.mode);
-    const std::vector<unsigned char> region =
-        s.region == RegistrationRegion::kObject ? object_region(fixed, s.mask_margin_mm) : std::vector<unsigned char>{};
+    const std::vector<unsigned char> region = s.region == RegistrationRegion::kObject
+                                                  ? object_region(fixed, s.mask_margin_mm)
+                                                  : std::vector<unsigned char>{};
     ItkOutcome o;
     for (std::size_t l = 0; l < s.shrink_factors.size(); ++l)
       run_level(make_level(fixed, moving, s, l, region), transform, s, o);
@@ -236,8 +245,9 @@ RegistrationResult register_itk(const Image3& fixed, const Image3& moving, const
     // degrees off, more than the finest level's small steps would travel.
     for (int pass = 0; pass < s.robust_passes; ++pass) {
       const Image3 warped = resample_rigid(moving, fixed, pose_of(*transform));
-      const auto keep = inliers_in(region, inlier_mask(fixed, warped, s.robust_cutoff, s.robust_floor), fixed,
-                                   2.0 * fixed.spacing_mm.maxCoeff());
+      const auto keep =
+          inliers_in(region, inlier_mask(fixed, warped, s.robust_cutoff, s.robust_floor), fixed,
+                     2.0 * fixed.spacing_mm.maxCoeff());
       for (std::size_t l = 0; l < s.shrink_factors.size(); ++l)
         run_level(make_level(fixed, moving, s, l, keep), transform, s, o);
     }

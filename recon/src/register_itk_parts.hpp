@@ -22,24 +22,27 @@ using MetricBase = itk::ImageToImageMetricv4<ItkImage, ItkImage, ItkImage, doubl
 
 // Counts a level's iterations and stops it once the step has relaxed below min_step_mm: the
 // learning rate is estimated at the level's first iteration so that the first step moves the image
-// by at most max_step_mm (the level's first_step_mm), hence step/rate is the shift relative to that.
+// by at most max_step_mm (the level's first_step_mm), hence step/rate is the shift relative to
+// that.
 class LevelMonitor : public itk::Command {
  public:
   using Self = LevelMonitor;
   using Pointer = itk::SmartPointer<Self>;
-  itkNewMacro(Self)
-  void Execute(itk::Object* o, const itk::EventObject& e) override {
+  itkNewMacro(Self) void Execute(itk::Object* o, const itk::EventObject& e) override {
     auto* opt = dynamic_cast<Optimizer*>(o);
     if (opt == nullptr || !itk::IterationEvent().CheckEvent(&e)) return;
     ++count;
-    if (trace) std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
-                         << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
+    if (trace)
+      std::cerr << "register: it " << count << " metric " << opt->GetValue() << " shift_mm "
+                << shift_mm(*opt) << " " << opt->GetCurrentPosition() << "\n";
     converged = shift_mm(*opt) < min_step_mm;
     if (converged) opt->StopOptimization();
   }
   void Execute(const itk::Object*, const itk::EventObject&) override {}
   double shift_mm(const Optimizer& opt) const {
-    return opt.GetLearningRate() > 0 ? max_step_mm * opt.GetCurrentStepLength() / opt.GetLearningRate() : 0.0;
+    return opt.GetLearningRate() > 0
+               ? max_step_mm * opt.GetCurrentStepLength() / opt.GetLearningRate()
+               : 0.0;
   }
   int count = 0;
   bool converged = false;
@@ -55,16 +58,17 @@ class GaussNewtonScales : public itk::RegistrationParameterScalesFromPhysicalShi
  public:
   using Self = GaussNewtonScales;
   using Pointer = itk::SmartPointer<Self>;
-  itkNewMacro(Self)
-  void EstimateScales(ScalesType& scales) override {
+  itkNewMacro(Self) void EstimateScales(ScalesType& scales) override {
     const ItkImage* img = this->m_Metric->GetFixedImage();
     const auto* transform = this->m_Metric->GetMovingTransform();
     const auto size = img->GetBufferedRegion().GetSize();
-    const std::array<long, 3> n{static_cast<long>(size[0]), static_cast<long>(size[1]), static_cast<long>(size[2])};
+    const std::array<long, 3> n{static_cast<long>(size[0]), static_cast<long>(size[1]),
+                                static_cast<long>(size[2])};
     const float* buf = img->GetBufferPointer();
     const auto np = transform->GetNumberOfParameters();
     std::vector<double> sum(np, 0.0);
-    const long stride = std::max(1L, std::lround(std::cbrt(static_cast<double>(n[0] * n[1] * n[2]) / 2e5)));
+    const long stride =
+        std::max(1L, std::lround(std::cbrt(static_cast<double>(n[0] * n[1] * n[2]) / 2e5)));
     JacobianType jac;
     ItkImage::IndexType idx;
     for (idx[2] = 1; idx[2] < n[2] - 1; idx[2] += stride)
@@ -74,8 +78,10 @@ class GaussNewtonScales : public itk::RegistrationParameterScalesFromPhysicalShi
           itk::CovariantVector<double, 3> g_index;
           const long step[3] = {1, n[0], n[0] * n[1]};
           for (int d = 0; d < 3; ++d)
-            g_index[d] = 0.5 * (static_cast<double>(buf[v + step[d]]) - static_cast<double>(buf[v - step[d]])) /
-                         img->GetSpacing()[d];
+            g_index[d] =
+                0.5 *
+                (static_cast<double>(buf[v + step[d]]) - static_cast<double>(buf[v - step[d]])) /
+                img->GetSpacing()[d];
           if (g_index.GetSquaredNorm() == 0) continue;
           itk::CovariantVector<double, 3> g_phys;
           img->TransformLocalVectorToPhysicalVector(g_index, g_phys);

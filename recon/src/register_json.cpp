@@ -25,7 +25,8 @@ std::string registration_json(const RegistrationResult& r, RegistrationMode mode
   return j.dump(2) + "\n";
 }
 
-void write_registration_json(const RegistrationResult& r, RegistrationMode mode, const std::string& path) {
+void write_registration_json(const RegistrationResult& r, RegistrationMode mode,
+                             const std::string& path) {
   const std::string partial = path + ".partial";
   {
     std::ofstream out(partial, std::ios::binary | std::ios::trunc);

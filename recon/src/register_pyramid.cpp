@@ -17,14 +17,16 @@ void for_each_line(const std::array<int, 3>& n, int d, F&& f) {
   const std::size_t strides[3] = {1, std::size_t(n[0]), std::size_t(n[0]) * std::size_t(n[1])};
   const int a = d == 0 ? 1 : 0, b = d == 2 ? 1 : 2;  // the two other axes
   for (int v = 0; v < n[b]; ++v)
-    for (int u = 0; u < n[a]; ++u) f(std::size_t(u) * strides[a] + std::size_t(v) * strides[b], strides[d]);
+    for (int u = 0; u < n[a]; ++u)
+      f(std::size_t(u) * strides[a] + std::size_t(v) * strides[b], strides[d]);
 }
 
 // 1D Gaussian along axis d, truncated at 3σ and renormalised where it leaves the volume.
 void gaussian_pass(Image3& img, int d, double sigma_vox) {
   const int radius = static_cast<int>(std::ceil(3.0 * sigma_vox));
   std::vector<double> w(std::size_t(2 * radius + 1));
-  for (int t = -radius; t <= radius; ++t) w[std::size_t(t + radius)] = std::exp(-0.5 * t * t / (sigma_vox * sigma_vox));
+  for (int t = -radius; t <= radius; ++t)
+    w[std::size_t(t + radius)] = std::exp(-0.5 * t * t / (sigma_vox * sigma_vox));
   const int len = img.n[d];
   std::vector<float> line(static_cast<std::size_t>(len));
   for_each_line(img.n, d, [&](std::size_t first, std::size_t stride) {
@@ -78,7 +80,8 @@ Image3 smooth_and_shrink(const Image3& img, double sigma_mm, const std::array<in
   out.data.resize(out.size());
   for (int k = 0; k < out.n[2]; ++k)
     for (int j = 0; j < out.n[1]; ++j)
-      for (int i = 0; i < out.n[0]; ++i) out.at(i, j, k) = smooth.at(i * factors[0], j * factors[1], k * factors[2]);
+      for (int i = 0; i < out.n[0]; ++i)
+        out.at(i, j, k) = smooth.at(i * factors[0], j * factors[1], k * factors[2]);
   return out;
 }
 

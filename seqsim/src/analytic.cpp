@@ -7,7 +7,8 @@ namespace pmc::seqsim {
 
 KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom, int threads) {
   if (!phantom.additive)
-    throw bad_input("engine: the analytic path needs an additive phantom ('" + phantom.name + "' is not)");
+    throw bad_input("engine: the analytic path needs an additive phantom ('" + phantom.name +
+                    "' is not)");
   const Protocol& p = plan.protocol;
   const std::vector<double> values = steady_state_values(phantom, p);
   KSpace ks{p.n_lines(), 1, p.n_readout(), {}, 0, p.n_lines()};
@@ -21,8 +22,8 @@ KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom,
       std::complex<float>* dst = ks.line(li);
       for (int n = 0; n < p.n_readout(); ++n) {
         const Eigen::Vector3d ks_ = l.G * p.k_logical(l.phase, l.partition, n);
-        const std::complex<double> v =
-            std::polar(1.0, -2 * M_PI * ks_.dot(shift)) * phantom.fourier(A.transpose() * ks_, values);
+        const std::complex<double> v = std::polar(1.0, -2 * M_PI * ks_.dot(shift)) *
+                                       phantom.fourier(A.transpose() * ks_, values);
         dst[n] = std::complex<float>(v);
       }
     }

@@ -1,8 +1,8 @@
 #pragma once
 // Receive sensitivities tabulated on a scanner-frame grid and interpolated trilinearly: the
-// Biot–Savart loop fields are smooth but costly (elliptic integrals), and every time node needs them
-// at every object voxel. Tabulation error is part of what tests/seqsim compares against the exact
-// fields (see docs/engine.md for the figure).
+// Biot–Savart loop fields are smooth but costly (elliptic integrals), and every time node needs
+// them at every object voxel. Tabulation error is part of what tests/seqsim compares against the
+// exact fields (see docs/engine.md for the figure).
 #include <Eigen/Core>
 #include <complex>
 #include <vector>
@@ -13,7 +13,8 @@ namespace pmc::seqsim::detail {
 
 class CoilMaps {
  public:
-  CoilMaps(const phantoms::ScannerGeometry& scanner, int n_coils, double half_size_mm, double spacing_mm, int threads);
+  CoilMaps(const phantoms::ScannerGeometry& scanner, int n_coils, double half_size_mm,
+           double spacing_mm, int threads);
   // False when x lies outside the table (the caller evaluates exactly).
   bool lookup(const Eigen::Vector3d& x_mm, int c0, int nc, std::complex<float>* out) const;
 

@@ -25,16 +25,24 @@ Effects Effects::parse(const std::string& spec) {
       const bool gradnl = e.gradnl;
       e = all();
       e.gradnl = gradnl;
-    } else if (item == "coils") e.coils = true;
-    else if (item == "b0") e.b0 = true;
-    else if (item == "b1") e.b1 = true;
-    else if (item == "slab") e.slab = true;
-    else if (item == "noise") e.noise = true;
-    else if (item == "t2star") e.t2star = true;
-    else if (item == "gradnl") e.gradnl = true;
+    } else if (item == "coils")
+      e.coils = true;
+    else if (item == "b0")
+      e.b0 = true;
+    else if (item == "b1")
+      e.b1 = true;
+    else if (item == "slab")
+      e.slab = true;
+    else if (item == "noise")
+      e.noise = true;
+    else if (item == "t2star")
+      e.t2star = true;
+    else if (item == "gradnl")
+      e.gradnl = true;
     else
       throw bad_input("effects: '" + item + "' in '" + spec +
-                      "' is not an effect (expected all, none or a list of all,coils,b0,b1,slab,noise,t2star,gradnl)");
+                      "' is not an effect (expected all, none or a list of "
+                      "all,coils,b0,b1,slab,noise,t2star,gradnl)");
   }
   return e;
 }

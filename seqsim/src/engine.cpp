@@ -1,27 +1,29 @@
 // Production path: fine object grid → per time node and coil chunk: weighted bases (channels ×
 // readout time segments) → a pruned FFT of the rows the node reads → kernel gathers at exact
-// object-frame k for the lines around the node, weighted by their pose share of it (time_nodes.hpp).
+// object-frame k for the lines around the node, weighted by their pose share of it
+// (time_nodes.hpp).
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
+#include "gradnl_warp.hpp"
+#include "node_work.hpp"
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
-#include "gradnl_warp.hpp"
 #include "pmc/seqsim/fine_object.hpp"
-#include "node_work.hpp"
 #include "pmc/seqsim/nufft.hpp"
 #include "pmc/seqsim/object_cache.hpp"
 #include "separable.hpp"
-#include "stage.hpp"
 #include "sim_frame.hpp"
+#include "stage.hpp"
 #include "time_nodes.hpp"
 
 namespace pmc::seqsim {
 
 void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines);
-double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom, const PoseFrame& f);
+double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
+                         const PoseFrame& f);
 
 namespace {
 
@@ -34,9 +36,10 @@ using detail::Target;
 std::string stage_text(const EngineStats& st) {
   char buf[400];
   std::snprintf(buf, sizeof buf,
-                "engine: stage wall/cpu s: raster+maps %.2f/%.2f, fill %.2f/%.2f, fft %.2f/%.2f, gather %.2f/%.2f",
-                st.seconds_raster, st.cpu_raster, st.seconds_fill, st.cpu_fill, st.seconds_fft, st.cpu_fft,
-                st.seconds_gather, st.cpu_gather);
+                "engine: stage wall/cpu s: raster+maps %.2f/%.2f, fill %.2f/%.2f, fft %.2f/%.2f, "
+                "gather %.2f/%.2f",
+                st.seconds_raster, st.cpu_raster, st.seconds_fill, st.cpu_fill, st.seconds_fft,
+                st.cpu_fft, st.seconds_gather, st.cpu_gather);
   std::string text = buf;
   if (st.object_reused) text += " (object reused)";
   if (st.cpu_gradnl > 0 || st.seconds_gradnl > 0) {
@@ -57,12 +60,16 @@ void check_options(const EngineOptions& o) {
   if (o.effects.noise && !(std::isfinite(o.snr) && o.snr > 0))
     throw bad_input("engine: snr=" + std::to_string(o.snr) + " must be a finite number > 0");
   if (o.readout_segments < 1 || o.readout_segments > 64)
-    throw bad_input("engine: readout_segments=" + std::to_string(o.readout_segments) + " must be in 1..64");
+    throw bad_input("engine: readout_segments=" + std::to_string(o.readout_segments) +
+                    " must be in 1..64");
   if (!(o.node_rotation_deg > 0) || !(o.node_translation_mm > 0) || !(o.node_tolerance_deg > 0) ||
       !(o.node_tolerance_mm > 0))
-    throw bad_input("engine: node_rotation_deg, node_translation_mm, node_tolerance_deg and node_tolerance_mm must be > 0");
+    throw bad_input(
+        "engine: node_rotation_deg, node_translation_mm, node_tolerance_deg and node_tolerance_mm "
+        "must be > 0");
   if (!(o.grid_memory_gib > 0) || !std::isfinite(o.grid_memory_gib))
-    throw bad_input("engine: grid_memory_gib=" + std::to_string(o.grid_memory_gib) + " must be a finite number > 0");
+    throw bad_input("engine: grid_memory_gib=" + std::to_string(o.grid_memory_gib) +
+                    " must be a finite number > 0");
   if (o.supersample < 1 || o.supersample > 8)
     throw bad_input("engine: supersample=" + std::to_string(o.supersample) + " must be in 1..8");
 }
@@ -82,8 +89,9 @@ struct NodeRun {
   EngineStats& st;
   const detail::TimeNodes& nodes;
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
-  detail::SeparableNode* separable;  // non-null: every line runs along the object's x axis (separable.hpp)
-  detail::NodeWeights weights{};  // reused by every node
+  detail::SeparableNode*
+      separable;  // non-null: every line runs along the object's x axis (separable.hpp)
+  detail::NodeWeights weights{};      // reused by every node
   std::vector<std::int32_t> dense{};  // fine voxel → active index of dense_of (detail::dense_index)
   const FineObject* dense_of = nullptr;
 
@@ -99,7 +107,8 @@ struct NodeRun {
     std::vector<std::uint8_t> rows;
     for (const Target& t : targets) {
       const std::vector<std::uint8_t> r = detail::rows_read(nufft, *t.plan, physics, lines);
-      if (rows.empty()) rows = r;
+      if (rows.empty())
+        rows = r;
       else
         for (size_t q = 0; q < rows.size(); ++q) rows[q] |= r[q];
     }
@@ -109,11 +118,13 @@ struct NodeRun {
   // for chunks of whole coils.
   std::vector<std::vector<std::complex<float>>> carry_for(size_t n_lines) const {
     if (chunks.front().all_segments(int(seg.t_s.size()))) return {};
-    const size_t per_line = size_t(targets.front().plan->protocol.n_readout()) * size_t(chunks.front().stride);
-    return std::vector<std::vector<std::complex<float>>>(targets.size(),
-                                                         std::vector<std::complex<float>>(n_lines * per_line));
+    const size_t per_line =
+        size_t(targets.front().plan->protocol.n_readout()) * size_t(chunks.front().stride);
+    return std::vector<std::vector<std::complex<float>>>(
+        targets.size(), std::vector<std::complex<float>>(n_lines * per_line));
   }
-  // One chunk's share of the node's lines; the last chunk's in blocks that complete lines. False: cancelled.
+  // One chunk's share of the node's lines; the last chunk's in blocks that complete lines. False:
+  // cancelled.
   bool gather(const Chunk& ch, bool last, const std::vector<LineWeight>& lines,
               std::vector<std::vector<std::complex<float>>>& carry, int final_lines) {
     const size_t per_line = size_t(targets.front().plan->protocol.n_readout()) * size_t(ch.stride);
@@ -122,8 +133,9 @@ struct NodeRun {
       {
         Stage s(st.seconds_gather, st.cpu_gather);
         for (size_t t = 0; t < targets.size(); ++t)
-          detail::gather_lines(nufft, *targets[t].plan, physics, lines.data() + q0, int(q1 - q0), ch, seg, o.threads,
-                               *targets[t].ks, carry.empty() ? nullptr : carry[t].data() + q0 * per_line);
+          detail::gather_lines(nufft, *targets[t].plan, physics, lines.data() + q0, int(q1 - q0),
+                               ch, seg, o.threads, *targets[t].ks,
+                               carry.empty() ? nullptr : carry[t].data() + q0 * per_line);
       }
       if (!last) continue;
       complete(std::min(lines[q1 - 1].line + 1, final_lines));
@@ -136,7 +148,8 @@ struct NodeRun {
     const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
     const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
     // Lines after this node's own still wait for the next node's share.
-    const int final_lines = i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
+    const int final_lines =
+        i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
     const VoxelPhysics* node_physics = &physics;
     if (gradnl) {
       Stage s(st.seconds_gradnl, st.cpu_gradnl);
@@ -144,17 +157,20 @@ struct NodeRun {
     }
     {
       Stage s(st.seconds_fill, st.cpu_fill);
-      detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads, weights);
-      if (gradnl || dense_of != &node_physics->object()) {  // gradnl's apparent object changes per node
+      detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads,
+                           weights);
+      if (gradnl ||
+          dense_of != &node_physics->object()) {  // gradnl's apparent object changes per node
         detail::dense_index(node_physics->object(), dense);
         dense_of = &node_physics->object();
       }
     }
     if (separable) {
-      const bool finished = separable->run(targets, *node_physics, weights, dense, lines, kBlock, st, [&](int line) {
-        complete(std::min(line + 1, final_lines));
-        return !cancelled();
-      });
+      const bool finished =
+          separable->run(targets, *node_physics, weights, dense, lines, kBlock, st, [&](int line) {
+            complete(std::min(line + 1, final_lines));
+            return !cancelled();
+          });
       if (finished) complete(final_lines);
       return;
     }
@@ -167,9 +183,12 @@ struct NodeRun {
       {
         // The chunk's bases are filled from the weights inside the first pass (fft stage).
         Stage s(st.seconds_fft, st.cpu_fft);
-        const detail::NodeSource source(weights, chunks[c], dense, nufft.n(), nufft.oversampled(), nufft.n_bases());
-        if (rows.empty()) nufft.transform(&source);
-        else nufft.transform(rows.data(), Nufft3::PassOrder::automatic, &source);
+        const detail::NodeSource source(weights, chunks[c], dense, nufft.n(), nufft.oversampled(),
+                                        nufft.n_bases());
+        if (rows.empty())
+          nufft.transform(&source);
+        else
+          nufft.transform(rows.data(), Nufft3::PassOrder::automatic, &source);
       }
       if (!gather(chunks[c], c + 1 == chunks.size(), lines, carry, final_lines)) return;
     }
@@ -197,17 +216,20 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
     for (size_t l = 0; same && l < a.lines.size(); ++l)
       same = a.lines[l].t_echo_s == b.lines[l].t_echo_s && a.lines[l].phase == b.lines[l].phase &&
              a.lines[l].partition == b.lines[l].partition &&
-             a.lines[l].pose.q_scanner_from_object.coeffs() == b.lines[l].pose.q_scanner_from_object.coeffs() &&
+             a.lines[l].pose.q_scanner_from_object.coeffs() ==
+                 b.lines[l].pose.q_scanner_from_object.coeffs() &&
              a.lines[l].pose.d_mm == b.lines[l].pose.d_mm;
     if (!same)
-      throw bad_input("engine: plan " + std::to_string(j) +
-                      " of a shared simulation differs from plan 0 in protocol, encoding or poses (only the "
-                      "gradient rotations may differ)");
+      throw bad_input(
+          "engine: plan " + std::to_string(j) +
+          " of a shared simulation differs from plan 0 in protocol, encoding or poses (only the "
+          "gradient rotations may differ)");
   }
 }
 
 void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
-  // Lines after the last complete one hold a partial share of a node: a cancelled scan returns zeros there.
+  // Lines after the last complete one hold a partial share of a node: a cancelled scan returns
+  // zeros there.
   const size_t per_line = size_t(ks.n_coils) * size_t(ks.n_samples);
   std::fill(ks.data.begin() + std::ptrdiff_t(size_t(ks.n_lines_complete) * per_line), ks.data.end(),
             std::complex<float>());
@@ -219,17 +241,20 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
 
 }  // namespace
 
-KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-                const EngineOptions& o, EngineStats* stats) {
+KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
+                EngineStats* stats) {
   return std::move(simulate_shared({&plan}, phantom, scanner, o, stats).front());
 }
 
-std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom_in,
-                                    const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
-                                    EngineStats* stats) {
+std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
+                                    const phantoms::Phantom& phantom_in,
+                                    const phantoms::ScannerGeometry& scanner,
+                                    const EngineOptions& o, EngineStats* stats) {
   check_options(o);
   check_shared(plans);
-  // The frame to discretise in: the object frame, or the plans' one static pose baked into the phantom.
+  // The frame to discretise in: the object frame, or the plans' one static pose baked into the
+  // phantom.
   const detail::SimFrame frame(plans, phantom_in, scanner, o);
   const phantoms::Phantom& phantom = frame.phantom();
   const ScanPlan& plan = *frame.plans().front();
@@ -248,26 +273,31 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   st.object_reused = scan.reused;
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   raster.reset();
-  const Segments seg = detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
-  const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
-  // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the separable
-  // path, which needs no oversampled grid (separable.hpp).
+  const Segments seg =
+      detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
+  const detail::TimeNodes nodes =
+      detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
+  // separable path, which needs no oversampled grid (separable.hpp).
   const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
   const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
   Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable);
   std::unique_ptr<detail::SeparableNode> sep;
-  if (separable) sep = std::make_unique<detail::SeparableNode>(nufft, channels, seg, o.grid_memory_gib, o.threads);
-  const std::string layout =
-      separable ? "separable (every readout along the object's x axis)"
-                : "in " + std::to_string(lay.n_chunks()) + " chunk(s) of " + std::to_string(lay.coils_per_chunk) +
-                      " x " + std::to_string(lay.segments_per_chunk) + ", " + std::to_string(nufft.bytes() >> 20) +
-                      " MiB";
-  say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) + "), " +
-      std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) + " channel(s) x " +
-      std::to_string(seg.t_s.size()) + " segment(s) " + layout +
+  if (separable)
+    sep =
+        std::make_unique<detail::SeparableNode>(nufft, channels, seg, o.grid_memory_gib, o.threads);
+  const std::string layout = separable ? "separable (every readout along the object's x axis)"
+                                       : "in " + std::to_string(lay.n_chunks()) + " chunk(s) of " +
+                                             std::to_string(lay.coils_per_chunk) + " x " +
+                                             std::to_string(lay.segments_per_chunk) + ", " +
+                                             std::to_string(nufft.bytes() >> 20) + " MiB";
+  say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) +
+      "), " + std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
+      " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : "") +
-      (frame.baked() ? ", static pose baked into the phantom (object frame: " + grid_text(frame.object_frame_need().n) + ")"
+      (frame.baked() ? ", static pose baked into the phantom (object frame: " +
+                           grid_text(frame.object_frame_need().n) + ")"
                      : ""));
 
   std::vector<KSpace> out(plans.size(), KSpace{p.n_lines(), channels, p.n_readout(), {}, 0, 0});
@@ -285,10 +315,11 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, c
   for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {
     run.node(i);
     if (nodes.lines.size() > 1)
-      say("engine: node " + std::to_string(i + 1) + "/" + std::to_string(nodes.lines.size()) + ", lines complete " +
-          std::to_string(run.n_lines_complete()));
+      say("engine: node " + std::to_string(i + 1) + "/" + std::to_string(nodes.lines.size()) +
+          ", lines complete " + std::to_string(run.n_lines_complete()));
   }
-  const double noise_sd = o.effects.noise ? noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr) : 0;
+  const double noise_sd =
+      o.effects.noise ? noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr) : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());
@@ -309,14 +340,17 @@ std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {
   return detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent()).lines;
 }
 
-bool takes_separable_path(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
+                          const phantoms::Phantom& phantom,
                           const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  return o.separable_lines && detail::lines_along_object_x(detail::SimFrame(plans, phantom, scanner, o).plans());
+  return o.separable_lines &&
+         detail::lines_along_object_x(detail::SimFrame(plans, phantom, scanner, o).plans());
 }
 
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) {
   check_options(o);
-  detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  detail::TimeNodes nodes =
+      detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
   TimeNodeSummary out;
   for (int l = 0; l < int(plan.lines.size()); ++l) {
     const int g = detail::gathers_of(nodes, l);

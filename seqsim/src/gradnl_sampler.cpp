@@ -8,16 +8,21 @@ MappedSampler::MappedSampler(const phantoms::Phantom& phantom, std::vector<doubl
                              const Eigen::Vector3d& h_mm, int supersample)
     : phantom_(phantom), values_(std::move(tissue_values)) {
   for (const auto& p : phantom.primitives)
-    prims_.push_back({p.semi_axes_mm.cwiseInverse().asDiagonal() * p.R_object_from_local.transpose(), p.centre_mm,
-                      p.kind, p.tissue, p.amplitude, 1.0 / p.semi_axes_mm.minCoeff(), p.bounds_mm()});
+    prims_.push_back(
+        {p.semi_axes_mm.cwiseInverse().asDiagonal() * p.R_object_from_local.transpose(),
+         p.centre_mm, p.kind, p.tissue, p.amplitude, 1.0 / p.semi_axes_mm.minCoeff(),
+         p.bounds_mm()});
   const int ss = supersample;
   for (int c = 0; c < ss; ++c)
     for (int b = 0; b < ss; ++b)
       for (int a = 0; a < ss; ++a)
-        offsets_.push_back(Eigen::Vector3d((a + 0.5) / ss - 0.5, (b + 0.5) / ss - 0.5, (c + 0.5) / ss - 0.5)
-                               .cwiseProduct(h_mm));
+        offsets_.push_back(
+            Eigen::Vector3d((a + 0.5) / ss - 0.5, (b + 0.5) / ss - 0.5, (c + 0.5) / ss - 0.5)
+                .cwiseProduct(h_mm));
   for (int c = 0; c < 8; ++c)
-    corners_[size_t(c)] = 0.5 * Eigen::Vector3d((c & 1) ? 1 : -1, (c & 2) ? 1 : -1, (c & 4) ? 1 : -1).cwiseProduct(h_mm);
+    corners_[size_t(c)] =
+        0.5 *
+        Eigen::Vector3d((c & 1) ? 1 : -1, (c & 2) ? 1 : -1, (c & 4) ? 1 : -1).cwiseProduct(h_mm);
 }
 
 void MappedSampler::select(const Eigen::AlignedBox3d& region, std::vector<int>& cand) const {
@@ -33,9 +38,12 @@ Eigen::Vector3d MappedSampler::half_extent(const Eigen::Matrix3d& M) const {
 bool MappedSampler::inside(const Prim& p, const Eigen::Vector3d& x) const {
   const Eigen::Vector3d u = p.to_unit * (x - p.centre);
   switch (p.kind) {
-    case phantoms::ShapeKind::kEllipsoid: return u.squaredNorm() <= 1.0;
-    case phantoms::ShapeKind::kCylinder: return u.x() * u.x() + u.y() * u.y() <= 1.0 && std::abs(u.z()) <= 1.0;
-    case phantoms::ShapeKind::kBox: return u.cwiseAbs().maxCoeff() <= 1.0;
+    case phantoms::ShapeKind::kEllipsoid:
+      return u.squaredNorm() <= 1.0;
+    case phantoms::ShapeKind::kCylinder:
+      return u.x() * u.x() + u.y() * u.y() <= 1.0 && std::abs(u.z()) <= 1.0;
+    case phantoms::ShapeKind::kBox:
+      return u.cwiseAbs().maxCoeff() <= 1.0;
   }
   return false;
 }
@@ -67,8 +75,8 @@ double MappedSampler::sub_sample(const std::vector<int>& list, int base_label, d
   return values_[size_t(l)] * texture(l, x);
 }
 
-void MappedSampler::sample(const MappedVoxel& v, const std::vector<int>& cand, std::vector<int>& list, double& value,
-                           int& label) const {
+void MappedSampler::sample(const MappedVoxel& v, const std::vector<int>& cand,
+                           std::vector<int>& list, double& value, int& label) const {
   std::array<Eigen::Vector3d, 8> corners;
   double r2 = 0;
   for (size_t c = 0; c < 8; ++c) {
@@ -86,8 +94,9 @@ void MappedSampler::sample(const MappedVoxel& v, const std::vector<int>& cand, s
     // A ball of radius r maps into a ball of radius r·max(1/a) in unit coordinates.
     const Eigen::Vector3d u = p.to_unit * (v.centre_mm - p.centre);
     const double d = p.kind == phantoms::ShapeKind::kEllipsoid ? u.norm() - 1
-                     : p.kind == phantoms::ShapeKind::kBox     ? u.cwiseAbs().maxCoeff() - 1
-                                                               : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
+                     : p.kind == phantoms::ShapeKind::kBox
+                         ? u.cwiseAbs().maxCoeff() - 1
+                         : std::max(std::hypot(u.x(), u.y()) - 1, std::abs(u.z()) - 1);
     if (d > radius * p.inv_min_semi) continue;
     bool all_in = true;
     for (const auto& c : corners) all_in = all_in && inside(p, c);
@@ -100,7 +109,8 @@ void MappedSampler::sample(const MappedVoxel& v, const std::vector<int>& cand, s
       list.push_back(i);
     }
   }
-  // Label: the last primitive containing the centre (rasterize_labels' rule, for additive phantoms too).
+  // Label: the last primitive containing the centre (rasterize_labels' rule, for additive phantoms
+  // too).
   label = additive ? 0 : base_label;
   const std::vector<int>& scan = additive ? cand : list;
   for (auto it = scan.rbegin(); it != scan.rend(); ++it)
@@ -113,7 +123,8 @@ void MappedSampler::sample(const MappedVoxel& v, const std::vector<int>& cand, s
     return;
   }
   double acc = 0;
-  for (const auto& off : offsets_) acc += sub_sample(list, base_label, base_sum, v.centre_mm + v.M * off);
+  for (const auto& off : offsets_)
+    acc += sub_sample(list, base_label, base_sum, v.centre_mm + v.M * off);
   value = acc / double(offsets_.size());
 }
 

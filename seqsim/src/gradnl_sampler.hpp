@@ -21,15 +21,15 @@ struct MappedVoxel {
 
 class MappedSampler {
  public:
-  MappedSampler(const phantoms::Phantom& phantom, std::vector<double> tissue_values, const Eigen::Vector3d& h_mm,
-                int supersample);
+  MappedSampler(const phantoms::Phantom& phantom, std::vector<double> tissue_values,
+                const Eigen::Vector3d& h_mm, int supersample);
   // Primitives whose bounds meet `region` (object frame), in painter order.
   void select(const Eigen::AlignedBox3d& region, std::vector<int>& cand) const;
   // Half extents (mm per axis) of the cell of M: the box around centre that holds the voxel.
   Eigen::Vector3d half_extent(const Eigen::Matrix3d& M) const;
   // Mean value over the cell's sub-samples (texture included) and the label at its centre.
-  void sample(const MappedVoxel& v, const std::vector<int>& cand, std::vector<int>& scratch, double& value,
-              int& label) const;
+  void sample(const MappedVoxel& v, const std::vector<int>& cand, std::vector<int>& scratch,
+              double& value, int& label) const;
 
  private:
   struct Prim {
@@ -43,12 +43,13 @@ class MappedSampler {
   bool inside(const Prim& p, const Eigen::Vector3d& x) const;
   bool textured(int label) const;
   double texture(int label, const Eigen::Vector3d& x) const;
-  double sub_sample(const std::vector<int>& list, int base_label, double base_sum, const Eigen::Vector3d& x) const;
+  double sub_sample(const std::vector<int>& list, int base_label, double base_sum,
+                    const Eigen::Vector3d& x) const;
 
   const phantoms::Phantom& phantom_;
   std::vector<double> values_;
   std::vector<Prim> prims_;
-  std::vector<Eigen::Vector3d> offsets_;  // ss³ sub-sample offsets (mm) on the regular grid
+  std::vector<Eigen::Vector3d> offsets_;    // ss³ sub-sample offsets (mm) on the regular grid
   std::array<Eigen::Vector3d, 8> corners_;  // voxel corner offsets (mm)
 };
 

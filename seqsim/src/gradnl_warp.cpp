@@ -16,19 +16,23 @@ namespace {
 constexpr int kBlock = 8;  // voxels per block edge: candidate primitives are chosen per block
 
 // ∂D/∂x in the scanner frame by central differences (D is a cubic: the error is ~1e-9 of D').
-Eigen::Matrix3d displacement_jacobian(const phantoms::ScannerGeometry& s, const Eigen::Vector3d& x_mm) {
+Eigen::Matrix3d displacement_jacobian(const phantoms::ScannerGeometry& s,
+                                      const Eigen::Vector3d& x_mm) {
   Eigen::Matrix3d J;
   constexpr double kStepMm = 0.5;
   for (int b = 0; b < 3; ++b) {
     const Eigen::Vector3d e = Eigen::Vector3d::Unit(b) * kStepMm;
-    J.col(b) = (s.gradnl_displacement_mm(x_mm + e) - s.gradnl_displacement_mm(x_mm - e)) / (2 * kStepMm);
+    J.col(b) =
+        (s.gradnl_displacement_mm(x_mm + e) - s.gradnl_displacement_mm(x_mm - e)) / (2 * kStepMm);
   }
   return J;
 }
 
 // Trilinear interpolation of a smooth map (the dipole fields) at an object-frame position.
-float trilinear(const std::vector<float>& map, const phantoms::Grid3& g, const Eigen::Vector3d& x_mm) {
-  const Eigen::Vector3d u = (g.direction.transpose() * (x_mm - g.origin_mm)).cwiseQuotient(g.spacing_mm);
+float trilinear(const std::vector<float>& map, const phantoms::Grid3& g,
+                const Eigen::Vector3d& x_mm) {
+  const Eigen::Vector3d u =
+      (g.direction.transpose() * (x_mm - g.origin_mm)).cwiseQuotient(g.spacing_mm);
   int i0[3];
   double w[3];
   for (int a = 0; a < 3; ++a) {
@@ -48,7 +52,8 @@ float trilinear(const std::vector<float>& map, const phantoms::Grid3& g, const E
 
 }  // namespace
 
-double gradnl_reach_mm(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner) {
+double gradnl_reach_mm(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner) {
   const Eigen::AlignedBox3d box = phantom.bounds_mm();
   if (box.isEmpty()) return 0;
   double reach = 0;
@@ -56,15 +61,22 @@ double gradnl_reach_mm(const ScanPlan& plan, const phantoms::Phantom& phantom, c
     const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
     const Eigen::Vector3d shift = plan.centre_mm - A * plan.centre_mm + l.pose.d_mm;
     for (int c = 0; c < 8; ++c)
-      reach = std::max(reach, scanner.gradnl_displacement_mm(A * box.corner(Eigen::AlignedBox3d::CornerType(c)) + shift).norm());
+      reach = std::max(
+          reach,
+          scanner.gradnl_displacement_mm(A * box.corner(Eigen::AlignedBox3d::CornerType(c)) + shift)
+              .norm());
   }
   return reach;
 }
 
 GradnlWarp::GradnlWarp(const VoxelPhysics& base, const phantoms::Phantom& phantom,
-                       const phantoms::ScannerGeometry& scanner, const Protocol& protocol, int threads)
-    : base_(base), scanner_(scanner), threads_(threads),
-      sampler_(phantom, steady_state_values(phantom, protocol), base.object().grid.spacing_mm, base.object().supersample) {
+                       const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
+                       int threads)
+    : base_(base),
+      scanner_(scanner),
+      threads_(threads),
+      sampler_(phantom, steady_state_values(phantom, protocol), base.object().grid.spacing_mm,
+               base.object().supersample) {
   const FineObject& obj = base.object();
   apparent_.grid = obj.grid;
   apparent_.supersample = obj.supersample;
@@ -80,18 +92,21 @@ GradnlWarp::Pullback GradnlWarp::pull_back(const Eigen::Vector3d& y_mm, const Po
   // x = y − AᵀD(A·x + shift): a contraction while |∂D| < 1 (a few % for real gradients).
   Eigen::Vector3d x = y_mm;
   for (int it = 0; it < 30; ++it) {
-    const Eigen::Vector3d next = y_mm - f.A.transpose() * scanner_.gradnl_displacement_mm(f.A * x + f.shift_mm);
+    const Eigen::Vector3d next =
+        y_mm - f.A.transpose() * scanner_.gradnl_displacement_mm(f.A * x + f.shift_mm);
     const double step = (next - x).norm();
     x = next;
     if (step < 1e-7) break;
   }
   const Eigen::Matrix3d forward =
-      Eigen::Matrix3d::Identity() + f.A.transpose() * displacement_jacobian(scanner_, f.A * x + f.shift_mm) * f.A;
+      Eigen::Matrix3d::Identity() +
+      f.A.transpose() * displacement_jacobian(scanner_, f.A * x + f.shift_mm) * f.A;
   const double det = forward.determinant();
   if (!(det > 0.2))
     throw bad_input("gradnl: gradnl_strength=" + std::to_string(scanner_.gradnl_strength) +
-                    " mm folds the encoded image over near x_S=(" + std::to_string((f.A * x + f.shift_mm).x()) +
-                    ", ...) mm (Jacobian " + std::to_string(det) + "; expected a few mm at 100 mm)");
+                    " mm folds the encoded image over near x_S=(" +
+                    std::to_string((f.A * x + f.shift_mm).x()) + ", ...) mm (Jacobian " +
+                    std::to_string(det) + "; expected a few mm at 100 mm)");
   return {x, forward.inverse()};
 }
 
@@ -110,14 +125,18 @@ void GradnlWarp::fill_voxel(std::size_t v, const Pullback& pb, const std::vector
   if (m == 0) return;
   const FineObject& obj = base_.object();
   for (size_t q = 0; q < 6; ++q)
-    if (!obj.dipole_ppm[q].empty()) apparent_.dipole_ppm[q][v] = trilinear(obj.dipole_ppm[q], g, pb.x_mm);
+    if (!obj.dipole_ppm[q].empty())
+      apparent_.dipole_ppm[q][v] = trilinear(obj.dipole_ppm[q], g, pb.x_mm);
 }
 
-void GradnlWarp::run_block(int block, const PoseFrame& f, std::vector<int>& cand, std::vector<int>& scratch) {
+void GradnlWarp::run_block(int block, const PoseFrame& f, std::vector<int>& cand,
+                           std::vector<int>& scratch) {
   const phantoms::Grid3& g = apparent_.grid;
   const int nbx = (g.n[0] + kBlock - 1) / kBlock, nby = (g.n[1] + kBlock - 1) / kBlock;
-  const int i0 = (block % nbx) * kBlock, j0 = ((block / nbx) % nby) * kBlock, k0 = (block / (nbx * nby)) * kBlock;
-  const int i1 = std::min(g.n[0], i0 + kBlock), j1 = std::min(g.n[1], j0 + kBlock), k1 = std::min(g.n[2], k0 + kBlock);
+  const int i0 = (block % nbx) * kBlock, j0 = ((block / nbx) % nby) * kBlock,
+            k0 = (block / (nbx * nby)) * kBlock;
+  const int i1 = std::min(g.n[0], i0 + kBlock), j1 = std::min(g.n[1], j0 + kBlock),
+            k1 = std::min(g.n[2], k0 + kBlock);
   std::vector<Pullback> pbs;
   pbs.reserve(size_t(kBlock * kBlock * kBlock));
   Eigen::AlignedBox3d region;  // where the block's cells come from
@@ -139,7 +158,8 @@ void GradnlWarp::run_block(int block, const PoseFrame& f, std::vector<int>& cand
 const VoxelPhysics& GradnlWarp::at(const PoseFrame& f) {
   const phantoms::Grid3& g = apparent_.grid;
   apparent_.df_ref_hz = base_.df_ref_hz();  // the scanner's centre frequency, set once per scan
-  const int total = ((g.n[0] + kBlock - 1) / kBlock) * ((g.n[1] + kBlock - 1) / kBlock) * ((g.n[2] + kBlock - 1) / kBlock);
+  const int total = ((g.n[0] + kBlock - 1) / kBlock) * ((g.n[1] + kBlock - 1) / kBlock) *
+                    ((g.n[2] + kBlock - 1) / kBlock);
   std::atomic<int> next{0};  // blocks differ in cost; each voxel is computed by one thread only
   parallel_slices(threads_, threads_, [&](int, int, int) {
     std::vector<int> cand, scratch;

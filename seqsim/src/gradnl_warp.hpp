@@ -18,13 +18,14 @@ namespace pmc::seqsim::detail {
 
 // Largest |D| over the phantom's bounding-box corners at every pose of the plan: the fine grid's
 // margin must hold the apparent object.
-double gradnl_reach_mm(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner);
+double gradnl_reach_mm(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner);
 
 class GradnlWarp {
  public:
   // base: the physics on the unwarped fine object (its per-scan tables are shared, not rebuilt).
-  GradnlWarp(const VoxelPhysics& base, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-             const Protocol& protocol, int threads);
+  GradnlWarp(const VoxelPhysics& base, const phantoms::Phantom& phantom,
+             const phantoms::ScannerGeometry& scanner, const Protocol& protocol, int threads);
   GradnlWarp(const GradnlWarp&) = delete;
   GradnlWarp& operator=(const GradnlWarp&) = delete;
   // The physics on the apparent object at pose f (valid until the next call).
@@ -37,7 +38,8 @@ class GradnlWarp {
   };
   Pullback pull_back(const Eigen::Vector3d& y_mm, const PoseFrame& f) const;
   void run_block(int block, const PoseFrame& f, std::vector<int>& cand, std::vector<int>& scratch);
-  void fill_voxel(std::size_t v, const Pullback& pb, const std::vector<int>& cand, std::vector<int>& scratch);
+  void fill_voxel(std::size_t v, const Pullback& pb, const std::vector<int>& cand,
+                  std::vector<int>& scratch);
 
   const VoxelPhysics& base_;
   const phantoms::ScannerGeometry& scanner_;

@@ -27,9 +27,11 @@ Segments make_segments(const Protocol& p, int count) {
 
 namespace pmc::seqsim {
 
-ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels, int segments) {
+ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels,
+                         int segments) {
   const std::array<int, 3> m = Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width);
-  const double basis_bytes = 8.0 * m[0] * m[1] * m[2], budget = o.grid_memory_gib * double(1ull << 30);
+  const double basis_bytes = 8.0 * m[0] * m[1] * m[2],
+               budget = o.grid_memory_gib * double(1ull << 30);
   ChunkLayout lay;
   const int whole_coils = int(budget / (basis_bytes * segments));
   if (whole_coils >= 1 || segments == 1) {
@@ -57,8 +59,8 @@ std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments)
   return out;
 }
 
-void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
-                  const Segments& seg, int threads, NodeWeights& out) {
+void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f,
+                  int channels, const Segments& seg, int threads, NodeWeights& out) {
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
   const size_t n_vox = obj.active.size(), S = seg.t_s.size();
@@ -75,7 +77,8 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
     for (int a = b; a < e; ++a) {
       const std::uint32_t v = obj.active[size_t(a)];
       physics.terms(v, f, 0, channels, t);
-      const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+      const int i = int(v % std::uint32_t(g.n[0])),
+                j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                 k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
       // Segment times are equispaced: one phasor step instead of a polar() per segment and coil.
       const double t0 = seg.t_s[0];
@@ -92,40 +95,46 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
       std::complex<double> w = double(t.amp) * decay_t0 * std::complex<double>(c0, s0);
       const std::complex<double> step = decay_step * std::complex<double>(c1, s1);
       w *= double(nufft.deapod(i, j, k));
-      for (size_t s = 0; s < S; ++s, w *= step) out.phasor[size_t(a) * S + s] = std::complex<float>(w);
-      for (int c = 0; c < channels; ++c) out.coil[size_t(a) * size_t(channels) + size_t(c)] = t.coil[size_t(c)];
+      for (size_t s = 0; s < S; ++s, w *= step)
+        out.phasor[size_t(a) * S + s] = std::complex<float>(w);
+      for (int c = 0; c < channels; ++c)
+        out.coil[size_t(a) * size_t(channels) + size_t(c)] = t.coil[size_t(c)];
     }
   });
 }
 
 void dense_index(const FineObject& obj, std::vector<std::int32_t>& dense) {
   if (obj.grid.size() > size_t(INT32_MAX))
-    throw runtime_failure("engine: fine grid " + std::to_string(obj.grid.n[0]) + "x" + std::to_string(obj.grid.n[1]) +
-                          "x" + std::to_string(obj.grid.n[2]) + " has more voxels than 32-bit voxel indices hold");
+    throw runtime_failure("engine: fine grid " + std::to_string(obj.grid.n[0]) + "x" +
+                          std::to_string(obj.grid.n[1]) + "x" + std::to_string(obj.grid.n[2]) +
+                          " has more voxels than 32-bit voxel indices hold");
   dense.assign(obj.grid.size(), -1);
   for (size_t a = 0; a < obj.active.size(); ++a) dense[obj.active[a]] = std::int32_t(a);
 }
 
-NodeSource::NodeSource(const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense,
-                       const std::array<int, 3>& n, const std::array<int, 3>& m, int bases)
+NodeSource::NodeSource(const NodeWeights& w, const Chunk& ch,
+                       const std::vector<std::int32_t>& dense, const std::array<int, 3>& n,
+                       const std::array<int, 3>& m, int bases)
     : w_(w), ch_(ch), dense_(dense), n_(n), m_(m), bases_(bases) {}
 
-bool NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
+bool NodeSource::fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf,
+                      size_t len) const {
   // The grid's offsets and row are oversampled indices: to fine ones.
   const int fixed = axis == 1 ? (other + n_[2] / 2) % m_[2] : (other + n_[1] / 2) % m_[1];
   return columns(axis, fixed, first, count, true, buf, len);
 }
 
-bool NodeSource::fill_fine(int axis, int fixed, size_t first, size_t count, std::complex<float>* buf, size_t len) const {
+bool NodeSource::fill_fine(int axis, int fixed, size_t first, size_t count,
+                           std::complex<float>* buf, size_t len) const {
   return columns(axis, fixed, first, count, false, buf, len);
 }
 
-bool NodeSource::columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x, std::complex<float>* buf,
-                         size_t len) const {
+bool NodeSource::columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x,
+                         std::complex<float>* buf, size_t len) const {
   const int nx = n_[0], ny = n_[1];
   const size_t C = size_t(w_.channels), S = size_t(w_.segments);
-  // The columns in runs of one x (interleaved bases of a point are adjacent): per run its fine x, per
-  // column its coil and segment, or a coil of −1 for a chunk's unused slot (zero).
+  // The columns in runs of one x (interleaved bases of a point are adjacent): per run its fine x,
+  // per column its coil and segment, or a coil of −1 for a chunk's unused slot (zero).
   struct Run {
     int i, c0, c1;
   };
@@ -143,7 +152,8 @@ bool NodeSource::columns(int axis, int fixed, size_t first, size_t count, bool o
   const std::complex<float>* coil = w_.coil.data();
   const std::complex<float>* phasor = w_.phasor.data();
   const std::int32_t* dense = dense_.data();
-  // axis 1: columns along y in the plane at fine z = fixed; axis 2: along z in the row at fine y = fixed.
+  // axis 1: columns along y in the plane at fine z = fixed; axis 2: along z in the row at fine y =
+  // fixed.
   const int n_along = axis == 1 ? ny : n_[2], m_along = axis == 1 ? m_[1] : m_[2];
   bool any = false;
   for (int e = 0; e < n_along; ++e) {
@@ -165,7 +175,8 @@ bool NodeSource::columns(int axis, int fixed, size_t first, size_t count, bool o
           continue;
         }
         const std::complex<float> uc = u[col_c[c]], qs = q[col_s[c]];
-        dst[size_t(c) * len] = {uc.real() * qs.real() - uc.imag() * qs.imag(), uc.real() * qs.imag() + uc.imag() * qs.real()};
+        dst[size_t(c) * len] = {uc.real() * qs.real() - uc.imag() * qs.imag(),
+                                uc.real() * qs.imag() + uc.imag() * qs.real()};
       }
     }
   }
@@ -178,11 +189,13 @@ bool readout_along_x(const Protocol& p, const LinePlan& l) {
 }
 
 // Same object-frame k per sample as gather_lines (the marks must match the taps it reads).
-std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
+std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan,
+                                    const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines) {
   const Protocol& p = plan.protocol;
   const Eigen::Vector3d h = physics.object().grid.spacing_mm;
-  std::vector<std::uint8_t> rows(size_t(nufft.oversampled()[1]) * size_t(nufft.oversampled()[2]), 0);
+  std::vector<std::uint8_t> rows(size_t(nufft.oversampled()[1]) * size_t(nufft.oversampled()[2]),
+                                 0);
   for (const LineWeight& lw : lines) {
     const LinePlan& l = plan.lines[size_t(lw.line)];
     const LineK k = line_k(p, l, physics.frame(l.pose).A);
@@ -192,7 +205,8 @@ std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, c
       const Eigen::Vector3d ko = ko0 + n * dko;
       const double u[3] = {ko.x() * h.x(), ko.y() * h.y(), ko.z() * h.z()};
       const std::array<int, 2> taps = nufft.first_row_taps(u);
-      if (taps != last) nufft.mark_rows(taps, rows.data());  // consecutive samples mostly share their rows
+      if (taps != last)
+        nufft.mark_rows(taps, rows.data());  // consecutive samples mostly share their rows
       last = taps;
     }
   }
@@ -213,9 +227,9 @@ Part part_of(const Chunk& ch, int s, int span) {
 
 // The x taps of the samples this chunk takes part in, contracted over the line's (y, z) taps.
 // False when the chunk takes no sample of the line.
-bool contract_x_line(const Nufft3& nufft, const Protocol& p, const Segments& seg, const Chunk& ch, int span,
-                     const Eigen::Vector3d& ko0, const Eigen::Vector3d& dko, const Eigen::Vector3d& h,
-                     Nufft3::XLine& out) {
+bool contract_x_line(const Nufft3& nufft, const Protocol& p, const Segments& seg, const Chunk& ch,
+                     int span, const Eigen::Vector3d& ko0, const Eigen::Vector3d& dko,
+                     const Eigen::Vector3d& h, Nufft3::XLine& out) {
   int lo = INT_MAX, hi = INT_MIN;
   for (int n = 0; n < p.n_readout(); ++n) {
     int s;
@@ -233,14 +247,16 @@ bool contract_x_line(const Nufft3& nufft, const Protocol& p, const Segments& seg
 
 }  // namespace
 
-void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
-                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out,
-                  std::complex<float>* carry) {
+void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
+                  const LineWeight* lines, int n_lines, const Chunk& ch, const Segments& seg,
+                  int threads, KSpace& out, std::complex<float>* carry) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
-  const Eigen::Vector3d h = g.spacing_mm, centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
+  const Eigen::Vector3d h = g.spacing_mm,
+                        centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
   const double volume = h.prod();
-  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1, ss = physics.object().supersample;
+  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1,
+            ss = physics.object().supersample;
   detail::parallel_ranges(n_lines, threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     Nufft3::XLine xline;
@@ -252,12 +268,16 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const LineK k = line_k(p, l, f.A);
       const Eigen::Vector3d &ks0 = k.ks0, &dks = k.dks, &ko0 = k.ko0, &dko = k.dko;
       std::complex<float>* dst = out.line(li);
-      std::complex<float>* kept = carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
+      std::complex<float>* kept =
+          carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
       // A readout exactly along the object's x axis shares its (y, z) taps: contract them once.
-      const bool contracted = along_x(dko) && contract_x_line(nufft, p, seg, ch, span, ko0, dko, h, xline);
+      const bool contracted =
+          along_x(dko) && contract_x_line(nufft, p, seg, ch, span, ko0, dko, h, xline);
       auto interpolate = [&](const double u[3], int b0, int count, std::complex<float>* to) {
-        if (contracted) nufft.interpolate_x(xline, u[0], b0, count, to);
-        else nufft.interpolate(u, b0, count, to);
+        if (contracted)
+          nufft.interpolate_x(xline, u[0], b0, count, to);
+        else
+          nufft.interpolate(u, b0, count, to);
       };
       LineFactor factor_of(weight * volume, ss, ko0.cwiseProduct(h), dko.cwiseProduct(h),
                            -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)),
@@ -275,12 +295,18 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
           return;
         }
         const std::complex<double> factor = factor_of.at(u);
-        if (part == Part::whole) interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
-        else interpolate(u, 0, ch.nc, vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
+        if (part == Part::whole)
+          interpolate(u, (s - ch.s0) * ch.stride, span * ch.stride, vals.data());
+        else
+          interpolate(u, 0, ch.nc,
+                      vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
-          std::complex<float> v = part == Part::whole ? vals[size_t(c)] : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
+          std::complex<float> v = part == Part::whole
+                                      ? vals[size_t(c)]
+                                      : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
           if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];
-          dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] += std::complex<float>(factor * std::complex<double>(v));
+          dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] +=
+              std::complex<float>(factor * std::complex<double>(v));
         }
       };
       for (int n = 0; n < nro; ++n) {

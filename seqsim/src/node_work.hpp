@@ -1,6 +1,7 @@
 #pragma once
-// The per-node work of the production path (engine.cpp): fill a chunk's weighted bases at the node's
-// pose, mark the grid rows its lines read, and gather those lines at their exact object-frame k.
+// The per-node work of the production path (engine.cpp): fill a chunk's weighted bases at the
+// node's pose, mark the grid rows its lines read, and gather those lines at their exact
+// object-frame k.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -41,32 +42,37 @@ struct Chunk {
   bool all_segments(int S) const { return s0 == 0 && ns == S; }
 };
 
-// The chunks of a layout in the order they are processed: per coil group, its segment groups in time order.
+// The chunks of a layout in the order they are processed: per coil group, its segment groups in
+// time order.
 std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments);
 
-// The node's voxel weights, computed once for all its chunks (the pose-dependent physics — B1, slab,
-// B0, decay, coil lookup — is the costly part of a fill, and a chunk needs only its coils' share):
-// per active voxel its segment phasors (amplitude · decay · off-resonance phase ·
+// The node's voxel weights, computed once for all its chunks (the pose-dependent physics — B1,
+// slab, B0, decay, coil lookup — is the costly part of a fill, and a chunk needs only its coils'
+// share): per active voxel its segment phasors (amplitude · decay · off-resonance phase ·
 // deapodisation, as complex<float>) and every channel's coil value.
 struct NodeWeights {
   int segments = 0, channels = 0;
   size_t voxels = 0;
   std::vector<std::complex<float>> phasor;  // [voxel][segment]
-  std::vector<std::complex<float>> coil;    // [voxel][channel]: a voxel's channels in one or two cache lines
+  std::vector<std::complex<float>>
+      coil;  // [voxel][channel]: a voxel's channels in one or two cache lines
 };
-void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f, int channels,
-                  const Segments& seg, int threads, NodeWeights& out);
-// The factor each sample of a line carries besides its kernel sum: the node share, the voxel volume,
-// the raster's voxel filter divided out (voxel_filter at the sample's u) and the phase
+void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f,
+                  int channels, const Segments& seg, int threads, NodeWeights& out);
+// The factor each sample of a line carries besides its kernel sum: the node share, the voxel
+// volume, the raster's voxel filter divided out (voxel_filter at the sample's u) and the phase
 // e^{−i2π(k_S·shift + k_O·centre)}. Along the line u and the phase are linear in the sample index,
 // so the filter's sines and the phasor advance by one complex rotation per sample (double; drift
 // ≈ 1e-13 over a readout) instead of seven trigonometric calls per sample. Shared by the 3D gather
 // and the separable path (the same arithmetic).
 class LineFactor {
  public:
-  LineFactor(double weight_volume, int supersample, const Eigen::Vector3d& u0, const Eigen::Vector3d& du,
-             double phase0, double phase_step)
-      : scale_(weight_volume), ss_(supersample), phase_(std::polar(1.0, phase0)), phase_step_(std::polar(1.0, phase_step)) {
+  LineFactor(double weight_volume, int supersample, const Eigen::Vector3d& u0,
+             const Eigen::Vector3d& du, double phase0, double phase_step)
+      : scale_(weight_volume),
+        ss_(supersample),
+        phase_(std::polar(1.0, phase0)),
+        phase_step_(std::polar(1.0, phase_step)) {
     for (int a = 0; a < 3; ++a)
       for (int d = 0; d < 2; ++d) {
         const double f = M_PI / (d == 0 ? 1.0 : double(ss_));
@@ -102,8 +108,8 @@ struct Target {
   KSpace* ks;
 };
 
-// A line's k (cycles/mm) at sample 0 and its step per sample: in the scanner frame k_S = G·k_L, in the
-// object frame k_O = Aᵀ·k_S (A: scanner_from_object, PoseFrame::A).
+// A line's k (cycles/mm) at sample 0 and its step per sample: in the scanner frame k_S = G·k_L, in
+// the object frame k_O = Aᵀ·k_S (A: scanner_from_object, PoseFrame::A).
 struct LineK {
   Eigen::Vector3d ks0, dks, ko0, dko;
 };
@@ -117,21 +123,26 @@ inline LineK line_k(const Protocol& p, const LinePlan& l, const Eigen::Matrix3d&
   return k;
 }
 // The chunk's bases from the node's weights, straight into the first FFT pass's buffers: slot
-// (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero (what the grid's
-// fine part held after a clear and a scatter, before session 9: the same values, so the same bits).
+// (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero (what the
+// grid's fine part held after a clear and a scatter, before session 9: the same values, so the same
+// bits).
 class NodeSource final : public FirstPassSource {
  public:
-  // n, m: the fine and oversampled sizes; bases: interleaved per point (a chunk's stride × segments).
-  NodeSource(const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense, const std::array<int, 3>& n,
-             const std::array<int, 3>& m, int bases);
-  bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const override;
+  // n, m: the fine and oversampled sizes; bases: interleaved per point (a chunk's stride ×
+  // segments).
+  NodeSource(const NodeWeights& w, const Chunk& ch, const std::vector<std::int32_t>& dense,
+             const std::array<int, 3>& n, const std::array<int, 3>& m, int bases);
+  bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf,
+            size_t len) const override;
   // The same with fine indices: the columns at offsets [first, first + count) of fine x·bases +
-  // basis, in the plane at fine z (axis 1) or the row at fine y (axis 2) `fixed` (the separable path).
-  bool fill_fine(int axis, int fixed, size_t first, size_t count, std::complex<float>* buf, size_t len) const;
+  // basis, in the plane at fine z (axis 1) or the row at fine y (axis 2) `fixed` (the separable
+  // path).
+  bool fill_fine(int axis, int fixed, size_t first, size_t count, std::complex<float>* buf,
+                 size_t len) const;
 
  private:
-  bool columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x, std::complex<float>* buf,
-               size_t len) const;
+  bool columns(int axis, int fixed, size_t first, size_t count, bool oversampled_x,
+               std::complex<float>* buf, size_t len) const;
   const NodeWeights& w_;
   const Chunk& ch_;
   const std::vector<std::int32_t>& dense_;
@@ -141,18 +152,22 @@ class NodeSource final : public FirstPassSource {
 // A readout exactly along the object's x axis (k_O's y and z fixed over the line: a still object
 // at the identity pose under unrotated gradients): gather_lines then contracts its (y, z) taps once
 // per line (Nufft3::contract_yz), ≈ 3× cheaper than the per-sample gather.
-inline bool along_x(const Eigen::Vector3d& dk_object) { return dk_object.y() == 0 && dk_object.z() == 0; }
+inline bool along_x(const Eigen::Vector3d& dk_object) {
+  return dk_object.y() == 0 && dk_object.z() == 0;
+}
 bool readout_along_x(const Protocol& p, const LinePlan& l);
 // The (y, z) rows of the oversampled grid that gathering these lines reads (Nufft3::mark_rows).
-std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
+std::vector<std::uint8_t> rows_read(const Nufft3& nufft, const ScanPlan& plan,
+                                    const VoxelPhysics& physics,
                                     const std::vector<LineWeight>& lines);
-// Adds the lines' samples to `out` for the chunk's channels. A sample between segments s and s+1 needs
-// both: when a chunk holds only part of the segments, one between its last segment and the next
-// chunk's first is interpolated in two halves — this chunk's value is kept in `carry` ([line][sample]
-// [channel], stride per sample, for these n_lines) and the next chunk combines it with its own exactly as a
-// whole chunk would, so the result does not depend on the layout. carry: null for whole chunks.
-void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics, const LineWeight* lines,
-                  int n_lines, const Chunk& ch, const Segments& seg, int threads, KSpace& out,
-                  std::complex<float>* carry);
+// Adds the lines' samples to `out` for the chunk's channels. A sample between segments s and s+1
+// needs both: when a chunk holds only part of the segments, one between its last segment and the
+// next chunk's first is interpolated in two halves — this chunk's value is kept in `carry`
+// ([line][sample] [channel], stride per sample, for these n_lines) and the next chunk combines it
+// with its own exactly as a whole chunk would, so the result does not depend on the layout. carry:
+// null for whole chunks.
+void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics& physics,
+                  const LineWeight* lines, int n_lines, const Chunk& ch, const Segments& seg,
+                  int threads, KSpace& out, std::complex<float>* carry);
 
 }  // namespace pmc::seqsim::detail

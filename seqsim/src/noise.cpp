@@ -15,7 +15,9 @@ std::uint64_t mix(std::uint64_t z) {  // splitmix64 finaliser
   return z ^ (z >> 31);
 }
 
-double uniform(std::uint64_t key) { return (double(mix(key) >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
+double uniform(std::uint64_t key) {
+  return (double(mix(key) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
 
 }  // namespace
 
@@ -36,7 +38,8 @@ void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines) {
   });
 }
 
-double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom, const PoseFrame& f) {
+double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
+                         const PoseFrame& f) {
   const FineObject& obj = physics.object();
   const int flesh = phantom.label_of("flesh");
   double sum = 0;

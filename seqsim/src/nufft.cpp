@@ -1,15 +1,15 @@
 #include "pmc/seqsim/nufft.hpp"
 
+#include <immintrin.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <utility>
-#include <immintrin.h>
 
-#include "pmc/core/error.hpp"
 #include "fft_sizes.hpp"
+#include "pmc/core/error.hpp"
 #include "pmc/core/huge_pages.hpp"
 #include "pruned_fft.hpp"
 
@@ -59,7 +59,8 @@ class GridStore {
     return store;
   }
   std::complex<float>* take(size_t bytes, size_t& got) {
-    const size_t rounded = (bytes + 64 + kHugePage - 1) / kHugePage * kHugePage;  // + the gather's over-read
+    const size_t rounded =
+        (bytes + 64 + kHugePage - 1) / kHugePage * kHugePage;  // + the gather's over-read
     void* stale = nullptr;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -97,10 +98,14 @@ class GridStore {
 
 }  // namespace
 
-EsKernel::EsKernel(int width, double sigma) : width_(width), beta_(2.30 * width), half_(0.5 * width) {
-  if (width < 2 || width > 16) throw bad_input("nufft: kernel width=" + std::to_string(width) + " must be in 2..16");
-  if (!(sigma >= 1.25)) throw bad_input("nufft: oversampling sigma=" + std::to_string(sigma) + " must be >= 1.25");
-  if (sigma < 1.9) beta_ = M_PI * std::sqrt(width * width / (sigma * sigma) * (sigma - 0.5) * (sigma - 0.5) - 0.8);
+EsKernel::EsKernel(int width, double sigma)
+    : width_(width), beta_(2.30 * width), half_(0.5 * width) {
+  if (width < 2 || width > 16)
+    throw bad_input("nufft: kernel width=" + std::to_string(width) + " must be in 2..16");
+  if (!(sigma >= 1.25))
+    throw bad_input("nufft: oversampling sigma=" + std::to_string(sigma) + " must be >= 1.25");
+  if (sigma < 1.9)
+    beta_ = M_PI * std::sqrt(width * width / (sigma * sigma) * (sigma - 0.5) * (sigma - 0.5) - 0.8);
   fit_weights();
 }
 
@@ -154,21 +159,24 @@ double EsKernel::fourier(double xi) const {
   double s = 0;
   for (size_t i = 0; i < x.size(); ++i) {
     const double t = x[i] * half_;
-    s += w[i] * (*this)(t) * std::cos(2 * M_PI * xi * t);
+    s += w[i] * (*this)(t)*std::cos(2 * M_PI * xi * t);
   }
   return 2 * half_ * s;
 }
 
 std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
   std::array<int, 3> m{};
-  for (size_t a = 0; a < 3; ++a) m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+  for (size_t a = 0; a < 3; ++a)
+    m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
   return m;
 }
 
-Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads, bool with_grid)
+Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads,
+               bool with_grid)
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
-    if (n[size_t(a)] < 1) throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
+    if (n[size_t(a)] < 1)
+      throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
     m_[size_t(a)] = oversampled_size(n, sigma, width)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
@@ -180,7 +188,8 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
   if (!with_grid) return;
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);
   grid_ = GridStore::instance().take(count * sizeof(std::complex<float>), grid_bytes_);
-  if (!grid_) throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
+  if (!grid_)
+    throw runtime_failure("nufft: cannot allocate " + std::to_string(count * 8 >> 20) + " MiB");
   fft_ = std::make_unique<detail::PrunedFft3>(grid_, n_, m_, px_, n_bases_, fft_threads);
 }
 
@@ -193,7 +202,9 @@ void release_grid_memory() { GridStore::instance().release(); }
 
 int Nufft3::row_pitch(int mx, int bases) { return detail::row_pitch(mx, bases); }
 
-std::size_t Nufft3::bytes() const { return grid_ ? size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8 : 0; }
+std::size_t Nufft3::bytes() const {
+  return grid_ ? size_t(px_) * m_[1] * m_[2] * size_t(n_bases_) * 8 : 0;
+}
 
 void Nufft3::clear() { fft_->clear_fine(); }
 
@@ -204,8 +215,10 @@ void Nufft3::load_basis(int b, const std::complex<float>* values, int k0, int k1
     for (int j = 0; j < n_[1]; ++j) {
       const int jc = j - n_[1] / 2, mj = (jc + m_[1]) % m_[1];
       const float dkj = deapod_[2][size_t(k)] * deapod_[1][size_t(j)];
-      const std::complex<float>* src = values + size_t(n_[0]) * (size_t(j) + size_t(n_[1]) * size_t(k));
-      std::complex<float>* row = grid_ + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
+      const std::complex<float>* src =
+          values + size_t(n_[0]) * (size_t(j) + size_t(n_[1]) * size_t(k));
+      std::complex<float>* row =
+          grid_ + size_t(px_) * (size_t(mj) + size_t(m_[1]) * size_t(mk)) * B + size_t(b);
       for (int i = 0; i < n_[0]; ++i) {
         const int mi = (i - n_[0] / 2 + m_[0]) % m_[0];
         row[size_t(mi) * B] = src[i] * (dkj * deapod_[0][size_t(i)]);
@@ -226,9 +239,13 @@ void Nufft3::transform(const detail::FirstPassSource* source) {
 
 std::string Nufft3::fft_plans() const { return fft_->describe(); }
 
-void Nufft3::transform(const std::uint8_t* rows, PassOrder order, const detail::FirstPassSource* source) {
+void Nufft3::transform(const std::uint8_t* rows, PassOrder order,
+                       const detail::FirstPassSource* source) {
   using O = detail::PrunedFft3::Order;
-  fft_->execute(rows, order == PassOrder::y_first ? O::y_first : order == PassOrder::z_first ? O::z_first : O::automatic,
+  fft_->execute(rows,
+                order == PassOrder::y_first   ? O::y_first
+                : order == PassOrder::z_first ? O::z_first
+                                              : O::automatic,
                 source);
 }
 
@@ -236,7 +253,8 @@ void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) cons
   const int W = kernel_.width();
   for (int qz = 0; qz < W; ++qz) {
     const int z = ((first[1] + qz) % m_[2] + m_[2]) % m_[2];
-    for (int qy = 0; qy < W; ++qy) rows[size_t(((first[0] + qy) % m_[1] + m_[1]) % m_[1]) + size_t(m_[1]) * size_t(z)] = 1;
+    for (int qy = 0; qy < W; ++qy)
+      rows[size_t(((first[0] + qy) % m_[1] + m_[1]) % m_[1]) + size_t(m_[1]) * size_t(z)] = 1;
   }
 }
 
@@ -261,8 +279,8 @@ inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
 // Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
 // known at compile time; 0: any n4 ≤ 32).
 template <int N4>
-void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx, const float* wyz, int W, int n4,
-                __m128* acc) {
+void accumulate(const float* g, const size_t* rows, const size_t* xo, const float* wx,
+                const float* wyz, int W, int n4, __m128* acc) {
   constexpr int kMax = N4 > 0 ? N4 : 32;
   const int n = N4 > 0 ? N4 : n4;
   for (int r = 0; r < W * W; ++r) {
@@ -299,7 +317,9 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   float wyz[256];
   for (int qz = 0; qz < W; ++qz)
     for (int qy = 0; qy < W; ++qy) {
-      rows[qz * W + qy] = (size_t(px_) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 + 2 * size_t(b0);
+      rows[qz * W + qy] =
+          (size_t(px_) * (size_t(idx[1][qy]) + size_t(m_[1]) * size_t(idx[2][qz]))) * B2 +
+          2 * size_t(b0);
       wyz[qz * W + qy] = w[2][qz] * w[1][qy];
     }
   for (int qx = 0; qx < W; ++qx) xo[qx] = size_t(idx[0][qx]) * B2;
@@ -308,13 +328,26 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
   for (int f = 0; f < n4; ++f) acc[f] = _mm_setzero_ps();
   const float* g = reinterpret_cast<const float*>(grid_);
   switch (n4) {
-    case 1: accumulate<1>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    case 2: accumulate<2>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    case 3: accumulate<3>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    case 4: accumulate<4>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    case 6: accumulate<6>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    case 8: accumulate<8>(g, rows, xo, w[0], wyz, W, n4, acc); break;
-    default: accumulate<0>(g, rows, xo, w[0], wyz, W, n4, acc);
+    case 1:
+      accumulate<1>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    case 2:
+      accumulate<2>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    case 3:
+      accumulate<3>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    case 4:
+      accumulate<4>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    case 6:
+      accumulate<6>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    case 8:
+      accumulate<8>(g, rows, xo, w[0], wyz, W, n4, acc);
+      break;
+    default:
+      accumulate<0>(g, rows, xo, w[0], wyz, W, n4, acc);
   }
   alignas(16) float sum[128];
   for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
@@ -332,12 +365,14 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
     kernel_.weights_f(u[a] * m, first, w[a]);
     for (int q = 0; q < W; ++q) {
       const int i = ((first + q) % m + m) % m;
-      row[a][q] = a == 0 ? size_t(px_) * size_t(i) * B2 : size_t(px_) * size_t(m_[1]) * size_t(i) * B2;
+      row[a][q] =
+          a == 0 ? size_t(px_) * size_t(i) * B2 : size_t(px_) * size_t(m_[1]) * size_t(i) * B2;
     }
   }
   out.x_first = x_first;
   out.nx = nx;
-  out.v.assign(size_t(nx) * B2 + 4, 0.0f);  // + the floats interpolate_x may read past the last basis
+  out.v.assign(size_t(nx) * B2 + 4,
+               0.0f);  // + the floats interpolate_x may read past the last basis
   const float* g = reinterpret_cast<const float*>(grid_);
   // The x range is contiguous in memory between wraps: a flat axpy per row and run.
   for (int qz = 0; qz < W; ++qz)
@@ -355,7 +390,8 @@ void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) 
     }
 }
 
-void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count, std::complex<float>* out) const {
+void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count,
+                           std::complex<float>* out) const {
   const int W = kernel_.width();
   const size_t B2 = 2 * size_t(n_bases_);
   const int first = first_tap(ux, m_[0]);

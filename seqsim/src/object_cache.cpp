@@ -22,8 +22,8 @@ struct KeyWriter {
 };
 
 // The texture is code: its type names the callable (a function pointer's address too), and its
-// values on a fixed 9³ lattice inside the bounds (offset from the cell centres, off symmetry planes)
-// tell textures of one type with other captured parameters apart.
+// values on a fixed 9³ lattice inside the bounds (offset from the cell centres, off symmetry
+// planes) tell textures of one type with other captured parameters apart.
 void write_texture(KeyWriter& w, const phantoms::Phantom& p) {
   w.num(p.pd_texture ? 1 : 0);
   if (!p.pd_texture) return;
@@ -96,23 +96,27 @@ void ObjectCache::clear() {
   key_.clear();
 }
 
-ScanObject scan_object(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-                       const EngineOptions& o, const phantoms::Grid3& grid, int n_channels, bool cacheable) {
+ScanObject scan_object(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
+                       const phantoms::Grid3& grid, int n_channels, bool cacheable) {
   auto build = [&] {
     auto obj = std::make_shared<const FineObject>(build_fine_object(plan, phantom, o, grid));
-    return SharedObject{
-        obj, make_coil_table(grid, scanner, o.effects, n_channels, plan.centre_mm, o.coil_table_mm, o.threads)};
+    return SharedObject{obj, make_coil_table(grid, scanner, o.effects, n_channels, plan.centre_mm,
+                                             o.coil_table_mm, o.threads)};
   };
   bool reused = false;
-  const SharedObject shared = cacheable && o.object_cache
-                                  ? o.object_cache->get(object_key(plan, phantom, scanner, o, grid, n_channels), build, reused)
-                                  : build();
+  const SharedObject shared =
+      cacheable && o.object_cache
+          ? o.object_cache->get(object_key(plan, phantom, scanner, o, grid, n_channels), build,
+                                reused)
+          : build();
   ScanObject s{shared.object,
-               VoxelPhysics(*shared.object, phantom, scanner, plan.protocol, o.effects, n_channels, plan.centre_mm,
-                            shared.coil_table),
+               VoxelPhysics(*shared.object, phantom, scanner, plan.protocol, o.effects, n_channels,
+                            plan.centre_mm, shared.coil_table),
                reused};
   const PoseFrame ref = s.physics.frame(plan.lines.front().pose);
-  s.physics.set_df_ref_hz(mean_object_field_hz(*shared.object, ref.b_object, scanner.larmor_hz_per_ppm()));
+  s.physics.set_df_ref_hz(
+      mean_object_field_hz(*shared.object, ref.b_object, scanner.larmor_hz_per_ppm()));
   return s;
 }
 

@@ -27,8 +27,11 @@ class TruthCorrection final : public OrientationSource {
 
 class FileCorrection final : public OrientationSource {
  public:
-  explicit FileCorrection(const std::string& path) : g_(phantoms::read_motion_csv(path)), path_(path) {}
-  Eigen::Quaterniond rotation(const TrTiming& t) override { return g_.at(t.t_echo_s).q_scanner_from_object; }
+  explicit FileCorrection(const std::string& path)
+      : g_(phantoms::read_motion_csv(path)), path_(path) {}
+  Eigen::Quaterniond rotation(const TrTiming& t) override {
+    return g_.at(t.t_echo_s).q_scanner_from_object;
+  }
   std::string name() const override { return path_; }
 
  private:
@@ -40,7 +43,8 @@ class FileCorrection final : public OrientationSource {
 
 std::unique_ptr<OrientationSource> make_no_correction() { return std::make_unique<NoCorrection>(); }
 
-std::unique_ptr<OrientationSource> make_truth_correction(const phantoms::Trajectory& truth, double t0_s) {
+std::unique_ptr<OrientationSource> make_truth_correction(const phantoms::Trajectory& truth,
+                                                         double t0_s) {
   return std::make_unique<TruthCorrection>(truth, t0_s);
 }
 
@@ -48,7 +52,8 @@ std::unique_ptr<OrientationSource> make_file_correction(const std::string& csv_p
   return std::make_unique<FileCorrection>(csv_path);
 }
 
-std::unique_ptr<OrientationSource> make_orientation_source(const std::string& spec, const phantoms::Trajectory& truth,
+std::unique_ptr<OrientationSource> make_orientation_source(const std::string& spec,
+                                                           const phantoms::Trajectory& truth,
                                                            double t0_s) {
   if (spec == "none") return make_no_correction();
   if (spec == "truth") return make_truth_correction(truth, t0_s);

@@ -14,11 +14,13 @@ std::string num(double v) {
   return s.str();
 }
 
-void require(bool ok, const std::string& where, const std::string& key, double value, const std::string& rule) {
+void require(bool ok, const std::string& where, const std::string& key, double value,
+             const std::string& rule) {
   if (!ok) throw bad_input("protocol " + where + ": " + key + "=" + num(value) + " " + rule);
 }
 
-Protocol make(std::string name, std::array<int, 3> m, Eigen::Vector3d vox, double tr, double te, double flip) {
+Protocol make(std::string name, std::array<int, 3> m, Eigen::Vector3d vox, double tr, double te,
+              double flip) {
   Protocol p;
   p.name = std::move(name);
   p.matrix = m;
@@ -44,21 +46,23 @@ void Protocol::line_indices(int tr, int& phase, int& partition) const {
 }
 
 int Protocol::tr_of(int phase, int partition) const {
-  return line_order == LineOrder::kPhaseOuter ? phase * matrix[2] + partition : partition * matrix[1] + phase;
+  return line_order == LineOrder::kPhaseOuter ? phase * matrix[2] + partition
+                                              : partition * matrix[1] + phase;
 }
 
 Eigen::Vector3d Protocol::k_logical(int phase, int partition, double n) const {
   const Eigen::Vector3d fov = fov_mm();
-  return {(n - n_readout() / 2) / (readout_oversampling * fov.x()), (phase - matrix[1] / 2) / fov.y(),
-          (partition - matrix[2] / 2) / fov.z()};
+  return {(n - n_readout() / 2) / (readout_oversampling * fov.x()),
+          (phase - matrix[1] / 2) / fov.y(), (partition - matrix[2] / 2) / fov.z()};
 }
 
 void Protocol::validate(const std::string& where) const {
   const char* axes[3] = {"matrix[0] (read)", "matrix[1] (phase)", "matrix[2] (partition)"};
   for (int a = 0; a < 3; ++a) {
-    require(matrix[size_t(a)] > 0 && matrix[size_t(a)] <= 4096, where, axes[a], matrix[size_t(a)], "must be in 1..4096");
-    require(std::isfinite(voxel_mm[a]) && voxel_mm[a] > 0, where, "voxel_mm[" + std::to_string(a) + "]",
-            voxel_mm[a], "must be a finite number > 0");
+    require(matrix[size_t(a)] > 0 && matrix[size_t(a)] <= 4096, where, axes[a], matrix[size_t(a)],
+            "must be in 1..4096");
+    require(std::isfinite(voxel_mm[a]) && voxel_mm[a] > 0, where,
+            "voxel_mm[" + std::to_string(a) + "]", voxel_mm[a], "must be a finite number > 0");
   }
   require(matrix[0] % 2 == 0, where, "matrix[0] (read)", matrix[0], "must be even");
   require(readout_oversampling >= 1 && readout_oversampling <= 4, where, "readout_oversampling",
@@ -67,16 +71,17 @@ void Protocol::validate(const std::string& where) const {
   require(std::isfinite(te_ms) && te_ms > 0, where, "te_ms", te_ms, "must be a finite number > 0");
   require(std::isfinite(flip_deg) && flip_deg > 0 && flip_deg < 180, where, "flip_deg", flip_deg,
           "must be in (0, 180)");
-  require(std::isfinite(bandwidth_hz_per_pixel) && bandwidth_hz_per_pixel > 0, where, "bandwidth_hz_per_pixel",
-          bandwidth_hz_per_pixel, "must be a finite number > 0");
-  require(std::isfinite(slab_mm) && slab_mm > 0, where, "slab_mm", slab_mm, "must be a finite number > 0");
+  require(std::isfinite(bandwidth_hz_per_pixel) && bandwidth_hz_per_pixel > 0, where,
+          "bandwidth_hz_per_pixel", bandwidth_hz_per_pixel, "must be a finite number > 0");
+  require(std::isfinite(slab_mm) && slab_mm > 0, where, "slab_mm", slab_mm,
+          "must be a finite number > 0");
   const double half_ro_ms = 0.5e3 * readout_s();
   require(te_ms - half_ro_ms >= 1.0, where, "te_ms", te_ms,
           "must leave >= 1 ms before the readout (te_ms - readout/2 = " + num(te_ms - half_ro_ms) +
               " ms, readout " + num(2 * half_ro_ms) + " ms)");
   require(te_ms + half_ro_ms <= tr_ms - 0.5, where, "te_ms", te_ms,
-          "must end the readout >= 0.5 ms before TR (te_ms + readout/2 = " + num(te_ms + half_ro_ms) +
-              " ms > tr_ms - 0.5 = " + num(tr_ms - 0.5) + " ms)");
+          "must end the readout >= 0.5 ms before TR (te_ms + readout/2 = " +
+              num(te_ms + half_ro_ms) + " ms > tr_ms - 0.5 = " + num(tr_ms - 0.5) + " ms)");
 }
 
 Protocol preset_protocol(const std::string& name) {
@@ -88,7 +93,8 @@ Protocol preset_protocol(const std::string& name) {
   else if (name == "quick")
     p = make("quick", {80, 64, 16}, {2.0, 2.5, 8.0}, 7.5, 3.76, 8);
   else
-    throw bad_input("protocol: unknown preset '" + name + "' (expected fig9, fig8, quick or a FILE.toml)");
+    throw bad_input("protocol: unknown preset '" + name +
+                    "' (expected fig9, fig8, quick or a FILE.toml)");
   p.validate("preset " + name);
   return p;
 }
@@ -96,7 +102,8 @@ Protocol preset_protocol(const std::string& name) {
 std::vector<std::string> preset_names() { return {"fig9", "fig8", "quick"}; }
 
 Protocol resolve_protocol(const std::string& preset_or_file) {
-  const bool is_file = preset_or_file.size() > 5 && preset_or_file.substr(preset_or_file.size() - 5) == ".toml";
+  const bool is_file =
+      preset_or_file.size() > 5 && preset_or_file.substr(preset_or_file.size() - 5) == ".toml";
   return is_file ? load_protocol_toml(preset_or_file) : preset_protocol(preset_or_file);
 }
 

@@ -1,11 +1,11 @@
 // Protocol files: every key is checked for type and range; unknown keys are errors, so a typo never
 // silently leaves a default in place.
+#include <toml++/toml.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "pmc/core/error.hpp"
 #include "pmc/seqsim/protocol.hpp"
@@ -40,11 +40,13 @@ int integer(const std::string& file, const std::string& key, const toml::node& n
 }
 
 template <typename T, typename F>
-std::array<T, 3> triple(const std::string& file, const std::string& key, const toml::node& n, F get) {
+std::array<T, 3> triple(const std::string& file, const std::string& key, const toml::node& n,
+                        F get) {
   const toml::array* a = n.as_array();
   if (!a || a->size() != 3) fail(file, key, show(n), "must be an array of 3 values");
   std::array<T, 3> out{};
-  for (size_t i = 0; i < 3; ++i) out[i] = get(file, key + "[" + std::to_string(i) + "]", *a->get(i));
+  for (size_t i = 0; i < 3; ++i)
+    out[i] = get(file, key + "[" + std::to_string(i) + "]", *a->get(i));
   return out;
 }
 
@@ -76,7 +78,8 @@ void apply(Protocol& p, const std::string& file, const std::string& key, const t
     p.line_order = *s == "phase_outer" ? LineOrder::kPhaseOuter : LineOrder::kPartitionOuter;
   } else {
     fail(file, key, show(n),
-         "is not a protocol key (expected preset, name, matrix, voxel_mm, readout_oversampling, tr_ms, te_ms, "
+         "is not a protocol key (expected preset, name, matrix, voxel_mm, readout_oversampling, "
+         "tr_ms, te_ms, "
          "flip_deg, bandwidth_hz_per_pixel, slab_mm, line_order)");
   }
 }
@@ -86,7 +89,8 @@ void apply(Protocol& p, const std::string& file, const std::string& key, const t
 Protocol load_protocol_toml(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
-    throw bad_input("protocol " + path + ": not a readable file (expected a preset name or a .toml file)");
+    throw bad_input("protocol " + path +
+                    ": not a readable file (expected a preset name or a .toml file)");
   std::ifstream in(path);
   if (!in) throw bad_input("protocol " + path + ": cannot open the file");
   toml::table table;
@@ -94,13 +98,14 @@ Protocol load_protocol_toml(const std::string& path) {
     table = toml::parse(in, path);
   } catch (const toml::parse_error& e) {
     const auto& b = e.source().begin;
-    throw bad_input("protocol " + path + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) +
-                    ": malformed TOML: " + std::string(e.description()));
+    throw bad_input("protocol " + path + ":" + std::to_string(b.line) + ":" +
+                    std::to_string(b.column) + ": malformed TOML: " + std::string(e.description()));
   }
   Protocol p = preset_protocol("quick");
   bool slab_given = false;
   if (const toml::node* base = table.get("preset")) {
-    if (!base->is_string()) fail(path, "preset", show(*base), "must be a string (fig9, fig8 or quick)");
+    if (!base->is_string())
+      fail(path, "preset", show(*base), "must be a string (fig9, fig8 or quick)");
     const std::string name = *base->value<std::string>();
     if (name != "fig9" && name != "fig8" && name != "quick")
       fail(path, "preset", "\"" + name + "\"", "is not a preset (expected fig9, fig8 or quick)");

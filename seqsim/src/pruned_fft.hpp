@@ -39,18 +39,20 @@ std::mutex& fftw_planner_mutex();
 // passes' results). fill writes, for `count` columns one after another in buf (column c at
 // buf + c·len), every element in the fine index range of `axis` (1: y, 2: z), at its oversampled
 // index (as the grid holds it: (i − n/2) mod M): the columns at interleaved offsets
-// [first, first + count) (x·B + basis) of the row at oversampled `other` (z for axis y, y for axis z).
-// It returns false when every value it wrote is zero.
+// [first, first + count) (x·B + basis) of the row at oversampled `other` (z for axis y, y for axis
+// z). It returns false when every value it wrote is zero.
 class FirstPassSource {
  public:
   virtual ~FirstPassSource() = default;
-  virtual bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf, size_t len) const = 0;
+  virtual bool fill(int axis, int other, size_t first, size_t count, std::complex<float>* buf,
+                    size_t len) const = 0;
 };
 
 class PrunedFft3 {
  public:
   // pitch: points per x row in memory (≥ m[0]; Nufft3::pitch).
-  PrunedFft3(std::complex<float>* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch, int n_bases, int threads);
+  PrunedFft3(std::complex<float>* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch,
+             int n_bases, int threads);
   ~PrunedFft3();
   PrunedFft3(const PrunedFft3&) = delete;
   PrunedFft3& operator=(const PrunedFft3&) = delete;
@@ -59,10 +61,11 @@ class PrunedFft3 {
   // rows: My × Mz mask of the (y, z) rows wanted (nullptr: all); the others are left undefined.
   // The pass order (automatic: the cheaper for these rows; all rows: z first).
   enum class Order { automatic, z_first, y_first };
-  void execute(const std::uint8_t* rows, Order order = Order::automatic, const FirstPassSource* source = nullptr) const;
+  void execute(const std::uint8_t* rows, Order order = Order::automatic,
+               const FirstPassSource* source = nullptr) const;
   std::string describe() const;  // FFTW's description of the three pass plans (tests)
 
- struct Range {  // [first, first + count) of one axis
+  struct Range {  // [first, first + count) of one axis
     int first, count;
   };
 
@@ -70,15 +73,16 @@ class PrunedFft3 {
   struct Tile {
     size_t first, count;  // complex values, contiguous within a plane (z pass) or a row (y pass)
   };
-  static constexpr int kTile = 32;  // columns per y/z piece (measured best of 4..256 for the z pass)
+  static constexpr int kTile =
+      32;  // columns per y/z piece (measured best of 4..256 for the z pass)
   std::complex<float>* grid_;
   std::array<int, 3> n_, m_;
   int px_, b_, threads_;
   std::array<std::vector<Range>, 3> nonzero_;
   std::array<std::vector<int>, 3> nonzero_index_;  // all indices in the ranges, per axis
   std::array<std::vector<Range>, 3> zero_;         // the rest of each axis
-  std::vector<std::complex<float>*> buffers_;       // two per thread: a pass's input, its output
-  size_t x_stride_ = 0;                             // per basis in the x pass's buffers (Mx rounded up to 8)
+  std::vector<std::complex<float>*> buffers_;      // two per thread: a pass's input, its output
+  size_t x_stride_ = 0;  // per basis in the x pass's buffers (Mx rounded up to 8)
   void *plan_x_ = nullptr, *plan_y_ = nullptr, *plan_z_ = nullptr;
   std::vector<Tile> z_tiles_, y_tiles_;  // the non-zero (x, y) columns / x columns, ≤ kTile wide
   void pass_z(const std::vector<std::uint8_t>& planes, const FirstPassSource* source) const;
@@ -86,7 +90,8 @@ class PrunedFft3 {
   void pass_x(const std::vector<int>& rows) const;
   // y first: y over the non-zero z planes writing back the y values in ys_wanted; then z over
   // the non-zero x columns of those y values, writing back the marked rows.
-  void pass_y_first(const std::vector<std::uint8_t>& ys_wanted, const FirstPassSource* source) const;
+  void pass_y_first(const std::vector<std::uint8_t>& ys_wanted,
+                    const FirstPassSource* source) const;
   void pass_z_after_y(const std::vector<int>& ys, const std::uint8_t* rows) const;
 };
 

@@ -18,8 +18,9 @@ namespace {
 
 ISMRMRD::EncodingSpace space(int nx, int ny, int nz, const Eigen::Vector3d& fov) {
   ISMRMRD::EncodingSpace s;
-  s.matrixSize = ISMRMRD::MatrixSize(static_cast<unsigned short>(nx), static_cast<unsigned short>(ny),
-                                     static_cast<unsigned short>(nz));
+  s.matrixSize =
+      ISMRMRD::MatrixSize(static_cast<unsigned short>(nx), static_cast<unsigned short>(ny),
+                          static_cast<unsigned short>(nz));
   s.fieldOfView_mm = {float(fov.x()), float(fov.y()), float(fov.z())};
   return s;
 }
@@ -28,7 +29,8 @@ ISMRMRD::Limit limit(int n) {
   return ISMRMRD::Limit(0, static_cast<unsigned short>(n - 1), static_cast<unsigned short>(n / 2));
 }
 
-std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& info, const std::string& incomplete) {
+std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& info,
+                       const std::string& incomplete) {
   const Protocol& p = plan.protocol;
   ISMRMRD::IsmrmrdHeader h;
   ISMRMRD::AcquisitionSystemInformation sys;
@@ -55,7 +57,9 @@ std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& in
   seq.sequence_type = std::string("RF-spoiled 3D GRE");
   h.sequenceParameters = seq;
   ISMRMRD::UserParameters up;
-  auto str = [&](const char* name, const std::string& v) { up.userParameterString.push_back({name, v}); };
+  auto str = [&](const char* name, const std::string& v) {
+    up.userParameterString.push_back({name, v});
+  };
   str("protocol", p.name);
   str("line_order", to_string(p.line_order));
   str("phantom", info.phantom);
@@ -79,8 +83,8 @@ void set_dir(float (&dst)[3], const Eigen::Vector3d& v_scanner) {
   for (int a = 0; a < 3; ++a) dst[a] = float(l[a]);
 }
 
-void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const LinePlan& l, const KSpace& ks,
-                      int index, const RawInfo& info, bool last) {
+void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const LinePlan& l,
+                      const KSpace& ks, int index, const RawInfo& info, bool last) {
   const Protocol& p = plan.protocol;
   acq.resize(static_cast<uint16_t>(ks.n_samples), static_cast<uint16_t>(ks.n_coils));
   acq.clearAllFlags();
@@ -110,7 +114,9 @@ void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const Lin
 void check_writable(const std::string& path) {
   const std::string partial = path + ".partial";
   std::ofstream probe(partial, std::ios::binary | std::ios::trunc);
-  if (!probe) throw bad_input("output " + path + ": cannot create " + partial + " (directory missing or not writable)");
+  if (!probe)
+    throw bad_input("output " + path + ": cannot create " + partial +
+                    " (directory missing or not writable)");
   probe.close();
   std::remove(partial.c_str());
 }
@@ -119,8 +125,8 @@ namespace {
 
 void ignore_ismrmrd_error(const char*, int, const char*, int, const char*) {}
 
-// Once per process, before HDF5 is first used here: errors come back as exceptions (the user sees one
-// line, not HDF5's and ISMRMRD's stacks), and HDF5 registers no exit-time cleanup. That cleanup
+// Once per process, before HDF5 is first used here: errors come back as exceptions (the user sees
+// one line, not HDF5's and ISMRMRD's stacks), and HDF5 registers no exit-time cleanup. That cleanup
 // (H5_term_library → H5F__close_cb) segfaults on a file whose close failed after a write error
 // (EFBIG/ENOSPC); every file we write is closed explicitly, so there is nothing left for it to do.
 void quiet_hdf5() {
@@ -140,15 +146,16 @@ std::string write_cause(const std::string& what) {
   const auto k = what.find(key);
   if (k != std::string::npos) {
     const auto end = what.find('\'', k + key.size());
-    std::string msg = what.substr(k + key.size(), end == std::string::npos ? std::string::npos : end - k - key.size());
+    std::string msg = what.substr(
+        k + key.size(), end == std::string::npos ? std::string::npos : end - k - key.size());
     return msg + " (disk full or file size limit?)";
   }
   return what.substr(0, what.find('\n'));
 }
 
 // The first plan.lines.size() lines of ks into PATH.partial; renamed to PATH only when complete.
-void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info,
-                 const std::string& incomplete) {
+void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks,
+                 const RawInfo& info, const std::string& incomplete) {
   check_writable(path);
   quiet_hdf5();
   const std::string partial = path + ".partial";
@@ -159,7 +166,8 @@ void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks
       d.writeHeader(header_xml(plan, ks, info, incomplete));
       ISMRMRD::Acquisition acq;
       for (int i = 0; i < n; ++i) {
-        fill_acquisition(acq, plan, plan.lines[size_t(i)], ks, i, info, incomplete.empty() && i == n - 1);
+        fill_acquisition(acq, plan, plan.lines[size_t(i)], ks, i, info,
+                         incomplete.empty() && i == n - 1);
         d.appendAcquisition(acq);
       }
     }
@@ -169,24 +177,28 @@ void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks
     throw;
   } catch (const std::exception& e) {
     std::remove(partial.c_str());
-    throw runtime_failure("raw writer: cannot write " + partial + ": " + write_cause(e.what()) + "; " + path +
-                          " not written");
+    throw runtime_failure("raw writer: cannot write " + partial + ": " + write_cause(e.what()) +
+                          "; " + path + " not written");
   }
 }
 
 }  // namespace
 
-void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info) {
-  if (ks.n_lines != int(plan.lines.size())) throw bad_input("raw writer: k-space and plan disagree on the line count");
+void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks,
+                   const RawInfo& info) {
+  if (ks.n_lines != int(plan.lines.size()))
+    throw bad_input("raw writer: k-space and plan disagree on the line count");
   write_lines(path, plan, ks, info, "");
 }
 
-std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& plan, const KSpace& ks,
-                                     const RawInfo& info, int lines_planned) {
+std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& plan,
+                                     const KSpace& ks, const RawInfo& info, int lines_planned) {
   const int n = int(plan.lines.size());
-  if (n > ks.n_lines && n > 0) throw bad_input("raw writer: the plan has more lines than the k-space");
-  write_lines(path, plan, ks, info,
-              "interrupted: " + std::to_string(n) + " of " + std::to_string(lines_planned) + " lines");
+  if (n > ks.n_lines && n > 0)
+    throw bad_input("raw writer: the plan has more lines than the k-space");
+  write_lines(
+      path, plan, ks, info,
+      "interrupted: " + std::to_string(n) + " of " + std::to_string(lines_planned) + " lines");
   return path + ".partial";
 }
 

@@ -21,14 +21,16 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
       std::fill(acc.begin(), acc.end(), std::complex<double>());
       for (std::uint32_t v : obj.active) {
         physics.terms(v, f, 0, nc, t);
-        const int i = int(v % std::uint32_t(g.n[0])), j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+        const int i = int(v % std::uint32_t(g.n[0])),
+                  j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                   k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
         const Eigen::Vector3d x_s = f.A * g.position_mm(i, j, k) + f.shift_mm + t.gradnl_mm;
         for (int n = 0; n < nro; ++n) {
           const Eigen::Vector3d k_s = l.G * p.k_logical(l.phase, l.partition, n);
           const std::complex<double> e_k = std::polar(1.0, -2 * M_PI * k_s.dot(x_s));
           for (int c = 0; c < nc; ++c)
-            acc[size_t(c * nro + n)] += e_k * voxel_weight(t, c, p.sample_time_s(n), physics.te_s());
+            acc[size_t(c * nro + n)] +=
+                e_k * voxel_weight(t, c, p.sample_time_s(n), physics.te_s());
         }
       }
       std::complex<float>* dst = ks.line(li);
@@ -36,7 +38,8 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
         const Eigen::Vector3d k_o = f.A.transpose() * (l.G * p.k_logical(l.phase, l.partition, n));
         const double u[3] = {k_o.x() * h.x(), k_o.y() * h.y(), k_o.z() * h.z()};
         const double box = h.prod() / voxel_filter(u, obj.supersample);
-        for (int c = 0; c < nc; ++c) dst[size_t(c * nro + n)] = std::complex<float>(acc[size_t(c * nro + n)] * box);
+        for (int c = 0; c < nc; ++c)
+          dst[size_t(c * nro + n)] = std::complex<float>(acc[size_t(c * nro + n)] * box);
       }
     }
   });

@@ -7,7 +7,8 @@ TrTiming tr_timing(const Protocol& p, int tr) {
   return {tr, t_start, t_start + p.te_ms * 1e-3};
 }
 
-ScanPlan plan_scan(const Protocol& protocol, const phantoms::Trajectory& motion, OrientationSource& source) {
+ScanPlan plan_scan(const Protocol& protocol, const phantoms::Trajectory& motion,
+                   OrientationSource& source) {
   ScanPlan plan{protocol, motion.centre_mm(), {}};
   plan.lines.resize(size_t(protocol.n_lines()));
   for (int tr = 0; tr < protocol.n_lines(); ++tr) {

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <cstdlib>
+#include <numeric>
 #include <string>
 
 #include "parallel.hpp"
@@ -20,9 +20,10 @@ namespace {
 using cfloat = std::complex<float>;
 using core::allocate_huge;
 using core::huge_rounded;
-constexpr int kCols = 32;           // columns per y or z piece (the plans' fixed batch)
-constexpr double kAlong = 1e-10;    // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
-constexpr double kSameU = 1e-11;    // u values (cycles per fine sample) closer than this share their taps
+constexpr int kCols = 32;         // columns per y or z piece (the plans' fixed batch)
+constexpr double kAlong = 1e-10;  // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
+constexpr double kSameU =
+    1e-11;  // u values (cycles per fine sample) closer than this share their taps
 
 // W wrapped tap indices and weights of one u on one axis.
 struct Taps {
@@ -45,7 +46,9 @@ bool lines_along_object_x(const std::vector<const ScanPlan*>& plans) {
   for (const ScanPlan* plan : plans)
     for (const LinePlan& l : plan->lines) {
       // A as VoxelPhysics::frame computes it.
-      const Eigen::Vector3d dko = line_k(plan->protocol, l, l.pose.q_scanner_from_object.normalized().toRotationMatrix()).dko;
+      const Eigen::Vector3d dko =
+          line_k(plan->protocol, l, l.pose.q_scanner_from_object.normalized().toRotationMatrix())
+              .dko;
       const double tol = kAlong * dko.norm();
       if (!(std::abs(dko.y()) <= tol && std::abs(dko.z()) <= tol)) return false;
     }
@@ -61,9 +64,9 @@ struct SeparableNode::Impl {
   size_t ldx = 0;  // per basis in the x pass's buffers: Mx rounded up to 8 (64-byte aligned rows)
   void *plan_x = nullptr, *plan_y = nullptr, *plan_z = nullptr;
   std::vector<cfloat*> buffers;  // per thread: input, output
-  // The y pass's and the z pass's results. Kept from node to node and grown without copying, on huge
-  // pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page, 0.2–0.4 s
-  // a node on this VM.
+  // The y pass's and the z pass's results. Kept from node to node and grown without copying, on
+  // huge pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page,
+  // 0.2–0.4 s a node on this VM.
   struct Buffer {
     cfloat* p = nullptr;
     size_t capacity = 0;
@@ -74,7 +77,9 @@ struct SeparableNode::Impl {
         const size_t bytes = huge_rounded(std::max(n, capacity + capacity / 2) * sizeof(cfloat));
         p = static_cast<cfloat*>(allocate_huge(bytes));
         capacity = 0;
-        if (!p) throw runtime_failure("engine: cannot allocate " + std::to_string(bytes >> 20) + " MiB for the separable passes");
+        if (!p)
+          throw runtime_failure("engine: cannot allocate " + std::to_string(bytes >> 20) +
+                                " MiB for the separable passes");
         capacity = bytes / sizeof(cfloat);
       }
       return p;
@@ -83,14 +88,21 @@ struct SeparableNode::Impl {
   Buffer t1, t2;
 
   Impl(const Nufft3& nu, int ch, const Segments& sg, double gib, int th)
-      : nufft(nu), channels(ch), segments(int(sg.t_s.size())), threads(std::max(1, th)), seg(sg),
-        budget_bytes(gib * double(1ull << 30)), n(nu.n()), m(nu.oversampled()) {
+      : nufft(nu),
+        channels(ch),
+        segments(int(sg.t_s.size())),
+        threads(std::max(1, th)),
+        seg(sg),
+        budget_bytes(gib * double(1ull << 30)),
+        n(nu.n()),
+        m(nu.oversampled()) {
     ldx = (size_t(m[0]) + 7) / 8 * 8;
-    const size_t words =
-        std::max({size_t(kCols) * size_t(m[1]), size_t(kCols) * size_t(m[2]), ldx * size_t(channels * segments)});
+    const size_t words = std::max({size_t(kCols) * size_t(m[1]), size_t(kCols) * size_t(m[2]),
+                                   ldx * size_t(channels * segments)});
     for (int t = 0; t < 2 * threads; ++t) {
       buffers.push_back(static_cast<cfloat*>(fftwf_malloc(words * sizeof(cfloat))));
-      if (!buffers.back()) throw runtime_failure("engine: cannot allocate the separable path's FFT buffers");
+      if (!buffers.back())
+        throw runtime_failure("engine: cannot allocate the separable path's FFT buffers");
       std::fill_n(buffers.back(), words, cfloat());
     }
     plan_x = plan_contiguous(m[0], 1, buffers[0], buffers[1]);
@@ -104,19 +116,22 @@ struct SeparableNode::Impl {
   // Coils per group (all segments) whose T1 and T2 fit the budget, for a node of n_y distinct u_y
   // and n_pairs distinct (u_y, u_z).
   int coils_per_group(size_t n_y, size_t n_pairs) const {
-    const double per_coil = 8.0 * double(segments) * double(n[0]) * (double(n_y) * double(n[2]) + double(n_pairs));
+    const double per_coil =
+        8.0 * double(segments) * double(n[0]) * (double(n_y) * double(n[2]) + double(n_pairs));
     return std::clamp(int(budget_bytes / per_coil), 1, channels);
   }
 };
 
-SeparableNode::SeparableNode(const Nufft3& nufft, int channels, const Segments& seg, double memory_gib, int threads)
+SeparableNode::SeparableNode(const Nufft3& nufft, int channels, const Segments& seg,
+                             double memory_gib, int threads)
     : impl_(std::make_unique<Impl>(nufft, channels, seg, memory_gib, threads)) {}
 
 SeparableNode::~SeparableNode() = default;
 
-bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& physics, const NodeWeights& w,
-                        const std::vector<std::int32_t>& dense_of_object, const std::vector<LineWeight>& lines,
-                        size_t block, EngineStats& st, const std::function<bool(int)>& block_done) {
+bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& physics,
+                        const NodeWeights& w, const std::vector<std::int32_t>& dense_of_object,
+                        const std::vector<LineWeight>& lines, size_t block, EngineStats& st,
+                        const std::function<bool(int)>& block_done) {
   Impl& d = *impl_;
   const Nufft3& nufft = d.nufft;
   const int W = nufft.width(), S = d.segments;
@@ -137,7 +152,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
       const ScanPlan& plan = *targets[t].plan;
       const LinePlan& l = plan.lines[size_t(lines[q].line)];
       const LineK k = line_k(plan.protocol, l, physics.frame(l.pose).A);
-      const Eigen::Vector3d mid = k.ko0 + 0.5 * plan.protocol.n_readout() * k.dko;  // y, z fixed to ~1e-10
+      const Eigen::Vector3d mid =
+          k.ko0 + 0.5 * plan.protocol.n_readout() * k.dko;  // y, z fixed to ~1e-10
       refs.push_back({int(t), int(q), mid.y() * h.y(), mid.z() * h.z()});
     }
   std::vector<size_t> order(refs.size());
@@ -146,7 +162,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
     return refs[a].uy < refs[b].uy || (refs[a].uy == refs[b].uy && refs[a].uz < refs[b].uz);
   });
   std::vector<Taps> y_taps, z_taps;
-  std::vector<size_t> slot_pairs{0};     // pairs of slot s: [slot_pairs[s], slot_pairs[s+1])
+  std::vector<size_t> slot_pairs{0};  // pairs of slot s: [slot_pairs[s], slot_pairs[s+1])
   {
     double slot_u = 0;
     size_t i = 0;
@@ -185,13 +201,16 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
       Stage stage(st.seconds_fft, st.cpu_fft);
       parallel_slices(nz * pieces, d.threads, [&](int t, int b, int e) {
         cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
-        std::fill_n(in, size_t(kCols) * size_t(My), cfloat());  // the zero part of every column stays zero
-        // A group is the chunk of its coils × every segment: basis s·nc + c, as the 3D path's chunks.
+        std::fill_n(in, size_t(kCols) * size_t(My),
+                    cfloat());  // the zero part of every column stays zero
+        // A group is the chunk of its coils × every segment: basis s·nc + c, as the 3D path's
+        // chunks.
         const Chunk group_chunk{c0, nc, nc, 0, S};
         const NodeSource source(w, group_chunk, dense_of_object, d.n, d.m, nb);
         for (int item = b; item < e; ++item) {
           const int z = item / pieces;
-          const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
+          const size_t c_first = size_t(item % pieces) * kCols,
+                       count = std::min<size_t>(kCols, cols - c_first);
           if (!source.fill_fine(1, z, c_first, count, in, size_t(My))) {  // empty: zero in t1
             for (size_t slot = 0; slot < n_slots; ++slot)
               std::fill_n(t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
@@ -219,7 +238,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
         std::fill_n(in, size_t(kCols) * size_t(Mz), cfloat());
         for (int item = b; item < e; ++item) {
           const size_t slot = size_t(item / pieces);
-          const size_t c_first = size_t(item % pieces) * kCols, count = std::min<size_t>(kCols, cols - c_first);
+          const size_t c_first = size_t(item % pieces) * kCols,
+                       count = std::min<size_t>(kCols, cols - c_first);
           for (int z = 0; z < nz; ++z) {
             const cfloat* src = t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first;
             const size_t mz = size_t(wrap_index(z, nz, Mz));
@@ -239,7 +259,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
         }
       });
     }
-    // x: per line (and target) in time order, in blocks after which the last group's lines are final.
+    // x: per line (and target) in time order, in blocks after which the last group's lines are
+    // final.
     const size_t per_block = last_group ? block * targets.size() : refs.size();
     for (size_t r0 = 0; r0 < refs.size(); r0 += per_block) {
       const size_t r1 = std::min(refs.size(), r0 + per_block);
@@ -247,7 +268,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
         Stage stage(st.seconds_gather, st.cpu_gather);
         parallel_slices(int(r1 - r0), d.threads, [&](int t, int b, int e) {
           cfloat *in = d.buffers[2 * size_t(t)], *out = d.buffers[2 * size_t(t) + 1];
-          for (int bb = 0; bb < nb; ++bb) std::fill_n(in + size_t(bb) * d.ldx, size_t(Mx), cfloat());
+          for (int bb = 0; bb < nb; ++bb)
+            std::fill_n(in + size_t(bb) * d.ldx, size_t(Mx), cfloat());
           for (int item = b; item < e; ++item) {
             const Ref& ref = refs[r0 + size_t(item)];
             const Target& target = targets[size_t(ref.target)];
@@ -262,9 +284,11 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
             const cfloat* src = t2 + size_t(ref.pair) * cols;
             for (int x = 0; x < nx; ++x) {
               const size_t mx = size_t(wrap_index(x, nx, Mx));
-              for (int bb = 0; bb < nb; ++bb) in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];
+              for (int bb = 0; bb < nb; ++bb)
+                in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];
             }
-            for (int bb = 0; bb < nb; ++bb) run_plan(d.plan_x, in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
+            for (int bb = 0; bb < nb; ++bb)
+              run_plan(d.plan_x, in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
             // The sample's factor exactly as gather_lines'.
             const auto& g = obj.grid;
             const Eigen::Vector3d centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
@@ -278,7 +302,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
               int s;
               float frac;
               d.seg.locate(p.sample_time_s(smp), s, frac);
-              const double ux = (ko0.x() + smp * dko.x()) * h.x(), u[3] = {ux, u0[1] + smp * du[1], u0[2] + smp * du[2]};
+              const double ux = (ko0.x() + smp * dko.x()) * h.x(),
+                           u[3] = {ux, u0[1] + smp * du[1], u0[2] + smp * du[2]};
               const std::complex<double> factor = factor_of.at(u);
               const Taps tp = taps_of(nufft, 0, ux);
               for (int c = 0; c < nc; ++c) {
@@ -291,7 +316,8 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
                   for (int q = 0; q < W; ++q) v1 += tp.w[q] * r1p[tp.index[q]];
                   v = (1.0f - frac) * v + frac * v1;
                 }
-                dst[size_t(c0 + c) * size_t(nro) + size_t(smp)] += std::complex<float>(factor * std::complex<double>(v));
+                dst[size_t(c0 + c) * size_t(nro) + size_t(smp)] +=
+                    std::complex<float>(factor * std::complex<double>(v));
               }
               factor_of.advance();
             }

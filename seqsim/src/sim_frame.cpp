@@ -19,19 +19,22 @@ std::string vec_text(const Eigen::Vector3d& v) {
 
 // `given` serves where `need` does: the frame's axes, no coarser, and its voxel centres span
 // [lo, hi] (the object's box with its margin).
-void check_fine_grid(const phantoms::Grid3& given, const phantoms::Grid3& need, const Eigen::Vector3d& need_lo,
-                     const Eigen::Vector3d& need_hi) {
+void check_fine_grid(const phantoms::Grid3& given, const phantoms::Grid3& need,
+                     const Eigen::Vector3d& need_lo, const Eigen::Vector3d& need_hi) {
   if (!given.direction.isApprox(Eigen::Matrix3d::Identity(), 1e-12))
     throw bad_input("engine: fine_grid must have the object frame's axes (direction = identity)");
-  const Eigen::Vector3d lo = given.origin_mm, hi = given.position_mm(given.n[0] - 1, given.n[1] - 1, given.n[2] - 1);
+  const Eigen::Vector3d lo = given.origin_mm,
+                        hi = given.position_mm(given.n[0] - 1, given.n[1] - 1, given.n[2] - 1);
   const double tol = 1e-6;
   for (int a = 0; a < 3; ++a) {
     if (given.spacing_mm[a] > need.spacing_mm[a] * (1 + 1e-9))
-      throw bad_input("engine: fine_grid spacing " + vec_text(given.spacing_mm) + " mm is coarser than the " +
-                      vec_text(need.spacing_mm) + " mm the plan's k needs");
+      throw bad_input("engine: fine_grid spacing " + vec_text(given.spacing_mm) +
+                      " mm is coarser than the " + vec_text(need.spacing_mm) +
+                      " mm the plan's k needs");
     if (lo[a] > need_lo[a] + tol || hi[a] < need_hi[a] - tol)
-      throw bad_input("engine: fine_grid spans " + vec_text(lo) + " to " + vec_text(hi) + " mm but the object needs " +
-                      vec_text(need_lo) + " to " + vec_text(need_hi) + " mm");
+      throw bad_input("engine: fine_grid spans " + vec_text(lo) + " to " + vec_text(hi) +
+                      " mm but the object needs " + vec_text(need_lo) + " to " + vec_text(need_hi) +
+                      " mm");
   }
 }
 
@@ -42,7 +45,8 @@ const phantoms::Pose* static_pose(const std::vector<const ScanPlan*>& plans) {
   for (const ScanPlan* plan : plans) {
     if (!(plan->centre_mm == first.centre_mm)) return nullptr;
     for (const LinePlan& l : plan->lines)
-      if (!(l.pose.q_scanner_from_object.coeffs() == p0.q_scanner_from_object.coeffs()) || !(l.pose.d_mm == p0.d_mm))
+      if (!(l.pose.q_scanner_from_object.coeffs() == p0.q_scanner_from_object.coeffs()) ||
+          !(l.pose.d_mm == p0.d_mm))
         return nullptr;
   }
   return &p0;
@@ -60,7 +64,8 @@ Need need_of(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom&
   const ScanPlan extent = lines_of_all(plans);
   EngineOptions grid_options = o;
   if (o.effects.gradnl)
-    grid_options.margin_mm = std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
+    grid_options.margin_mm =
+        std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
   return {choose_fine_grid(extent, phantom, grid_options), grid_options.margin_mm};
 }
 
@@ -103,8 +108,8 @@ SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Ph
 
 phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
   if (!o.fine_grid) return need_;
-  // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of the
-  // margin by up to one voxel on one side: ask the same of the given grid.
+  // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of
+  // the margin by up to one voxel on one side: ask the same of the given grid.
   const Eigen::AlignedBox3d box = phantom().bounds_mm();
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(margin_mm_) - need_.spacing_mm;
   check_fine_grid(*o.fine_grid, need_, box.min() - margin, box.max() + margin);
@@ -113,7 +118,8 @@ phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
 
 }  // namespace detail
 
-phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans,
+                              const phantoms::Phantom& phantom,
                               const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   return detail::SimFrame(plans, phantom, scanner, o).grid(o);
 }
@@ -125,7 +131,8 @@ bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms
 
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {
   ScanPlan u = *plans.front();
-  for (size_t j = 1; j < plans.size(); ++j) u.lines.insert(u.lines.end(), plans[j]->lines.begin(), plans[j]->lines.end());
+  for (size_t j = 1; j < plans.size(); ++j)
+    u.lines.insert(u.lines.end(), plans[j]->lines.begin(), plans[j]->lines.end());
   return u;
 }
 

@@ -4,9 +4,10 @@
 // one pose (A, d) — bitwise — the phantom moved rigidly into that pose, transformed(phantom, A,
 // (I − A)c + d), with every line's pose the identity, is the same physics (coils, B1, slab and shim
 // act at x_S; b = Aᵀb̂0 becomes b̂0 for the moved phantom) on another grid: its k_O = G·P·k_L is
-// axis-aligned when G = I. The engine bakes the pose in exactly when EngineOptions::bake_static_pose
-// is set and the baked fine grid has fewer voxels than the object-frame one: one rule, used by
-// simulate_shared, fine_grid_for and bakes_static_pose (hence the dry run's cost model).
+// axis-aligned when G = I. The engine bakes the pose in exactly when
+// EngineOptions::bake_static_pose is set and the baked fine grid has fewer voxels than the
+// object-frame one: one rule, used by simulate_shared, fine_grid_for and bakes_static_pose (hence
+// the dry run's cost model).
 #include <optional>
 #include <vector>
 
@@ -27,8 +28,8 @@ class SimFrame {
   // What to simulate: the given plans and phantom, or the baked ones (identity line poses).
   const std::vector<const ScanPlan*>& plans() const { return plans_; }
   const phantoms::Phantom& phantom() const { return moved_ ? *moved_ : phantom_; }
-  // The fine grid the plans need in this frame (what choose_fine_grid picks, gradnl margin included),
-  // and in the object frame (the same unless baked).
+  // The fine grid the plans need in this frame (what choose_fine_grid picks, gradnl margin
+  // included), and in the object frame (the same unless baked).
   const phantoms::Grid3& need() const { return need_; }
   const phantoms::Grid3& object_frame_need() const { return object_need_; }
   // options.fine_grid if set (checked against need()), else need().

@@ -1,5 +1,6 @@
 #pragma once
-// Wall and process-CPU time of an engine stage (EngineStats' pairs of counters), added on scope exit.
+// Wall and process-CPU time of an engine stage (EngineStats' pairs of counters), added on scope
+// exit.
 #include <time.h>
 
 #include <chrono>
@@ -14,7 +15,8 @@ inline double process_cpu_s() {
 
 class Stage {
  public:
-  Stage(double& wall, double& cpu) : wall_(wall), cpu_(cpu), t0_(Clock::now()), c0_(process_cpu_s()) {}
+  Stage(double& wall, double& cpu)
+      : wall_(wall), cpu_(cpu), t0_(Clock::now()), c0_(process_cpu_s()) {}
   ~Stage() {
     wall_ += std::chrono::duration<double>(Clock::now() - t0_).count();
     cpu_ += process_cpu_s() - c0_;

@@ -24,8 +24,8 @@ Eigen::Quaterniond from_rotation_vector(const Eigen::Vector3d& r) {
   return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r / a)) : Eigen::Quaterniond::Identity();
 }
 
-bool within(const ScanPlan& plan, int l, const Eigen::Quaterniond& q, const Eigen::Vector3d& d, double tol_rad,
-            double tol_mm) {
+bool within(const ScanPlan& plan, int l, const Eigen::Quaterniond& q, const Eigen::Vector3d& d,
+            double tol_rad, double tol_mm) {
   return angle_between(q, q_of(plan, l)) <= tol_rad && (d - d_of(plan, l)).norm() <= tol_mm;
 }
 
@@ -35,19 +35,25 @@ struct Segment {
   Eigen::Vector3d da, r_rad, t_mm;
   double tol_rad, tol_mm;
   Segment(const ScanPlan& plan, int a, int b, const NodeRule& rule)
-      : qa(q_of(plan, a)), da(d_of(plan, a)), tol_rad(rule.tolerance_deg * kRad), tol_mm(rule.tolerance_mm) {
+      : qa(q_of(plan, a)),
+        da(d_of(plan, a)),
+        tol_rad(rule.tolerance_deg * kRad),
+        tol_mm(rule.tolerance_mm) {
     r_rad = rotation_vector(qa.conjugate() * q_of(plan, b));
     t_mm = d_of(plan, b) - da;
   }
   // The line's pose projected onto the segment, clamped to [0, 1] (0 when the segment is a point).
   double lambda(const ScanPlan& plan, int l) const {
-    const Eigen::Vector3d r = rotation_vector(qa.conjugate() * q_of(plan, l)), t = d_of(plan, l) - da;
+    const Eigen::Vector3d r = rotation_vector(qa.conjugate() * q_of(plan, l)),
+                          t = d_of(plan, l) - da;
     const double along = r.dot(r_rad) / (tol_rad * tol_rad) + t.dot(t_mm) / (tol_mm * tol_mm),
-                 length2 = r_rad.squaredNorm() / (tol_rad * tol_rad) + t_mm.squaredNorm() / (tol_mm * tol_mm);
+                 length2 = r_rad.squaredNorm() / (tol_rad * tol_rad) +
+                           t_mm.squaredNorm() / (tol_mm * tol_mm);
     return length2 > 0 ? std::clamp(along / length2, 0.0, 1.0) : 0.0;
   }
   bool holds(const ScanPlan& plan, int l, double lam) const {
-    return within(plan, l, qa * from_rotation_vector(lam * r_rad), da + lam * t_mm, tol_rad, tol_mm);
+    return within(plan, l, qa * from_rotation_vector(lam * r_rad), da + lam * t_mm, tol_rad,
+                  tol_mm);
   }
 };
 
@@ -65,7 +71,8 @@ bool interpolates(const ScanPlan& plan, int a, int b, const NodeRule& r) {
       if (!seg.holds(plan, l, seg.lambda(plan, l))) return false;
     } else {
       const double lam = time_lambda(plan, a, b, l);
-      if (!within(plan, l, seg.qa.slerp(lam, qb), (1 - lam) * seg.da + lam * d_of(plan, b), seg.tol_rad, seg.tol_mm))
+      if (!within(plan, l, seg.qa.slerp(lam, qb), (1 - lam) * seg.da + lam * d_of(plan, b),
+                  seg.tol_rad, seg.tol_mm))
         return false;
     }
   }
@@ -131,7 +138,8 @@ int next_node_pose(const ScanPlan& plan, int i, const NodeRule& r) {
     (ok(mid) ? good : bad) = mid;
   }
   // The farthest end found may lie past a turning point (the way back is within the tolerance of
-  // the segment); the line farthest from node i is then the better node: its segment misses nothing.
+  // the segment); the line farthest from node i is then the better node: its segment misses
+  // nothing.
   const int turn = farthest_line(plan, i, good, r);
   return turn < good && ok(turn) ? turn : good;
 }
@@ -158,13 +166,17 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
   out.next.assign(size_t(n), 0.0);
   if (!pose_dependent || n <= 1) return out;
   bool still = true;
-  for (int l = 1; l < n && still; ++l) still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad, r.tolerance_mm);
+  for (int l = 1; l < n && still; ++l)
+    still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad, r.tolerance_mm);
   if (still) return out;  // one set of weights
   for (int i = 0; i < n - 1;) {
-    const int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, i, r) : next_node_time(plan, i, r);
+    const int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, i, r)
+                                                             : next_node_time(plan, i, r);
     const Segment seg(plan, i, j, r);
     for (int l = i + 1; l < j; ++l)
-      out.next[size_t(l)] = snap(r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l) : time_lambda(plan, i, j, l));
+      out.next[size_t(l)] =
+          snap(r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l)
+                                                          : time_lambda(plan, i, j, l));
     out.lines.push_back(j);
     i = j;
   }

@@ -1,7 +1,7 @@
 #pragma once
-// Time nodes: the scanner-frame effect weights (coils, B1, slab, shim, B0 orientation) depend on the
-// pose only; they are evaluated at the poses of a few lines, the nodes (in time order), and a line
-// between nodes i and i+1 takes (1−λ)·s_i + λ·s_{i+1}, s_i its samples gathered from node i's
+// Time nodes: the scanner-frame effect weights (coils, B1, slab, shim, B0 orientation) depend on
+// the pose only; they are evaluated at the poses of a few lines, the nodes (in time order), and a
+// line between nodes i and i+1 takes (1−λ)·s_i + λ·s_{i+1}, s_i its samples gathered from node i's
 // weighted bases. The rigid motion itself is exact per line (k_O = Aᵀ k_S and the phase).
 // Pose rule (default): λ is the line's pose projected onto the segment p_i → p_{i+1} (rotation
 // vectors relative to R_i and translations, each divided by its tolerance); nodes are placed
@@ -25,9 +25,9 @@ struct NodeRule {
 };
 
 struct TimeNodes {
-  std::vector<int> lines;     // node line indices, increasing, first and last line included
-  std::vector<double> next;   // per line between two nodes: its share λ of the later node (0 at nodes; snapped
-                              // to 0 or 1 within 1e-7)
+  std::vector<int> lines;    // node line indices, increasing, first and last line included
+  std::vector<double> next;  // per line between two nodes: its share λ of the later node (0 at
+                             // nodes; snapped to 0 or 1 within 1e-7)
 };
 
 struct LineWeight {

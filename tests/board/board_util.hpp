@@ -12,7 +12,8 @@ namespace pmc::board::test {
 constexpr double kDeg = M_PI / 180.0;
 
 // Orientation (and translation) sampled every 2 ms from a function of scan time.
-inline phantoms::Trajectory sampled(double t_end_s, const std::function<phantoms::Pose(double)>& f) {
+inline phantoms::Trajectory sampled(double t_end_s,
+                                    const std::function<phantoms::Pose(double)>& f) {
   std::vector<phantoms::PoseSample> s;
   for (double t = -6.0; t <= t_end_s + 1e-9; t += 0.002) s.push_back({t, f(t)});
   return phantoms::Trajectory(std::move(s));
@@ -23,8 +24,8 @@ inline Eigen::Quaterniond about(const Eigen::Vector3d& axis, double angle_deg) {
 }
 
 // Minimum-jerk step from identity to `angle_deg` about `axis`, moving in [t0, t0 + T].
-inline phantoms::Trajectory step(const Eigen::Vector3d& axis, double angle_deg, double t0_s, double move_s,
-                                 double t_end_s) {
+inline phantoms::Trajectory step(const Eigen::Vector3d& axis, double angle_deg, double t0_s,
+                                 double move_s, double t_end_s) {
   return sampled(t_end_s, [=](double t) {
     const double u = std::clamp((t - t0_s) / move_s, 0.0, 1.0);
     const double s = u * u * u * (10 + u * (-15 + 6 * u));
@@ -36,7 +37,9 @@ struct Record {
   std::vector<EmittedPacket> packets;
   std::size_t i0 = 0;  // first packet at scan time >= 0
   Eigen::Quaterniond est(std::size_t i) const { return to_eigen_wxyz(packets[i].data.q_wxyz); }
-  const Eigen::Quaterniond& truth(std::size_t i) const { return packets[i].true_q_scanner_from_device; }
+  const Eigen::Quaterniond& truth(std::size_t i) const {
+    return packets[i].true_q_scanner_from_device;
+  }
   std::size_t index_at(double t_s) const {
     std::size_t i = 0;
     while (i + 1 < packets.size() && packets[i].sample_time_s < t_s) ++i;
@@ -45,14 +48,16 @@ struct Record {
   // Error rotation of the relative estimate against the relative truth, as a scanner-frame
   // rotation vector (rad): z is about B0.
   Eigen::Vector3d rel_error(std::size_t i) const {
-    const Eigen::Quaterniond e = (est(i) * est(i0).conjugate()) * (truth(i) * truth(i0).conjugate()).conjugate();
+    const Eigen::Quaterniond e =
+        (est(i) * est(i0).conjugate()) * (truth(i) * truth(i0).conjugate()).conjugate();
     const Eigen::AngleAxisd aa(e.w() < 0 ? Eigen::Quaterniond(-e.coeffs()) : e);
     return aa.axis() * aa.angle();
   }
 };
 
-inline Record run(const DeviceConfig& cfg, const phantoms::Trajectory& traj, double t_end_s,
-                  const phantoms::ScannerGeometry& scanner = phantoms::ScannerGeometry::defaults()) {
+inline Record run(
+    const DeviceConfig& cfg, const phantoms::Trajectory& traj, double t_end_s,
+    const phantoms::ScannerGeometry& scanner = phantoms::ScannerGeometry::defaults()) {
   DeviceEmulator dev(cfg, traj, scanner_for_board(scanner, cfg.board.mech));
   Record r;
   while (dev.next_sample_time_s() < t_end_s) r.packets.push_back(dev.next());

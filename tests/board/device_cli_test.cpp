@@ -33,7 +33,8 @@ std::vector<Logged> read_log(const std::string& path, std::string* header) {
     std::vector<std::string> f;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-    Logged l{unsigned(std::stoul(f[9])), {std::stof(f[5]), std::stof(f[6]), std::stof(f[7]), std::stof(f[8])}};
+    Logged l{unsigned(std::stoul(f[9])),
+             {std::stof(f[5]), std::stof(f[6]), std::stof(f[7]), std::stof(f[8])}};
     out.push_back(l);
   }
   return out;
@@ -64,7 +65,8 @@ std::vector<Logged> read_log(const std::string& path, std::string* header) {
 
 TEST(DeviceCli, PtySecondProcessDecodesEveryLoggedPacket) {
   const std::string log = kBin + "/test_device_pty.csv", bytes = kBin + "/test_device_pty.bin";
-  const std::string cmd = std::string(PMCSIM_EXE) + " device --pty --pre-roll-s 0.2 --duration-s 1.5 --packet extended" +
+  const std::string cmd = std::string(PMCSIM_EXE) +
+                          " device --pty --pre-roll-s 0.2 --duration-s 1.5 --packet extended" +
                           " --imperfections calibratable --log " + log;
   std::FILE* dev = popen(cmd.c_str(), "r");
   ASSERT_NE(dev, nullptr);
@@ -86,9 +88,11 @@ TEST(DeviceCli, PtySecondProcessDecodesEveryLoggedPacket) {
 
   std::string header;
   const auto logged = read_log(log, &header);
-  EXPECT_EQ(header.rfind("t_s,true_qw,true_qx,true_qy,true_qz,est_qw,est_qx,est_qy,est_qz,", 0), 0u);
+  EXPECT_EQ(header.rfind("t_s,true_qw,true_qx,true_qy,true_qz,est_qw,est_qx,est_qy,est_qz,", 0),
+            0u);
   std::ifstream in(bytes, std::ios::binary);
-  const std::vector<unsigned char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<unsigned char> data((std::istreambuf_iterator<char>(in)),
+                                        std::istreambuf_iterator<char>());
   std::vector<pmc::firmware::PacketData> got;
   for (std::size_t i = 0; i + pmc::firmware::kExtendedPacketBytes <= data.size();) {
     pmc::firmware::PacketData d{};
@@ -109,11 +113,13 @@ TEST(DeviceCli, PtySecondProcessDecodesEveryLoggedPacket) {
 
 TEST(DeviceCli, FileOutputAndLog) {
   const std::string out = kBin + "/test_device_file.bin", log = kBin + "/test_device_file.csv";
-  const std::string cmd = std::string(PMCSIM_EXE) + " device --motion wobble --duration-s 2 --out " + out +
-                          " --log " + log + " > /dev/null";
+  const std::string cmd = std::string(PMCSIM_EXE) +
+                          " device --motion wobble --duration-s 2 --out " + out + " --log " + log +
+                          " > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream f(out, std::ios::binary | std::ios::ate);
-  // 5 s pre-roll + 2 s at 300 Hz on a clock 2000 ppm slow (the default board): ceil(7 · 299.4) samples.
+  // 5 s pre-roll + 2 s at 300 Hz on a clock 2000 ppm slow (the default board): ceil(7 · 299.4)
+  // samples.
   const std::size_t n = std::size_t(std::ceil(7 * 300 * (1 - 2000e-6)));
   EXPECT_EQ(std::size_t(f.tellg()), n * pmc::firmware::kPaperPacketBytes);
   std::string header;
@@ -122,9 +128,10 @@ TEST(DeviceCli, FileOutputAndLog) {
 
 TEST(DeviceCli, BadUsageExitsTwo) {
   const std::string exe = PMCSIM_EXE;
-  for (const std::string args : {" device --out /dev/null --imperfections most", " device",
-                                  " device --out /dev/null --motion nosuch", " device --out /dev/null --packet csv",
-                                  " device --out /dev/null --pty-link /tmp/x"}) {
+  for (const std::string args :
+       {" device --out /dev/null --imperfections most", " device",
+        " device --out /dev/null --motion nosuch", " device --out /dev/null --packet csv",
+        " device --out /dev/null --pty-link /tmp/x"}) {
     const int rc = std::system((exe + args + " > /dev/null 2>&1").c_str());
     EXPECT_EQ(WEXITSTATUS(rc), 2) << args;
   }
@@ -135,10 +142,14 @@ TEST(DeviceCli, BadUsageExitsTwo) {
 namespace {
 
 TEST(CalibrateCli, TumbleLogFitLoadsIntoDevice) {
-  const std::string exe = PMCSIM_EXE, log = kBin + "/test_cal_tumble.csv", cal = kBin + "/test_cal.txt";
-  ASSERT_EQ(std::system((exe + " device --motion calibration --duration-s 40 --scan-s 0 --out /dev/null --log " + log +
-                         " > /dev/null").c_str()),
-            0);
+  const std::string exe = PMCSIM_EXE, log = kBin + "/test_cal_tumble.csv",
+                    cal = kBin + "/test_cal.txt";
+  ASSERT_EQ(
+      std::system(
+          (exe + " device --motion calibration --duration-s 40 --scan-s 0 --out /dev/null --log " +
+           log + " > /dev/null")
+              .c_str()),
+      0);
   std::FILE* p = popen((exe + " calibrate " + log + " -o " + cal).c_str(), "r");
   char line[512] = {0};
   ASSERT_NE(std::fgets(line, sizeof line, p), nullptr);
@@ -147,9 +158,15 @@ TEST(CalibrateCli, TumbleLogFitLoadsIntoDevice) {
   const auto pos = out.find("mag_residual_rms=");
   ASSERT_NE(pos, std::string::npos) << out;
   EXPECT_LT(std::stod(out.substr(pos + 17)), 1e-3) << out;
-  EXPECT_EQ(std::system((exe + " device --duration-s 1 --out /dev/null --calibration " + cal + " > /dev/null").c_str()), 0);
-  EXPECT_EQ(WEXITSTATUS(std::system((exe + " calibrate /nonexistent.csv -o " + cal + " 2> /dev/null").c_str())), 2);
-  EXPECT_EQ(WEXITSTATUS(std::system((exe + " calibrate " + cal + " 2> /dev/null").c_str())), 2);  // not a log
+  EXPECT_EQ(std::system((exe + " device --duration-s 1 --out /dev/null --calibration " + cal +
+                         " > /dev/null")
+                            .c_str()),
+            0);
+  EXPECT_EQ(WEXITSTATUS(std::system(
+                (exe + " calibrate /nonexistent.csv -o " + cal + " 2> /dev/null").c_str())),
+            2);
+  EXPECT_EQ(WEXITSTATUS(std::system((exe + " calibrate " + cal + " 2> /dev/null").c_str())),
+            2);  // not a log
 }
 
 }  // namespace
@@ -162,7 +179,9 @@ namespace {
 
 TEST(DeviceCli, TcpEndpointAndPtyLink) {
   const std::string exe = PMCSIM_EXE;
-  std::FILE* dev = popen((exe + " device --tcp 127.0.0.1:0 --pre-roll-s 0.3 --duration-s 1 --packet paper").c_str(), "r");
+  std::FILE* dev = popen(
+      (exe + " device --tcp 127.0.0.1:0 --pre-roll-s 0.3 --duration-s 1 --packet paper").c_str(),
+      "r");
   char line[256];
   ASSERT_NE(std::fgets(line, sizeof line, dev), nullptr);
   const std::string first(line);
@@ -192,7 +211,8 @@ TEST(DeviceCli, TcpEndpointAndPtyLink) {
   }
 
   const std::string link = kBin + "/test_device_pty_link";
-  std::FILE* dev2 = popen((exe + " device --pty --pty-link " + link + " --pre-roll-s 0 --duration-s 0.3").c_str(), "r");
+  std::FILE* dev2 = popen(
+      (exe + " device --pty --pty-link " + link + " --pre-roll-s 0 --duration-s 0.3").c_str(), "r");
   ASSERT_NE(std::fgets(line, sizeof line, dev2), nullptr);
   const std::string pty = std::string(line).substr(4, std::string(line).find('\n') - 4);
   char target[256] = {0};

@@ -10,8 +10,8 @@ namespace pmc::board {
 namespace {
 
 // Points on x = c + L·u (u on the unit sphere), noise relative to the mean radius.
-std::vector<Eigen::Vector3d> ellipsoid_points(const Eigen::Matrix3d& l, const Eigen::Vector3d& c, int n,
-                                              double rel_noise, unsigned seed) {
+std::vector<Eigen::Vector3d> ellipsoid_points(const Eigen::Matrix3d& l, const Eigen::Vector3d& c,
+                                              int n, double rel_noise, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0, 1);
   const double r = std::cbrt(std::abs(l.determinant()));
@@ -40,7 +40,8 @@ TEST(EllipsoidFit, KnownEllipsoidWithOnePercentNoise) {
 }
 
 TEST(EllipsoidFit, ExactSphereWithoutNoise) {
-  const auto fit = fit_ellipsoid(ellipsoid_points(Eigen::Matrix3d::Identity() * 3.0, {0.1, 0.2, -0.3}, 50, 0, 5));
+  const auto fit = fit_ellipsoid(
+      ellipsoid_points(Eigen::Matrix3d::Identity() * 3.0, {0.1, 0.2, -0.3}, 50, 0, 5));
   EXPECT_LT((fit.centre - Eigen::Vector3d(0.1, 0.2, -0.3)).norm(), 1e-9);
   EXPECT_LT(fit.residual_rms, 1e-9);
 }

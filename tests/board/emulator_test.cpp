@@ -45,7 +45,8 @@ TEST(Emulator, TimingAndPacketContents) {
 }
 
 TEST(Emulator, ClockErrorChangesSampleRate) {
-  DeviceEmulator dev(DeviceConfig::defaults(Imperfections::kAll, 1), kStill, phantoms::ScannerGeometry::defaults());
+  DeviceEmulator dev(DeviceConfig::defaults(Imperfections::kAll, 1), kStill,
+                     phantoms::ScannerGeometry::defaults());
   dev.next();
   const double t0 = dev.next().sample_time_s, t1 = dev.next().sample_time_s;
   EXPECT_NEAR(1.0 / (t1 - t0), 300 * (1 - 2000e-6), 1e-6);
@@ -56,12 +57,14 @@ TEST(Emulator, ProfilesAndBadInput) {
   EXPECT_THROW(parse_imperfections("some"), Error);
   EXPECT_THROW(parse_packet_format("json"), Error);
   const BoardConfig none = make_board_config(Imperfections::kNone);
-  EXPECT_FALSE(none.gyro.noise || none.mag.affine || none.mech.vibration || none.mech.scanner_tilts);
+  EXPECT_FALSE(none.gyro.noise || none.mag.affine || none.mech.vibration ||
+               none.mech.scanner_tilts);
   const BoardConfig cal = make_board_config(Imperfections::kCalibratable);
   EXPECT_TRUE(cal.gyro.orientation_bias && cal.mech.vibration && cal.accel.affine);
-  EXPECT_FALSE(cal.mech.misalignment || cal.mech.creep || cal.mech.compliance || cal.mech.clock_error ||
-               cal.mech.scanner_tilts);
-  const auto tilted = scanner_for_board(phantoms::ScannerGeometry::defaults(), make_board_config(Imperfections::kAll).mech);
+  EXPECT_FALSE(cal.mech.misalignment || cal.mech.creep || cal.mech.compliance ||
+               cal.mech.clock_error || cal.mech.scanner_tilts);
+  const auto tilted = scanner_for_board(phantoms::ScannerGeometry::defaults(),
+                                        make_board_config(Imperfections::kAll).mech);
   EXPECT_NEAR(std::acos(tilted.b0_direction().z()) / test::kDeg, 0.1, 1e-9);
 }
 

@@ -18,7 +18,8 @@ struct Rel {
 Rel mean_relative(const test::Record& r, bool estimate, double t_from) {
   Eigen::Vector4d acc = Eigen::Vector4d::Zero();  // quaternion average (all near each other)
   for (std::size_t i = r.index_at(t_from); i < r.packets.size(); ++i) {
-    const Eigen::Quaterniond q = estimate ? r.est(i) * r.est(r.i0).conjugate() : r.truth(i) * r.truth(r.i0).conjugate();
+    const Eigen::Quaterniond q =
+        estimate ? r.est(i) * r.est(r.i0).conjugate() : r.truth(i) * r.truth(r.i0).conjugate();
     Eigen::Vector4d v(q.w(), q.x(), q.y(), q.z());
     if (v(0) < 0) v = -v;
     acc += v;
@@ -29,8 +30,11 @@ Rel mean_relative(const test::Record& r, bool estimate, double t_from) {
 }
 
 void table(Imperfections imp, double max_angle_diff_deg, double max_axis_offset_deg) {
-  std::printf("--imperfections %s (scan 40 s, move at ~2.2 s, window 6 s .. end)\n", to_string(imp).c_str());
-  std::printf("test  truth deg [axis]                     sensor deg [axis]                    d_angle  axis_off\n");
+  std::printf("--imperfections %s (scan 40 s, move at ~2.2 s, window 6 s .. end)\n",
+              to_string(imp).c_str());
+  std::printf(
+      "test  truth deg [axis]                     sensor deg [axis]                    d_angle  "
+      "axis_off\n");
   for (int k = 0; k < 5; ++k) {
     const std::string name = "fig8-test" + std::to_string(k);
     const auto traj = phantoms::make_scenario(name, 40.0, 1);
@@ -39,9 +43,9 @@ void table(Imperfections imp, double max_angle_diff_deg, double max_axis_offset_
     const auto r = test::run(cfg, traj, 40.0);
     const Rel t = mean_relative(r, false, 6.0), s = mean_relative(r, true, 6.0);
     const double axis_off = std::acos(std::clamp(t.axis.dot(s.axis), -1.0, 1.0)) / test::kDeg;
-    std::printf("%d     %6.2f (%6.3f,%6.3f,%6.3f)   %6.2f (%6.3f,%6.3f,%6.3f)   %+6.3f   %5.2f\n", k, t.angle_deg,
-                t.axis(0), t.axis(1), t.axis(2), s.angle_deg, s.axis(0), s.axis(1), s.axis(2), s.angle_deg - t.angle_deg,
-                axis_off);
+    std::printf("%d     %6.2f (%6.3f,%6.3f,%6.3f)   %6.2f (%6.3f,%6.3f,%6.3f)   %+6.3f   %5.2f\n",
+                k, t.angle_deg, t.axis(0), t.axis(1), t.axis(2), s.angle_deg, s.axis(0), s.axis(1),
+                s.axis(2), s.angle_deg - t.angle_deg, axis_off);
     EXPECT_LT(std::abs(s.angle_deg - t.angle_deg), max_angle_diff_deg) << name;
     EXPECT_LT(axis_off, max_axis_offset_deg) << name;
   }

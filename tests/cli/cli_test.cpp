@@ -26,17 +26,20 @@ struct BadRun {
   std::string err;
 };
 BadRun run_capture(const std::string& args) {
-  // One file per test: ctest -j runs these tests at the same time, and a shared file mixed their stderr.
+  // One file per test: ctest -j runs these tests at the same time, and a shared file mixed their
+  // stderr.
   const std::string err = std::string(PMC_BINARY_DIR) + "/cli_test_err_" +
                           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
-  const int rc = std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
+  const int rc =
+      std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
   std::FILE* f = std::fopen(err.c_str(), "r");
   std::string text;
   for (int c; f && (c = std::fgetc(f)) != EOF;) text.push_back(char(c));
   if (f) std::fclose(f);
   return {WEXITSTATUS(rc), text};
 }
-void expect_one_line_exit_two(const std::string& args, const std::string& needle, const std::string& out) {
+void expect_one_line_exit_two(const std::string& args, const std::string& needle,
+                              const std::string& out) {
   std::remove(out.c_str());
   const BadRun r = run_capture(args);
   EXPECT_EQ(r.rc, 2) << args;
@@ -54,7 +57,8 @@ TEST(Cli, ScanClosedLoopBadOptions) {
   expect_one_line_exit_two(base + "--query-offset-ms 9", "--query-offset-ms", out);
   expect_one_line_exit_two(base + "--clock realtime", "--tracker", out);
   expect_one_line_exit_two(base + "--imperfections some", "some", out);
-  expect_one_line_exit_two("scan --effects none -o " + out + " --clock realtime", "--correction tracker", out);
+  expect_one_line_exit_two("scan --effects none -o " + out + " --clock realtime",
+                           "--correction tracker", out);
 }
 
 TEST(Cli, ReproduceBadOptions) {

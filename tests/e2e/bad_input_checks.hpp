@@ -20,8 +20,9 @@ inline std::string materialise(const BadFile& b, const TempDir& dir, const std::
 
 // One line on stderr naming the input, exit 2, no crash or hang, nothing under the output's name
 // (an empty `output` skips that check).
-inline void expect_bad_input(const RunResult& r, const std::string& command, const std::string& input,
-                             const std::string& output, const std::string& what) {
+inline void expect_bad_input(const RunResult& r, const std::string& command,
+                             const std::string& input, const std::string& output,
+                             const std::string& what) {
   SCOPED_TRACE(command + " <- " + what);
   EXPECT_EQ(r.signal, 0) << "killed by signal " << r.signal << "; stderr: " << r.err;
   EXPECT_FALSE(r.timed_out);

@@ -17,7 +17,8 @@ namespace {
 constexpr float kMarker = 31337.25f;  // one sample value, found again in the file's bytes
 
 recon::KSpace small_kspace() {
-  auto ks = test::point_kspace(8, 4, 2, {64, 32, 16}, {{{3, -2, 1}, {5, 0}}}, {{1.0, 0.0}, {0.5, 0.25}});
+  auto ks =
+      test::point_kspace(8, 4, 2, {64, 32, 16}, {{{3, -2, 1}, {5, 0}}}, {{1.0, 0.0}, {0.5, 0.25}});
   ks.data[17] = {kMarker, -kMarker};
   return ks;
 }
@@ -33,7 +34,8 @@ void write_raw(const recon::KSpace& ks, const recon::KSpace& header, const std::
     acq.idx().kspace_encode_step_1 = std::uint16_t(ks.lines[l].step1);
     acq.idx().kspace_encode_step_2 = std::uint16_t(ks.lines[l].step2);
     acq.scan_counter() = std::uint32_t(l);
-    std::copy(ks.line_data(l, 0), ks.line_data(l, 0) + std::size_t(ks.nro) * std::size_t(ks.ncoils), acq.getDataPtr());
+    std::copy(ks.line_data(l, 0), ks.line_data(l, 0) + std::size_t(ks.nro) * std::size_t(ks.ncoils),
+              acq.getDataPtr());
     d.appendAcquisition(acq);
   }
 }
@@ -45,7 +47,8 @@ std::vector<BadFile> bad_raw_files(const TempDir& dir) {
   auto v = generic_bad_files(valid);
   std::string nan = valid;
   const std::string marker = float_bytes(kMarker) + float_bytes(-kMarker);
-  if (replace_once(nan, marker, float_bytes(std::numeric_limits<float>::quiet_NaN()) + float_bytes(0.0f)))
+  if (replace_once(nan, marker,
+                   float_bytes(std::numeric_limits<float>::quiet_NaN()) + float_bytes(0.0f)))
     v.push_back({"nan_sample", BadFile::Kind::kBytes, nan});
   auto fewer = ks;
   fewer.nro = ks.nro / 2, fewer.nx = ks.nx / 2;
@@ -84,8 +87,8 @@ TEST(BadInput, ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(root)) {
     const std::string out = dir / (e.path().stem().string() + ".nii.gz");
-    expect_bad_input(run(pmcsim({"recon", e.path().string(), "-o", out})), "recon", e.path().string(), out,
-                     e.path().filename().string());
+    expect_bad_input(run(pmcsim({"recon", e.path().string(), "-o", out})), "recon",
+                     e.path().string(), out, e.path().filename().string());
     ++n;
   }
   EXPECT_GE(n, 1);

@@ -16,15 +16,16 @@ using tracker::test_support::ChildProcess;
 
 std::unique_ptr<ChildProcess> start_device(const std::string& link) {
   auto d = std::make_unique<ChildProcess>(std::vector<std::string>{
-      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--duration-s", "60", "--pre-roll-s", "1", "--packet",
-      "extended", "--motion", "stationary", "--seed", "3"});
+      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--duration-s", "60", "--pre-roll-s", "1",
+      "--packet", "extended", "--motion", "stationary", "--seed", "3"});
   const auto line = d->read_line(60.0);
   if (!line || line->rfind("pty=", 0) != 0) return nullptr;
   return d;
 }
 
 // Queries until `want` is seen or the time runs out; returns how many queries that took.
-int query_until(tracker::QueryClient& c, pr::ResponseStatus want, double seconds, std::optional<pr::Response>* last) {
+int query_until(tracker::QueryClient& c, pr::ResponseStatus want, double seconds,
+                std::optional<pr::Response>* last) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   int n = 0;
   while (std::chrono::steady_clock::now() < end) {
@@ -45,7 +46,8 @@ TEST(DeviceFaults, UnpluggedAndRepluggedBehindTheStableSymlink) {
   ASSERT_FALSE(t.endpoint.empty());
   tracker::QueryClient client(t.ep());
   std::optional<pr::Response> r;
-  ASSERT_GT(query_until(client, pr::ResponseStatus::kOk, 30, &r), 0) << "no OK estimate from the first device";
+  ASSERT_GT(query_until(client, pr::ResponseStatus::kOk, 30, &r), 0)
+      << "no OK estimate from the first device";
   const auto before = client.stats(5.0);
   ASSERT_TRUE(before.has_value());
 
@@ -69,10 +71,12 @@ TEST(DeviceFaults, UnpluggedAndRepluggedBehindTheStableSymlink) {
   ASSERT_GT(queries, 0) << "the tracker did not reopen " << link;
   const auto after = client.stats(5.0);
   ASSERT_TRUE(after.has_value());
-  std::printf("replug: OK again after %d queries; packets_good %llu -> %llu, lost %llu, rejected %llu\n", queries,
-              static_cast<unsigned long long>(before->packets_good), static_cast<unsigned long long>(after->packets_good),
-              static_cast<unsigned long long>(after->packets_lost),
-              static_cast<unsigned long long>(after->packets_rejected));
+  std::printf(
+      "replug: OK again after %d queries; packets_good %llu -> %llu, lost %llu, rejected %llu\n",
+      queries, static_cast<unsigned long long>(before->packets_good),
+      static_cast<unsigned long long>(after->packets_good),
+      static_cast<unsigned long long>(after->packets_lost),
+      static_cast<unsigned long long>(after->packets_rejected));
   EXPECT_GT(after->packets_good, before->packets_good);
   second->signal(SIGKILL);
   second->wait();

@@ -10,10 +10,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,8 +21,8 @@
 namespace pmc::e2e {
 
 struct RunResult {
-  int exit_code = -1;    // WEXITSTATUS, or -1 when killed by a signal
-  int signal = 0;        // the terminating signal, 0 if it exited
+  int exit_code = -1;  // WEXITSTATUS, or -1 when killed by a signal
+  int signal = 0;      // the terminating signal, 0 if it exited
   bool timed_out = false;
   std::string out, err;
 };
@@ -75,7 +75,8 @@ inline bool drain(int out_fd, int err_fd, RunResult& r, double timeout_s) {
   pollfd p[2] = {{out_fd, POLLIN, 0}, {err_fd, POLLIN, 0}};
   int open_fds = 2;
   while (open_fds > 0) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return false;
     if (::poll(p, 2, static_cast<int>(left.count())) < 0) continue;
     for (int i = 0; i < 2; ++i) {
@@ -132,7 +133,8 @@ inline std::vector<std::string> pmcsim(const std::vector<std::string>& args) {
 class TempDir {
  public:
   explicit TempDir(const std::string& tag) {
-    std::string tmpl = (std::filesystem::temp_directory_path() / ("pmc_e2e_" + tag + "_XXXXXX")).string();
+    std::string tmpl =
+        (std::filesystem::temp_directory_path() / ("pmc_e2e_" + tag + "_XXXXXX")).string();
     path_ = ::mkdtemp(tmpl.data()) ? tmpl : std::string();
   }
   ~TempDir() {
@@ -146,7 +148,8 @@ class TempDir {
   // Files left in the directory (names only), for "nothing under the final name" checks.
   std::vector<std::string> entries() const {
     std::vector<std::string> names;
-    for (const auto& e : std::filesystem::directory_iterator(path_)) names.push_back(e.path().filename().string());
+    for (const auto& e : std::filesystem::directory_iterator(path_))
+      names.push_back(e.path().filename().string());
     return names;
   }
 

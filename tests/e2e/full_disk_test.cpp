@@ -29,8 +29,9 @@ std::map<std::string, std::string> files_in(const TempDir& dir) {
 
 TEST(FullDisk, ReconFailsCleanlyAndKeepsThePreviousImage) {
   TempDir dir("recon_full");
-  const auto ks = test::point_kspace(32, 16, 8, {128, 64, 32}, {{{3, -2, 1}, {5, 0}}, {{-20, 7, 4}, {2, 1}}},
-                                     {{1.0, 0.0}, {0.5, 0.25}});
+  const auto ks =
+      test::point_kspace(32, 16, 8, {128, 64, 32}, {{{3, -2, 1}, {5, 0}}, {{-20, 7, 4}, {2, 1}}},
+                         {{1.0, 0.0}, {0.5, 0.25}});
   test::write_conventions_ismrmrd(ks, dir / "raw.h5");
   const std::string ref = dir / "img.nii.gz";
   ASSERT_EQ(run(pmcsim({"recon", dir / "raw.h5", "-o", ref})).exit_code, 0);
@@ -40,11 +41,13 @@ TEST(FullDisk, ReconFailsCleanlyAndKeepsThePreviousImage) {
   full.fsize_limit_bytes = before.size() / 2;
 
   const std::string fresh = dir / "new.nii.gz";
-  expect_write_failure(run(pmcsim({"recon", dir / "raw.h5", "-o", fresh}), full), "recon", "new name");
+  expect_write_failure(run(pmcsim({"recon", dir / "raw.h5", "-o", fresh}), full), "recon",
+                       "new name");
   EXPECT_FALSE(exists(fresh));
   EXPECT_FALSE(exists(fresh + ".partial"));
 
-  expect_write_failure(run(pmcsim({"recon", dir / "raw.h5", "-o", ref}), full), "recon", "same name");
+  expect_write_failure(run(pmcsim({"recon", dir / "raw.h5", "-o", ref}), full), "recon",
+                       "same name");
   EXPECT_EQ(read_bytes(ref), before) << "the previous image was damaged";
   EXPECT_FALSE(exists(ref + ".partial"));
 }
@@ -55,7 +58,8 @@ TEST(FullDisk, ReconFailsCleanlyAndKeepsThePreviousImage) {
 TEST(FullDisk, ScanFailsCleanlyAndKeepsThePreviousRaw) {
   TempDir dir("scan_full");
   write_bytes(dir / "tiny.toml",
-              "name = \"tiny\"\nmatrix = [16, 8, 4]\nvoxel_mm = [8.0, 8.0, 16.0]\ntr_ms = 7.5\nte_ms = 3.76\n");
+              "name = \"tiny\"\nmatrix = [16, 8, 4]\nvoxel_mm = [8.0, 8.0, 16.0]\ntr_ms = "
+              "7.5\nte_ms = 3.76\n");
   auto scan = [&](const std::string& out) {
     return pmcsim({"scan", "--protocol", dir / "tiny.toml", "--coils", "2", "-o", out});
   };
@@ -74,8 +78,10 @@ TEST(FullDisk, ScanFailsCleanlyAndKeepsThePreviousRaw) {
     const auto err = lines(r.err);
     ASSERT_FALSE(err.empty());
     EXPECT_EQ(err.back().rfind("pmcsim scan: ", 0), 0u) << err.back();
-    EXPECT_NE(err.back().find(out), std::string::npos) << "the error does not name the output: " << err.back();
-    EXPECT_NE(err.back().find("File too large"), std::string::npos) << "the error does not say why: " << err.back();
+    EXPECT_NE(err.back().find(out), std::string::npos)
+        << "the error does not name the output: " << err.back();
+    EXPECT_NE(err.back().find("File too large"), std::string::npos)
+        << "the error does not say why: " << err.back();
     for (const auto& l : err) {
       EXPECT_EQ(l.find("HDF5"), std::string::npos) << "HDF5's own error stack printed: " << l;
       EXPECT_EQ(l.rfind("ERROR", 0), std::string::npos) << "a library's own error printed: " << l;
@@ -90,8 +96,8 @@ TEST(FullDisk, ScanFailsCleanlyAndKeepsThePreviousRaw) {
 // and every image it did leave is byte-identical to the unlimited run's (none truncated).
 TEST(FullDisk, PhantomWithMapsLeavesOnlyWholeImages) {
   TempDir ok_dir("phantom_ok"), full_dir("phantom_full");
-  const std::vector<std::string> args{"phantom", "--name", "pineapple", "--matrix", "48,32,32", "--voxel-mm",
-                                      "4,5,5"};
+  const std::vector<std::string> args{"phantom",  "--name",     "pineapple", "--matrix",
+                                      "48,32,32", "--voxel-mm", "4,5,5"};
   auto with_out = [&](const TempDir& d) {
     auto a = args;
     a.insert(a.end(), {"--maps", d / "map", "-o", d / "pd.nii.gz"});

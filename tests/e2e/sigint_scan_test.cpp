@@ -21,9 +21,11 @@ struct Interrupted {
 };
 
 // Runs `pmcsim ARGS` with stderr in a file and sends SIGINT once stderr shows `when`.
-Interrupted scan_interrupted_at(const TempDir& dir, const std::vector<std::string>& args, const std::string& when) {
+Interrupted scan_interrupted_at(const TempDir& dir, const std::vector<std::string>& args,
+                                const std::string& when) {
   const std::string err_path = dir / "stderr.txt";
-  std::vector<std::string> argv{"/bin/sh", "-c", "exec \"$0\" \"$@\" 2>\"" + err_path + "\"", PMCSIM_EXE};
+  std::vector<std::string> argv{"/bin/sh", "-c", "exec \"$0\" \"$@\" 2>\"" + err_path + "\"",
+                                PMCSIM_EXE};
   argv.insert(argv.end(), args.begin(), args.end());
   tracker::test_support::ChildProcess child(argv);  // exec keeps the pid: the signal reaches pmcsim
   for (int i = 0; i < 6000 && read_bytes(err_path).find(when) == std::string::npos; ++i)
@@ -54,17 +56,20 @@ PartialFile read_partial(const std::string& path) {
 TEST(Interrupt, SigintDuringAVirtualScanLeavesAValidPartialFileThatSaysSo) {
   TempDir dir("sigint");
   const std::string out = dir / "raw.h5";
-  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out}, "engine: fine grid");
+  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out},
+                                     "engine: fine grid");
   EXPECT_EQ(r.status, 130) << r.err;
   const auto err = lines(r.err);
   ASSERT_FALSE(err.empty());
-  EXPECT_EQ(err.back().rfind("pmcsim scan: interrupted: " + out + ".partial holds ", 0), 0u) << err.back();
+  EXPECT_EQ(err.back().rfind("pmcsim scan: interrupted: " + out + ".partial holds ", 0), 0u)
+      << err.back();
   EXPECT_FALSE(exists(out)) << "an interrupted scan must not appear under the final name";
   ASSERT_TRUE(exists(out + ".partial"));
   const PartialFile p = read_partial(out + ".partial");
   EXPECT_GT(p.acquisitions, 0u);
   EXPECT_LE(p.acquisitions, kFig9Lines);
-  const std::string says = "interrupted: " + std::to_string(p.acquisitions) + " of " + std::to_string(kFig9Lines);
+  const std::string says =
+      "interrupted: " + std::to_string(p.acquisitions) + " of " + std::to_string(kFig9Lines);
   EXPECT_NE(p.header.find(says), std::string::npos) << "the header does not say '" << says << "'";
   const auto rec = run(pmcsim({"recon", out + ".partial", "-o", dir / "img.nii.gz"}), RunOptions{});
   EXPECT_EQ(rec.exit_code, 0) << rec.err;
@@ -75,7 +80,8 @@ TEST(Interrupt, SigintDuringAVirtualScanLeavesAValidPartialFileThatSaysSo) {
 TEST(Interrupt, SigintStopsTheVirtualEngineBeforeItsLastLine) {
   TempDir dir("sigint_engine");
   const std::string out = dir / "raw.h5";
-  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out}, "engine: fine grid");
+  const auto r = scan_interrupted_at(dir, {"scan", "--protocol", "fig9", "--coils", "1", "-o", out},
+                                     "engine: fine grid");
   EXPECT_EQ(r.status, 130) << r.err;
   ASSERT_TRUE(exists(out + ".partial"));
   {

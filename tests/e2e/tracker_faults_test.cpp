@@ -41,7 +41,8 @@ TEST(TrackerFaults, ByteErrorsNeverServeACorruptEstimateAndCountersAreExact) {
   ASSERT_FALSE(t.endpoint.empty());
   QueryClient client(t.ep());
   int last = -1, replies = 0, from_damaged = 0, backwards = 0, unknown = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(n / 300.0 + 30);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(n / 300.0 + 30);
   for (;;) {
     const auto r = client.query(1.0);
     if (r && served(r->status)) {
@@ -105,9 +106,11 @@ int open_socket(const tracker::Endpoint& ep) {
 bool still_open(int fd, bool drain) {
   char sink[4096];
   for (;;) {
-    const ssize_t r = ::recv(fd, sink, drain ? sizeof sink : 1, drain ? MSG_DONTWAIT : MSG_DONTWAIT | MSG_PEEK);
+    const ssize_t r =
+        ::recv(fd, sink, drain ? sizeof sink : 1, drain ? MSG_DONTWAIT : MSG_DONTWAIT | MSG_PEEK);
     if (r == 0) return false;
-    if (r < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOTCONN || errno == EINTR;
+    if (r < 0)
+      return errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOTCONN || errno == EINTR;
     if (!drain) return true;
   }
 }
@@ -122,14 +125,17 @@ void abuse_step(Abuser& a, const tracker::Endpoint& ep, std::mt19937& rng) {
     if (rc < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != ENOTCONN) reconnect = true;
   };
   switch (a.kind) {
-    case 0: break;  // idle: the server's idle timeout must close it
+    case 0:
+      break;  // idle: the server's idle timeout must close it
     case 1: {
       uint8_t junk[64];
       for (auto& b : junk) b = static_cast<uint8_t>(rng());
       send(junk, sizeof junk);
       break;
     }
-    case 2: send(req + a.sent % pr::kRequestBytes, 1); break;  // one byte per step
+    case 2:
+      send(req + a.sent % pr::kRequestBytes, 1);
+      break;  // one byte per step
     case 3:
       for (int i = 0; i < 8; ++i) send(req, sizeof req);  // never reads a reply
       break;
@@ -174,7 +180,8 @@ TEST(TrackerFaults, FiveHundredAbusiveClientsBesideAGoodOne) {
   const DamagedStream s = damaged_extended_stream(static_cast<int>(300 * (seconds + 20)), 0.0, 5);
   TempDir dir("abuse");
   write_bytes(dir / "stream.bin", s.bytes);
-  RunningTracker t({"--replay", dir / "stream.bin", "--packet", "extended", "--idle-timeout-s", "1"});
+  RunningTracker t(
+      {"--replay", dir / "stream.bin", "--packet", "extended", "--idle-timeout-s", "1"});
   ASSERT_FALSE(t.endpoint.empty());
   QueryClient good(t.ep());
   ASSERT_TRUE(good.connect(5.0));
@@ -195,14 +202,17 @@ TEST(TrackerFaults, FiveHundredAbusiveClientsBesideAGoodOne) {
   abuse.join();
   const auto stats = good.stats(5.0);
   const auto final_reply = good.query(5.0);
-  std::printf("abuse: quiet %d queries, %d misses (%.1f per 1000); beside 500 abusive clients %d queries, "
-              "%d misses (%.1f per 1000)\n", quiet.queries, quiet.misses, 1000.0 * quiet.misses / std::max(quiet.queries, 1),
-              abused.queries, abused.misses, 1000.0 * abused.misses / std::max(abused.queries, 1));
+  std::printf(
+      "abuse: quiet %d queries, %d misses (%.1f per 1000); beside 500 abusive clients %d queries, "
+      "%d misses (%.1f per 1000)\n",
+      quiet.queries, quiet.misses, 1000.0 * quiet.misses / std::max(quiet.queries, 1),
+      abused.queries, abused.misses, 1000.0 * abused.misses / std::max(abused.queries, 1));
   RecordProperty("quiet_queries", quiet.queries);
   RecordProperty("quiet_misses", quiet.misses);
   RecordProperty("abused_queries", abused.queries);
   RecordProperty("abused_misses", abused.misses);
-  EXPECT_EQ(quiet.wrong + abused.wrong, 0) << "the good client was served estimates that were never sent";
+  EXPECT_EQ(quiet.wrong + abused.wrong, 0)
+      << "the good client was served estimates that were never sent";
   ASSERT_TRUE(stats.has_value()) << "the tracker stopped answering";
   EXPECT_GE(stats->connections_accepted, 500u);
   EXPECT_GT(stats->requests_bad, 0u);
@@ -220,7 +230,8 @@ TEST(TrackerFaults, KilledAndRestartedTrackerIsRejoinedByTheClient) {
   const DamagedStream s = damaged_extended_stream(300 * 60, 0.0, 9);
   TempDir dir("restart");
   write_bytes(dir / "stream.bin", s.bytes);
-  auto first = std::make_unique<RunningTracker>(std::vector<std::string>{"--replay", dir / "stream.bin"});
+  auto first =
+      std::make_unique<RunningTracker>(std::vector<std::string>{"--replay", dir / "stream.bin"});
   ASSERT_FALSE(first->endpoint.empty());
   const std::string port = first->port();
   QueryClient client(first->ep());
@@ -245,7 +256,8 @@ TEST(TrackerFaults, KilledAndRestartedTrackerIsRejoinedByTheClient) {
     if (r && r->status == pr::ResponseStatus::kOk) break;
     ++failed_after;
   }
-  std::printf("restart: %d queries unanswered after the restart before the first OK\n", failed_after);
+  std::printf("restart: %d queries unanswered after the restart before the first OK\n",
+              failed_after);
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->status, pr::ResponseStatus::kOk);
   EXPECT_TRUE(s.index.count(q_bits(r->q_wxyz)));

@@ -28,8 +28,8 @@ inline QBits q_bits(const float q[4]) {
 // always left intact so no partial packet stays pending at the end.
 struct DamagedStream {
   std::string bytes;
-  std::vector<bool> clean;      // per packet: no byte changed
-  std::map<QBits, int> index;   // q bits -> packet index
+  std::vector<bool> clean;     // per packet: no byte changed
+  std::map<QBits, int> index;  // q bits -> packet index
   int corrupted_bytes = 0;
 };
 
@@ -61,7 +61,8 @@ struct RunningTracker {
     const auto line = proc.read_line(60.0);
     if (line && line->rfind("listening=", 0) == 0) endpoint = line->substr(10);
   }
-  static std::vector<std::string> with_listen(std::vector<std::string> args, const std::string& listen) {
+  static std::vector<std::string> with_listen(std::vector<std::string> args,
+                                              const std::string& listen) {
     args.insert(args.begin(), {PMCSIM_EXE, "tracker"});
     args.insert(args.end(), {"--listen", listen});
     return args;
@@ -73,7 +74,8 @@ struct RunningTracker {
 };
 
 inline bool served(tracker::protocol::ResponseStatus s) {
-  return s == tracker::protocol::ResponseStatus::kOk || s == tracker::protocol::ResponseStatus::kStale;
+  return s == tracker::protocol::ResponseStatus::kOk ||
+         s == tracker::protocol::ResponseStatus::kStale;
 }
 
 }  // namespace pmc::e2e

@@ -24,7 +24,8 @@ TEST(Filter, StartupGivesBiasAndOrientation) {
   const Eigen::Quaterniond q_true(Eigen::AngleAxisd(1.0, Eigen::Vector3d(1, -2, 0.5).normalized()));
   FilterState st{};
   filter_init(&st, kDefaultFilterSettings);
-  for (int i = 0; i < 300 * 4 + 1; ++i) filter_update_vectors(&st, kDefaultFilterSettings, world.at(q_true, {0, 0, 0}));
+  for (int i = 0; i < 300 * 4 + 1; ++i)
+    filter_update_vectors(&st, kDefaultFilterSettings, world.at(q_true, {0, 0, 0}));
   EXPECT_EQ(st.phase, FilterPhase::kRunning);
   EXPECT_NEAR(st.gyro_bias_rad_s.x, 0.02, 1e-5);
   EXPECT_NEAR(st.gyro_bias_rad_s.y, -0.03, 1e-5);
@@ -35,7 +36,8 @@ TEST(Filter, WithoutStartupConvergesSlowlyAboutB0) {
   // From identity and zero bias; the about-B0 part only converges through the slow gravity loop.
   const FilterSettings s = running_settings(GravityMode::kCompensated);
   const test::Synthetic world{{0, 0, 1}, {0, 1, 0}, {0.01, 0.005, -0.008}};
-  const Eigen::Quaterniond q_true(Eigen::AngleAxisd(0.5, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
+  const Eigen::Quaterniond q_true(
+      Eigen::AngleAxisd(0.5, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
   FilterState st{};
   filter_init(&st, s);
   double t_below_half_deg = -1;
@@ -46,7 +48,7 @@ TEST(Filter, WithoutStartupConvergesSlowlyAboutB0) {
     if (err >= 0.5 * kDeg) t_below_half_deg = -1;
   }
   std::printf("no start-up: error < 0.5 deg for good after %.1f s\n", t_below_half_deg);
-  EXPECT_GT(t_below_half_deg, 5.0);   // slow: the gravity loop has a 10 s time constant
+  EXPECT_GT(t_below_half_deg, 5.0);    // slow: the gravity loop has a 10 s time constant
   EXPECT_LT(t_below_half_deg, 100.0);  // but it converges
 }
 
@@ -67,7 +69,8 @@ TEST(Filter, TracksConstantBias) {
 double peak_error_under_b0_acceleration(GravityMode mode) {
   const FilterSettings s = running_settings(mode);
   const test::Synthetic world;
-  const Eigen::Quaterniond q_true(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, 1, 0.2).normalized()));
+  const Eigen::Quaterniond q_true(
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, 1, 0.2).normalized()));
   FilterState st{};
   filter_init(&st, s);
   st.q_scanner_from_device = test::from_eigen(q_true);
@@ -84,8 +87,8 @@ TEST(Filter, CompensationRejectsAccelerationAlongB0) {
   const double plain = peak_error_under_b0_acceleration(GravityMode::kPlainMahony);
   const double comp = peak_error_under_b0_acceleration(GravityMode::kCompensated);
   const double exact = peak_error_under_b0_acceleration(GravityMode::kExactProjection);
-  std::printf("peak error: plain %.5f deg, compensated %.5f deg, exact %.5f deg\n", plain / kDeg, comp / kDeg,
-              exact / kDeg);
+  std::printf("peak error: plain %.5f deg, compensated %.5f deg, exact %.5f deg\n", plain / kDeg,
+              comp / kDeg, exact / kDeg);
   EXPECT_GT(plain, 1e-3 * kDeg);
   EXPECT_LT(comp * 5, plain);
   EXPECT_LT(exact * 5, plain);
@@ -96,10 +99,12 @@ TEST(Filter, ExactProjectionErrorIsAlongMeasuredB0) {
   s.k_b0_per_s = 0;  // isolate the gravity term
   s.ki_b0_per_s2 = 0;
   const test::Synthetic world;
-  const Eigen::Quaterniond q_true(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 0.5, 0.2).normalized()));
+  const Eigen::Quaterniond q_true(
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 0.5, 0.2).normalized()));
   FilterState st{};
   filter_init(&st, s);
-  st.q_scanner_from_device = test::from_eigen(q_true * Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX())));
+  st.q_scanner_from_device = test::from_eigen(
+      q_true * Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX())));
   const SensorVectors v = world.at(q_true, {0, 0, 0});
   filter_step(&st, s, v);
   const Eigen::Vector3d e = test::to_eigen(st.last_error), m = test::to_eigen(v.mag).normalized();

@@ -9,7 +9,8 @@
 #include "pmc/firmware/packet.hpp"
 
 // Sanitizers own malloc and call it before their shadow memory exists: replacing it there crashes
-// at start-up, so under a sanitizer the counters are absent and the tests skip (the ci stage runs them).
+// at start-up, so under a sanitizer the counters are absent and the tests skip (the ci stage runs
+// them).
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define PMC_NO_HEAP_COUNTERS 0
 #else
@@ -85,8 +86,8 @@ TEST(NoHeap, StartupUpdateEncodeDoNotAllocate) {
   for (int i = 0; i < 300 * 6; ++i) {  // through the start-up window into the running filter
     s.raw[3] = int16_t(i % 50 - 25);
     filter_update(&st, kDefaultFilterSettings, s);
-    PacketData d{{st.q_scanner_from_device.w, st.q_scanner_from_device.x, st.q_scanner_from_device.y,
-                  st.q_scanner_from_device.z},
+    PacketData d{{st.q_scanner_from_device.w, st.q_scanner_from_device.x,
+                  st.q_scanner_from_device.y, st.q_scanner_from_device.z},
                  {},
                  uint16_t(i),
                  uint32_t(i * 3333)};

@@ -1,5 +1,6 @@
 #pragma once
-// Shared helpers for the firmware tests: conversions to Eigen (w-first, careful: Eigen stores xyzw).
+// Shared helpers for the firmware tests: conversions to Eigen (w-first, careful: Eigen stores
+// xyzw).
 #include <Eigen/Geometry>
 
 #include "pmc/firmware/vector_math.hpp"
@@ -10,7 +11,9 @@ inline Eigen::Quaterniond to_eigen(Quat q) { return Eigen::Quaterniond(q.w, q.x,
 inline Quat from_eigen(const Eigen::Quaterniond& q) {
   return {float(q.w()), float(q.x()), float(q.y()), float(q.z())};
 }
-inline Vec3 from_eigen(const Eigen::Vector3d& v) { return {float(v.x()), float(v.y()), float(v.z())}; }
+inline Vec3 from_eigen(const Eigen::Vector3d& v) {
+  return {float(v.x()), float(v.y()), float(v.z())};
+}
 inline Eigen::Vector3d to_eigen(Vec3 v) { return {v.x, v.y, v.z}; }
 inline double angle_between_rad(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   return a.angularDistance(b);

@@ -9,7 +9,8 @@
 namespace pmc::firmware {
 namespace {
 
-double max_error_rad(const Eigen::Vector3d& b0_s, const Eigen::Vector3d& g_s, int n, unsigned seed) {
+double max_error_rad(const Eigen::Vector3d& b0_s, const Eigen::Vector3d& g_s, int n,
+                     unsigned seed) {
   Mat3 h{};
   EXPECT_TRUE(make_reference_frame(test::from_eigen(b0_s), test::from_eigen(g_s), &h));
   std::mt19937 rng(seed);

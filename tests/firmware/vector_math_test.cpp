@@ -28,7 +28,8 @@ TEST(VectorMath, ProductIsHamiltonWFirst) {
   const Quat k = q_mul({0, 1, 0, 0}, {0, 0, 1, 0});
   EXPECT_FLOAT_EQ(k.w, 0.0f);
   EXPECT_FLOAT_EQ(k.z, 1.0f);
-  const Eigen::Quaterniond a = Eigen::Quaterniond::UnitRandom(), b = Eigen::Quaterniond::UnitRandom();
+  const Eigen::Quaterniond a = Eigen::Quaterniond::UnitRandom(),
+                           b = Eigen::Quaterniond::UnitRandom();
   const Quat p = q_mul(test::from_eigen(a), test::from_eigen(b));
   EXPECT_LT(test::to_eigen(p).angularDistance(a * b), 1e-5);
 }
@@ -53,7 +54,8 @@ TEST(VectorMath, RotationVector) {
   const Vec3 r = rotation_vector(test::from_eigen(qe));
   EXPECT_NEAR(r.x, 0.7 / 3, 1e-6);
   EXPECT_NEAR(r.y, 1.4 / 3, 1e-6);
-  const Vec3 neg = rotation_vector({-float(qe.w()), -float(qe.x()), -float(qe.y()), -float(qe.z())});
+  const Vec3 neg =
+      rotation_vector({-float(qe.w()), -float(qe.x()), -float(qe.y()), -float(qe.z())});
   EXPECT_NEAR(neg.z, 1.4 / 3, 1e-6);
 }
 

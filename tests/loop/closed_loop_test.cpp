@@ -31,7 +31,9 @@ phantoms::Trajectory two_axis_motion(double duration_s) {
   const Eigen::Quaterniond a1 = rot(6, {1, 0.2, 0}) * a0;
   const Eigen::Quaterniond a2 = rot(-5, {0.1, -0.3, 1}) * a1;
   std::vector<phantoms::PoseSample> s;
-  auto at = [&](double frac, const Eigen::Quaterniond& q) { s.push_back({frac * duration_s, {q, Eigen::Vector3d::Zero()}}); };
+  auto at = [&](double frac, const Eigen::Quaterniond& q) {
+    s.push_back({frac * duration_s, {q, Eigen::Vector3d::Zero()}});
+  };
   at(0.0, a0);
   at(0.30, a0);
   at(0.34, a1);
@@ -68,7 +70,8 @@ TEST(ClosedLoop, NonIdentityMountAndReferenceNonCommutingMovesCorrectToStationar
   const auto motion = two_axis_motion(p.scan_duration_s());  // moves of 6° and 5°, ~0.3 s each
   const auto phantom = phantoms::make_phantom("pineapple");
   // The device's default mount B is a 20° rotation about an oblique axis: non-identity.
-  const auto b = board::DeviceConfig::defaults(board::Imperfections::kCalibratable).q_object_from_device;
+  const auto b =
+      board::DeviceConfig::defaults(board::Imperfections::kCalibratable).q_object_from_device;
   ASSERT_GT(Eigen::AngleAxisd(b).angle(), 0.1);
   const auto stationary = run_scan(spec_for(p, held_pose(motion, 0.0), Correction::kNone), phantom);
   auto truth_spec = spec_for(p, motion, Correction::kTruth);
@@ -80,7 +83,8 @@ TEST(ClosedLoop, NonIdentityMountAndReferenceNonCommutingMovesCorrectToStationar
   const double e_truth = nrmse(truth.image, stationary.image);
   const double e_tracker = nrmse(tracked.image, stationary.image);
   const double e_none = nrmse(uncorrected.image, stationary.image);
-  std::printf("NRMSE vs stationary at A(t0): truth %.2e, tracker %.4f, uncorrected %.4f\n", e_truth, e_tracker, e_none);
+  std::printf("NRMSE vs stationary at A(t0): truth %.2e, tracker %.4f, uncorrected %.4f\n", e_truth,
+              e_tracker, e_none);
   EXPECT_LE(e_truth, 1e-3);
   EXPECT_GE(e_none, 0.05);
   EXPECT_LE(e_tracker, e_none / 5);
@@ -102,8 +106,8 @@ TEST(ClosedLoop, Fig9ModerateTrackerCorrectionBeatsUncorrectedByFive) {
   const double e_truth = nrmse(truth.image, stationary.image);
   const double e_tracker = nrmse(tracked.image, stationary.image);
   const double e_none = nrmse(uncorrected.image, stationary.image);
-  std::printf("fig9-moderate NRMSE: truth %.4f, tracker %.4f, uncorrected %.4f; %s\n", e_truth, e_tracker, e_none,
-              tracked.summary.line().c_str());
+  std::printf("fig9-moderate NRMSE: truth %.4f, tracker %.4f, uncorrected %.4f; %s\n", e_truth,
+              e_tracker, e_none, tracked.summary.line().c_str());
   EXPECT_LE(e_tracker, e_none / 5);
   EXPECT_LT(e_truth, e_tracker);
   EXPECT_EQ(tracked.summary.trs, 7296);
@@ -118,7 +122,9 @@ TEST(ClosedLoop, SameSeedSameSamples) {
   const auto a = run_scan(s, phantom);
   const auto b = run_scan(s, phantom);
   ASSERT_EQ(a.kspace.data.size(), b.kspace.data.size());
-  EXPECT_EQ(std::memcmp(a.kspace.data.data(), b.kspace.data.data(), a.kspace.data.size() * sizeof(a.kspace.data[0])), 0);
+  EXPECT_EQ(std::memcmp(a.kspace.data.data(), b.kspace.data.data(),
+                        a.kspace.data.size() * sizeof(a.kspace.data[0])),
+            0);
 }
 
 }  // namespace

@@ -37,7 +37,8 @@ PacketProducer fake_device(bool extended) {
     WirePacket w;
     w.q_wxyz = {d.q_wxyz[0], d.q_wxyz[1], d.q_wxyz[2], d.q_wxyz[3]};
     w.t_sample_s = t;
-    w.n_bytes = extended ? firmware::encode_extended(d, w.bytes.data()) : firmware::encode_paper(d, w.bytes.data());
+    w.n_bytes = extended ? firmware::encode_extended(d, w.bytes.data())
+                         : firmware::encode_paper(d, w.bytes.data());
     w.t_sent_s = t + kFilt_s + (extended ? kWire45_s : kWire36_s);
     return w;
   };
@@ -53,14 +54,16 @@ VirtualTrackerSettings exact_settings() {
 }
 
 std::vector<TrRecord> run(VirtualTrackerSource& src, int n) {
-  for (int tr = 0; tr < n; ++tr) src.rotation(seqsim::TrTiming{tr, tr * kTr_s, tr * kTr_s + 3.76e-3});
+  for (int tr = 0; tr < n; ++tr)
+    src.rotation(seqsim::TrTiming{tr, tr * kTr_s, tr * kTr_s + 3.76e-3});
   return src.records();
 }
 
 bool was_sent(const VirtualTrackerSource& src, const std::array<float, 4>& q) {
   const auto& sent = src.sent_quaternions();
-  return std::any_of(sent.begin(), sent.end(),
-                     [&](const std::array<float, 4>& s) { return std::memcmp(s.data(), q.data(), sizeof(float) * 4) == 0; });
+  return std::any_of(sent.begin(), sent.end(), [&](const std::array<float, 4>& s) {
+    return std::memcmp(s.data(), q.data(), sizeof(float) * 4) == 0;
+  });
 }
 
 TEST(VirtualTracker, AppliedQuaternionsAreBitIdenticalToSentPackets) {
@@ -151,8 +154,8 @@ TEST(ScanLog, SummaryLineHasTheContractKeys) {
   ScanLogSummary s;
   s.trs = 3;
   const std::string line = s.line();
-  for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=", " err_rms_deg=",
-                          " err_max_deg=", " delay_fit_ms="})
+  for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=",
+                          " err_rms_deg=", " err_max_deg=", " delay_fit_ms="})
     EXPECT_NE(line.find(key), std::string::npos) << key;
 }
 

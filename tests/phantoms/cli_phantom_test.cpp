@@ -26,14 +26,17 @@ std::string dir() {
 TEST(CliPhantom, WritesPdAndMapsWithScannerGeometry) {
   const std::string out = dir() + "/pd.nii.gz", prefix = dir() + "/maps";
   fs::remove(out);
-  ASSERT_EQ(run("phantom --name pineapple --matrix 64,40,32 --voxel-mm 4,4,4 --maps " + prefix + " -o " + out), 0);
+  ASSERT_EQ(run("phantom --name pineapple --matrix 64,40,32 --voxel-mm 4,4,4 --maps " + prefix +
+                " -o " + out),
+            0);
   const auto img = pmc::recon::read_nifti(out);
   EXPECT_EQ(img.n, (std::array<int, 3>{64, 40, 32}));
   EXPECT_LT((img.position_mm(32, 20, 16)).norm(), 1e-4);  // voxel N/2 at the isocentre
   EXPECT_NEAR(img.spacing_mm.x(), 4.0, 1e-6);
   EXPECT_GT(img.at(32 + 8, 20 + 7, 16), 0.5f);  // flesh at (32, 28, 0) mm
-  EXPECT_EQ(img.at(2, 2, 2), 0.0f);          // air in the corner
-  for (const char* s : {"_labels", "_t1", "_t2star", "_chi"}) EXPECT_TRUE(fs::exists(prefix + s + ".nii.gz")) << s;
+  EXPECT_EQ(img.at(2, 2, 2), 0.0f);             // air in the corner
+  for (const char* s : {"_labels", "_t1", "_t2star", "_chi"})
+    EXPECT_TRUE(fs::exists(prefix + s + ".nii.gz")) << s;
   const auto t1 = pmc::recon::read_nifti(prefix + "_t1.nii.gz");
   EXPECT_NEAR(t1.at(32 + 8, 20 + 7, 16), 800.0f, 1.0f);
   EXPECT_NEAR(t1.at(32 + 8, 20, 16), 900.0f, 1.0f);  // core on the axis
@@ -54,7 +57,10 @@ TEST(CliPhantom, DefaultsWriteThePineapple) {
 TEST(CliPhantom, EveryNamedPhantomRuns) {
   for (const char* name : {"sphere", "ellipsoids", "cylinder", "shepp-logan"}) {
     const std::string out = dir() + "/" + name + ".nii";
-    EXPECT_EQ(run(std::string("phantom --name ") + name + " --matrix 32,32,32 --voxel-mm 6,6,6 -o " + out), 0) << name;
+    EXPECT_EQ(run(std::string("phantom --name ") + name +
+                  " --matrix 32,32,32 --voxel-mm 6,6,6 -o " + out),
+              0)
+        << name;
     EXPECT_TRUE(fs::exists(out)) << name;
   }
 }
@@ -84,7 +90,8 @@ TEST(CliMotion, ListAndWrite) {
   EXPECT_NEAR(tr.samples().back().t_s, 20.0, 1e-9);
   EXPECT_EQ(tr.centre_mm(), pmc::phantoms::scenario_pivot_mm());
   const auto ref = pmc::phantoms::make_scenario("fig9-severe", 20, 4);
-  EXPECT_LT(tr.at(11.3).q_scanner_from_object.angularDistance(ref.at(11.3).q_scanner_from_object), 1e-12);
+  EXPECT_LT(tr.at(11.3).q_scanner_from_object.angularDistance(ref.at(11.3).q_scanner_from_object),
+            1e-12);
 }
 
 TEST(CliMotion, BadInputExitsTwoAndWritesNothing) {

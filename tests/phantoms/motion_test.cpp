@@ -15,7 +15,9 @@ using Q = Eigen::Quaterniond;
 
 namespace {
 constexpr double kPi = std::numbers::pi;
-Q about(const V& axis, double deg) { return Q(Eigen::AngleAxisd(deg * kPi / 180, axis.normalized())); }
+Q about(const V& axis, double deg) {
+  return Q(Eigen::AngleAxisd(deg * kPi / 180, axis.normalized()));
+}
 double angle_deg(const Q& a, const Q& b) { return a.angularDistance(b) * 180 / kPi; }
 
 std::string tmp(const std::string& name) {
@@ -37,7 +39,8 @@ const std::string kHead = "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n";
 }  // namespace
 
 TEST(Trajectory, SlerpHalfwayAndHold) {
-  pp::Trajectory tr({{1.0, {Q::Identity(), V(0, 0, 0)}}, {3.0, {about(V::UnitZ(), 90), V(2, 4, 6)}}});
+  pp::Trajectory tr(
+      {{1.0, {Q::Identity(), V(0, 0, 0)}}, {3.0, {about(V::UnitZ(), 90), V(2, 4, 6)}}});
   EXPECT_NEAR(angle_deg(tr.at(2.0).q_scanner_from_object, about(V::UnitZ(), 45)), 0, 1e-9);
   EXPECT_LT((tr.at(2.0).d_mm - V(1, 2, 3)).norm(), 1e-12);
   EXPECT_NEAR(angle_deg(tr.at(-5).q_scanner_from_object, Q::Identity()), 0, 1e-12);
@@ -63,7 +66,8 @@ TEST(Trajectory, ToScannerRotatesAboutTheCentre) {
 }
 
 TEST(MotionCsv, RoundTripIsExact) {
-  pp::Trajectory tr({{0.0, {about(V(1, 2, 3), 3), V(0.1, -0.2, 0.3)}}, {0.1234567, {about(V(-1, 0, 2), 17.5), V(1, 2, 3)}}},
+  pp::Trajectory tr({{0.0, {about(V(1, 2, 3), 3), V(0.1, -0.2, 0.3)}},
+                     {0.1234567, {about(V(-1, 0, 2), 17.5), V(1, 2, 3)}}},
                     V(0, -3, 4));
   const std::string p = tmp("rt.csv");
   pp::write_motion_csv(tr, p);
@@ -74,8 +78,9 @@ TEST(MotionCsv, RoundTripIsExact) {
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_EQ(back.samples()[i].t_s, tr.samples()[i].t_s);
     EXPECT_EQ(back.samples()[i].pose.d_mm, tr.samples()[i].pose.d_mm);
-    EXPECT_NEAR(angle_deg(back.samples()[i].pose.q_scanner_from_object, tr.samples()[i].pose.q_scanner_from_object), 0,
-                1e-12);
+    EXPECT_NEAR(angle_deg(back.samples()[i].pose.q_scanner_from_object,
+                          tr.samples()[i].pose.q_scanner_from_object),
+                0, 1e-12);
   }
 }
 
@@ -103,7 +108,8 @@ TEST(MotionCsv, ErrorsNameFileLineColumnValue) {
   EXPECT_NE(error_of("").find("no data rows"), std::string::npos);
   EXPECT_NE(error_of(kHead).find("no data rows"), std::string::npos);
   EXPECT_NE(error_of("t,w,x\n").find("header"), std::string::npos);
-  EXPECT_NE(error_of("# centre_mm=1,2\n" + kHead + "0,1,0,0,0,0,0,0\n").find("centre_mm"), std::string::npos);
+  EXPECT_NE(error_of("# centre_mm=1,2\n" + kHead + "0,1,0,0,0,0,0,0\n").find("centre_mm"),
+            std::string::npos);
   EXPECT_THROW(pp::read_motion_csv(tmp("does-not-exist.csv")), pmc::Error);
   // Accepted: |q| within 1e-3 (renormalised).
   EXPECT_EQ(error_of(kHead + "0,1.0009,0,0,0,0,0,0\n"), "");
@@ -116,7 +122,8 @@ TEST(MotionCsv, UnwritableOutputLeavesNoFile) {
 
 TEST(Scenarios, StationaryIsIdentity) {
   const auto tr = pp::make_scenario("stationary", 10.0);
-  for (double t : {0.0, 5.0, 10.0}) EXPECT_NEAR(angle_deg(tr.at(t).q_scanner_from_object, Q::Identity()), 0, 1e-12);
+  for (double t : {0.0, 5.0, 10.0})
+    EXPECT_NEAR(angle_deg(tr.at(t).q_scanner_from_object, Q::Identity()), 0, 1e-12);
   EXPECT_THROW(pp::make_scenario("nope", 10.0), pmc::Error);
   EXPECT_THROW(pp::make_scenario("stationary", -1.0), pmc::Error);
 }

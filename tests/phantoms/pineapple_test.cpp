@@ -48,7 +48,8 @@ TEST(Pineapple, AnatomyAtKnownPoints) {
   EXPECT_GT(box.max().x(), 75 + 20);
   EXPECT_LE(box.max().x(), 75 + 40);
   EXPECT_NEAR(box.max().y() - box.min().y(), 100, 12);
-  EXPECT_EQ(p.label_at(V(90, 0, 0)) == label("leaf") || p.label_at(V(80, 0, 0)) == label("leaf"), true);
+  EXPECT_EQ(p.label_at(V(90, 0, 0)) == label("leaf") || p.label_at(V(80, 0, 0)) == label("leaf"),
+            true);
 }
 
 TEST(Pineapple, FruitletsOnGoldenAngleLattice) {
@@ -104,7 +105,8 @@ TEST(Pineapple, RollAboutLongAxisChangesTheImage) {
   const auto pd = pp::tissue_property(p, pp::TissueProperty::kPd);
   const pp::Grid3 g = pp::Grid3::centred({160, 80, 80}, V(1.5, 1.5, 1.5), V(15, 0, 0));
   const auto a = pp::rasterize(p, g, pd, 2);
-  const Eigen::Matrix3d roll = Eigen::AngleAxisd(10 * std::numbers::pi / 180, V::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d roll =
+      Eigen::AngleAxisd(10 * std::numbers::pi / 180, V::UnitX()).toRotationMatrix();
   const auto b = pp::rasterize(p, rotated_grid(g, roll), pd, 2);
   double num = 0, den = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -134,7 +136,8 @@ TEST(Pineapple, RotatedGridMatchesPointwiseLabels) {
   int mismatches = 0;
   for (int k = 0; k < g.n[2]; ++k)
     for (int j = 0; j < g.n[1]; ++j)
-      for (int i = 0; i < g.n[0]; ++i) mismatches += labels[g.index(i, j, k)] != p.label_at(g.position_mm(i, j, k));
+      for (int i = 0; i < g.n[0]; ++i)
+        mismatches += labels[g.index(i, j, k)] != p.label_at(g.position_mm(i, j, k));
   EXPECT_EQ(mismatches, 0);
 }
 
@@ -152,8 +155,10 @@ TEST(Pineapple, RasterEqualsBruteForceSupersampling) {
         for (int i = 0; i < g.n[0]; ++i) {
           double acc = 0;
           for (int s = 0; s < 8; ++s)
-            acc += p.value_at(g.position_mm(i + ((s & 1) ? 0.25 : -0.25), j + ((s & 2) ? 0.25 : -0.25),
-                                            k + ((s & 4) ? 0.25 : -0.25)), pd);
+            acc +=
+                p.value_at(g.position_mm(i + ((s & 1) ? 0.25 : -0.25), j + ((s & 2) ? 0.25 : -0.25),
+                                         k + ((s & 4) ? 0.25 : -0.25)),
+                           pd);
           max_err = std::max(max_err, std::abs(acc / 8 - double(img[g.index(i, j, k)])));
         }
     EXPECT_LT(max_err, 1e-6) << centre.transpose();

@@ -23,7 +23,8 @@ cd dtft_deboxed(const std::vector<float>& img, const pp::Grid3& g, const V& k) {
   for (int a = 0; a < 3; ++a) {
     ex[a].resize(std::size_t(g.n[std::size_t(a)]));
     for (int i = 0; i < g.n[std::size_t(a)]; ++i)
-      ex[a][std::size_t(i)] = std::polar(1.0, -2 * kPi * k[a] * (g.origin_mm[a] + i * g.spacing_mm[a]));
+      ex[a][std::size_t(i)] =
+          std::polar(1.0, -2 * kPi * k[a] * (g.origin_mm[a] + i * g.spacing_mm[a]));
   }
   cd sum = 0;
   for (int kk = 0; kk < g.n[2]; ++kk)
@@ -60,8 +61,8 @@ std::vector<V> k_set(const pp::Grid3& g, int n, unsigned seed) {
 // What the DTFT of the exactly voxel-averaged object is (Poisson summation): the analytic FT plus
 // its aliases F(k + m/h)·box(k + m/h)·exp(i2π m·o/h), de-boxed like the raster's. With
 // max_alias = 0 this is the plain analytic FT.
-cd reference(const pp::Phantom& ph, const std::vector<double>& values, const pp::Grid3& g, const V& k,
-             int max_alias) {
+cd reference(const pp::Phantom& ph, const std::vector<double>& values, const pp::Grid3& g,
+             const V& k, int max_alias) {
   auto box = [&](const V& q) {
     double b = 1;
     for (int a = 0; a < 3; ++a) {
@@ -82,7 +83,8 @@ cd reference(const pp::Phantom& ph, const std::vector<double>& values, const pp:
   return sum / box(k);
 }
 
-double normwise_error(const pp::Phantom& ph, const pp::Grid3& g, int ss, const std::vector<V>& ks, int max_alias) {
+double normwise_error(const pp::Phantom& ph, const pp::Grid3& g, int ss, const std::vector<V>& ks,
+                      int max_alias) {
   const std::vector<double> values = pp::tissue_property(ph, pp::TissueProperty::kPd);
   const auto img = pp::rasterize(ph, g, values, ss);
   double num = 0, den = 0;
@@ -96,7 +98,8 @@ double normwise_error(const pp::Phantom& ph, const pp::Grid3& g, int ss, const s
 
 pp::Phantom one_ellipsoid() {
   pp::Phantom ph = pp::make_phantom("ellipsoids");
-  ph.primitives.resize(1);  // centre (20,-10,5) mm, semi-axes (35,22,18) mm, rotated 30° about (1,1,0)
+  ph.primitives.resize(
+      1);  // centre (20,-10,5) mm, semi-axes (35,22,18) mm, rotated 30° about (1,1,0)
   return ph;
 }
 }  // namespace
@@ -111,8 +114,10 @@ TEST(Rasterize, SupersampledDtftMatchesAnalyticTransform) {
   for (int i = 0; i < 4; ++i) {
     err[i] = normwise_error(ph, g, ss[i], ks, 0);
     alias_corrected[i] = normwise_error(ph, g, ss[i], ks, 3);
-    std::printf("supersample %d: normwise DTFT error %.3e (aliases of the grid included in the reference: %.3e)\n",
-                ss[i], err[i], alias_corrected[i]);
+    std::printf(
+        "supersample %d: normwise DTFT error %.3e (aliases of the grid included in the reference: "
+        "%.3e)\n",
+        ss[i], err[i], alias_corrected[i]);
   }
   EXPECT_LE(err[2], 1e-3);              // against the plain analytic FT, as the acceptance asks
   EXPECT_LE(alias_corrected[2], 1e-3);  // the rasteriser's own partial-volume error

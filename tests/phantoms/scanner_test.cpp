@@ -13,7 +13,9 @@ using V = Eigen::Vector3d;
 
 namespace {
 constexpr double kRad2Deg = 180 / std::numbers::pi;
-double angle_deg(const V& a, const V& b) { return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kRad2Deg; }
+double angle_deg(const V& a, const V& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kRad2Deg;
+}
 }  // namespace
 
 TEST(Scanner, NominalDirections) {
@@ -77,7 +79,8 @@ TEST(Scanner, LoopFieldOnAxisMatchesTheTextbook) {
     EXPECT_NEAR(std::abs(g.coil_sensitivity(0, V(z, 0, 0))), 0.5 * expected, 1e-12) << z;
   }
   // Off axis the closed form must be continuous as ρ → 0.
-  EXPECT_NEAR(std::abs(g.coil_sensitivity(0, V(10, 1e-7, 0))), std::abs(g.coil_sensitivity(0, V(10, 0, 0))), 1e-9);
+  EXPECT_NEAR(std::abs(g.coil_sensitivity(0, V(10, 1e-7, 0))),
+              std::abs(g.coil_sensitivity(0, V(10, 0, 0))), 1e-9);
   EXPECT_THROW(g.coil_sensitivity(1, V::Zero()), pmc::Error);
 }
 
@@ -86,7 +89,9 @@ TEST(Scanner, CoilPhasesDiffer) {
   const V x(10, 5, 3);
   for (std::size_t a = 0; a < g.coils.size(); ++a)
     for (std::size_t b = a + 1; b < g.coils.size(); ++b)
-      EXPECT_GT(std::abs(std::arg(g.coil_sensitivity(int(a), x)) - std::arg(g.coil_sensitivity(int(b), x))), 1e-3);
+      EXPECT_GT(std::abs(std::arg(g.coil_sensitivity(int(a), x)) -
+                         std::arg(g.coil_sensitivity(int(b), x))),
+                1e-3);
 }
 
 TEST(Scanner, B1AndShimWithinStatedRanges) {
@@ -114,7 +119,8 @@ TEST(Scanner, B1AndShimWithinStatedRanges) {
 
 TEST(Scanner, GradientNonlinearityIdealWhenZeroDefaultTwoMmAndSmooth) {
   auto g = pp::ScannerGeometry::defaults();
-  EXPECT_NEAR(g.gradnl_displacement_mm(V(100, 0, 0)).x(), 2.0, 1e-12);  // simulated only with effect gradnl
+  EXPECT_NEAR(g.gradnl_displacement_mm(V(100, 0, 0)).x(), 2.0,
+              1e-12);  // simulated only with effect gradnl
   g.gradnl_strength = 0;
   EXPECT_EQ(g.gradnl_displacement_mm(V(50, 40, 30)), V::Zero());
   g.gradnl_strength = 1.0;

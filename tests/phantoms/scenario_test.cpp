@@ -31,8 +31,9 @@ Moves count_moves(const pp::Trajectory& tr) {
   bool moving = false;
   Q start = s.front().pose.q_scanner_from_object;
   for (std::size_t i = 1; i < s.size(); ++i) {
-    const double rate = angle_deg(s[i - 1].pose.q_scanner_from_object, s[i].pose.q_scanner_from_object) /
-                        (s[i].t_s - s[i - 1].t_s);
+    const double rate =
+        angle_deg(s[i - 1].pose.q_scanner_from_object, s[i].pose.q_scanner_from_object) /
+        (s[i].t_s - s[i - 1].t_s);
     m.peak_rate_dps = std::max(m.peak_rate_dps, rate);
     if (!moving && rate > 0.5) {
       moving = true;
@@ -40,8 +41,10 @@ Moves count_moves(const pp::Trajectory& tr) {
     } else if (moving && rate <= 0.5) {
       moving = false;
       const double a = angle_deg(start, s[i].pose.q_scanner_from_object);
-      if (a >= 7.0) ++m.large;
-      else if (a >= 2.5) ++m.small;
+      if (a >= 7.0)
+        ++m.large;
+      else if (a >= 2.5)
+        ++m.small;
     }
   }
   return m;
@@ -53,18 +56,24 @@ TEST(Scenarios, Fig8ReachesTableOneRotations) {
     double angle_deg;
     V axis;
   };
-  const Row rows[5] = {{13.56, V(-0.064, 0.110, -0.992)}, {28.59, V(0.006, -0.193, 0.981)},
-                       {28.46, V(-0.304, 0.359, -0.883)}, {4.08, V(-0.018, 1, 0.012)}, {14.96, V(0.004, -1, -0.011)}};
+  const Row rows[5] = {{13.56, V(-0.064, 0.110, -0.992)},
+                       {28.59, V(0.006, -0.193, 0.981)},
+                       {28.46, V(-0.304, 0.359, -0.883)},
+                       {4.08, V(-0.018, 1, 0.012)},
+                       {14.96, V(0.004, -1, -0.011)}};
   for (int test = 0; test < 5; ++test) {
     const std::string name = "fig8-test" + std::to_string(test);
     const auto tr = pp::make_scenario(name, 145.9);
     EXPECT_EQ(pp::scenario_nominal_duration_s(name), 145.9);
-    const Q expected(Eigen::AngleAxisd(rows[test].angle_deg / kRad2Deg, rows[test].axis.normalized()));
+    const Q expected(
+        Eigen::AngleAxisd(rows[test].angle_deg / kRad2Deg, rows[test].axis.normalized()));
     const double tol = test <= 2 ? 0.3 : 1e-9;  // hand-held tests carry ~0.1° of tremor
     EXPECT_NEAR(angle_deg(tr.at(140.0).q_scanner_from_object, expected), 0, tol) << name;
     EXPECT_NEAR(angle_deg(tr.at(7.5).q_scanner_from_object, Q::Identity()), 0, tol) << name;
     // The move happens between 8 s and 10 s and takes ~1–2 s.
-    EXPECT_GT(angle_deg(tr.at(10.0).q_scanner_from_object, Q::Identity()), rows[test].angle_deg - 0.3) << name;
+    EXPECT_GT(angle_deg(tr.at(10.0).q_scanner_from_object, Q::Identity()),
+              rows[test].angle_deg - 0.3)
+        << name;
     EXPECT_EQ(tr.centre_mm(), pp::scenario_pivot_mm());
   }
 }
@@ -73,7 +82,8 @@ TEST(Scenarios, HandHeldTestsHaveTremorAndWobblerTestsDoNot) {
   auto jitter = [](const pp::Trajectory& tr) {
     double max_dev = 0;
     for (double t = 20; t < 21; t += 0.005)
-      max_dev = std::max(max_dev, angle_deg(tr.at(t).q_scanner_from_object, tr.at(20).q_scanner_from_object));
+      max_dev = std::max(
+          max_dev, angle_deg(tr.at(t).q_scanner_from_object, tr.at(20).q_scanner_from_object));
     return max_dev;
   };
   const double hand = jitter(pp::make_scenario("fig8-test0", 145.9, 3));
@@ -97,7 +107,8 @@ TEST(Scenarios, TimingScalesWithScanLength) {
 TEST(Scenarios, Fig9SevereMatchesThePaper) {
   const auto tr = pp::make_scenario("fig9-severe", 54.7);
   const Moves m = count_moves(tr);
-  std::printf("fig9-severe: %d changes >= 7 deg, %d of 2.5-7 deg, peak %.1f dps\n", m.large, m.small, m.peak_rate_dps);
+  std::printf("fig9-severe: %d changes >= 7 deg, %d of 2.5-7 deg, peak %.1f dps\n", m.large,
+              m.small, m.peak_rate_dps);
   EXPECT_EQ(m.large, 26);
   EXPECT_EQ(m.small, 40);
   EXPECT_GT(m.peak_rate_dps, 15);
@@ -112,10 +123,11 @@ TEST(Scenarios, Fig9LevelsGrowFromMildToSevere) {
   for (const char* name : {"fig9-mild", "fig9-moderate", "fig9-strong", "fig9-severe"}) {
     const auto tr = pp::make_scenario(name, 54.7);
     double peak_angle = 0;
-    for (const auto& s : tr.samples()) peak_angle = std::max(peak_angle, angle_deg(s.pose.q_scanner_from_object, Q::Identity()));
+    for (const auto& s : tr.samples())
+      peak_angle = std::max(peak_angle, angle_deg(s.pose.q_scanner_from_object, Q::Identity()));
     const Moves m = count_moves(tr);
-    std::printf("%s: peak rate %.1f dps, max angle %.1f deg, %d large + %d small changes\n", name, m.peak_rate_dps,
-                peak_angle, m.large, m.small);
+    std::printf("%s: peak rate %.1f dps, max angle %.1f deg, %d large + %d small changes\n", name,
+                m.peak_rate_dps, peak_angle, m.large, m.small);
     EXPECT_GT(m.peak_rate_dps, previous_peak);
     EXPECT_GE(m.large + m.small, previous_changes);
     previous_peak = m.peak_rate_dps;
@@ -129,8 +141,9 @@ TEST(Scenarios, WobbleAndPhysio) {
   const auto& s = w.samples();
   for (std::size_t i = 1; i < s.size(); ++i) {
     max_angle = std::max(max_angle, angle_deg(s[i].pose.q_scanner_from_object, Q::Identity()));
-    max_rate = std::max(max_rate, angle_deg(s[i].pose.q_scanner_from_object, s[i - 1].pose.q_scanner_from_object) /
-                                      (s[i].t_s - s[i - 1].t_s));
+    max_rate = std::max(
+        max_rate, angle_deg(s[i].pose.q_scanner_from_object, s[i - 1].pose.q_scanner_from_object) /
+                      (s[i].t_s - s[i - 1].t_s));
   }
   EXPECT_NEAR(max_angle, 15, 0.05);
   EXPECT_NEAR(max_rate, 20, 0.5);
@@ -138,7 +151,8 @@ TEST(Scenarios, WobbleAndPhysio) {
   double pp_deg = 0;
   for (std::size_t i = 0; i < ph.samples().size(); i += 7)
     for (std::size_t j = i + 1; j < ph.samples().size(); j += 11)
-      pp_deg = std::max(pp_deg, angle_deg(ph.samples()[i].pose.q_scanner_from_object, ph.samples()[j].pose.q_scanner_from_object));
+      pp_deg = std::max(pp_deg, angle_deg(ph.samples()[i].pose.q_scanner_from_object,
+                                          ph.samples()[j].pose.q_scanner_from_object));
   std::printf("physio: %.3f deg peak to peak\n", pp_deg);
   EXPECT_GT(pp_deg, 0.10);
   EXPECT_LT(pp_deg, 0.18);
@@ -149,9 +163,11 @@ TEST(Scenarios, DeterministicForASeed) {
     const auto a = pp::make_scenario(name, 30.0, 5), b = pp::make_scenario(name, 30.0, 5);
     ASSERT_EQ(a.samples().size(), b.samples().size()) << name;
     for (std::size_t i = 0; i < a.samples().size(); ++i)
-      ASSERT_EQ(a.samples()[i].pose.q_scanner_from_object.coeffs(), b.samples()[i].pose.q_scanner_from_object.coeffs());
+      ASSERT_EQ(a.samples()[i].pose.q_scanner_from_object.coeffs(),
+                b.samples()[i].pose.q_scanner_from_object.coeffs());
   }
-  const auto c = pp::make_scenario("fig9-moderate", 54.7, 1), d = pp::make_scenario("fig9-moderate", 54.7, 2);
+  const auto c = pp::make_scenario("fig9-moderate", 54.7, 1),
+             d = pp::make_scenario("fig9-moderate", 54.7, 2);
   EXPECT_GT(angle_deg(c.at(30).q_scanner_from_object, d.at(30).q_scanner_from_object), 0.1);
 }
 
@@ -174,7 +190,8 @@ TEST(Scenarios, PineappleStaysInsideFovAndSlab) {
         z_max = std::max({z_max, box.max().z(), -box.min().z()});
       }
     }
-    std::printf("%-14s max |y| %.1f mm (limit 80), max |z| %.1f mm (limit 64)\n", name.c_str(), y_max, z_max);
+    std::printf("%-14s max |y| %.1f mm (limit 80), max |z| %.1f mm (limit 64)\n", name.c_str(),
+                y_max, z_max);
     EXPECT_LT(y_max, 80.0) << name;
     EXPECT_LT(z_max, 64.0) << name;
   }

@@ -28,7 +28,9 @@ class ThreeProcesses : public ::testing::Test {
     dev_.proc.reset();
   }
   std::string link() const { return dir_ / "imu"; }
-  std::vector<std::string> tracker_args() const { return {"--serial", link(), "--packet", "extended"}; }
+  std::vector<std::string> tracker_args() const {
+    return {"--serial", link(), "--packet", "extended"};
+  }
   double scan_time_now() const { return unix_now_s() - dev_.epoch_unix_s; }
 
   TempDir dir_{"realtime"};
@@ -78,7 +80,8 @@ TEST_F(ThreeProcesses, QuickScanCompletesWithItsMissesCounted) {
   double motion_sq = 0;
   std::vector<double> ages;
   // An OK reply answered this TR's query (sent at the last update) with a packet received less than
-  // the tracker's 50 ms stale timeout before: its age is below that plus one TR and this TR's lateness.
+  // the tracker's 50 ms stale timeout before: its age is below that plus one TR and this TR's
+  // lateness.
   const double fresh_bound_ms = 50.0 + 7.5 + field(rt, "tr_grid_drift_max_ms");
   for (const auto& row : log.rows) {
     ok += row.status == "OK" ? 1 : 0;
@@ -93,11 +96,13 @@ TEST_F(ThreeProcesses, QuickScanCompletesWithItsMissesCounted) {
   EXPECT_GT(ok, kQuickLines / 2) << "most TRs should apply a fresh estimate";
   ASSERT_GT(ages.size(), std::size_t(kQuickLines / 2));
   std::nth_element(ages.begin(), ages.begin() + long(ages.size() / 2), ages.end());
-  EXPECT_LT(ages[ages.size() / 2], 30.0) << "median age: receipt → update is about a packet period + a TR";
+  EXPECT_LT(ages[ages.size() / 2], 30.0)
+      << "median age: receipt → update is about a packet period + a TR";
   // G = R̂(t)·R̂(t₀)ᵀ must follow A(t)·A(t₀)ᵀ: the corrected error is a fraction of the motion.
   const double motion_rms_deg = std::sqrt(motion_sq / double(log.rows.size()));
   ASSERT_GT(motion_rms_deg, 1.0) << "the motion scenario hardly moved";
-  EXPECT_LT(field(summary, "err_rms_deg"), 0.35 * motion_rms_deg) << "motion rms " << motion_rms_deg << " deg";
+  EXPECT_LT(field(summary, "err_rms_deg"), 0.35 * motion_rms_deg)
+      << "motion rms " << motion_rms_deg << " deg";
   expect_recon_reads(out_, dir_);
 }
 
@@ -119,17 +124,19 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
   };
   const auto r = e2e::run(scan_args(tracker_->endpoint, dev_.epoch, log_, out_), o);
   killer.join();
-  ASSERT_TRUE(restarted_ && !restarted_->endpoint.empty()) << "the tracker did not restart on port " << port;
+  ASSERT_TRUE(restarted_ && !restarted_->endpoint.empty())
+      << "the tracker did not restart on port " << port;
   ASSERT_EQ(r.signal, 0) << r.err;
   ASSERT_EQ(r.exit_code, 0) << "the scan must finish under the hold policy: " << r.err;
   const std::string summary = e2e::lines(r.out).back();
   const std::string rt = line_starting(r.out, "realtime: ");
-  std::printf("tracker dead at t=%.3f s, restart begun at t=%.3f s\n%s\n%s\n", t_dead, t_restart, rt.c_str(),
-              summary.c_str());
+  std::printf("tracker dead at t=%.3f s, restart begun at t=%.3f s\n%s\n%s\n", t_dead, t_restart,
+              rt.c_str(), summary.c_str());
   const ScanLog log = read_log(log_);
   ASSERT_EQ(log.rows.size(), std::size_t(kQuickLines));
   expect_summary_matches_log(summary, log);
-  ASSERT_LT(t_restart, kQuickDuration_s - 1.0) << "the machine was too slow: the outage did not fit in the scan";
+  ASSERT_LT(t_restart, kQuickDuration_s - 1.0)
+      << "the machine was too slow: the outage did not fit in the scan";
 
   // Every TR whose query left after the tracker died and whose update came before the restart
   // began had no server to answer: a miss, with the orientation held.
@@ -140,7 +147,8 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
     if (t_update < t_dead + kTr_s || t_update > t_restart) continue;
     EXPECT_EQ(row.miss, 1) << "TR " << row.tr << " answered by a dead tracker";
     if (!held) held = &row;
-    for (int i = 0; i < 4; ++i) EXPECT_EQ(row.applied[i], held->applied[i]) << "TR " << row.tr << " not held";
+    for (int i = 0; i < 4; ++i)
+      EXPECT_EQ(row.applied[i], held->applied[i]) << "TR " << row.tr << " not held";
     ++outage;
   }
   ASSERT_NE(held, nullptr) << "no TR fell inside the outage";
@@ -152,12 +160,15 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
   for (const auto& row : log.rows) {
     if (row.tr * kTr_s <= t_restart || row.miss || row.status != "OK") continue;
     ++ok_after;
-    const double dot = std::fabs(row.applied[0] * held->applied[0] + row.applied[1] * held->applied[1] +
-                                 row.applied[2] * held->applied[2] + row.applied[3] * held->applied[3]);
-    moved_from_held_deg = std::max(moved_from_held_deg, 2.0 * std::acos(std::min(1.0, dot)) * 180.0 / M_PI);
+    const double dot =
+        std::fabs(row.applied[0] * held->applied[0] + row.applied[1] * held->applied[1] +
+                  row.applied[2] * held->applied[2] + row.applied[3] * held->applied[3]);
+    moved_from_held_deg =
+        std::max(moved_from_held_deg, 2.0 * std::acos(std::min(1.0, dot)) * 180.0 / M_PI);
   }
   EXPECT_GT(ok_after, 50) << "no fresh estimates after the restart";
-  EXPECT_GT(moved_from_held_deg, 0.05) << "the applied rotation never left the held value after the restart";
+  EXPECT_GT(moved_from_held_deg, 0.05)
+      << "the applied rotation never left the held value after the restart";
   EXPECT_GE(field(rt, "reconnects"), 1.0);
   expect_recon_reads(out_, dir_);
 }

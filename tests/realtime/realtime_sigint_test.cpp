@@ -1,6 +1,7 @@
-// SIGINT during a real-time scan (issue 7): the TR loop stops, the lines played so far are simulated
-// and written to RAW.h5.partial, whose header says it is incomplete; exit 130; nothing under RAW.h5
-// (nor the final log name). A second SIGINT while the played lines are being simulated exits at once.
+// SIGINT during a real-time scan (issue 7): the TR loop stops, the lines played so far are
+// simulated and written to RAW.h5.partial, whose header says it is incomplete; exit 130; nothing
+// under RAW.h5 (nor the final log name). A second SIGINT while the played lines are being simulated
+// exits at once.
 #include <gtest/gtest.h>
 #include <ismrmrd/dataset.h>
 #include <signal.h>
@@ -18,7 +19,8 @@ class RealtimeInterrupt : public ::testing::Test {
     if (kDeviceCrashesInThisBuild) GTEST_SKIP() << kDeviceCrashReason;
     dev_ = start_device(dir_ / "imu", 5.0);
     ASSERT_TRUE(dev_.proc) << "device did not start";
-    tracker_ = std::make_unique<e2e::RunningTracker>(std::vector<std::string>{"--serial", dir_ / "imu"});
+    tracker_ =
+        std::make_unique<e2e::RunningTracker>(std::vector<std::string>{"--serial", dir_ / "imu"});
     ASSERT_FALSE(tracker_->endpoint.empty()) << "tracker did not start";
   }
   void TearDown() override {
@@ -26,7 +28,8 @@ class RealtimeInterrupt : public ::testing::Test {
     dev_.proc.reset();
   }
   // Runs the scan, sending SIGINT at each of the given scan times.
-  e2e::RunResult scan_interrupted(std::vector<std::string> args, const std::vector<double>& at_scan_s) {
+  e2e::RunResult scan_interrupted(std::vector<std::string> args,
+                                  const std::vector<double>& at_scan_s) {
     e2e::RunOptions o;
     o.timeout_s = 900;
     std::thread interrupter;
@@ -68,12 +71,14 @@ TEST_F(RealtimeInterrupt, SigintStopsTheLoopAndThePlayedLinesAreWrittenAsPartial
     EXPECT_LT(n, uint32_t(kQuickLines));
     std::string xml;
     d.readHeader(xml);
-    const std::string says = "interrupted: " + std::to_string(n) + " of " + std::to_string(kQuickLines) + " lines";
+    const std::string says =
+        "interrupted: " + std::to_string(n) + " of " + std::to_string(kQuickLines) + " lines";
     EXPECT_NE(xml.find(says), std::string::npos) << "the header does not say '" << says << "'";
     for (uint32_t i = 0; i < n; ++i) {
       ISMRMRD::Acquisition acq;
       d.readAcquisition(i, acq);
-      ASSERT_EQ(acq.scan_counter(), i) << "the partial file must hold the first lines played, in order";
+      ASSERT_EQ(acq.scan_counter(), i)
+          << "the partial file must hold the first lines played, in order";
     }
   }
   // The summary printed and the partial log cover exactly the lines written.

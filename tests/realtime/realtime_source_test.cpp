@@ -15,8 +15,8 @@
 namespace pmc::realtime_test {
 namespace {
 
-using e2e::QBits;
 using e2e::q_bits;
+using e2e::QBits;
 constexpr double kTr_s = 7.5e-3;
 
 // 2999 extended packets of random orientations (seq < 3000: see stream_maker.hpp), replayed at
@@ -44,7 +44,8 @@ Eigen::Quaterniond quat(const std::array<float, 4>& q) {
 }
 
 bool applied(const loop::TrRecord& r) {
-  return !r.miss && (r.status == tracker::EstimateStatus::kOk || r.status == tracker::EstimateStatus::kStale);
+  return !r.miss &&
+         (r.status == tracker::EstimateStatus::kOk || r.status == tracker::EstimateStatus::kStale);
 }
 
 void play(loop::RealtimeTrackerSource& src, int from, int to) {
@@ -73,7 +74,8 @@ TEST(RealtimeSource, AppliesServedPacketsAsTheVirtualSourceDoes) {
       continue;
     }
     ++n_applied;
-    ASSERT_EQ(replay.sent.count(q_bits(r.q_wxyz.data())), 1u) << "TR " << i << ": q is not a sent packet's float32";
+    ASSERT_EQ(replay.sent.count(q_bits(r.q_wxyz.data())), 1u)
+        << "TR " << i << ": q is not a sent packet's float32";
     if (!ref) ref = &r;
     const Eigen::Quaterniond g = (quat(r.q_wxyz) * quat(ref->q_wxyz).conjugate()).normalized();
     EXPECT_LT((g.coeffs() - r.g.coeffs()).norm(), 1e-12) << "TR " << i << ": G is not q̂(t)·q̂(t₀)*";
@@ -83,7 +85,8 @@ TEST(RealtimeSource, AppliesServedPacketsAsTheVirtualSourceDoes) {
   EXPECT_LT(ref->g.angularDistance(Eigen::Quaterniond::Identity()), 1e-12) << "G(t₀) must be I";
   EXPECT_GT(n_applied, 200);
   EXPECT_LE(src.stats().reconnects, misses);
-  std::printf("applied %d of 400, misses %d, drift max %.3f ms\n", n_applied, misses, src.stats().max_drift_ms);
+  std::printf("applied %d of 400, misses %d, drift max %.3f ms\n", n_applied, misses,
+              src.stats().max_drift_ms);
 }
 
 TEST(RealtimeSource, CancelStopsTheLoopAndLaterTrsAreNotPlayed) {
@@ -98,7 +101,8 @@ TEST(RealtimeSource, CancelStopsTheLoopAndLaterTrsAreNotPlayed) {
   play(src, 0, 50);
   cancel = true;
   const Eigen::Quaterniond last = src.records().back().g;
-  for (int tr = 50; tr < 1000; ++tr) EXPECT_TRUE(src.rotation(timing(tr)).coeffs() == last.coeffs());
+  for (int tr = 50; tr < 1000; ++tr)
+    EXPECT_TRUE(src.rotation(timing(tr)).coeffs() == last.coeffs());
   EXPECT_TRUE(src.stopped());
   EXPECT_EQ(src.records().size(), 50u);
 }
@@ -119,10 +123,12 @@ TEST(RealtimeSource, DeadTrackerIsMissedWithGHeldAndARestartedOneIsUsed) {
   const auto& r0 = src.records();
   for (int i = 101; i < 200; ++i) {
     EXPECT_TRUE(r0[std::size_t(i)].miss) << "TR " << i << " answered by a dead tracker";
-    EXPECT_TRUE(r0[std::size_t(i)].g.coeffs() == r0[100].g.coeffs()) << "TR " << i << ": G not held";
+    EXPECT_TRUE(r0[std::size_t(i)].g.coeffs() == r0[100].g.coeffs())
+        << "TR " << i << ": G not held";
   }
   std::unique_ptr<e2e::RunningTracker> again;
-  std::thread restart([&] { again = std::make_unique<e2e::RunningTracker>(replay.args(), listen); });
+  std::thread restart(
+      [&] { again = std::make_unique<e2e::RunningTracker>(replay.args(), listen); });
   // Only the restarted tracker can answer now; play until it has (or 150 s of TRs, against hangs).
   int ok_after = 0, tr = 200;
   for (; tr < 20000 && ok_after == 0; tr += 100) {

@@ -48,9 +48,10 @@ inline Device start_device(const std::string& link, double pre_roll_s) {
   std::ostringstream pre, dur;
   pre << pre_roll_s;
   dur << kQuickDuration_s;
-  d.proc = std::make_unique<ChildProcess>(std::vector<std::string>{
-      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime", "--motion", kMotion, "--duration-s", dur.str(),
-      "--pre-roll-s", pre.str(), "--packet", "extended", "--seed", kSeed});
+  d.proc = std::make_unique<ChildProcess>(
+      std::vector<std::string>{PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime",
+                               "--motion", kMotion, "--duration-s", dur.str(), "--pre-roll-s",
+                               pre.str(), "--packet", "extended", "--seed", kSeed});
   for (int i = 0; i < 3; ++i) {
     const auto line = d.proc->read_line(60.0);
     if (!line) break;
@@ -66,9 +67,11 @@ inline Device start_device(const std::string& link, double pre_roll_s) {
 
 inline std::vector<std::string> scan_args(const std::string& endpoint, const std::string& epoch,
                                           const std::string& log, const std::string& out) {
-  return e2e::pmcsim({"scan", "--protocol", "quick", "--clock", "realtime", "--correction", "tracker", "--tracker",
-                      endpoint, "--epoch-unix-s", epoch, "--motion", kMotion, "--seed", kSeed, "--effects", "none",
-                      "--log", log, "-o", out});
+  return e2e::pmcsim(
+      {"scan",    "--protocol", "quick",  "--clock",        "realtime", "--correction",
+       "tracker", "--tracker",  endpoint, "--epoch-unix-s", epoch,      "--motion",
+       kMotion,   "--seed",     kSeed,    "--effects",      "none",     "--log",
+       log,       "-o",         out});
 }
 
 inline double unix_now_s() {
@@ -123,7 +126,8 @@ inline ScanLog read_log(const std::string& path) {
     LogRow r;
     r.tr = std::stoi(c[0]);
     r.t_echo_s = std::stod(c[1]);
-    for (int i = 0; i < 4; ++i) r.ideal[i] = std::stod(c[size_t(2 + i)]), r.applied[i] = std::stod(c[size_t(6 + i)]);
+    for (int i = 0; i < 4; ++i)
+      r.ideal[i] = std::stod(c[size_t(2 + i)]), r.applied[i] = std::stod(c[size_t(6 + i)]);
     r.age_ms = std::strtod(c[10].c_str(), nullptr);  // "nan" before the first reply
     r.err_deg = std::stod(c[11]);
     r.status = c[12];
@@ -133,6 +137,8 @@ inline ScanLog read_log(const std::string& path) {
   return log;
 }
 
-inline double angle_deg(const double q[4]) { return 2.0 * std::acos(std::min(1.0, std::fabs(q[0]))) * 180.0 / M_PI; }
+inline double angle_deg(const double q[4]) {
+  return 2.0 * std::acos(std::min(1.0, std::fabs(q[0]))) * 180.0 / M_PI;
+}
 
 }  // namespace pmc::realtime_test

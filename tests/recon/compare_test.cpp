@@ -25,7 +25,9 @@ Image3 ball(std::array<int, 3> n, double radius_vox) {
     for (int j = 0; j < n[1]; ++j)
       for (int i = 0; i < n[0]; ++i) {
         const double r = std::hypot(i - n[0] / 2.0, j - n[1] / 2.0, k - n[2] / 2.0);
-        img.at(i, j, k) = r < radius_vox ? static_cast<float>(1.0 + 0.3 * std::cos(0.7 * i) * std::sin(0.5 * j)) : 0.0f;
+        img.at(i, j, k) =
+            r < radius_vox ? static_cast<float>(1.0 + 0.3 * std::cos(0.7 * i) * std::sin(0.5 * j))
+                           : 0.0f;
       }
   return img;
 }
@@ -84,7 +86,8 @@ TEST(Compare, EdgeStrengthOfARampIsItsSlopePerMm) {
   Image3 ramp = filled({12, 6, 5}, 0.0f, {0.7, 1.0, 4.0});
   for (int k = 0; k < 5; ++k)
     for (int j = 0; j < 6; ++j)
-      for (int i = 0; i < 12; ++i) ramp.at(i, j, k) = static_cast<float>(10.0 + 2.0 * 0.7 * i + 0.5 * 4.0 * k);
+      for (int i = 0; i < 12; ++i)
+        ramp.at(i, j, k) = static_cast<float>(10.0 + 2.0 * 0.7 * i + 0.5 * 4.0 * k);
   const std::vector<unsigned char> all(ramp.size(), 1);
   EXPECT_NEAR(pmc::recon::edge_strength(ramp, all), std::hypot(2.0, 0.5), 1e-5);
 }
@@ -93,9 +96,9 @@ TEST(Compare, DifferenceDisplayScalesToQuarterOfReferenceMaximum) {
   Image3 ref = filled({4, 4, 4}, 4.0f);
   ref.data[5] = 0.0f;  // outside the mask
   Image3 a = ref;
-  a.data[0] = 4.5f;   // |d| = 0.5 = 50 % of the 1.0 full scale
-  a.data[1] = 9.0f;   // clipped to 1
-  a.data[5] = 3.0f;   // outside the mask: 0
+  a.data[0] = 4.5f;  // |d| = 0.5 = 50 % of the 1.0 full scale
+  a.data[1] = 9.0f;  // clipped to 1
+  a.data[5] = 3.0f;  // outside the mask: 0
   const Image3 d = pmc::recon::difference_display(a, ref);
   EXPECT_FLOAT_EQ(d.data[0], 0.5f);
   EXPECT_FLOAT_EQ(d.data[1], 1.0f);
@@ -114,7 +117,8 @@ TEST(Compare, RejectsMismatchedGridsAndEmptyReferences) {
     EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);
   }
   EXPECT_THROW((void)pmc::recon::compare_images(ref, filled({4, 4, 4}, 0.0f)), pmc::Error);
-  EXPECT_THROW((void)pmc::recon::compare_images(filled({4, 4, 4}, 1.0f, {1, 1, 2}), ref), pmc::Error);
+  EXPECT_THROW((void)pmc::recon::compare_images(filled({4, 4, 4}, 1.0f, {1, 1, 2}), ref),
+               pmc::Error);
 }
 
 }  // namespace

@@ -27,8 +27,8 @@ const Eigen::Vector3d kCentre(4.0, -6.0, 10.0);
 const Eigen::Vector3d kPointLogical(3.0, -4.0, 8.0);  // voxel (8+3, 6-2, 4+2)
 
 KSpace sample_kspace() {
-  return pmc::test::point_kspace(16, 12, 8, kFov, {{kPointLogical, {1.0, 0.0}}}, {{0.6, 0.8}, {0.0, -0.5}},
-                                 kDirs, kCentre);
+  return pmc::test::point_kspace(16, 12, 8, kFov, {{kPointLogical, {1.0, 0.0}}},
+                                 {{0.6, 0.8}, {0.0, -0.5}}, kDirs, kCentre);
 }
 
 struct RunResult {
@@ -98,8 +98,9 @@ TEST(Ismrmrd, FileIsStoredInLps) {
 TEST(Ismrmrd, CliReconstructsSyntheticFileToExpectedNifti) {
   pmc::test::TempDir dir;
   pmc::test::write_conventions_ismrmrd(sample_kspace(), dir.file("raw.h5"));
-  const RunResult r = run_pmcsim("recon " + dir.file("raw.h5") + " -o " + dir.file("img.nii.gz") + " --png " +
-                                     dir.file("m.png"), dir);
+  const RunResult r = run_pmcsim("recon " + dir.file("raw.h5") + " -o " + dir.file("img.nii.gz") +
+                                     " --png " + dir.file("m.png"),
+                                 dir);
   ASSERT_EQ(r.code, 0) << r.err;
   ASSERT_TRUE(fs::exists(dir.file("m.png")));
   const pmc::recon::Image3 img = pmc::recon::read_nifti(dir.file("img.nii.gz"));
@@ -129,24 +130,27 @@ TEST(Ismrmrd, CounterOutsideEncodingLimitsIsNamed) {
     EXPECT_NE(m.find("acquisition 17"), std::string::npos) << m;
     EXPECT_NE(m.find("kspace_encode_step_1=12"), std::string::npos) << m;
   }
-  expect_one_line_error(run_pmcsim("recon " + dir.file("bad.h5") + " -o " + dir.file("x.nii.gz"), dir),
-                        "kspace_encode_step_1");
+  expect_one_line_error(
+      run_pmcsim("recon " + dir.file("bad.h5") + " -o " + dir.file("x.nii.gz"), dir),
+      "kspace_encode_step_1");
   EXPECT_FALSE(fs::exists(dir.file("x.nii.gz")));
 }
 
 TEST(Ismrmrd, MissingGarbageAndTruncatedFilesExitTwoWithOneLine) {
   pmc::test::TempDir dir;
-  expect_one_line_error(run_pmcsim("recon " + dir.file("nope.h5") + " -o " + dir.file("a.nii.gz"), dir),
-                        "no such file");
+  expect_one_line_error(
+      run_pmcsim("recon " + dir.file("nope.h5") + " -o " + dir.file("a.nii.gz"), dir),
+      "no such file");
   pmc::test::write_bytes(dir.file("garbage.h5"), std::vector<char>(4096, 'g'));
-  expect_one_line_error(run_pmcsim("recon " + dir.file("garbage.h5") + " -o " + dir.file("a.nii.gz"), dir),
-                        "garbage.h5");
+  expect_one_line_error(
+      run_pmcsim("recon " + dir.file("garbage.h5") + " -o " + dir.file("a.nii.gz"), dir),
+      "garbage.h5");
   pmc::test::write_conventions_ismrmrd(sample_kspace(), dir.file("full.h5"));
   std::vector<char> bytes = pmc::test::read_bytes(dir.file("full.h5"));
   bytes.resize(bytes.size() / 2);
   pmc::test::write_bytes(dir.file("trunc.h5"), bytes);
-  expect_one_line_error(run_pmcsim("recon " + dir.file("trunc.h5") + " -o " + dir.file("a.nii.gz"), dir),
-                        "trunc.h5");
+  expect_one_line_error(
+      run_pmcsim("recon " + dir.file("trunc.h5") + " -o " + dir.file("a.nii.gz"), dir), "trunc.h5");
   EXPECT_FALSE(fs::exists(dir.file("a.nii.gz")));
   EXPECT_THROW(pmc::recon::read_ismrmrd(dir.file("trunc.h5")), pmc::Error);
 }
@@ -161,7 +165,8 @@ TEST(Ismrmrd, BadUsageExitsTwo) {
 TEST(Ismrmrd, UnwritableOutputExitsTwoAndLeavesNoFile) {
   pmc::test::TempDir dir;
   pmc::test::write_conventions_ismrmrd(sample_kspace(), dir.file("raw.h5"));
-  const RunResult r = run_pmcsim("recon " + dir.file("raw.h5") + " -o " + dir.file("no/dir/img.nii.gz"), dir);
+  const RunResult r =
+      run_pmcsim("recon " + dir.file("raw.h5") + " -o " + dir.file("no/dir/img.nii.gz"), dir);
   expect_one_line_error(r, "no/dir/img.nii.gz");
   EXPECT_FALSE(fs::exists(dir.file("no/dir/img.nii.gz")));
 }

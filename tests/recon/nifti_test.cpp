@@ -25,7 +25,8 @@ Image3 oblique_image() {
   img.n = {7, 5, 3};
   img.spacing_mm = {0.7, 0.9, 4.0};
   img.origin_mm = {-12.5, 30.25, -7.0};
-  img.direction = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
+  img.direction =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
   img.data.resize(img.size());
   for (std::size_t i = 0; i < img.size(); ++i) img.data[i] = float(i) * 0.5f - 3.0f;
   return img;
@@ -116,7 +117,8 @@ TEST(Nifti, ReadsOtherDatatypesWithScaling) {
   std::memcpy(&bytes[116], &inter, 4);
   bytes.resize(352);
   for (int16_t v : {int16_t(0), int16_t(1), int16_t(2), int16_t(-3), int16_t(4), int16_t(5)})
-    bytes.insert(bytes.end(), reinterpret_cast<const char*>(&v), reinterpret_cast<const char*>(&v) + 2);
+    bytes.insert(bytes.end(), reinterpret_cast<const char*>(&v),
+                 reinterpret_cast<const char*>(&v) + 2);
   pmc::test::write_bytes(dir.file("s16.nii"), bytes);
   const Image3 back = read_nifti(dir.file("s16.nii"));
   EXPECT_EQ(back.data, (std::vector<float>{-1, 1, 3, -7, 7, 9}));
@@ -191,8 +193,11 @@ TEST(Nifti, NibabelReadsTheSameAffine) {
   write_nifti(img, dir.file("nb.nii.gz"));
   const std::string out = dir.file("affine.txt");
   const std::string cmd = "/usr/bin/python3 -c \"import nibabel as nb, numpy as np; i = nb.load('" +
-                          dir.file("nb.nii.gz") + "'); a = i.affine; q = i.get_qform(); d = i.get_fdata(); "
-                          "np.savetxt('" + out + "', np.vstack([a, q, [[d.shape[0], d.shape[1], d.shape[2], "
+                          dir.file("nb.nii.gz") +
+                          "'); a = i.affine; q = i.get_qform(); d = i.get_fdata(); "
+                          "np.savetxt('" +
+                          out +
+                          "', np.vstack([a, q, [[d.shape[0], d.shape[1], d.shape[2], "
                           "d[3, 2, 1]]]]))\"";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream in(out);
@@ -220,12 +225,14 @@ TEST(Nifti, ReadsBigEndianInt16WrittenByNibabel) {
   pmc::test::TempDir dir;
   const std::string path = dir.file("be.nii");
   // qform only (sform_code 0) so the reader's qform path is checked against nibabel's.
-  const std::string cmd = "/usr/bin/python3 -c \"import nibabel as nb, numpy as np; "
+  const std::string cmd =
+      "/usr/bin/python3 -c \"import nibabel as nb, numpy as np; "
       "d = (np.arange(24).reshape(4, 3, 2, order='F') - 5).astype('>i2'); "
       "a = np.array([[0, -2.0, 0, 10], [1.5, 0, 0, -20], [0, 0, 3.0, 5], [0, 0, 0, 1]]); "
       "h = nb.Nifti1Header(endianness='>'); i = nb.Nifti1Image(d, None, h); "
       "i.set_qform(a, 1); i.set_sform(None, 0); i.header.set_slope_inter(0.5, 1.0); "
-      "nb.save(i, '" + path + "')\"";
+      "nb.save(i, '" +
+      path + "')\"";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const Image3 img = read_nifti(path);
   EXPECT_EQ(img.n, (std::array<int, 3>{4, 3, 2}));

@@ -47,9 +47,9 @@ TEST(Panels, AxialSliceIsUpright) {
   const Gray8 g = render_slice(img, 2, 0, 0.0, 255.0);
   ASSERT_EQ(g.width, 8);
   ASSERT_EQ(g.height, 6);
-  EXPECT_EQ(g.at(0, 5), 0);       // bottom-left = voxel (0, 0)
-  EXPECT_EQ(g.at(7, 5), 7);       // bottom-right = voxel (7, 0)
-  EXPECT_EQ(g.at(0, 0), 50);      // top-left = voxel (0, 5)
+  EXPECT_EQ(g.at(0, 5), 0);   // bottom-left = voxel (0, 0)
+  EXPECT_EQ(g.at(7, 5), 7);   // bottom-right = voxel (7, 0)
+  EXPECT_EQ(g.at(0, 0), 50);  // top-left = voxel (0, 5)
 }
 
 TEST(Panels, AspectRatioFollowsVoxelSize) {
@@ -61,8 +61,8 @@ TEST(Panels, AspectRatioFollowsVoxelSize) {
   // Top rows show k = 3, bottom rows k = 0 (each voxel 4 pixels tall).
   EXPECT_EQ(c.at(0, 0), c.at(0, 3));
   EXPECT_GT(c.at(0, 0), c.at(0, 4));
-  EXPECT_EQ(c.at(0, 15), 5);   // voxel (0, 2, 0) = 20 -> 20/1000 * 255
-  EXPECT_EQ(c.at(0, 0), 82);   // voxel (0, 2, 3) = 320
+  EXPECT_EQ(c.at(0, 15), 5);  // voxel (0, 2, 0) = 20 -> 20/1000 * 255
+  EXPECT_EQ(c.at(0, 0), 82);  // voxel (0, 2, 3) = 320
   // Sagittal (normal i): j across 3 mm, k up 8 mm -> 6 x 16.
   const Gray8 s = render_slice(img, 0, 4, 0.0, 1000.0);
   EXPECT_EQ(s.width, 6);

@@ -92,10 +92,12 @@ TEST(Reconstruct, SumOfSquaresCombinesCoils) {
 }
 
 TEST(Reconstruct, ObliqueReferenceGeometryMapsLogicalToScanner) {
-  const Eigen::Matrix3d dirs = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d dirs =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
   const Eigen::Vector3d centre(10.0, -20.0, 5.0);
   const Eigen::Vector3d x_logical(3.0, -4.0, 8.0);
-  const KSpace ks = point_kspace(kNx, kNy, kNz, kFov, {{x_logical, {1.0, 0.0}}}, {{1.0, 0.0}}, dirs, centre);
+  const KSpace ks =
+      point_kspace(kNx, kNy, kNz, kFov, {{x_logical, {1.0, 0.0}}}, {{1.0, 0.0}}, dirs, centre);
   const pmc::recon::Image3 img = pmc::recon::reconstruct_sos(ks);
   const int i = kNx / 2 + 3, j = kNy / 2 - 2, k = kNz / 2 + 2;
   EXPECT_NEAR(img.at(i, j, k), 1.0 / kVoxelMm3, 1e-5);
@@ -104,7 +106,8 @@ TEST(Reconstruct, ObliqueReferenceGeometryMapsLogicalToScanner) {
 }
 
 TEST(Reconstruct, RepeatedCallsReuseThePlanAndAgree) {
-  const KSpace ks = point_kspace(kNx, kNy, kNz, kFov, {{{1.0, 2.0, 4.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
+  const KSpace ks =
+      point_kspace(kNx, kNy, kNz, kFov, {{{1.0, 2.0, 4.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
   const auto a = pmc::recon::reconstruct_sos(ks);
   const auto b = pmc::recon::reconstruct_sos(ks);
   EXPECT_EQ(a.data, b.data);
@@ -132,21 +135,24 @@ TEST(Reconstruct, RejectsInconsistentKSpace) {
 TEST(Reconstruct, MeasuredPlanSavesWisdomAndGivesTheSameImage) {
   pmc::test::TempDir dir;
   ::setenv("XDG_CACHE_HOME", dir.file("cache").c_str(), 1);
-  const KSpace ks = point_kspace(10, 6, 4, {10.0, 6.0, 4.0}, {{{2.0, -1.0, 1.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
+  const KSpace ks =
+      point_kspace(10, 6, 4, {10.0, 6.0, 4.0}, {{{2.0, -1.0, 1.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
   const auto estimated = pmc::recon::reconstruct_sos(ks);
   pmc::recon::measure_fft_plan(ks);
   EXPECT_TRUE(std::filesystem::exists(dir.file("cache/pmcsim/fftw3f-wisdom")));
   const auto measured = pmc::recon::reconstruct_sos(ks);
   ::unsetenv("XDG_CACHE_HOME");
   ASSERT_EQ(measured.data.size(), estimated.data.size());
-  for (std::size_t v = 0; v < measured.data.size(); ++v) EXPECT_NEAR(measured.data[v], estimated.data[v], 1e-5);
+  for (std::size_t v = 0; v < measured.data.size(); ++v)
+    EXPECT_NEAR(measured.data[v], estimated.data[v], 1e-5);
   EXPECT_NEAR(measured.at(5 + 2, 3 - 1, 2 + 1), 1.0, 1e-5);
 }
 
 TEST(Reconstruct, MissingLinesAreZeroEvenAfterAFullScanOnTheSameGrid) {
   // The grid buffer is reused between calls: a later scan with lines missing must not see the
   // previous scan's samples there.
-  const KSpace full = point_kspace(kNx, kNy, kNz, kFov, {{{1.0, 2.0, 4.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
+  const KSpace full =
+      point_kspace(kNx, kNy, kNz, kFov, {{{1.0, 2.0, 4.0}, {1.0, 0.0}}}, {{1.0, 0.0}});
   pmc::recon::reconstruct_sos(full);
   KSpace only_centre = full;
   only_centre.lines.clear();
@@ -154,12 +160,14 @@ TEST(Reconstruct, MissingLinesAreZeroEvenAfterAFullScanOnTheSameGrid) {
   for (std::size_t l = 0; l < full.lines.size(); ++l)
     if (full.lines[l].step1 == kNy / 2 && full.lines[l].step2 == kNz / 2) {
       only_centre.lines.push_back(full.lines[l]);
-      only_centre.data.insert(only_centre.data.end(), full.line_data(l, 0), full.line_data(l, 0) + full.nro);
+      only_centre.data.insert(only_centre.data.end(), full.line_data(l, 0),
+                              full.line_data(l, 0) + full.nro);
     }
   ASSERT_EQ(only_centre.lines.size(), 1u);
   // One central line: the image is the point smeared uniformly along phase and partition.
   const pmc::recon::Image3 img = pmc::recon::reconstruct_sos(only_centre);
   const float expected = float(1.0 / (kVoxelMm3 * kNy * kNz));
   for (int k = 0; k < kNz; ++k)
-    for (int j = 0; j < kNy; ++j) EXPECT_NEAR(img.at(kNx / 2 + 1, j, k), expected, 1e-6) << j << "," << k;
+    for (int j = 0; j < kNy; ++j)
+      EXPECT_NEAR(img.at(kNx / 2 + 1, j, k), expected, 1e-6) << j << "," << k;
 }

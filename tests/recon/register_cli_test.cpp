@@ -22,7 +22,8 @@ namespace {
 
 using pmc::recon::Image3;
 
-// Three ellipsoids (no symmetry), 4×4×8 sub-samples per voxel (0.5 mm), in the object moved by R, t.
+// Three ellipsoids (no symmetry), 4×4×8 sub-samples per voxel (0.5 mm), in the object moved by R,
+// t.
 Image3 blobs(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   Image3 img;
   img.n = {64, 56, 28};
@@ -37,8 +38,9 @@ Image3 blobs(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
       for (int i = 0; i < img.n[0]; ++i) {
         double acc = 0;
         for (int sub = 0; sub < 128; ++sub) {
-          const Eigen::Vector3d y = img.position_mm(i + (sub % 4 + 0.5) / 4 - 0.5, j + ((sub / 4) % 4 + 0.5) / 4 - 0.5,
-                                                    k + (sub / 16 + 0.5) / 8 - 0.5);
+          const Eigen::Vector3d y =
+              img.position_mm(i + (sub % 4 + 0.5) / 4 - 0.5, j + ((sub / 4) % 4 + 0.5) / 4 - 0.5,
+                              k + (sub / 16 + 0.5) / 8 - 0.5);
           const Eigen::Vector3d x = R.transpose() * (y - t);
           float val = 0;
           for (int b = 0; b < 3; ++b)
@@ -66,17 +68,19 @@ TEST(RegisterCli, JsonContractAndCompareOfTheResampledImage) {
   const Eigen::Vector3d axis = Eigen::Vector3d(0.6, 0.7, 0.39).normalized();
   const Eigen::Matrix3d R = Eigen::AngleAxisd(12 * std::numbers::pi / 180, axis).toRotationMatrix();
   const Eigen::Vector3d t(2.0, -1.5, 1.0);
-  pmc::recon::write_nifti(blobs(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()), dir.file("fixed.nii.gz"));
+  pmc::recon::write_nifti(blobs(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()),
+                          dir.file("fixed.nii.gz"));
   pmc::recon::write_nifti(blobs(R, t), dir.file("moving.nii.gz"));
-  ASSERT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") + " --json " +
-                dir.file("t.json") + " -o " + dir.file("back.nii.gz")),
+  ASSERT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") +
+                " --json " + dir.file("t.json") + " -o " + dir.file("back.nii.gz")),
             0);
   std::ifstream in(dir.file("t.json"));
   const auto j = nlohmann::json::parse(in);
   // The file contract is checked here; accuracy at the real voxels is register_test's job, so the
   // coarse 2×2×4 mm grid gets 0.2°.
   EXPECT_NEAR(j.at("angle_deg").get<double>(), 12.0, 0.2);
-  const Eigen::Vector3d reg_axis(j["axis"][0].get<double>(), j["axis"][1].get<double>(), j["axis"][2].get<double>());
+  const Eigen::Vector3d reg_axis(j["axis"][0].get<double>(), j["axis"][1].get<double>(),
+                                 j["axis"][2].get<double>());
   EXPECT_NEAR(reg_axis.norm(), 1.0, 1e-9);
   EXPECT_LT(std::acos(std::min(1.0, reg_axis.dot(axis))) * 180 / std::numbers::pi, 1.0);
   EXPECT_GE(j["quaternion"][0].get<double>(), 0.0);
@@ -84,15 +88,18 @@ TEST(RegisterCli, JsonContractAndCompareOfTheResampledImage) {
   for (int d = 0; d < 3; ++d) EXPECT_NEAR(j["translation_mm"][d].get<double>(), t[d], 0.2);
   EXPECT_FALSE(std::ifstream(dir.file("t.json.partial")).good());
 
-  // --flatten (intensity flattening before the metric) on the same pair: same contract and accuracy.
-  ASSERT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") + " --flatten --json " +
-                dir.file("flat.json")),
+  // --flatten (intensity flattening before the metric) on the same pair: same contract and
+  // accuracy.
+  ASSERT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") +
+                " --flatten --json " + dir.file("flat.json")),
             0);
   std::ifstream flat_in(dir.file("flat.json"));
   EXPECT_NEAR(nlohmann::json::parse(flat_in).at("angle_deg").get<double>(), 12.0, 0.2);
   std::string bad;
   EXPECT_EQ(run("register " + dir.file("fixed.nii.gz") + " " + dir.file("moving.nii.gz") +
-                    " --flatten --flatten-sigma-voxels 0", &bad), 2);
+                    " --flatten --flatten-sigma-voxels 0",
+                &bad),
+            2);
   EXPECT_NE(bad.find("flatten_sigma_voxels"), std::string::npos) << bad;
 
   std::string text;
@@ -100,8 +107,10 @@ TEST(RegisterCli, JsonContractAndCompareOfTheResampledImage) {
   std::istringstream lines(text);
   std::map<std::string, double> kv;
   for (std::string line; std::getline(lines, line);)
-    if (auto eq = line.find('='); eq != std::string::npos) kv[line.substr(0, eq)] = std::stod(line.substr(eq + 1));
-  for (const char* key : {"nrmse", "ssim", "edge_strength", "edge_strength_ref", "mask_voxels", "ref_max"})
+    if (auto eq = line.find('='); eq != std::string::npos)
+      kv[line.substr(0, eq)] = std::stod(line.substr(eq + 1));
+  for (const char* key :
+       {"nrmse", "ssim", "edge_strength", "edge_strength_ref", "mask_voxels", "ref_max"})
     EXPECT_EQ(kv.count(key), 1u) << key << " missing in:\n" << text;
   EXPECT_LT(kv["nrmse"], 0.1);
   EXPECT_GT(kv["ssim"], 0.9);

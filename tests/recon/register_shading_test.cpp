@@ -35,8 +35,8 @@ void shade(Image3& img) {
   for (int k = 0; k < img.n[2]; ++k)
     for (int j = 0; j < img.n[1]; ++j)
       for (int i = 0; i < img.n[0]; ++i)
-        img.at(i, j, k) =
-            static_cast<float>(static_cast<double>(img.at(i, j, k)) * coil_shading(img.position_mm(i, j, k)));
+        img.at(i, j, k) = static_cast<float>(static_cast<double>(img.at(i, j, k)) *
+                                             coil_shading(img.position_mm(i, j, k)));
 }
 
 struct Errors {
@@ -59,9 +59,10 @@ TEST(RegisterShading, FlatteningRemovesTheScannerFixedCoilShadingBias) {
   s.intensity = pmc::recon::RegistrationIntensity::kFlatten;
   const auto r = pmc::recon::register_images(p.fixed, p.moving, s);
   const Errors flat = errors_of(r, truth);
-  std::cout << "  shaded: plain rotation error " << plain.rotation_deg << " deg (angle " << plain.angle_deg
-            << ", axis " << plain.axis_deg << "), flattened " << flat.rotation_deg << " deg (angle "
-            << flat.angle_deg << ", axis " << flat.axis_deg << ")\n";
+  std::cout << "  shaded: plain rotation error " << plain.rotation_deg << " deg (angle "
+            << plain.angle_deg << ", axis " << plain.axis_deg << "), flattened "
+            << flat.rotation_deg << " deg (angle " << flat.angle_deg << ", axis " << flat.axis_deg
+            << ")\n";
   // The field is a real trap for the old behaviour ...
   EXPECT_GT(plain.rotation_deg, 1.0);
   // ... and flattening meets the effects-off accuracy class of the 2×2×4 mm tests.

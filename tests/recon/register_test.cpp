@@ -24,21 +24,24 @@ struct Case {
   double scale;  // phantom size (1 = 150 mm long); 0.5 keeps the real-voxel volumes small
   Eigen::Vector3d spacing_mm;
   RigidPose truth;
-  double half_fov_x_mm = 0;  // > 0: crop X to ±this (only for rotations about X: both images lose the same part)
+  double half_fov_x_mm =
+      0;  // > 0: crop X to ±this (only for rotations about X: both images lose the same part)
 };
 
 void expect_recovers(const Case& c, double angle_tol_deg, double axis_tol_deg,
                      const pmc::recon::RegistrationSettings& s = {}) {
   const auto blobs = pineapple_like(c.scale);
   auto n = fov_voxels(blobs, c.truth, c.spacing_mm);
-  if (c.half_fov_x_mm > 0) n[0] = 2 * static_cast<int>(std::ceil(c.half_fov_x_mm / c.spacing_mm.x()));
+  if (c.half_fov_x_mm > 0)
+    n[0] = 2 * static_cast<int>(std::ceil(c.half_fov_x_mm / c.spacing_mm.x()));
   const Image3 grid = centred_grid(n, c.spacing_mm);
   const Image3 fixed = rasterise(blobs, grid, RigidPose{});
   const Image3 moving = rasterise(blobs, grid, c.truth);
   const auto r = pmc::recon::register_images(fixed, moving, s);
   const auto truth = pmc::recon::axis_angle_of(c.truth.R_scanner);
   // The rotation error itself (angle of R_regᵀ·R_true) and the reported angle/axis.
-  const double err_deg = pmc::recon::axis_angle_of(r.pose.R_scanner.transpose() * c.truth.R_scanner).angle_deg;
+  const double err_deg =
+      pmc::recon::axis_angle_of(r.pose.R_scanner.transpose() * c.truth.R_scanner).angle_deg;
   EXPECT_NEAR(r.rotation.angle_deg, truth.angle_deg, angle_tol_deg) << r.stop_condition;
   EXPECT_LT(err_deg, angle_tol_deg + 0.05);
   EXPECT_LT(angle_between_deg(r.rotation.axis, truth.axis), axis_tol_deg)
@@ -50,9 +53,10 @@ void expect_recovers(const Case& c, double angle_tol_deg, double axis_tol_deg,
   // 4 mm slices (a wrong direction or frame gives NRMSE > 0.3).
   const double back_nrmse = pmc::recon::nrmse(r.resampled, fixed, pmc::recon::object_mask(fixed));
   EXPECT_LT(back_nrmse, 0.1);
-  std::cout << "  grid " << grid.n[0] << "x" << grid.n[1] << "x" << grid.n[2] << ": angle " << r.rotation.angle_deg << " (true " << truth.angle_deg << "), rotation error "
-            << err_deg << " deg, axis error " << angle_between_deg(r.rotation.axis, truth.axis) << " deg, "
-            << r.iterations << " iterations, resampled NRMSE " << back_nrmse << "\n";
+  std::cout << "  grid " << grid.n[0] << "x" << grid.n[1] << "x" << grid.n[2] << ": angle "
+            << r.rotation.angle_deg << " (true " << truth.angle_deg << "), rotation error "
+            << err_deg << " deg, axis error " << angle_between_deg(r.rotation.axis, truth.axis)
+            << " deg, " << r.iterations << " iterations, resampled NRMSE " << back_nrmse << "\n";
 }
 
 const Eigen::Vector3d kHalfRes{1.4, 1.4, 4.0};
@@ -74,7 +78,8 @@ TEST(Register, Oblique20DegAtRealVoxels07x07x2) {
 }
 
 TEST(Register, Roll10DegAboutLongAxisAtRealVoxels) {
-  expect_recovers({1.0, {0.7, 0.7, 4.0}, make_pose(10, {1, 0, 0}, {0.0, -0.7, 0.3}), 40.0}, 0.3, 1.0);
+  expect_recovers({1.0, {0.7, 0.7, 4.0}, make_pose(10, {1, 0, 0}, {0.0, -0.7, 0.3}), 40.0}, 0.3,
+                  1.0);
 }
 
 }  // namespace
@@ -122,13 +127,15 @@ TEST(Register, RobustPassesDiscountAnObjectPresentOnlyInTheMovingImage) {
   for (int k = 0; k < p.moving.n[2]; ++k)
     for (int j = 0; j < p.moving.n[1]; ++j)
       for (int i = 0; i < p.moving.n[0]; ++i)
-        if ((p.moving.position_mm(i, j, k) - Eigen::Vector3d(20, 50, 0)).norm() < 10) p.moving.at(i, j, k) = 1.5f;
+        if ((p.moving.position_mm(i, j, k) - Eigen::Vector3d(20, 50, 0)).norm() < 10)
+          p.moving.at(i, j, k) = 1.5f;
   pmc::recon::RegistrationSettings s;
-  const double plain = rotation_error_deg(pmc::recon::register_images(p.fixed, p.moving, s).pose, truth);
+  const double plain =
+      rotation_error_deg(pmc::recon::register_images(p.fixed, p.moving, s).pose, truth);
   s.robust_passes = 2;
   const auto robust = pmc::recon::register_images(p.fixed, p.moving, s);
-  std::cout << "  outlier: plain error " << plain << " deg, robust " << rotation_error_deg(robust.pose, truth)
-            << " deg\n";
+  std::cout << "  outlier: plain error " << plain << " deg, robust "
+            << rotation_error_deg(robust.pose, truth) << " deg\n";
   EXPECT_LT(rotation_error_deg(robust.pose, truth), 0.15);
   EXPECT_LE(rotation_error_deg(robust.pose, truth), plain);
 }
@@ -138,7 +145,8 @@ TEST(Register, RobustPassesDiscountAnObjectPresentOnlyInTheMovingImage) {
 TEST(Register, IsDeterministicAndItsSamplingVariantsAgree) {
   const RigidPose truth = make_pose(18, {0.4, 0.6, -0.69}, {2.0, -1.5, 1.0});
   const Pair p = make_pair(truth, kCoarse);
-  const auto a = pmc::recon::register_images(p.fixed, p.moving), b = pmc::recon::register_images(p.fixed, p.moving);
+  const auto a = pmc::recon::register_images(p.fixed, p.moving),
+             b = pmc::recon::register_images(p.fixed, p.moving);
   EXPECT_EQ(a.pose.R_scanner, b.pose.R_scanner);
   EXPECT_EQ(a.pose.t_scanner_mm, b.pose.t_scanner_mm);
   EXPECT_LT(rotation_error_deg(a.pose, truth), 0.1);
@@ -181,7 +189,8 @@ TEST(Register, RejectsBadImagesAndSettingsWithAMessage) {
 }
 
 TEST(Register, AxisAngleOfIsWFirstWithNonNegativeW) {
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-200 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(-200 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const auto a = pmc::recon::axis_angle_of(R);  // = +160° about +Y
   EXPECT_NEAR(a.angle_deg, 160.0, 1e-9);
   EXPECT_NEAR(a.axis.y(), 1.0, 1e-12);

@@ -25,10 +25,10 @@ struct Blob {
 // Painter's order, object frame, long axis along X: body, core, crown, and asymmetric "eyes" so
 // that a roll about X is observable.
 inline std::vector<Blob> pineapple_like(double scale) {
-  std::vector<Blob> b = {
-      {{0, 0, 0}, {75, 50, 50}, 1.0f},    {{0, 3, -2}, {60, 10, 10}, 1.6f},   {{88, 0, 0}, {22, 16, 16}, 0.6f},
-      {{30, 25, 20}, {8, 8, 8}, 0.4f},    {{-40, -20, 25}, {10, 10, 10}, 1.3f}, {{10, 30, -30}, {7, 7, 7}, 0.2f},
-      {{-20, 0, -35}, {12, 6, 6}, 1.8f},  {{45, -30, -10}, {6, 9, 6}, 0.5f}};
+  std::vector<Blob> b = {{{0, 0, 0}, {75, 50, 50}, 1.0f},      {{0, 3, -2}, {60, 10, 10}, 1.6f},
+                         {{88, 0, 0}, {22, 16, 16}, 0.6f},     {{30, 25, 20}, {8, 8, 8}, 0.4f},
+                         {{-40, -20, 25}, {10, 10, 10}, 1.3f}, {{10, 30, -30}, {7, 7, 7}, 0.2f},
+                         {{-20, 0, -35}, {12, 6, 6}, 1.8f},    {{45, -30, -10}, {6, 9, 6}, 0.5f}};
   for (auto& x : b) {
     x.centre_mm *= scale;
     x.semi_mm *= scale;
@@ -56,7 +56,8 @@ inline Image3 centred_grid(std::array<int, 3> n, Eigen::Vector3d spacing_mm) {
 // by sub-samples of at most 0.5 mm per axis.
 inline Image3 rasterise(const std::vector<Blob>& blobs, Image3 img, const RigidPose& pose) {
   int ss[3];
-  for (int d = 0; d < 3; ++d) ss[d] = std::max(1, static_cast<int>(std::ceil(img.spacing_mm[d] / 0.5)));
+  for (int d = 0; d < 3; ++d)
+    ss[d] = std::max(1, static_cast<int>(std::ceil(img.spacing_mm[d] / 0.5)));
   const Eigen::Matrix3d Rt = pose.R_scanner.transpose();
   auto slab = [&](int k_begin, int k_step) {
     for (int k = k_begin; k < img.n[2]; k += k_step)
@@ -66,8 +67,9 @@ inline Image3 rasterise(const std::vector<Blob>& blobs, Image3 img, const RigidP
           for (int c = 0; c < ss[2]; ++c)
             for (int b = 0; b < ss[1]; ++b)
               for (int a = 0; a < ss[0]; ++a) {
-                const Eigen::Vector3d y = img.position_mm(i + (a + 0.5) / ss[0] - 0.5, j + (b + 0.5) / ss[1] - 0.5,
-                                                          k + (c + 0.5) / ss[2] - 0.5);
+                const Eigen::Vector3d y =
+                    img.position_mm(i + (a + 0.5) / ss[0] - 0.5, j + (b + 0.5) / ss[1] - 0.5,
+                                    k + (c + 0.5) / ss[2] - 0.5);
                 acc += static_cast<double>(value_at(blobs, Rt * (y - pose.t_scanner_mm)));
               }
           img.at(i, j, k) = static_cast<float>(acc / (ss[0] * ss[1] * ss[2]));
@@ -80,7 +82,9 @@ inline Image3 rasterise(const std::vector<Blob>& blobs, Image3 img, const RigidP
 }
 
 inline RigidPose make_pose(double angle_deg, Eigen::Vector3d axis, Eigen::Vector3d t_mm) {
-  return {Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180, axis.normalized()).toRotationMatrix(), t_mm};
+  return {
+      Eigen::AngleAxisd(angle_deg * std::numbers::pi / 180, axis.normalized()).toRotationMatrix(),
+      t_mm};
 }
 
 inline double angle_between_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -88,16 +92,20 @@ inline double angle_between_deg(const Eigen::Vector3d& a, const Eigen::Vector3d&
 }
 
 // Smallest centred grid holding the object at both poses with a 5 mm margin: nothing is cut off.
-inline std::array<int, 3> fov_voxels(const std::vector<Blob>& blobs, const RigidPose& pose, const Eigen::Vector3d& spacing_mm) {
+inline std::array<int, 3> fov_voxels(const std::vector<Blob>& blobs, const RigidPose& pose,
+                                     const Eigen::Vector3d& spacing_mm) {
   Eigen::Vector3d half = Eigen::Vector3d::Zero();
   for (const auto& b : blobs)
-    for (const Eigen::Matrix3d& R : {Eigen::Matrix3d(Eigen::Matrix3d::Identity()), pose.R_scanner}) {
-      const Eigen::Vector3d c = R * b.centre_mm + (R == pose.R_scanner ? pose.t_scanner_mm : Eigen::Vector3d::Zero());
+    for (const Eigen::Matrix3d& R :
+         {Eigen::Matrix3d(Eigen::Matrix3d::Identity()), pose.R_scanner}) {
+      const Eigen::Vector3d c =
+          R * b.centre_mm + (R == pose.R_scanner ? pose.t_scanner_mm : Eigen::Vector3d::Zero());
       const Eigen::Vector3d extent = (R * b.semi_mm.asDiagonal()).rowwise().norm();
       half = half.cwiseMax((c.cwiseAbs() + extent));
     }
   std::array<int, 3> n{};
-  for (int d = 0; d < 3; ++d) n[d] = 2 * static_cast<int>(std::ceil((half[d] + 5.0) / spacing_mm[d]));
+  for (int d = 0; d < 3; ++d)
+    n[d] = 2 * static_cast<int>(std::ceil((half[d] + 5.0) / spacing_mm[d]));
   return n;
 }
 

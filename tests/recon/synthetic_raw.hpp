@@ -18,7 +18,7 @@
 namespace pmc::test {
 
 struct PointObject {
-  Eigen::Vector3d x_logical_mm;  // position relative to the FOV centre, along read/phase/slice
+  Eigen::Vector3d x_logical_mm;    // position relative to the FOV centre, along read/phase/slice
   std::complex<double> amplitude;  // integral of the density (signal units × mm³)
 };
 
@@ -35,12 +35,16 @@ inline recon::KSpace point_kspace(int nx, int ny, int nz, const Eigen::Vector3d&
   ks.tr_ms = 7.5, ks.te_ms = 3.76, ks.flip_angle_deg = 15, ks.dwell_us = 2500.0 / ks.nro;
   const double two_pi = 2 * std::numbers::pi;
   // Separable phase factors per point and axis.
-  std::vector<std::vector<std::complex<double>>> fx(points.size()), fy(points.size()), fz(points.size());
+  std::vector<std::vector<std::complex<double>>> fx(points.size()), fy(points.size()),
+      fz(points.size());
   for (std::size_t q = 0; q < points.size(); ++q) {
     const Eigen::Vector3d& x = points[q].x_logical_mm;
-    for (int n = 0; n < ks.nro; ++n) fx[q].push_back(std::polar(1.0, -two_pi * (n - ks.nro / 2) / (2 * fov_mm.x()) * x.x()));
-    for (int j = 0; j < ny; ++j) fy[q].push_back(std::polar(1.0, -two_pi * (j - ny / 2) / fov_mm.y() * x.y()));
-    for (int p = 0; p < nz; ++p) fz[q].push_back(std::polar(1.0, -two_pi * (p - nz / 2) / fov_mm.z() * x.z()));
+    for (int n = 0; n < ks.nro; ++n)
+      fx[q].push_back(std::polar(1.0, -two_pi * (n - ks.nro / 2) / (2 * fov_mm.x()) * x.x()));
+    for (int j = 0; j < ny; ++j)
+      fy[q].push_back(std::polar(1.0, -two_pi * (j - ny / 2) / fov_mm.y() * x.y()));
+    for (int p = 0; p < nz; ++p)
+      fz[q].push_back(std::polar(1.0, -two_pi * (p - nz / 2) / fov_mm.z() * x.z()));
   }
   for (int j = 0; j < ny; ++j)
     for (int p = 0; p < nz; ++p) {
@@ -49,14 +53,16 @@ inline recon::KSpace point_kspace(int nx, int ny, int nz, const Eigen::Vector3d&
       line.scan_counter = std::uint32_t(j * nz + p);
       line.echo_time_s = line.scan_counter * ks.tr_ms * 1e-3 + ks.te_ms * 1e-3;
       line.time_stamp_ticks = std::uint32_t(std::lround(line.echo_time_s / 2.5e-3));
-      line.read_dir_s = dirs_s.col(0), line.phase_dir_s = dirs_s.col(1), line.slice_dir_s = dirs_s.col(2);
+      line.read_dir_s = dirs_s.col(0), line.phase_dir_s = dirs_s.col(1),
+      line.slice_dir_s = dirs_s.col(2);
       line.position_mm_s = centre_mm_s;
       ks.lines.push_back(line);
       for (std::size_t c = 0; c < coil_sens.size(); ++c)
         for (int n = 0; n < ks.nro; ++n) {
           std::complex<double> s = 0;
           for (std::size_t q = 0; q < points.size(); ++q)
-            s += points[q].amplitude * fx[q][std::size_t(n)] * fy[q][std::size_t(j)] * fz[q][std::size_t(p)];
+            s += points[q].amplitude * fx[q][std::size_t(n)] * fy[q][std::size_t(j)] *
+                 fz[q][std::size_t(p)];
           ks.data.push_back(std::complex<float>(coil_sens[c] * s));
         }
     }
@@ -73,7 +79,8 @@ inline std::string conventions_header_xml(const recon::KSpace& ks) {
   ISMRMRD::IsmrmrdHeader h;
   ISMRMRD::Encoding e;
   e.encodedSpace.matrixSize = {std::uint16_t(ks.nro), std::uint16_t(ks.ny), std::uint16_t(ks.nz)};
-  e.encodedSpace.fieldOfView_mm = {float(2 * ks.fov_mm.x()), float(ks.fov_mm.y()), float(ks.fov_mm.z())};
+  e.encodedSpace.fieldOfView_mm = {float(2 * ks.fov_mm.x()), float(ks.fov_mm.y()),
+                                   float(ks.fov_mm.z())};
   e.reconSpace.matrixSize = {std::uint16_t(ks.nx), std::uint16_t(ks.ny), std::uint16_t(ks.nz)};
   e.reconSpace.fieldOfView_mm = {float(ks.fov_mm.x()), float(ks.fov_mm.y()), float(ks.fov_mm.z())};
   e.encodingLimits.kspace_encoding_step_1 = limit(ks.ny);
@@ -119,7 +126,8 @@ inline void write_conventions_ismrmrd(const recon::KSpace& ks, const std::string
     copy_lps(acq.slice_dir(), line.slice_dir_s);
     copy_lps(acq.position(), line.position_mm_s);
     if (l + 1 == ks.lines.size()) acq.setFlag(ISMRMRD::ISMRMRD_ACQ_LAST_IN_MEASUREMENT);
-    std::copy(ks.line_data(l, 0), ks.line_data(l, 0) + std::size_t(ks.nro) * std::size_t(ks.ncoils), acq.getDataPtr());
+    std::copy(ks.line_data(l, 0), ks.line_data(l, 0) + std::size_t(ks.nro) * std::size_t(ks.ncoils),
+              acq.getDataPtr());
     d.appendAcquisition(acq);
   }
 }

@@ -67,9 +67,10 @@ fs::path full_dir() {
   return d ? fs::path(d) : fs::path();
 }
 
-#define NEED_FULL_RUN()                                                                               \
-  const fs::path dir = full_dir();                                                                    \
-  if (dir.empty()) GTEST_SKIP() << "set PMC_REPRODUCE_DIR to the output of `pmcsim reproduce all`"; \
+#define NEED_FULL_RUN()                                                              \
+  const fs::path dir = full_dir();                                                   \
+  if (dir.empty())                                                                   \
+    GTEST_SKIP() << "set PMC_REPRODUCE_DIR to the output of `pmcsim reproduce all`"; \
   ASSERT_TRUE(fs::exists(dir / "summary.csv")) << dir << " holds no finished run"
 
 }  // namespace
@@ -79,7 +80,8 @@ TEST(FullSize, TableOneSensorAndRegistrationAgreeAndBothMatchTheTruth) {
   const auto rows = read_csv(dir / "table1.csv");
   ASSERT_EQ(rows.size(), 5u);
   for (const Row& r : rows) {
-    const double reg = num(r, "reg_angle_deg"), sensor = num(r, "sensor_angle_deg"), truth = num(r, "true_angle_deg");
+    const double reg = num(r, "reg_angle_deg"), sensor = num(r, "sensor_angle_deg"),
+                 truth = num(r, "true_angle_deg");
     SCOPED_TRACE("test " + r.at("test"));
     EXPECT_LE(std::abs(sensor - reg), 1.0);  // the paper's largest gap is 0.84°
     EXPECT_LE(axis_gap_deg(r, "sensor", "reg"), 3.0);
@@ -101,13 +103,15 @@ TEST(FullSize, FigNineCorrectionHelpsAtEveryLevelAndDegradesAtSevere) {
     EXPECT_LT(num(r, "nrmse_corrected"), num(r, "nrmse_uncorrected")) << level;
     EXPECT_GT(num(r, "ssim_corrected"), num(r, "ssim_uncorrected")) << level;
   }
-  EXPECT_GE(num(by_level["severe"], "nrmse_corrected"), 2.0 * num(by_level["mild"], "nrmse_corrected"));
+  EXPECT_GE(num(by_level["severe"], "nrmse_corrected"),
+            2.0 * num(by_level["mild"], "nrmse_corrected"));
 }
 
 TEST(FullSize, AblationHasEveryImperfectionAloneAndAllForEveryTest) {
   NEED_FULL_RUN();
   std::map<std::string, std::set<int>> tests;
-  for (const Row& r : read_csv(dir / "ablation.csv")) tests[r.at("imperfection")].insert(std::stoi(r.at("test")));
+  for (const Row& r : read_csv(dir / "ablation.csv"))
+    tests[r.at("imperfection")].insert(std::stoi(r.at("test")));
   EXPECT_EQ(tests.size(), 21u);  // 19 imperfections alone, none, all
   for (const auto& [name, t] : tests) EXPECT_EQ(t.size(), 5u) << name;
   ASSERT_TRUE(tests.count("none") && tests.count("all"));

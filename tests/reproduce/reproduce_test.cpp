@@ -1,5 +1,5 @@
-// `pmcsim reproduce --quick` writes every file of the contract; each parses; the report embeds every
-// figure and shows the measured numbers beside the paper's.
+// `pmcsim reproduce --quick` writes every file of the contract; each parses; the report embeds
+// every figure and shows the measured numbers beside the paper's.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -47,18 +47,19 @@ int csv_rows(const fs::path& p) {
 fs::path run_reproduce_quick() {
   const fs::path dir = fs::path(PMC_BINARY_DIR) / "reproduce-quick";
   fs::remove_all(dir);
-  const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --out " + dir.string() + " > " +
-                          (dir.string() + ".log") + " 2>&1";
+  const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --out " + dir.string() +
+                          " > " + (dir.string() + ".log") + " 2>&1";
   const int rc = std::system(cmd.c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 0) << slurp(dir.string() + ".log");
   return dir;
 }
 
-
 void check_Table1HasTheContractColumnsAndFiveTests(const fs::path& dir_) {
-  const std::vector<std::string> want = {"test", "reg_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z",
-                                         "sensor_angle_deg", "sensor_axis_x", "sensor_axis_y", "sensor_axis_z",
-                                         "true_angle_deg", "true_axis_x", "true_axis_y", "true_axis_z"};
+  const std::vector<std::string> want = {"test",           "reg_angle_deg", "reg_axis_x",
+                                         "reg_axis_y",     "reg_axis_z",    "sensor_angle_deg",
+                                         "sensor_axis_x",  "sensor_axis_y", "sensor_axis_z",
+                                         "true_angle_deg", "true_axis_x",   "true_axis_y",
+                                         "true_axis_z"};
   EXPECT_EQ(csv_header(dir_ / "table1.csv"), want);
   EXPECT_EQ(csv_rows(dir_ / "table1.csv"), 5);
   EXPECT_NE(slurp(dir_ / "table1.md").find("| test |"), std::string::npos);
@@ -68,8 +69,8 @@ void check_Fig9MetricsAndAblation(const fs::path& dir_) {
   const auto h = csv_header(dir_ / "fig9_metrics.csv");
   ASSERT_GE(h.size(), 5u);
   EXPECT_EQ(std::vector<std::string>(h.begin(), h.begin() + 5),
-            (std::vector<std::string>{"level", "nrmse_corrected", "nrmse_uncorrected", "ssim_corrected",
-                                      "ssim_uncorrected"}));
+            (std::vector<std::string>{"level", "nrmse_corrected", "nrmse_uncorrected",
+                                      "ssim_corrected", "ssim_uncorrected"}));
   EXPECT_EQ(csv_rows(dir_ / "fig9_metrics.csv"), 4);
   EXPECT_GT(csv_rows(dir_ / "ablation.csv"), 5 * 10);
 }
@@ -85,7 +86,9 @@ void check_EveryImageAndScanLogParses(const fs::path& dir_) {
     }
   for (const char* level : {"mild", "moderate", "strong", "severe"})
     for (const char* which : {"stationary", "corrected", "uncorrected"})
-      EXPECT_GT(pmc::recon::read_nifti((dir_ / "fig9" / (std::string(level) + "_" + which + ".nii.gz")).string()).size(),
+      EXPECT_GT(pmc::recon::read_nifti(
+                    (dir_ / "fig9" / (std::string(level) + "_" + which + ".nii.gz")).string())
+                    .size(),
                 1000u);
 }
 
@@ -106,8 +109,8 @@ void check_ReportEmbedsEveryFigureAndThePapersNumbers(const fs::path& dir_) {
   EXPECT_NE(html.find("max_sensor_reg_angle_gap_deg"), std::string::npos);
 }
 
-// scans.csv: one row per scan; only scans with identical plans reuse an image, and a reused image is
-// the same file content as its source's (the same computation).
+// scans.csv: one row per scan; only scans with identical plans reuse an image, and a reused image
+// is the same file content as its source's (the same computation).
 void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   std::ifstream f(dir / "scans.csv");
   std::string line;
@@ -138,38 +141,47 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   for (int j = 1; j < 4; ++j) {
     const std::string stationary = std::string("fig9 ") + levels[j] + " stationary";
     bool same_grid_before = false;
-    for (int e = 0; e < j; ++e) same_grid_before |= grid[std::string("fig9 ") + levels[e] + " stationary"] == grid[stationary];
+    for (int e = 0; e < j; ++e)
+      same_grid_before |=
+          grid[std::string("fig9 ") + levels[e] + " stationary"] == grid[stationary];
     EXPECT_EQ(reuse.count(stationary) == 1, same_grid_before) << stationary;
   }
   // The hand-held tests start at different tremor poses: never the same plan.
-  for (const char* t : {"fig8 test0 initial", "fig8 test1 initial", "fig8 test2 initial", "fig8 test0 corrected"})
+  for (const char* t :
+       {"fig8 test0 initial", "fig8 test1 initial", "fig8 test2 initial", "fig8 test0 corrected"})
     EXPECT_FALSE(reuse.count(t)) << t;
-  for (const auto& [scan, source] : reuse) EXPECT_EQ(scan.find("corrected"), std::string::npos) << scan;
+  for (const auto& [scan, source] : reuse)
+    EXPECT_EQ(scan.find("corrected"), std::string::npos) << scan;
   for (const auto& [scan, source] : reuse) {  // a reused image is the source's, byte for byte
     if (scan.rfind("fig9 ", 0) != 0) continue;
-    EXPECT_EQ(slurp(dir / "fig9" / (scan.substr(5, scan.find(' ', 5) - 5) + "_stationary.nii.gz")),
-              slurp(dir / "fig9" / (source.substr(5, source.find(' ', 5) - 5) + "_stationary.nii.gz")))
+    EXPECT_EQ(
+        slurp(dir / "fig9" / (scan.substr(5, scan.find(' ', 5) - 5) + "_stationary.nii.gz")),
+        slurp(dir / "fig9" / (source.substr(5, source.find(' ', 5) - 5) + "_stationary.nii.gz")))
         << scan;
   }
-  EXPECT_EQ(slurp(dir / "fig8" / "test3_initial.nii.gz"), slurp(dir / "fig8" / "test4_initial.nii.gz"));
-  EXPECT_NE(slurp(dir / "fig8" / "test0_initial.nii.gz"), slurp(dir / "fig8" / "test1_initial.nii.gz"));
+  EXPECT_EQ(slurp(dir / "fig8" / "test3_initial.nii.gz"),
+            slurp(dir / "fig8" / "test4_initial.nii.gz"));
+  EXPECT_NE(slurp(dir / "fig8" / "test0_initial.nii.gz"),
+            slurp(dir / "fig8" / "test1_initial.nii.gz"));
 }
 
 TEST(Reproduce, DryRunListsEveryScanWithItsPlanAndWritesNothing) {
   const fs::path dir = fs::path(PMC_BINARY_DIR) / "reproduce-dry";
   fs::remove_all(dir);
   const std::string log = dir.string() + ".log";
-  const std::string cmd =
-      std::string(PMCSIM_EXE) + " reproduce all --quick --dry-run --out " + dir.string() + " > " + log + " 2>&1";
+  const std::string cmd = std::string(PMCSIM_EXE) + " reproduce all --quick --dry-run --out " +
+                          dir.string() + " > " + log + " 2>&1";
   ASSERT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(log);
   const std::string out = slurp(log);
   EXPECT_FALSE(fs::exists(dir));
   for (int k = 0; k < 5; ++k)
     for (const char* i : {"initial", "corrected", "final"})
-      EXPECT_NE(out.find("| fig8 test" + std::to_string(k) + " " + i + " |"), std::string::npos) << k << i;
+      EXPECT_NE(out.find("| fig8 test" + std::to_string(k) + " " + i + " |"), std::string::npos)
+          << k << i;
   for (const char* level : {"mild", "moderate", "strong", "severe"})
     for (const char* i : {"stationary", "corrected", "uncorrected"})
-      EXPECT_NE(out.find(std::string("| fig9 ") + level + " " + i + " |"), std::string::npos) << level << i;
+      EXPECT_NE(out.find(std::string("| fig9 ") + level + " " + i + " |"), std::string::npos)
+          << level << i;
   EXPECT_NE(out.find("27 scans:"), std::string::npos) << out;
   EXPECT_NE(out.find("estimated CPU:"), std::string::npos) << out;
 }
@@ -178,14 +190,19 @@ TEST(Reproduce, DryRunListsEveryScanWithItsPlanAndWritesNothing) {
 TEST(Reproduce, DryRunSubsetsAndRejectsBadStudyOptions) {
   const std::string log = (fs::path(PMC_BINARY_DIR) / "reproduce-dry-subset.log").string();
   const std::string exe = std::string(PMCSIM_EXE) + " reproduce ";
-  ASSERT_EQ(WEXITSTATUS(std::system((exe + "fig8 --quick --dry-run --tests 3,4 > " + log + " 2>&1").c_str())), 0)
+  ASSERT_EQ(WEXITSTATUS(std::system(
+                (exe + "fig8 --quick --dry-run --tests 3,4 > " + log + " 2>&1").c_str())),
+            0)
       << slurp(log);
   const std::string out = slurp(log);
   EXPECT_EQ(out.find("fig8 test0"), std::string::npos) << out;
-  EXPECT_NE(out.find("| fig8 test4 initial | 1024 | — |"), std::string::npos) << out;  // reuses test3's
+  EXPECT_NE(out.find("| fig8 test4 initial | 1024 | — |"), std::string::npos)
+      << out;  // reuses test3's
   EXPECT_NE(out.find("6 scans:"), std::string::npos) << out;
-  for (const char* bad : {"--tests 5", "--levels calm", "--node-spacing-deg 0", "--coils 0", "--effects x"}) {
-    const int rc = std::system((exe + "all --quick --dry-run " + bad + " > " + log + " 2>&1").c_str());
+  for (const char* bad :
+       {"--tests 5", "--levels calm", "--node-spacing-deg 0", "--coils 0", "--effects x"}) {
+    const int rc =
+        std::system((exe + "all --quick --dry-run " + bad + " > " + log + " 2>&1").c_str());
     EXPECT_EQ(WEXITSTATUS(rc), 2) << bad << ": " << slurp(log);
   }
 }
@@ -202,14 +219,15 @@ TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNu
 
 }  // namespace
 
-// Fig 9's corrected and uncorrected scans replay the same motion: the uncorrected one is computed at
-// the corrected one's time nodes (one fill + FFT per node for both), and the result still shows
+// Fig 9's corrected and uncorrected scans replay the same motion: the uncorrected one is computed
+// at the corrected one's time nodes (one fill + FFT per node for both), and the result still shows
 // what correction does. Coils on, so the scans are moving and have several nodes.
 TEST(Reproduce, Fig9UncorrectedScanSharesTheCorrectedScansTimeNodes) {
   const fs::path dir = fs::path(PMC_BINARY_DIR) / "reproduce-shared";
   fs::remove_all(dir);
   const std::string log = dir.string() + ".log";
-  const std::string cmd = std::string(PMCSIM_EXE) + " reproduce fig9 --quick --levels mild --effects coils,t2star " +
+  const std::string cmd = std::string(PMCSIM_EXE) +
+                          " reproduce fig9 --quick --levels mild --effects coils,t2star " +
                           "--coils 2 --out " + dir.string() + " > " + log + " 2>&1";
   ASSERT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(log);
   std::ifstream f(dir / "scans.csv");
@@ -244,8 +262,9 @@ TEST(Reproduce, Fig9UncorrectedScanSharesTheCorrectedScansTimeNodes) {
 TEST(Reproduce, StrongAndSevereUseCoarserNodesUnlessAStudyOverridesThem) {
   const std::string log = (fs::path(PMC_BINARY_DIR) / "reproduce-dry-levels.log").string();
   auto nodes = [&](const std::string& level, const std::string& extra) {
-    const std::string cmd = std::string(PMCSIM_EXE) + " reproduce fig9 --quick --dry-run --effects all --levels " +
-                            level + " " + extra + " > " + log + " 2>&1";
+    const std::string cmd = std::string(PMCSIM_EXE) +
+                            " reproduce fig9 --quick --dry-run --effects all --levels " + level +
+                            " " + extra + " > " + log + " 2>&1";
     EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(log);
     const std::string out = slurp(log), row = "| fig9 " + level + " corrected | 1024 | ";
     const std::size_t at = out.find(row);

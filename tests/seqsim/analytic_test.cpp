@@ -27,7 +27,8 @@ Eigen::Quaterniond rot(double deg, Eigen::Vector3d axis) {
 }
 
 // The same object moved into the scanner frame: x_S = A(x_O − c) + c + d.
-phantoms::Phantom moved(const phantoms::Phantom& p, const phantoms::Pose& pose, const Eigen::Vector3d& c) {
+phantoms::Phantom moved(const phantoms::Phantom& p, const phantoms::Pose& pose,
+                        const Eigen::Vector3d& c) {
   phantoms::Phantom q = p;
   const Eigen::Matrix3d A = pose.q_scanner_from_object.toRotationMatrix();
   for (auto& prim : q.primitives) {
@@ -90,9 +91,10 @@ TEST(ProductionPath, RasterAndNufftApproachTheAnalyticTransform) {
     EngineStats st;
     const KSpace ks = simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), o, &st);
     const auto e = seqsim_test::rel_error(ks.data, ref.data);
-    std::printf("raster supersample %d (fine %dx%dx%d, h %.2f/%.2f/%.2f mm): normwise %.2e, max %.2e\n", ss,
-                st.fine_n[0], st.fine_n[1], st.fine_n[2], st.fine_spacing_mm.x(), st.fine_spacing_mm.y(),
-                st.fine_spacing_mm.z(), e.norm, e.max);
+    std::printf(
+        "raster supersample %d (fine %dx%dx%d, h %.2f/%.2f/%.2f mm): normwise %.2e, max %.2e\n", ss,
+        st.fine_n[0], st.fine_n[1], st.fine_n[2], st.fine_spacing_mm.x(), st.fine_spacing_mm.y(),
+        st.fine_spacing_mm.z(), e.norm, e.max);
     if (ss == 4) {
       EXPECT_LE(e.norm, 1e-3);
     }

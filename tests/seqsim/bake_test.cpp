@@ -1,7 +1,7 @@
-// Static pose baked into the phantom (EngineOptions::bake_static_pose, docs/engine.md): a scan held at
-// one rotated pose under G = I is simulated as the phantom moved into that pose at the identity pose,
-// on the smaller grid that frame needs. It must match direct summation of that problem and the
-// object-frame (unbaked) simulation of the original one; scans that gain nothing stay unbaked.
+// Static pose baked into the phantom (EngineOptions::bake_static_pose, docs/engine.md): a scan held
+// at one rotated pose under G = I is simulated as the phantom moved into that pose at the identity
+// pose, on the smaller grid that frame needs. It must match direct summation of that problem and
+// the object-frame (unbaked) simulation of the original one; scans that gain nothing stay unbaked.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -21,12 +21,14 @@ const Eigen::Vector3d kAxis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
 const Eigen::Vector3d kCentre(3, -4, 2);
 
 phantoms::Pose oblique(double deg) {
-  return {Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180, kAxis)), Eigen::Vector3d(1.5, -2.0, 0.7)};
+  return {Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180, kAxis)),
+          Eigen::Vector3d(1.5, -2.0, 0.7)};
 }
 
 // tiny() held at `pose` about kCentre; `corrected`: G = A.
 ScanPlan held(const phantoms::Pose& pose, bool corrected = false) {
-  const Eigen::Matrix3d G = corrected ? pose.q_scanner_from_object.toRotationMatrix() : Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d G =
+      corrected ? pose.q_scanner_from_object.toRotationMatrix() : Eigen::Matrix3d::Identity();
   return plan_fixed(tiny(), pose, G, kCentre);
 }
 
@@ -46,7 +48,8 @@ EngineOptions unbaked(EngineOptions o) {
   return o;
 }
 
-// The baked problem written out: the phantom moved into the plan's pose, every line at the identity.
+// The baked problem written out: the phantom moved into the plan's pose, every line at the
+// identity.
 ScanPlan at_identity(ScanPlan plan) {
   for (auto& l : plan.lines) l.pose = {};
   return plan;
@@ -57,24 +60,27 @@ phantoms::Phantom moved(const phantoms::Phantom& ph, const ScanPlan& plan) {
   return phantoms::transformed(ph, A, plan.centre_mm - A * plan.centre_mm + p.d_mm);
 }
 
-KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph, const phantoms::ScannerGeometry& scanner,
-              const EngineOptions& o) {
+KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph,
+              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, o.effects.coils ? o.n_coils : 1, plan.centre_mm, 0.0, 2);
-  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object, scanner.larmor_hz_per_ppm());
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, o.effects.coils ? o.n_coils : 1,
+                     plan.centre_mm, 0.0, 2);
+  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
+                                       scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
 }
 
 struct Case {
   Err baked_vs_direct, baked_vs_unbaked;
   EngineStats baked, plain;
-  bool same_as_explicit = false;  // baked run == the moved phantom at identity poses, unbaked, bit for bit
+  bool same_as_explicit =
+      false;  // baked run == the moved phantom at identity poses, unbaked, bit for bit
 };
 
 // The held plan baked against direct summation of the baked problem, against the engine's explicit
 // run of that problem, and against the object-frame (unbaked) run.
-Case compare(const ScanPlan& plan, const phantoms::Phantom& ph, const phantoms::ScannerGeometry& scanner,
-             const EngineOptions& o) {
+Case compare(const ScanPlan& plan, const phantoms::Phantom& ph,
+             const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   Case c;
   const KSpace baked = simulate(plan, ph, scanner, o, &c.baked);
   const KSpace plain = simulate(plan, ph, scanner, unbaked(o), &c.plain);
@@ -87,22 +93,24 @@ Case compare(const ScanPlan& plan, const phantoms::Phantom& ph, const phantoms::
 }
 
 std::string size_text(const EngineStats& s) {
-  return std::to_string(s.fine_n[0]) + "x" + std::to_string(s.fine_n[1]) + "x" + std::to_string(s.fine_n[2]);
+  return std::to_string(s.fine_n[0]) + "x" + std::to_string(s.fine_n[1]) + "x" +
+         std::to_string(s.fine_n[2]);
 }
 
 void report(const char* what, const Case& c) {
   std::printf("%s: baked %s vs direct %.2e (max %.2e); vs unbaked %s %.2e (max %.2e)\n", what,
-              size_text(c.baked).c_str(), c.baked_vs_direct.norm, c.baked_vs_direct.max, size_text(c.plain).c_str(),
-              c.baked_vs_unbaked.norm, c.baked_vs_unbaked.max);
+              size_text(c.baked).c_str(), c.baked_vs_direct.norm, c.baked_vs_direct.max,
+              size_text(c.plain).c_str(), c.baked_vs_unbaked.norm, c.baked_vs_unbaked.max);
 }
 
 }  // namespace
 
 // (a), (b): 25° oblique, off-centre, translated, G = I, coils + B1 + slab + B0 + T2*. The limit for
-// all effects but noise against direct summation is the effect tests' 1e-2 (nodes_test, effects_test).
-// Baked and unbaked differ by their fine grids (2.3 / 2.9 / 6.1 mm against 1.8 / 2.0 / 3.5 mm here):
-// with b0 by the field model's dependence on grid and padded domain (1.4e-1 here, 5.5e-2 with a
-// 40 mm margin; exact where the grids map onto each other, below), without it by the raster's (4.6e-3).
+// all effects but noise against direct summation is the effect tests' 1e-2 (nodes_test,
+// effects_test). Baked and unbaked differ by their fine grids (2.3 / 2.9 / 6.1 mm against 1.8 / 2.0
+// / 3.5 mm here): with b0 by the field model's dependence on grid and padded domain (1.4e-1
+// here, 5.5e-2 with a 40 mm margin; exact where the grids map onto each other, below), without it
+// by the raster's (4.6e-3).
 TEST(BakeStaticPose, HeldObliqueScanMatchesDirectSummation) {
   const ScanPlan plan = held(oblique(25));
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
@@ -115,11 +123,13 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesDirectSummation) {
   EXPECT_FALSE(all.plain.pose_baked);
   EXPECT_TRUE(all.same_as_explicit);
   EXPECT_LE(all.baked_vs_direct.norm, 1e-2);
-  const Err plain = rel_error(simulate(plan, ph, scanner, unbaked(o)).data, seqsim_test::direct_reference(plan, ph, o).data);
+  const Err plain = rel_error(simulate(plan, ph, scanner, unbaked(o)).data,
+                              seqsim_test::direct_reference(plan, ph, o).data);
   std::printf("  unbaked vs its own direct sum: %.2e (max %.2e)\n", plain.norm, plain.max);
   EXPECT_LE(plain.norm, 1e-2);
   // (b) the baked grid is smaller, and it is the one fine_grid_for reports.
-  const phantoms::Grid3 g = fine_grid_for({&plan}, ph, scanner, o), g0 = fine_grid_for({&plan}, ph, scanner, unbaked(o));
+  const phantoms::Grid3 g = fine_grid_for({&plan}, ph, scanner, o),
+                        g0 = fine_grid_for({&plan}, ph, scanner, unbaked(o));
   EXPECT_EQ(all.baked.fine_n, g.n);
   EXPECT_EQ(all.plain.fine_n, g0.n);
   EXPECT_LT(g.size(), g0.size());
@@ -140,13 +150,16 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesTheAnalyticTransform) {
   EngineOptions o = options("none");
   o.grid_factor = 14;  // 1.1 / 1.4 / 3.0 mm baked
   EngineStats st, st0;
-  const KSpace baked = simulate(plan, ph, scanner, o, &st), plain = simulate(plan, ph, scanner, unbaked(o), &st0);
+  const KSpace baked = simulate(plan, ph, scanner, o, &st),
+               plain = simulate(plan, ph, scanner, unbaked(o), &st0);
   const KSpace exact = simulate_analytic(plan, ph);
   const Err eb = rel_error(baked.data, exact.data), eu = rel_error(plain.data, exact.data),
             e = rel_error(baked.data, plain.data);
-  std::printf("ellipsoids held 25 deg vs analytic: baked %s %.2e (max %.2e), unbaked %s %.2e (max %.2e); baked vs "
-              "unbaked %.2e\n",
-              size_text(st).c_str(), eb.norm, eb.max, size_text(st0).c_str(), eu.norm, eu.max, e.norm);
+  std::printf(
+      "ellipsoids held 25 deg vs analytic: baked %s %.2e (max %.2e), unbaked %s %.2e (max %.2e); "
+      "baked vs "
+      "unbaked %.2e\n",
+      size_text(st).c_str(), eb.norm, eb.max, size_text(st0).c_str(), eu.norm, eu.max, e.norm);
   EXPECT_TRUE(st.pose_baked);
   EXPECT_LE(eb.norm, 2e-3);
   EXPECT_LE(eu.norm, 2e-3);
@@ -161,26 +174,31 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesTheAnalyticTransform) {
 TEST(BakeStaticPose, TheMovedPhantomIsTheSamePhysicsWhereTheGridsCoincide) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  const phantoms::Pose pose{Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
-                            Eigen::Vector3d::Zero()};
-  const ScanPlan plan = plan_fixed(tiny(), pose, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  const phantoms::Pose pose{
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
+      Eigen::Vector3d::Zero()};
+  const ScanPlan plan =
+      plan_fixed(tiny(), pose, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
   EngineOptions o = options("b0,t2star");
   o.max_spacing_mm = 4;
   EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o));
-  const Err e = rel_error(simulate(at_identity(plan), moved(ph, plan), scanner, o).data, simulate(plan, ph, scanner, o).data);
-  std::printf("b0+t2star, 90 deg about z, moved phantom vs object frame: %.2e (max %.2e)\n", e.norm, e.max);
+  const Err e = rel_error(simulate(at_identity(plan), moved(ph, plan), scanner, o).data,
+                          simulate(plan, ph, scanner, o).data);
+  std::printf("b0+t2star, 90 deg about z, moved phantom vs object frame: %.2e (max %.2e)\n", e.norm,
+              e.max);
   EXPECT_LE(e.norm, 1e-5);
 }
 
-// (c) Baking gains nothing for a corrected scan at the same pose (G = A: k_O is axis-aligned already)
-// and is never tried for a moving plan, nor when one line's pose differs in its last bit.
+// (c) Baking gains nothing for a corrected scan at the same pose (G = A: k_O is axis-aligned
+// already) and is never tried for a moving plan, nor when one line's pose differs in its last bit.
 TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions o = options("coils,b0");
   auto same_grid = [&](const ScanPlan& plan, const char* what) {
     EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o)) << what;
-    const phantoms::Grid3 on = fine_grid_for({&plan}, ph, scanner, o), off = fine_grid_for({&plan}, ph, scanner, unbaked(o));
+    const phantoms::Grid3 on = fine_grid_for({&plan}, ph, scanner, o),
+                          off = fine_grid_for({&plan}, ph, scanner, unbaked(o));
     EXPECT_EQ(on.n, off.n) << what;
     EXPECT_EQ(on.spacing_mm, off.spacing_mm) << what;
     EXPECT_EQ(on.origin_mm, off.origin_mm) << what;
@@ -188,7 +206,8 @@ TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   const ScanPlan corrected = held(oblique(25), true);
   same_grid(corrected, "G = A");
   EngineStats st;
-  EXPECT_TRUE(simulate(corrected, ph, scanner, o, &st).data == simulate(corrected, ph, scanner, unbaked(o)).data);
+  EXPECT_TRUE(simulate(corrected, ph, scanner, o, &st).data ==
+              simulate(corrected, ph, scanner, unbaked(o)).data);
   EXPECT_FALSE(st.pose_baked);
   same_grid(seqsim_test::oblique_sweep(25, kAxis, Eigen::Vector3d(0.1, 0, 0), false), "sweep");
   ScanPlan nudged = held(oblique(25));
@@ -208,11 +227,13 @@ TEST(BakeStaticPose, IdentityRotationIsBitIdenticalWithTheFlagOnOrOff) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions o = options("coils,b1,slab,b0,t2star,noise");
-  for (const phantoms::Pose& pose : {phantoms::Pose{}, phantoms::Pose{Eigen::Quaterniond::Identity(), {2, -1, 0.5}}}) {
+  for (const phantoms::Pose& pose :
+       {phantoms::Pose{}, phantoms::Pose{Eigen::Quaterniond::Identity(), {2, -1, 0.5}}}) {
     const ScanPlan plan = held(pose);
     EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o));
     EngineStats st;
-    EXPECT_TRUE(simulate(plan, ph, scanner, o, &st).data == simulate(plan, ph, scanner, unbaked(o)).data);
+    EXPECT_TRUE(simulate(plan, ph, scanner, o, &st).data ==
+                simulate(plan, ph, scanner, unbaked(o)).data);
     EXPECT_FALSE(st.pose_baked);
   }
 }
@@ -249,7 +270,8 @@ TEST(BakeStaticPose, GradientNonlinearityWithABakedPose) {
   report("held 25 deg, coils+b1+slab+t2star+gradnl (5 mm at 100 mm)", c);
   EngineOptions off = o;
   off.effects.gradnl = false;
-  const Err without = rel_error(simulate(plan, ph, scanner, off).data, simulate(plan, ph, scanner, o).data);
+  const Err without =
+      rel_error(simulate(plan, ph, scanner, off).data, simulate(plan, ph, scanner, o).data);
   std::printf("  gradnl off vs on (baked): %.2e\n", without.norm);
   EXPECT_TRUE(c.baked.pose_baked);
   EXPECT_LE(c.baked_vs_direct.norm, 1e-2);

@@ -1,5 +1,5 @@
-// Chunk layouts (engine.hpp chunk_layout): when one coil's readout segments exceed grid_memory_gib, a
-// chunk holds a group of them and the samples between groups are handed on. The k-space must not
+// Chunk layouts (engine.hpp chunk_layout): when one coil's readout segments exceed grid_memory_gib,
+// a chunk holds a group of them and the samples between groups are handed on. The k-space must not
 // depend on the layout: bit for bit against the whole-coil layout, at several time nodes, for one
 // plan and for shared plans.
 #include <gtest/gtest.h>
@@ -16,8 +16,8 @@ namespace {
 
 // A 0→6° sweep about an oblique axis with a drift, a new pose every line; `corrected`: G = A.
 ScanPlan sweep(bool corrected) {
-  return seqsim_test::oblique_sweep(6.0, Eigen::Vector3d(2, 1, -3).normalized(), Eigen::Vector3d(0.2, -0.1, 0.3),
-                                    corrected);
+  return seqsim_test::oblique_sweep(6.0, Eigen::Vector3d(2, 1, -3).normalized(),
+                                    Eigen::Vector3d(0.2, -0.1, 0.3), corrected);
 }
 
 // The general path's chunks (the corrected sweep would take the separable path, which has coil
@@ -29,9 +29,11 @@ EngineOptions options() {
 }
 
 // The budget that holds `bases` grids of the plan's fine grid (and a little to spare).
-double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
+double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
+               const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  const auto m = Nufft3::oversampled_size(fine_grid_for({&plan}, ph, scanner, o).n, o.sigma, o.kernel_width);
+  const auto m =
+      Nufft3::oversampled_size(fine_grid_for({&plan}, ph, scanner, o).n, o.sigma, o.kernel_width);
   return (bases + 0.5) * 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
 }
 
@@ -58,7 +60,8 @@ TEST(ChunkLayout, SplitsACoilsSegmentsOnlyWhenOneCoilDoesNotFit) {
   EXPECT_EQ(lay.segments_per_chunk, 1);
   EXPECT_EQ(lay.n_chunks(), 32);
   o.grid_memory_gib = 0;
-  EXPECT_THROW(simulate(sweep(false), phantoms::make_phantom("ellipsoids"), phantoms::ScannerGeometry::defaults(8), o),
+  EXPECT_THROW(simulate(sweep(false), phantoms::make_phantom("ellipsoids"),
+                        phantoms::ScannerGeometry::defaults(8), o),
                pmc::Error);
 }
 
@@ -72,7 +75,7 @@ TEST(ChunkLayout, PartCoilChunksGiveBitIdenticalKSpace) {
   ASSERT_GT(ref_stats.n_nodes, 2);
   ASSERT_EQ(ref_stats.segments, 4);
   ASSERT_EQ(ref_stats.n_chunks, 1);  // all 3 coils × 4 segments in one chunk
-  for (int bases : {1, 2, 3}) {  // segment groups 1+1+1+1, 2+2, 2+2 (3 does not split 4 evenly)
+  for (int bases : {1, 2, 3}) {      // segment groups 1+1+1+1, 2+2, 2+2 (3 does not split 4 evenly)
     EngineOptions part = whole;
     part.grid_memory_gib = gib_for(bases, plan, ph, whole);
     EngineStats st;
@@ -94,7 +97,8 @@ TEST(ChunkLayout, SharedPlansWithPartCoilChunksAreBitIdentical) {
   const ScanPlan both = lines_of_all({&corrected, &uncorrected});
   part.grid_memory_gib = gib_for(1, both, ph, whole);
   EngineStats st;
-  const std::vector<KSpace> ks = simulate_shared({&corrected, &uncorrected}, ph, scanner, part, &st);
+  const std::vector<KSpace> ks =
+      simulate_shared({&corrected, &uncorrected}, ph, scanner, part, &st);
   EXPECT_EQ(st.n_chunks, 12);
   ASSERT_EQ(ks.size(), 2u);
   for (size_t j = 0; j < 2; ++j) EXPECT_TRUE(ks[j].data == ref[j].data) << "plan " << j;

@@ -1,9 +1,9 @@
 // `pmcsim scan` contract: bad input → one line on stderr, exit 2, nothing under the final name.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include "pmc/recon/kspace.hpp"
 #include "test_util.hpp"
@@ -36,9 +36,12 @@ TEST(CliScan, BadInputsExitTwoWithOneLine) {
   expect_bad("--protocol " + file_with("broken.toml", "tr_ms = [\n"), "malformed TOML");
   expect_bad("--protocol " + file_with("zero.toml", "matrix = [0, 8, 8]\n"), "matrix[0]");
   expect_bad("--phantom banana", "banana");
-  expect_bad("--motion " + file_with("nonunit.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,2,0,0,0,0,0,0\n"),
+  expect_bad("--motion " +
+                 file_with("nonunit.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,2,0,0,0,0,0,0\n"),
              "nonunit.csv");
-  expect_bad("--motion " + file_with("nan.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,nan,0,0,0,0,0,0\n"), "nan.csv");
+  expect_bad(
+      "--motion " + file_with("nan.csv", "t_s,qw,qx,qy,qz,dx_mm,dy_mm,dz_mm\n0,nan,0,0,0,0,0,0\n"),
+      "nan.csv");
   expect_bad("--motion no-such-scenario", "no-such-scenario");
   expect_bad("--correction sometimes", "sometimes");
   expect_bad("--effects coils,warp", "warp");
@@ -56,7 +59,8 @@ TEST(CliScan, QuickScanWritesReadableRaw) {
   const std::string out = seqsim_test::scratch("quick.h5");
   std::filesystem::remove(out);
   std::string err;
-  ASSERT_EQ(seqsim_test::run_pmcsim("scan --effects none --phantom sphere -o " + out, &err), 0) << err;
+  ASSERT_EQ(seqsim_test::run_pmcsim("scan --effects none --phantom sphere -o " + out, &err), 0)
+      << err;
   ASSERT_TRUE(std::filesystem::exists(out));
   EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
   const pmc::recon::KSpace ks = pmc::recon::read_ismrmrd(out);

@@ -31,7 +31,8 @@ EngineOptions no_effects() {
 }
 
 std::vector<float> image(const ScanPlan& plan, const phantoms::Phantom& ph) {
-  return seqsim_test::sos_image(plan, simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), no_effects()));
+  return seqsim_test::sos_image(
+      plan, simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), no_effects()));
 }
 
 phantoms::Phantom rotated(const phantoms::Phantom& p, const Eigen::Matrix3d& A) {
@@ -68,7 +69,8 @@ TEST(Conventions, RotateAndCorrectGivesStationaryImage) {
 
 TEST(Conventions, UncorrectedGivesTheRotatedPhantomsImage) {
   Fixture f;
-  const auto of_rotated = image(plan_fixed(f.p, {}, Eigen::Matrix3d::Identity()), rotated(f.ph, f.A));
+  const auto of_rotated =
+      image(plan_fixed(f.p, {}, Eigen::Matrix3d::Identity()), rotated(f.ph, f.A));
   const auto uncorrected = image(plan_fixed(f.p, f.pose(), Eigen::Matrix3d::Identity()), f.ph);
   const double e = seqsim_test::nrmse(uncorrected, of_rotated);
   std::printf("G = I vs scan of the rotated phantom: NRMSE %.2e\n", e);
@@ -84,12 +86,13 @@ TEST(Conventions, TenDegreeStepMidScanUncorrectedCorrupts) {
   const auto stationary = image(plan_fixed(f.p, {}, Eigen::Matrix3d::Identity()), f.ph);
   ScanPlan step = plan_fixed(f.p, {}, Eigen::Matrix3d::Identity());
   const Eigen::Quaterniond q10(Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d::UnitX()));
-  for (size_t i = step.lines.size() / 2; i < step.lines.size(); ++i) step.lines[i].pose.q_scanner_from_object = q10;
+  for (size_t i = step.lines.size() / 2; i < step.lines.size(); ++i)
+    step.lines[i].pose.q_scanner_from_object = q10;
   const double e = seqsim_test::nrmse(image(step, f.ph), stationary);
   std::printf("10 deg roll mid-scan, uncorrected: NRMSE %.3f vs stationary\n", e);
   EXPECT_GE(e, 0.05);
   // Corrected with the truth, the same step leaves (almost) the stationary image.
-  for (size_t i = step.lines.size() / 2; i < step.lines.size(); ++i) step.lines[i].G = q10.toRotationMatrix();
+  for (size_t i = step.lines.size() / 2; i < step.lines.size(); ++i)
+    step.lines[i].G = q10.toRotationMatrix();
   EXPECT_LE(seqsim_test::nrmse(image(step, f.ph), stationary), 1e-3);
 }
-

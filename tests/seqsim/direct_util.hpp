@@ -28,8 +28,8 @@ inline EngineOptions small_case(const char* effects, int coils) {
 
 // tiny() swept 0 → `deg` about `axis` (scanner frame, pivot (3, −4, 2) mm) with a drift of
 // `d_mm_per_deg` per degree turned, a new pose every line; `corrected`: G = A (A(t0) = I).
-inline ScanPlan oblique_sweep(double deg, const Eigen::Vector3d& axis, const Eigen::Vector3d& d_mm_per_deg,
-                              bool corrected) {
+inline ScanPlan oblique_sweep(double deg, const Eigen::Vector3d& axis,
+                              const Eigen::Vector3d& d_mm_per_deg, bool corrected) {
   ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
   const double n = double(plan.lines.size());
   for (auto& l : plan.lines) {
@@ -41,18 +41,20 @@ inline ScanPlan oblique_sweep(double deg, const Eigen::Vector3d& axis, const Eig
   return plan;
 }
 
-inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
+inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph,
+                               const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
   const int channels = o.effects.coils ? o.n_coils : 1;
   VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, channels, plan.centre_mm, 0.0, 2);
-  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object, scanner.larmor_hz_per_ppm());
+  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
+                                       scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
 }
 
-inline Err versus(const KSpace& ref, const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOptions& o) {
+inline Err versus(const KSpace& ref, const ScanPlan& plan, const phantoms::Phantom& ph,
+                  const EngineOptions& o) {
   return rel_error(simulate(plan, ph, phantoms::ScannerGeometry::defaults(8), o).data, ref.data);
 }
-
 
 }  // namespace seqsim_test

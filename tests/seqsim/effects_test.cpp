@@ -4,9 +4,9 @@
 
 #include <algorithm>
 
+#include "direct_util.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/fine_object.hpp"
-#include "direct_util.hpp"
 
 using namespace pmc;
 using namespace pmc::seqsim;
@@ -17,13 +17,15 @@ using seqsim_test::versus;
 
 TEST(Effects, B0AgainstDirectSummation) {
   ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity());
-  const Eigen::Quaterniond q(Eigen::AngleAxisd(5 * M_PI / 180, Eigen::Vector3d(0, 1, 1).normalized()));
+  const Eigen::Quaterniond q(
+      Eigen::AngleAxisd(5 * M_PI / 180, Eigen::Vector3d(0, 1, 1).normalized()));
   for (auto& l : plan.lines) l.pose.q_scanner_from_object = q;  // a pose-dependent field
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   EngineOptions o;
   o.effects = Effects::parse("b0,t2star");
   o.max_spacing_mm = 3;
-  const KSpace ref = direct_reference(plan, ph, o);  // exact time per sample: independent of segments
+  const KSpace ref =
+      direct_reference(plan, ph, o);  // exact time per sample: independent of segments
   for (int segs : {2, 4, 8}) {
     o.readout_segments = segs;
     const auto e = versus(ref, plan, ph, o);
@@ -71,14 +73,16 @@ TEST(Effects, ErnstSignalOfAUniformSphereAgainstFlipAngle) {
     const ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());
     EngineOptions o;
     o.effects = Effects::none();
-    const auto img = seqsim_test::sos_image(plan, simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), o));
+    const auto img =
+        seqsim_test::sos_image(plan, simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), o));
     double sum = 0;
     int n = 0;
     for (int k = 6; k <= 10; ++k)
       for (int j = 14; j <= 18; ++j)
         for (int i = 14; i <= 18; ++i, ++n) sum += double(img[size_t(i + 32 * (j + 32 * k))]);
     const double a = flip * M_PI / 180, e1 = std::exp(-p.tr_ms / gel.t1_ms);
-    const double theory = gel.pd * std::sin(a) * (1 - e1) / (1 - std::cos(a) * e1) * std::exp(-p.te_ms / gel.t2star_ms);
+    const double theory = gel.pd * std::sin(a) * (1 - e1) / (1 - std::cos(a) * e1) *
+                          std::exp(-p.te_ms / gel.t2star_ms);
     std::printf("Ernst flip %.0f deg: image %.5f theory %.5f\n", flip, sum / n, theory);
     EXPECT_NEAR(sum / n / theory, 1.0, 0.01);
   }
@@ -99,8 +103,10 @@ TEST(Effects, MeasuredSnrWithinTenPercentOfRequested) {
   const auto n1 = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
   o.seed = 2;
   const auto n2 = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
-  const auto geom = recon::reconstruct_sos(seqsim_test::to_recon(plan, KSpace{p.n_lines(), 1, p.n_readout(),
-      std::vector<std::complex<float>>(size_t(p.n_lines() * p.n_readout())), 0, p.n_lines()}));
+  const auto geom = recon::reconstruct_sos(seqsim_test::to_recon(
+      plan, KSpace{p.n_lines(), 1, p.n_readout(),
+                   std::vector<std::complex<float>>(size_t(p.n_lines() * p.n_readout())), 0,
+                   p.n_lines()}));
   phantoms::Grid3 g;
   g.n = geom.n;
   g.spacing_mm = geom.spacing_mm;

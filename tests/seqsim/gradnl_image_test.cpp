@@ -23,9 +23,9 @@ phantoms::Phantom small_sphere() {
   return ph;
 }
 
-// Magnitude-weighted centroid of the reconstructed image within 35 mm of the sphere's centre, scanner
-// frame (voxel N/2 at the isocentre). The mask keeps the ringing tails, which wrap around the FOV
-// and do not move with the object, out of the sum.
+// Magnitude-weighted centroid of the reconstructed image within 35 mm of the sphere's centre,
+// scanner frame (voxel N/2 at the isocentre). The mask keeps the ringing tails, which wrap around
+// the FOV and do not move with the object, out of the sum.
 Eigen::Vector3d centroid_mm(const Protocol& p, const std::vector<float>& img) {
   const auto& n = p.matrix;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -72,21 +72,28 @@ TEST(GradnlImage, OffCentreSphereAppearsDisplacedByTheField) {
   const phantoms::Phantom ph = small_sphere();
   EngineOptions o;
   o.effects = Effects::parse("gradnl");
-  const Eigen::Vector3d on = centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
+  const Eigen::Vector3d on =
+      centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
   o.effects.gradnl = false;
-  const Eigen::Vector3d off = centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
+  const Eigen::Vector3d off =
+      centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
   const Eigen::Vector3d shift = on - off, expected = mean_displacement_mm(scanner);
   // Control: the same sphere moved rigidly by the expected shift, no gradnl, measured the same way
   // (the masked magnitude centroid reads a rigid shift ~3 % short: ringing cut by the mask).
   phantoms::Phantom moved = ph;
   moved.primitives[0].centre_mm += expected;
-  const Eigen::Vector3d rigid = centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, moved, scanner, o))) - off;
-  const Eigen::Vector3d at_centre = scanner.gradnl_displacement_mm(Eigen::Vector3d(kCentreXmm, 0, 0));
-  std::printf("gradnl image: sphere r=%.0f mm at x=%.0f mm, 5 mm at 100 mm: centroid shift (%.3f, %.3f, %.3f) mm, "
-              "expected mean D (%.3f, %.3f, %.3f), D(centre) %.3f, sphere moved rigidly by the mean D reads %.3f; "
-              "gradnl off centroid x %.3f mm\n",
-              kRadiusMm, kCentreXmm, shift.x(), shift.y(), shift.z(), expected.x(), expected.y(), expected.z(),
-              at_centre.x(), rigid.x(), off.x());
+  const Eigen::Vector3d rigid =
+      centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, moved, scanner, o))) - off;
+  const Eigen::Vector3d at_centre =
+      scanner.gradnl_displacement_mm(Eigen::Vector3d(kCentreXmm, 0, 0));
+  std::printf(
+      "gradnl image: sphere r=%.0f mm at x=%.0f mm, 5 mm at 100 mm: centroid shift (%.3f, %.3f, "
+      "%.3f) mm, "
+      "expected mean D (%.3f, %.3f, %.3f), D(centre) %.3f, sphere moved rigidly by the mean D "
+      "reads %.3f; "
+      "gradnl off centroid x %.3f mm\n",
+      kRadiusMm, kCentreXmm, shift.x(), shift.y(), shift.z(), expected.x(), expected.y(),
+      expected.z(), at_centre.x(), rigid.x(), off.x());
   // 0.03 mm = 1.2 % of a voxel: tight enough to tell the mean of D from D(centre) (0.1 mm apart).
   EXPECT_NEAR(shift.x(), rigid.x(), 0.03);
   EXPECT_GT(shift.x(), 0.9 * expected.x());
@@ -99,8 +106,10 @@ TEST(GradnlImage, CliTakesAllPlusGradnl) {
   const std::string out = seqsim_test::scratch("gradnl-cli.h5");
   std::filesystem::remove(out);
   std::string err;
-  ASSERT_EQ(seqsim_test::run_pmcsim("scan --protocol quick --phantom sphere --coils 2 --effects all,gradnl -o " + out, &err),
-            0)
+  ASSERT_EQ(
+      seqsim_test::run_pmcsim(
+          "scan --protocol quick --phantom sphere --coils 2 --effects all,gradnl -o " + out, &err),
+      0)
       << err;
   EXPECT_TRUE(std::filesystem::exists(out));
   EXPECT_NE(err.find("effects coils,b0,b1,slab,noise,t2star,gradnl"), std::string::npos) << err;

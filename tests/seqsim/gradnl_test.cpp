@@ -21,12 +21,13 @@ phantoms::ScannerGeometry strong_gradnl() {
   return s;
 }
 
-KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph, const phantoms::ScannerGeometry& scanner,
-              const EngineOptions& o) {
+KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph,
+              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
   const int channels = o.effects.coils ? o.n_coils : 1;
   VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, channels, plan.centre_mm, 0.0, 2);
-  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object, scanner.larmor_hz_per_ppm());
+  obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
+                                       scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
 }
 
@@ -36,7 +37,8 @@ ScanPlan rotating(const Protocol& p) {
   const double n = double(plan.lines.size());
   for (auto& l : plan.lines) {
     const double a = 6.0 * l.tr / n + 20.0;  // a rotated pose, moving
-    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()));
+    l.pose.q_scanner_from_object = Eigen::Quaterniond(
+        Eigen::AngleAxisd(a * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()));
     l.pose.d_mm = Eigen::Vector3d(0.2 * a, 0, -0.1 * a);
   }
   return plan;
@@ -69,16 +71,19 @@ Case compare(const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOpti
 }
 
 void report(const char* what, const Case& c) {
-  std::printf("gradnl %s: %d node(s), production vs direct normwise %.2e, max %.2e; without gradnl %.2e, max %.2e\n",
-              what, c.nodes, c.with.norm, c.with.max, c.without.norm, c.without.max);
+  std::printf(
+      "gradnl %s: %d node(s), production vs direct normwise %.2e, max %.2e; without gradnl %.2e, "
+      "max %.2e\n",
+      what, c.nodes, c.with.norm, c.with.max, c.without.norm, c.without.max);
 }
 
 }  // namespace
 
-// Error limit 1e-2 normwise (the B0 limit; gradnl moves signal like B0 does): the production
-// path rasterises the warped cells analytically while the reference moves the regular cells as
-// points, so they differ by the raster's partial-volume error (~1e-3 at h = 2 mm, docs/engine.md)
-// plus the coil table (5e-4) and the node interpolation. The effect itself must be ≥ 10× that.
+// Error limit 1e-2 normwise (the B0 limit; gradnl moves signal like B0 does): the
+// production path rasterises the warped cells analytically while the reference moves the regular
+// cells as points, so they differ by the raster's partial-volume error (~1e-3 at h = 2 mm,
+// docs/engine.md) plus the coil table (5e-4) and the node interpolation. The effect itself must be
+// ≥ 10× that.
 TEST(Gradnl, StationaryAgainstDirectSummation) {
   const ScanPlan plan = plan_fixed(seqsim_test::tiny(), {}, Eigen::Matrix3d::Identity());
   const Case c = compare(plan, phantoms::make_phantom("ellipsoids"), options("coils,gradnl"));
@@ -129,8 +134,10 @@ TEST(Gradnl, PineappleWithB0IsAtTheB0QuadratureFloor) {
   const KSpace ref_off = direct(plan, ph, scanner, control);
   control.max_spacing_mm = 1.9;
   const Err floor = rel_error(simulate(plan, ph, scanner, control).data, ref_off.data);
-  std::printf("gradnl pineapple, b0, stationary, 2 mm at 100 mm: production vs direct normwise %.2e, max %.2e; "
-              "control without gradnl, nodes moved (h 1.9 vs 2 mm): %.2e, max %.2e\n",
-              with.norm, with.max, floor.norm, floor.max);
+  std::printf(
+      "gradnl pineapple, b0, stationary, 2 mm at 100 mm: production vs direct normwise %.2e, max "
+      "%.2e; "
+      "control without gradnl, nodes moved (h 1.9 vs 2 mm): %.2e, max %.2e\n",
+      with.norm, with.max, floor.norm, floor.max);
   EXPECT_LE(with.norm, floor.norm);
 }

@@ -19,7 +19,8 @@ const Eigen::Vector3d kAxis = Eigen::Vector3d(1, 2, 3).normalized();
 // Along the rotation about kAxis: the pose path stays one straight line (a geodesic).
 const Eigen::Matrix3d kAlongAxis = Eigen::Vector3d(0.25, 0, -0.15) * kAxis.transpose();
 
-// A new pose every line: rotation vector r = rot_deg(f) (degrees), translation mm_per_deg·r, f = tr/n.
+// A new pose every line: rotation vector r = rot_deg(f) (degrees), translation mm_per_deg·r, f =
+// tr/n.
 ScanPlan moving(const Protocol& p, const std::function<Eigen::Vector3d(double)>& rot_deg,
                 const Eigen::Matrix3d& mm_per_deg = kAlongAxis) {
   ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
@@ -28,7 +29,8 @@ ScanPlan moving(const Protocol& p, const std::function<Eigen::Vector3d(double)>&
     const Eigen::Vector3d r_deg = rot_deg(l.tr / n);
     const double a = r_deg.norm() * M_PI / 180;
     l.pose.q_scanner_from_object =
-        a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r_deg.normalized())) : Eigen::Quaterniond::Identity();
+        a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r_deg.normalized()))
+              : Eigen::Quaterniond::Identity();
     l.pose.d_mm = mm_per_deg * r_deg;
   }
   return plan;
@@ -48,7 +50,8 @@ struct NodeRun {
   seqsim_test::Err err;
 };
 
-NodeRun run_rule(const ScanPlan& plan, const phantoms::Phantom& ph, const KSpace& ref, const EngineOptions& o) {
+NodeRun run_rule(const ScanPlan& plan, const phantoms::Phantom& ph, const KSpace& ref,
+                 const EngineOptions& o) {
   return {int(time_node_lines(plan, o).size()), versus(ref, plan, ph, o)};
 }
 
@@ -57,9 +60,11 @@ void compare_rules(const char* what, const ScanPlan& plan) {
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const KSpace ref = direct_reference(plan, ph, coils_only(NodeInterpolation::pose));
   const NodeRun pose = run_rule(plan, ph, ref, coils_only(NodeInterpolation::pose)),
-            time = run_rule(plan, ph, ref, coils_only(NodeInterpolation::time));
-  std::printf("coils, %s, default nodes: pose rule %d nodes, normwise %.2e, max %.2e; time rule %d nodes, %.2e, %.2e\n",
-              what, pose.nodes, pose.err.norm, pose.err.max, time.nodes, time.err.norm, time.err.max);
+                time = run_rule(plan, ph, ref, coils_only(NodeInterpolation::time));
+  std::printf(
+      "coils, %s, default nodes: pose rule %d nodes, normwise %.2e, max %.2e; time rule %d nodes, "
+      "%.2e, %.2e\n",
+      what, pose.nodes, pose.err.norm, pose.err.max, time.nodes, time.err.norm, time.err.max);
   EXPECT_LT(pose.nodes, time.nodes);
   EXPECT_LE(pose.err.norm, 1e-3);
   EXPECT_LE(pose.err.norm, time.err.norm * 1.05);
@@ -78,39 +83,48 @@ TEST(PoseNodes, MinJerkMoveNeedsNodesOnlyBySpacing) {
   EngineOptions o = coils_only(NodeInterpolation::pose);
   const KSpace ref = direct_reference(plan, ph, o);
   const EngineOptions defaults;
-  for (double spacing : {6.0, 4.0, 3.0, 2.0, 1.0}) {  // the error against the spacing (no assertion)
+  for (double spacing :
+       {6.0, 4.0, 3.0, 2.0, 1.0}) {  // the error against the spacing (no assertion)
     o.node_rotation_deg = spacing;
     o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
     const NodeRun r = run_rule(plan, ph, ref, o);
-    std::printf("coils, min-jerk move 0-6 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, max %.2e\n",
-                spacing, o.node_translation_mm, r.nodes, r.err.norm, r.err.max);
+    std::printf(
+        "coils, min-jerk move 0-6 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, "
+        "max %.2e\n",
+        spacing, o.node_translation_mm, r.nodes, r.err.norm, r.err.max);
   }
   // First and last line and one node per 2° of the move: 3 by the angle, 4 on these discrete lines
   // (the nodes land at 1.86°, 3.77°, 5.71°); none at the ramps' ends.
   EXPECT_LE(time_node_lines(plan, coils_only(NodeInterpolation::pose)).size(), 6u);
-  // The holds (the first and last 20 % of the lines) sit at the first and the last node's pose: each
-  // of their lines is gathered from that node alone (the error above is with this in place).
+  // The holds (the first and last 20 % of the lines) sit at the first and the last node's pose:
+  // each of their lines is gathered from that node alone (the error above is with this in place).
   const TimeNodeSummary nodes = time_node_summary(plan, coils_only(NodeInterpolation::pose));
   const long lines = long(plan.lines.size()), both = 2 * lines - long(nodes.lines.size());
-  std::printf("min-jerk move: %ld line gathers of %ld if every line took both nodes\n", nodes.gathered_lines, both);
+  std::printf("min-jerk move: %ld line gathers of %ld if every line took both nodes\n",
+              nodes.gathered_lines, both);
   EXPECT_LE(nodes.gathered_lines, both - long(0.35 * double(lines)));
   EXPECT_GE(nodes.gathered_lines, lines);
 }
 
 TEST(PoseNodes, OneAxisOscillationNeedsNodesOnlyAtItsTurningPoints) {
   // Three periods of ±0.8° (within the 2° spacing): 6 turning points.
-  const ScanPlan plan = moving(tiny(), [](double f) { return Eigen::Vector3d(0.8 * std::sin(6 * M_PI * f) * kAxis); });
+  const ScanPlan plan = moving(
+      tiny(), [](double f) { return Eigen::Vector3d(0.8 * std::sin(6 * M_PI * f) * kAxis); });
   compare_rules("oscillation 3 x +-0.8 deg about one axis", plan);
   EXPECT_LE(time_node_lines(plan, coils_only(NodeInterpolation::pose)).size(), 8u);
 }
 
 TEST(PoseNodes, TremorAboutThreeAxesAgainstDirectSummation) {
-  // Off the segments between nodes: the tolerance bounds the miss. Three sinusoids about three axes.
-  const ScanPlan plan = moving(tiny(), [](double f) {
-    return Eigen::Vector3d(0.3 * std::sin(2 * M_PI * 4.3 * f) * Eigen::Vector3d(1, 0, 0) +
-                           0.3 * std::sin(2 * M_PI * 5.1 * f + 1) * Eigen::Vector3d(0, 1, 0) +
-                           0.3 * std::sin(2 * M_PI * 6.7 * f + 2) * Eigen::Vector3d(0, 0, 1));
-  }, 0.1 * Eigen::Matrix3d::Identity());
+  // Off the segments between nodes: the tolerance bounds the miss. Three sinusoids about three
+  // axes.
+  const ScanPlan plan = moving(
+      tiny(),
+      [](double f) {
+        return Eigen::Vector3d(0.3 * std::sin(2 * M_PI * 4.3 * f) * Eigen::Vector3d(1, 0, 0) +
+                               0.3 * std::sin(2 * M_PI * 5.1 * f + 1) * Eigen::Vector3d(0, 1, 0) +
+                               0.3 * std::sin(2 * M_PI * 6.7 * f + 2) * Eigen::Vector3d(0, 0, 1));
+      },
+      0.1 * Eigen::Matrix3d::Identity());
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   EngineOptions o = coils_only(NodeInterpolation::pose);
   const KSpace ref = direct_reference(plan, ph, o);
@@ -119,8 +133,10 @@ TEST(PoseNodes, TremorAboutThreeAxesAgainstDirectSummation) {
     o.node_tolerance_deg = tol;
     o.node_tolerance_mm = tol * defaults.node_tolerance_mm / defaults.node_tolerance_deg;
     const NodeRun r = run_rule(plan, ph, ref, o);
-    std::printf("coils, tremor 3 x 0.3 deg, node tolerance %.2f deg / %.3f mm: %d nodes, normwise %.2e, max %.2e\n", tol,
-                o.node_tolerance_mm, r.nodes, r.err.norm, r.err.max);
+    std::printf(
+        "coils, tremor 3 x 0.3 deg, node tolerance %.2f deg / %.3f mm: %d nodes, normwise %.2e, "
+        "max %.2e\n",
+        tol, o.node_tolerance_mm, r.nodes, r.err.norm, r.err.max);
     if (tol == defaults.node_tolerance_deg) {
       EXPECT_LE(r.err.norm, 1e-3);
     }

@@ -21,7 +21,8 @@ ScanPlan moving(const Protocol& p, Angle angle_deg) {
   const double n = double(plan.lines.size());
   for (auto& l : plan.lines) {
     const double f = l.tr / n, a = angle_deg(f);
-    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()));
+    l.pose.q_scanner_from_object = Eigen::Quaterniond(
+        Eigen::AngleAxisd(a * M_PI / 180, Eigen::Vector3d(1, 2, 3).normalized()));
     l.pose.d_mm = Eigen::Vector3d(0.25 * a, 0, -0.15 * a);
   }
   return plan;
@@ -57,8 +58,10 @@ TEST(TimeNodes, CoilsAgainstDirectSummationWithContinuousMotion) {
     o.node_rotation_deg = spacing;
     o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
     const auto e = versus(ref, plan, ph, o);
-    std::printf("coils, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, max %.2e\n", spacing,
-                o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    std::printf(
+        "coils, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, max "
+        "%.2e\n",
+        spacing, o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
     if (spacing == defaults.node_rotation_deg) {
       EXPECT_LE(e.norm, 1e-3);
     }
@@ -76,8 +79,10 @@ TEST(TimeNodes, CoilsAgainstDirectSummationWithOscillation) {
     o.node_tolerance_deg = tol;
     o.node_tolerance_mm = tol * defaults.node_tolerance_mm / defaults.node_tolerance_deg;
     const auto e = versus(ref, plan, ph, o);
-    std::printf("coils, oscillation 3 x +-1.5 deg, node tolerance %.2f deg / %.2f mm: %d nodes, normwise %.2e, max %.2e\n",
-                tol, o.node_tolerance_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    std::printf(
+        "coils, oscillation 3 x +-1.5 deg, node tolerance %.2f deg / %.2f mm: %d nodes, normwise "
+        "%.2e, max %.2e\n",
+        tol, o.node_tolerance_mm, nodes_of(plan, ph, o), e.norm, e.max);
     if (tol == defaults.node_tolerance_deg) {
       EXPECT_LE(e.norm, 1e-3);
     }
@@ -97,8 +102,10 @@ TEST(TimeNodes, B0AndCoilsAgainstDirectSummationWithContinuousMotion) {
     o.node_rotation_deg = spacing;
     o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
     const auto e = versus(ref, plan, ph, o);
-    std::printf("all but noise, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, max %.2e\n",
-                spacing, o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    std::printf(
+        "all but noise, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, "
+        "max %.2e\n",
+        spacing, o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
     if (spacing == defaults.node_rotation_deg) {
       EXPECT_LE(e.norm, 1e-2);
     }
@@ -158,5 +165,6 @@ TEST(TimeNodes, CancelWithinTheSingleNodeOfAStationaryScan) {
   ASSERT_GT(part.n_lines_complete, 0);
   ASSERT_LT(part.n_lines_complete, part.n_lines);
   const size_t done = size_t(part.n_lines_complete) * size_t(part.n_coils) * size_t(part.n_samples);
-  for (size_t i = 0; i < part.data.size(); ++i) ASSERT_EQ(part.data[i], i < done ? full.data[i] : std::complex<float>());
+  for (size_t i = 0; i < part.data.size(); ++i)
+    ASSERT_EQ(part.data[i], i < done ? full.data[i] : std::complex<float>());
 }

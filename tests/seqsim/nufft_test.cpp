@@ -1,10 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <fftw3.h>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cstdint>
-#include <fftw3.h>
 #include <random>
 
 #include "pmc/seqsim/engine.hpp"
@@ -16,12 +16,14 @@ using pmc::seqsim::Nufft3;
 namespace {
 
 // Exact DTFT of the grid: F(u) = Σ_v f(v) e^{−i2π u·(v − n/2)}.
-std::complex<double> dtft(const std::vector<std::complex<float>>& f, std::array<int, 3> n, const double u[3]) {
+std::complex<double> dtft(const std::vector<std::complex<float>>& f, std::array<int, 3> n,
+                          const double u[3]) {
   std::complex<double> s = 0;
   for (int k = 0; k < n[2]; ++k)
     for (int j = 0; j < n[1]; ++j)
       for (int i = 0; i < n[0]; ++i) {
-        const double ph = -2 * M_PI * (u[0] * (i - n[0] / 2) + u[1] * (j - n[1] / 2) + u[2] * (k - n[2] / 2));
+        const double ph =
+            -2 * M_PI * (u[0] * (i - n[0] / 2) + u[1] * (j - n[1] / 2) + u[2] * (k - n[2] / 2));
         s += std::complex<double>(f[size_t(i + n[0] * (j + n[1] * k))]) * std::polar(1.0, ph);
       }
   return s;
@@ -43,7 +45,8 @@ Bases load_random(Nufft3& nufft, int bases, std::mt19937& rng) {
 }
 
 // The gather of every basis at `samples` random u (|u_a| ≤ umax) against the exact DTFT.
-seqsim_test::Err versus_dtft(const Nufft3& nufft, const Bases& f, std::mt19937& rng, double umax, int samples) {
+seqsim_test::Err versus_dtft(const Nufft3& nufft, const Bases& f, std::mt19937& rng, double umax,
+                             int samples) {
   std::uniform_real_distribution<double> uu(-umax, umax);
   std::vector<std::complex<double>> ref, got;
   std::vector<std::complex<float>> out(f.size());
@@ -110,7 +113,9 @@ static void expect_pruned_equals_full(Nufft3::PassOrder order) {
   std::vector<std::array<double, 3>> samples;
   for (int line = 0; line < 6; ++line) {
     const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.35 * (2 * (line % 2) - 1) * std::abs(g(rng)) / 2, axis).toRotationMatrix();
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(0.35 * (2 * (line % 2) - 1) * std::abs(g(rng)) / 2, axis)
+            .toRotationMatrix();
     const Eigen::Vector3d k0(-0.45, 0.05 * uu(rng), 0.05 * uu(rng));
     for (int s = 0; s < 64; ++s) {
       const Eigen::Vector3d k = R * (k0 + Eigen::Vector3d(0.9 * s / 63, 0, 0));
@@ -120,19 +125,23 @@ static void expect_pruned_equals_full(Nufft3::PassOrder order) {
   }
   full.transform();
   pruned.transform(rows.data(), order);
-  const size_t row = size_t(full.pitch()) * bases, used = size_t(m[0]) * bases;  // the rest of a row is padding
+  const size_t row = size_t(full.pitch()) * bases,
+               used = size_t(m[0]) * bases;  // the rest of a row is padding
   size_t marked = 0, differing_unmarked = 0;
   double worst = 0, scale = 0;
   for (size_t r = 0; r < rows.size(); ++r)
     for (size_t i = 0; i < used; ++i) {
       const std::complex<float> a = full.data()[r * row + i], b = pruned.data()[r * row + i];
       scale = std::max(scale, double(std::abs(a)));
-      if (rows[r]) worst = std::max(worst, double(std::abs(a - b)));
-      else differing_unmarked += a != b;
+      if (rows[r])
+        worst = std::max(worst, double(std::abs(a - b)));
+      else
+        differing_unmarked += a != b;
     }
   for (std::uint8_t r : rows) marked += r;
-  std::printf("pruned FFT (order %d): %zu of %zu rows marked, worst difference on them %.2e of max %.2e\n",
-              int(order), marked, rows.size(), worst, scale);
+  std::printf(
+      "pruned FFT (order %d): %zu of %zu rows marked, worst difference on them %.2e of max %.2e\n",
+      int(order), marked, rows.size(), worst, scale);
   EXPECT_GT(marked, 0u);
   EXPECT_LT(marked, rows.size() / 2);  // a real pruning
   EXPECT_GT(differing_unmarked, 0u);   // the other rows were indeed not transformed
@@ -181,9 +190,11 @@ TEST(Nufft, LineAlongXMatchesThePerSampleGatherAndTheDtft) {
         ref.push_back(dtft(f[size_t(k)], n, u));
       }
     }
-    const auto e = seqsim_test::rel_error(along, per_sample), d = seqsim_test::rel_error(along, ref);
-    std::printf("line along x at u_y %.2f, u_z %.2f: vs per-sample gather %.2e (max %.2e), vs DTFT %.2e\n", yz[0],
-                yz[1], e.norm, e.max, d.norm);
+    const auto e = seqsim_test::rel_error(along, per_sample),
+               d = seqsim_test::rel_error(along, ref);
+    std::printf(
+        "line along x at u_y %.2f, u_z %.2f: vs per-sample gather %.2e (max %.2e), vs DTFT %.2e\n",
+        yz[0], yz[1], e.norm, e.max, d.norm);
     EXPECT_LE(e.norm, 1e-6);
     EXPECT_LE(e.max, 1e-6);
     EXPECT_LE(d.norm, 1e-5);
@@ -198,8 +209,8 @@ TEST(Nufft, EngineDefaultsMatchExactDtftToOneInTenToTheFive) {
   Nufft3 nufft(n, 1, o.kernel_width, o.sigma, 1);
   const Bases f = load_random(nufft, 1, rng);
   const auto e = versus_dtft(nufft, f, rng, 0.46, 300);  // the fine grid keeps |u| ≤ 1/2.2
-  std::printf("NUFFT W=%d sigma=%.2f (engine defaults) vs exact DTFT: normwise %.2e, max %.2e\n", o.kernel_width,
-              o.sigma, e.norm, e.max);
+  std::printf("NUFFT W=%d sigma=%.2f (engine defaults) vs exact DTFT: normwise %.2e, max %.2e\n",
+              o.kernel_width, o.sigma, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
 }
@@ -216,7 +227,8 @@ TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
       Nufft3 first(n, bases, 7, 2.0, 2);
       const auto& m = first.oversampled();
       float* g = reinterpret_cast<float*>(const_cast<std::complex<float>*>(first.data()));
-      std::fill_n(g, size_t(first.pitch()) * size_t(m[1]) * size_t(m[2]) * bases * 2 + 16, std::nanf(""));
+      std::fill_n(g, size_t(first.pitch()) * size_t(m[1]) * size_t(m[2]) * bases * 2 + 16,
+                  std::nanf(""));
     } else {
       pmc::seqsim::release_grid_memory();
     }
@@ -254,8 +266,14 @@ TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
   }
   // the reuse itself: a destroyed grid's block goes to the next Nufft3 it is large enough for
   const void* first_at = nullptr;
-  { Nufft3 x(n, bases, 7, 2.0, 2); first_at = x.data(); }
-  { Nufft3 y(std::array<int, 3>{10, 8, 6}, bases, 7, 2.0, 2); EXPECT_EQ(static_cast<const void*>(y.data()), first_at); }
+  {
+    Nufft3 x(n, bases, 7, 2.0, 2);
+    first_at = x.data();
+  }
+  {
+    Nufft3 y(std::array<int, 3>{10, 8, 6}, bases, 7, 2.0, 2);
+    EXPECT_EQ(static_cast<const void*>(y.data()), first_at);
+  }
   pmc::seqsim::release_grid_memory();
   (void)fresh_at;
   (void)reused_at;
@@ -317,7 +335,8 @@ TEST(Nufft, OversampledLengthsAreSmoothAndAtMostAFifthLonger) {
 }
 
 // Rows padded to the measured fast offset between rows: a 640-point row of 8 bases (40 KiB, a whole
-// number of 4 KiB pages) is padded, by at most min(32, Mx/10) points; the grid indexes by the pitch.
+// number of 4 KiB pages) is padded, by at most min(32, Mx/10) points; the grid indexes by the
+// pitch.
 TEST(Nufft, RowPitchAvoidsRowStridesOfWholePagesAndStaysClose) {
   const int p = Nufft3::row_pitch(640, 8);
   EXPECT_GT(p, 640);
@@ -330,5 +349,6 @@ TEST(Nufft, RowPitchAvoidsRowStridesOfWholePagesAndStaysClose) {
     }
   Nufft3 small({20, 14, 9}, 3, 7, 2.0, 1);
   EXPECT_EQ(small.pitch(), Nufft3::row_pitch(small.oversampled()[0], 3));
-  EXPECT_EQ(small.bytes(), size_t(small.pitch()) * small.oversampled()[1] * small.oversampled()[2] * 3 * 8);
+  EXPECT_EQ(small.bytes(),
+            size_t(small.pitch()) * small.oversampled()[1] * small.oversampled()[2] * 3 * 8);
 }

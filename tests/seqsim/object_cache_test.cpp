@@ -1,7 +1,7 @@
 // EngineOptions::object_cache (object_cache.hpp): a scan whose raster inputs equal an earlier one's
-// reuses its fine object and coil table, and its k-space is bit for bit (==) the k-space of the same
-// scan simulated without a cache; a scan with other inputs misses and is just as exact; a baked
-// static pose bypasses the cache; gradient nonlinearity works on a cached object.
+// reuses its fine object and coil table, and its k-space is bit for bit (==) the k-space of the
+// same scan simulated without a cache; a scan with other inputs misses and is just as exact; a
+// baked static pose bypasses the cache; gradient nonlinearity works on a cached object.
 #include <gtest/gtest.h>
 
 #include <thread>
@@ -18,13 +18,16 @@ const Eigen::Vector3d kCentre(3, -4, 2);
 
 // Two motions of tiny(): held at the identity, and swept 4° (other first pose: another centre
 // frequency under b0, several time nodes under the pose-dependent effects).
-ScanPlan still() { return plan_fixed(seqsim_test::tiny(), {}, Eigen::Matrix3d::Identity(), kCentre); }
+ScanPlan still() {
+  return plan_fixed(seqsim_test::tiny(), {}, Eigen::Matrix3d::Identity(), kCentre);
+}
 ScanPlan sweep() {
   ScanPlan plan = seqsim_test::oblique_sweep(4, Eigen::Vector3d(0.3, -0.5, 0.8).normalized(),
                                              Eigen::Vector3d(0.1, -0.05, 0.02), true);
   for (auto& l : plan.lines)  // a first pose other than still()'s
-    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX())) *
-                                   l.pose.q_scanner_from_object;
+    l.pose.q_scanner_from_object =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX())) *
+        l.pose.q_scanner_from_object;
   return plan;
 }
 
@@ -33,8 +36,8 @@ struct Scan {
   EngineStats stats;
 };
 
-Scan scan(const ScanPlan& plan, const phantoms::Phantom& ph, const phantoms::ScannerGeometry& scanner,
-        const EngineOptions& o) {
+Scan scan(const ScanPlan& plan, const phantoms::Phantom& ph,
+          const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   Scan r;
   r.ks = simulate(plan, ph, scanner, o, &r.stats);
   return r;
@@ -49,7 +52,8 @@ bool same_as_uncached(const Scan& cached, const ScanPlan& plan, const phantoms::
 }
 
 // Options with a cache, on the grid both motions need together (as reproduce's common grids).
-EngineOptions shared_grid(const char* effects, const phantoms::Phantom& ph, const phantoms::ScannerGeometry& scanner) {
+EngineOptions shared_grid(const char* effects, const phantoms::Phantom& ph,
+                          const phantoms::ScannerGeometry& scanner) {
   EngineOptions o = seqsim_test::small_case(effects, 2);
   const ScanPlan a = still(), b = sweep();
   o.fine_grid = fine_grid_for({&a, &b}, ph, scanner, o);
@@ -98,7 +102,8 @@ TEST(ObjectCache, OtherRasterInputsMissAndStayExact) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions base = shared_grid("all", ph, scanner);
   const ScanPlan a = still();
-  auto expect_miss = [&](const char* what, const ScanPlan& plan, const phantoms::Phantom& p, const EngineOptions& o) {
+  auto expect_miss = [&](const char* what, const ScanPlan& plan, const phantoms::Phantom& p,
+                         const EngineOptions& o) {
     scan(a, ph, scanner, base);  // the entry: the base scan
     const Scan r = scan(plan, p, scanner, o);
     EXPECT_FALSE(r.stats.object_reused) << what;
@@ -132,7 +137,8 @@ TEST(ObjectCache, BakedPoseBypassesTheCache) {
   o.grid_factor = 7, o.max_spacing_mm = 8, o.supersample = 4;  // as bake_test: k sets the grid
   o.bake_static_pose = true;
   o.object_cache = std::make_shared<ObjectCache>();
-  const phantoms::Pose pose{Eigen::Quaterniond(Eigen::AngleAxisd(25 * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())),
+  const phantoms::Pose pose{Eigen::Quaterniond(Eigen::AngleAxisd(
+                                25 * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())),
                             Eigen::Vector3d(1.5, -2.0, 0.7)};
   const ScanPlan held = plan_fixed(seqsim_test::tiny(), pose, Eigen::Matrix3d::Identity(), kCentre);
   const ScanPlan a = still();
@@ -161,7 +167,8 @@ TEST(ObjectCache, GradnlWorksOnACachedObject) {
   EXPECT_TRUE(same_as_uncached(second, b, ph, scanner, o));
 }
 
-// Scans on several threads with one cache: one builds the object, the others wait for it and reuse it.
+// Scans on several threads with one cache: one builds the object, the others wait for it and reuse
+// it.
 TEST(ObjectCache, ConcurrentScansBuildOnce) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
@@ -170,7 +177,8 @@ TEST(ObjectCache, ConcurrentScansBuildOnce) {
   const ScanPlan plans[3] = {still(), sweep(), still()};
   Scan runs[3];
   std::vector<std::thread> pool;
-  for (int i = 0; i < 3; ++i) pool.emplace_back([&, i] { runs[i] = scan(plans[i], ph, scanner, o); });
+  for (int i = 0; i < 3; ++i)
+    pool.emplace_back([&, i] { runs[i] = scan(plans[i], ph, scanner, o); });
   for (auto& t : pool) t.join();
   EXPECT_EQ(o.object_cache->misses(), 1);
   EXPECT_EQ(o.object_cache->hits(), 2);

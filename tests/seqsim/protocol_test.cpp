@@ -53,7 +53,8 @@ TEST(Protocol, PresetsMatchTheIssue) {
 
 TEST(Protocol, TomlFilesInTheRepoEqualThePresets) {
   for (const std::string name : {"fig9", "fig8", "quick"}) {
-    const Protocol a = load_protocol_toml(std::string(PMC_SOURCE_DIR) + "/protocols/" + name + ".toml");
+    const Protocol a =
+        load_protocol_toml(std::string(PMC_SOURCE_DIR) + "/protocols/" + name + ".toml");
     const Protocol b = preset_protocol(name);
     EXPECT_EQ(a.matrix, b.matrix) << name;
     EXPECT_TRUE(a.voxel_mm.isApprox(b.voxel_mm)) << name;
@@ -62,7 +63,8 @@ TEST(Protocol, TomlFilesInTheRepoEqualThePresets) {
     EXPECT_DOUBLE_EQ(a.flip_deg, b.flip_deg);
     EXPECT_DOUBLE_EQ(a.slab_mm, b.slab_mm);
   }
-  const Protocol po = load_protocol_toml(std::string(PMC_SOURCE_DIR) + "/protocols/quick-partition-outer.toml");
+  const Protocol po =
+      load_protocol_toml(std::string(PMC_SOURCE_DIR) + "/protocols/quick-partition-outer.toml");
   EXPECT_EQ(po.line_order, LineOrder::kPartitionOuter);
   int j, p;
   po.line_indices(17, j, p);
@@ -86,10 +88,10 @@ TEST(Protocol, BadInputsGiveOneLineNamingFileKeyValue) {
   EXPECT_NE(error_of("matrix = [0, 64, 16]").find("matrix[0] (read)=0"), std::string::npos);
   EXPECT_NE(error_of("voxel_mm = [2, -1, 8]").find("voxel_mm[1]=-1"), std::string::npos);
   EXPECT_NE(error_of("tr_ms = nan").find("tr_ms"), std::string::npos);
-  EXPECT_NE(error_of("te_ms = 2.0").find("te_ms=2"), std::string::npos);          // TE − 1.25 < 1 ms
-  EXPECT_NE(error_of("te_ms = 6.5").find("before TR"), std::string::npos);        // TE + 1.25 > TR − 0.5
+  EXPECT_NE(error_of("te_ms = 2.0").find("te_ms=2"), std::string::npos);    // TE − 1.25 < 1 ms
+  EXPECT_NE(error_of("te_ms = 6.5").find("before TR"), std::string::npos);  // TE + 1.25 > TR − 0.5
   EXPECT_NE(error_of("preset = \"fig10\"").find("preset=\"fig10\""), std::string::npos);
-  EXPECT_NE(error_of("flip = 8").find("flip="), std::string::npos);              // unknown key
+  EXPECT_NE(error_of("flip = 8").find("flip="), std::string::npos);  // unknown key
   EXPECT_NE(error_of("tr_ms = \"long\"").find("must be a number"), std::string::npos);
   EXPECT_NE(error_of("matrix = [80, 64]").find("array of 3"), std::string::npos);
   EXPECT_NE(error_of("line_order = \"random\"").find("line_order"), std::string::npos);

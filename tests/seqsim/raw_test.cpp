@@ -64,14 +64,16 @@ TEST(RawWriter, RoundTripThroughTheIsmrmrdLibrary) {
     EXPECT_EQ(a.scan_counter(), uint32_t(l.tr));
     EXPECT_FLOAT_EQ(a.user_float()[0], float(l.t_echo_s));
     EXPECT_EQ(a.center_sample(), p.n_readout() / 2);
-    const Eigen::Vector3d read_lps = lps_from_scanner(l.G.col(0)), pos_lps = lps_from_scanner(l.G * info.fov_centre_mm);
+    const Eigen::Vector3d read_lps = lps_from_scanner(l.G.col(0)),
+                          pos_lps = lps_from_scanner(l.G * info.fov_centre_mm);
     for (int c = 0; c < 3; ++c) {
       EXPECT_FLOAT_EQ(a.read_dir()[c], float(read_lps[c]));
       EXPECT_FLOAT_EQ(a.position()[c], float(pos_lps[c]));
     }
     const std::complex<float>* src = r.ks.line(i);
     for (int c = 0; c < 3; ++c)
-      for (int n = 0; n < p.n_readout(); ++n) ASSERT_EQ(a.data(uint16_t(n), uint16_t(c)), src[c * p.n_readout() + n]);
+      for (int n = 0; n < p.n_readout(); ++n)
+        ASSERT_EQ(a.data(uint16_t(n), uint16_t(c)), src[c * p.n_readout() + n]);
   }
   ISMRMRD::Acquisition last;
   d.readAcquisition(uint32_t(r.ks.n_lines - 1), last);

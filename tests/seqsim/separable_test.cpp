@@ -15,12 +15,14 @@ using namespace pmc::seqsim;
 namespace {
 
 ScanPlan corrected_sweep() {
-  return seqsim_test::oblique_sweep(6.0, Eigen::Vector3d(2, 1, -3).normalized(), Eigen::Vector3d(0.2, -0.1, 0.3),
-                                    true);
+  return seqsim_test::oblique_sweep(6.0, Eigen::Vector3d(2, 1, -3).normalized(),
+                                    Eigen::Vector3d(0.2, -0.1, 0.3), true);
 }
 
-KSpace run(const ScanPlan& plan, const EngineOptions& o, EngineStats* st, const char* phantom = "pineapple") {
-  return simulate(plan, phantoms::make_phantom(phantom), phantoms::ScannerGeometry::defaults(8), o, st);
+KSpace run(const ScanPlan& plan, const EngineOptions& o, EngineStats* st,
+           const char* phantom = "pineapple") {
+  return simulate(plan, phantoms::make_phantom(phantom), phantoms::ScannerGeometry::defaults(8), o,
+                  st);
 }
 
 }  // namespace
@@ -40,8 +42,9 @@ static void corrected_sweep_on_both_paths(const char* effects, int coils, const 
   EXPECT_EQ(sep_st.n_nodes, gen_st.n_nodes);
   ASSERT_EQ(sep.n_lines_complete, sep.n_lines);
   const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
-  std::printf("separable vs general path, corrected 0-6 deg sweep, %d nodes, %s: normwise %.2e, max %.2e\n",
-              sep_st.n_nodes, what, e.norm, e.max);
+  std::printf(
+      "separable vs general path, corrected 0-6 deg sweep, %d nodes, %s: normwise %.2e, max %.2e\n",
+      sep_st.n_nodes, what, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
 }
@@ -65,12 +68,17 @@ TEST(Separable, StillScanUnderNoCorrectionEqualsTheGeneralPathAndTheDirectSum) {
   ASSERT_TRUE(sep_st.separable);
   const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
   const KSpace ref = seqsim_test::direct_reference(plan, phantoms::make_phantom("ellipsoids"), o);
-  const seqsim_test::Err es = seqsim_test::rel_error(sep.data, ref.data), eg = seqsim_test::rel_error(gen.data, ref.data);
-  std::printf("still scan: separable vs general %.2e (max %.2e); vs direct sum: separable %.2e, general %.2e\n", e.norm,
-              e.max, es.norm, eg.norm);
+  const seqsim_test::Err es = seqsim_test::rel_error(sep.data, ref.data),
+                         eg = seqsim_test::rel_error(gen.data, ref.data);
+  std::printf(
+      "still scan: separable vs general %.2e (max %.2e); vs direct sum: separable %.2e, general "
+      "%.2e\n",
+      e.norm, e.max, es.norm, eg.norm);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
-  EXPECT_LE(es.norm, eg.norm + 1e-5);  // as close to the direct sum as the general path (B0's segments set both)
+  EXPECT_LE(
+      es.norm,
+      eg.norm + 1e-5);  // as close to the direct sum as the general path (B0's segments set both)
 }
 
 TEST(Separable, CoilGroupsGiveBitIdenticalKSpace) {
@@ -104,14 +112,17 @@ TEST(Separable, OnlyWhenEveryLineRunsAlongTheObjectsX) {
   EngineOptions o = seqsim_test::small_case("coils", 2);
   EngineStats st;
   // Uncorrected motion: k_O turns with the object.
-  run(seqsim_test::oblique_sweep(3.0, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d::Zero(), false), o, &st, "sphere");
+  run(seqsim_test::oblique_sweep(3.0, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d::Zero(), false), o,
+      &st, "sphere");
   EXPECT_FALSE(st.separable);
   // A still scan at a rotated pose without correction.
   phantoms::Pose tilted;
-  tilted.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()));
+  tilted.q_scanner_from_object =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()));
   run(plan_fixed(seqsim_test::tiny(), tilted, Eigen::Matrix3d::Identity()), o, &st, "sphere");
   EXPECT_FALSE(st.separable);
   // The same pose under G = A: k_O = Aᵀ·A·k_L = k_L.
-  run(plan_fixed(seqsim_test::tiny(), tilted, tilted.q_scanner_from_object.toRotationMatrix()), o, &st, "sphere");
+  run(plan_fixed(seqsim_test::tiny(), tilted, tilted.q_scanner_from_object.toRotationMatrix()), o,
+      &st, "sphere");
   EXPECT_TRUE(st.separable);
 }

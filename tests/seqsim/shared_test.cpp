@@ -20,7 +20,9 @@ ScanPlan sweep(bool corrected) {
   return seqsim_test::oblique_sweep(5.0, kAxis, Eigen::Vector3d(0.3, 0, -0.2), corrected);
 }
 
-EngineOptions options(const char* effects, int coils) { return seqsim_test::small_case(effects, coils); }
+EngineOptions options(const char* effects, int coils) {
+  return seqsim_test::small_case(effects, coils);
+}
 
 // Direct summation for `plan` on the fine object of `grid_plan` (the grid the shared run uses).
 KSpace direct_on(const ScanPlan& plan, const ScanPlan& grid_plan, const phantoms::Phantom& ph,
@@ -89,10 +91,10 @@ TEST(SharedNodes, PlansThatDifferInMoreThanTheirGradientsAreRejected) {
                pmc::Error);
 }
 
-// A common fine grid (EngineOptions::fine_grid): scans compared with each other are simulated on the
-// grid all of them need. Giving a scan its own chosen grid changes nothing; a stationary scan on the
-// common grid of itself and a rotated one runs on that grid and still matches direct summation
-// there; a grid that is too coarse or too small is refused with one line.
+// A common fine grid (EngineOptions::fine_grid): scans compared with each other are simulated on
+// the grid all of them need. Giving a scan its own chosen grid changes nothing; a stationary scan
+// on the common grid of itself and a rotated one runs on that grid and still matches direct
+// summation there; a grid that is too coarse or too small is refused with one line.
 TEST(FineGrid, TheChosenGridGivenExplicitlyIsBitIdentical) {
   const ScanPlan plan = sweep(true);
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
@@ -104,9 +106,12 @@ TEST(FineGrid, TheChosenGridGivenExplicitlyIsBitIdentical) {
 }
 
 TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere) {
-  const ScanPlan still = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
-  ScanPlan moving = still;  // held 30° about the oblique axis, uncorrected: its object-frame k reach further
-  for (auto& l : moving.lines) l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 6, kAxis));
+  const ScanPlan still =
+      plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(3, -4, 2));
+  ScanPlan moving =
+      still;  // held 30° about the oblique axis, uncorrected: its object-frame k reach further
+  for (auto& l : moving.lines)
+    l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 6, kAxis));
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils", 2);
@@ -121,7 +126,8 @@ TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere)
   EXPECT_EQ(st.fine_n, common.n);
   EngineOptions direct = o;
   direct.fine_grid.reset();
-  const seqsim_test::Err e = rel_error(ks.data, direct_on(still, lines_of_all({&still, &moving}), ph, direct).data);
+  const seqsim_test::Err e =
+      rel_error(ks.data, direct_on(still, lines_of_all({&still, &moving}), ph, direct).data);
   EXPECT_LE(e.norm, 1e-3) << e.norm;
 }
 

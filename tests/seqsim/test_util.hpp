@@ -1,9 +1,10 @@
 #pragma once
-// Shared helpers for the seqsim tests: error norms, reconstruction through pmc::recon, a scratch dir.
+// Shared helpers for the seqsim tests: error norms, reconstruction through pmc::recon, a scratch
+// dir.
+#include <unistd.h>
 #include <cmath>
 #include <complex>
 #include <cstdlib>
-#include <unistd.h>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -30,7 +31,8 @@ Err rel_error(const std::vector<A>& a, const std::vector<B>& b) {
   return {std::sqrt(num / den), mx / mref};
 }
 
-inline pmc::recon::KSpace to_recon(const pmc::seqsim::ScanPlan& plan, const pmc::seqsim::KSpace& ks) {
+inline pmc::recon::KSpace to_recon(const pmc::seqsim::ScanPlan& plan,
+                                   const pmc::seqsim::KSpace& ks) {
   const auto& p = plan.protocol;
   pmc::recon::KSpace r;
   r.nro = p.n_readout();
@@ -55,11 +57,14 @@ inline pmc::recon::KSpace to_recon(const pmc::seqsim::ScanPlan& plan, const pmc:
   return r;
 }
 
-inline std::vector<float> sos_image(const pmc::seqsim::ScanPlan& plan, const pmc::seqsim::KSpace& ks) {
+inline std::vector<float> sos_image(const pmc::seqsim::ScanPlan& plan,
+                                    const pmc::seqsim::KSpace& ks) {
   return pmc::recon::reconstruct_sos(to_recon(plan, ks)).data;
 }
 
-inline double nrmse(const std::vector<float>& a, const std::vector<float>& ref) { return rel_error(a, ref).norm; }
+inline double nrmse(const std::vector<float>& a, const std::vector<float>& ref) {
+  return rel_error(a, ref).norm;
+}
 
 inline std::string scratch(const std::string& name) {
   const auto dir = std::filesystem::path(PMC_BINARY_DIR) / "test_seqsim_scratch";
@@ -70,7 +75,8 @@ inline std::string scratch(const std::string& name) {
 inline int run_pmcsim(const std::string& args, std::string* stderr_text = nullptr) {
   // One file per process: ctest runs the tests of this binary in parallel processes.
   const std::string err = scratch("stderr-" + std::to_string(::getpid()) + ".txt");
-  const int rc = std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
+  const int rc =
+      std::system((std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>" + err).c_str());
   if (stderr_text) {
     FILE* f = std::fopen(err.c_str(), "r");
     stderr_text->clear();

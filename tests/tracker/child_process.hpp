@@ -44,7 +44,8 @@ class ChildProcess {
 
   // Next stdout line, or nullopt at EOF or after timeout_s.
   std::optional<std::string> read_line(double timeout_s) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     for (;;) {
       const auto nl = buffer_.find('\n');
       if (nl != std::string::npos) {
@@ -52,7 +53,8 @@ class ChildProcess {
         buffer_.erase(0, nl + 1);
         return line;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) return std::nullopt;
       pollfd p{out_, POLLIN, 0};
       if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return std::nullopt;
@@ -91,7 +93,8 @@ class ChildProcess {
 };
 
 // Runs a program to completion; returns its exit status and stdout.
-inline int run_program(const std::vector<std::string>& argv, std::string* out, double timeout_s = 30.0) {
+inline int run_program(const std::vector<std::string>& argv, std::string* out,
+                       double timeout_s = 30.0) {
   ChildProcess c(argv);
   std::string all;
   while (auto line = c.read_line(timeout_s)) all += *line + "\n";

@@ -17,7 +17,8 @@ namespace fw = pmc::firmware;
 namespace {
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()))).string();
+  return (std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid())))
+      .string();
 }
 
 // Writes n packets (mixed formats, some garbage between); returns the newest packet's data.
@@ -33,7 +34,8 @@ fw::PacketData write_replay(const std::string& path, int n, bool extended_only) 
       const auto g = clean_garbage(rng, 17);
       f.write(reinterpret_cast<const char*>(g.data()), static_cast<std::streamsize>(g.size()));
     }
-    f.write(reinterpret_cast<const char*>(m.bytes.data()), static_cast<std::streamsize>(m.bytes.size()));
+    f.write(reinterpret_cast<const char*>(m.bytes.data()),
+            static_cast<std::streamsize>(m.bytes.size()));
     last = m.data;
   }
   return last;
@@ -74,10 +76,13 @@ TEST(TrackerCli, ReplayFastThenQueryGivesTheNewestPacketBitIdentical) {
   const std::string status = field(out, "status");
   EXPECT_TRUE(status == "OK" || status == "STALE") << out;
   float q[4];
-  ASSERT_EQ(std::sscanf(field(out, "q").c_str(), "%f,%f,%f,%f", &q[0], &q[1], &q[2], &q[3]), 4) << out;
+  ASSERT_EQ(std::sscanf(field(out, "q").c_str(), "%f,%f,%f,%f", &q[0], &q[1], &q[2], &q[3]), 4)
+      << out;
   EXPECT_EQ(std::memcmp(q, newest.q_wxyz, sizeof q), 0) << out;
   const double angle = std::stod(field(out, "angle_deg"));
-  EXPECT_NEAR(angle, 2.0 * std::acos(std::fabs(static_cast<double>(newest.q_wxyz[0]))) * 180.0 / M_PI, 1e-4);
+  EXPECT_NEAR(angle,
+              2.0 * std::acos(std::fabs(static_cast<double>(newest.q_wxyz[0]))) * 180.0 / M_PI,
+              1e-4);
   EXPECT_FALSE(field(out, "axis").empty());
   EXPECT_FALSE(field(out, "age_us").empty());
 
@@ -89,7 +94,8 @@ TEST(TrackerCli, ReplayFastThenQueryGivesTheNewestPacketBitIdentical) {
   ASSERT_EQ(run_program({PMCSIM_EXE, "query", t.endpoint, "--count", "200"}, &out), 0);
   EXPECT_EQ(field(out, "queries"), "200") << out;
   EXPECT_EQ(field(out, "errors"), "0") << out;
-  for (const char* k : {"p50_us", "p99_us", "p999_us", "max_us"}) EXPECT_FALSE(field(out, k).empty()) << k;
+  for (const char* k : {"p50_us", "p99_us", "p999_us", "max_us"})
+    EXPECT_FALSE(field(out, k).empty()) << k;
 
   t.proc.signal(SIGTERM);
   EXPECT_EQ(t.proc.wait(), 0);
@@ -120,10 +126,13 @@ TEST(TrackerCli, NoDataBeforeTheFirstPacketAndLogsAfterSigterm) {
 TEST(TrackerCli, BadInputExitsTwoRuntimeFailureOne) {
   EXPECT_EQ(run_program({PMCSIM_EXE, "tracker"}, nullptr), 2);
   EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--replay", "/nonexistent/x.bin"}, nullptr), 2);
-  EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--replay", "x", "--serial", "/dev/null"}, nullptr), 2);
+  EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--replay", "x", "--serial", "/dev/null"}, nullptr),
+            2);
   EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--replay", "x", "--packet", "json"}, nullptr), 2);
-  EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--serial", "/dev/null", "--baud", "1234"}, nullptr), 2);
-  EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--serial", "/dev/null"}, nullptr), 1);  // not a tty
+  EXPECT_EQ(
+      run_program({PMCSIM_EXE, "tracker", "--serial", "/dev/null", "--baud", "1234"}, nullptr), 2);
+  EXPECT_EQ(run_program({PMCSIM_EXE, "tracker", "--serial", "/dev/null"}, nullptr),
+            1);  // not a tty
   EXPECT_EQ(run_program({PMCSIM_EXE, "query", "nonsense"}, nullptr), 2);
   EXPECT_EQ(run_program({PMCSIM_EXE, "query", "127.0.0.1:1"}, nullptr), 1);
 }

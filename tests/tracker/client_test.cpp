@@ -77,7 +77,8 @@ TEST(Client, UnreachableServerFailsWithinTheDeadline) {
 }
 
 TEST(QueryHelpers, AxisAngleFromAbsW) {
-  const float q[4] = {-0.5f, 0.5f, -0.5f, 0.5f};  // 240 deg about (1,-1,1) = 120 deg about (-1,1,-1)
+  const float q[4] = {-0.5f, 0.5f, -0.5f,
+                      0.5f};  // 240 deg about (1,-1,1) = 120 deg about (-1,1,-1)
   const AxisAngle a = axis_angle_deg(q);
   EXPECT_NEAR(a.angle_deg, 120.0, 1e-9);
   EXPECT_NEAR(a.axis[0], -1.0 / std::sqrt(3.0), 1e-9);

@@ -1,5 +1,6 @@
 // End to end through the real binaries: `pmcsim device` -> pty (or TCP) -> `pmcsim tracker` ->
-// `pmcsim query`: the reply's q is bit-identical to the float32 estimate of the device's newest packet.
+// `pmcsim query`: the reply's q is bit-identical to the float32 estimate of the device's newest
+// packet.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -32,7 +33,8 @@ bool last_logged_estimate(const std::string& path, float q[4]) {
   std::stringstream ss(last);
   for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
   if (cols.size() < 9) return false;
-  for (int i = 0; i < 4; ++i) q[i] = std::strtof(cols[static_cast<std::size_t>(5 + i)].c_str(), nullptr);
+  for (int i = 0; i < 4; ++i)
+    q[i] = std::strtof(cols[static_cast<std::size_t>(5 + i)].c_str(), nullptr);
   return true;
 }
 
@@ -40,7 +42,9 @@ void expect_tracker_has_newest(const std::string& endpoint, const std::string& l
   std::string out;
   ASSERT_EQ(run_program({PMCSIM_EXE, "query", endpoint}, &out), 0) << out;
   float got[4], want[4];
-  ASSERT_EQ(std::sscanf(field(out, "q").c_str(), "%f,%f,%f,%f", &got[0], &got[1], &got[2], &got[3]), 4) << out;
+  ASSERT_EQ(std::sscanf(field(out, "q").c_str(), "%f,%f,%f,%f", &got[0], &got[1], &got[2], &got[3]),
+            4)
+      << out;
   ASSERT_TRUE(last_logged_estimate(log, want));
   EXPECT_EQ(std::memcmp(got, want, sizeof got), 0) << out;
   ASSERT_EQ(run_program({PMCSIM_EXE, "query", endpoint, "--stats"}, &out), 0);
@@ -50,7 +54,8 @@ void expect_tracker_has_newest(const std::string& endpoint, const std::string& l
 }
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()))).string();
+  return (std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid())))
+      .string();
 }
 
 }  // namespace
@@ -58,11 +63,13 @@ std::string temp_path(const std::string& name) {
 TEST(EndToEnd, DeviceThroughPtyToTrackerToQuery) {
   for (const char* format : {"extended", "paper"}) {
     const std::string log = temp_path(std::string("pmc_e2e_device_") + format + ".csv");
-    ChildProcess device({PMCSIM_EXE, "device", "--pty", "--duration-s", "1", "--pre-roll-s", "1", "--packet",
-                         format, "--motion", "wobble", "--log", log});
+    ChildProcess device({PMCSIM_EXE, "device", "--pty", "--duration-s", "1", "--pre-roll-s", "1",
+                         "--packet", format, "--motion", "wobble", "--log", log});
     const auto pty_line = device.read_line(30.0);
-    ASSERT_TRUE(pty_line && pty_line->rfind("pty=", 0) == 0) << (pty_line ? *pty_line : "no output");
-    ChildProcess tracker({PMCSIM_EXE, "tracker", "--serial", pty_line->substr(4), "--packet", format});
+    ASSERT_TRUE(pty_line && pty_line->rfind("pty=", 0) == 0)
+        << (pty_line ? *pty_line : "no output");
+    ChildProcess tracker(
+        {PMCSIM_EXE, "tracker", "--serial", pty_line->substr(4), "--packet", format});
     const auto listening = tracker.read_line(30.0);
     ASSERT_TRUE(listening && listening->rfind("listening=", 0) == 0);
     while (auto line = device.read_line(60.0)) {
@@ -77,8 +84,9 @@ TEST(EndToEnd, DeviceThroughPtyToTrackerToQuery) {
 
 TEST(EndToEnd, DeviceOverTcpToTrackerToQuery) {
   const std::string log = temp_path("pmc_e2e_device_tcp.csv");
-  ChildProcess device({PMCSIM_EXE, "device", "--tcp", "127.0.0.1:0", "--duration-s", "2", "--pre-roll-s", "1",
-                       "--packet", "extended", "--motion", "wobble", "--log", log});
+  ChildProcess device({PMCSIM_EXE, "device", "--tcp", "127.0.0.1:0", "--duration-s", "2",
+                       "--pre-roll-s", "1", "--packet", "extended", "--motion", "wobble", "--log",
+                       log});
   const auto tcp_line = device.read_line(30.0);
   ASSERT_TRUE(tcp_line && tcp_line->rfind("tcp=", 0) == 0) << (tcp_line ? *tcp_line : "no output");
   ChildProcess tracker({PMCSIM_EXE, "tracker", "--device-tcp", tcp_line->substr(4)});

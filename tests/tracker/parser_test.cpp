@@ -16,7 +16,8 @@ namespace fw = pmc::firmware;
 
 namespace {
 
-std::vector<ParsedPacket> feed_chunked(StreamParser& p, const std::vector<uint8_t>& s, std::mt19937& rng) {
+std::vector<ParsedPacket> feed_chunked(StreamParser& p, const std::vector<uint8_t>& s,
+                                       std::mt19937& rng) {
   std::vector<ParsedPacket> out;
   std::size_t i = 0;
   while (i < s.size()) {
@@ -27,7 +28,9 @@ std::vector<ParsedPacket> feed_chunked(StreamParser& p, const std::vector<uint8_
   return out;
 }
 
-void append(std::vector<uint8_t>* s, const std::vector<uint8_t>& b) { s->insert(s->end(), b.begin(), b.end()); }
+void append(std::vector<uint8_t>* s, const std::vector<uint8_t>& b) {
+  s->insert(s->end(), b.begin(), b.end());
+}
 
 void expect_balanced(const StreamParser& p) {
   const auto& c = p.counters();
@@ -79,8 +82,10 @@ TEST_P(CleanStream, EveryPacketAcceptedBitExactInAnyChunking) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Formats, CleanStream,
-                         ::testing::Values(std::make_tuple(PacketFormat::kAuto, 0), std::make_tuple(PacketFormat::kAuto, 1),
-                                           std::make_tuple(PacketFormat::kAuto, 2), std::make_tuple(PacketFormat::kPaper, 0),
+                         ::testing::Values(std::make_tuple(PacketFormat::kAuto, 0),
+                                           std::make_tuple(PacketFormat::kAuto, 1),
+                                           std::make_tuple(PacketFormat::kAuto, 2),
+                                           std::make_tuple(PacketFormat::kPaper, 0),
                                            std::make_tuple(PacketFormat::kExtended, 1)));
 
 TEST(Parser, GarbageBetweenPacketsCountedExactly) {
@@ -114,7 +119,8 @@ TEST(Parser, ResyncsOnTheLastByteOfTheFirstWholePacket) {
     const std::size_t start = s.size();
     const auto good = make_packet(rng, ext, 2);
     append(&s, good.bytes);
-    StreamParser p(trial % 4 < 2 ? PacketFormat::kAuto : (ext ? PacketFormat::kExtended : PacketFormat::kPaper));
+    StreamParser p(trial % 4 < 2 ? PacketFormat::kAuto
+                                 : (ext ? PacketFormat::kExtended : PacketFormat::kPaper));
     std::vector<ParsedPacket> out;
     for (std::size_t i = 0; i < s.size(); ++i) {
       p.feed(&s[i], 1, static_cast<double>(i), &out);

@@ -9,10 +9,11 @@ namespace pmc::tracker::test_support {
 // A service running on its own thread for the test's lifetime.
 class RunningService {
  public:
-  explicit RunningService(TrackerSettings s) : service_([&] {
-    s.handle_signals = false;
-    return s;
-  }()) {
+  explicit RunningService(TrackerSettings s)
+      : service_([&] {
+          s.handle_signals = false;
+          return s;
+        }()) {
     thread_ = std::thread([this] { service_.run(); });
   }
   ~RunningService() {

@@ -58,8 +58,10 @@ TEST(AllowList, LoopbackOnlyByDefault) {
   const TrackerSettings defaults;
   EXPECT_EQ(defaults.listen.host, "127.0.0.1");
   const AllowList a(defaults.allow, "--allow");
-  for (const char* ok : {"127.0.0.1", "127.4.5.6", "::1", "::ffff:127.0.0.1"}) EXPECT_TRUE(a.allows(ok)) << ok;
-  for (const char* no : {"10.0.0.1", "192.168.1.20", "::2", "fe80::1", "::ffff:10.0.0.1", "", "localhost"})
+  for (const char* ok : {"127.0.0.1", "127.4.5.6", "::1", "::ffff:127.0.0.1"})
+    EXPECT_TRUE(a.allows(ok)) << ok;
+  for (const char* no :
+       {"10.0.0.1", "192.168.1.20", "::2", "fe80::1", "::ffff:10.0.0.1", "", "localhost"})
     EXPECT_FALSE(a.allows(no)) << no;
 }
 
@@ -77,12 +79,14 @@ TEST(AllowList, PrefixesAndSingleAddresses) {
 }
 
 TEST(AllowList, BadEntriesAreBadInputNamingTheEntry) {
-  for (const char* bad : {"", "x", "10.1.2.0/33", "10.1.2.0/", "10.1.2.0/-1", "::/129", "1.2.3.4/8x", "host.example"}) {
+  for (const char* bad : {"", "x", "10.1.2.0/33", "10.1.2.0/", "10.1.2.0/-1", "::/129",
+                          "1.2.3.4/8x", "host.example"}) {
     try {
       AllowList({bad}, "--allow");
       ADD_FAILURE() << "accepted '" << bad << "'";
     } catch (const pmc::Error& e) {
-      EXPECT_NE(std::string(e.what()).find(std::string("'") + bad + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(std::string("'") + bad + "'"), std::string::npos)
+          << e.what();
     }
   }
   EXPECT_EQ(split_allow_list("a,,b").size(), 3u);
@@ -153,9 +157,11 @@ TEST(Security, ConnectionSendingOnlyMalformedRequestsIsClosedByTheIdleTimeout) {
 TEST(Security, CliRejectsABadAllowListWithOneLineAndExitTwo) {
   const auto tmp = std::filesystem::temp_directory_path();
   const std::string replay = (tmp / "pmc_security_empty.bin").string();
-  const std::string err = (tmp / ("pmc_security_err_" + std::to_string(::getpid()) + ".txt")).string();
+  const std::string err =
+      (tmp / ("pmc_security_err_" + std::to_string(::getpid()) + ".txt")).string();
   std::fclose(std::fopen(replay.c_str(), "w"));
-  const std::string cmd = std::string(PMCSIM_EXE) + " tracker --replay " + replay + " --allow 10.0.0.0/99 2>" + err;
+  const std::string cmd =
+      std::string(PMCSIM_EXE) + " tracker --replay " + replay + " --allow 10.0.0.0/99 2>" + err;
   const int rc = std::system(cmd.c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 2);
   std::string text;

@@ -39,7 +39,8 @@ std::vector<uint8_t> extended_bytes(const fw::PacketData& d) {
   return b;
 }
 
-// Polls until pred() or ~10 s; behaviour, not speed: the bound only keeps a broken build from hanging.
+// Polls until pred() or ~10 s; behaviour, not speed: the bound only keeps a broken build from
+// hanging.
 template <typename Pred>
 bool eventually(Pred pred) {
   for (int i = 0; i < 1000; ++i) {
@@ -166,7 +167,8 @@ TEST(Service, RequestAbuseNeverDisturbsAGoodClient) {
   QueryClient watcher(rs.endpoint());
   EXPECT_TRUE(eventually([&] {
     const auto st = watcher.stats(5.0);
-    return st && st->connections_timed_out >= 1002u;  // the abandoned ones, the wrong-size and slow ones
+    return st &&
+           st->connections_timed_out >= 1002u;  // the abandoned ones, the wrong-size and slow ones
   }));
   for (int fd : abandoned) ::close(fd);
   for (int fd : {wrong, badv, junk, slow}) ::close(fd);
@@ -181,7 +183,8 @@ TEST(Service, RequestAbuseNeverDisturbsAGoodClient) {
   EXPECT_TRUE(same_q(*last, d));
 }
 
-// A stand-in for `pmcsim device --tcp`: accepts the tracker, sends packets, drops it, accepts again.
+// A stand-in for `pmcsim device --tcp`: accepts the tracker, sends packets, drops it, accepts
+// again.
 TEST(Service, DeviceTcpSourceReconnects) {
   const int lfd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   sockaddr_in a{};
@@ -230,7 +233,8 @@ TEST(Service, SerialThroughAPtyAndLogsOnShutdown) {
   ASSERT_EQ(::grantpt(master), 0);
   ASSERT_EQ(::unlockpt(master), 0);
   const std::string slave = ::ptsname(master);
-  const auto dir = std::filesystem::temp_directory_path() / ("pmc_tracker_logs_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("pmc_tracker_logs_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   TrackerSettings s;
   s.stale_timeout_s = 100.0;

@@ -60,7 +60,7 @@ TEST(Store, BadTimeoutIsBadInput) {
 }
 
 TEST(Protocol, RequestGoldenBytes) {
-  const std::array<uint8_t, 16> golden = {'P', 'M', 'C', 'Q', 0x01, 0x01, 0x00, 0x00,
+  const std::array<uint8_t, 16> golden = {'P',  'M',  'C',  'Q',  0x01, 0x01, 0x00, 0x00,
                                           0x78, 0x56, 0x34, 0x12, 0x00, 0x00, 0x00, 0x00};
   std::array<uint8_t, 16> out{};
   pr::encode_request(pr::Request{1, pr::RequestType::kOrientation, 0x12345678u}, out.data());

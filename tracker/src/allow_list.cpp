@@ -34,7 +34,8 @@ bool to_bytes(const std::string& text, bool* v4, std::array<uint8_t, 16>* bytes)
 AllowList::AllowList(const std::vector<std::string>& entries, const std::string& what) {
   for (const std::string& e : entries) {
     const auto fail = [&]() {
-      return bad_input(what + ": '" + e + "' is not an address or ADDR/BITS prefix (e.g. 10.1.2.0/24, ::1)");
+      return bad_input(what + ": '" + e +
+                       "' is not an address or ADDR/BITS prefix (e.g. 10.1.2.0/24, ::1)");
     };
     const auto slash = e.find('/');
     Prefix p;
@@ -43,7 +44,8 @@ AllowList::AllowList(const std::vector<std::string>& entries, const std::string&
     p.bits = max_bits;
     if (slash != std::string::npos) {
       const std::string b = e.substr(slash + 1);
-      if (b.empty() || b.size() > 3 || b.find_first_not_of("0123456789") != std::string::npos) throw fail();
+      if (b.empty() || b.size() > 3 || b.find_first_not_of("0123456789") != std::string::npos)
+        throw fail();
       p.bits = std::atoi(b.c_str());
       if (p.bits > max_bits) throw fail();
     }
@@ -60,7 +62,8 @@ bool AllowList::allows(const std::string& address) const {
     bool match = true;
     for (int bit = 0; bit < p.bits && match; ++bit) {
       const uint8_t mask = static_cast<uint8_t>(0x80u >> (bit % 8));
-      match = (bytes[static_cast<std::size_t>(bit / 8)] & mask) == (p.bytes[static_cast<std::size_t>(bit / 8)] & mask);
+      match = (bytes[static_cast<std::size_t>(bit / 8)] & mask) ==
+              (p.bytes[static_cast<std::size_t>(bit / 8)] & mask);
     }
     if (match) return true;
   }
@@ -72,7 +75,8 @@ std::vector<std::string> split_allow_list(const std::string& text) {
   std::size_t start = 0;
   for (;;) {
     const auto comma = text.find(',', start);
-    out.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    out.push_back(
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
     if (comma == std::string::npos) return out;
     start = comma + 1;
   }

@@ -24,7 +24,8 @@ int remaining_ms(double deadline_s) {
 
 // Non-blocking connect to one resolved address, finished within the deadline.
 int connect_one(const addrinfo* ai, double deadline_s) {
-  const int fd = ::socket(ai->ai_family, ai->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, ai->ai_protocol);
+  const int fd =
+      ::socket(ai->ai_family, ai->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, ai->ai_protocol);
   if (fd < 0) return -1;
   if (::connect(fd, ai->ai_addr, ai->ai_addrlen) != 0 && errno != EINPROGRESS) {
     ::close(fd);
@@ -33,8 +34,8 @@ int connect_one(const addrinfo* ai, double deadline_s) {
   pollfd p{fd, POLLOUT, 0};
   int err = 0;
   socklen_t len = sizeof err;
-  if (::poll(&p, 1, remaining_ms(deadline_s)) != 1 || ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) != 0 ||
-      err != 0) {
+  if (::poll(&p, 1, remaining_ms(deadline_s)) != 1 ||
+      ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) != 0 || err != 0) {
     ::close(fd);
     return -1;
   }
@@ -59,8 +60,10 @@ bool QueryClient::connect(double timeout_s) {
   addrinfo hints{};
   hints.ai_socktype = SOCK_STREAM;
   addrinfo* list = nullptr;
-  if (::getaddrinfo(server_.host.c_str(), std::to_string(server_.port).c_str(), &hints, &list) != 0) return false;
-  for (const addrinfo* ai = list; ai != nullptr && fd_ < 0; ai = ai->ai_next) fd_ = connect_one(ai, deadline_s);
+  if (::getaddrinfo(server_.host.c_str(), std::to_string(server_.port).c_str(), &hints, &list) != 0)
+    return false;
+  for (const addrinfo* ai = list; ai != nullptr && fd_ < 0; ai = ai->ai_next)
+    fd_ = connect_one(ai, deadline_s);
   ::freeaddrinfo(list);
   if (fd_ >= 0) ++connects_;
   return fd_ >= 0;
@@ -102,14 +105,17 @@ std::optional<protocol::Response> QueryClient::receive(uint32_t request_id, doub
   while (fd_ >= 0) {
     uint8_t buf[protocol::kMaxResponseBytes];
     protocol::Response r;
-    if (!read_exact(buf, protocol::kResponseBytes, deadline_s) || !protocol::decode_response(buf, &r)) break;
+    if (!read_exact(buf, protocol::kResponseBytes, deadline_s) ||
+        !protocol::decode_response(buf, &r))
+      break;
     if (r.status == protocol::ResponseStatus::kStatsOk &&
-        !read_exact(buf + protocol::kResponseBytes, protocol::kStatsResponseBytes - protocol::kResponseBytes,
-                    deadline_s)) {
+        !read_exact(buf + protocol::kResponseBytes,
+                    protocol::kStatsResponseBytes - protocol::kResponseBytes, deadline_s)) {
       break;
     }
     if (r.request_id == request_id) return r;
-    if (static_cast<int32_t>(request_id - r.request_id) < 0) break;  // a reply from the future: desync
+    if (static_cast<int32_t>(request_id - r.request_id) < 0)
+      break;  // a reply from the future: desync
   }
   disconnect();  // timed out or failed: a late reply must not be taken for the next one
   return std::nullopt;
@@ -138,8 +144,8 @@ std::optional<protocol::StatsCounters> QueryClient::stats(double timeout_s) {
   protocol::Response r;
   if (read_exact(buf, protocol::kResponseBytes, deadline_s) && protocol::decode_response(buf, &r) &&
       r.status == protocol::ResponseStatus::kStatsOk && r.request_id == id &&
-      read_exact(buf + protocol::kResponseBytes, protocol::kStatsResponseBytes - protocol::kResponseBytes,
-                 deadline_s)) {
+      read_exact(buf + protocol::kResponseBytes,
+                 protocol::kStatsResponseBytes - protocol::kResponseBytes, deadline_s)) {
     protocol::StatsCounters s;
     protocol::decode_stats(buf + protocol::kResponseBytes, &s);
     return s;

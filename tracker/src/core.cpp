@@ -7,11 +7,15 @@
 namespace pmc::tracker::detail {
 
 Core::Core(const TrackerSettings& settings)
-    : settings_(settings), allow_(settings.allow, "--allow"), parser_(settings.source.format), store_(settings.stale_timeout_s) {
+    : settings_(settings),
+      allow_(settings.allow, "--allow"),
+      parser_(settings.source.format),
+      store_(settings.stale_timeout_s) {
   if (settings.log_dir.empty()) return;
-  packet_log_.emplace(settings.log_dir, "packets",
-                      "host_time_s,format,seq,device_time_us,qw,qx,qy,qz,ax,ay,az,gx,gy,gz,mx,my,mz",
-                      settings.log_max_bytes);
+  packet_log_.emplace(
+      settings.log_dir, "packets",
+      "host_time_s,format,seq,device_time_us,qw,qx,qy,qz,ax,ay,az,gx,gy,gz,mx,my,mz",
+      settings.log_max_bytes);
   query_log_.emplace(settings.log_dir, "queries",
                      "server_time_us,connection,request_id,status,age_us,packet_count",
                      settings.log_max_bytes);

@@ -9,8 +9,12 @@
 
 namespace pmc::tracker {
 
-BoundedCsvLog::BoundedCsvLog(std::string dir, std::string name, std::string header, std::size_t max_bytes)
-    : dir_(std::move(dir)), name_(std::move(name)), header_(std::move(header)), max_bytes_(max_bytes) {
+BoundedCsvLog::BoundedCsvLog(std::string dir, std::string name, std::string header,
+                             std::size_t max_bytes)
+    : dir_(std::move(dir)),
+      name_(std::move(name)),
+      header_(std::move(header)),
+      max_bytes_(max_bytes) {
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   open_fresh();

@@ -16,14 +16,18 @@ PacketFormat parse_packet_format(const std::string& name) {
   if (name == "auto") return PacketFormat::kAuto;
   if (name == "paper") return PacketFormat::kPaper;
   if (name == "extended") return PacketFormat::kExtended;
-  throw bad_input("--packet: '" + name + "' is not a packet format (expected auto, paper or extended)");
+  throw bad_input("--packet: '" + name +
+                  "' is not a packet format (expected auto, paper or extended)");
 }
 
 const char* packet_format_name(PacketFormat format) {
   switch (format) {
-    case PacketFormat::kPaper: return "paper";
-    case PacketFormat::kExtended: return "extended";
-    case PacketFormat::kAuto: break;
+    case PacketFormat::kPaper:
+      return "paper";
+    case PacketFormat::kExtended:
+      return "extended";
+    case PacketFormat::kAuto:
+      break;
   }
   return "auto";
 }
@@ -31,7 +35,8 @@ const char* packet_format_name(PacketFormat format) {
 StreamParser::StreamParser(PacketFormat format, ParserSettings settings)
     : format_(format), settings_(settings) {}
 
-void StreamParser::feed(const uint8_t* data, std::size_t size, double host_time_s, const Sink& sink) {
+void StreamParser::feed(const uint8_t* data, std::size_t size, double host_time_s,
+                        const Sink& sink) {
   counters_.bytes += size;
   while (size > 0) {
     const std::size_t n = std::min(size, buffer_.size() - size_);

@@ -56,7 +56,8 @@ void put(uint8_t* p, T v) {
 template <typename T>
 T get(const uint8_t* p) {
   T v = 0;
-  for (std::size_t i = 0; i < sizeof(T); ++i) v = static_cast<T>(v | (static_cast<T>(p[i]) << (8 * i)));
+  for (std::size_t i = 0; i < sizeof(T); ++i)
+    v = static_cast<T>(v | (static_cast<T>(p[i]) << (8 * i)));
   return v;
 }
 void put_f32(uint8_t* p, float f) {
@@ -83,13 +84,20 @@ bool is_error(ResponseStatus status) { return static_cast<uint8_t>(status) >= 16
 
 const char* response_status_name(ResponseStatus status) {
   switch (status) {
-    case ResponseStatus::kNoData: return "NO_DATA";
-    case ResponseStatus::kOk: return "OK";
-    case ResponseStatus::kStale: return "STALE";
-    case ResponseStatus::kStatsOk: return "STATS";
-    case ResponseStatus::kBadVersion: return "BAD_VERSION";
-    case ResponseStatus::kBadRequest: return "BAD_REQUEST";
-    case ResponseStatus::kBadMagic: return "BAD_MAGIC";
+    case ResponseStatus::kNoData:
+      return "NO_DATA";
+    case ResponseStatus::kOk:
+      return "OK";
+    case ResponseStatus::kStale:
+      return "STALE";
+    case ResponseStatus::kStatsOk:
+      return "STATS";
+    case ResponseStatus::kBadVersion:
+      return "BAD_VERSION";
+    case ResponseStatus::kBadRequest:
+      return "BAD_REQUEST";
+    case ResponseStatus::kBadMagic:
+      return "BAD_MAGIC";
   }
   return "UNKNOWN";
 }
@@ -147,16 +155,30 @@ bool decode_response(const uint8_t in[kResponseBytes], Response* r) {
 }
 
 void encode_stats(const StatsCounters& s, uint8_t out[8 * kStatsCounterCount]) {
-  const uint64_t v[kStatsCounterCount] = {s.packets_good, s.packets_rejected, s.resync_bytes,
-      s.packets_lost, s.bytes_in, s.queries_answered, s.requests_bad, s.connections_accepted,
-      s.connections_timed_out, s.connections_open};
+  const uint64_t v[kStatsCounterCount] = {s.packets_good,
+                                          s.packets_rejected,
+                                          s.resync_bytes,
+                                          s.packets_lost,
+                                          s.bytes_in,
+                                          s.queries_answered,
+                                          s.requests_bad,
+                                          s.connections_accepted,
+                                          s.connections_timed_out,
+                                          s.connections_open};
   for (std::size_t i = 0; i < kStatsCounterCount; ++i) put<uint64_t>(out + 8 * i, v[i]);
 }
 
 void decode_stats(const uint8_t in[8 * kStatsCounterCount], StatsCounters* s) {
-  uint64_t* v[kStatsCounterCount] = {&s->packets_good, &s->packets_rejected, &s->resync_bytes,
-      &s->packets_lost, &s->bytes_in, &s->queries_answered, &s->requests_bad,
-      &s->connections_accepted, &s->connections_timed_out, &s->connections_open};
+  uint64_t* v[kStatsCounterCount] = {&s->packets_good,
+                                     &s->packets_rejected,
+                                     &s->resync_bytes,
+                                     &s->packets_lost,
+                                     &s->bytes_in,
+                                     &s->queries_answered,
+                                     &s->requests_bad,
+                                     &s->connections_accepted,
+                                     &s->connections_timed_out,
+                                     &s->connections_open};
   for (std::size_t i = 0; i < kStatsCounterCount; ++i) *v[i] = get<uint64_t>(in + 8 * i);
 }
 
@@ -176,7 +198,8 @@ Response orientation_response(uint32_t request_id, const Snapshot& snap, uint64_
     r.flags = static_cast<uint8_t>(r.flags | kFlagDeviceTime);
     r.device_time_us = snap.estimate.data.device_time_us;
   }
-  if (snap.estimate.format == PacketFormat::kExtended) r.flags = static_cast<uint8_t>(r.flags | kFlagExtended);
+  if (snap.estimate.format == PacketFormat::kExtended)
+    r.flags = static_cast<uint8_t>(r.flags | kFlagExtended);
   return r;
 }
 

@@ -1,7 +1,8 @@
 // TCP query server. Each session owns its socket and two fixed buffers; it reads what is there,
 // answers every complete 16-byte request in one write, and reads again only after that write:
 // memory per connection is bounded and a client that never reads stalls only itself.
-// A periodic check closes connections that have not completed a valid request within the idle timeout.
+// A periodic check closes connections that have not completed a valid request within the idle
+// timeout.
 #include <array>
 #include <cstring>
 
@@ -15,7 +16,8 @@ using asio::ip::tcp;
 using boost::system::error_code;
 
 constexpr std::size_t kInBytes = 16 * protocol::kRequestBytes;
-constexpr std::size_t kOutBytes = (kInBytes / protocol::kRequestBytes) * protocol::kMaxResponseBytes;
+constexpr std::size_t kOutBytes =
+    (kInBytes / protocol::kRequestBytes) * protocol::kMaxResponseBytes;
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
@@ -54,8 +56,8 @@ class Session : public std::enable_shared_from_this<Session> {
     const uint64_t now_us = host_now_us();
     while (in_size_ - used >= protocol::kRequestBytes && !close_after) {
       const protocol::StatsCounters stats = core_.stats();
-      const protocol::Answer a =
-          protocol::answer(in_.data() + used, core_.store(), now_s, now_us, stats, out_.data() + out_size);
+      const protocol::Answer a = protocol::answer(in_.data() + used, core_.store(), now_s, now_us,
+                                                  stats, out_.data() + out_size);
       count(a, out_.data() + out_size, now_us);
       used += protocol::kRequestBytes;
       out_size += a.bytes;
@@ -72,7 +74,8 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   // The reply goes out at once with a non-blocking send (no trip through the scheduler, which would
-  // cost an extra epoll_wait); only what the kernel does not take right away is left to async_write.
+  // cost an extra epoll_wait); only what the kernel does not take right away is left to
+  // async_write.
   void write(std::size_t size, bool close_after) {
     error_code ec;
     const std::size_t sent = socket_.write_some(asio::buffer(out_.data(), size), ec);
@@ -147,7 +150,9 @@ class AsioQueryServer : public QueryServer {
     if (!ec) acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
     if (!ec) acceptor_.bind(ep, ec);
     if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
-    if (ec) throw runtime_failure("--listen: cannot listen on " + format_endpoint(want) + ": " + ec.message());
+    if (ec)
+      throw runtime_failure("--listen: cannot listen on " + format_endpoint(want) + ": " +
+                            ec.message());
   }
 
   Endpoint endpoint() const override {

@@ -27,8 +27,12 @@ void raise_descriptor_limit() {
 
 struct TrackerService::Impl {
   explicit Impl(const TrackerSettings& s)
-      : core(s), signals(io), flush_timer(io), source(detail::make_source(io, core, s.source)),
-        server(detail::make_query_server(io, core)), endpoint(server->endpoint()) {
+      : core(s),
+        signals(io),
+        flush_timer(io),
+        source(detail::make_source(io, core, s.source)),
+        server(detail::make_query_server(io, core)),
+        endpoint(server->endpoint()) {
     // Registered before `listening=` is printed, so an early SIGTERM still shuts down cleanly.
     if (s.handle_signals) {
       signals.add(SIGINT);
@@ -94,7 +98,8 @@ protocol::StatsCounters TrackerService::stats() const { return impl_->core.stats
 
 void TrackerService::inject(const uint8_t* data, std::size_t size) {
   std::vector<uint8_t> copy(data, data + size);
-  asio::post(impl_->io, [this, copy = std::move(copy)]() { impl_->core.ingest(copy.data(), copy.size()); });
+  asio::post(impl_->io,
+             [this, copy = std::move(copy)]() { impl_->core.ingest(copy.data(), copy.size()); });
 }
 
 }  // namespace pmc::tracker

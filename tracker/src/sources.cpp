@@ -20,7 +20,8 @@ class SerialSource : public Source {
  public:
   SerialSource(asio::io_context& io, Core& core, const SourceSettings& s)
       : stream_(io), timer_(io), core_(core), s_(s) {
-    stream_.assign(open_serial(s.path, s.baud));  // the first open fails loudly: a wrong path is bad input
+    stream_.assign(
+        open_serial(s.path, s.baud));  // the first open fails loudly: a wrong path is bad input
   }
   void start() override { read(); }
 
@@ -66,12 +67,13 @@ class DeviceTcpSource : public Source {
     resolver_.async_resolve(s_.device.host, std::to_string(s_.device.port),
                             [this](const error_code& ec, asio::ip::tcp::resolver::results_type r) {
                               if (ec) return retry_later();
-                              asio::async_connect(socket_, r, [this](const error_code& cec, const auto&) {
-                                if (cec) return retry_later();
-                                error_code oec;
-                                socket_.set_option(asio::ip::tcp::no_delay(true), oec);
-                                read();
-                              });
+                              asio::async_connect(
+                                  socket_, r, [this](const error_code& cec, const auto&) {
+                                    if (cec) return retry_later();
+                                    error_code oec;
+                                    socket_.set_option(asio::ip::tcp::no_delay(true), oec);
+                                    read();
+                                  });
                             });
   }
   void read() {
@@ -103,7 +105,8 @@ class DeviceTcpSource : public Source {
 // fast, all of it before the server starts answering.
 class ReplaySource : public Source {
  public:
-  ReplaySource(asio::io_context& io, Core& core, const SourceSettings& s) : timer_(io), core_(core), s_(s) {
+  ReplaySource(asio::io_context& io, Core& core, const SourceSettings& s)
+      : timer_(io), core_(core), s_(s) {
     std::ifstream in(s.path, std::ios::binary);
     if (!in) throw bad_input("--replay: cannot read '" + s.path + "'");
     bytes_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -149,10 +152,14 @@ class NoSource : public Source {
 
 std::unique_ptr<Source> make_source(asio::io_context& io, Core& core, const SourceSettings& s) {
   switch (s.kind) {
-    case SourceKind::kSerial: return std::make_unique<SerialSource>(io, core, s);
-    case SourceKind::kDeviceTcp: return std::make_unique<DeviceTcpSource>(io, core, s);
-    case SourceKind::kReplay: return std::make_unique<ReplaySource>(io, core, s);
-    case SourceKind::kNone: break;
+    case SourceKind::kSerial:
+      return std::make_unique<SerialSource>(io, core, s);
+    case SourceKind::kDeviceTcp:
+      return std::make_unique<DeviceTcpSource>(io, core, s);
+    case SourceKind::kReplay:
+      return std::make_unique<ReplaySource>(io, core, s);
+    case SourceKind::kNone:
+      break;
   }
   return std::make_unique<NoSource>();
 }

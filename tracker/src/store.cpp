@@ -9,9 +9,12 @@ namespace pmc::tracker {
 
 const char* estimate_status_name(EstimateStatus status) {
   switch (status) {
-    case EstimateStatus::kOk: return "OK";
-    case EstimateStatus::kStale: return "STALE";
-    case EstimateStatus::kNoData: break;
+    case EstimateStatus::kOk:
+      return "OK";
+    case EstimateStatus::kStale:
+      return "STALE";
+    case EstimateStatus::kNoData:
+      break;
   }
   return "NO_DATA";
 }

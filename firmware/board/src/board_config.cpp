@@ -13,9 +13,12 @@ Imperfections parse_imperfections(const std::string& text) {
 
 std::string to_string(Imperfections imp) {
   switch (imp) {
-    case Imperfections::kAll: return "all";
-    case Imperfections::kCalibratable: return "calibratable";
-    case Imperfections::kNone: return "none";
+    case Imperfections::kAll:
+      return "all";
+    case Imperfections::kCalibratable:
+      return "calibratable";
+    case Imperfections::kNone:
+      return "none";
   }
   return "all";
 }
@@ -40,7 +43,8 @@ void drop_everything(BoardConfig* c) {
   c->accel.kinematic = true;  // physics, not an imperfection: the device really accelerates
   c->accel.lpf_delay = false;
   c->gyro.noise = c->gyro.quantisation = c->gyro.range = c->gyro.turn_on_bias = false;
-  c->gyro.bias_instability = c->gyro.orientation_bias = c->gyro.scale_cross = c->gyro.lpf_delay = false;
+  c->gyro.bias_instability = c->gyro.orientation_bias = c->gyro.scale_cross = c->gyro.lpf_delay =
+      false;
   c->mag.noise = c->mag.quantisation = c->mag.range = c->mag.affine = c->mag.gradient_field = false;
   c->mech.vibration = false;
 }

@@ -12,21 +12,25 @@
 namespace pmc::board {
 namespace {
 
-void write_fit(std::ostream& out, const std::string& name, const EllipsoidFit& f, const char* unit) {
+void write_fit(std::ostream& out, const std::string& name, const EllipsoidFit& f,
+               const char* unit) {
   out << name << "_transform =";
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) out << ' ' << f.transform(r, c);
-  out << "\n" << name << "_offset_" << unit << " = " << f.centre(0) << ' ' << f.centre(1) << ' ' << f.centre(2)
-      << "\n" << name << "_residual_rms = " << f.residual_rms << "\n" << name << "_samples = " << f.samples << "\n";
+  out << "\n"
+      << name << "_offset_" << unit << " = " << f.centre(0) << ' ' << f.centre(1) << ' '
+      << f.centre(2) << "\n"
+      << name << "_residual_rms = " << f.residual_rms << "\n"
+      << name << "_samples = " << f.samples << "\n";
 }
 
-std::vector<double> numbers(const std::map<std::string, std::vector<double>>& kv, const std::string& key,
-                            std::size_t n, const std::string& path) {
+std::vector<double> numbers(const std::map<std::string, std::vector<double>>& kv,
+                            const std::string& key, std::size_t n, const std::string& path) {
   const auto it = kv.find(key);
   if (it == kv.end()) throw bad_input("calibration " + path + ": key '" + key + "' missing");
   if (it->second.size() != n)
-    throw bad_input("calibration " + path + ": key '" + key + "' needs " + std::to_string(n) + " numbers, got " +
-                    std::to_string(it->second.size()));
+    throw bad_input("calibration " + path + ": key '" + key + "' needs " + std::to_string(n) +
+                    " numbers, got " + std::to_string(it->second.size()));
   return it->second;
 }
 
@@ -37,7 +41,8 @@ EllipsoidFit read_fit(const std::map<std::string, std::vector<double>>& kv, cons
   const auto o = numbers(kv, name + "_offset_" + unit, 3, path);
   for (int i = 0; i < 9; ++i) f.transform(i / 3, i % 3) = t[std::size_t(i)];
   f.centre = Eigen::Vector3d(o[0], o[1], o[2]);
-  if (kv.count(name + "_residual_rms")) f.residual_rms = numbers(kv, name + "_residual_rms", 1, path)[0];
+  if (kv.count(name + "_residual_rms"))
+    f.residual_rms = numbers(kv, name + "_residual_rms", 1, path)[0];
   f.shape = f.transform * f.transform;
   return f;
 }
@@ -48,7 +53,8 @@ void write_calibration(const DeviceCalibration& cal, const std::string& path) {
   const std::string tmp = path + ".partial";
   {
     std::ofstream out(tmp);
-    if (!out) throw runtime_failure("calibration " + path + ": cannot open " + tmp + " for writing");
+    if (!out)
+      throw runtime_failure("calibration " + path + ": cannot open " + tmp + " for writing");
     out.precision(10);
     out << "# pmcsim device calibration v1: x_cal = transform·(x_raw − offset), row-major\n";
     write_fit(out, "accel", cal.accel, "mps2");
@@ -57,8 +63,8 @@ void write_calibration(const DeviceCalibration& cal, const std::string& path) {
       out << "gyro_b0_bias_rad_s =";
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) out << ' ' << cal.gyro.k_rad_s(r, c);
-      out << "\ngyro_bias_rad_s = " << cal.gyro.b_rad_s.transpose() << "\ngyro_residual_rms_dps = "
-          << cal.gyro.residual_rms_dps << "\n";
+      out << "\ngyro_bias_rad_s = " << cal.gyro.b_rad_s.transpose()
+          << "\ngyro_residual_rms_dps = " << cal.gyro.residual_rms_dps << "\n";
     }
     if (!out) throw runtime_failure("calibration " + path + ": write failed");
   }
@@ -73,7 +79,8 @@ DeviceCalibration read_calibration(const std::string& path) {
   for (int n = 1; std::getline(in, line); ++n) {
     if (line.empty() || line[0] == '#') continue;
     const auto eq = line.find('=');
-    if (eq == std::string::npos) throw bad_input("calibration " + path + ":" + std::to_string(n) + ": expected key = values");
+    if (eq == std::string::npos)
+      throw bad_input("calibration " + path + ":" + std::to_string(n) + ": expected key = values");
     std::string key = line.substr(0, eq);
     key.erase(key.find_last_not_of(" \t") + 1);
     std::istringstream vals(line.substr(eq + 1));
@@ -82,7 +89,8 @@ DeviceCalibration read_calibration(const std::string& path) {
       char* end = nullptr;
       const double v = std::strtod(tok.c_str(), &end);
       if (*end != '\0' || !std::isfinite(v))
-        throw bad_input("calibration " + path + ":" + std::to_string(n) + ": " + key + " value '" + tok + "' is not a finite number");
+        throw bad_input("calibration " + path + ":" + std::to_string(n) + ": " + key + " value '" +
+                        tok + "' is not a finite number");
       kv[key].push_back(v);
     }
   }

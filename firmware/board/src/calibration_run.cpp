@@ -15,7 +15,8 @@ Eigen::Quaterniond pose(int k, int n) {
   const double golden = 3.14159265358979323846 * (3.0 - std::sqrt(5.0));
   const double z = 1.0 - 2.0 * (k + 0.5) / n, r = std::sqrt(1.0 - z * z);
   const Eigen::Vector3d b0_device(r * std::cos(golden * k), r * std::sin(golden * k), z);
-  const Eigen::Quaterniond tilt = Eigen::Quaterniond::FromTwoVectors(b0_device, Eigen::Vector3d::UnitZ());
+  const Eigen::Quaterniond tilt =
+      Eigen::Quaterniond::FromTwoVectors(b0_device, Eigen::Vector3d::UnitZ());
   return Eigen::Quaterniond(Eigen::AngleAxisd(golden * k * 1.7, Eigen::Vector3d::UnitZ())) * tilt;
 }
 
@@ -24,7 +25,8 @@ Eigen::Quaterniond pose(int k, int n) {
 firmware::SensorCalibration to_firmware(const EllipsoidFit& fit) {
   firmware::SensorCalibration c{};
   for (int r = 0; r < 3; ++r)
-    c.transform.row[r] = {float(fit.transform(r, 0)), float(fit.transform(r, 1)), float(fit.transform(r, 2))};
+    c.transform.row[r] = {float(fit.transform(r, 0)), float(fit.transform(r, 1)),
+                          float(fit.transform(r, 2))};
   c.offset = {float(fit.centre(0)), float(fit.centre(1)), float(fit.centre(2))};
   return c;
 }
@@ -32,7 +34,7 @@ firmware::SensorCalibration to_firmware(const EllipsoidFit& fit) {
 RawVectors calibration_samples(const BoardConfig& config, const phantoms::ScannerGeometry& scanner,
                                int orientations, int samples_per_pose) {
   BoardConfig c = config;
-  c.mech.vibration = false;      // the calibration run is not during a scan
+  c.mech.vibration = false;  // the calibration run is not during a scan
   c.mag.gradient_field = false;
   c.seed = config.seed + 0x5EED;  // its own noise realisation
   VirtualBoard board(c);
@@ -72,8 +74,8 @@ firmware::Mat3 to_firmware(const Eigen::Matrix3d& m) {
 
 namespace {
 
-GyroBiasFit fit_gyro_bias(const std::vector<Eigen::Vector3d>& gyro, const std::vector<Eigen::Vector3d>& mag,
-                          const EllipsoidFit& mag_fit) {
+GyroBiasFit fit_gyro_bias(const std::vector<Eigen::Vector3d>& gyro,
+                          const std::vector<Eigen::Vector3d>& mag, const EllipsoidFit& mag_fit) {
   GyroBiasFit f;
   if (gyro.size() != mag.size() || gyro.size() < 12) return f;
   // Per axis: g_j = b_j + k_j·u, four unknowns, the same design matrix for all three axes.
@@ -88,7 +90,8 @@ GyroBiasFit fit_gyro_bias(const std::vector<Eigen::Vector3d>& gyro, const std::v
   f.fitted = true;
   f.b_rad_s = x.row(0).transpose();
   f.k_rad_s = x.bottomRows(3).transpose();
-  f.residual_rms_dps = std::sqrt((a * x - y).squaredNorm() / double(y.size())) * 180.0 / 3.14159265358979323846;
+  f.residual_rms_dps =
+      std::sqrt((a * x - y).squaredNorm() / double(y.size())) * 180.0 / 3.14159265358979323846;
   return f;
 }
 
@@ -96,7 +99,8 @@ GyroBiasFit fit_gyro_bias(const std::vector<Eigen::Vector3d>& gyro, const std::v
 
 DeviceCalibration fit_calibration(const RawVectors& raw) {
   DeviceCalibration c{fit_ellipsoid(raw.accel_mps2, "accelerometer calibration"),
-                      fit_ellipsoid(raw.mag_T, "magnetometer calibration"), {}};
+                      fit_ellipsoid(raw.mag_T, "magnetometer calibration"),
+                      {}};
   c.gyro = fit_gyro_bias(raw.gyro_rad_s, raw.mag_T, c.mag);
   return c;
 }
@@ -113,7 +117,8 @@ phantoms::Trajectory calibration_tumble(double duration_s) {
   return phantoms::Trajectory(std::move(samples));
 }
 
-DeviceCalibration run_calibration(const BoardConfig& config, const phantoms::ScannerGeometry& scanner) {
+DeviceCalibration run_calibration(const BoardConfig& config,
+                                  const phantoms::ScannerGeometry& scanner) {
   return fit_calibration(calibration_samples(config, scanner));
 }
 

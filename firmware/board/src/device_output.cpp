@@ -47,7 +47,9 @@ class PtySink : public PacketSink {
       std::error_code ec;
       std::filesystem::remove(link_, ec);
       std::filesystem::create_symlink(path_, link_, ec);
-      if (ec) throw runtime_failure("pty: cannot create symlink " + link_ + " -> " + path_ + ": " + ec.message());
+      if (ec)
+        throw runtime_failure("pty: cannot create symlink " + link_ + " -> " + path_ + ": " +
+                              ec.message());
     }
   }
   ~PtySink() override {
@@ -60,7 +62,8 @@ class PtySink : public PacketSink {
   }
   void write(const std::uint8_t* data, std::size_t size) override {
     const ssize_t n = ::write(master_, data, size);
-    if (n != ssize_t(size)) ++dropped_;  // a full line discipline loses the packet, like a UART overrun
+    if (n != ssize_t(size))
+      ++dropped_;  // a full line discipline loses the packet, like a UART overrun
   }
   std::string describe() const override { return "pty=" + path_; }
 
@@ -73,8 +76,10 @@ class TcpSink : public PacketSink {
  public:
   explicit TcpSink(const std::string& address_port) {
     const auto colon = address_port.rfind(':');
-    if (colon == std::string::npos) throw bad_input("--tcp: '" + address_port + "' is not ADDR:PORT");
-    const std::string host = address_port.substr(0, colon), port_text = address_port.substr(colon + 1);
+    if (colon == std::string::npos)
+      throw bad_input("--tcp: '" + address_port + "' is not ADDR:PORT");
+    const std::string host = address_port.substr(0, colon),
+                      port_text = address_port.substr(colon + 1);
     char* end = nullptr;
     const long port = std::strtol(port_text.c_str(), &end, 10);
     if (port_text.empty() || *end != '\0' || port < 0 || port > 65535)
@@ -87,7 +92,8 @@ class TcpSink : public PacketSink {
     listen_ = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
     const int one = 1;
     setsockopt(listen_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    if (bind(listen_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || listen(listen_, 4) != 0)
+    if (bind(listen_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 ||
+        listen(listen_, 4) != 0)
       throw runtime_failure(sys_error("--tcp: cannot listen on " + address_port));
     socklen_t len = sizeof addr;
     getsockname(listen_, reinterpret_cast<sockaddr*>(&addr), &len);
@@ -137,7 +143,8 @@ class FileSink : public PacketSink {
     if (f_) std::fclose(f_);
   }
   void write(const std::uint8_t* data, std::size_t size) override {
-    if (std::fwrite(data, 1, size, f_) != size) throw runtime_failure(sys_error("--out: write " + tmp_));
+    if (std::fwrite(data, 1, size, f_) != size)
+      throw runtime_failure(sys_error("--out: write " + tmp_));
   }
   std::string describe() const override { return "file=" + path_; }
   void finish() override {
@@ -153,8 +160,14 @@ class FileSink : public PacketSink {
 
 }  // namespace
 
-std::unique_ptr<PacketSink> make_pty_sink(const std::string& link_path) { return std::make_unique<PtySink>(link_path); }
-std::unique_ptr<PacketSink> make_tcp_sink(const std::string& a) { return std::make_unique<TcpSink>(a); }
-std::unique_ptr<PacketSink> make_file_sink(const std::string& path) { return std::make_unique<FileSink>(path); }
+std::unique_ptr<PacketSink> make_pty_sink(const std::string& link_path) {
+  return std::make_unique<PtySink>(link_path);
+}
+std::unique_ptr<PacketSink> make_tcp_sink(const std::string& a) {
+  return std::make_unique<TcpSink>(a);
+}
+std::unique_ptr<PacketSink> make_file_sink(const std::string& path) {
+  return std::make_unique<FileSink>(path);
+}
 
 }  // namespace pmc::board

@@ -12,7 +12,8 @@ namespace pmc::board {
 namespace {
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 std::unique_ptr<PacketSink> make_sink(const DeviceRunOptions& o) {
@@ -36,18 +37,21 @@ phantoms::Trajectory motion_for(const std::string& motion, double duration_s, st
 }
 
 DeviceRunSummary run_device(const DeviceRunOptions& o, std::ostream& out) {
-  if (!(o.scan_tr_ms > 0)) throw bad_input("--scan-tr-ms: " + std::to_string(o.scan_tr_ms) + " must be > 0");
+  if (!(o.scan_tr_ms > 0))
+    throw bad_input("--scan-tr-ms: " + std::to_string(o.scan_tr_ms) + " must be > 0");
   if (!(o.pre_roll_s >= 0)) throw bad_input("--pre-roll-s: must be >= 0");
   const bool is_csv = ends_with(o.motion, ".csv");
   double duration_s = o.duration_s;
   phantoms::Trajectory traj = motion_for(o.motion, duration_s > 0 ? duration_s : 30.0, o.seed);
-  if (duration_s <= 0) duration_s = is_csv && !traj.samples().empty() ? traj.samples().back().t_s : 30.0;
+  if (duration_s <= 0)
+    duration_s = is_csv && !traj.samples().empty() ? traj.samples().back().t_s : 30.0;
   DeviceConfig cfg = DeviceConfig::defaults(o.imperfections, o.seed);
   cfg.packet = o.packet;
   cfg.pre_roll_s = o.pre_roll_s;
   cfg.scan = {o.scan_tr_ms * 1e-3, 0.0, o.scan_s >= 0 ? o.scan_s : duration_s};
   if (!o.calibration.empty()) cfg.calibration = read_calibration(o.calibration);
-  const phantoms::ScannerGeometry scanner = scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech);
+  const phantoms::ScannerGeometry scanner =
+      scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech);
   DeviceEmulator dev(cfg, traj, scanner);
   auto sink = make_sink(o);
   DeviceLog log(o.log);
@@ -60,8 +64,9 @@ DeviceRunSummary run_device(const DeviceRunOptions& o, std::ostream& out) {
   while (dev.next_sample_time_s() < duration_s) {
     const EmittedPacket p = dev.next();
     if (paced) {
-      std::this_thread::sleep_until(mono0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                std::chrono::duration<double>(p.send_end_time_s + o.pre_roll_s)));
+      std::this_thread::sleep_until(
+          mono0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(p.send_end_time_s + o.pre_roll_s)));
       sink->poll();
     }
     sink->write(p.bytes.data(), p.size);

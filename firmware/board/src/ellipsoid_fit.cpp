@@ -13,9 +13,11 @@ namespace {
 
 void validate(const std::vector<Eigen::Vector3d>& p, const std::string& what) {
   if (p.size() < 9)
-    throw bad_input(what + ": ellipsoid fit needs at least 9 samples, got " + std::to_string(p.size()));
+    throw bad_input(what + ": ellipsoid fit needs at least 9 samples, got " +
+                    std::to_string(p.size()));
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (!p[i].allFinite()) throw bad_input(what + ": sample " + std::to_string(i) + " is not finite");
+    if (!p[i].allFinite())
+      throw bad_input(what + ": sample " + std::to_string(i) + " is not finite");
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& x : p) mean += x;
   mean /= double(p.size());
@@ -23,17 +25,20 @@ void validate(const std::vector<Eigen::Vector3d>& p, const std::string& what) {
   for (const auto& x : p) cov += (x - mean) * (x - mean).transpose();
   const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();
   if (!(ev(0) > 1e-8 * ev(2)))
-    throw bad_input(what + ": the " + std::to_string(p.size()) +
-                    " samples are coplanar (or collinear); turn the device through more orientations");
+    throw bad_input(
+        what + ": the " + std::to_string(p.size()) +
+        " samples are coplanar (or collinear); turn the device through more orientations");
 }
 
-// The 10 quadric coefficients (a b c f g h p q r d) for ax²+by²+cz²+2fyz+2gxz+2hxy+2px+2qy+2rz+d = 0.
-Eigen::Matrix<double, 10, 1> li_griffiths(const std::vector<Eigen::Vector3d>& p, const std::string& what) {
+// The 10 quadric coefficients (a b c f g h p q r d) for ax²+by²+cz²+2fyz+2gxz+2hxy+2px+2qy+2rz+d =
+// 0.
+Eigen::Matrix<double, 10, 1> li_griffiths(const std::vector<Eigen::Vector3d>& p,
+                                          const std::string& what) {
   Eigen::Matrix<double, 10, 10> s = Eigen::Matrix<double, 10, 10>::Zero();
   for (const auto& x : p) {
     Eigen::Matrix<double, 10, 1> d;
-    d << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(1) * x(2), 2 * x(0) * x(2), 2 * x(0) * x(1), 2 * x(0),
-        2 * x(1), 2 * x(2), 1;
+    d << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(1) * x(2), 2 * x(0) * x(2), 2 * x(0) * x(1),
+        2 * x(0), 2 * x(1), 2 * x(2), 1;
     s += d * d.transpose();
   }
   const Eigen::Matrix<double, 6, 6> s11 = s.topLeftCorner<6, 6>();
@@ -51,7 +56,8 @@ Eigen::Matrix<double, 10, 1> li_griffiths(const std::vector<Eigen::Vector3d>& p,
   int best = -1;
   double best_c = 0;
   for (int i = 0; i < 6; ++i) {
-    if (std::abs(es.eigenvalues()(i).imag()) > 1e-9 * (1 + std::abs(es.eigenvalues()(i).real()))) continue;
+    if (std::abs(es.eigenvalues()(i).imag()) > 1e-9 * (1 + std::abs(es.eigenvalues()(i).real())))
+      continue;
     const Eigen::Matrix<double, 6, 1> u = es.eigenvectors().col(i).real().normalized();
     const double cu = u.dot(c * u);
     if (cu > best_c) {
@@ -89,13 +95,15 @@ EllipsoidFit fit_ellipsoid(const std::vector<Eigen::Vector3d>& points, const std
   const double k = centre_u.dot(a * centre_u) - v(9);
   Eigen::Matrix3d q = a / k;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eq(q);
-  if (!(eq.eigenvalues().minCoeff() > 0)) throw bad_input(what + ": the fitted quadric is not an ellipsoid");
+  if (!(eq.eigenvalues().minCoeff() > 0))
+    throw bad_input(what + ": the fitted quadric is not an ellipsoid");
   EllipsoidFit fit;
   fit.samples = points.size();
   fit.centre = mean + centre_u * scale;
   fit.shape = q / (scale * scale);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(fit.shape);
-  fit.transform = es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+  fit.transform =
+      es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
   double ss = 0;
   for (const auto& x : points) ss += std::pow((fit.transform * (x - fit.centre)).norm() - 1.0, 2);
   fit.residual_rms = std::sqrt(ss / double(points.size()));

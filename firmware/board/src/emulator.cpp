@@ -32,21 +32,24 @@ DeviceEmulator::DeviceEmulator(const DeviceConfig& config, const phantoms::Traje
     : config_(config), motion_(motion), scanner_(scanner), board_(config.board) {
   if (!(config_.board.sample_rate_hz > 0) || !(config_.baud > 0) || !(config_.pre_roll_s >= 0))
     throw bad_input("device: sample_rate_hz, baud must be > 0 and pre_roll_s >= 0");
-  calibration_ = config_.calibration ? *config_.calibration : run_calibration(config_.board, scanner_);
+  calibration_ =
+      config_.calibration ? *config_.calibration : run_calibration(config_.board, scanner_);
   config_.filter.sample_rate_hz = float(config_.board.sample_rate_hz);
   config_.filter.b0_scanner = fv(scanner_.b0_nominal);
   config_.filter.gravity_scanner = fv(scanner_.gravity_nominal);
   config_.filter.accel_calibration = to_firmware(calibration_.accel);
   config_.filter.mag_calibration = to_firmware(calibration_.mag);
-  if (calibration_.gyro.fitted) config_.filter.gyro_b0_bias_rad_s = to_firmware(calibration_.gyro.k_rad_s);
-  world_ = std::make_unique<World>(motion_, scanner_, config_.board, config_.q_object_from_device, config_.scan,
-                                   -config_.pre_roll_s);
+  if (calibration_.gyro.fitted)
+    config_.filter.gyro_b0_bias_rad_s = to_firmware(calibration_.gyro.k_rad_s);
+  world_ = std::make_unique<World>(motion_, scanner_, config_.board, config_.q_object_from_device,
+                                   config_.scan, -config_.pre_roll_s);
   firmware::filter_init(&state_, config_.filter);
 }
 
 double DeviceEmulator::sample_time(std::uint64_t k) const {
   const Mechanics& m = config_.board.mech;
-  const double rate_hz = config_.board.sample_rate_hz * (1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0));
+  const double rate_hz =
+      config_.board.sample_rate_hz * (1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0));
   return double(k) / rate_hz - config_.pre_roll_s;
 }
 
@@ -58,8 +61,10 @@ firmware::SensorVectors DeviceEmulator::vectors(const BoardSample& s) const {
   firmware::SensorVectors v = firmware::sensor_vectors(config_.filter, s.counts);
   const BoardConfig& b = config_.board;
   if (!b.gyro.quantisation) v.gyro_rad_s = fv(s.gyro_rad_s);
-  if (!b.accel.quantisation) v.accel = firmware::apply_calibration(config_.filter.accel_calibration, fv(s.accel_mps2));
-  if (!b.mag.quantisation) v.mag = firmware::apply_calibration(config_.filter.mag_calibration, fv(s.mag_T));
+  if (!b.accel.quantisation)
+    v.accel = firmware::apply_calibration(config_.filter.accel_calibration, fv(s.accel_mps2));
+  if (!b.mag.quantisation)
+    v.mag = firmware::apply_calibration(config_.filter.mag_calibration, fv(s.mag_T));
   return v;
 }
 
@@ -72,11 +77,16 @@ EmittedPacket DeviceEmulator::next() {
   const BoardSample s = board_.sample([&w](double t) { return w.at(t); }, p.sample_time_s, dt_s);
   firmware::filter_update_vectors(&state_, config_.filter, vectors(s));
   const firmware::Quat q = state_.q_scanner_from_device;
-  p.data = {{q.w, q.x, q.y, q.z}, {}, std::uint16_t(k_ & 0xFFFF),
-            std::uint32_t(std::uint64_t(std::llround(double(k_) * 1e6 / config_.board.sample_rate_hz)) & 0xFFFFFFFFu)};
+  p.data = {
+      {q.w, q.x, q.y, q.z},
+      {},
+      std::uint16_t(k_ & 0xFFFF),
+      std::uint32_t(std::uint64_t(std::llround(double(k_) * 1e6 / config_.board.sample_rate_hz)) &
+                    0xFFFFFFFFu)};
   for (int i = 0; i < 9; ++i) p.data.raw[i] = s.counts.raw[i];
-  p.size = config_.packet == PacketFormat::kPaper ? firmware::encode_paper(p.data, p.bytes.data())
-                                                 : firmware::encode_extended(p.data, p.bytes.data());
+  p.size = config_.packet == PacketFormat::kPaper
+               ? firmware::encode_paper(p.data, p.bytes.data())
+               : firmware::encode_extended(p.data, p.bytes.data());
   const Mechanics& m = config_.board.mech;
   const double baud = config_.baud * (1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0));
   const double start = std::max(p.sample_time_s + config_.filter_time_s, uart_free_s_);
@@ -94,13 +104,16 @@ Eigen::Quaterniond to_eigen_wxyz(const float q[4]) {
   return Eigen::Quaterniond(double(q[0]), double(q[1]), double(q[2]), double(q[3])).normalized();
 }
 
-double relative_geodesic_error_rad(const Eigen::Quaterniond& est_t, const Eigen::Quaterniond& est_t0,
-                                   const Eigen::Quaterniond& true_t, const Eigen::Quaterniond& true_t0) {
+double relative_geodesic_error_rad(const Eigen::Quaterniond& est_t,
+                                   const Eigen::Quaterniond& est_t0,
+                                   const Eigen::Quaterniond& true_t,
+                                   const Eigen::Quaterniond& true_t0) {
   return (est_t * est_t0.conjugate()).angularDistance(true_t * true_t0.conjugate());
 }
 
 double relative_angle_error_rad(const Eigen::Quaterniond& est_t, const Eigen::Quaterniond& est_t0,
-                                const Eigen::Quaterniond& true_t, const Eigen::Quaterniond& true_t0) {
+                                const Eigen::Quaterniond& true_t,
+                                const Eigen::Quaterniond& true_t0) {
   const double a = Eigen::AngleAxisd(est_t * est_t0.conjugate()).angle();
   const double b = Eigen::AngleAxisd(true_t * true_t0.conjugate()).angle();
   auto wrap = [](double x) { return x > M_PI ? 2 * M_PI - x : x; };

@@ -19,7 +19,8 @@ Eigen::Matrix3d rot(const Eigen::Vector3d& rotvec_deg) {
 }
 
 // I + diag(scale) + symmetric cross terms, then the non-symmetric (rotation) part on the left.
-Eigen::Matrix3d affine(const Eigen::Vector3d& scale, const Eigen::Vector3d& sym, const Eigen::Vector3d& rot_deg) {
+Eigen::Matrix3d affine(const Eigen::Vector3d& scale, const Eigen::Vector3d& sym,
+                       const Eigen::Vector3d& rot_deg) {
   Eigen::Matrix3d s = Eigen::Matrix3d::Identity();
   s.diagonal() += scale;
   s(0, 1) = s(1, 0) = sym(0);
@@ -41,9 +42,7 @@ Eigen::Vector3d clip(Eigen::Vector3d v, double full_scale, bool enabled) {
 
 }  // namespace
 
-firmware::SensorScales board_scales() {
-  return firmware::kDefaultFilterSettings.scales;
-}
+firmware::SensorScales board_scales() { return firmware::kDefaultFilterSettings.scales; }
 
 SensorTransforms make_sensor_transforms(const BoardConfig& c) {
   SensorTransforms t;
@@ -54,9 +53,12 @@ SensorTransforms make_sensor_transforms(const BoardConfig& c) {
   if (c.gyro.scale_cross) {
     const Eigen::Vector3d& x = c.gyro.cross_axis;
     t.gyro_T.diagonal() += c.gyro.scale_error;
-    t.gyro_T(0, 1) = x(0); t.gyro_T(1, 0) = -0.5 * x(0);
-    t.gyro_T(0, 2) = x(1); t.gyro_T(2, 0) = 0.7 * x(1);
-    t.gyro_T(1, 2) = x(2); t.gyro_T(2, 1) = -0.4 * x(2);
+    t.gyro_T(0, 1) = x(0);
+    t.gyro_T(1, 0) = -0.5 * x(0);
+    t.gyro_T(0, 2) = x(1);
+    t.gyro_T(2, 0) = 0.7 * x(1);
+    t.gyro_T(1, 2) = x(2);
+    t.gyro_T(2, 1) = -0.4 * x(2);
   }
   if (c.mag.affine) {
     t.mag_T = affine(c.mag.scale_error, c.mag.cross_axis_sym, c.mag.nonsym_rotation_deg);
@@ -70,7 +72,9 @@ SensorTransforms make_sensor_transforms(const BoardConfig& c) {
 }
 
 VirtualBoard::VirtualBoard(const BoardConfig& config)
-    : config_(config), tf_(make_sensor_transforms(config)), rng_(config.seed * 0x9E3779B97F4A7C15ull + 17) {}
+    : config_(config),
+      tf_(make_sensor_transforms(config)),
+      rng_(config.seed * 0x9E3779B97F4A7C15ull + 17) {}
 
 Eigen::Vector3d VirtualBoard::noise(double sigma) {
   return Eigen::Vector3d(normal_(rng_), normal_(rng_), normal_(rng_)) * sigma;
@@ -79,8 +83,11 @@ Eigen::Vector3d VirtualBoard::noise(double sigma) {
 Eigen::Vector3d VirtualBoard::accel(const WorldState& w) {
   const AccelPhysics& p = config_.accel;
   Eigen::Vector3d f = w.q_scanner_from_device.conjugate() * w.specific_force_scanner_mps2;
-  if (p.noise) f += noise(p.noise_density_ug_per_sqrt_hz * 1e-6 * kGravity * std::sqrt(config_.sample_rate_hz / 2));
-  return clip(tf_.accel_T * f + tf_.accel_offset_mps2, double(firmware::kAccelFullScale_g) * kGravity, p.range);
+  if (p.noise)
+    f += noise(p.noise_density_ug_per_sqrt_hz * 1e-6 * kGravity *
+               std::sqrt(config_.sample_rate_hz / 2));
+  return clip(tf_.accel_T * f + tf_.accel_offset_mps2,
+              double(firmware::kAccelFullScale_g) * kGravity, p.range);
 }
 
 Eigen::Vector3d VirtualBoard::gyro(const WorldState& w, double dt_s) {
@@ -94,19 +101,24 @@ Eigen::Vector3d VirtualBoard::gyro(const WorldState& w, double dt_s) {
     bias += drift_rad_s_;
   }
   if (p.orientation_bias) {
-    const Eigen::Vector3d b0 = tf_.gyro_from_device * (w.q_scanner_from_device.conjugate() * w.b0_scanner);
+    const Eigen::Vector3d b0 =
+        tf_.gyro_from_device * (w.q_scanner_from_device.conjugate() * w.b0_scanner);
     const Eigen::Vector3d axis = p.orientation_bias_axis.normalized();
-    bias += (p.orientation_bias_perp_dps * axis.cross(b0) + p.orientation_bias_along_dps * axis.dot(b0) * b0) * kDeg;
+    bias += (p.orientation_bias_perp_dps * axis.cross(b0) +
+             p.orientation_bias_along_dps * axis.dot(b0) * b0) *
+            kDeg;
   }
   last_bias_ = bias;
   Eigen::Vector3d g = tf_.gyro_T * omega + bias;
-  if (p.noise) g += noise(p.noise_density_dps_per_sqrt_hz * kDeg * std::sqrt(config_.sample_rate_hz / 2));
+  if (p.noise)
+    g += noise(p.noise_density_dps_per_sqrt_hz * kDeg * std::sqrt(config_.sample_rate_hz / 2));
   return clip(g, double(firmware::kGyroFullScale_dps) * kDeg, p.range);
 }
 
 Eigen::Vector3d VirtualBoard::mag(const WorldState& w) {
   const MagPhysics& p = config_.mag;
-  const Eigen::Vector3d b = tf_.mag_from_device * (w.q_scanner_from_device.conjugate() * w.b0_scanner) * w.b_magnitude_T;
+  const Eigen::Vector3d b =
+      tf_.mag_from_device * (w.q_scanner_from_device.conjugate() * w.b0_scanner) * w.b_magnitude_T;
   Eigen::Vector3d m = tf_.mag_T * b + tf_.mag_offset_T;
   if (p.noise) m += noise(p.noise_mT * 1e-3);
   return clip(m, double(firmware::kMagFullScale_T), p.range);

@@ -57,7 +57,8 @@ Eigen::Quaterniond World::physical_orientation(double t) const {
     const double angle = m.creep_deg * kDeg * (1.0 - std::exp(-since_power_s / m.creep_tau_s));
     q = q * from_rotvec(creep_axis_ * angle);
   }
-  if (m.compliance) {  // scanner-frame rotation: a fraction of the object's turn since power-up, undone
+  if (m.compliance) {  // scanner-frame rotation: a fraction of the object's turn since power-up,
+                       // undone
     const Eigen::Quaterniond turned = motion_.at(t).q_scanner_from_object *
                                       motion_.at(t_power_s_).q_scanner_from_object.conjugate();
     q = from_rotvec(-m.compliance_fraction * to_rotvec(turned)) * q;
@@ -81,7 +82,8 @@ WorldState World::at(double t) const {
   w.omega_device_rad_s = to_rotvec(qa.conjugate() * qb) / (2 * h);
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();
   if (config_.accel.kinematic)
-    accel = (device_position_m(t + h) - 2 * device_position_m(t) + device_position_m(t - h)) / (h * h);
+    accel =
+        (device_position_m(t + h) - 2 * device_position_m(t) + device_position_m(t - h)) / (h * h);
   const Mechanics& m = config_.mech;
   const bool active = scanning(t);
   if (m.vibration && active) {

@@ -12,7 +12,9 @@ namespace pmc::core {
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 
 // bytes rounded up to whole huge pages (2 MiB-aligned: aligned for FFTW and AVX too).
-inline std::size_t huge_rounded(std::size_t bytes) { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
+inline std::size_t huge_rounded(std::size_t bytes) {
+  return (bytes + kHugePage - 1) / kHugePage * kHugePage;
+}
 
 // A block of `rounded` bytes (a multiple of kHugePage), or null; release with std::free.
 inline void* allocate_huge(std::size_t rounded) {

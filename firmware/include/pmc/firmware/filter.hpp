@@ -13,28 +13,29 @@
 namespace pmc::firmware {
 
 enum class GravityMode : uint8_t {
-  kCompensated,       // the paper: reference a_r shares the measured z (Eq. 3), so a_r ⊥-part fixed
-  kExactProjection,   // the compensated error projected exactly onto the measured B0 direction
-  kPlainMahony,       // no compensation: gravity reference fixed at the nominal up direction
+  kCompensated,  // the paper: reference a_r shares the measured z (Eq. 3), so a_r ⊥-part fixed
+  kExactProjection,  // the compensated error projected exactly onto the measured B0 direction
+  kPlainMahony,      // no compensation: gravity reference fixed at the nominal up direction
 };
 
 struct FilterSettings {
-  float sample_rate_hz;      // the sensors' output rate = the packet rate
-  float k_b0_per_s;          // k1: magnetometer (B0) loop gain
-  float k_gravity_per_s;     // k2: gravity loop gain (time constant 1/k2 = 10 s)
-  float ki_b0_per_s2;        // integral (bias) gain of the B0 loop
-  float ki_gravity_per_s2;   // integral (bias) gain of the gravity loop
+  float sample_rate_hz;     // the sensors' output rate = the packet rate
+  float k_b0_per_s;         // k1: magnetometer (B0) loop gain
+  float k_gravity_per_s;    // k2: gravity loop gain (time constant 1/k2 = 10 s)
+  float ki_b0_per_s2;       // integral (bias) gain of the B0 loop
+  float ki_gravity_per_s2;  // integral (bias) gain of the gravity loop
   GravityMode gravity_mode;
-  bool startup_enabled;      // false: start from identity with zero bias and converge
-  float startup_begin_s;     // device held still in [begin, end) after power-up
+  bool startup_enabled;   // false: start from identity with zero bias and converge
+  float startup_begin_s;  // device held still in [begin, end) after power-up
   float startup_end_s;
-  Vec3 b0_scanner;           // nominal B0 direction in S (configuration, not a literal)
-  Vec3 gravity_scanner;      // nominal gravity direction in S (points down)
+  Vec3 b0_scanner;       // nominal B0 direction in S (configuration, not a literal)
+  Vec3 gravity_scanner;  // nominal gravity direction in S (points down)
   SensorScales scales;
   SensorCalibration accel_calibration;
   SensorCalibration mag_calibration;
-  // Gyro bias that depends on the device's attitude to B0 (the paper's ±4 dps), from the calibration
-  // run: bias = b + K·b̂0_D with b̂0_D the estimated B0 direction in D. Zero: not modelled.
+  // Gyro bias that depends on the device's attitude to B0 (the paper's ±4 dps), from the
+  // calibration run: bias = b + K·b̂0_D with b̂0_D the estimated B0 direction in D. Zero: not
+  // modelled.
   Mat3 gyro_b0_bias_rad_s;
 };
 
@@ -76,12 +77,12 @@ struct StartupAccumulator {
 
 struct FilterState {
   Quat q_scanner_from_device;
-  Vec3 gyro_bias_rad_s;   // integral feedback's bias (device frame), without the K·b̂0_D part
-  Mat3 h;              // Eq. 1 reference frame from the settings
+  Vec3 gyro_bias_rad_s;  // integral feedback's bias (device frame), without the K·b̂0_D part
+  Mat3 h;                // Eq. 1 reference frame from the settings
   uint32_t sample_count;
   FilterPhase phase;
   StartupAccumulator startup;
-  Vec3 last_error;     // k1·e_B0 + k2·e_g of the last update, rad/s (diagnostic)
+  Vec3 last_error;  // k1·e_B0 + k2·e_g of the last update, rad/s (diagnostic)
 };
 
 // Calibrated sensor vectors of one sample (what the filter core consumes).
@@ -96,7 +97,8 @@ SensorVectors sensor_vectors(const FilterSettings& settings, const RawSample& sa
 // One update at the sensor rate: start-up bookkeeping, then the complementary filter.
 void filter_update(FilterState* state, const FilterSettings& settings, const RawSample& sample);
 // The same on already converted, calibrated vectors (a host running unquantised sensors).
-void filter_update_vectors(FilterState* state, const FilterSettings& settings, const SensorVectors& v);
+void filter_update_vectors(FilterState* state, const FilterSettings& settings,
+                           const SensorVectors& v);
 // The filter core alone, on calibrated vectors (used by start-up-free tests and the bench).
 void filter_step(FilterState* state, const FilterSettings& settings, const SensorVectors& v);
 // The whole bias estimate the filter subtracts: integral part + K·b̂0_D.

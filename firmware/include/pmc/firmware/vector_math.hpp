@@ -38,7 +38,9 @@ inline bool normalize(Vec3 a, Vec3* out) {
   return true;
 }
 
-inline Vec3 mul(const Mat3& m, Vec3 v) { return {dot(m.row[0], v), dot(m.row[1], v), dot(m.row[2], v)}; }
+inline Vec3 mul(const Mat3& m, Vec3 v) {
+  return {dot(m.row[0], v), dot(m.row[1], v), dot(m.row[2], v)};
+}
 // mᵀ·v: the rows weighted by v.
 inline Vec3 mul_transpose(const Mat3& m, Vec3 v) {
   return add(add(scale(m.row[0], v.x), scale(m.row[1], v.y)), scale(m.row[2], v.z));
@@ -56,10 +58,9 @@ inline Mat3 mul(const Mat3& a, const Mat3& b) {
 }
 
 inline Quat q_mul(Quat a, Quat b) {
-  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
-          a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
-          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
-          a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+  return {
+      a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+      a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
 }
 inline Quat q_conj(Quat q) { return {q.w, -q.x, -q.y, -q.z}; }
 inline float q_norm(Quat q) { return sqrtf(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z); }

@@ -5,10 +5,10 @@
 #include <memory>
 
 #include "pmc/board/emulator.hpp"
+#include "pmc/loop/virtual_tracker.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/protocol.hpp"
-#include "pmc/loop/virtual_tracker.hpp"
 
 namespace pmc::loop {
 

@@ -16,16 +16,17 @@ namespace pmc::loop {
 
 struct RealtimeSettings {
   MissPolicy policy = MissPolicy::kHold;
-  double query_offset_ms = 0.0;        // when the next query leaves, after this TR's update
-  double tr_s = 0.0075;                // the first query leaves one TR before the first update
-  std::optional<double> epoch_unix_s;  // the device's printed scan time 0; else the scan's start + 1 TR
-  double connect_timeout_s = 0.002;    // per attempt: never stalls the TR grid for long
+  double query_offset_ms = 0.0;  // when the next query leaves, after this TR's update
+  double tr_s = 0.0075;          // the first query leaves one TR before the first update
+  std::optional<double>
+      epoch_unix_s;  // the device's printed scan time 0; else the scan's start + 1 TR
+  double connect_timeout_s = 0.002;  // per attempt: never stalls the TR grid for long
   // Set (e.g. by a SIGINT handler) to stop the TR loop: later TRs are not played (not recorded).
   const std::atomic<bool>* cancel = nullptr;
 };
 
 struct RealtimeStats {
-  double max_drift_ms = 0;   // max over TRs of (update instant − its TR-grid time)
+  double max_drift_ms = 0;  // max over TRs of (update instant − its TR-grid time)
   double mean_drift_ms = 0;
   double last_drift_ms = 0;  // of the last TR played: the grid's drift over the whole scan
   int reconnects = 0;        // successful connects after the first
@@ -46,7 +47,9 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   double steady_of_scan_time(double t_scan_s) const { return steady_at_scan_zero_ + t_scan_s; }
   void start(const seqsim::TrTiming& first);
   bool sleep_until_scan_time(double t_scan_s);  // false when cancelled
-  bool cancelled() const { return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed); }
+  bool cancelled() const {
+    return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed);
+  }
   void send_query_at(double t_scan_send_s);
   std::optional<tracker::protocol::Response> collect_reply();
   void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, TrRecord& rec);

@@ -1,13 +1,13 @@
 #pragma once
-// Per-TR scan log (issue 5's contract): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample →
-// gradient update, err = ∠(applied, ideal); the summary line closes both stdout and the file.
+// Per-TR scan log (issue 5's contract): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample
+// → gradient update, err = ∠(applied, ideal); the summary line closes both stdout and the file.
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>
 
+#include "pmc/loop/virtual_tracker.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/seqsim/scan_plan.hpp"
-#include "pmc/loop/virtual_tracker.hpp"
 
 namespace pmc::loop {
 
@@ -27,18 +27,20 @@ struct ScanLogSummary {
   int misses = 0;
   double age_p50_ms = 0, age_p999_ms = 0, age_max_ms = 0;
   double err_rms_deg = 0, err_max_deg = 0;
-  double delay_fit_ms = 0;  // NaN when the object never moved
+  double delay_fit_ms = 0;   // NaN when the object never moved
   std::string line() const;  // "trs=N misses=M age_p50_ms=… …"
 };
 
 // records: the tracker source's per-TR records (nullptr for none/truth/file: status_name is used).
-std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan, const std::vector<TrRecord>* records,
+std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
+                                       const std::vector<TrRecord>* records,
                                        const std::string& status_name);
-ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth);
+ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
+                                  const phantoms::Trajectory& truth);
 // Written via PATH.partial and renamed; the last line is "# " + summary.line(). complete = false
 // (an interrupted scan): the file stays PATH.partial, with "# incomplete" before the summary.
-void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows, const ScanLogSummary& summary,
-                    bool complete = true);
+void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows,
+                    const ScanLogSummary& summary, bool complete = true);
 double angle_between_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
 }  // namespace pmc::loop

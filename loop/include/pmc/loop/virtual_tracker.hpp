@@ -21,8 +21,8 @@ namespace pmc::loop {
 
 // One packet as the device put it on the wire.
 struct WirePacket {
-  double t_sample_s = 0;   // scan time of the sensor sample the estimate is based on
-  double t_sent_s = 0;     // scan time the packet's last byte left the UART
+  double t_sample_s = 0;  // scan time of the sensor sample the estimate is based on
+  double t_sent_s = 0;    // scan time the packet's last byte left the UART
   std::array<uint8_t, 64> bytes{};
   std::size_t n_bytes = 0;
   std::array<float, 4> q_wxyz{1, 0, 0, 0};  // the q̂ encoded in bytes (for the sent-packet record)
@@ -32,17 +32,17 @@ using PacketProducer = std::function<WirePacket()>;
 
 // Scanner ↔ tracker round trip. The server reads its store at server_fraction of the round trip.
 struct QueryDelayModel {
-  double base_ms = 0.20;              // switched gigabit LAN + a loopback-class reply (MEASURED.md)
-  double jitter_mean_ms = 0.10;       // exponential tail on top of base_ms
-  double long_probability = 2.7e-4;   // rare long delays: ≈ the paper's 2 of 7296
+  double base_ms = 0.20;             // switched gigabit LAN + a loopback-class reply (MEASURED.md)
+  double jitter_mean_ms = 0.10;      // exponential tail on top of base_ms
+  double long_probability = 2.7e-4;  // rare long delays: ≈ the paper's 2 of 7296
   double long_min_ms = 8, long_max_ms = 20;
   double server_fraction = 0.5;
   double sample_ms(std::mt19937_64& rng) const;
 };
 
 struct LinkModel {
-  double host_latency_ms = 0.0;   // serial driver / USB latency after the last byte
-  double byte_error_rate = 0.0;   // probability that a byte is corrupted on the wire (bit flip)
+  double host_latency_ms = 0.0;  // serial driver / USB latency after the last byte
+  double byte_error_rate = 0.0;  // probability that a byte is corrupted on the wire (bit flip)
 };
 
 enum class MissPolicy { kHold, kReference, kAbort };
@@ -52,8 +52,8 @@ struct VirtualTrackerSettings {
   QueryDelayModel delay;
   LinkModel link;
   MissPolicy policy = MissPolicy::kHold;
-  double query_offset_ms = 0.0;   // when the next query leaves, after this TR's update
-  double tr_s = 0.0075;           // the first query leaves one TR before the first update
+  double query_offset_ms = 0.0;  // when the next query leaves, after this TR's update
+  double tr_s = 0.0075;          // the first query leaves one TR before the first update
   tracker::PacketFormat format = tracker::PacketFormat::kAuto;
   double stale_timeout_s = tracker::kDefaultStaleTimeout_s;
   std::uint64_t seed = 1;
@@ -63,11 +63,11 @@ struct VirtualTrackerSettings {
 struct TrRecord {
   int tr = 0;
   double t_update_s = 0;
-  bool miss = false;                   // the reply was not back by this update
+  bool miss = false;  // the reply was not back by this update
   tracker::EstimateStatus status = tracker::EstimateStatus::kNoData;
   std::array<float, 4> q_wxyz{1, 0, 0, 0};  // the absolute q̂ applied (float32 as sent)
-  double t_sample_s = 0;               // sensor sample behind the applied estimate
-  double age_ms = 0;                   // sample → gradient update
+  double t_sample_s = 0;                    // sensor sample behind the applied estimate
+  double age_ms = 0;                        // sample → gradient update
   Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
 };
 

@@ -1,6 +1,6 @@
 #pragma once
-// A regular 3D grid in a named frame. Voxel (i,j,k) centre = origin_mm + direction * (spacing_mm .* (i,j,k)).
-// Index order in memory: i fastest (x), then j, then k.
+// A regular 3D grid in a named frame. Voxel (i,j,k) centre = origin_mm + direction * (spacing_mm .*
+// (i,j,k)). Index order in memory: i fastest (x), then j, then k.
 #include <Eigen/Core>
 #include <array>
 #include <cstddef>
@@ -10,7 +10,7 @@ namespace pmc::phantoms {
 struct Grid3 {
   std::array<int, 3> n{1, 1, 1};
   Eigen::Vector3d spacing_mm{1, 1, 1};
-  Eigen::Vector3d origin_mm{0, 0, 0};               // centre of voxel (0,0,0)
+  Eigen::Vector3d origin_mm{0, 0, 0};                       // centre of voxel (0,0,0)
   Eigen::Matrix3d direction = Eigen::Matrix3d::Identity();  // columns: axis unit vectors
 
   std::size_t size() const { return std::size_t(n[0]) * n[1] * n[2]; }
@@ -18,7 +18,8 @@ struct Grid3 {
     return std::size_t(i) + std::size_t(n[0]) * (std::size_t(j) + std::size_t(n[1]) * k);
   }
   Eigen::Vector3d position_mm(double i, double j, double k) const {
-    return origin_mm + direction * Eigen::Vector3d(i * spacing_mm.x(), j * spacing_mm.y(), k * spacing_mm.z());
+    return origin_mm +
+           direction * Eigen::Vector3d(i * spacing_mm.x(), j * spacing_mm.y(), k * spacing_mm.z());
   }
   // Grid of n voxels of spacing_mm centred on centre_mm (voxel n/2 at the centre, FFT convention).
   static Grid3 centred(std::array<int, 3> n, Eigen::Vector3d spacing_mm,

@@ -15,10 +15,10 @@ namespace pmc::phantoms {
 
 struct Tissue {
   std::string name;
-  double pd = 0;           // proton density, relative (flesh ≈ 0.9)
-  double t1_ms = 0;        // at 3 T
+  double pd = 0;     // proton density, relative (flesh ≈ 0.9)
+  double t1_ms = 0;  // at 3 T
   double t2star_ms = 0;
-  double chi_ppm = 0;      // volume susceptibility, SI ppm (air ≈ +0.36, water ≈ -9.05)
+  double chi_ppm = 0;  // volume susceptibility, SI ppm (air ≈ +0.36, water ≈ -9.05)
 };
 
 enum class ShapeKind { kEllipsoid, kCylinder, kBox };
@@ -31,8 +31,8 @@ struct Primitive {
   Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d semi_axes_mm = Eigen::Vector3d::Ones();
   Eigen::Matrix3d R_object_from_local = Eigen::Matrix3d::Identity();
-  int tissue = 0;       // label set by this primitive (painter's order: later wins)
-  double amplitude = 0; // additive value for additive phantoms (Shepp–Logan style); see Phantom
+  int tissue = 0;        // label set by this primitive (painter's order: later wins)
+  double amplitude = 0;  // additive value for additive phantoms (Shepp–Logan style); see Phantom
 
   bool contains(const Eigen::Vector3d& x_mm) const;
   // Analytic FT of the indicator function, stable near k = 0 (series for small arguments).
@@ -48,7 +48,8 @@ class Phantom {
   std::vector<Tissue> tissues;  // index = label; label 0 is the background (air)
   std::vector<Primitive> primitives;
   // Additive phantoms (sphere, ellipsoids, cylinder, Shepp–Logan): value(x) = Σ amplitude_i·1_i(x),
-  // and the analytic FT is exact. Painter phantoms (pineapple): label(x) = last primitive containing x.
+  // and the analytic FT is exact. Painter phantoms (pineapple): label(x) = last primitive
+  // containing x.
   bool additive = false;
   // Optional multiplicative PD texture (e.g. the pineapple's radial fibres), 1 where absent.
   std::function<double(const Eigen::Vector3d&)> pd_texture;
@@ -60,7 +61,8 @@ class Phantom {
   double value_at(const Eigen::Vector3d& x_mm, const std::vector<double>& tissue_values,
                   bool with_texture = true) const;
   // Analytic FT of value_at (additive phantoms only; throws pmc::Error otherwise).
-  std::complex<double> fourier(const Eigen::Vector3d& k_per_mm, const std::vector<double>& tissue_values) const;
+  std::complex<double> fourier(const Eigen::Vector3d& k_per_mm,
+                               const std::vector<double>& tissue_values) const;
   // Axis-aligned object-frame bounding box of everything non-background.
   Eigen::AlignedBox3d bounds_mm() const;
   int label_of(const std::string& tissue_name) const;  // -1 if absent
@@ -78,8 +80,9 @@ std::vector<std::string> phantom_names();
 
 // Rasterise value_at onto grid (whose positions are in the object frame), averaging
 // supersample^3 sub-samples per voxel (partial volume). Multithreaded. Returns grid.size() floats.
-std::vector<float> rasterize(const Phantom& p, const Grid3& grid, const std::vector<double>& tissue_values,
-                             int supersample = 4, bool with_texture = true);
+std::vector<float> rasterize(const Phantom& p, const Grid3& grid,
+                             const std::vector<double>& tissue_values, int supersample = 4,
+                             bool with_texture = true);
 // Dominant label per voxel (centre sample), for label maps.
 std::vector<int> rasterize_labels(const Phantom& p, const Grid3& grid);
 

@@ -8,10 +8,10 @@
 namespace pmc::phantoms {
 
 struct CoilElement {
-  Eigen::Vector3d centre_mm;   // loop centre
-  Eigen::Vector3d normal;      // unit loop normal (pointing at the object)
+  Eigen::Vector3d centre_mm;  // loop centre
+  Eigen::Vector3d normal;     // unit loop normal (pointing at the object)
   double radius_mm = 60;
-  double phase_rad = 0;        // constant receive phase of the channel
+  double phase_rad = 0;  // constant receive phase of the channel
 };
 
 struct ScannerGeometry {
@@ -19,12 +19,13 @@ struct ScannerGeometry {
   double gravity_mps2 = 9.80665;
   Eigen::Vector3d b0_nominal{0, 0, 1};        // configuration values, not literals in code
   Eigen::Vector3d gravity_nominal{0, -1, 0};  // direction of g (pointing down)
-  // Imperfections: B0 tilted from gradient Z about an axis in XY; gravity tilted out of the YZ plane.
+  // Imperfections: B0 tilted from gradient Z about an axis in XY; gravity tilted out of the YZ
+  // plane.
   double b0_tilt_deg = 0;
   double b0_tilt_azimuth_deg = 0;
   double gravity_tilt_deg = 0;
   std::vector<CoilElement> coils;
-  double b1_gradient_per_mm = 0;   // B1+ scale = 1 + quadratic/linear terms below (scanner fixed)
+  double b1_gradient_per_mm = 0;  // B1+ scale = 1 + quadratic/linear terms below (scanner fixed)
   Eigen::Vector3d b1_linear_per_mm = Eigen::Vector3d::Zero();
   double b1_quadratic_per_mm2 = 0;
   // Shim residual (scanner fixed): offset + linear + quadratic, in Hz.

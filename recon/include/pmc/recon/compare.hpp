@@ -38,7 +38,8 @@ struct ComparisonMetrics {
 ComparisonMetrics compare_images(const Image3& a, const Image3& ref, const SsimSettings& ssim = {});
 
 double nrmse(const Image3& a, const Image3& ref, const std::vector<unsigned char>& mask);
-double ssim(const Image3& a, const Image3& ref, const std::vector<unsigned char>& mask, const SsimSettings& s = {});
+double ssim(const Image3& a, const Image3& ref, const std::vector<unsigned char>& mask,
+            const SsimSettings& s = {});
 // Mean gradient magnitude (central differences, one-sided at the borders, per mm) over mask.
 double edge_strength(const Image3& img, const std::vector<unsigned char>& mask);
 

@@ -24,12 +24,17 @@ struct Image3 {
   float& at(int i, int j, int k) { return data[index(i, j, k)]; }
   float at(int i, int j, int k) const { return data[index(i, j, k)]; }
   Eigen::Vector3d position_mm(double i, double j, double k) const {
-    return origin_mm + direction * Eigen::Vector3d(i * spacing_mm.x(), j * spacing_mm.y(), k * spacing_mm.z());
+    return origin_mm +
+           direction * Eigen::Vector3d(i * spacing_mm.x(), j * spacing_mm.y(), k * spacing_mm.z());
   }
 };
 
-inline Eigen::Vector3d lps_from_scanner(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()}; }
-inline Eigen::Vector3d scanner_from_lps(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()}; }
+inline Eigen::Vector3d lps_from_scanner(const Eigen::Vector3d& v) {
+  return {-v.x(), -v.y(), v.z()};
+}
+inline Eigen::Vector3d scanner_from_lps(const Eigen::Vector3d& v) {
+  return {-v.x(), -v.y(), v.z()};
+}
 inline Eigen::Matrix3d lps_from_scanner_matrix() { return Eigen::Vector3d(-1, -1, 1).asDiagonal(); }
 
 }  // namespace pmc::recon

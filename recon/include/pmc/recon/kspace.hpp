@@ -24,32 +24,34 @@ struct HugePageAllocator {
   T* allocate(std::size_t n) { return static_cast<T*>(huge_page_allocate(n * sizeof(T))); }
   void deallocate(T* p, std::size_t) noexcept { std::free(p); }
   template <typename U>
-  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
+  bool operator==(const HugePageAllocator<U>&) const noexcept {
+    return true;
+  }
 };
 using SampleVector = std::vector<std::complex<float>, HugePageAllocator<std::complex<float>>>;
 
 struct KSpaceLine {
-  int step1 = 0;  // phase-encode index j (idx.kspace_encode_step_1), 0..ny-1
-  int step2 = 0;  // partition index p (idx.kspace_encode_step_2), 0..nz-1
-  std::uint32_t scan_counter = 0;        // TR index ℓ
-  std::uint32_t time_stamp_ticks = 0;    // acquisition_time_stamp, 2.5 ms ticks
-  double echo_time_s = 0;                // user_float[0]: echo time in scan seconds
+  int step1 = 0;                       // phase-encode index j (idx.kspace_encode_step_1), 0..ny-1
+  int step2 = 0;                       // partition index p (idx.kspace_encode_step_2), 0..nz-1
+  std::uint32_t scan_counter = 0;      // TR index ℓ
+  std::uint32_t time_stamp_ticks = 0;  // acquisition_time_stamp, 2.5 ms ticks
+  double echo_time_s = 0;              // user_float[0]: echo time in scan seconds
   std::uint64_t flags = 0;
-  Eigen::Vector3d read_dir_s{1, 0, 0};   // columns of G·P in S
+  Eigen::Vector3d read_dir_s{1, 0, 0};  // columns of G·P in S
   Eigen::Vector3d phase_dir_s{0, 1, 0};
   Eigen::Vector3d slice_dir_s{0, 0, 1};
   Eigen::Vector3d position_mm_s{0, 0, 0};  // FOV centre in S
 };
 
 struct KSpace {
-  int nro = 0;     // readout samples per line (2·nx)
-  int nx = 0;      // reconstructed readout matrix
-  int ny = 0;      // phase-encode lines
-  int nz = 0;      // partitions
+  int nro = 0;  // readout samples per line (2·nx)
+  int nx = 0;   // reconstructed readout matrix
+  int ny = 0;   // phase-encode lines
+  int nz = 0;   // partitions
   int ncoils = 0;
   Eigen::Vector3d fov_mm{0, 0, 0};  // reconstructed FOV (FOVx, FOVy, FOVz)
   double tr_ms = 0, te_ms = 0, flip_angle_deg = 0;
-  double dwell_us = 0;              // sample_time_us of the first line
+  double dwell_us = 0;  // sample_time_us of the first line
   std::vector<KSpaceLine> lines;
   // Samples, line-major then ISMRMRD's channel-major: data[(line·ncoils + c)·nro + n].
   SampleVector data;

@@ -34,10 +34,11 @@ enum class RegistrationScales { kPhysicalShift, kGaussNewtonDiagonal };
 // Intensity preprocessing, applied alike to both images before the moments initialisation and the
 // metric. kFlatten divides each image by its own masked local mean (Gaussian flatten_sigma_mm, on a
 // coarse grid): a smooth multiplicative field fixed in the scanner frame — receive-coil
-// sum-of-squares shading, B1+ — otherwise pulls mean squares towards zero motion (docs/registration.md).
-// The Gaussian is flatten_sigma_voxels × the largest voxel spacing: small enough to take out a field
-// that varies over the object, several voxels wide so that its sampled kernel is still ~isotropic
-// (it must commute with the rotation; 1.4×1.4×4 mm voxels at σ = 4 mm lose 0.2°).
+// sum-of-squares shading, B1+ — otherwise pulls mean squares towards zero motion
+// (docs/registration.md). The Gaussian is flatten_sigma_voxels × the largest voxel spacing: small
+// enough to take out a field that varies over the object, several voxels wide so that its sampled
+// kernel is still ~isotropic (it must commute with the rotation; 1.4×1.4×4 mm voxels at σ = 4 mm
+// lose 0.2°).
 enum class RegistrationIntensity { kAsIs, kFlatten };
 
 struct RegistrationSettings {
@@ -70,14 +71,15 @@ struct RegistrationSettings {
   // The coarse levels do the work; the finest level starts small and only polishes.
   std::vector<double> first_step_mm{1.0, 0.3, 0.1};
   std::vector<double> min_step_mm{0.05, 0.02, 0.01};
-  double gradient_tolerance = 0;  // on the scaled gradient, whose units depend on the scales: 0 = off
+  double gradient_tolerance =
+      0;  // on the scaled gradient, whose units depend on the scales: 0 = off
   int max_iterations_per_level = 300;
   // Outlier-robust refinement: after the plain registration, voxels whose residual exceeds
-  // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are outliers; they,
-  // dilated by twice the largest voxel spacing, are left out of the samples and the whole pyramid
-  // is re-run from the current pose; repeated robust_passes times. 0 = off.
-  // Residuals below robust_floor × max(fixed) are never outliers: without noise the MAD is tiny
-  // and would otherwise reject the object's edges, which carry the alignment.
+  // robust_cutoff × (1.4826·MAD) — Tukey's biweight zero-weight point at 4.685 — are outliers;
+  // they, dilated by twice the largest voxel spacing, are left out of the samples and the whole
+  // pyramid is re-run from the current pose; repeated robust_passes times. 0 = off. Residuals below
+  // robust_floor × max(fixed) are never outliers: without noise the MAD is tiny and would otherwise
+  // reject the object's edges, which carry the alignment.
   int robust_passes = 0;
   double robust_cutoff = 4.685;
   double robust_floor = 0.3;
@@ -118,7 +120,8 @@ RegistrationResult register_images(const Image3& fixed, const Image3& moving,
 std::string registration_json(const RegistrationResult& r, RegistrationMode mode);
 // Writes registration_json to path via path + ".partial", renamed when complete; pmc::Error
 // (runtime) naming the path on failure.
-void write_registration_json(const RegistrationResult& r, RegistrationMode mode, const std::string& path);
+void write_registration_json(const RegistrationResult& r, RegistrationMode mode,
+                             const std::string& path);
 
 // out(x) = moving(R·x + t) at each voxel x of grid: the moving image brought back onto the fixed
 // grid. Trilinear, 0 outside moving.

@@ -26,8 +26,9 @@ namespace pmc::seqsim {
 class ObjectCache;  // object_cache.hpp
 
 struct Effects {
-  bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false, gradnl = false;
-  static Effects all();   // everything but the opt-in gradnl
+  bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false,
+       gradnl = false;
+  static Effects all();  // everything but the opt-in gradnl
   static Effects none();
   // "all" | "none" | comma list of coils,b0,b1,slab,noise,t2star,gradnl. Throws pmc::Error.
   static Effects parse(const std::string& spec);
@@ -41,8 +42,8 @@ enum class NodeInterpolation { pose, time };
 
 struct EngineOptions {
   Effects effects = Effects::all();
-  int n_coils = 8;              // receive channels when effects.coils (else one ideal channel)
-  double snr = 40;              // mean flesh signal / noise SD of the stationary combined image
+  int n_coils = 8;  // receive channels when effects.coils (else one ideal channel)
+  double snr = 40;  // mean flesh signal / noise SD of the stationary combined image
   std::uint64_t seed = 1;
   int threads = 2;
   int supersample = 3;          // partial-volume sub-samples per axis of the fine raster
@@ -54,46 +55,50 @@ struct EngineOptions {
   // 10–15 % cheaper, but FFTW then rounds a chunk of 1 basis differently from a chunk of several,
   // so the k-space would depend on the memory budget's chunk layout (docs/engine.md).
   double sigma = 2.0;
-  int readout_segments = 4;     // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
-  // Time nodes (docs/engine.md): neighbouring nodes at most the spacing apart, and every line between
-  // them within the tolerance of the pose interpolated between them.
-  double node_rotation_deg = 3.0;     // coils vs exact, 0→8° sweep: 4.8e-4 at 2°, 4.9e-4 at 3°, 6.5e-4 at 4°, 2.8e-3 at 8°
+  int readout_segments =
+      4;  // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
+  // Time nodes (docs/engine.md): neighbouring nodes at most the spacing apart, and every line
+  // between them within the tolerance of the pose interpolated between them.
+  double node_rotation_deg =
+      3.0;  // coils vs exact, 0→8° sweep: 4.8e-4 at 2°, 4.9e-4 at 3°, 6.5e-4 at 4°, 2.8e-3 at 8°
   double node_translation_mm = 1.2;
-  double node_tolerance_deg = 0.1;    // 3-axis tremor: 6.4e-4 at 0.1°, 9.5e-4 at 0.2°, 1.3e-3 at 0.4°
+  double node_tolerance_deg = 0.1;  // 3-axis tremor: 6.4e-4 at 0.1°, 9.5e-4 at 0.2°, 1.3e-3 at 0.4°
   double node_tolerance_mm = 0.04;
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
-  double coil_table_mm = 4.0;   // receive fields tabulated at this spacing (0 = exact per voxel)
-  double grid_memory_gib = 2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
+  double coil_table_mm = 4.0;  // receive fields tabulated at this spacing (0 = exact per voxel)
+  double grid_memory_gib =
+      2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
   // Static pose baked into the phantom (docs/engine.md): when every line of every plan has the same
   // pose (A, d) and rotation centre c, bitwise, simulate the phantom moved rigidly into that pose,
-  // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if its
-  // fine grid has fewer voxels than the object frame's (a scan held at a rotated pose under G = I:
-  // its k is axis-aligned in the scanner frame, not in the object's). Never for a moving plan, nor
-  // when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which. Off by
+  // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if
+  // its fine grid has fewer voxels than the object frame's (a scan held at a rotated pose under G =
+  // I: its k is axis-aligned in the scanner frame, not in the object's). Never for a moving plan,
+  // nor when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which. Off by
   // default: a still scan compared with moving ones (truth- or tracker-corrected: their k_O is the
   // still scan's) must share their frame and grid, or the comparison carries the raster's grid
   // dependence (1e-2, tests/loop/closed_loop_test.cpp); reproduce turns it on for Fig 8's finals.
   bool bake_static_pose = false;
-  // When every line of every plan reads k_O along the object's x axis (scans corrected with the true
-  // pose from an identity first pose; still scans at the identity without correction): transform
-  // axis by axis, each axis's kernel taps right after its FFT, no oversampled grid (docs/engine.md,
-  // Separable path). The same NUFFT to float rounding; false: the general 3D path (for comparison).
+  // When every line of every plan reads k_O along the object's x axis (scans corrected with the
+  // true pose from an identity first pose; still scans at the identity without correction):
+  // transform axis by axis, each axis's kernel taps right after its FFT, no oversampled grid
+  // (docs/engine.md, Separable path). The same NUFFT to float rounding; false: the general 3D path
+  // (for comparison).
   bool separable_lines = true;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
   // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
   // in that same frame. Scans that are compared with each other (stationary / corrected /
   // uncorrected) must share one: the B0 model depends on the fine grid (docs/reproduce.md) — and
-  // hence one frame (set bake_static_pose the same way for all of them). It must be at least as fine
-  // and as large as the grid the plan needs (fine_grid_for), else simulate() throws.
+  // hence one frame (set bake_static_pose the same way for all of them). It must be at least as
+  // fine and as large as the grid the plan needs (fine_grid_for), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
-  // Opt-in reuse of the raster stage (fine object + coil table) by later scans whose inputs equal an
-  // earlier one's (object_cache.hpp; bit-identical k-space). Null: every scan builds its own. Scans
-  // with a baked static pose neither use nor replace the cached entry.
+  // Opt-in reuse of the raster stage (fine object + coil table) by later scans whose inputs equal
+  // an earlier one's (object_cache.hpp; bit-identical k-space). Null: every scan builds its own.
+  // Scans with a baked static pose neither use nor replace the cached entry.
   std::shared_ptr<ObjectCache> object_cache;
   std::function<void(const std::string&)> progress;  // optional progress lines
-  // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops and
-  // returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
+  // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops
+  // and returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
   const std::atomic<bool>* cancel = nullptr;
   // Called whenever the number of leading lines that are final grows (nodes are in time order).
   std::function<void(int lines_complete)> lines_done;
@@ -102,9 +107,11 @@ struct EngineOptions {
 struct KSpace {
   int n_lines = 0, n_coils = 0, n_samples = 0;
   std::vector<std::complex<float>> data;  // [line][coil][sample] (ISMRMRD channel-major per line)
-  double noise_sd = 0;                    // per complex sample (E|n|² = noise_sd²); 0 without noise
-  int n_lines_complete = 0;               // lines [0, n) are final (n_lines unless cancelled; the rest are zero)
-  std::complex<float>* line(int l) { return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples); }
+  double noise_sd = 0;       // per complex sample (E|n|² = noise_sd²); 0 without noise
+  int n_lines_complete = 0;  // lines [0, n) are final (n_lines unless cancelled; the rest are zero)
+  std::complex<float>* line(int l) {
+    return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples);
+  }
   const std::complex<float>* line(int l) const {
     return data.data() + size_t(l) * size_t(n_coils) * size_t(n_samples);
   }
@@ -115,53 +122,63 @@ struct EngineStats {
   std::array<int, 3> fine_n{}, oversampled_n{};
   Eigen::Vector3d fine_spacing_mm = Eigen::Vector3d::Zero();
   double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;  // wall
-  double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0, cpu_gather = 0;  // process CPU seconds (all threads)
-  double seconds_gradnl = 0, cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
-  bool pose_baked = false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
-  bool object_reused = false;  // the fine object and coil table came from EngineOptions::object_cache
-  bool separable = false;      // the separable path ran (EngineOptions::separable_lines)
+  double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0,
+         cpu_gather = 0;  // process CPU seconds (all threads)
+  double seconds_gradnl = 0,
+         cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
+  bool pose_baked =
+      false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
+  bool object_reused =
+      false;               // the fine object and coil table came from EngineOptions::object_cache
+  bool separable = false;  // the separable path ran (EngineOptions::separable_lines)
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
-// (each chunk is filled, transformed and gathered in turn at every time node) so that one chunk stays
-// within options.grid_memory_gib: as many whole coils (all segments) as fit, at most 32; when not even
-// one coil's segments fit, one coil's segments in equal consecutive groups of as many as fit (at least
-// one). Both give the same k-space bit for bit (docs/engine.md, Chunks).
+// (each chunk is filled, transformed and gathered in turn at every time node) so that one chunk
+// stays within options.grid_memory_gib: as many whole coils (all segments) as fit, at most 32; when
+// not even one coil's segments fit, one coil's segments in equal consecutive groups of as many as
+// fit (at least one). Both give the same k-space bit for bit (docs/engine.md, Chunks).
 struct ChunkLayout {
   int coils_per_chunk = 1, segments_per_chunk = 1;
   int coil_chunks = 1, segment_chunks = 1;  // chunks = coil_chunks × segment_chunks
   int n_chunks() const { return coil_chunks * segment_chunks; }
   int bases() const { return coils_per_chunk * segments_per_chunk; }  // grids a chunk holds
 };
-ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& options, int channels, int segments);
+ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& options,
+                         int channels, int segments);
 
 // Steady-state spoiled-GRE signal of a tissue (PD · Ernst · e^{−TE/T2*}) at flip·b1_scale.
 double steady_state_signal(const phantoms::Tissue& t, const Protocol& p, double b1_scale = 1.0);
 std::vector<double> steady_state_values(const phantoms::Phantom& ph, const Protocol& p);
 
 // Production path.
-KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-                const EngineOptions& options, EngineStats* stats = nullptr);
+KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                const phantoms::ScannerGeometry& scanner, const EngineOptions& options,
+                EngineStats* stats = nullptr);
 
 // The lines the production path places its time nodes at (increasing; one node for a scan without
 // pose-dependent effects or whose poses all stay within the tolerance of the first).
 // Several plans of the same motion — identical protocol, encoding order and poses at the same echo
 // times; only their gradient rotations G differ (e.g. a corrected and an uncorrected scan) — at the
 // cost of one: every time node's fill and FFT serve all of them, each plan's lines are gathered at
-// their own k. The fine grid covers every plan's k, so each result equals simulate() of that plan up
-// to the raster of a (possibly) larger grid; the noise of each is that of simulate() with the same
-// seed. Throws pmc::Error when the plans differ in more than G.
-std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                                    const phantoms::ScannerGeometry& scanner, const EngineOptions& options,
-                                    EngineStats* stats = nullptr);
+// their own k. The fine grid covers every plan's k, so each result equals simulate() of that plan
+// up to the raster of a (possibly) larger grid; the noise of each is that of simulate() with the
+// same seed. Throws pmc::Error when the plans differ in more than G.
+std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
+                                    const phantoms::Phantom& phantom,
+                                    const phantoms::ScannerGeometry& scanner,
+                                    const EngineOptions& options, EngineStats* stats = nullptr);
 
 // The fine grid simulate_shared(plans, …) uses: options.fine_grid if set (checked against what the
-// plans need), else the coarsest grid that resolves every plan's object-frame k and holds the phantom
-// (with gradnl, its apparent displaced object) — in the frame of bakes_static_pose(plans, …): when
-// baked, of the moved phantom and the identity poses. Throws pmc::Error for a fine_grid that is too coarse
-// or too small. For a common grid of several scans, call it with all of their plans.
-phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                              const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+// plans need), else the coarsest grid that resolves every plan's object-frame k and holds the
+// phantom (with gradnl, its apparent displaced object) — in the frame of bakes_static_pose(plans,
+// …): when baked, of the moved phantom and the identity poses. Throws pmc::Error for a fine_grid
+// that is too coarse or too small. For a common grid of several scans, call it with all of their
+// plans.
+phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans,
+                              const phantoms::Phantom& phantom,
+                              const phantoms::ScannerGeometry& scanner,
+                              const EngineOptions& options);
 
 // Whether simulate_shared(plans, …) bakes the plans' static pose into the phantom
 // (EngineOptions::bake_static_pose): options.bake_static_pose, one pose and centre on every line,
@@ -169,9 +186,11 @@ phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans, const p
 bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                        const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
-// Whether simulate_shared(plans, …) takes the separable path (EngineOptions::separable_lines): every
-// line of every plan, in the frame bakes_static_pose picks, reads k_O along the object's x axis.
-bool takes_separable_path(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+// Whether simulate_shared(plans, …) takes the separable path (EngineOptions::separable_lines):
+// every line of every plan, in the frame bakes_static_pose picks, reads k_O along the object's x
+// axis.
+bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
+                          const phantoms::Phantom& phantom,
                           const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
 
 // The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
@@ -185,12 +204,13 @@ struct TimeNodeSummary {
   std::vector<int> lines;
   long gathered_lines = 0;
   long gathered_along_x = 0;  // of which readouts along the object's x axis (the cheaper gather)
-  long phase_slots = 0;       // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
+  long phase_slots =
+      0;  // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
 };
 TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
 
-// Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} · FT[phantom](Aᵀk_S)
-// with the steady-state tissue values. One channel.
+// Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} ·
+// FT[phantom](Aᵀk_S) with the steady-state tissue values. One channel.
 KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom, int threads = 2);
 
 // Noise SD per complex sample that gives `snr` for a mean combined flesh signal `mean_signal`

@@ -20,16 +20,16 @@ class CoilMaps;
 }
 
 struct FineObject {
-  phantoms::Grid3 grid;                          // object frame, Grid3::centred
-  std::vector<float> m0;                         // PD·Ernst·E2*(TE) at nominal flip, partial volume
-  std::vector<std::uint16_t> label;              // centre-sample tissue label
+  phantoms::Grid3 grid;              // object frame, Grid3::centred
+  std::vector<float> m0;             // PD·Ernst·E2*(TE) at nominal flip, partial volume
+  std::vector<std::uint16_t> label;  // centre-sample tissue label
   std::array<std::vector<float>, 6> dipole_ppm;  // xx, yy, zz, xy, xz, yz; empty without b0
   std::vector<std::uint32_t> active;             // voxels with m0 ≠ 0
-  double df_ref_hz = 0;                          // centre frequency: mean object field at the reference pose
+  double df_ref_hz = 0;  // centre frequency: mean object field at the reference pose
   // gradnl (gradnl_warp.hpp): the signal encoded at voxel v comes from x_O(v) + origin_offset_mm[v]
   // (its true position, where coils, B1, slab and shim act); empty = every offset zero.
   std::vector<Eigen::Vector3f> origin_offset_mm;
-  int supersample = 1;                           // raster sub-samples per axis (sets the voxel filter)
+  int supersample = 1;  // raster sub-samples per axis (sets the voxel filter)
 };
 
 // Transfer function of the raster's voxel average at u = k·h (cycles per voxel) per axis: the mean
@@ -44,18 +44,20 @@ inline double voxel_filter(const double u[3], int ss) {
   return f;
 }
 
-// Fine grid: spacing from the object-frame k extent the plan samples, extent from the phantom bounds.
-phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o);
-FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom, const EngineOptions& o,
-                             const phantoms::Grid3& grid);
+// Fine grid: spacing from the object-frame k extent the plan samples, extent from the phantom
+// bounds.
+phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                                 const EngineOptions& o);
+FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                             const EngineOptions& o, const phantoms::Grid3& grid);
 // Six dipole-kernel maps D_ij (ppm of B0 per unit susceptibility ppm), padded FFT with air around.
-std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom, const phantoms::Grid3& grid,
-                                             int threads = 2);
+std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
+                                              const phantoms::Grid3& grid, int threads = 2);
 
 struct PoseFrame {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();  // scanner_from_object
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();     // scanner_from_object
   Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();  // x_S = A·x_O + shift = A(x_O − c) + c + d
-  Eigen::Vector3d b_object{0, 0, 1};                // B0 direction in the object frame, Aᵀ·b̂0
+  Eigen::Vector3d b_object{0, 0, 1};  // B0 direction in the object frame, Aᵀ·b̂0
 };
 
 struct VoxelTerms {
@@ -67,22 +69,26 @@ struct VoxelTerms {
 };
 
 // The receive-field table VoxelPhysics tabulates for an object on `grid` (null without coils or for
-// coil_table_mm = 0: fields exact per voxel). Throws pmc::Error for more channels than coil elements.
+// coil_table_mm = 0: fields exact per voxel). Throws pmc::Error for more channels than coil
+// elements.
 std::shared_ptr<const detail::CoilMaps> make_coil_table(const phantoms::Grid3& grid,
                                                         const phantoms::ScannerGeometry& scanner,
                                                         const Effects& effects, int n_channels,
-                                                        const Eigen::Vector3d& centre_mm, double coil_table_mm,
-                                                        int threads);
+                                                        const Eigen::Vector3d& centre_mm,
+                                                        double coil_table_mm, int threads);
 
 class VoxelPhysics {
  public:
   // coil_table_mm > 0: receive fields tabulated at that spacing (production); 0: exact per voxel.
-  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
+  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
+               const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
+               const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                double coil_table_mm = 0, int threads = 2);
-  // With a table make_coil_table built for obj.grid, these coils and centre (e.g. an ObjectCache's).
-  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom, const phantoms::ScannerGeometry& scanner,
-               const Protocol& protocol, const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
+  // With a table make_coil_table built for obj.grid, these coils and centre (e.g. an
+  // ObjectCache's).
+  VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
+               const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
+               const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                std::shared_ptr<const detail::CoilMaps> coil_table);
   PoseFrame frame(const phantoms::Pose& pose) const;
   int n_channels() const { return n_channels_; }
@@ -95,7 +101,8 @@ class VoxelPhysics {
   double df_ref_hz() const { return df_ref_hz_ ? *df_ref_hz_ : obj_->df_ref_hz; }
   void set_df_ref_hz(double hz) { df_ref_hz_ = hz; }
   // The same physics and per-scan tables (coil table, tissue constants) on another object of the
-  // same grid, e.g. a node's apparent object under gradient nonlinearity. obj must outlive the copy.
+  // same grid, e.g. a node's apparent object under gradient nonlinearity. obj must outlive the
+  // copy.
   VoxelPhysics with_object(const FineObject& obj) const;
 
  private:
@@ -119,7 +126,8 @@ inline std::complex<double> voxel_weight(const VoxelTerms& t, int c, double time
 }
 
 // m0-weighted mean of the susceptibility field (Hz) over the object for B0 direction b_object.
-double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b_object, double larmor_hz_per_ppm);
+double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b_object,
+                            double larmor_hz_per_ppm);
 
 // Direct summation over the fine grid, per line at its exact pose and per sample at its exact time
 // (the test reference; cost lines·samples·voxels). Same output layout as simulate(), without noise.

@@ -2,8 +2,8 @@
 // Type-2 NUFFT from a regular grid of B interleaved complex bases:
 //   F_b(u) = Σ_v f_b(v) · exp(−i2π u·(v − n/2)),  u in cycles per grid sample (|u_a| < 1/2),
 // by an oversampled FFT (σ·n per axis, FFTW float, pruned 1D passes over all bases at once, plans
-// kept with the object) and an exponential-of-semicircle kernel of width W with deapodisation (FINUFFT's ES
-// kernel, β = 2.30·W for σ = 2). Memory layout: grid[(ix + Mx(iy + My·iz))·B + b].
+// kept with the object) and an exponential-of-semicircle kernel of width W with deapodisation
+// (FINUFFT's ES kernel, β = 2.30·W for σ = 2). Memory layout: grid[(ix + Mx(iy + My·iz))·B + b].
 #include <array>
 #include <cmath>
 #include <complex>
@@ -17,15 +17,15 @@ namespace pmc::seqsim {
 namespace detail {
 class PrunedFft3;
 class FirstPassSource;
-}
+}  // namespace detail
 
 class EsKernel {
  public:
   explicit EsKernel(int width = 6, double sigma = 2.0);
   int width() const { return width_; }
-  double operator()(double t) const;    // t in oversampled-grid units, support |t| ≤ W/2
-  float value_f(float t) const;         // the same in float
-  double fourier(double xi) const;      // ∫ φ(t) e^{−i2πξt} dt (real, even)
+  double operator()(double t) const;  // t in oversampled-grid units, support |t| ≤ W/2
+  float value_f(float t) const;       // the same in float
+  double fourier(double xi) const;    // ∫ φ(t) e^{−i2πξt} dt (real, even)
   // The gather's weights: w[q] ≈ φ(t − (first + q)) for q < W, first = ⌈t − W/2⌉, in float from a
   // degree-9 polynomial per tap in the offset (Chebyshev fit in double, Horner over all taps at
   // once): within 1e-7 of φ (φ's maximum is 1), as close as value_f's float exp, at a fraction
@@ -66,7 +66,8 @@ class Nufft3 {
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
   // Points per x row in memory (≥ Mx: rows are padded to the offset between rows at which the
-  // gather measured fastest; the FFT length stays Mx). Point (ix, iy, iz) is at ix + pitch·(iy + My·iz).
+  // gather measured fastest; the FFT length stays Mx). Point (ix, iy, iz) is at ix + pitch·(iy +
+  // My·iz).
   int pitch() const { return px_; }
   static int row_pitch(int mx, int bases);  // the pitch a grid of Mx points a row and B bases takes
   int n_bases() const { return n_bases_; }
@@ -80,14 +81,16 @@ class Nufft3 {
   void load_basis(int b, const std::complex<float>* values) { load_basis(b, values, 0, n_[2]); }
   // Direct access for fillers: the B interleaved slots of fine voxel (i,j,k), and the deapodisation
   // factor to multiply a value by before storing it there.
-  std::complex<float>* slot(int i, int j, int k) { return grid_ + point(i, j, k) * std::size_t(n_bases_); }
+  std::complex<float>* slot(int i, int j, int k) {
+    return grid_ + point(i, j, k) * std::size_t(n_bases_);
+  }
   // Its point index ix + Mx·(iy + My·iz) in the oversampled grid (the slots are B per point).
   std::size_t point(int i, int j, int k) const;
   float deapod(int i, int j, int k) const {
     return deapod_[0][size_t(i)] * deapod_[1][size_t(j)] * deapod_[2][size_t(k)];
   }
-  // Forward FFT of every basis. With a source, the first pass reads its input from it instead of the
-  // fine part of the grid (pruned_fft.hpp: the engine's fill straight from a node's weights).
+  // Forward FFT of every basis. With a source, the first pass reads its input from it instead of
+  // the fine part of the grid (pruned_fft.hpp: the engine's fill straight from a node's weights).
   void transform(const detail::FirstPassSource* source = nullptr);
   // Forward FFT exact only on the marked (y, z) rows, rows[y + My·z] != 0 (every basis, all x); the
   // other rows are left undefined. Cheaper when few rows are read (a time node of a moving scan).
@@ -103,21 +106,24 @@ class Nufft3 {
     return {first_tap(u[1], m_[1]), first_tap(u[2], m_[2])};
   }
   void mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) const;
-  const std::complex<float>* data() const { return grid_; }  // grid[(ix + pitch·(iy + My·iz))·B + b]
+  const std::complex<float>* data() const {
+    return grid_;
+  }  // grid[(ix + pitch·(iy + My·iz))·B + b]
   // out[0..count) = F_b(u) for b in [b0, b0+count). Reentrant (const).
   void interpolate(const double u[3], int b0, int count, std::complex<float>* out) const;
 
   // Lines along x (a readout along an object axis: stationary scans): every sample of a line with
-  // fixed (u_y, u_z) reads the same W × W rows with the same weights. contract_yz sums them once per
-  // line, every basis, over the unwrapped x taps [x_first, x_first + nx); interpolate_x then gathers
-  // a sample of that line with W taps. The same sum as interpolate in another order (float rounding).
+  // fixed (u_y, u_z) reads the same W × W rows with the same weights. contract_yz sums them once
+  // per line, every basis, over the unwrapped x taps [x_first, x_first + nx); interpolate_x then
+  // gathers a sample of that line with W taps. The same sum as interpolate in another order (float
+  // rounding).
   struct XLine {
     int x_first = 0, nx = 0;
     std::vector<float> v;  // [x − x_first][2·B]: re, im of every basis
   };
   int first_x_tap(double ux) const { return first_tap(ux, m_[0]); }
-  // The W kernel weights of axis a at u (cycles per fine sample) into w (room for 16 floats) and the
-  // first tap's unwrapped oversampled index; tap q reads index (first + q) mod M_a.
+  // The W kernel weights of axis a at u (cycles per fine sample) into w (room for 16 floats) and
+  // the first tap's unwrapped oversampled index; tap q reads index (first + q) mod M_a.
   int taps(int a, double u, float* w) const {
     const int first = first_tap(u, m_[size_t(a)]);
     kernel_.weights_f(u * m_[size_t(a)], first, w);
@@ -126,7 +132,8 @@ class Nufft3 {
   void contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const;
   // F_b(ux, u_y, u_z) for b in [b0, b0+count), (u_y, u_z) those of `line`; its x taps must lie in
   // the contracted range. Reentrant (const).
-  void interpolate_x(const XLine& line, double ux, int b0, int count, std::complex<float>* out) const;
+  void interpolate_x(const XLine& line, double ux, int b0, int count,
+                     std::complex<float>* out) const;
 
  private:
   int first_tap(double u, int m) const { return int(std::ceil(u * m - 0.5 * kernel_.width())); }

@@ -27,11 +27,13 @@ class OrientationSource {
 // G = I every TR (no correction: the same motion replayed without updates).
 std::unique_ptr<OrientationSource> make_no_correction();
 // G = A(t_echo)·A(t₀)ᵀ, t₀ the first line's echo time: a perfect, latency-free tracker.
-std::unique_ptr<OrientationSource> make_truth_correction(const phantoms::Trajectory& truth, double t0_s);
+std::unique_ptr<OrientationSource> make_truth_correction(const phantoms::Trajectory& truth,
+                                                         double t0_s);
 // G(t) read from a motion-format CSV (translations ignored), sampled at each line's echo time.
 std::unique_ptr<OrientationSource> make_file_correction(const std::string& csv_path);
 // "none" | "truth" | FILE.csv.
-std::unique_ptr<OrientationSource> make_orientation_source(const std::string& spec, const phantoms::Trajectory& truth,
+std::unique_ptr<OrientationSource> make_orientation_source(const std::string& spec,
+                                                           const phantoms::Trajectory& truth,
                                                            double t0_s);
 
 }  // namespace pmc::seqsim

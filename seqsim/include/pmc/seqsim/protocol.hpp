@@ -1,8 +1,9 @@
 #pragma once
 // 3D RF-spoiled gradient echo protocol and its k-space sampling (docs/CONVENTIONS.md):
-//   readout sample n = 0..Nro-1 (Nro = oversampling·Nx) at k_read = (n − Nro/2)/(oversampling·FOVx),
-//   phase line j at (j − Ny/2)/FOVy, partition p at (p − Nz/2)/FOVz, all in cycles/mm (logical frame L).
-//   Sample time since the line's excitation: TE + (n − Nro/2)·dwell, dwell = 1/(BW_per_pixel·Nro).
+//   readout sample n = 0..Nro-1 (Nro = oversampling·Nx) at k_read = (n −
+//   Nro/2)/(oversampling·FOVx), phase line j at (j − Ny/2)/FOVy, partition p at (p − Nz/2)/FOVz,
+//   all in cycles/mm (logical frame L). Sample time since the line's excitation: TE + (n −
+//   Nro/2)·dwell, dwell = 1/(BW_per_pixel·Nro).
 #include <Eigen/Core>
 #include <array>
 #include <string>
@@ -14,7 +15,7 @@ enum class LineOrder { kPhaseOuter, kPartitionOuter };  // phase outer: ℓ = j�
 
 struct Protocol {
   std::string name = "quick";
-  std::array<int, 3> matrix{80, 64, 16};         // reconstructed read × phase × partition
+  std::array<int, 3> matrix{80, 64, 16};  // reconstructed read × phase × partition
   Eigen::Vector3d voxel_mm{2.0, 2.5, 8.0};
   int readout_oversampling = 2;
   double tr_ms = 7.5;
@@ -22,9 +23,11 @@ struct Protocol {
   double flip_deg = 8;
   double bandwidth_hz_per_pixel = 400;
   LineOrder line_order = LineOrder::kPhaseOuter;
-  double slab_mm = 128;                          // ideal slab along scanner z, centred at the isocentre
+  double slab_mm = 128;  // ideal slab along scanner z, centred at the isocentre
 
-  Eigen::Vector3d fov_mm() const { return voxel_mm.cwiseProduct(Eigen::Vector3d(matrix[0], matrix[1], matrix[2])); }
+  Eigen::Vector3d fov_mm() const {
+    return voxel_mm.cwiseProduct(Eigen::Vector3d(matrix[0], matrix[1], matrix[2]));
+  }
   int n_readout() const { return readout_oversampling * matrix[0]; }
   int n_lines() const { return matrix[1] * matrix[2]; }
   double readout_s() const { return 1.0 / bandwidth_hz_per_pixel; }

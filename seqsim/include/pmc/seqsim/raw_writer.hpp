@@ -5,7 +5,6 @@
 // time in scan seconds. Written as PATH.partial and renamed when complete.
 #include <string>
 
-
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/scan_plan.hpp"
 
@@ -20,13 +19,16 @@ struct RawInfo {
 
 // Throws pmc::Error (bad input) if PATH.partial cannot be created next to PATH.
 void check_writable(const std::string& path);
-void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks, const RawInfo& info);
+void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks,
+                   const RawInfo& info);
 // An interrupted scan: the plan's lines (the first plan.lines.size() of ks, in TR order) into
 // PATH.partial, which is kept (never renamed) and whose header carries the userParameterString
 // incomplete = "interrupted: N of M lines" (M = lines_planned). Returns PATH.partial.
-std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& plan, const KSpace& ks,
-                                     const RawInfo& info, int lines_planned);
+std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& plan,
+                                     const KSpace& ks, const RawInfo& info, int lines_planned);
 
-inline Eigen::Vector3d lps_from_scanner(const Eigen::Vector3d& v) { return {-v.x(), -v.y(), v.z()}; }
+inline Eigen::Vector3d lps_from_scanner(const Eigen::Vector3d& v) {
+  return {-v.x(), -v.y(), v.z()};
+}
 
 }  // namespace pmc::seqsim

@@ -16,18 +16,19 @@ struct LinePlan {
   int phase = 0;      // kspace_encode_step_1
   int partition = 0;  // kspace_encode_step_2
   double t_echo_s = 0;
-  phantoms::Pose pose;                                       // true pose at t_echo_s
-  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();           // applied gradient rotation (scanner frame)
+  phantoms::Pose pose;                              // true pose at t_echo_s
+  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();  // applied gradient rotation (scanner frame)
 };
 
 struct ScanPlan {
   Protocol protocol;
-  Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();       // rotation centre of the motion
-  std::vector<LinePlan> lines;                               // in TR order
+  Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();  // rotation centre of the motion
+  std::vector<LinePlan> lines;                          // in TR order
 };
 
 TrTiming tr_timing(const Protocol& p, int tr);
-ScanPlan plan_scan(const Protocol& protocol, const phantoms::Trajectory& motion, OrientationSource& source);
+ScanPlan plan_scan(const Protocol& protocol, const phantoms::Trajectory& motion,
+                   OrientationSource& source);
 // Stationary plan with a fixed pose and fixed G for every line (tests, calibration).
 ScanPlan plan_fixed(const Protocol& protocol, const phantoms::Pose& pose, const Eigen::Matrix3d& G,
                     const Eigen::Vector3d& centre_mm = Eigen::Vector3d::Zero());

@@ -30,12 +30,12 @@ struct ParserSettings {
 
 // Every byte fed ends up in exactly one of: an accepted packet, resync_bytes, or pending().
 struct ParserCounters {
-  uint64_t bytes = 0;                 // all bytes fed
-  uint64_t good = 0;                  // accepted packets (good_paper + good_extended)
+  uint64_t bytes = 0;  // all bytes fed
+  uint64_t good = 0;   // accepted packets (good_paper + good_extended)
   uint64_t good_paper = 0;
   uint64_t good_extended = 0;
-  uint64_t rejected = 0;              // framed candidates that failed a check (sum of the three below)
-  uint64_t rejected_crc = 0;          // extended: sync + version matched, CRC did not
+  uint64_t rejected = 0;      // framed candidates that failed a check (sum of the three below)
+  uint64_t rejected_crc = 0;  // extended: sync + version matched, CRC did not
   uint64_t rejected_implausible = 0;  // non-finite value or |q| off by more than max_norm_error
   uint64_t rejected_sequence = 0;     // extended: duplicate or backwards sequence number
   uint64_t resync_bytes = 0;          // bytes skipped while hunting for a packet boundary
@@ -51,7 +51,8 @@ class StreamParser {
   // Consumes all `size` bytes; calls `sink` once per accepted packet, in stream order.
   void feed(const uint8_t* data, std::size_t size, double host_time_s, const Sink& sink);
   // Convenience for tests and the virtual loop: appends accepted packets to *out.
-  void feed(const uint8_t* data, std::size_t size, double host_time_s, std::vector<ParsedPacket>* out);
+  void feed(const uint8_t* data, std::size_t size, double host_time_s,
+            std::vector<ParsedPacket>* out);
 
   // Drops buffered partial bytes (counted as resync bytes): call when the byte stream restarts,
   // e.g. after a reconnect, so stale fragments never join new bytes.

@@ -18,27 +18,27 @@ inline constexpr std::size_t kStatsResponseBytes = kResponseBytes + 8 * kStatsCo
 inline constexpr std::size_t kMaxResponseBytes = kStatsResponseBytes;
 
 namespace request_offset {
-inline constexpr std::size_t kMagic = 0;      // u32
-inline constexpr std::size_t kVersion = 4;    // u8
-inline constexpr std::size_t kType = 5;       // u8 RequestType
-inline constexpr std::size_t kReserved = 6;   // u16, must be 0
-inline constexpr std::size_t kRequestId = 8;  // u32, echoed
-inline constexpr std::size_t kReserved2 = 12; // u32, must be 0
+inline constexpr std::size_t kMagic = 0;       // u32
+inline constexpr std::size_t kVersion = 4;     // u8
+inline constexpr std::size_t kType = 5;        // u8 RequestType
+inline constexpr std::size_t kReserved = 6;    // u16, must be 0
+inline constexpr std::size_t kRequestId = 8;   // u32, echoed
+inline constexpr std::size_t kReserved2 = 12;  // u32, must be 0
 }  // namespace request_offset
 
 namespace response_offset {
-inline constexpr std::size_t kMagic = 0;          // u32
-inline constexpr std::size_t kVersion = 4;        // u8
-inline constexpr std::size_t kType = 5;           // u8 RequestType echoed (0 if unknown)
-inline constexpr std::size_t kStatus = 6;         // u8 ResponseStatus
-inline constexpr std::size_t kFlags = 7;          // u8 kFlag*
-inline constexpr std::size_t kRequestId = 8;      // u32
-inline constexpr std::size_t kQuat = 12;          // 4 x f32, w x y z, as stored
-inline constexpr std::size_t kAge = 28;           // u32 age_us, host receipt -> reply, saturating
-inline constexpr std::size_t kDeviceTime = 32;    // u32 device_time_us (kFlagDeviceTime)
-inline constexpr std::size_t kPacketCount = 36;   // u32, low 32 bits of the accepted packet count
-inline constexpr std::size_t kServerTime = 40;    // u64 server_time_us (CLOCK_MONOTONIC)
-inline constexpr std::size_t kStats = 48;         // stats responses only: 10 x u64
+inline constexpr std::size_t kMagic = 0;         // u32
+inline constexpr std::size_t kVersion = 4;       // u8
+inline constexpr std::size_t kType = 5;          // u8 RequestType echoed (0 if unknown)
+inline constexpr std::size_t kStatus = 6;        // u8 ResponseStatus
+inline constexpr std::size_t kFlags = 7;         // u8 kFlag*
+inline constexpr std::size_t kRequestId = 8;     // u32
+inline constexpr std::size_t kQuat = 12;         // 4 x f32, w x y z, as stored
+inline constexpr std::size_t kAge = 28;          // u32 age_us, host receipt -> reply, saturating
+inline constexpr std::size_t kDeviceTime = 32;   // u32 device_time_us (kFlagDeviceTime)
+inline constexpr std::size_t kPacketCount = 36;  // u32, low 32 bits of the accepted packet count
+inline constexpr std::size_t kServerTime = 40;   // u64 server_time_us (CLOCK_MONOTONIC)
+inline constexpr std::size_t kStats = 48;        // stats responses only: 10 x u64
 }  // namespace response_offset
 
 enum class RequestType : uint8_t { kOrientation = 1, kStats = 2 };
@@ -105,13 +105,14 @@ void decode_stats(const uint8_t in[8 * kStatsCounterCount], StatsCounters* stats
 
 // The server's whole request logic: answer one 16-byte request from the store at time now_s.
 struct Answer {
-  std::size_t bytes = 0;           // reply size written to out: 48, or 128 for stats
+  std::size_t bytes = 0;  // reply size written to out: 48, or 128 for stats
   ResponseStatus status = ResponseStatus::kBadMagic;
-  bool close_after = false;        // framing can no longer be trusted: close after replying
+  bool close_after = false;  // framing can no longer be trusted: close after replying
 };
 Answer answer(const uint8_t request[kRequestBytes], const EstimateStore& store, double now_s,
               uint64_t server_time_us, const StatsCounters& stats, uint8_t out[kMaxResponseBytes]);
 
-Response orientation_response(uint32_t request_id, const Snapshot& snapshot, uint64_t server_time_us);
+Response orientation_response(uint32_t request_id, const Snapshot& snapshot,
+                              uint64_t server_time_us);
 
 }  // namespace pmc::tracker::protocol

@@ -24,7 +24,7 @@ struct SourceSettings {
   bool fast = false;                    // kReplay: whole file at start instead of 300 packets/s
   double replay_rate_hz = 300.0;
   PacketFormat format = PacketFormat::kAuto;
-  double reconnect_interval_s = 0.2;    // serial reopen / device TCP reconnect
+  double reconnect_interval_s = 0.2;  // serial reopen / device TCP reconnect
 };
 
 struct TrackerSettings {
@@ -33,10 +33,11 @@ struct TrackerSettings {
   // Peers served (addresses or CIDR prefixes, AllowList); any other connection is closed at accept.
   std::vector<std::string> allow = kLoopbackOnly;
   double stale_timeout_s = kDefaultStaleTimeout_s;
-  double idle_timeout_s = 2.0;          // a connection without a complete valid request for this long is closed
-  std::string log_dir;                  // empty: no logs
+  double idle_timeout_s =
+      2.0;              // a connection without a complete valid request for this long is closed
+  std::string log_dir;  // empty: no logs
   std::size_t log_max_bytes = 64u << 20;
-  bool handle_signals = true;           // SIGINT/SIGTERM stop run()
+  bool handle_signals = true;  // SIGINT/SIGTERM stop run()
 };
 
 class TrackerService {

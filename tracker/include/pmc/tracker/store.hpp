@@ -14,17 +14,17 @@ const char* estimate_status_name(EstimateStatus status);  // "NO_DATA", "OK", "S
 inline constexpr double kDefaultStaleTimeout_s = 0.050;
 
 struct Estimate {
-  firmware::PacketData data{};     // q bit-identical to the newest accepted packet
+  firmware::PacketData data{};  // q bit-identical to the newest accepted packet
   PacketFormat format = PacketFormat::kAuto;
-  double receive_time_s = 0.0;     // host receipt, caller's clock
-  bool has_device_time = false;    // extended packets carry device_time_us and seq
-  uint64_t packet_count = 0;       // accepted packets so far, this one included
+  double receive_time_s = 0.0;   // host receipt, caller's clock
+  bool has_device_time = false;  // extended packets carry device_time_us and seq
+  uint64_t packet_count = 0;     // accepted packets so far, this one included
 };
 
 struct Snapshot {
   EstimateStatus status = EstimateStatus::kNoData;
-  Estimate estimate;               // meaningless when status == kNoData
-  double age_s = 0.0;              // now - receive_time_s (0 with kNoData)
+  Estimate estimate;   // meaningless when status == kNoData
+  double age_s = 0.0;  // now - receive_time_s (0 with kNoData)
 };
 
 class EstimateStore {

@@ -10,8 +10,10 @@ namespace pmc::board {
 // file, in m/s² and T; rows with t_s < skip_before_s are ignored. Errors name file, line, column.
 RawVectors read_raw_log(const std::string& path, double skip_before_s = -1e300);
 
-// Writes PNG via /usr/bin/python3 scripts/plot_calibration.py: raw (scaled by the fit's mean radius)
-// and calibrated points of both sensors against the unit sphere. The points go to PNG.points.csv.
-void plot_calibration(const RawVectors& raw, const DeviceCalibration& cal, const std::string& png_path);
+// Writes PNG via /usr/bin/python3 scripts/plot_calibration.py: raw (scaled by the fit's mean
+// radius) and calibrated points of both sensors against the unit sphere. The points go to
+// PNG.points.csv.
+void plot_calibration(const RawVectors& raw, const DeviceCalibration& cal,
+                      const std::string& png_path);
 
 }  // namespace pmc::board

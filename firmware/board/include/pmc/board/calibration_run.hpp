@@ -44,10 +44,12 @@ RawVectors calibration_samples(const BoardConfig& config, const phantoms::Scanne
 
 // Fit both sensors, and the gyro bias model when gyro samples are given (throws pmc::Error).
 DeviceCalibration fit_calibration(const RawVectors& raw);
-DeviceCalibration run_calibration(const BoardConfig& config, const phantoms::ScannerGeometry& scanner);
+DeviceCalibration run_calibration(const BoardConfig& config,
+                                  const phantoms::ScannerGeometry& scanner);
 
 // A slow tumble (≤ 25 dps about three axes at incommensurate rates) that turns the device through
-// most orientations: `pmcsim device --motion calibration --log L.csv`, then `pmcsim calibrate L.csv`.
+// most orientations: `pmcsim device --motion calibration --log L.csv`, then `pmcsim calibrate
+// L.csv`.
 phantoms::Trajectory calibration_tumble(double duration_s);
 
 // Text file the device loads: key = values lines; written to PATH.partial then renamed.

@@ -13,9 +13,10 @@ class PacketSink {
  public:
   virtual ~PacketSink() = default;
   virtual void write(const std::uint8_t* data, std::size_t size) = 0;
-  virtual void poll() {}                  // accept pending TCP clients and the like
-  virtual std::string describe() const = 0;  // "pty=/dev/pts/3", "tcp=127.0.0.1:5555", "file=out.bin"
-  virtual void finish() {}                // flush; files are renamed from .partial here
+  virtual void poll() {}  // accept pending TCP clients and the like
+  virtual std::string describe()
+      const = 0;            // "pty=/dev/pts/3", "tcp=127.0.0.1:5555", "file=out.bin"
+  virtual void finish() {}  // flush; files are renamed from .partial here
   std::uint64_t dropped_packets() const { return dropped_; }
 
  protected:

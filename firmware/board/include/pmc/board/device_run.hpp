@@ -13,17 +13,17 @@ struct DeviceRunOptions {
   double duration_s = -1;             // scan seconds after scan time 0; < 0: motion's own / 30 s
   std::string pty_link;               // with use_pty
   bool use_pty = false;
-  std::string tcp;                    // ADDR:PORT
-  std::string out;                    // FILE
-  bool realtime = false;              // file output paced too
+  std::string tcp;        // ADDR:PORT
+  std::string out;        // FILE
+  bool realtime = false;  // file output paced too
   PacketFormat packet = PacketFormat::kPaper;
   Imperfections imperfections = Imperfections::kAll;
   double scan_tr_ms = 7.5;
-  double scan_s = -1;                 // < 0: the whole duration
+  double scan_s = -1;  // < 0: the whole duration
   double pre_roll_s = 5;
   std::uint64_t seed = 1;
-  std::string log;                    // CSV, first nine columns fixed
-  std::string calibration;            // file from `pmcsim calibrate`; empty: in-process run
+  std::string log;          // CSV, first nine columns fixed
+  std::string calibration;  // file from `pmcsim calibrate`; empty: in-process run
 };
 
 struct DeviceRunSummary {

@@ -18,6 +18,7 @@ struct EllipsoidFit {
 
 // Throws pmc::Error (bad input) naming `what` for fewer than 9 points, non-finite values,
 // coplanar points or data no ellipsoid fits.
-EllipsoidFit fit_ellipsoid(const std::vector<Eigen::Vector3d>& points, const std::string& what = "points");
+EllipsoidFit fit_ellipsoid(const std::vector<Eigen::Vector3d>& points,
+                           const std::string& what = "points");
 
 }  // namespace pmc::board

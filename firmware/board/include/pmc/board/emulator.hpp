@@ -28,21 +28,22 @@ struct DeviceConfig {
   BoardConfig board = make_board_config(Imperfections::kAll);
   firmware::FilterSettings filter = firmware::kDefaultFilterSettings;  // b0/g set from the scanner
   PacketFormat packet = PacketFormat::kPaper;
-  double pre_roll_s = 5.0;          // held still from power-up to scan time 0
-  double baud = 460800;             // 8N1: 10 bits a byte
-  double filter_time_s = 0.9e-3;    // sample ready -> first byte out (the paper's ~900 µs)
+  double pre_roll_s = 5.0;              // held still from power-up to scan time 0
+  double baud = 460800;                 // 8N1: 10 bits a byte
+  double filter_time_s = 0.9e-3;        // sample ready -> first byte out (the paper's ~900 µs)
   ScanActivity scan{0.0075, 0.0, 0.0};  // vibration and gradient fields only inside [start, end)
-  Eigen::Quaterniond q_object_from_device{Eigen::AngleAxisd(0.35, Eigen::Vector3d(0.2, 1.0, 0.4).normalized())};
+  Eigen::Quaterniond q_object_from_device{
+      Eigen::AngleAxisd(0.35, Eigen::Vector3d(0.2, 1.0, 0.4).normalized())};
   std::optional<DeviceCalibration> calibration;  // empty: run the calibration in-process
 
   static DeviceConfig defaults(Imperfections imp, std::uint64_t seed = 1);
 };
 
 struct EmittedPacket {
-  std::uint64_t index = 0;          // sample number since power-up
-  double sample_time_s = 0;         // scan time the sensors sampled (true clock)
-  double send_end_time_s = 0;       // scan time its last byte leaves the UART
-  firmware::PacketData data{};      // what was encoded (est q, raw counts, seq, device time)
+  std::uint64_t index = 0;      // sample number since power-up
+  double sample_time_s = 0;     // scan time the sensors sampled (true clock)
+  double send_end_time_s = 0;   // scan time its last byte leaves the UART
+  firmware::PacketData data{};  // what was encoded (est q, raw counts, seq, device time)
   std::array<std::uint8_t, firmware::kMaxPacketBytes> bytes{};
   std::size_t size = 0;
   Eigen::Quaterniond true_q_scanner_from_device = Eigen::Quaterniond::Identity();  // A(t)·B
@@ -81,9 +82,12 @@ class DeviceEmulator {
 // Relative-rotation errors as correction uses them (rad): angle of the error between the
 // estimated R̂(t)·R̂(t₀)ᵀ and the true A(t)·A(t₀)ᵀ, and its full geodesic size.
 double relative_angle_error_rad(const Eigen::Quaterniond& est_t, const Eigen::Quaterniond& est_t0,
-                                const Eigen::Quaterniond& true_t, const Eigen::Quaterniond& true_t0);
-double relative_geodesic_error_rad(const Eigen::Quaterniond& est_t, const Eigen::Quaterniond& est_t0,
-                                   const Eigen::Quaterniond& true_t, const Eigen::Quaterniond& true_t0);
+                                const Eigen::Quaterniond& true_t,
+                                const Eigen::Quaterniond& true_t0);
+double relative_geodesic_error_rad(const Eigen::Quaterniond& est_t,
+                                   const Eigen::Quaterniond& est_t0,
+                                   const Eigen::Quaterniond& true_t,
+                                   const Eigen::Quaterniond& true_t0);
 Eigen::Quaterniond to_eigen_wxyz(const float q_wxyz[4]);
 
 }  // namespace pmc::board

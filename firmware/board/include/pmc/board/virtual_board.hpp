@@ -13,8 +13,8 @@
 namespace pmc::board {
 
 struct BoardSample {
-  firmware::RawSample counts;     // what the firmware reads and the packets carry
-  Eigen::Vector3d accel_mps2;     // the same values before quantisation (range clipping applied)
+  firmware::RawSample counts;  // what the firmware reads and the packets carry
+  Eigen::Vector3d accel_mps2;  // the same values before quantisation (range clipping applied)
   Eigen::Vector3d gyro_rad_s;
   Eigen::Vector3d mag_T;
 };

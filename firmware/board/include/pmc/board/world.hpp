@@ -12,18 +12,18 @@
 namespace pmc::board {
 
 struct WorldState {
-  Eigen::Quaterniond q_scanner_from_device;  // physical (creep and vibration included)
-  Eigen::Vector3d omega_device_rad_s;        // angular velocity in the device frame
+  Eigen::Quaterniond q_scanner_from_device;     // physical (creep and vibration included)
+  Eigen::Vector3d omega_device_rad_s;           // angular velocity in the device frame
   Eigen::Vector3d specific_force_scanner_mps2;  // a − g, what an accelerometer measures
-  Eigen::Vector3d b0_scanner;                // unit
-  double b_magnitude_T = 3.0;                // |B0 + gradient field| at the device
+  Eigen::Vector3d b0_scanner;                   // unit
+  double b_magnitude_T = 3.0;                   // |B0 + gradient field| at the device
 };
 
 // The scan's gradient activity: vibration and field changes only for first_tr_s <= t < end_s.
 struct ScanActivity {
   double tr_s = 0.0075;
-  double start_s = 0;     // scan time of the first TR
-  double end_s = 0;       // end of the last TR; end_s <= start_s: no scan activity
+  double start_s = 0;  // scan time of the first TR
+  double end_s = 0;    // end of the last TR; end_s <= start_s: no scan activity
 };
 
 // Tilts of ScannerGeometry set from the board profile (0 unless mech.scanner_tilts): call this on
@@ -34,8 +34,8 @@ class World {
  public:
   // t_power_s: scan time of power-up (−pre-roll). q_object_from_device: the mount B (v_O = B·v_D).
   World(const phantoms::Trajectory& motion, const phantoms::ScannerGeometry& scanner,
-        const BoardConfig& config, const Eigen::Quaterniond& q_object_from_device, ScanActivity scan,
-        double t_power_s);
+        const BoardConfig& config, const Eigen::Quaterniond& q_object_from_device,
+        ScanActivity scan, double t_power_s);
   WorldState at(double t_scan_s) const;
   // A(t)·B, the truth correction is judged against (no creep, no vibration).
   Eigen::Quaterniond true_scanner_from_device(double t_scan_s) const;
@@ -44,7 +44,9 @@ class World {
  private:
   Eigen::Quaterniond physical_orientation(double t_scan_s) const;
   Eigen::Vector3d device_position_m(double t_scan_s) const;
-  bool scanning(double t_scan_s) const { return t_scan_s >= scan_.start_s && t_scan_s < scan_.end_s; }
+  bool scanning(double t_scan_s) const {
+    return t_scan_s >= scan_.start_s && t_scan_s < scan_.end_s;
+  }
 
   const phantoms::Trajectory& motion_;
   BoardConfig config_;
