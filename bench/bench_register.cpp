@@ -130,8 +130,8 @@ void BM_PmcRigidWholeImage(benchmark::State& state) {  // no object region, ever
   run_pmc(state, s);
 }
 
-// Last session's schedule on today's pyramid: every level starts at 1 mm and polishes to 5 µm,
-// every voxel of the whole image.
+// The earlier, uniform schedule on the current pyramid: every level starts at 1 mm and polishes to
+// 5 µm, every voxel of the whole image (what the per-level steps and the object region save).
 void BM_PmcRigidLastSessionSchedule(benchmark::State& state) {
   RegistrationSettings s;
   s.sampling = pmc::recon::RegistrationSampling::kFull;
@@ -156,7 +156,7 @@ void BM_PmcRigidMattes(benchmark::State& state) {
   run_pmc(state, s);
 }
 
-// What reproduce uses for Table I: both images divided by their masked local mean first (issue 6).
+// What reproduce uses for Table I: both images divided by their masked local mean first (docs/registration.md).
 void BM_PmcRigidFlatten(benchmark::State& state) {
   RegistrationSettings s;
   s.intensity = pmc::recon::RegistrationIntensity::kFlatten;

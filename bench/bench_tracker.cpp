@@ -1,4 +1,4 @@
-// Tracker benchmarks (issue 4's performance section). Prints one table; all figures measured in
+// Tracker benchmarks (docs/tracker-protocol.md, Performance). Prints one table; all figures measured in
 // the same run on loopback. Usage: bench_tracker [--quick] [google-benchmark flags]
 #include <benchmark/benchmark.h>
 #include <fcntl.h>

@@ -1,6 +1,6 @@
 #pragma once
 // Loopback helpers for bench_tracker: a minimal blocking echo server (the floor), blocking
-// request/reply clients, and the abusive clients of the tracker issue.
+// request/reply clients, and abusive clients (idle, junk, drip, flood).
 #include <atomic>
 #include <cstdint>
 #include <thread>
@@ -37,7 +37,7 @@ struct LoadResult {
 LoadResult run_load(uint16_t port, int clients, int per_client, const uint8_t* request,
                     bool (*check)(const uint8_t* reply));
 
-// Abuse from the tracker issue, until stop: connections opened and abandoned, junk, wrong sizes,
+// Abuse until stop: connections opened and abandoned, junk, wrong sizes,
 // bad versions, one byte per interval. Bounded: at most max_open abandoned connections held.
 class Abuser {
  public:

@@ -30,7 +30,7 @@ const char* kUsage =
     "          --snr 40 --effects all (= coils,b0,b1,slab,noise,t2star; gradnl is opt-in) --seed "
     "1\n"
     "          --threads 2 -o scan.h5\n"
-    "Closed loop (issue 5): --correction tracker [--clock virtual|realtime] [--tracker ADDR:PORT]\n"
+    "Closed loop: --correction tracker [--clock virtual|realtime] [--tracker ADDR:PORT]\n"
     "          [--epoch-unix-s T] [--imperfections all|calibratable|none] [--miss-policy "
     "hold|reference|abort]\n"
     "          [--query-offset-ms X] [--log SCANLOG.csv]. virtual (default) runs device, link, "

@@ -57,7 +57,7 @@ function(pmc_add_fuzzer name)
   add_dependencies(fuzzers ${name})
 endfunction()
 
-# ---- tracker parser / request decoder targets (tracker helper) ----
+# ---- tracker parser / request decoder targets ----
 # libFuzzer targets (clang only; top-level adds this folder when PMC_BUILD_FUZZ=ON):
 #   cmake -S . -B build/fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
 #     -DPMC_BUILD_FUZZ=ON -DPMC_BUILD_BENCH=OFF && cmake --build build/fuzz --target fuzz_parser fuzz_request
@@ -86,8 +86,8 @@ if(TARGET fuzz_parser)
   add_dependencies(fuzzers fuzz_parser fuzz_request)
 endif()
 
-# Every fuzz_*.cmake beside this file adds its targets (one file per owner, so helpers never
-# edit each other's lines).
+# Every fuzz_*.cmake beside this file adds its targets (one file per area, so a new target never
+# edits another area's lines).
 file(GLOB PMC_FUZZ_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 foreach(f ${PMC_FUZZ_CMAKE})
   include(${f})

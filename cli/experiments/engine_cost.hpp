@@ -44,8 +44,8 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
                        const seqsim::ScanPlan* grid_plan = nullptr);
 
 // CPU seconds (user + sys, all threads) per unit of work. Fitted to the stage times in scans.csv of
-// the full `reproduce all` of session 6 (2026-12-13 00:34–00:44, idle 2 cores, 1010 CPU-s in all;
-// docs/reproduce.md, "Cost model"): every fill + FFT and gather figure below is from that run.
+// a full `reproduce all` on 2 idle cores (1010 CPU-s in all; docs/performance.md, docs/reproduce.md
+// "Cost model"): every fill + FFT and gather figure below is from that run.
 struct CostModel {
   // Raster (ss³) + labels + dipole maps + coil table, per fine voxel, when the scan builds its
   // object (fig8 308×190×66: 8.6–9.5 CPU-s). A scan of the same grid group as an earlier one
@@ -57,9 +57,10 @@ struct CostModel {
   // 32 slots × 625×384×135) 7.2 CPU-s, fig9-severe (50 nodes, 32 × 720×432×180) 121 CPU-s;
   // fig9-moderate / strong (29 nodes) 39 / 53 (model 48 / 54), fig8 corrected scans (3–9 nodes)
   // 8.4–19.4 (model 9.9–17.9).
-  // Session 8 (contiguous pass layout, FFT lengths for FFTW's speed, fft_sizes.hpp): both scaled by
-  // 0.63, the measured fill + FFT of a full `reproduce all` (297 CPU-s) over the old constants'
-  // estimate for the same scans (472); the gather constants are as fitted.
+  // Since the contiguous pass layout and the FFT lengths chosen for FFTW's speed, both are scaled
+  // by 0.63, the measured fill + FFT of a full `reproduce all` (297 CPU-s) over the fitted
+  // constants' estimate for the same scans (472; docs/performance.md); the gather constants are as
+  // fitted.
   double fft_fill_s_per_point = 0.82e-9;
   double fft_rows_s_per_point = 3.5e-9;
   // Gather, per sample and coil group (one kernel gather serves the group's coils), a + b·coils:
@@ -68,13 +69,13 @@ struct CostModel {
   double gather_s_per_call = 1.8e-7;
   double gather_s_per_call_coil = 1.2e-7;
   // Readouts along the object's x axis ((y, z) taps contracted once per line): fig9 stationary,
-  // session 5, 4.1 CPU-s for 11.2 M sample-groups against 7.8 per sample.
+  // 4.1 CPU-s for 11.2 M sample-groups against 7.8 per sample (docs/performance.md).
   double gather_along_x_factor = 0.53;
   // Page faults of the grid: its block is kept for the next scan (seqsim::release_grid_memory), so
   // only growth faults; 50 s of system time in the whole run.
   double first_touch_s_per_gib = 0.5;
   double recon_s_per_sample = 3.0e-8;  // SoS recon, per coil-sample
-  // The separable path (session 9; fig9-moderate truth, 33 nodes, and fig9 still truth, 1 node,
+  // The separable path (fig9-moderate truth, 33 nodes, and fig9 still truth, 1 node,
   // both 304×189×59 and 8 coils × 4 segments, idle 2 cores): node weights per fine voxel and node
   // (3.65 CPU-s / 33 nodes); y and z passes per fine voxel × basis × node (the y FFTs) plus per y
   // slot × fine (x, z) column × basis (the y taps and the z pass): 6.3 and 3.4 CPU-s; x pass and

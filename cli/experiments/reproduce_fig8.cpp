@@ -137,7 +137,7 @@ void run_fig8(Context& ctx) {
     post_task(ctx, [&ctx, &rows, t, k, img, motion, protocol, stem, name, figs, reg_threads] {
       recon::RegistrationSettings rigid;
       // Coil sum-of-squares shading and B1+ stay in the scanner frame while the object turns: plain
-      // mean squares is pulled towards zero motion (issue 6, docs/registration.md).
+      // mean squares is pulled towards zero motion (docs/registration.md).
       rigid.intensity = recon::RegistrationIntensity::kFlatten;
       rigid.threads = reg_threads;
       const auto& im = *img;

@@ -29,7 +29,7 @@ int even_fft_size(int n) {
 }
 
 // On transparent huge pages (2 MiB-aligned, so aligned for FFTW too): the two ~90 MB buffers of a
-// fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages on this VM.
+// fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages (docs/performance.md).
 struct FftwBuffer {
   explicit FftwBuffer(size_t n)
       : p(static_cast<std::complex<float>*>(

@@ -123,9 +123,9 @@ inline LineK line_k(const Protocol& p, const LinePlan& l, const Eigen::Matrix3d&
   return k;
 }
 // The chunk's bases from the node's weights, straight into the first FFT pass's buffers: slot
-// (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero (what the
-// grid's fine part held after a clear and a scatter, before session 9: the same values, so the same
-// bits).
+// (s − s0)·stride + c of a voxel = coil_c · phasor_s, the chunk's unused slots zero: the values a
+// clear of the grid's fine part and a scatter into it would put there, so the same bits, without
+// the clear and the scatter.
 class NodeSource final : public FirstPassSource {
  public:
   // n, m: the fine and oversampled sizes; bases: interleaved per point (a chunk's stride ×

@@ -46,7 +46,7 @@ using core::kHugePage;
 
 // One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
 // runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of
-// system time per scan on this VM (the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
+// system time per scan (docs/performance.md: the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
 // a fig9 scan's profile). The block's stale contents are never read: the FFT's first pass reads the
 // fine part (cleared and loaded by load_basis, or not read at all with a FirstPassSource), later
 // passes only what earlier ones wrote, and the gather only the rows produced (its over-read of ≤ 2
@@ -260,9 +260,9 @@ void Nufft3::mark_rows(const std::array<int, 2>& first, std::uint8_t* rows) cons
 
 namespace {
 
-// The gather's tap loops. Until session 5 the widths of 1 and 2 coils × 2 segments (4 and 8 floats)
-// ran a runtime-sized loop: compiled per width they are 3.4× faster on a fig8 scan's gather
-// (54.5 → 15.8 CPU-s; bench_seqsim BM_GatherInOrder for the widths of 1–3 coils).
+// The gather's tap loops, compiled for every width (a chunk's count of bases): against one
+// runtime-sized loop they are 3.4× faster on a fig8 scan's gather (54.5 → 15.8 CPU-s,
+// docs/performance.md; bench_seqsim BM_GatherInOrder for the widths of 1–3 coils).
 // Four floats at a time with explicit fused multiply-adds: every width (a chunk's count of bases)
 // does the same operations on each float, so a layout that gathers a sample's bases in two calls
 // (gather_lines' carry) gives the same bits as one call — auto-vectorised loops did not (GCC chose

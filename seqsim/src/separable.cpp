@@ -66,7 +66,7 @@ struct SeparableNode::Impl {
   std::vector<cfloat*> buffers;  // per thread: input, output
   // The y pass's and the z pass's results. Kept from node to node and grown without copying, on
   // huge pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page,
-  // 0.2–0.4 s a node on this VM.
+  // 0.2–0.4 s a node (docs/performance.md).
   struct Buffer {
     cfloat* p = nullptr;
     size_t capacity = 0;

@@ -29,7 +29,7 @@ double env_seconds(const char* name, double fallback) {
 
 void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
 
-// Byte errors at 1e-3 on an extended stream replayed at 300 packets/s for the full minute
+// Byte errors at 1e-3 on an extended stream replayed at 300 packets/s for a full minute
 // (PMC_E2E_BYTE_ERROR_S overrides the 60 s). Every estimate served while it plays must
 // come from an intact packet, newest first; the counters must match the damage exactly.
 TEST(TrackerFaults, ByteErrorsNeverServeACorruptEstimateAndCountersAreExact) {

@@ -1,5 +1,5 @@
-// The closed loop in real time with three processes (issue 5's "Real time" acceptance, issue 7's
-// tracker-killed fault): device → pty → tracker ← TCP ← scan on the TR grid. Nothing here asserts a
+// The closed loop in real time with three processes (docs/realtime.md) and the tracker-killed fault
+// (docs/RELIABILITY.md): device → pty → tracker ← TCP ← scan on the TR grid. Nothing here asserts a
 // duration; the lower bound on the outage's misses follows from the test's own one-second wait.
 #include <gtest/gtest.h>
 

@@ -79,7 +79,7 @@ void report(const char* what, const Case& c) {
 
 }  // namespace
 
-// Error limit 1e-2 normwise (the B0 limit; gradnl moves signal like B0 does): the
+// Error limit 1e-2 normwise (the B0 effect tests' limit; gradnl moves signal like B0 does): the
 // production path rasterises the warped cells analytically while the reference moves the regular
 // cells as points, so they differ by the raster's partial-volume error (~1e-3 at h = 2 mm,
 // docs/engine.md) plus the coil table (5e-4) and the node interpolation. The effect itself must be

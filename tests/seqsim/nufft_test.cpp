@@ -328,7 +328,7 @@ TEST(Nufft, OversampledLengthsAreSmoothAndAtMostAFifthLonger) {
     ASSERT_GE(m, target) << n;
     ASSERT_LE(m, std::max(smallest_smooth(target), target + target / 5)) << n << " -> " << m;
   }
-  // fig9 stationary, fig9-moderate, fig9-severe fine grids (docs/engine.md, "Session 8")
+  // fig9 stationary, fig9-moderate, fig9-severe fine grids (docs/engine.md, "FFT lengths")
   EXPECT_EQ(Nufft3::oversampled_size({304, 189, 59}, 2.0, 7), (std::array<int, 3>{640, 384, 120}));
   EXPECT_EQ(Nufft3::oversampled_size({325, 197, 64}, 2.0, 7), (std::array<int, 3>{768, 400, 128}));
   EXPECT_EQ(Nufft3::oversampled_size({357, 208, 86}, 2.0, 7), (std::array<int, 3>{720, 432, 192}));

@@ -1,4 +1,4 @@
-// Security of the query port (issue 7): loopback by default, an allow-list for remote scanners,
+// Security of the query port (docs/RELIABILITY.md): loopback by default, an allow-list for remote scanners,
 // malformed-only connections closed like idle ones, a bad allow-list rejected up front.
 #include <gtest/gtest.h>
 

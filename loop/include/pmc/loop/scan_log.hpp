@@ -1,5 +1,5 @@
 #pragma once
-// Per-TR scan log (issue 5's contract): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample
+// Per-TR scan log (docs/realtime.md): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample
 // → gradient update, err = ∠(applied, ideal); the summary line closes both stdout and the file.
 #include <Eigen/Geometry>
 #include <string>

@@ -12,7 +12,7 @@ namespace pmc::recon {
 
 // Allocator for the big sample buffers: blocks of >= 8 MiB are 2 MiB aligned and advised to use
 // transparent huge pages, since first-touch page faults on 4 KiB pages cost more than the FFT
-// on these VMs (0.65 s CPU per 240 MB measured; 0.2-0.38 s with huge pages).
+// (0.65 s CPU per 240 MB measured; 0.2-0.38 s with huge pages; docs/performance.md).
 void* huge_page_allocate(std::size_t bytes);  // throws std::bad_alloc; free with std::free
 
 template <typename T>

@@ -63,7 +63,7 @@ struct RegistrationSettings {
   // Gaussian sigmas in voxels of the finest spacing (physical sigma = value × min spacing); an
   // axis whose voxels exceed 4 σ is not smoothed.
   std::vector<double> smoothing_sigmas_voxels{2.0, 1.0, 0.0};
-  // RegularStepGradientDescent: the default relaxation 0.5 stops too early (MEASURED.md).
+  // RegularStepGradientDescent: the default relaxation 0.5 stops too early (docs/registration.md).
   double relaxation = 0.9;
   // Steps are set in image shift, per level: the level's first step moves voxels by at most
   // first_step_mm (learning rate estimated from physical-shift scales); the level ends when the

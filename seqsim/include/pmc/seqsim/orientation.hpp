@@ -1,7 +1,7 @@
 #pragma once
 // Where the sequence gets the gradient-frame rotation G it applies at each TR's update
 // (k_S = G·P·k_L). The TR loop asks once per TR, in TR order; implementations may keep state
-// (the closed-loop tracker source of issue 5 does).
+// (the closed-loop tracker source in loop/ does).
 #include <Eigen/Geometry>
 #include <memory>
 #include <string>

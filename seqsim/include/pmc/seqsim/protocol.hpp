@@ -45,7 +45,7 @@ struct Protocol {
   void validate(const std::string& where) const;
 };
 
-// "fig9", "fig8", "quick" (issue 2's table). Throws pmc::Error for another name.
+// "fig9", "fig8", "quick" (docs/protocols.md). Throws pmc::Error for another name.
 Protocol preset_protocol(const std::string& name);
 std::vector<std::string> preset_names();
 // TOML file: optional `preset = "NAME"` as the base, then any field (see docs/protocols.md).
