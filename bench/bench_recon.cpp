@@ -87,7 +87,8 @@ void BM_WriteNiftiGz(benchmark::State& state) {
   for (auto _ : state) pmc::recon::write_nifti(img, out);
 }
 
-// The same transform by BART, file to file as `bart` is used (0.14 s for one coil, docs/performance.md).
+// The same transform by BART, file to file as `bart` is used (0.14 s for one coil,
+// docs/performance.md).
 void run_bart(benchmark::State& state, const std::string& args) {
   auto& f = fig9();
   const std::string cmd = "cd " + f.dir.string() + " && bart " + args + " >/dev/null 2>&1";

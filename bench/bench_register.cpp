@@ -156,7 +156,8 @@ void BM_PmcRigidMattes(benchmark::State& state) {
   run_pmc(state, s);
 }
 
-// What reproduce uses for Table I: both images divided by their masked local mean first (docs/registration.md).
+// What reproduce uses for Table I: both images divided by their masked local mean first
+// (docs/registration.md).
 void BM_PmcRigidFlatten(benchmark::State& state) {
   RegistrationSettings s;
   s.intensity = pmc::recon::RegistrationIntensity::kFlatten;

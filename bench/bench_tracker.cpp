@@ -1,5 +1,5 @@
-// Tracker benchmarks (docs/tracker-protocol.md, Performance). Prints one table; all figures measured in
-// the same run on loopback. Usage: bench_tracker [--quick] [google-benchmark flags]
+// Tracker benchmarks (docs/tracker-protocol.md, Performance). Prints one table; all figures
+// measured in the same run on loopback. Usage: bench_tracker [--quick] [google-benchmark flags]
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <pthread.h>

@@ -46,12 +46,12 @@ using core::kHugePage;
 
 // One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
 // runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of
-// system time per scan (docs/performance.md: the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
-// a fig9 scan's profile). The block's stale contents are never read: the FFT's first pass reads the
-// fine part (cleared and loaded by load_basis, or not read at all with a FirstPassSource), later
-// passes only what earlier ones wrote, and the gather only the rows produced (its over-read of ≤ 2
-// floats is dropped). Concurrent engines (the ablation's threads) each get their
-// own block; the larger is kept when both come back.
+// system time per scan (docs/performance.md: the kernel zeroing its huge pages: clear_page_erms,
+// 15–17 % of a fig9 scan's profile). The block's stale contents are never read: the FFT's first
+// pass reads the fine part (cleared and loaded by load_basis, or not read at all with a
+// FirstPassSource), later passes only what earlier ones wrote, and the gather only the rows
+// produced (its over-read of ≤ 2 floats is dropped). Concurrent engines (the ablation's threads)
+// each get their own block; the larger is kept when both come back.
 class GridStore {
  public:
   static GridStore& instance() {

@@ -1,7 +1,7 @@
-// SIGINT during a virtual-clock `pmcsim scan` (docs/RELIABILITY.md): RAW.h5.partial must be a valid ISMRMRD
-// file of the lines done so far and say so ("interrupted: N of M lines" in its header, a stderr
-// line), exit 130, nothing under RAW.h5. The real-time clock's case (the TR loop stopped, the lines
-// played simulated) is tests/realtime/realtime_sigint_test.cpp.
+// SIGINT during a virtual-clock `pmcsim scan` (docs/RELIABILITY.md): RAW.h5.partial must be a valid
+// ISMRMRD file of the lines done so far and say so ("interrupted: N of M lines" in its header, a
+// stderr line), exit 130, nothing under RAW.h5. The real-time clock's case (the TR loop stopped,
+// the lines played simulated) is tests/realtime/realtime_sigint_test.cpp.
 #include <gtest/gtest.h>
 #include <ismrmrd/dataset.h>
 

@@ -1,7 +1,7 @@
-// SIGINT during a real-time scan (docs/RELIABILITY.md): the TR loop stops, the lines played so far are
-// simulated and written to RAW.h5.partial, whose header says it is incomplete; exit 130; nothing
-// under RAW.h5 (nor the final log name). A second SIGINT while the played lines are being simulated
-// exits at once.
+// SIGINT during a real-time scan (docs/RELIABILITY.md): the TR loop stops, the lines played so far
+// are simulated and written to RAW.h5.partial, whose header says it is incomplete; exit 130;
+// nothing under RAW.h5 (nor the final log name). A second SIGINT while the played lines are being
+// simulated exits at once.
 #include <gtest/gtest.h>
 #include <ismrmrd/dataset.h>
 #include <signal.h>

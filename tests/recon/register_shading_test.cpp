@@ -1,6 +1,6 @@
-// Registration under a smooth multiplicative field fixed in the SCANNER frame (docs/registration.md): the
-// receive-coil sum-of-squares shading does not move with the object, so plain mean squares is
-// pulled towards zero motion; RegistrationIntensity::kFlatten must not be.
+// Registration under a smooth multiplicative field fixed in the SCANNER frame
+// (docs/registration.md): the receive-coil sum-of-squares shading does not move with the object, so
+// plain mean squares is pulled towards zero motion; RegistrationIntensity::kFlatten must not be.
 #include <gtest/gtest.h>
 
 #include <cmath>

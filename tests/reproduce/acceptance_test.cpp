@@ -1,5 +1,6 @@
-// The acceptance criteria of docs/reproduce.md at full size, on the files of a finished `pmcsim reproduce all` (10 minutes
-// on 2 cores: not run by CI). Point PMC_REPRODUCE_DIR at its output directory:
+// The acceptance criteria of docs/reproduce.md at full size, on the files of a finished `pmcsim
+// reproduce all` (10 minutes on 2 cores: not run by CI). Point PMC_REPRODUCE_DIR at its output
+// directory:
 //   PMC_REPRODUCE_DIR=results ctest --test-dir build/release -R FullSize --output-on-failure
 // Without it the tests are skipped (and say so). The quick run's numbers are not the paper's, so
 // they are not checked here (tests/reproduce/reproduce_test.cpp checks its files).

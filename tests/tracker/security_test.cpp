@@ -1,5 +1,5 @@
-// Security of the query port (docs/RELIABILITY.md): loopback by default, an allow-list for remote scanners,
-// malformed-only connections closed like idle ones, a bad allow-list rejected up front.
+// Security of the query port (docs/RELIABILITY.md): loopback by default, an allow-list for remote
+// scanners, malformed-only connections closed like idle ones, a bad allow-list rejected up front.
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>

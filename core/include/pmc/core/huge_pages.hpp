@@ -1,7 +1,8 @@
 #pragma once
 // Large engine buffers (the oversampled grid, the dipole maps' padded grids, the separable path's
 // passes) on 2 MiB transparent huge pages ("madvise" mode on Debian): their first touch and TLB
-// misses cost far less than on 4 KiB pages (≈ 2 s of page faults per GB otherwise; docs/performance.md).
+// misses cost far less than on 4 KiB pages (≈ 2 s of page faults per GB otherwise;
+// docs/performance.md).
 #include <sys/mman.h>
 
 #include <cstddef>

@@ -1,8 +1,8 @@
 #pragma once
-// The closed loop on one simulated clock (docs/realtime.md): device packets cross a 460800-baud link, the
-// REAL tracker parser and store ingest them at their arrival times, and the sequence queries the
-// store through the REAL query protocol (encode → answer → decode) with modelled network delays.
-// G(t) = R̂(t)·R̂(t₀)ᵀ, R̂(t₀) the estimate applied to the first TR.
+// The closed loop on one simulated clock (docs/realtime.md): device packets cross a 460800-baud
+// link, the REAL tracker parser and store ingest them at their arrival times, and the sequence
+// queries the store through the REAL query protocol (encode → answer → decode) with modelled
+// network delays. G(t) = R̂(t)·R̂(t₀)ᵀ, R̂(t₀) the estimate applied to the first TR.
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
@@ -32,7 +32,7 @@ using PacketProducer = std::function<WirePacket()>;
 
 // Scanner ↔ tracker round trip. The server reads its store at server_fraction of the round trip.
 struct QueryDelayModel {
-  double base_ms = 0.20;             // switched gigabit LAN + a loopback-class reply (docs/performance.md)
+  double base_ms = 0.20;             // switched LAN + loopback-class reply (docs/performance.md)
   double jitter_mean_ms = 0.10;      // exponential tail on top of base_ms
   double long_probability = 2.7e-4;  // rare long delays: ≈ the paper's 2 of 7296
   double long_min_ms = 8, long_max_ms = 20;

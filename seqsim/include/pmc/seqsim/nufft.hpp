@@ -46,8 +46,8 @@ class EsKernel {
 };
 
 // The grid's memory is kept after a Nufft3 is destroyed and reused by the next one it is large
-// enough for (its first touch is seconds of system time per GB: docs/performance.md). This hands the kept
-// block back to the system.
+// enough for (its first touch is seconds of system time per GB: docs/performance.md). This hands
+// the kept block back to the system.
 void release_grid_memory();
 
 class Nufft3 {
