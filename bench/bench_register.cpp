@@ -132,7 +132,7 @@ void BM_PmcRigidWholeImage(benchmark::State& state) {  // no object region, ever
 
 // The earlier, uniform schedule on the current pyramid: every level starts at 1 mm and polishes to
 // 5 µm, every voxel of the whole image (what the per-level steps and the object region save).
-void BM_PmcRigidLastSessionSchedule(benchmark::State& state) {
+void BM_PmcRigidUniformSchedule(benchmark::State& state) {
   RegistrationSettings s;
   s.sampling = pmc::recon::RegistrationSampling::kFull;
   s.region = pmc::recon::RegistrationRegion::kWholeImage;
@@ -259,7 +259,7 @@ void BM_ElastixRigid(benchmark::State& state) {
 PMC_ONCE(BM_PmcRigidDefault);
 PMC_ONCE(BM_PmcRigidFullSampling);
 PMC_ONCE(BM_PmcRigidWholeImage);
-PMC_ONCE(BM_PmcRigidLastSessionSchedule);
+PMC_ONCE(BM_PmcRigidUniformSchedule);
 PMC_ONCE(BM_PmcRigidTwoCoarseLevels);
 PMC_ONCE(BM_PmcRigidMattes);
 PMC_ONCE(BM_PmcRigidFlatten);

@@ -31,7 +31,7 @@ std::string error_of(const std::string& toml_text) {
 
 }  // namespace
 
-TEST(Protocol, PresetsMatchTheIssue) {
+TEST(Protocol, PresetsMatchThePaperProtocols) {
   const Protocol f9 = preset_protocol("fig9");
   EXPECT_EQ(f9.n_lines(), 7296);
   EXPECT_EQ(f9.n_readout(), 512);
