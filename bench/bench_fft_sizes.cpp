@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "pmc/core/fftw.hpp"
+
 namespace {
 
 double ns_per_point(int n, int howmany) {
@@ -21,7 +23,9 @@ double ns_per_point(int n, int howmany) {
   auto* out = static_cast<fftwf_complex*>(
       fftwf_malloc(sizeof(fftwf_complex) * size_t(n) * size_t(howmany)));
   const fftwf_iodim dim{n, 1, 1}, vec{howmany, n, n};
-  fftwf_plan p = fftwf_plan_guru_dft(1, &dim, 1, &vec, in, out, FFTW_FORWARD, FFTW_ESTIMATE);
+  const pmc::core::fftw::Plan p = pmc::core::fftw::make_plan(1, [&] {
+    return fftwf_plan_guru_dft(1, &dim, 1, &vec, in, out, FFTW_FORWARD, FFTW_ESTIMATE);
+  });
   for (int i = 0; i < n * howmany; ++i) {
     in[i][0] = float(i % 7);
     in[i][1] = float(i % 3);
@@ -30,12 +34,11 @@ double ns_per_point(int n, int howmany) {
   double best = 1e30;
   for (int k = 0; k < 7; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < reps; ++r) fftwf_execute(p);
+    for (int r = 0; r < reps; ++r) p.execute();
     const double s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
     best = std::min(best, s);
   }
-  fftwf_destroy_plan(p);
   fftwf_free(in);
   fftwf_free(out);
   return best * 1e9 / (double(n) * howmany);

@@ -4,6 +4,7 @@
 
 #include <fftw3.h>
 
+#include "pmc/core/fftw.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/nufft.hpp"
@@ -68,13 +69,13 @@ void BM_Fig9FftFull3d(benchmark::State& state) {
   const int B = 4, dims[3] = {m[2], m[1], m[0]};
   const size_t count = size_t(m[0]) * size_t(m[1]) * size_t(m[2]) * B;
   auto* g = static_cast<fftwf_complex*>(fftwf_malloc(count * sizeof(fftwf_complex)));
-  fftwf_init_threads();
-  fftwf_plan_with_nthreads(2);
-  fftwf_plan plan = fftwf_plan_many_dft(3, dims, B, g, nullptr, B, 1, g, nullptr, B, 1,
-                                        FFTW_FORWARD, FFTW_ESTIMATE);
+  core::fftw::Plan plan = core::fftw::make_plan(2, [&] {
+    return fftwf_plan_many_dft(3, dims, B, g, nullptr, B, 1, g, nullptr, B, 1, FFTW_FORWARD,
+                               FFTW_ESTIMATE);
+  });
   std::fill_n(reinterpret_cast<float*>(g), 2 * count, 0.0f);
-  for (auto _ : state) fftwf_execute(plan);
-  fftwf_destroy_plan(plan);
+  for (auto _ : state) plan.execute();
+  plan.reset();
   fftwf_free(g);
 }
 

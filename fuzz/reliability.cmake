@@ -7,7 +7,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 pmc_add_fuzzer(fuzz_nifti SOURCES fuzz_nifti.cpp ${PMC_RECON_SRC}/nifti_read.cpp ${PMC_RECON_SRC}/nifti_header.cpp
   LIBS pmc::core Eigen3::Eigen ZLIB::ZLIB)
 pmc_add_fuzzer(fuzz_ismrmrd SOURCES fuzz_ismrmrd.cpp ${PMC_RECON_SRC}/ismrmrd_read.cpp ${PMC_RECON_SRC}/ismrmrd_bulk.cpp
-  ${PMC_RECON_SRC}/huge_pages.cpp LIBS pmc::core Eigen3::Eigen ISMRMRD::ISMRMRD HDF5::HDF5 Threads::Threads)
+  LIBS pmc::core Eigen3::Eigen ISMRMRD::ISMRMRD HDF5::HDF5 Threads::Threads)
 foreach(t fuzz_nifti fuzz_ismrmrd)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/recon/include ${PMC_RECON_SRC})
 endforeach()

@@ -8,9 +8,8 @@
 // system allows it, returns when all are done and rethrows the first exception one of them threw
 // (later tasks still run, so that what they write is complete). Tasks may thus run two at a time.
 // Results must not depend on scheduling: every task is given all it reads and writes only its own
-// outputs. Tasks must not make FFTW plans: the recon and the engine guard FFTW's planner with
-// mutexes of their own, so a plan made here could race with one of the scan running meanwhile
-// (registrations, metrics, panels, plots and TR loops make none).
+// outputs. Tasks may make FFTW plans (a recon, say): every plan in the process is made under one
+// planner lock (pmc/core/fftw.hpp), whatever thread makes it.
 #include <condition_variable>
 #include <deque>
 #include <exception>

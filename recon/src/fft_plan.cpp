@@ -12,25 +12,29 @@
 namespace pmc::recon::detail {
 namespace {
 
-// The FFTW planner is not thread-safe; every planner call goes through this lock.
-std::mutex& planner_mutex() {
-  static std::mutex m;
-  return m;
+// FFTW's threads for recon's plans: the reconstruction runs one transform at a time.
+int plan_threads() {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  return int(std::min(2u, hw));
 }
 
-void init_fftw_locked() {
-  static bool done = false;
-  if (done) return;
-  done = true;
-  fftwf_init_threads();
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  fftwf_plan_with_nthreads(int(std::min(2u, hw)));
-  fftwf_import_wisdom_from_filename(wisdom_path().c_str());  // absent file: nothing imported
+// The plan cache; its lock is taken before the planner's (core/fftw.hpp), never inside it.
+std::mutex& cache_mutex() {
+  static std::mutex m;
+  return m;
 }
 
 std::map<std::array<int, 4>, std::shared_ptr<Ifft3Plan>>& cache() {
   static std::map<std::array<int, 4>, std::shared_ptr<Ifft3Plan>> c;
   return c;
+}
+
+// With cache_mutex held: the saved wisdom, imported before recon's first plan.
+void import_wisdom_once_locked() {
+  static bool done = false;
+  if (done) return;
+  done = true;
+  core::fftw::import_wisdom(wisdom_path());  // absent file: nothing imported
 }
 
 }  // namespace
@@ -47,20 +51,25 @@ std::string wisdom_path() {
 namespace {
 // Without `measure`, a measured plan is taken only from wisdom (never measuring), else estimated.
 template <typename Make>
-fftwf_plan plan_with_fallback(bool measure, bool& measured, Make make) {
-  fftwf_plan p = make(measure ? FFTW_MEASURE : (FFTW_MEASURE | FFTW_WISDOM_ONLY));
-  measured = measured && p != nullptr;
-  return p ? p : make(FFTW_ESTIMATE);
+core::fftw::Plan plan_with_fallback(bool measure, bool& measured, Make make) {
+  bool from_flags = false;
+  core::fftw::Plan plan = core::fftw::make_plan(plan_threads(), [&] {
+    fftwf_plan p = make(measure ? FFTW_MEASURE : (FFTW_MEASURE | FFTW_WISDOM_ONLY));
+    from_flags = p != nullptr;
+    return p ? p : make(FFTW_ESTIMATE);
+  });
+  measured = measured && from_flags;
+  return plan;
 }
 }  // namespace
 
 Ifft3Plan::Ifft3Plan(const std::array<int, 4>& dims, bool measure) {
   const int nz = dims[0], ny = dims[1], nx = dims[2], keep = dims[3];
   size_ = std::size_t(nz) * std::size_t(ny) * std::size_t(nx);
-  buf_ = static_cast<std::complex<float>*>(fftwf_malloc(size_ * sizeof(std::complex<float>)));
+  buf_.reset(static_cast<std::complex<float>*>(fftwf_malloc(size_ * sizeof(std::complex<float>))));
   if (!buf_)
     throw runtime_failure("fft: cannot allocate a " + std::to_string(size_) + "-sample grid");
-  auto* b = reinterpret_cast<fftwf_complex*>(buf_);
+  auto* b = reinterpret_cast<fftwf_complex*>(buf_.get());
   auto* centre = b + (nx / 2 - keep / 2);
   measured_ = true;
   // Pass 1: every row along x. Pass 2: (z, y) transforms of the kept columns only.
@@ -73,41 +82,30 @@ Ifft3Plan::Ifft3Plan(const std::array<int, 4>& dims, bool measure) {
     return fftwf_plan_many_dft(2, n_zy, keep, centre, n_zy, nx, 1, centre, n_zy, nx, 1,
                                FFTW_BACKWARD, flags);
   });
-  if (!plan_x_ || !plan_zy_) {
-    if (plan_x_) fftwf_destroy_plan(plan_x_);
-    if (plan_zy_) fftwf_destroy_plan(plan_zy_);
-    fftwf_free(buf_);
+  if (!plan_x_ || !plan_zy_)
     throw runtime_failure("fft: FFTW could not plan a " + std::to_string(nx) + "x" +
                           std::to_string(ny) + "x" + std::to_string(nz) + " transform");
-  }
-}
-
-Ifft3Plan::~Ifft3Plan() {
-  std::lock_guard<std::mutex> lock(planner_mutex());
-  fftwf_destroy_plan(plan_x_);
-  fftwf_destroy_plan(plan_zy_);
-  fftwf_free(buf_);
 }
 
 std::shared_ptr<Ifft3Plan> cached_ifft3(const std::array<int, 4>& dims) {
-  std::lock_guard<std::mutex> lock(planner_mutex());
-  init_fftw_locked();
+  std::lock_guard<std::mutex> lock(cache_mutex());
+  import_wisdom_once_locked();
   auto& slot = cache()[dims];
   if (!slot) slot = std::make_shared<Ifft3Plan>(dims, false);
   return slot;
 }
 
 std::shared_ptr<Ifft3Plan> measure_ifft3(const std::array<int, 4>& dims) {
-  std::shared_ptr<Ifft3Plan> old;  // destroyed after the lock is released (its destructor locks)
+  std::shared_ptr<Ifft3Plan> old;  // destroyed after the cache lock is released
   std::shared_ptr<Ifft3Plan> plan;
   {
-    std::lock_guard<std::mutex> lock(planner_mutex());
-    init_fftw_locked();
+    std::lock_guard<std::mutex> lock(cache_mutex());
+    import_wisdom_once_locked();
     plan = std::make_shared<Ifft3Plan>(dims, true);
     old = std::exchange(cache()[dims], plan);
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(wisdom_path()).parent_path(), ec);
-    fftwf_export_wisdom_to_filename(wisdom_path().c_str());  // best effort: a cache, not an output
+    core::fftw::export_wisdom(wisdom_path());  // best effort: a cache, not an output
   }
   return plan;
 }

@@ -1,12 +1,16 @@
 #pragma once
 // In-place 3D inverse FFT plans (FFTW float, multithreaded) kept for the life of the process,
-// so that a planning cost is paid once per grid size, not per reconstruction.
+// so that a planning cost is paid once per grid size, not per reconstruction. Planned through
+// pmc/core/fftw.hpp (the process's one planner lock).
 #include <fftw3.h>
 
 #include <array>
 #include <complex>
 #include <memory>
 #include <mutex>
+#include <string>
+
+#include "pmc/core/fftw.hpp"
 
 namespace pmc::recon::detail {
 
@@ -17,24 +21,25 @@ class Ifft3Plan {
  public:
   // dims = {nz, ny, nx, keep} in FFTW's row-major order (x fastest in memory).
   Ifft3Plan(const std::array<int, 4>& dims, bool measure);
-  ~Ifft3Plan();
   Ifft3Plan(const Ifft3Plan&) = delete;
   Ifft3Plan& operator=(const Ifft3Plan&) = delete;
 
-  std::complex<float>* buffer() { return buf_; }
+  std::complex<float>* buffer() { return buf_.get(); }
   std::size_t size() const { return size_; }
   void execute() {  // in place on buffer()
-    fftwf_execute(plan_x_);
-    fftwf_execute(plan_zy_);
+    plan_x_.execute();
+    plan_zy_.execute();
   }
   std::mutex& mutex() { return mutex_; }
   bool measured() const { return measured_; }
 
  private:
-  std::complex<float>* buf_ = nullptr;
+  struct FftwFree {
+    void operator()(std::complex<float>* p) const { fftwf_free(p); }
+  };
+  std::unique_ptr<std::complex<float>, FftwFree> buf_;  // declared first: freed after the plans
   std::size_t size_ = 0;
-  fftwf_plan plan_x_ = nullptr;
-  fftwf_plan plan_zy_ = nullptr;
+  core::fftw::Plan plan_x_, plan_zy_;
   bool measured_ = false;
   std::mutex mutex_;
 };

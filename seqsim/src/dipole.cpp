@@ -7,14 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <cstdlib>
-#include <mutex>
 
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/core/fftw.hpp"
 #include "pmc/core/huge_pages.hpp"
 #include "pmc/seqsim/fine_object.hpp"
-#include "pruned_fft.hpp"
 
 namespace pmc::seqsim {
 namespace {
@@ -28,15 +26,15 @@ int even_fft_size(int n) {
   }
 }
 
-// On transparent huge pages (2 MiB-aligned, so aligned for FFTW too): the two ~90 MB buffers of a
-// fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages on this VM.
+// On transparent huge pages (pmc/core/huge_pages.hpp; aligned for FFTW): the two ~90 MB buffers
+// of a fig9 grid cost ≈ 0.2 s of page faults on 4 KiB pages.
 struct FftwBuffer {
   explicit FftwBuffer(size_t n)
       : p(static_cast<std::complex<float>*>(
-            core::allocate_huge(core::huge_rounded(n * sizeof(std::complex<float>))))) {
+            core::try_allocate_huge(n * sizeof(std::complex<float>)))) {
     if (!p) throw runtime_failure("dipole maps: out of memory");
   }
-  ~FftwBuffer() { std::free(p); }
+  ~FftwBuffer() { core::free_huge(p); }
   FftwBuffer(const FftwBuffer&) = delete;
   FftwBuffer& operator=(const FftwBuffer&) = delete;
   std::complex<float>* p = nullptr;
@@ -69,23 +67,19 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
   const size_t total = padded.size();
   FftwBuffer chi_k(total), work(total);
   for (size_t v = 0; v < total; ++v) chi_k.p[v] = chi[v];
-  fftwf_plan fwd, inv;
-  {
-    // The engine's planner lock (pruned_fft.hpp); the plans run on FFTW's threads (the 3D
-    // transforms of a padded fig9 grid were 1.8 s of a scan's serial set-up on one thread).
-    std::lock_guard<std::mutex> lock(detail::fftw_planner_mutex());
-    static const bool fftw_threads = fftwf_init_threads() != 0;
-    const int before = fftwf_planner_nthreads();
-    if (fftw_threads) fftwf_plan_with_nthreads(threads);
-    auto* a = reinterpret_cast<fftwf_complex*>(chi_k.p);
-    auto* b = reinterpret_cast<fftwf_complex*>(work.p);
-    fwd = fftwf_plan_dft_3d(np[2], np[1], np[0], a, a, FFTW_FORWARD, FFTW_ESTIMATE);
-    inv = fftwf_plan_dft_3d(np[2], np[1], np[0], b, b, FFTW_BACKWARD, FFTW_ESTIMATE);
-    if (fftw_threads) fftwf_plan_with_nthreads(before);
-  }
+  // On FFTW's threads (the 3D transforms of a padded fig9 grid were 1.8 s of a scan's serial
+  // set-up on one thread).
+  auto* chi_c = reinterpret_cast<fftwf_complex*>(chi_k.p);
+  auto* work_c = reinterpret_cast<fftwf_complex*>(work.p);
+  const core::fftw::Plan fwd = core::fftw::make_plan(threads, [&] {
+    return fftwf_plan_dft_3d(np[2], np[1], np[0], chi_c, chi_c, FFTW_FORWARD, FFTW_ESTIMATE);
+  });
+  const core::fftw::Plan inv = core::fftw::make_plan(threads, [&] {
+    return fftwf_plan_dft_3d(np[2], np[1], np[0], work_c, work_c, FFTW_BACKWARD, FFTW_ESTIMATE);
+  });
   if (!fwd || !inv)
     throw runtime_failure("dipole maps: FFTW could not plan the padded grid's transforms");
-  fftwf_execute(fwd);
+  fwd.execute();
   const int pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
   std::array<std::vector<double>, 3> kvec;  // per axis, the frequency of each index (cycles per mm)
   for (size_t q = 0; q < 3; ++q)
@@ -122,7 +116,7 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
           }
         }
     });
-    fftwf_execute(inv);
+    inv.execute();
     auto& out0 = maps[size_t(m)];
     auto& out1 = maps[size_t(m + 1)];
     out0.resize(grid.size());
@@ -137,9 +131,6 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
           }
     });
   }
-  std::lock_guard<std::mutex> lock(detail::fftw_planner_mutex());
-  fftwf_destroy_plan(fwd);
-  fftwf_destroy_plan(inv);
   return maps;
 }
 

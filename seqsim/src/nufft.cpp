@@ -40,10 +40,7 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
 }
 
 // The grid is GBs touched at random by the gather and in long strides by the FFT: on huge pages
-// (huge_pages.hpp).
-using core::allocate_huge;
-using core::kHugePage;
-
+// (pmc/core/huge_pages.hpp).
 // One grid block outlives its Nufft3 and goes to the next one it is large enough for: `reproduce`
 // runs ~20 scans in one process, and the first touch of a fresh 2–2.7 GB grid cost ≈ 4–5 s of
 // system time per scan on this VM (the kernel zeroing its huge pages: clear_page_erms, 15–17 % of
@@ -59,8 +56,7 @@ class GridStore {
     return store;
   }
   std::complex<float>* take(size_t bytes, size_t& got) {
-    const size_t rounded =
-        (bytes + 64 + kHugePage - 1) / kHugePage * kHugePage;  // + the gather's over-read
+    const size_t rounded = core::huge_rounded(bytes + 64);  // + the gather's over-read
     void* stale = nullptr;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -70,9 +66,9 @@ class GridStore {
       }
       stale = std::exchange(block_, nullptr);  // too small: release it before asking for more
     }
-    std::free(stale);
+    core::free_huge(stale);
     got = rounded;
-    return static_cast<std::complex<float>*>(allocate_huge(rounded));
+    return static_cast<std::complex<float>*>(core::try_allocate_huge(rounded));
   }
   void give(std::complex<float>* p, size_t bytes) {
     void* drop = p;
@@ -83,11 +79,11 @@ class GridStore {
         bytes_ = bytes;
       }
     }
-    std::free(drop);
+    core::free_huge(drop);
   }
   void release() {
     std::lock_guard<std::mutex> lock(mutex_);
-    std::free(std::exchange(block_, nullptr));
+    core::free_huge(std::exchange(block_, nullptr));
   }
 
  private:
@@ -183,7 +179,8 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
     for (int v = 0; v < n[size_t(a)]; ++v)
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
-  if (n_bases < 1) throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
+  if (n_bases < 1)
+    throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   px_ = detail::row_pitch(m_[0], n_bases);
   if (!with_grid) return;
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);

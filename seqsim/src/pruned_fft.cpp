@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
-#include <mutex>
 
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
@@ -17,55 +16,21 @@ using cfloat = std::complex<float>;
 
 fftwf_complex* fc(cfloat* p) { return reinterpret_cast<fftwf_complex*>(p); }
 
-// Plans made in its scope are single-threaded; the planner's setting is restored after.
-struct SingleThreadedPlanner {
-  const int before = fftwf_planner_nthreads();
-  SingleThreadedPlanner() {
-    if (before > 1) fftwf_plan_with_nthreads(1);  // > 1 only after fftwf_init_threads
-  }
-  ~SingleThreadedPlanner() {
-    if (before > 1) fftwf_plan_with_nthreads(before);
-  }
-  SingleThreadedPlanner(const SingleThreadedPlanner&) = delete;
-  SingleThreadedPlanner& operator=(const SingleThreadedPlanner&) = delete;
-};
-
-// Plans `howmany` contiguous transforms of length n, one after another (a [howmany][n] buffer): the
-// layout of the y and z passes. FFTW's estimated plans for it run 1.5–3× faster here than for
-// the interleaved [n][howmany] layout (e.g. n = 400: 1.6 against 4.8–7.1 ns a point), and each
-// column's arithmetic is the same whatever its place in the batch.
-void* plan_columns(int n, int howmany, cfloat* in, cfloat* out) {
-  const fftwf_iodim dim{n, 1, 1}, vec{howmany, n, n};
-  fftwf_plan p =
-      fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(in), fc(out), FFTW_FORWARD, FFTW_ESTIMATE);
-  if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
-  return p;
-}
-
 }  // namespace
 
-std::mutex& fftw_planner_mutex() {
-  static std::mutex m;
-  return m;
-}
-
-// Single-threaded plans: every pass already runs on the engine's own workers. The planner's thread
-// count is global, and recon sets it to 2 for its own transforms (fft_plan.cpp): planned after a
-// recon, these small batch plans split every execute over FFTW's threads as well — in `reproduce`,
-// every scan after the first spent ≈ 1.8× the FFT CPU and made ≈ 25 M context switches.
-void* plan_contiguous(int n, int howmany, cfloat* in, cfloat* out) {
-  std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-  const SingleThreadedPlanner single;
-  return plan_columns(n, howmany, in, out);
-}
-
-void run_plan(void* plan, cfloat* in, cfloat* out) {
-  fftwf_execute_dft(static_cast<fftwf_plan>(plan), fc(in), fc(out));
-}
-
-void destroy_plan(void* plan) {
-  std::lock_guard<std::mutex> lock(fftw_planner_mutex());
-  if (plan) fftwf_destroy_plan(static_cast<fftwf_plan>(plan));
+// Plans `howmany` contiguous transforms of length n, one after another (a [howmany][n] buffer): the
+// layout of the y and z passes. FFTW's estimated plans for it run 1.5–3× faster than for the
+// interleaved [n][howmany] layout (e.g. n = 400: 1.6 against 4.8–7.1 ns a point), and each
+// column's arithmetic is the same whatever its place in the batch. Single-threaded: a threaded
+// plan would split every small batch over FFTW's threads as well (in `reproduce`, after a
+// recon's 2-thread plans, that cost ≈ 1.8× the FFT CPU and ≈ 25 M context switches).
+core::fftw::Plan plan_contiguous(int n, int howmany, cfloat* in, cfloat* out) {
+  const fftwf_iodim dim{n, 1, 1}, vec{howmany, n, n};
+  core::fftw::Plan p = core::fftw::make_plan(1, [&] {
+    return fftwf_plan_guru_dft(1, &dim, 1, &vec, fc(in), fc(out), FFTW_FORWARD, FFTW_ESTIMATE);
+  });
+  if (!p) throw runtime_failure("nufft: FFTW could not plan a pass of the oversampled grid");
+  return p;
 }
 
 PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m, int pitch,
@@ -102,17 +67,14 @@ PrunedFft3::PrunedFft3(cfloat* grid, std::array<int, 3> n, std::array<int, 3> m,
 }
 
 PrunedFft3::~PrunedFft3() {
-  for (void* p : {plan_x_, plan_y_, plan_z_}) destroy_plan(p);
+  for (core::fftw::Plan* p : {&plan_x_, &plan_y_, &plan_z_}) p->reset();
   for (cfloat* b : buffers_) fftwf_free(b);
 }
 
 std::string PrunedFft3::describe() const {
   std::string out;
-  for (void* p : {plan_x_, plan_y_, plan_z_}) {
-    char* text = fftwf_sprint_plan(static_cast<fftwf_plan>(p));
-    if (text) out += std::string(text) + "\n";
-    std::free(text);
-  }
+  for (const core::fftw::Plan* p : {&plan_x_, &plan_y_, &plan_z_})
+    if (*p) out += p->describe() + "\n";
   return out;
 }
 
@@ -179,10 +141,11 @@ void zero_columns(cfloat* buf, size_t len, size_t columns,
 // 4 elements of a column at a time.
 // With a FirstPassSource (source_axis ≠ 0) the piece's input comes from it instead of base.
 template <class Keep>
-void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::Range>& nonzero,
-                     cfloat* base, size_t stride, size_t count, cfloat* buf, cfloat* res,
-                     const Keep& keep, const FirstPassSource* source = nullptr, int source_axis = 0,
-                     int other = 0, size_t first = 0) {
+void transform_piece(const core::fftw::Plan& plan, int n, int tile,
+                     const std::vector<PrunedFft3::Range>& nonzero, cfloat* base, size_t stride,
+                     size_t count, cfloat* buf, cfloat* res, const Keep& keep,
+                     const FirstPassSource* source = nullptr, int source_axis = 0, int other = 0,
+                     size_t first = 0) {
   const size_t len = size_t(n);
   if (count < size_t(tile))
     std::fill(buf + count * len, buf + size_t(tile) * len, cfloat());  // unused columns
@@ -208,7 +171,7 @@ void transform_piece(void* plan, int n, int tile, const std::vector<PrunedFft3::
         for (size_t c = 0; c < count; ++c) buf[c * len + i] = src[c];
       }
     }
-  run_plan(plan, buf, res);
+  plan.execute(buf, res);
   for (int i = 0; i < n; ++i)
     if (keep(i)) {
       cfloat* dst = base + size_t(i) * stride;
@@ -307,7 +270,7 @@ void PrunedFft3::pass_x(const std::vector<int>& rows) const {
       for (const Range& x : nonzero_[0])
         for (size_t i = size_t(x.first), end = i + size_t(x.count); i < end; ++i)
           for (size_t j = 0; j < B; ++j) buf[j * ld + i] = src[i * B + j];
-      for (size_t j = 0; j < B; ++j) run_plan(plan_x_, buf + j * ld, res + j * ld);
+      for (size_t j = 0; j < B; ++j) plan_x_.execute(buf + j * ld, res + j * ld);
       for (size_t i = 0; i < mx; ++i)
         for (size_t j = 0; j < B; ++j) src[i * B + j] = res[j * ld + i];
     }

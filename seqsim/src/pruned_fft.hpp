@@ -19,20 +19,19 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
-#include <mutex>
 #include <string>
 #include <vector>
 
+#include "pmc/core/fftw.hpp"
+
 namespace pmc::seqsim::detail {
 
-// A forward FFTW plan (FFTW_ESTIMATE, single-threaded whatever the planner's global setting, made
-// under the planner's lock) of `howmany` contiguous transforms of length n one after another in a
-// [howmany][n] buffer, out of place; valid for any buffers of fftwf_malloc's alignment.
-void* plan_contiguous(int n, int howmany, std::complex<float>* in, std::complex<float>* out);
-void run_plan(void* plan, std::complex<float>* in, std::complex<float>* out);
-void destroy_plan(void* plan);
-// The lock every FFTW planner call of the engine goes through (FFTW's planner is not thread-safe).
-std::mutex& fftw_planner_mutex();
+// A forward FFTW plan (FFTW_ESTIMATE, single-threaded: every pass already runs on the engine's
+// own workers; core/fftw.hpp) of `howmany` contiguous transforms of length n one after another in
+// a [howmany][n] buffer, out of place; valid (Plan::execute(in, out)) for any buffers of
+// fftwf_malloc's alignment.
+core::fftw::Plan plan_contiguous(int n, int howmany, std::complex<float>* in,
+                                 std::complex<float>* out);
 
 // Where the first pass's input comes from instead of the grid's fine part (the engine fills it
 // from a node's voxel weights: no clearing and no scatter into the grid, which then holds only the
@@ -83,7 +82,7 @@ class PrunedFft3 {
   std::array<std::vector<Range>, 3> zero_;         // the rest of each axis
   std::vector<std::complex<float>*> buffers_;      // two per thread: a pass's input, its output
   size_t x_stride_ = 0;  // per basis in the x pass's buffers (Mx rounded up to 8)
-  void *plan_x_ = nullptr, *plan_y_ = nullptr, *plan_z_ = nullptr;
+  core::fftw::Plan plan_x_, plan_y_, plan_z_;
   std::vector<Tile> z_tiles_, y_tiles_;  // the non-zero (x, y) columns / x columns, ≤ kTile wide
   void pass_z(const std::vector<std::uint8_t>& planes, const FirstPassSource* source) const;
   void pass_y(const std::vector<int>& planes, const std::uint8_t* rows) const;

@@ -18,7 +18,6 @@ namespace pmc::seqsim::detail {
 namespace {
 
 using cfloat = std::complex<float>;
-using core::allocate_huge;
 using core::huge_rounded;
 constexpr int kCols = 32;         // columns per y or z piece (the plans' fixed batch)
 constexpr double kAlong = 1e-10;  // |dk_O,y|, |dk_O,z| relative to |dk_O|: along x
@@ -62,7 +61,7 @@ struct SeparableNode::Impl {
   double budget_bytes;
   std::array<int, 3> n{}, m{};
   size_t ldx = 0;  // per basis in the x pass's buffers: Mx rounded up to 8 (64-byte aligned rows)
-  void *plan_x = nullptr, *plan_y = nullptr, *plan_z = nullptr;
+  core::fftw::Plan plan_x, plan_y, plan_z;
   std::vector<cfloat*> buffers;  // per thread: input, output
   // The y pass's and the z pass's results. Kept from node to node and grown without copying, on
   // huge pages: a std::vector growing to a node's 100–200 MB copied and faulted it in page by page,
@@ -70,12 +69,12 @@ struct SeparableNode::Impl {
   struct Buffer {
     cfloat* p = nullptr;
     size_t capacity = 0;
-    ~Buffer() { std::free(p); }
+    ~Buffer() { core::free_huge(p); }
     cfloat* reserve(size_t n) {
       if (n > capacity) {
-        std::free(p);
+        core::free_huge(p);
         const size_t bytes = huge_rounded(std::max(n, capacity + capacity / 2) * sizeof(cfloat));
-        p = static_cast<cfloat*>(allocate_huge(bytes));
+        p = static_cast<cfloat*>(core::try_allocate_huge(bytes));
         capacity = 0;
         if (!p)
           throw runtime_failure("engine: cannot allocate " + std::to_string(bytes >> 20) +
@@ -110,7 +109,7 @@ struct SeparableNode::Impl {
     plan_z = plan_contiguous(m[2], kCols, buffers[0], buffers[1]);
   }
   ~Impl() {
-    for (void* p : {plan_x, plan_y, plan_z}) destroy_plan(p);
+    for (core::fftw::Plan* p : {&plan_x, &plan_y, &plan_z}) p->reset();
     for (cfloat* b : buffers) fftwf_free(b);
   }
   // Coils per group (all segments) whose T1 and T2 fit the budget, for a node of n_y distinct u_y
@@ -216,7 +215,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
               std::fill_n(t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first, count, cfloat());
             continue;
           }
-          run_plan(d.plan_y, in, out);
+          d.plan_y.execute(in, out);
           for (size_t slot = 0; slot < n_slots; ++slot) {
             const Taps& tp = y_taps[slot];
             cfloat* to = t1 + (slot * size_t(nz) + size_t(z)) * cols + c_first;
@@ -245,7 +244,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
             const size_t mz = size_t(wrap_index(z, nz, Mz));
             for (size_t c = 0; c < count; ++c) in[c * size_t(Mz) + mz] = src[c];
           }
-          run_plan(d.plan_z, in, out);
+          d.plan_z.execute(in, out);
           for (size_t pair = slot_pairs[slot]; pair < slot_pairs[slot + 1]; ++pair) {
             const Taps& tp = z_taps[pair];
             cfloat* dst = t2 + pair * cols + c_first;
@@ -288,7 +287,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
                 in[size_t(bb) * d.ldx + mx] = src[size_t(x) * size_t(nb) + size_t(bb)];
             }
             for (int bb = 0; bb < nb; ++bb)
-              run_plan(d.plan_x, in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
+              d.plan_x.execute(in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
             // The sample's factor exactly as gather_lines'.
             const auto& g = obj.grid;
             const Eigen::Vector3d centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);

@@ -4,31 +4,17 @@
 #include <Eigen/Core>
 #include <complex>
 #include <cstdint>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
+#include "pmc/core/huge_pages.hpp"
+
 namespace pmc::recon {
 
-// Allocator for the big sample buffers: blocks of >= 8 MiB are 2 MiB aligned and advised to use
-// transparent huge pages, since first-touch page faults on 4 KiB pages cost more than the FFT
-// on these VMs (0.65 s CPU per 240 MB measured; 0.2-0.38 s with huge pages).
-void* huge_page_allocate(std::size_t bytes);  // throws std::bad_alloc; free with std::free
-
-template <typename T>
-struct HugePageAllocator {
-  using value_type = T;
-  HugePageAllocator() = default;
-  template <typename U>
-  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
-  T* allocate(std::size_t n) { return static_cast<T*>(huge_page_allocate(n * sizeof(T))); }
-  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
-  template <typename U>
-  bool operator==(const HugePageAllocator<U>&) const noexcept {
-    return true;
-  }
-};
-using SampleVector = std::vector<std::complex<float>, HugePageAllocator<std::complex<float>>>;
+// The samples on huge pages (pmc/core/huge_pages.hpp): first-touch page faults on 4 KiB pages
+// cost more than the FFT (0.65 s CPU per 240 MB measured; 0.2-0.38 s with huge pages). Throws
+// std::bad_alloc when the memory is not there.
+using SampleVector = std::vector<std::complex<float>, core::HugePageAllocator<std::complex<float>>>;
 
 struct KSpaceLine {
   int step1 = 0;                       // phase-encode index j (idx.kspace_encode_step_1), 0..ny-1
