@@ -9,6 +9,7 @@
 
 #include "gradnl_warp.hpp"
 #include "node_work.hpp"
+#include "noise.hpp"
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
@@ -20,10 +21,6 @@
 #include "time_nodes.hpp"
 
 namespace pmc::seqsim {
-
-void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines);
-double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
-                         const PoseFrame& f);
 
 namespace {
 
@@ -235,7 +232,7 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
             std::complex<float>());
   if (o.effects.noise) {
     ks.noise_sd = noise_sd;
-    add_noise(ks, ks.noise_sd, o.seed, ks.n_lines_complete);
+    detail::add_noise(ks, ks.noise_sd, o.seed, ks.n_lines_complete);
   }
 }
 
@@ -319,7 +316,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
           ", lines complete " + std::to_string(run.n_lines_complete()));
   }
   const double noise_sd =
-      o.effects.noise ? noise_sd_for_snr(p, mean_flesh_signal(physics, phantom, ref), o.snr) : 0;
+      o.effects.noise ? noise_sd_for_snr(p, detail::mean_flesh_signal(physics, phantom, ref), o.snr)
+                      : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());

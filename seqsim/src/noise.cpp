@@ -1,11 +1,12 @@
 // Receiver noise from a counter-based generator: sample (line, coil, n) always draws the same
 // numbers for a seed, whatever the thread count or schedule.
+#include "noise.hpp"
+
 #include <cmath>
 
 #include "parallel.hpp"
-#include "pmc/seqsim/fine_object.hpp"
 
-namespace pmc::seqsim {
+namespace pmc::seqsim::detail {
 namespace {
 
 std::uint64_t mix(std::uint64_t z) {  // splitmix64 finaliser
@@ -21,11 +22,10 @@ double uniform(std::uint64_t key) {
 
 }  // namespace
 
-// Lines [0, n_lines) only: a cancelled scan keeps its incomplete lines at zero.
 void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines) {
   const std::uint64_t base = mix(seed ^ 0x5EC5111Dull);
   const size_t per_line = size_t(ks.n_coils) * size_t(ks.n_samples);
-  detail::parallel_ranges(n_lines, 2, [&](int b, int e) {
+  parallel_ranges(n_lines, 2, [&](int b, int e) {
     for (int l = b; l < e; ++l) {
       std::complex<float>* d = ks.line(l);
       for (size_t i = 0; i < per_line; ++i) {
@@ -56,4 +56,4 @@ double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& p
   return count ? sum / double(count) : 0.0;
 }
 
-}  // namespace pmc::seqsim
+}  // namespace pmc::seqsim::detail
