@@ -1,5 +1,5 @@
 // pmcsim: one binary, one subcommand per cli/cmd_*.cpp. Exit codes: 0 success,
-// 2 bad usage or bad input, 1 runtime failure.
+// 2 bad usage or bad input, 1 runtime failure or internal error (pmc/core/error.hpp).
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
     return it->second.run(args);
   } catch (const pmc::Error& e) {
     std::cerr << "pmcsim " << name << ": " << e.what() << "\n";
-    return e.kind() == pmc::ErrorKind::kBadInput ? 2 : 1;
+    return pmc::exit_code(e.kind());
   } catch (const std::bad_alloc&) {
     std::cerr << "pmcsim " << name << ": out of memory\n";
     return 1;

@@ -30,7 +30,8 @@ inline bool write_file(const std::string& path, const uint8_t* data, size_t size
   return std::fclose(f) == 0 && ok;
 }
 
-// Runs read(path) on the input; pmc::Error is the expected outcome for bad bytes.
+// Runs read(path) on the input; a pmc::Error of bad input or a runtime failure is the expected
+// outcome for bad bytes (an internal error is a bug whatever the input).
 template <typename Read>
 int run_reader(const uint8_t* data, size_t size, const char* suffix, Read&& read) {
   static const std::string path = temp_path(suffix);
@@ -42,6 +43,10 @@ int run_reader(const uint8_t* data, size_t size, const char* suffix, Read&& read
     read(path);
   } catch (const pmc::Error& e) {
     if (std::string(e.what()).empty()) std::abort();  // an error must say what is wrong
+    if (e.kind() == pmc::ErrorKind::kInternal) {
+      std::fprintf(stderr, "fuzz: %s\n", e.what());
+      std::abort();
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fuzz: non-pmc exception escaped the reader: %s\n", e.what());
     std::abort();

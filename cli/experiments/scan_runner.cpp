@@ -174,24 +174,24 @@ void ScanRunner::share(int j, int i, const phantoms::Phantom& phantom) {
 int ScanRunner::index_of(const std::string& label) const {
   for (std::size_t i = 0; i < scans_.size(); ++i)
     if (scans_[i].label == label) return int(i);
-  throw runtime_failure("reproduce: scan '" + label + "' was not planned");
+  throw internal_error("reproduce: scan '" + label + "' was not planned");
 }
 
 ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& phantom,
                            const std::function<void(double)>& lines_done) {
   const int i = index_of(label);
   ScanRecord& rec = records_[size_t(i)];
-  if (rec.done) throw runtime_failure("reproduce: scan '" + label + "' was already run");
+  if (rec.done) throw internal_error("reproduce: scan '" + label + "' was already run");
   ScanResult r = std::move(results_[size_t(i)]);
   if (rec.reuse_of >= 0) {
     if (!records_[size_t(rec.reuse_of)].done)
-      throw runtime_failure("reproduce: scan '" + label + "' reused too early");
+      throw internal_error("reproduce: scan '" + label + "' reused too early");
     r.image = kept_[size_t(rec.reuse_of)];
   } else if (rec.shares_with >= 0) {
     // Computed (image in place) by the engine run of the scan it shares its time nodes with.
     if (!records_[size_t(rec.shares_with)].done)
-      throw runtime_failure("reproduce: scan '" + label +
-                            "' run before the scan it shares its time nodes with");
+      throw internal_error("reproduce: scan '" + label +
+                           "' run before the scan it shares its time nodes with");
   } else {
     run_engine(i, r, phantom, lines_done);
   }

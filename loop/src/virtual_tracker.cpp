@@ -93,7 +93,7 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
   proto::Response resp;
   if (answer.bytes != proto::kResponseBytes || !proto::decode_response(out, &resp) ||
       resp.request_id != request_id_)
-    throw runtime_failure("virtual tracker: the query protocol returned an invalid reply");
+    throw internal_error("virtual tracker: the query protocol returned an invalid reply");
   Reply r;
   r.t_arrive_s = t_send_s + delay_s;
   r.status = resp.status == proto::ResponseStatus::kOk      ? tracker::EstimateStatus::kOk

@@ -12,9 +12,9 @@ namespace {
 
 void check_values(const Phantom& p, const std::vector<double>& values) {
   if (values.size() < p.tissues.size())
-    throw bad_input("phantom " + p.name + ": tissue_values has " + std::to_string(values.size()) +
-                    " entries, expected " + std::to_string(p.tissues.size()) +
-                    " (one per tissue label)");
+    throw internal_error("phantom " + p.name + ": tissue_values has " +
+                         std::to_string(values.size()) + " entries, expected " +
+                         std::to_string(p.tissues.size()) + " (one per tissue label)");
 }
 
 bool textured(const Phantom& p, int label, bool with_texture) {
@@ -129,7 +129,7 @@ std::vector<double> tissue_property(const Phantom& p, TissueProperty what) {
 Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vector3d& t_mm) {
   if (!A.allFinite() || (A.transpose() * A - Eigen::Matrix3d::Identity()).norm() > 1e-9 ||
       A.determinant() < 0)
-    throw bad_input("phantom " + p.name + ": transformed() needs a proper rotation matrix A");
+    throw internal_error("phantom " + p.name + ": transformed() needs a proper rotation matrix A");
   Phantom out = p;
   for (auto& prim : out.primitives) {
     prim.centre_mm = A * prim.centre_mm + t_mm;

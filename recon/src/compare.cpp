@@ -17,7 +17,7 @@ std::string size_str(const Image3& img) {
 
 void check_same_grid(const Image3& a, const Image3& ref) {
   if (a.data.size() != a.size() || ref.data.size() != ref.size())
-    throw bad_input("compare: image data size does not match its dimensions");
+    throw internal_error("compare: image data size does not match its dimensions");
   if (a.n != ref.n)
     throw bad_input("compare: image size " + size_str(a) + " differs from the reference's " +
                     size_str(ref) + " (register or resample first)");

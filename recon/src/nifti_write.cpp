@@ -31,8 +31,8 @@ void validate_image(const Image3& img, const std::string& path) {
                       "] must be finite and > 0");
   }
   if (img.data.size() != img.size())
-    throw bad_input("write_nifti " + path + ": data has " + std::to_string(img.data.size()) +
-                    " values, expected " + std::to_string(img.size()));
+    throw internal_error("write_nifti " + path + ": data has " + std::to_string(img.data.size()) +
+                         " values, expected " + std::to_string(img.size()));
   if (!img.direction.allFinite() || !img.origin_mm.allFinite() ||
       std::abs(img.direction.determinant()) < 1e-6)
     throw bad_input("write_nifti " + path + ": direction/origin must be finite and non-singular");

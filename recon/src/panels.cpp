@@ -63,7 +63,7 @@ Gray8 render_slice(const Image3& img, int normal_axis, int index, double lo, dou
                     std::to_string(img.n[std::size_t(normal_axis)] - 1));
   if (!(hi > lo)) throw bad_input("render_slice: window hi must be > lo");
   if (img.data.size() != img.size())
-    throw bad_input("render_slice: image data size does not match its dimensions");
+    throw internal_error("render_slice: image data size does not match its dimensions");
   const int ra = kRight[normal_axis], ua = kUp[normal_axis];
   if (!(pixel_mm > 0)) pixel_mm = std::min(img.spacing_mm[ra], img.spacing_mm[ua]);
   const double w_mm = img.n[std::size_t(ra)] * img.spacing_mm[ra],
@@ -126,7 +126,7 @@ Gray8 tile(const std::vector<std::vector<Gray8>>& rows, int gap_px, std::uint8_t
 void write_png(const Gray8& image, const std::string& path) {
   if (image.width <= 0 || image.height <= 0 ||
       image.px.size() != std::size_t(image.width) * std::size_t(image.height))
-    throw bad_input("write_png " + path + ": image size does not match its pixels");
+    throw internal_error("write_png " + path + ": image size does not match its pixels");
   const std::string partial = path + ".partial";
   std::FILE* f = std::fopen(partial.c_str(), "wb");
   if (!f)

@@ -21,8 +21,8 @@ void check_image(const Image3& img, const char* which) {
                     std::to_string(img.n[1]) + "x" + std::to_string(img.n[2]) +
                     " must be at least 4x4x4");
   if (img.data.size() != img.size())
-    throw bad_input(name + " image has " + std::to_string(img.data.size()) + " values, expected " +
-                    std::to_string(img.size()));
+    throw internal_error(name + " image has " + std::to_string(img.data.size()) +
+                         " values, expected " + std::to_string(img.size()));
   if (!(img.spacing_mm.minCoeff() > 0)) throw bad_input(name + " spacing_mm must be > 0");
   const float peak = *std::max_element(img.data.begin(), img.data.end());
   if (!(peak > 0))

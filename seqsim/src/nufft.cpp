@@ -172,7 +172,7 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
     if (n[size_t(a)] < 1)
-      throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
+      throw internal_error("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
     m_[size_t(a)] = oversampled_size(n, sigma, width)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
@@ -180,7 +180,7 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
       d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
   }
   if (n_bases < 1)
-    throw bad_input("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
+    throw internal_error("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
   px_ = detail::row_pitch(m_[0], n_bases);
   if (!with_grid) return;
   const size_t count = size_t(px_) * m_[1] * m_[2] * size_t(n_bases);

@@ -187,7 +187,7 @@ void write_lines(const std::string& path, const ScanPlan& plan, const KSpace& ks
 void write_ismrmrd(const std::string& path, const ScanPlan& plan, const KSpace& ks,
                    const RawInfo& info) {
   if (ks.n_lines != int(plan.lines.size()))
-    throw bad_input("raw writer: k-space and plan disagree on the line count");
+    throw internal_error("raw writer: k-space and plan disagree on the line count");
   write_lines(path, plan, ks, info, "");
 }
 
@@ -195,7 +195,7 @@ std::string write_ismrmrd_incomplete(const std::string& path, const ScanPlan& pl
                                      const KSpace& ks, const RawInfo& info, int lines_planned) {
   const int n = int(plan.lines.size());
   if (n > ks.n_lines && n > 0)
-    throw bad_input("raw writer: the plan has more lines than the k-space");
+    throw internal_error("raw writer: the plan has more lines than the k-space");
   write_lines(
       path, plan, ks, info,
       "interrupted: " + std::to_string(n) + " of " + std::to_string(lines_planned) + " lines");

@@ -76,9 +76,9 @@ namespace detail {
 SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                    const phantoms::ScannerGeometry& scanner, const EngineOptions& o)
     : phantom_(phantom), plans_(plans) {
-  if (plans.empty()) throw bad_input("engine: fine_grid_for needs at least one plan");
+  if (plans.empty()) throw internal_error("engine: fine_grid_for needs at least one plan");
   for (const ScanPlan* p : plans)
-    if (!p || p->lines.empty()) throw bad_input("engine: the scan plan has no lines");
+    if (!p || p->lines.empty()) throw internal_error("engine: the scan plan has no lines");
   const Need plain = need_of(plans, phantom, scanner, o);
   need_ = object_need_ = plain.grid;
   margin_mm_ = plain.margin_mm;
