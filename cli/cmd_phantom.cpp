@@ -8,6 +8,7 @@
 
 #include "command.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/recon/nifti.hpp"
 
@@ -74,12 +75,14 @@ int run_phantom(pmc::cli::Args& args) {
   args.finish();
   std::array<int, 3> n{};
   for (std::size_t a = 0; a < 3; ++a) {
-    if (matrix[a] != std::floor(matrix[a]) || matrix[a] > 4096)
-      throw pmc::bad_input("phantom: --matrix entries must be integers in 1..4096");
+    if (matrix[a] != std::floor(matrix[a]) || matrix[a] > pmc::core::kMaxMatrix)
+      throw pmc::bad_input("phantom: --matrix entries must be integers in " +
+                           pmc::core::range_text(pmc::core::kMaxMatrix));
     n[a] = int(matrix[a]);
   }
-  if (ss < 1 || ss > 16)
-    throw pmc::bad_input("phantom: --supersample=" + std::to_string(ss) + " must be in 1..16");
+  if (ss < 1 || ss > pmc::core::kMaxRasterSupersample)
+    throw pmc::bad_input("phantom: --supersample=" + std::to_string(ss) + " must be in " +
+                         pmc::core::range_text(pmc::core::kMaxRasterSupersample));
   const pp::Phantom ph = pp::make_phantom(name);
   check_output_path(out);
   const std::string prefix = maps.value_or("");

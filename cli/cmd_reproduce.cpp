@@ -7,6 +7,7 @@
 #include "command.hpp"
 #include "experiments/reproduce.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 
 namespace {
 
@@ -87,10 +88,16 @@ int run_reproduce(pmc::cli::Args& args) {
     o.node_tolerance_deg = args.get_double("--node-tolerance-deg", 0.4);
   args.finish();
   if (seed < 0) throw pmc::bad_input("reproduce: --seed=" + std::to_string(seed) + " must be >= 0");
-  if (o.threads < 1 || o.threads > 64)
-    throw pmc::bad_input("reproduce: --threads must be in 1..64");
-  if (o.coils && (*o.coils < 1 || *o.coils > 64))
-    throw pmc::bad_input("reproduce: --coils=" + std::to_string(*o.coils) + " must be in 1..64");
+  using pmc::core::range_text;
+  if (o.threads < 1 || o.threads > pmc::core::kMaxThreads)
+    throw pmc::bad_input("reproduce: --threads must be in " + range_text(pmc::core::kMaxThreads));
+  if (o.coils && (*o.coils < 1 || *o.coils > pmc::core::kMaxCoils))
+    throw pmc::bad_input("reproduce: --coils=" + std::to_string(*o.coils) + " must be in " +
+                         range_text(pmc::core::kMaxCoils));
+  if (o.readout_segments &&
+      (*o.readout_segments < 1 || *o.readout_segments > pmc::core::kMaxReadoutSegments))
+    throw pmc::bad_input("reproduce: --readout-segments=" + std::to_string(*o.readout_segments) +
+                         " must be in " + range_text(pmc::core::kMaxReadoutSegments));
   for (const auto& [name, v] : {std::pair{"--node-spacing-deg", o.node_spacing_deg},
                                 {"--node-tolerance-deg", o.node_tolerance_deg}})
     if (v && !(*v > 0 && *v <= 90))

@@ -9,6 +9,7 @@
 #include "command.hpp"
 #include "experiments/scan_source.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 #include "pmc/loop/scan_log.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
@@ -98,12 +99,14 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.engine.threads = int(args.get_int("--threads", 2));
   args.finish();
   const auto& e = a.engine;
-  if (e.n_coils < 1 || e.n_coils > 32)
-    throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in 1..32");
+  if (e.n_coils < 1 || e.n_coils > pmc::core::kMaxCoils)
+    throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in " +
+                    pmc::core::range_text(pmc::core::kMaxCoils));
   if (!(e.snr > 0)) throw bad_input("--snr=" + std::to_string(e.snr) + " must be > 0");
   if (seed < 0) throw bad_input("--seed=" + std::to_string(seed) + " must be >= 0");
-  if (e.threads < 1 || e.threads > 64)
-    throw bad_input("--threads=" + std::to_string(e.threads) + " must be in 1..64");
+  if (e.threads < 1 || e.threads > pmc::core::kMaxThreads)
+    throw bad_input("--threads=" + std::to_string(e.threads) + " must be in " +
+                    pmc::core::range_text(pmc::core::kMaxThreads));
   a.engine.seed = std::uint64_t(seed);
   req.seed = std::uint64_t(seed);
   return a;

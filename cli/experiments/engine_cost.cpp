@@ -13,8 +13,8 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   EnginePlan e;
   e.lines = int(plan.lines.size());
   e.samples = plan.protocol.n_readout();
-  e.channels = o.effects.coils ? o.n_coils : 1;
-  e.segments = (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
+  e.channels = seqsim::simulated_channels(o);  // the engine's rules and limits (core/limits.hpp)
+  e.segments = seqsim::simulated_segments(o);
   const std::vector<const seqsim::ScanPlan*> grid_plans{grid_plan ? grid_plan : &plan};
   const phantoms::Grid3 grid = seqsim::fine_grid_for(grid_plans, phantom, scanner, o);
   e.pose_baked = seqsim::bakes_static_pose(grid_plans, phantom, scanner, o);

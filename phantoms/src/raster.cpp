@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 #include "shapes.hpp"
 
 namespace pmc::phantoms {
@@ -269,8 +270,9 @@ void check_grid(const Grid3& g, int supersample) {
       throw bad_input("rasterize: grid n=" + std::to_string(g.n[std::size_t(a)]) +
                       " spacing_mm=" + std::to_string(g.spacing_mm[a]) + " on axis " +
                       std::to_string(a) + " must be > 0");
-  if (supersample < 1 || supersample > 16)
-    throw bad_input("rasterize: supersample=" + std::to_string(supersample) + " must be in 1..16");
+  if (supersample < 1 || supersample > core::kMaxRasterSupersample)
+    throw bad_input("rasterize: supersample=" + std::to_string(supersample) + " must be in " +
+                    core::range_text(core::kMaxRasterSupersample));
 }
 
 }  // namespace
@@ -280,8 +282,8 @@ std::vector<float> rasterize(const Phantom& p, const Grid3& grid,
                              bool with_texture) {
   check_grid(grid, supersample);
   if (tissue_values.size() < p.tissues.size())
-    throw bad_input("rasterize: tissue_values has " + std::to_string(tissue_values.size()) +
-                    " entries, expected " + std::to_string(p.tissues.size()));
+    throw internal_error("rasterize: tissue_values has " + std::to_string(tissue_values.size()) +
+                         " entries, expected " + std::to_string(p.tissues.size()));
   std::vector<float> out(grid.size());
   Job job{
       p,          grid,   &tissue_values, supersample, with_texture, Mode::kValue, prepare(p, grid),

@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 
 namespace pmc::phantoms {
 namespace {
@@ -70,8 +71,8 @@ double ScannerGeometry::b1_scale(const Eigen::Vector3d& x_mm) const {
 std::complex<double> ScannerGeometry::coil_sensitivity(int coil,
                                                        const Eigen::Vector3d& x_mm) const {
   if (coil < 0 || coil >= int(coils.size()))
-    throw bad_input("scanner: coil " + std::to_string(coil) + " out of range 0.." +
-                    std::to_string(int(coils.size()) - 1));
+    throw internal_error("scanner: coil " + std::to_string(coil) + " out of range 0.." +
+                         std::to_string(int(coils.size()) - 1));
   const CoilElement& c = coils[std::size_t(coil)];
   const Eigen::Vector3d r = x_mm - c.centre_mm;
   const double z = r.dot(c.normal);
@@ -105,8 +106,9 @@ Eigen::Vector3d ScannerGeometry::gradnl_displacement_mm(const Eigen::Vector3d& x
 double ScannerGeometry::larmor_hz_per_ppm() const { return kGammaHzPerTesla * b0_tesla * 1e-6; }
 
 ScannerGeometry ScannerGeometry::defaults(int n_coils) {
-  if (n_coils < 1 || n_coils > 64)
-    throw bad_input("scanner: n_coils=" + std::to_string(n_coils) + " must be in 1..64");
+  if (n_coils < 1 || n_coils > core::kMaxCoils)
+    throw bad_input("scanner: n_coils=" + std::to_string(n_coils) + " must be in " +
+                    core::range_text(core::kMaxCoils));
   ScannerGeometry g;
   // A head-coil-sized ring (radius 125 mm around the bore axis, loops of radius 40 mm facing the
   // axis): the pineapple's crown reaches x ≈ 107 mm, so the ring must clear it.

@@ -12,6 +12,7 @@
 #include "noise.hpp"
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 #include "pmc/seqsim/nufft.hpp"
 #include "pmc/seqsim/object_cache.hpp"
@@ -46,19 +47,12 @@ std::string stage_text(const EngineStats& st) {
   return text;
 }
 
-int channels_of(const EngineOptions& o) {
-  if (!o.effects.coils) return 1;
-  if (o.n_coils < 1 || o.n_coils > 64)
-    throw bad_input("engine: coils=" + std::to_string(o.n_coils) + " must be in 1..64");
-  return o.n_coils;
-}
-
 void check_options(const EngineOptions& o) {
   if (o.effects.noise && !(std::isfinite(o.snr) && o.snr > 0))
     throw bad_input("engine: snr=" + std::to_string(o.snr) + " must be a finite number > 0");
-  if (o.readout_segments < 1 || o.readout_segments > 64)
+  if (o.readout_segments < 1 || o.readout_segments > core::kMaxReadoutSegments)
     throw bad_input("engine: readout_segments=" + std::to_string(o.readout_segments) +
-                    " must be in 1..64");
+                    " must be in " + core::range_text(core::kMaxReadoutSegments));
   if (!(o.node_rotation_deg > 0) || !(o.node_translation_mm > 0) || !(o.node_tolerance_deg > 0) ||
       !(o.node_tolerance_mm > 0))
     throw bad_input(
@@ -204,7 +198,7 @@ namespace {
 // Plans that share their time nodes: same protocol, centre and poses at the same echo times.
 void check_shared(const std::vector<const ScanPlan*>& plans) {
   if (plans.empty() || !plans.front() || plans.front()->lines.empty())
-    throw bad_input("engine: the scan plan has no lines");
+    throw internal_error("engine: the scan plan has no lines");
   const ScanPlan& a = *plans.front();
   for (size_t j = 1; j < plans.size(); ++j) {
     const ScanPlan& b = *plans[j];
@@ -217,7 +211,7 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
                  b.lines[l].pose.q_scanner_from_object.coeffs() &&
              a.lines[l].pose.d_mm == b.lines[l].pose.d_mm;
     if (!same)
-      throw bad_input(
+      throw internal_error(
           "engine: plan " + std::to_string(j) +
           " of a shared simulation differs from plan 0 in protocol, encoding or poses (only the "
           "gradient rotations may differ)");
@@ -237,6 +231,19 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
 }
 
 }  // namespace
+
+int simulated_channels(const EngineOptions& o) {
+  if (!o.effects.coils) return 1;
+  if (o.n_coils < 1 || o.n_coils > core::kMaxCoils)
+    throw bad_input("engine: coils=" + std::to_string(o.n_coils) + " must be in " +
+                    core::range_text(core::kMaxCoils));
+  return o.n_coils;
+}
+
+int simulated_segments(const EngineOptions& o) {
+  check_options(o);
+  return (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
+}
 
 KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
                 const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
@@ -260,7 +267,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
     if (o.progress) o.progress(s);
   };
   EngineStats st;
-  const int channels = channels_of(o);
+  const int channels = simulated_channels(o);
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
   const phantoms::Grid3 grid = frame.grid(o);
   // A baked phantom is this scan's own: not worth a key, and it must not evict the entry the
@@ -270,8 +277,7 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   st.object_reused = scan.reused;
   const PoseFrame ref = physics.frame(plan.lines.front().pose);
   raster.reset();
-  const Segments seg =
-      detail::make_segments(p, (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1);
+  const Segments seg = detail::make_segments(p, simulated_segments(o));
   const detail::TimeNodes nodes =
       detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the

@@ -27,6 +27,10 @@ Segments make_segments(const Protocol& p, int count) {
 
 namespace pmc::seqsim {
 
+// Coils a chunk holds at most: a sample's gather reads the chunk's coils at the 2 readout segments
+// around it, ≤ 64 interleaved values (Nufft3::interpolate's accumulators).
+constexpr int kMaxCoilsPerChunk = 32;
+
 ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels,
                          int segments) {
   const std::array<int, 3> m = Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width);
@@ -35,7 +39,7 @@ ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& 
   ChunkLayout lay;
   const int whole_coils = int(budget / (basis_bytes * segments));
   if (whole_coils >= 1 || segments == 1) {
-    lay.coils_per_chunk = std::clamp(whole_coils, 1, std::min(channels, 32));
+    lay.coils_per_chunk = std::clamp(whole_coils, 1, std::min(channels, kMaxCoilsPerChunk));
     lay.segments_per_chunk = segments;
   } else {  // not even one coil fits: split its segments into as few equal groups as fit
     const int fit = std::max(1, int(budget / basis_bytes));

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "pmc/core/error.hpp"
+#include "pmc/core/limits.hpp"
 
 namespace pmc::seqsim {
 namespace {
@@ -59,8 +60,8 @@ Eigen::Vector3d Protocol::k_logical(int phase, int partition, double n) const {
 void Protocol::validate(const std::string& where) const {
   const char* axes[3] = {"matrix[0] (read)", "matrix[1] (phase)", "matrix[2] (partition)"};
   for (int a = 0; a < 3; ++a) {
-    require(matrix[size_t(a)] > 0 && matrix[size_t(a)] <= 4096, where, axes[a], matrix[size_t(a)],
-            "must be in 1..4096");
+    require(matrix[size_t(a)] > 0 && matrix[size_t(a)] <= core::kMaxMatrix, where, axes[a],
+            matrix[size_t(a)], "must be in " + core::range_text(core::kMaxMatrix));
     require(std::isfinite(voxel_mm[a]) && voxel_mm[a] > 0, where,
             "voxel_mm[" + std::to_string(a) + "]", voxel_mm[a], "must be a finite number > 0");
   }

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "pmc/core/limits.hpp"
+
 namespace {
 int run(const std::string& args) {
   std::string cmd = std::string(PMCSIM_EXE) + " " + args + " >/dev/null 2>&1";
@@ -66,4 +68,64 @@ TEST(Cli, ReproduceBadOptions) {
   expect_one_line_exit_two("reproduce fig10 --out " + out, "fig10", out + "/report.html");
   expect_one_line_exit_two("reproduce --threads 0 --out " + out, "--threads", out + "/report.html");
   expect_one_line_exit_two("reproduce fig8 fig9 --out " + out, "one target", out + "/report.html");
+}
+
+// The limits of pmc/core/limits.hpp as the CLI applies them: limit + 1 is bad input (exit 2, one
+// line naming the option, the value and the range), the limit itself runs.
+namespace {
+std::string limit_plus_one(int limit) { return std::to_string(limit + 1); }
+}  // namespace
+
+TEST(CliLimits, OneAboveEachLimitExitsTwo) {
+  using namespace pmc::core;
+  const std::string bin = PMC_BINARY_DIR;
+  const std::string raw = bin + "/cli_limits.h5", dir = bin + "/cli_limits_reproduce",
+                    nii = bin + "/cli_limits.nii.gz", coils = limit_plus_one(kMaxCoils),
+                    threads = limit_plus_one(kMaxThreads);
+  expect_one_line_exit_two("scan --coils " + coils + " -o " + raw,
+                           "--coils=" + coils + " must be in " + range_text(kMaxCoils), raw);
+  expect_one_line_exit_two("scan --threads " + threads + " -o " + raw,
+                           "--threads=" + threads + " must be in " + range_text(kMaxThreads), raw);
+  expect_one_line_exit_two("reproduce --coils " + coils + " --out " + dir,
+                           "--coils=" + coils + " must be in " + range_text(kMaxCoils),
+                           dir + "/report.html");
+  expect_one_line_exit_two("reproduce --threads " + threads + " --out " + dir,
+                           "--threads must be in " + range_text(kMaxThreads), dir + "/report.html");
+  const std::string segments = limit_plus_one(kMaxReadoutSegments);
+  expect_one_line_exit_two(
+      "reproduce --readout-segments " + segments + " --out " + dir,
+      "--readout-segments=" + segments + " must be in " + range_text(kMaxReadoutSegments),
+      dir + "/report.html");
+  expect_one_line_exit_two("phantom --matrix " + limit_plus_one(kMaxMatrix) + ",8,8 -o " + nii,
+                           range_text(kMaxMatrix), nii);
+  const std::string ss = limit_plus_one(kMaxRasterSupersample);
+  expect_one_line_exit_two(
+      "phantom --matrix 4,4,4 --supersample " + ss + " -o " + nii,
+      "--supersample=" + ss + " must be in " + range_text(kMaxRasterSupersample), nii);
+}
+
+TEST(CliLimits, TheLimitsRun) {
+  using namespace pmc::core;
+  const std::string bin = PMC_BINARY_DIR;
+  const std::string toml = bin + "/cli_limits_tiny.toml", raw = bin + "/cli_limits_ok.h5",
+                    nii = bin + "/cli_limits_ok.nii.gz";
+  std::FILE* f = std::fopen(toml.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fputs(
+      "name = \"tiny\"\nmatrix = [16, 8, 4]\nvoxel_mm = [8.0, 8.0, 16.0]\ntr_ms = 7.5\n"
+      "te_ms = 3.76\n",
+      f);
+  std::fclose(f);
+  const std::string n = std::to_string(kMaxCoils);
+  EXPECT_EQ(run("scan --protocol " + toml + " --phantom sphere --effects coils --coils " + n +
+                " -o " + raw),
+            0);
+  EXPECT_EQ(run("phantom --name sphere --matrix " + std::to_string(kMaxMatrix) + ",1,1 -o " + nii),
+            0);
+  EXPECT_EQ(run("phantom --name sphere --matrix 2,2,2 --supersample " +
+                std::to_string(kMaxRasterSupersample) + " -o " + nii),
+            0);
+  EXPECT_NE(std::fopen(raw.c_str(), "r"), nullptr) << raw;
+  std::remove(raw.c_str());
+  std::remove(nii.c_str());
 }

@@ -280,8 +280,9 @@ TEST(Nufft, ReusedGridMemoryGivesTheSameSamplesAsFreshMemory) {
 }
 
 TEST(Nufft, TransformDoesNotDependOnTheFftwPlannerThreadsSetElsewhere) {
-  // recon sets FFTW's global planner to 2 threads for its own plans; the engine's pass plans must
-  // stay single-threaded (its passes already run on their own workers) and give the same bits.
+  // A planner thread count set elsewhere in the process (FFTW's global fftwf_plan_with_nthreads)
+  // must not reach the engine's pass plans: they stay single-threaded (its passes already run on
+  // their own workers; core/fftw.hpp sets each plan's count) and give the same bits.
   const std::array<int, 3> n{24, 18, 12};
   const double u[3] = {0.17, -0.29, 0.08};
   std::string plans;

@@ -133,6 +133,13 @@ struct EngineStats {
   bool separable = false;  // the separable path ran (EngineOptions::separable_lines)
 };
 
+// The channels simulate() computes for these options: n_coils with effects.coils (throws
+// pmc::Error, bad input, outside 1..core::kMaxCoils), else one ideal channel.
+int simulated_channels(const EngineOptions& options);
+// The readout time segments it uses: readout_segments with effects.b0 or effects.t2star, else 1
+// (throws pmc::Error for invalid options).
+int simulated_segments(const EngineOptions& options);
+
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
 // (each chunk is filled, transformed and gathered in turn at every time node) so that one chunk
 // stays within options.grid_memory_gib: as many whole coils (all segments) as fit, at most 32; when
