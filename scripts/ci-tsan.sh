@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Stage "tsan": the suites with threads and sockets under ThreadSanitizer: the tracker
-# (test_tracker), the real-time loop (test_realtime, tests/realtime/) and reproduce's idle worker
-# (test_experiments, tests/experiments/). Only those targets and
+# (test_tracker), the real-time loop (test_realtime, tests/realtime/), reproduce's idle worker
+# (test_experiments, tests/experiments/) and FFTW planning from recon and seqsim on concurrent
+# threads (test_core, tests/core/). Only those targets and
 # pmcsim are built; the rest of the project is single-threaded per call or covered by asan
 # (tests/loop is the virtual-clock loop: one thread per scan, Fig 9-sized, too slow under TSan).
 # PMC_TSAN_SUITES overrides the list; a suite whose folder is not in the tree yet is skipped
@@ -12,7 +13,7 @@ cd "$PMC_ROOT"
 cmake --preset tsan >/dev/null
 targets="$(cmake --build build/tsan --target help | sed -n 's/^\([A-Za-z0-9_]*\): .*/\1/p')"
 suites=()
-for s in ${PMC_TSAN_SUITES:-test_tracker test_realtime test_experiments}; do
+for s in ${PMC_TSAN_SUITES:-test_tracker test_realtime test_experiments test_core}; do
   if grep -qx "$s" <<<"$targets"; then suites+=("$s"); else echo "tsan: no target $s yet, skipped"; fi
 done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }

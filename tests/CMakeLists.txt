@@ -24,7 +24,7 @@ function(pmc_add_test_suite name)
     PROPERTIES LABELS ${name})
 endfunction()
 
-foreach(area firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime)
+foreach(area core firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
