@@ -11,11 +11,11 @@ option(PMC_WERROR "Treat warnings as errors (CI)" OFF)
 option(PMC_BUILD_TESTS "Build the googletest suites" ON)
 option(PMC_BUILD_BENCH "Build the benchmarks" ON)
 option(PMC_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
-option(PMC_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 set(PMC_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 'thread'")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PmcCcache)
+include(PmcArch)
 include(PmcWarnings)
 include(PmcDependencies)
 

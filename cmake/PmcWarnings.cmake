@@ -1,4 +1,5 @@
-# One place that sets warnings (and sanitizers) for every pmcsim target.
+# One place that sets warnings, the instruction-set level (PmcArch.cmake) and sanitizers for every
+# pmcsim target.
 function(pmc_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
     -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wnull-dereference
@@ -6,9 +7,7 @@ function(pmc_set_warnings target)
   if(PMC_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
-  if(PMC_NATIVE AND NOT PMC_SANITIZE)
-    target_compile_options(${target} PRIVATE -march=native)
-  endif()
+  target_compile_options(${target} PRIVATE ${PMC_ARCH_FLAGS})
   if(PMC_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=${PMC_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)

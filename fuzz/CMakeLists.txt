@@ -32,8 +32,9 @@ function(pmc_add_fuzzer name)
   add_executable(${name} ${A_SOURCES})
   target_link_libraries(${name} PRIVATE ${A_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  # Same flags as the libraries, -march=native included: Eigen's alignment (and so the layout of
-  # every struct holding a fixed-size Eigen type) depends on it, and a mismatch corrupts memory.
+  # Same flags as the libraries, the instruction-set level included (PMC_ARCH): Eigen's alignment
+  # (and so the layout of every struct holding a fixed-size Eigen type) depends on it, and a
+  # mismatch corrupts memory.
   pmc_set_warnings(${name})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,${PMC_FUZZ_SANITIZE}
     -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)

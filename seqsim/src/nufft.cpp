@@ -263,18 +263,14 @@ namespace {
 // The gather's tap loops. Until session 5 the widths of 1 and 2 coils × 2 segments (4 and 8 floats)
 // ran a runtime-sized loop: compiled per width they are 3.4× faster on a fig8 scan's gather
 // (54.5 → 15.8 CPU-s; bench_seqsim BM_GatherInOrder for the widths of 1–3 coils).
-// Four floats at a time with explicit fused multiply-adds: every width (a chunk's count of bases)
+// Four floats at a time with an explicit multiply, then add: every width (a chunk's count of bases)
 // does the same operations on each float, so a layout that gathers a sample's bases in two calls
 // (gather_lines' carry) gives the same bits as one call — auto-vectorised loops did not (GCC chose
-// the contraction per width). A width that is not a multiple of 4 floats reads up to 2 floats past
-// the bases asked for (the next slots, or the grid's padding) and drops them.
-inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
-#ifdef __FMA__
-  return _mm_fmadd_ps(a, b, c);
-#else
-  return _mm_add_ps(_mm_mul_ps(a, b), c);
-#endif
-}
+// the contraction per width). Never fused, whatever the instruction-set level (and the build never
+// contracts, cmake/PmcArch.cmake): an x86-64-v2 build and a -march=native one round alike. A width
+// that is not a multiple of 4 floats reads up to 2 floats past the bases asked for (the next slots,
+// or the grid's padding) and drops them.
+inline __m128 mul_add(__m128 a, __m128 b, __m128 c) { return _mm_add_ps(_mm_mul_ps(a, b), c); }
 
 // Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
 // known at compile time; 0: any n4 ≤ 32).
@@ -290,10 +286,10 @@ void accumulate(const float* g, const size_t* rows, const size_t* xo, const floa
     for (int qx = 0; qx < W; ++qx) {
       const __m128 w = _mm_set1_ps(wx[qx]);
       const float* p = base + xo[qx];
-      for (int f = 0; f < n; ++f) ra[f] = fmadd(w, _mm_loadu_ps(p + 4 * f), ra[f]);
+      for (int f = 0; f < n; ++f) ra[f] = mul_add(w, _mm_loadu_ps(p + 4 * f), ra[f]);
     }
     const __m128 w = _mm_set1_ps(wyz[r]);
-    for (int f = 0; f < n; ++f) acc[f] = fmadd(w, ra[f], acc[f]);
+    for (int f = 0; f < n; ++f) acc[f] = mul_add(w, ra[f], acc[f]);
   }
 }
 
@@ -404,7 +400,7 @@ void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count,
   for (int q = 0; q < W; ++q) {
     const __m128 wx = _mm_set1_ps(wq[q]);
     const float* p = v + size_t(q) * B2;
-    for (int f = 0; f < n4; ++f) acc[f] = fmadd(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
+    for (int f = 0; f < n4; ++f) acc[f] = mul_add(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
   }
   alignas(16) float sum[128];
   for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
