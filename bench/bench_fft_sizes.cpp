@@ -1,17 +1,22 @@
 // FFTW's speed per point for every 2,3,5-smooth length, with the plans the engine's pruned passes
 // make (FFTW_ESTIMATE, contiguous columns: one transform for the x pass, 32 for the y and z passes;
-// seqsim/src/pruned_fft.cpp). The estimated plans' speed varies 5× between neighbouring lengths
-// (n = 640: 0.6 ns a point, 675: 2.4), which is what Nufft3::oversampled_size's table of costs
-// (seqsim/src/fft_cost.cpp) encodes. Prints "n ns_single ns_batch32" per length, then the table in
-// the form that file holds. Run on an idle machine: bench_fft_sizes [max_n, default 2048].
+// seqsim/src/pruned_fft.cpp), written as the table `pmcsim scan --fft-table` reads
+// (pmc/seqsim/fft_table.hpp: CSV length,ns_per_point, the mean of the two plans' rates). Prints
+// "n ns_single ns_batch32" per length on stdout. Run on the machine that will run the scans, idle:
+//   bench_fft_sizes [MAX_N (default 2048) [TABLE.csv (default fft_table.csv)]]
 #include <fftw3.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+#include <exception>
+#include <fstream>
 #include <string>
 #include <vector>
+
+#include "pmc/seqsim/fft_table.hpp"
 
 namespace {
 
@@ -47,27 +52,49 @@ bool smooth(int n) {
   return n == 1;
 }
 
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+std::string today() {
+  char buf[16];
+  const std::time_t t = std::time(nullptr);
+  std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&t));
+  return buf;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int max_n = argc > 1 ? std::atoi(argv[1]) : 2048;
-  std::vector<std::pair<int, double>> table;
+  const char* max_text = argc > 1 ? argv[1] : "2048";
+  const std::string path = argc > 2 ? argv[2] : "fft_table.csv";
+  char* end = nullptr;
+  const long max_n = std::strtol(max_text, &end, 10);
+  if (argc > 3 || *end != '\0' || max_n < 16 || max_n > pmc::seqsim::FftTable::kMaxLength) {
+    std::fprintf(stderr,
+                 "bench_fft_sizes: MAX_N='%s' must be an integer in 16..%d (usage: "
+                 "bench_fft_sizes [MAX_N [TABLE.csv]])\n",
+                 max_text, pmc::seqsim::FftTable::kMaxLength);
+    return 2;
+  }
+  std::vector<pmc::seqsim::FftRate> rates;
   for (int n = 16; n <= max_n; ++n) {
     if (!smooth(n)) continue;
     const double single = ns_per_point(n, 1), batch = ns_per_point(n, 32);
     std::printf("%d %.3f %.3f\n", n, single, batch);
-    table.emplace_back(n, 0.5 * (single + batch));
+    rates.push_back({n, 0.5 * (single + batch)});
   }
-  std::string line = "   ";
-  std::printf("\n// {n, ns per point (mean of the single and the 32-column plan)}\n");
-  for (const auto& [n, c] : table) {
-    char item[32];
-    std::snprintf(item, sizeof item, " {%d, %.2f},", n, c);
-    if (line.size() + std::string(item).size() > 100) {
-      std::printf("%s\n", line.c_str());
-      line = "   ";
-    }
-    line += item;
+  try {
+    pmc::seqsim::FftTable(rates).write(
+        path, {"FFTW " + std::string(fftwf_version) + ", FFTW_ESTIMATE plans of 1 and 32 columns",
+               "cpu: " + cpu_model() + "; " + today() + "; bench_fft_sizes " + max_text,
+               "ns_per_point: the mean of the two plans' time per point, each the minimum of 7"});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_fft_sizes: %s\n", e.what());
+    return 1;
   }
-  std::printf("%s\n", line.c_str());
+  std::fprintf(stderr, "bench_fft_sizes: %zu lengths written to %s\n", rates.size(), path.c_str());
 }

@@ -64,7 +64,7 @@ BENCHMARK(BM_Fig9ModerateNodeFft)
     ->MeasureProcessCPUTime()
     ->UseRealTime();
 void BM_Fig9FftFull3d(benchmark::State& state) {
-  const auto m = seqsim::Nufft3::oversampled_size(kFig9Fine, 2.0, 7);
+  const auto m = seqsim::Nufft3::oversampled_size(kFig9Fine, 2.0, 7, nullptr);
   const int B = 4, dims[3] = {m[2], m[1], m[0]};
   const size_t count = size_t(m[0]) * size_t(m[1]) * size_t(m[2]) * B;
   auto* g = static_cast<fftwf_complex*>(fftwf_malloc(count * sizeof(fftwf_complex)));

@@ -12,5 +12,5 @@ add_executable(bench_seqsim_object_cache ${CMAKE_CURRENT_LIST_DIR}/bench_seqsim_
 target_link_libraries(bench_seqsim_object_cache PRIVATE pmc::seqsim pmc::phantoms)
 pmc_set_warnings(bench_seqsim_object_cache)
 add_executable(bench_fft_sizes ${CMAKE_CURRENT_LIST_DIR}/bench_fft_sizes.cpp)
-target_link_libraries(bench_fft_sizes PRIVATE PkgConfig::FFTW3F)
+target_link_libraries(bench_fft_sizes PRIVATE pmc::seqsim PkgConfig::FFTW3F)
 pmc_set_warnings(bench_fft_sizes)

@@ -14,6 +14,7 @@
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
 #include "pmc/seqsim/engine.hpp"
+#include "pmc/seqsim/fft_table.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
 
 namespace {
@@ -23,7 +24,7 @@ const char* kUsage =
     "NAME|FILE.csv]\n"
     "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
     "all|none|LIST]\n"
-    "                   [--seed N] [--threads N] -o RAW.h5\n"
+    "                   [--seed N] [--threads N] [--fft-table TABLE.csv] -o RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
     "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
     "8\n"
@@ -45,6 +46,12 @@ const char* kUsage =
     "rebuilt per\n"
     "          time node: docs/engine.md).\n"
     "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.\n"
+    "--fft-table: FFTW's speed per length as written by bench_fft_sizes (CSV "
+    "length,ns_per_point);\n"
+    "          the NUFFT's oversampled lengths are then chosen for speed on the machine that "
+    "measured it.\n"
+    "          Default: the next even 2,3,5-smooth length, the same on every machine "
+    "(docs/engine.md).\n"
     "SIGINT: the lines done so far are written to RAW.h5.partial, whose header says 'incomplete: N "
     "of M\n"
     "          lines'; exit 130; nothing under RAW.h5. A second SIGINT exits at once.";
@@ -96,7 +103,11 @@ ScanArgs parse(pmc::cli::Args& args) {
   req.query_offset_ms = args.get_double("--query-offset-ms", 0);
   a.log = args.get_or("--log", "");
   a.engine.threads = int(args.get_int("--threads", 2));
+  const std::string fft_table = args.get_or("--fft-table", "");
   args.finish();
+  if (!fft_table.empty())
+    a.engine.fft_table =
+        std::make_shared<const pmc::seqsim::FftTable>(pmc::seqsim::FftTable::read(fft_table));
   const auto& e = a.engine;
   if (e.n_coils < 1 || e.n_coils > 32)
     throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in 1..32");

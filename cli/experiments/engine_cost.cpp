@@ -19,7 +19,8 @@ EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& ph
   const phantoms::Grid3 grid = seqsim::fine_grid_for(grid_plans, phantom, scanner, o);
   e.pose_baked = seqsim::bakes_static_pose(grid_plans, phantom, scanner, o);
   e.fine_n = grid.n;
-  e.oversampled_n = seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width);
+  e.oversampled_n =
+      seqsim::Nufft3::oversampled_size(grid.n, o.sigma, o.kernel_width, o.fft_table.get());
   // seqsim's own chunk_layout: coils (or, when one coil does not fit, groups of a coil's segments)
   // per chunk.
   const seqsim::ChunkLayout lay = seqsim::chunk_layout(grid.n, o, e.channels, e.segments);

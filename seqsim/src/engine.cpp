@@ -282,7 +282,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
   const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
-  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable);
+  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable,
+               o.fft_table.get());
   std::unique_ptr<detail::SeparableNode> sep;
   if (separable)
     sep =
@@ -293,7 +294,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
                                              std::to_string(lay.segments_per_chunk) + ", " +
                                              std::to_string(nufft.bytes() >> 20) + " MiB";
   say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) +
-      "), " + std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
+      (o.fft_table ? ", lengths by " + o.fft_table->source() : "") + "), " +
+      std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
       " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " +

@@ -1,69 +1,161 @@
+// FFT lengths (the rule and the run-time table of FFTW's speed) and the row pitch.
 #include "fft_sizes.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
-#include <iterator>
+#include <fstream>
+#include <sstream>
 
-namespace pmc::seqsim::detail {
+#include "pmc/core/error.hpp"
+#include "pmc/seqsim/fft_table.hpp"
+
+namespace pmc::seqsim {
 namespace {
 
-struct Rate {
-  int n;
-  float ns;
-};
+bool smooth_235(int n) {
+  for (int f : {2, 3, 5})
+    while (n % f == 0) n /= f;
+  return n == 1;
+}
 
-// {length, ns a point}: the mean of the single-transform and the 32-column plan, FFTW 3.3.10
-// (Debian 12) on the 2-core AMD EPYC (Zen 4) these runs use, build/release/bench/bench_fft_sizes
-// 1100, 2026-12-21 (the machine was busy with the test suite: the minimum of 7 runs per length).
-// Another CPU ranks the lengths differently in places; the choice stays valid, only less tuned.
-constexpr Rate kRates[] = {
-    {16, 0.73f},  {18, 1.51f},  {20, 0.84f},   {24, 1.18f},   {25, 1.07f},   {27, 5.27f},
-    {30, 1.23f},  {32, 0.81f},  {36, 0.99f},   {40, 0.88f},   {45, 1.60f},   {48, 0.51f},
-    {50, 1.16f},  {54, 3.59f},  {60, 0.85f},   {64, 0.48f},   {72, 1.19f},   {75, 1.51f},
-    {80, 0.55f},  {81, 3.75f},  {90, 4.12f},   {96, 0.52f},   {100, 0.94f},  {108, 0.87f},
-    {120, 0.70f}, {125, 2.90f}, {128, 0.55f},  {135, 1.63f},  {144, 0.50f},  {150, 1.84f},
-    {160, 0.54f}, {162, 4.28f}, {180, 1.27f},  {192, 0.52f},  {200, 0.79f},  {216, 1.57f},
-    {225, 2.00f}, {240, 0.55f}, {243, 3.84f},  {250, 1.75f},  {256, 0.55f},  {270, 4.62f},
-    {288, 1.34f}, {300, 1.18f}, {320, 0.58f},  {324, 1.43f},  {360, 1.42f},  {375, 4.17f},
-    {384, 0.55f}, {400, 0.60f}, {405, 3.78f},  {432, 1.27f},  {450, 5.72f},  {480, 1.53f},
-    {486, 4.75f}, {500, 1.21f}, {512, 0.58f},  {540, 1.14f},  {576, 1.32f},  {600, 1.19f},
-    {625, 2.60f}, {640, 0.63f}, {648, 1.50f},  {675, 4.40f},  {720, 1.36f},  {729, 4.69f},
-    {750, 4.51f}, {768, 1.00f}, {800, 1.09f},  {810, 5.60f},  {864, 1.15f},  {900, 1.56f},
-    {960, 1.03f}, {972, 1.25f}, {1000, 1.43f}, {1024, 0.64f}, {1080, 1.20f},
-};
+int smallest_smooth(int n) {
+  int m = std::max(n, 1);
+  while (!smooth_235(m)) ++m;
+  return m;
+}
 
-int smallest_fft_size(int n) {
-  for (int m = std::max(n, 1);; ++m) {
-    int r = m;
-    for (int f : {2, 3, 5})
-      while (r % f == 0) r /= f;
-    if (r == 1) return m;
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
+}
+
+// The rows' own checks, shared by the constructor (`where` = source, row) and read() (path:line).
+void check_rate(const FftRate& r, const FftRate* previous, const std::string& where) {
+  if (r.length < 1 || r.length > FftTable::kMaxLength || !smooth_235(r.length))
+    throw bad_input(where + ": length=" + std::to_string(r.length) +
+                    " must be a 2,3,5-smooth integer in 1.." +
+                    std::to_string(FftTable::kMaxLength));
+  if (previous && r.length <= previous->length)
+    throw bad_input(where + ": length=" + std::to_string(r.length) +
+                    " must be greater than the previous row's " + std::to_string(previous->length));
+  if (!std::isfinite(r.ns_per_point) || !(r.ns_per_point > 0)) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%g", r.ns_per_point);
+    throw bad_input(where + ": ns_per_point=" + v + " must be a finite number > 0");
   }
 }
 
-double fft_ns_per_point(int n) {
-  const Rate* end = std::end(kRates);
-  const Rate* it =
-      std::lower_bound(std::begin(kRates), end, n, [](const Rate& r, int v) { return r.n < v; });
-  return it != end && it->n == n ? double(it->ns) : 1.5;  // lengths outside the table
+std::vector<std::string> cells(const std::string& line) {
+  std::vector<std::string> f;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) f.push_back(trim(cell));
+  if (!line.empty() && line.back() == ',') f.push_back("");
+  return f;
+}
+
+FftRate parse_row(const std::string& line, const std::string& where) {
+  const std::vector<std::string> f = cells(line);
+  if (f.size() != 2)
+    throw bad_input(where + ": expected 2 columns (" + FftTable::kHeader + "), got " +
+                    std::to_string(f.size()) + " in '" + line + "'");
+  char* end = nullptr;
+  const long n = std::strtol(f[0].c_str(), &end, 10);
+  if (f[0].empty() || end != f[0].c_str() + f[0].size() || n < 1 || n > FftTable::kMaxLength)
+    throw bad_input(where + ": column length value '" + f[0] + "' must be an integer in 1.." +
+                    std::to_string(FftTable::kMaxLength));
+  const double ns = std::strtod(f[1].c_str(), &end);
+  if (f[1].empty() || end != f[1].c_str() + f[1].size() || !std::isfinite(ns) || !(ns > 0))
+    throw bad_input(where + ": column ns_per_point value '" + f[1] +
+                    "' must be a finite number > 0");
+  return {int(n), ns};
 }
 
 }  // namespace
 
-int fast_fft_size(int n) {
-  const int first = smallest_fft_size(n);
-  const double first_cost = first * fft_ns_per_point(first);
+int next_235_even(int n) {
+  int m = std::max(n, 2);
+  if (m % 2) ++m;
+  while (!smooth_235(m)) m += 2;
+  return m;
+}
+
+FftTable::FftTable(std::vector<FftRate> rates, std::string source)
+    : rates_(std::move(rates)), source_(std::move(source)) {
+  if (rates_.empty()) throw bad_input(source_ + ": no rows (a table needs at least one length)");
+  for (size_t i = 0; i < rates_.size(); ++i)
+    check_rate(rates_[i], i ? &rates_[i - 1] : nullptr, source_ + ": row " + std::to_string(i + 1));
+}
+
+FftTable FftTable::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw bad_input("fft table " + path + ": cannot open for reading");
+  std::vector<FftRate> rates;
+  std::string line;
+  bool header_seen = false;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    const std::string t = trim(line), where = "fft table " + path + ":" + std::to_string(line_no);
+    if (t.empty() || t[0] == '#') continue;
+    if (!header_seen) {
+      const auto h = cells(t);
+      if (h.size() != 2 || h[0] + "," + h[1] != kHeader)
+        throw bad_input(where + ": header '" + t + "' must be '" + std::string(kHeader) + "'");
+      header_seen = true;
+      continue;
+    }
+    rates.push_back(parse_row(t, where));
+    check_rate(rates.back(), rates.size() > 1 ? &rates[rates.size() - 2] : nullptr, where);
+  }
+  if (rates.empty())
+    throw bad_input("fft table " + path + ": no data rows (empty file or header only); expected '" +
+                    std::string(kHeader) + "' and one row per length");
+  return FftTable(std::move(rates), "fft table " + path);
+}
+
+void FftTable::write(const std::string& path, const std::vector<std::string>& comments) const {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw runtime_failure("fft table " + path + ": cannot open for writing");
+  for (const auto& c : comments) std::fprintf(f, "# %s\n", c.c_str());
+  std::fprintf(f, "%s\n", kHeader);
+  for (const auto& r : rates_) std::fprintf(f, "%d,%.4g\n", r.length, r.ns_per_point);
+  const bool ok = std::ferror(f) == 0;
+  if (std::fclose(f) != 0 || !ok) throw runtime_failure("fft table " + path + ": write failed");
+}
+
+const FftRate* FftTable::find(int length) const {
+  const auto it = std::lower_bound(rates_.begin(), rates_.end(), length,
+                                   [](const FftRate& r, int v) { return r.length < v; });
+  return it != rates_.end() && it->length == length ? &*it : nullptr;
+}
+
+int FftTable::length(int target) const {
+  const int first = smallest_smooth(target);
+  const FftRate* f = find(first);
+  if (!f) return next_235_even(target);
+  const double first_cost = first * f->ns_per_point;
   int best = first;
   double best_cost = first_cost;
-  for (int m = smallest_fft_size(first + 1); m <= n + n / 5; m = smallest_fft_size(m + 1)) {
-    const double cost = m * fft_ns_per_point(m);
+  for (const FftRate* r = f + 1; r != rates_.data() + rates_.size(); ++r) {
+    if (r->length > target + target / 5) break;
+    const double cost = r->length * r->ns_per_point;
     if (cost < best_cost) {
-      best = m;
+      best = r->length;
       best_cost = cost;
     }
   }
   return best_cost <= 0.75 * first_cost ? best : first;
 }
+
+int fft_length(int target, const FftTable* table) {
+  return table ? table->length(target) : next_235_even(target);
+}
+
+}  // namespace pmc::seqsim
+
+namespace pmc::seqsim::detail {
 
 // Rows are padded in memory so that consecutive rows start 15 cache lines apart modulo 4 KiB (or
 // −15), the offset that was fastest when measured: bench_seqsim BM_GatherInOrder, 8 bases, Mx =

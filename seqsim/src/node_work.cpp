@@ -29,7 +29,8 @@ namespace pmc::seqsim {
 
 ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels,
                          int segments) {
-  const std::array<int, 3> m = Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width);
+  const std::array<int, 3> m =
+      Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width, o.fft_table.get());
   const double basis_bytes = 8.0 * m[0] * m[1] * m[2],
                budget = o.grid_memory_gib * double(1ull << 30);
   ChunkLayout lay;

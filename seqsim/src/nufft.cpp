@@ -164,20 +164,21 @@ double EsKernel::fourier(double xi) const {
   return 2 * half_ * s;
 }
 
-std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
+std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width,
+                                            const FftTable* fft_table) {
   std::array<int, 3> m{};
   for (size_t a = 0; a < 3; ++a)
-    m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+    m[a] = fft_length(std::max(int(std::ceil(sigma * n[a])), 2 * width), fft_table);
   return m;
 }
 
 Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads,
-               bool with_grid)
+               bool with_grid, const FftTable* fft_table)
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
     if (n[size_t(a)] < 1)
       throw bad_input("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
-    m_[size_t(a)] = oversampled_size(n, sigma, width)[size_t(a)];
+    m_[size_t(a)] = oversampled_size(n, sigma, width, fft_table)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
     for (int v = 0; v < n[size_t(a)]; ++v)

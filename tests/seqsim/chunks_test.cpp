@@ -32,8 +32,8 @@ EngineOptions options() {
 double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
                const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  const auto m =
-      Nufft3::oversampled_size(fine_grid_for({&plan}, ph, scanner, o).n, o.sigma, o.kernel_width);
+  const auto m = Nufft3::oversampled_size(fine_grid_for({&plan}, ph, scanner, o).n, o.sigma,
+                                          o.kernel_width, o.fft_table.get());
   return (bases + 0.5) * 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
 }
 
@@ -42,7 +42,7 @@ double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
 TEST(ChunkLayout, SplitsACoilsSegmentsOnlyWhenOneCoilDoesNotFit) {
   EngineOptions o;
   const std::array<int, 3> n{100, 100, 100};
-  const auto m = Nufft3::oversampled_size(n, o.sigma, o.kernel_width);
+  const auto m = Nufft3::oversampled_size(n, o.sigma, o.kernel_width, o.fft_table.get());
   const double basis_gib = 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
   o.grid_memory_gib = 8.5 * basis_gib;  // two whole coils of 4 segments
   ChunkLayout lay = chunk_layout(n, o, 8, 4);

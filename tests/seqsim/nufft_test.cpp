@@ -307,33 +307,6 @@ TEST(Nufft, TransformDoesNotDependOnTheFftwPlannerThreadsSetElsewhere) {
   EXPECT_EQ(single[1], after_recon[1]);
 }
 
-namespace {
-bool smooth_235(int n) {
-  for (int f : {2, 3, 5})
-    while (n % f == 0) n /= f;
-  return n == 1;
-}
-int smallest_smooth(int n) {
-  while (!smooth_235(n)) ++n;
-  return n;
-}
-}  // namespace
-
-// The oversampled lengths (fft_sizes.hpp): 2,3,5-smooth, at least σ·n and 2W, at most 20 % longer
-// than the smallest such length; the table picks FFTW's fast lengths for the grids the figures use.
-TEST(Nufft, OversampledLengthsAreSmoothAndAtMostAFifthLonger) {
-  for (int n = 1; n <= 1100; ++n) {
-    const int target = std::max(2 * n, 14), m = Nufft3::oversampled_size({n, n, n}, 2.0, 7)[0];
-    ASSERT_TRUE(smooth_235(m)) << n << " -> " << m;
-    ASSERT_GE(m, target) << n;
-    ASSERT_LE(m, std::max(smallest_smooth(target), target + target / 5)) << n << " -> " << m;
-  }
-  // fig9 stationary, fig9-moderate, fig9-severe fine grids (docs/engine.md, "Session 8")
-  EXPECT_EQ(Nufft3::oversampled_size({304, 189, 59}, 2.0, 7), (std::array<int, 3>{640, 384, 120}));
-  EXPECT_EQ(Nufft3::oversampled_size({325, 197, 64}, 2.0, 7), (std::array<int, 3>{768, 400, 128}));
-  EXPECT_EQ(Nufft3::oversampled_size({357, 208, 86}, 2.0, 7), (std::array<int, 3>{720, 432, 192}));
-}
-
 // Rows padded to the measured fast offset between rows: a 640-point row of 8 bases (40 KiB, a whole
 // number of 4 KiB pages) is padded, by at most min(32, Mx/10) points; the grid indexes by the
 // pitch.

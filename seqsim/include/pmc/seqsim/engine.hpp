@@ -24,6 +24,7 @@
 namespace pmc::seqsim {
 
 class ObjectCache;  // object_cache.hpp
+class FftTable;     // fft_table.hpp
 
 struct Effects {
   bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false,
@@ -55,6 +56,10 @@ struct EngineOptions {
   // 10–15 % cheaper, but FFTW then rounds a chunk of 1 basis differently from a chunk of several,
   // so the k-space would depend on the memory budget's chunk layout (docs/engine.md).
   double sigma = 2.0;
+  // FFTW's speed per length (fft_table.hpp, read by FftTable::read from bench_fft_sizes' file): the
+  // oversampled lengths are then chosen for speed on the machine that measured it. Null (default):
+  // the rule, the next even 2,3,5-smooth length, the same on every machine.
+  std::shared_ptr<const FftTable> fft_table;
   int readout_segments =
       4;  // time segments along the readout when b0 or t2star is on (3.8e-3 vs exact)
   // Time nodes (docs/engine.md): neighbouring nodes at most the spacing apart, and every line

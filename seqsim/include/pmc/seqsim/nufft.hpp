@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "pmc/seqsim/fft_table.hpp"
+
 namespace pmc::seqsim {
 namespace detail {
 class PrunedFft3;
@@ -54,15 +56,18 @@ class Nufft3 {
  public:
   // with_grid = false: sizes, kernel and deapodisation only — no grid, no FFT (grid access and
   // transforms are then invalid); the separable path (separable.hpp) needs no more.
+  // fft_table: FFTW's speed per length to choose the oversampled lengths by (null: the rule;
+  // oversampled_size); read only in the constructor.
   Nufft3(std::array<int, 3> n, int n_bases, int width = 6, double sigma = 2.0, int fft_threads = 2,
-         bool with_grid = true);
+         bool with_grid = true, const FftTable* fft_table = nullptr);
   ~Nufft3();
   Nufft3(const Nufft3&) = delete;
   Nufft3& operator=(const Nufft3&) = delete;
 
-  // Oversampled FFT sizes for a fine grid n: σ·n (at least 2W) rounded up to factors 2, 3, 5, or a
-  // few percent more where FFTW is much faster there (fft_sizes.hpp).
-  static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width);
+  // Oversampled FFT sizes for a fine grid n: per axis fft_length(max(⌈σ·n⌉, 2W), fft_table) — the
+  // next even 2,3,5-smooth length without a table (fft_table.hpp).
+  static std::array<int, 3> oversampled_size(const std::array<int, 3>& n, double sigma, int width,
+                                             const FftTable* fft_table);
   const std::array<int, 3>& n() const { return n_; }
   const std::array<int, 3>& oversampled() const { return m_; }
   // Points per x row in memory (≥ Mx: rows are padded to the offset between rows at which the
