@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "pmc/recon/kspace.hpp"
+#include "pmc/seqsim/fft_table.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -50,6 +53,11 @@ TEST(CliScan, BadInputsExitTwoWithOneLine) {
   expect_bad("--snr -3", "--snr");
   expect_bad("--seed x", "--seed");
   expect_bad("--bogus 1", "--bogus");
+  expect_bad("--fft-table /nonexistent-dir/t.csv", "/nonexistent-dir/t.csv: cannot open");
+  expect_bad("--fft-table " + file_with("seven.csv", "length,ns_per_point\n16,1\n21,0.5\n"),
+             "seven.csv:3: length=21 must be a 2,3,5-smooth integer");
+  expect_bad("--fft-table " + file_with("rate.csv", "length,ns_per_point\n16,fast\n"),
+             "rate.csv:2: column ns_per_point value 'fast'");
   std::string err;
   EXPECT_EQ(seqsim_test::run_pmcsim("scan --effects none -o /nonexistent-dir/x.h5", &err), 2);
   EXPECT_NE(err.find("/nonexistent-dir/x.h5"), std::string::npos) << err;
@@ -69,4 +77,42 @@ TEST(CliScan, QuickScanWritesReadableRaw) {
   EXPECT_EQ(ks.ncoils, 1);
   const int rc = std::system(("ismrmrd_read_timing_test " + out + " >/dev/null 2>&1").c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 0);
+}
+
+// --fft-table: the engine takes its oversampled lengths from the named table, and says so. The
+// table makes the longest smooth length within 1.2× each target the cheapest (the rule takes the
+// shortest even one).
+TEST(CliScan, FftTableChoosesTheOversampledLengths) {
+  auto smooth = [](int n) {
+    for (int f : {2, 3, 5})
+      while (n % f == 0) n /= f;
+    return n == 1;
+  };
+  std::string table =
+      "# lengths from 16 to 1024, the rate falling as length^-12\n"
+      "length,ns_per_point\n";
+  for (int n = 16; n <= 1024; ++n)
+    if (smooth(n))
+      table += std::to_string(n) + "," + std::to_string(std::pow(1000.0 / n, 12)) + "\n";
+  const std::string path = file_with("falling.csv", table), out = seqsim_test::scratch("t.h5");
+  std::string err;
+  ASSERT_EQ(seqsim_test::run_pmcsim(
+                "scan --effects none --phantom sphere --fft-table " + path + " -o " + out, &err),
+            0)
+      << err;
+  EXPECT_NE(err.find(", lengths by fft table " + path + ")"), std::string::npos) << err;
+  int fine[3] = {}, over[3] = {};
+  const auto at = err.find("engine: fine grid ");
+  ASSERT_NE(at, std::string::npos) << err;
+  ASSERT_EQ(std::sscanf(err.c_str() + at, "engine: fine grid %dx%dx%d (oversampled %dx%dx%d",
+                        &fine[0], &fine[1], &fine[2], &over[0], &over[1], &over[2]),
+            6)
+      << err;
+  for (int a = 0; a < 3; ++a) {
+    const int target = std::max(2 * fine[a], 14);
+    int longest = target + target / 5;
+    while (!smooth(longest)) --longest;
+    EXPECT_EQ(over[a], longest) << a << ": fine " << fine[a];
+    EXPECT_NE(over[a], pmc::seqsim::next_235_even(target)) << a;
+  }
 }
