@@ -5,7 +5,8 @@
 #   bash bench/seqsim_fig9.sh PROTOCOL [MOTION [CORRECTION]] # one run, e.g. fig9 fig9-moderate none
 # MAX_NODES=N stops the scan (SIGINT: the engine's cancel between nodes) once node N is done, for
 # runs too long to finish: the stage times then cover N nodes (per-node CPU = stage CPU / N).
-# PMCSIM=path selects the binary (default build/release/pmcsim).
+# PMCSIM=path selects the binary (default build/release/pmcsim); SCAN_ARGS adds arguments to every
+# scan, e.g. SCAN_ARGS="--fft-table fft_table.csv" (lengths from bench_fft_sizes' table).
 set -euo pipefail
 exe=${PMCSIM:-build/release/pmcsim}
 out=${TMPDIR:-/tmp}/pmcsim_seqsim_bench_$$.h5
@@ -15,7 +16,7 @@ run() {
   log=$(mktemp)
   echo "== $protocol, motion $motion, correction $correction; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
   /usr/bin/time -v "$exe" scan --protocol "$protocol" --coils 8 --effects all --motion "$motion" \
-    --correction "$correction" -o "$out" >"$log" 2>&1 &
+    --correction "$correction" -o "$out" ${SCAN_ARGS:-} >"$log" 2>&1 &
   pid=$!
   if [ -n "${MAX_NODES:-}" ]; then
     while kill -0 "$pid" 2>/dev/null; do

@@ -1,10 +1,13 @@
 # The instruction-set level every pmcsim target is compiled for (PMC_ARCH, docs/engine.md,
-# "Instruction-set level"). The default is a fixed level, x86-64-v2 (SSE4.2, POPCNT: every x86-64
-# CPU since 2009), so a build gives the same bits on every machine it runs on; "native" tunes for
-# the build machine (-march=native), any other value is passed to -march as it is (x86-64,
-# x86-64-v3, znver4, ...), and an empty value leaves the compiler's default. Floating-point
-# contraction is off in every build (-ffp-contract=off): a * b + c is a multiply and an add whether
-# or not the level has FMA, so the level changes speed, not the arithmetic the code spells out.
+# "Instruction-set level"). The default is a fixed level, x86-64-v2 (SSE4.2, SSSE3, POPCNT: Intel
+# Nehalem, AMD Bulldozer and later), so a build runs the same code on every machine (FFTW and
+# glibc's libm still pick their SIMD code at run time); "native" tunes for the build machine
+# (-march=native), any other value is passed to -march as it is (x86-64, x86-64-v3, znver4, ...),
+# and an empty value leaves the compiler's default. The compiler never fuses a multiply and an add
+# (-ffp-contract=off) and pmcsim's own code spells out its operations, so the level changes their
+# instructions, not their rounding. Eigen's kernels, though, call fused multiply-adds wherever the
+# level has FMA (x86-64-v3, and native on most CPUs of the last decade; Eigen refuses AVX-512
+# without FMA, so -mno-fma is no way out): such a build rounds some Eigen products differently.
 # Every target that includes Eigen must use the same level: Eigen's alignment, and so the layout of
 # every struct holding a fixed-size Eigen type, depends on it (pmc_set_warnings applies it).
 set(PMC_ARCH "x86-64-v2" CACHE STRING
