@@ -160,20 +160,21 @@ double EsKernel::fourier(double xi) const {
   return 2 * half_ * s;
 }
 
-std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width) {
+std::array<int, 3> Nufft3::oversampled_size(const std::array<int, 3>& n, double sigma, int width,
+                                            const FftTable* fft_table) {
   std::array<int, 3> m{};
   for (size_t a = 0; a < 3; ++a)
-    m[a] = detail::fast_fft_size(std::max(int(std::ceil(sigma * n[a])), 2 * width));
+    m[a] = fft_length(std::max(int(std::ceil(sigma * n[a])), 2 * width), fft_table);
   return m;
 }
 
 Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int fft_threads,
-               bool with_grid)
+               bool with_grid, const FftTable* fft_table)
     : n_(n), n_bases_(n_bases), kernel_(width, sigma) {
   for (int a = 0; a < 3; ++a) {
     if (n[size_t(a)] < 1)
       throw internal_error("nufft: grid size " + std::to_string(n[size_t(a)]) + " must be >= 1");
-    m_[size_t(a)] = oversampled_size(n, sigma, width)[size_t(a)];
+    m_[size_t(a)] = oversampled_size(n, sigma, width, fft_table)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
     for (int v = 0; v < n[size_t(a)]; ++v)
@@ -260,18 +261,14 @@ namespace {
 // The gather's tap loops, compiled for every width (a chunk's count of bases): against one
 // runtime-sized loop they are 3.4× faster on a fig8 scan's gather (54.5 → 15.8 CPU-s,
 // docs/performance.md; bench_seqsim BM_GatherInOrder for the widths of 1–3 coils).
-// Four floats at a time with explicit fused multiply-adds: every width (a chunk's count of bases)
+// Four floats at a time with an explicit multiply, then add: every width (a chunk's count of bases)
 // does the same operations on each float, so a layout that gathers a sample's bases in two calls
 // (gather_lines' carry) gives the same bits as one call — auto-vectorised loops did not (GCC chose
-// the contraction per width). A width that is not a multiple of 4 floats reads up to 2 floats past
-// the bases asked for (the next slots, or the grid's padding) and drops them.
-inline __m128 fmadd(__m128 a, __m128 b, __m128 c) {
-#ifdef __FMA__
-  return _mm_fmadd_ps(a, b, c);
-#else
-  return _mm_add_ps(_mm_mul_ps(a, b), c);
-#endif
-}
+// the contraction per width). Never fused, whatever the instruction-set level (and the build never
+// contracts, cmake/PmcArch.cmake): an x86-64-v2 build and a -march=native one round alike. A width
+// that is not a multiple of 4 floats reads up to 2 floats past the bases asked for (the next slots,
+// or the grid's padding) and drops them.
+inline __m128 mul_add(__m128 a, __m128 b, __m128 c) { return _mm_add_ps(_mm_mul_ps(a, b), c); }
 
 // Σ over the W² (y, z) rows of wyz·Σ_x wx·grid, n4 vectors of 4 floats per grid point (N4 > 0:
 // known at compile time; 0: any n4 ≤ 32).
@@ -287,10 +284,10 @@ void accumulate(const float* g, const size_t* rows, const size_t* xo, const floa
     for (int qx = 0; qx < W; ++qx) {
       const __m128 w = _mm_set1_ps(wx[qx]);
       const float* p = base + xo[qx];
-      for (int f = 0; f < n; ++f) ra[f] = fmadd(w, _mm_loadu_ps(p + 4 * f), ra[f]);
+      for (int f = 0; f < n; ++f) ra[f] = mul_add(w, _mm_loadu_ps(p + 4 * f), ra[f]);
     }
     const __m128 w = _mm_set1_ps(wyz[r]);
-    for (int f = 0; f < n; ++f) acc[f] = fmadd(w, ra[f], acc[f]);
+    for (int f = 0; f < n; ++f) acc[f] = mul_add(w, ra[f], acc[f]);
   }
 }
 
@@ -401,7 +398,7 @@ void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count,
   for (int q = 0; q < W; ++q) {
     const __m128 wx = _mm_set1_ps(wq[q]);
     const float* p = v + size_t(q) * B2;
-    for (int f = 0; f < n4; ++f) acc[f] = fmadd(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
+    for (int f = 0; f < n4; ++f) acc[f] = mul_add(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
   }
   alignas(16) float sum[128];
   for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
