@@ -4,7 +4,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake --preset release
-cmake --build --preset release -j "$(nproc)"
+# Only the binary: `pmcsim reproduce all` runs it and, from the checkout, scripts/make_report.py,
+# scripts/plots.py and docs/paper/ (with /usr/bin/python3); the tests and benchmarks are built by
+# scripts/run-tests.sh or `cmake --build --preset release`.
+cmake --build --preset release -j "$(nproc)" --target pmcsim
 OUT="${1:-results}"
 mkdir -p "$OUT"
 ./build/release/pmcsim reproduce all --out "$OUT"
