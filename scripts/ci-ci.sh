@@ -1,12 +1,36 @@
 #!/usr/bin/env bash
-# Stage "ci": release build with warnings as errors, then the whole suite.
+# Stage "ci": the source checks, the release build with warnings as errors, then the whole suite.
+# Checks (each can be run alone; a failing one fails the stage, after the suite has run):
+#   format  scripts/check-format.sh       clang-format 14 over every tracked C++ file; test names
+#   deps    scripts/check-deps.py         link closures against docs/ARCHITECTURE.md's table
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
-cmake --preset ci >/dev/null
+failed_checks=()
+# run_check NAME COMMAND...: one "==== ci check NAME: ok|FAILED in N s" line.
+run_check() {
+  local name="$1" t0=$SECONDS
+  shift
+  if "$@"; then
+    echo "==== ci check $name: ok in $((SECONDS - t0)) s"
+  else
+    echo "==== ci check $name: FAILED in $((SECONDS - t0)) s ($*)"
+    failed_checks+=("$name")
+  fi
+}
+run_check format bash scripts/check-format.sh
+# The link graph for the dependency check is written by the configure step the build needs anyway.
+mkdir -p build/ci/graph
+cmake --preset ci --graphviz=build/ci/graph/deps.dot >/dev/null
+run_check deps python3 scripts/check-deps.py --dot build/ci/graph/deps.dot
 cmake --build --preset ci -j "$PMC_JOBS"
 log="$PMC_ROOT/build/ci/ctest-summary.log"
 rc=0
 ctest --preset ci -j "$PMC_JOBS" 2>&1 | tee "$log" || rc=$?
 pmc_record_ctest ci "$log"
+if ((${#failed_checks[@]})); then
+  echo "${failed_checks[*]}" >"$PMC_CI_RESULTS/checks-ci"
+  echo "==== ci: FAILED checks: ${failed_checks[*]}"
+  rc=1
+fi
 exit "$rc"

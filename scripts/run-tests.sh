@@ -51,5 +51,8 @@ for stage in "${ADVISORY[@]}"; do
   echo "advisory[$stage]: $p passed, $f failed (not counted, does not fail CI)"
 done
 if ((${#PMC_CI_FAILED[@]})); then echo "==== FAILED stages: ${PMC_CI_FAILED[*]}"; else echo "==== all blocking stages passed"; fi
+for f in "$PMC_CI_RESULTS"/checks-*; do
+  if [[ -s "$f" ]]; then echo "==== FAILED checks in stage ${f##*/checks-}: $(cat "$f")"; fi
+done
 echo "ci: $passed passed, $failed failed"
 ((${#PMC_CI_FAILED[@]} == 0))
