@@ -3,6 +3,7 @@
 # Checks (each can be run alone; a failing one fails the stage, after the suite has run):
 #   format  scripts/check-format.sh       clang-format 14 over every tracked C++ file; test names
 #   deps    scripts/check-deps.py         link closures against docs/ARCHITECTURE.md's table
+#   links   scripts/check-doc-links.py    every file and section the docs and comments cite exists
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
@@ -19,6 +20,7 @@ run_check() {
   fi
 }
 run_check format bash scripts/check-format.sh
+run_check links python3 scripts/check-doc-links.py
 # The link graph for the dependency check is written by the configure step the build needs anyway.
 mkdir -p build/ci/graph
 cmake --preset ci --graphviz=build/ci/graph/deps.dot >/dev/null
