@@ -72,7 +72,8 @@ set(PMC_FUZZ_SOURCES
 foreach(target fuzz_parser fuzz_request)
   add_executable(${target} ${target}.cpp ${PMC_FUZZ_SOURCES})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/firmware/include
-    ${PROJECT_SOURCE_DIR}/tracker/include ${PROJECT_SOURCE_DIR}/phantoms/include)
+    ${PROJECT_SOURCE_DIR}/tracker/include ${PROJECT_SOURCE_DIR}/phantoms/include
+    ${PROJECT_SOURCE_DIR}/core/include)
   target_compile_options(${target} PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
     -fno-sanitize-recover=all)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
