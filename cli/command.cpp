@@ -1,5 +1,6 @@
 #include "command.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -18,9 +19,7 @@ Registrar::Registrar(Command c) { registry()[c.name] = std::move(c); }
 Args::Args(std::string command, std::vector<std::string> argv, std::vector<std::string> flag_names)
     : command_(std::move(command)) {
   auto is_flag = [&](const std::string& n) {
-    for (const auto& f : flag_names)
-      if (f == n) return true;
-    return false;
+    return std::ranges::find(flag_names, n) != flag_names.end();
   };
   for (size_t i = 0; i < argv.size(); ++i) {
     const std::string& a = argv[i];
@@ -45,7 +44,7 @@ Args::Args(std::string command, std::vector<std::string> argv, std::vector<std::
         if (i + 1 >= argv.size()) throw bad_input(command_ + ": option " + name + " needs a value");
         value = argv[++i];
       }
-      if (options_.count(name)) throw bad_input(command_ + ": option " + name + " given twice");
+      if (options_.contains(name)) throw bad_input(command_ + ": option " + name + " given twice");
       options_[name] = *value;
     } else {
       positionals_.push_back(a);
@@ -89,16 +88,16 @@ long Args::get_int(const std::string& name, long fallback) {
 
 bool Args::flag(const std::string& name) {
   read_[name] = true;
-  return flags_.count(name) > 0;
+  return flags_.contains(name);
 }
 
 void Args::finish() const {
   for (const auto& [name, value] : options_)
-    if (!read_.count(name))
+    if (!read_.contains(name))
       throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ +
                       " --help)");
   for (const auto& [name, value] : flags_)
-    if (!read_.count(name))
+    if (!read_.contains(name))
       throw bad_input(command_ + ": unknown option " + name + " (see pmcsim " + command_ +
                       " --help)");
 }

@@ -71,6 +71,7 @@ void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& s
   seqsim::EngineOptions opt = spec.engine;
   opt.seed = spec.seed;
   std::vector<const seqsim::ScanPlan*> plans;
+  plans.reserve(scans.size());
   for (const ScanResult* r : scans) plans.push_back(&r->plan);
   std::vector<seqsim::KSpace> ks =
       seqsim::simulate_shared(plans, phantom, scans.front()->scanner, opt, stats);

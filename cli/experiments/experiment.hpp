@@ -51,7 +51,7 @@ board::DeviceConfig device_for(const ScanSpec& spec);
 ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom);
 // The two halves of run_scan: the TR loop (plan, log, summary; cheap) and the physics + recon.
 ScanResult run_tr_loop(const ScanSpec& spec);
-void run_physics(ScanResult& r, const ScanSpec& spec, const phantoms::Phantom& phantom,
+void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom& phantom,
                  seqsim::EngineStats* stats = nullptr);
 
 // The physics of several scans of the same motion at once (seqsim::simulate_shared): each time

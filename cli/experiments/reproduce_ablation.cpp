@@ -97,6 +97,7 @@ void run_ablation(Context& ctx) {
   std::size_t next = 0;
   std::mutex m;
   std::vector<std::thread> pool;
+  pool.reserve(std::size_t(threads));
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&] {
       for (;;) {

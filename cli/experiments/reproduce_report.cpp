@@ -32,7 +32,7 @@ std::string protocols_text(const ReproduceOptions& o) {
 }  // namespace
 
 void write_report(Context& ctx) {
-  if (!ctx.summary.count("query_reply_ms")) {
+  if (!ctx.summary.contains("query_reply_ms")) {
     loop::QueryDelayModel d;
     char buf[96];
     std::snprintf(buf, sizeof buf, "%.2f (virtual clock: modelled mean round trip)",

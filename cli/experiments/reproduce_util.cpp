@@ -137,6 +137,7 @@ void run_python(const Context& ctx, const std::string& script,
   std::vector<std::string> argv_s{ctx.opt.python, ctx.opt.scripts_dir + "/" + script};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
+  argv.reserve(argv_s.size() + 1);
   for (auto& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
   std::string cmd;

@@ -160,14 +160,15 @@ void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
 }
 
 // Scan j's engine run computes scan i too, on the fine grid that covers both scans' k.
-void ScanRunner::share(int j, int i, const phantoms::Phantom& phantom) {
-  ScanRecord& lead = records_[size_t(j)];
-  lead.companions.push_back(i);
-  std::vector<const seqsim::ScanPlan*> plans{&results_[size_t(j)].plan};
+void ScanRunner::share(int lead_scan, int companion, const phantoms::Phantom& phantom) {
+  const auto j = size_t(lead_scan);
+  ScanRecord& lead = records_[j];
+  lead.companions.push_back(companion);
+  std::vector<const seqsim::ScanPlan*> plans{&results_[j].plan};
   for (int c : lead.companions) plans.push_back(&results_[size_t(c)].plan);
   const seqsim::ScanPlan all = seqsim::lines_of_all(plans);
-  lead.engine = plan_engine(results_[size_t(j)].plan, phantom, results_[size_t(j)].scanner,
-                            scans_[size_t(j)].spec.engine, &all);
+  lead.engine =
+      plan_engine(results_[j].plan, phantom, results_[j].scanner, scans_[j].spec.engine, &all);
   lead.estimate = estimate_cost(lead.engine);
 }
 

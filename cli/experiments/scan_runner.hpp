@@ -66,15 +66,15 @@ class ScanRunner {
   std::vector<recon::Image3> kept_;  // images of scans that a later scan reuses
   // The engine's raster stage, shared by this run's scans on one grid (seqsim/object_cache.hpp).
   std::shared_ptr<seqsim::ObjectCache> object_cache_;
-  void share(int lead, int companion, const phantoms::Phantom& phantom);
+  void share(int lead_scan, int companion, const phantoms::Phantom& phantom);
   void assign_common_grids(const phantoms::Phantom& phantom);
   void run_engine(int i, ScanResult& r, const phantoms::Phantom& phantom,
                   const std::function<void(double)>& lines_done);
 };
 
-// Identity of what the engine would compute from this plan (FNV-1a of every input it reads).
+// Identity of what the engine would compute from r's plan (FNV-1a of every input it reads).
 // with_gradients = false: what scans sharing their time nodes must have in common (all but G).
-std::uint64_t physics_fingerprint(const ScanResult& tr_loop, const ScanSpec& spec,
+std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec,
                                   bool with_gradients = true);
 
 double process_cpu_s();

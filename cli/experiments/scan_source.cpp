@@ -13,7 +13,7 @@ const std::vector<loop::TrRecord>* SourceChoice::records() const {
 
 SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
                               const phantoms::Trajectory& motion,
-                              phantoms::ScannerGeometry scanner) {
+                              const phantoms::ScannerGeometry& scanner) {
   SourceChoice c;
   if (req.clock != "virtual" && req.clock != "realtime")
     throw bad_input("scan: --clock=" + req.clock + " must be virtual or realtime");

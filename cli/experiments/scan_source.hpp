@@ -35,6 +35,6 @@ struct SourceChoice {
 
 SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
                               const phantoms::Trajectory& motion,
-                              phantoms::ScannerGeometry scanner);
+                              const phantoms::ScannerGeometry& scanner);
 
 }  // namespace pmc::experiments

@@ -60,16 +60,16 @@ void put_payload(const PacketData& d, uint8_t* quat, uint8_t* raw) {
   for (int i = 0; i < 4; ++i) {
     uint32_t bits = 0;
     std::memcpy(&bits, &d.q_wxyz[i], sizeof bits);
-    put_u32(quat + 4 * i, bits);
+    put_u32(quat + 4L * i, bits);
   }
-  for (int i = 0; i < 9; ++i) put_u16(raw + 2 * i, static_cast<uint16_t>(d.raw[i]));
+  for (int i = 0; i < 9; ++i) put_u16(raw + 2L * i, static_cast<uint16_t>(d.raw[i]));
 }
 void get_payload(const uint8_t* quat, const uint8_t* raw, PacketData* d) {
   for (int i = 0; i < 4; ++i) {
-    const uint32_t bits = get_u32(quat + 4 * i);
+    const uint32_t bits = get_u32(quat + 4L * i);
     std::memcpy(&d->q_wxyz[i], &bits, sizeof bits);
   }
-  for (int i = 0; i < 9; ++i) d->raw[i] = static_cast<int16_t>(get_u16(raw + 2 * i));
+  for (int i = 0; i < 9; ++i) d->raw[i] = static_cast<int16_t>(get_u16(raw + 2L * i));
 }
 
 }  // namespace

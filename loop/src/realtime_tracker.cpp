@@ -128,7 +128,7 @@ void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now
   rec.g = (q_scanner_from_device * q_scanner_from_device_t0_.conjugate()).normalized();
 }
 
-void RealtimeTrackerSource::record(TrRecord rec, double drift_ms) {
+void RealtimeTrackerSource::record(const TrRecord& rec, double drift_ms) {
   stats_.max_drift_ms = std::max(stats_.max_drift_ms, drift_ms);
   stats_.last_drift_ms = drift_ms;
   drift_sum_ms_ += drift_ms;

@@ -165,14 +165,14 @@ void plan_block(const Job& job, const std::array<int, 6>& r, BlockPlan& plan) {
 // The same refinement for one voxel of a block that primitives cross: most candidates of the
 // block miss or swallow any single voxel, so sub-samples only test the few that cut it.
 void plan_voxel(const Job& job, const BlockPlan& block, const Eigen::Vector3d& centre,
-                BlockPlan& plan) {
+                BlockPlan& voxel) {
   std::array<Eigen::Vector3d, 8> corners;
   for (std::size_t c = 0; c < 8; ++c) corners[c] = centre + job.corner_offsets[c];
-  plan.cand.clear();
-  plan.base_label = block.base_label;
-  plan.base_sum = block.base_sum;
+  voxel.cand.clear();
+  voxel.base_label = block.base_label;
+  voxel.base_sum = block.base_sum;
   for (const FastPrim* f : block.cand)
-    classify(job, *f, corners, centre, job.voxel_radius_mm, plan);
+    classify(job, *f, corners, centre, job.voxel_radius_mm, voxel);
 }
 
 bool uniform(const Job& job, const BlockPlan& plan) {

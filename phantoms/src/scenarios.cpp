@@ -125,6 +125,7 @@ std::vector<Move> fig9_moves(const Fig9Level& lv, double scale, unsigned seed) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> g(0.0, 1.0);
   std::vector<double> angles;
+  angles.reserve(std::size_t(std::max(0, lv.n_large + lv.n_small)));
   for (int i = 0; i < lv.n_large; ++i) angles.push_back(lv.large_deg * (0.9 + 0.2 * u(rng)));
   for (int i = 0; i < lv.n_small; ++i)
     angles.push_back(lv.small_lo_deg + (lv.small_hi_deg - lv.small_lo_deg) * u(rng));

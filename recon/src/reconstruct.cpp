@@ -95,7 +95,8 @@ Image3 recon_geometry(const KSpace& ks) {
   img.direction.col(2) = ref->slice_dir_s;
   if (std::abs(img.direction.determinant()) < 1e-3)
     throw bad_input("recon: read/phase/slice directions of the reference line are degenerate");
-  const Eigen::Vector3d centre_index(ks.nx / 2, ks.ny / 2, ks.nz / 2);
+  const Eigen::Vector3d centre_index =
+      Eigen::Vector3i(ks.nx / 2, ks.ny / 2, ks.nz / 2).cast<double>();
   img.origin_mm = ref->position_mm_s - img.direction * img.spacing_mm.cwiseProduct(centre_index);
   return img;
 }

@@ -55,8 +55,8 @@ std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
   std::array<int, 3> np{};
   for (int a = 0; a < 3; ++a)
     np[size_t(a)] = even_fft_size(int(std::ceil(1.5 * grid.n[size_t(a)])));
-  const phantoms::Grid3 padded = phantoms::Grid3::centred(
-      np, grid.spacing_mm, grid.position_mm(grid.n[0] / 2, grid.n[1] / 2, grid.n[2] / 2));
+  const phantoms::Grid3 padded =
+      phantoms::Grid3::centred(np, grid.spacing_mm, grid.centre_voxel_mm());
   std::vector<double> chi_values;
   for (const auto& t : phantom.tissues) chi_values.push_back(t.chi_ppm);
   threads = std::max(1, threads);

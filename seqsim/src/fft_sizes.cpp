@@ -165,7 +165,7 @@ namespace pmc::seqsim::detail {
 // measured one: the pitch in [mx, mx + min(32, mx/10)] whose row offset is nearest to ±15 lines
 // (ties: the shortest). Memory only: the FFT length and the arithmetic do not change.
 int row_pitch(int mx, int bases) {
-  const long point = 8L * bases, page = 4096, target = 15 * 64;
+  const long point = 8L * bases, page = 4096, target = 15L * 64;
   int best = mx;
   long best_miss = page;
   for (int px = mx; px <= mx + std::min(32, mx / 10); ++px) {

@@ -35,7 +35,7 @@ Eigen::Vector3d MappedSampler::half_extent(const Eigen::Matrix3d& M) const {
   return M.cwiseAbs() * corners_[7];
 }
 
-bool MappedSampler::inside(const Prim& p, const Eigen::Vector3d& x) const {
+bool MappedSampler::inside(const Prim& p, const Eigen::Vector3d& x) {
   const Eigen::Vector3d u = p.to_unit * (x - p.centre);
   switch (p.kind) {
     case phantoms::ShapeKind::kEllipsoid:

@@ -28,7 +28,7 @@ class MappedSampler {
   // Half extents (mm per axis) of the cell of M: the box around centre that holds the voxel.
   Eigen::Vector3d half_extent(const Eigen::Matrix3d& M) const;
   // Mean value over the cell's sub-samples (texture included) and the label at its centre.
-  void sample(const MappedVoxel& v, const std::vector<int>& cand, std::vector<int>& scratch,
+  void sample(const MappedVoxel& v, const std::vector<int>& cand, std::vector<int>& list,
               double& value, int& label) const;
 
  private:
@@ -40,7 +40,7 @@ class MappedSampler {
     double amplitude, inv_min_semi;
     Eigen::AlignedBox3d box;
   };
-  bool inside(const Prim& p, const Eigen::Vector3d& x) const;
+  static bool inside(const Prim& p, const Eigen::Vector3d& x);
   bool textured(int label) const;
   double texture(int label, const Eigen::Vector3d& x) const;
   double sub_sample(const std::vector<int>& list, int base_label, double base_sum,

@@ -257,8 +257,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
                   int threads, KSpace& out, std::complex<float>* carry) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
-  const Eigen::Vector3d h = g.spacing_mm,
-                        centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
+  const Eigen::Vector3d h = g.spacing_mm, centre = g.centre_voxel_mm();
   const double volume = h.prod();
   const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1,
             ss = physics.object().supersample;

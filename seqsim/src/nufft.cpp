@@ -177,8 +177,9 @@ Nufft3::Nufft3(std::array<int, 3> n, int n_bases, int width, double sigma, int f
     m_[size_t(a)] = oversampled_size(n, sigma, width, fft_table)[size_t(a)];
     auto& d = deapod_[size_t(a)];
     d.resize(size_t(n[size_t(a)]));
+    const int centre = n[size_t(a)] / 2;
     for (int v = 0; v < n[size_t(a)]; ++v)
-      d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - n[size_t(a)] / 2) / m_[size_t(a)]));
+      d[size_t(v)] = float(1.0 / kernel_.fourier(double(v - centre) / m_[size_t(a)]));
   }
   if (n_bases < 1)
     throw internal_error("nufft: n_bases=" + std::to_string(n_bases) + " must be >= 1");
@@ -284,7 +285,7 @@ void accumulate(const float* g, const size_t* rows, const size_t* xo, const floa
     for (int qx = 0; qx < W; ++qx) {
       const __m128 w = _mm_set1_ps(wx[qx]);
       const float* p = base + xo[qx];
-      for (int f = 0; f < n; ++f) ra[f] = mul_add(w, _mm_loadu_ps(p + 4 * f), ra[f]);
+      for (int f = 0; f < n; ++f) ra[f] = mul_add(w, _mm_loadu_ps(p + 4L * f), ra[f]);
     }
     const __m128 w = _mm_set1_ps(wyz[r]);
     for (int f = 0; f < n; ++f) acc[f] = mul_add(w, ra[f], acc[f]);
@@ -344,8 +345,8 @@ void Nufft3::interpolate(const double u[3], int b0, int count, std::complex<floa
       accumulate<0>(g, rows, xo, w[0], wyz, W, n4, acc);
   }
   alignas(16) float sum[128];
-  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
-  for (int b = 0; b < count; ++b) out[b] = {sum[2 * b], sum[2 * b + 1]};
+  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4L * f, acc[f]);
+  for (int b = 0; b < count; ++b) out[b] = {sum[2L * b], sum[2L * b + 1]};
 }
 
 void Nufft3::contract_yz(double uy, double uz, int x_first, int nx, XLine& out) const {
@@ -398,11 +399,11 @@ void Nufft3::interpolate_x(const XLine& line, double ux, int b0, int count,
   for (int q = 0; q < W; ++q) {
     const __m128 wx = _mm_set1_ps(wq[q]);
     const float* p = v + size_t(q) * B2;
-    for (int f = 0; f < n4; ++f) acc[f] = mul_add(wx, _mm_loadu_ps(p + 4 * f), acc[f]);
+    for (int f = 0; f < n4; ++f) acc[f] = mul_add(wx, _mm_loadu_ps(p + 4L * f), acc[f]);
   }
   alignas(16) float sum[128];
-  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4 * f, acc[f]);
-  for (int b = 0; b < count; ++b) out[b] = {sum[2 * b], sum[2 * b + 1]};
+  for (int f = 0; f < n4; ++f) _mm_store_ps(sum + 4L * f, acc[f]);
+  for (int b = 0; b < count; ++b) out[b] = {sum[2L * b], sum[2L * b + 1]};
 }
 
 }  // namespace pmc::seqsim

@@ -19,6 +19,7 @@ void parallel_slices(int n, int threads, F&& body) {
     return;
   }
   std::vector<std::thread> pool;
+  pool.reserve(static_cast<size_t>(threads));
   std::vector<std::exception_ptr> errors(static_cast<size_t>(threads));
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {

@@ -20,8 +20,8 @@ void require(bool ok, const std::string& where, const std::string& key, double v
   if (!ok) throw bad_input("protocol " + where + ": " + key + "=" + num(value) + " " + rule);
 }
 
-Protocol make(std::string name, std::array<int, 3> m, Eigen::Vector3d vox, double tr, double te,
-              double flip) {
+Protocol make(std::string name, std::array<int, 3> m, const Eigen::Vector3d& vox, double tr,
+              double te, double flip) {
   Protocol p;
   p.name = std::move(name);
   p.matrix = m;
@@ -53,8 +53,9 @@ int Protocol::tr_of(int phase, int partition) const {
 
 Eigen::Vector3d Protocol::k_logical(int phase, int partition, double n) const {
   const Eigen::Vector3d fov = fov_mm();
-  return {(n - n_readout() / 2) / (readout_oversampling * fov.x()),
-          (phase - matrix[1] / 2) / fov.y(), (partition - matrix[2] / 2) / fov.z()};
+  const int phase_centre = matrix[1] / 2, partition_centre = matrix[2] / 2;
+  return {(n - centre_sample()) / (readout_oversampling * fov.x()),
+          (phase - phase_centre) / fov.y(), (partition - partition_centre) / fov.z()};
 }
 
 void Protocol::validate(const std::string& where) const {

@@ -290,7 +290,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
               d.plan_x.execute(in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
             // The sample's factor exactly as gather_lines'.
             const auto& g = obj.grid;
-            const Eigen::Vector3d centre = g.position_mm(g.n[0] / 2, g.n[1] / 2, g.n[2] / 2);
+            const Eigen::Vector3d centre = g.centre_voxel_mm();
             const int span = S > 1 ? 2 : 1;
             const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
             LineFactor factor_of(weight * h.prod(), obj.supersample, u0, du,

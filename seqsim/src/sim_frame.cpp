@@ -95,6 +95,7 @@ SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Ph
     for (LinePlan& l : baked.back().lines) l.pose = phantoms::Pose{};
   }
   std::vector<const ScanPlan*> baked_ptrs;
+  baked_ptrs.reserve(baked.size());
   for (const ScanPlan& p : baked) baked_ptrs.push_back(&p);
   const Need b = need_of(baked_ptrs, moved, scanner, o);
   if (b.grid.size() >= plain.grid.size()) return;  // e.g. G = A: k_O is axis-aligned already

@@ -133,7 +133,7 @@ void encode_response(const Response& r, uint8_t out[kResponseBytes]) {
   out[response_offset::kStatus] = static_cast<uint8_t>(r.status);
   out[response_offset::kFlags] = r.flags;
   put<uint32_t>(out + response_offset::kRequestId, r.request_id);
-  for (int i = 0; i < 4; ++i) put_f32(out + response_offset::kQuat + 4 * i, r.q_wxyz[i]);
+  for (int i = 0; i < 4; ++i) put_f32(out + response_offset::kQuat + 4L * i, r.q_wxyz[i]);
   put<uint32_t>(out + response_offset::kAge, r.age_us);
   put<uint32_t>(out + response_offset::kDeviceTime, r.device_time_us);
   put<uint32_t>(out + response_offset::kPacketCount, r.packet_count);
@@ -146,7 +146,7 @@ bool decode_response(const uint8_t in[kResponseBytes], Response* r) {
   r->status = static_cast<ResponseStatus>(in[response_offset::kStatus]);
   r->flags = in[response_offset::kFlags];
   r->request_id = get<uint32_t>(in + response_offset::kRequestId);
-  for (int i = 0; i < 4; ++i) r->q_wxyz[i] = get_f32(in + response_offset::kQuat + 4 * i);
+  for (int i = 0; i < 4; ++i) r->q_wxyz[i] = get_f32(in + response_offset::kQuat + 4L * i);
   r->age_us = get<uint32_t>(in + response_offset::kAge);
   r->device_time_us = get<uint32_t>(in + response_offset::kDeviceTime);
   r->packet_count = get<uint32_t>(in + response_offset::kPacketCount);

@@ -64,17 +64,17 @@ class DeviceTcpSource : public Source {
 
  private:
   void connect() {
-    resolver_.async_resolve(s_.device.host, std::to_string(s_.device.port),
-                            [this](const error_code& ec, asio::ip::tcp::resolver::results_type r) {
-                              if (ec) return retry_later();
-                              asio::async_connect(
-                                  socket_, r, [this](const error_code& cec, const auto&) {
-                                    if (cec) return retry_later();
-                                    error_code oec;
-                                    socket_.set_option(asio::ip::tcp::no_delay(true), oec);
-                                    read();
-                                  });
-                            });
+    resolver_.async_resolve(
+        s_.device.host, std::to_string(s_.device.port),
+        [this](const error_code& ec, const asio::ip::tcp::resolver::results_type& r) {
+          if (ec) return retry_later();
+          asio::async_connect(socket_, r, [this](const error_code& cec, const auto&) {
+            if (cec) return retry_later();
+            error_code oec;
+            socket_.set_option(asio::ip::tcp::no_delay(true), oec);
+            read();
+          });
+        });
   }
   void read() {
     socket_.async_read_some(asio::buffer(buf_), [this](const error_code& ec, std::size_t n) {

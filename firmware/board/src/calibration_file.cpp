@@ -41,7 +41,7 @@ EllipsoidFit read_fit(const std::map<std::string, std::vector<double>>& kv, cons
   const auto o = numbers(kv, name + "_offset_" + unit, 3, path);
   for (int i = 0; i < 9; ++i) f.transform(i / 3, i % 3) = t[std::size_t(i)];
   f.centre = Eigen::Vector3d(o[0], o[1], o[2]);
-  if (kv.count(name + "_residual_rms"))
+  if (kv.contains(name + "_residual_rms"))
     f.residual_rms = numbers(kv, name + "_residual_rms", 1, path)[0];
   f.shape = f.transform * f.transform;
   return f;
@@ -95,7 +95,7 @@ DeviceCalibration read_calibration(const std::string& path) {
     }
   }
   DeviceCalibration cal{read_fit(kv, "accel", "mps2", path), read_fit(kv, "mag", "T", path), {}};
-  if (kv.count("gyro_b0_bias_rad_s")) {  // optional: a log of a moving tumble cannot give it
+  if (kv.contains("gyro_b0_bias_rad_s")) {  // optional: a log of a moving tumble cannot give it
     const auto k = numbers(kv, "gyro_b0_bias_rad_s", 9, path);
     for (int i = 0; i < 9; ++i) cal.gyro.k_rad_s(i / 3, i % 3) = k[std::size_t(i)];
     const auto b = numbers(kv, "gyro_bias_rad_s", 3, path);

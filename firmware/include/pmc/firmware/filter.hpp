@@ -93,15 +93,14 @@ struct SensorVectors {
 };
 
 void filter_init(FilterState* state, const FilterSettings& settings);
-SensorVectors sensor_vectors(const FilterSettings& settings, const RawSample& sample);
+SensorVectors sensor_vectors(const FilterSettings& cfg, const RawSample& sample);
 // One update at the sensor rate: start-up bookkeeping, then the complementary filter.
-void filter_update(FilterState* state, const FilterSettings& settings, const RawSample& sample);
+void filter_update(FilterState* state, const FilterSettings& cfg, const RawSample& sample);
 // The same on already converted, calibrated vectors (a host running unquantised sensors).
-void filter_update_vectors(FilterState* state, const FilterSettings& settings,
-                           const SensorVectors& v);
+void filter_update_vectors(FilterState* state, const FilterSettings& cfg, const SensorVectors& v);
 // The filter core alone, on calibrated vectors (used by start-up-free tests and the bench).
-void filter_step(FilterState* state, const FilterSettings& settings, const SensorVectors& v);
+void filter_step(FilterState* state, const FilterSettings& cfg, const SensorVectors& v);
 // The whole bias estimate the filter subtracts: integral part + K·b̂0_D.
-Vec3 total_bias(const FilterState& state, const FilterSettings& settings);
+Vec3 total_bias(const FilterState& state, const FilterSettings& cfg);
 
 }  // namespace pmc::firmware

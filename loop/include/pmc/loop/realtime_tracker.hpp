@@ -53,7 +53,7 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   void send_query_at(double t_scan_send_s);
   std::optional<tracker::protocol::Response> collect_reply();
   void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, TrRecord& rec);
-  void record(TrRecord rec, double drift_ms);
+  void record(const TrRecord& rec, double drift_ms);
 
   tracker::QueryClient client_;
   RealtimeSettings settings_;

@@ -21,9 +21,15 @@ struct Grid3 {
     return origin_mm +
            direction * Eigen::Vector3d(i * spacing_mm.x(), j * spacing_mm.y(), k * spacing_mm.z());
   }
+  // The centre voxel of the centred index convention: (n/2, n/2, n/2), integer halves.
+  std::array<int, 3> centre_index() const { return {n[0] / 2, n[1] / 2, n[2] / 2}; }
+  Eigen::Vector3d centre_voxel_mm() const {
+    const std::array<int, 3> c = centre_index();
+    return position_mm(c[0], c[1], c[2]);
+  }
   // Grid of n voxels of spacing_mm centred on centre_mm (voxel n/2 at the centre, FFT convention).
-  static Grid3 centred(std::array<int, 3> n, Eigen::Vector3d spacing_mm,
-                       Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero());
+  static Grid3 centred(std::array<int, 3> n, const Eigen::Vector3d& spacing_mm,
+                       const Eigen::Vector3d& centre_mm = Eigen::Vector3d::Zero());
 };
 
 }  // namespace pmc::phantoms

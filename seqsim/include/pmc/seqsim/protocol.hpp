@@ -29,6 +29,8 @@ struct Protocol {
     return voxel_mm.cwiseProduct(Eigen::Vector3d(matrix[0], matrix[1], matrix[2]));
   }
   int n_readout() const { return readout_oversampling * matrix[0]; }
+  // The readout's centre sample, Nro/2 (k_read = 0; ISMRMRD's center_sample).
+  int centre_sample() const { return n_readout() / 2; }
   int n_lines() const { return matrix[1] * matrix[2]; }
   double readout_s() const { return 1.0 / bandwidth_hz_per_pixel; }
   double dwell_s() const { return readout_s() / n_readout(); }
@@ -39,7 +41,7 @@ struct Protocol {
   // Logical-frame k (cycles/mm) of sample n of a line.
   Eigen::Vector3d k_logical(int phase, int partition, double n) const;
   // Time of sample n since the line's excitation (s).
-  double sample_time_s(double n) const { return te_ms * 1e-3 + (n - n_readout() / 2) * dwell_s(); }
+  double sample_time_s(double n) const { return te_ms * 1e-3 + (n - centre_sample()) * dwell_s(); }
 
   // Throws pmc::Error naming `where` (a file name or "preset NAME"), the key, value and the rule.
   void validate(const std::string& where) const;
