@@ -4,6 +4,7 @@
 #   format  scripts/check-format.sh       clang-format 14 over every tracked C++ file; test names
 #   deps    scripts/check-deps.py         link closures against docs/ARCHITECTURE.md's table
 #   links   scripts/check-doc-links.py    every file and section the docs and comments cite exists
+#   tidy    scripts/clang-tidy-cached.py  clang-tidy (.clang-tidy) over the library and CLI sources
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
@@ -26,6 +27,7 @@ mkdir -p build/ci/graph
 cmake --preset ci --graphviz=build/ci/graph/deps.dot >/dev/null
 run_check deps python3 scripts/check-deps.py --dot build/ci/graph/deps.dot
 cmake --build --preset ci -j "$PMC_JOBS"
+run_check tidy python3 scripts/clang-tidy-cached.py -p build/ci -j "$PMC_JOBS"
 log="$PMC_ROOT/build/ci/ctest-summary.log"
 rc=0
 ctest --preset ci -j "$PMC_JOBS" 2>&1 | tee "$log" || rc=$?

@@ -8,7 +8,7 @@ PKGS=(
   libismrmrd-dev ismrmrd-tools libboost-dev libboost-system-dev
   libtomlplusplus-dev nlohmann-json3-dev libpng-dev zlib1g-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  clang libclang-rt-14-dev clang-format
+  clang libclang-rt-14-dev clang-format clang-tidy
   python3-matplotlib python3-numpy python3-nibabel bart elastix
 )
 missing=()
