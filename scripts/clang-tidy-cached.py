@@ -8,6 +8,10 @@ its flags, every .clang-tidy in the tree and clang-tidy's version, with the chec
 replaced by a placeholder so that a clone in another folder shares the cache. A TU whose key has a
 clean result stored under the cache folder is not checked again, so a run after a change pays
 for the changed TUs only (a changed header changes the key of every TU that includes it).
+As in ccache's direct mode, a manifest keyed by the TU's source and flags lists every file its last
+preprocessing read, by content; while none of them changed, the key is taken from the manifest and
+the preprocessor is not run. (Also as in ccache: a new header that would shadow a listed one
+earlier in the include path is not noticed; remove the cache folder after such a change.)
 
 The compile commands are g++'s: warning flags (-W*, -Werror) and sanitizer flags are dropped, so
 that clang-tidy reports its checks and nothing of clang's own warning set.
@@ -27,6 +31,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -112,8 +117,63 @@ def select(entries, only):
     return sorted(chosen), sorted(set(excluded))
 
 
-def key_of(clang, salt, rel, path, entry):
+_file_hashes = {}  # path -> SHA-256 of its content, or None when unreadable; one run's memo
+
+
+def file_hash(path):
+    if path not in _file_hashes:
+        try:
+            with open(path, "rb") as f:
+                _file_hashes[path] = hashlib.sha256(f.read()).hexdigest()
+        except OSError:
+            _file_hashes[path] = None
+    return _file_hashes[path]
+
+
+def portable(path):
+    return "@ROOT@" + path[len(ROOT):] if path.startswith(ROOT + os.sep) else path
+
+
+def direct_key(opts, salt, rel, path, flags):
+    """ccache's direct mode: the TU's key from a manifest of the files its last preprocessing
+    read (source and every header, by content), without running the preprocessor."""
+    h = hashlib.sha256()
+    for part in (salt, rel, "\0".join(flags).replace(ROOT, "@ROOT@"), file_hash(path) or ""):
+        h.update(part.encode())
+        h.update(b"\0")
+    mkey = h.hexdigest()
+    manifest = os.path.join(opts.cache_dir, "manifests", mkey[:2], mkey + ".json")
+    try:
+        with open(manifest, encoding="utf-8") as f:
+            m = json.load(f)
+    except (OSError, ValueError):
+        return None, manifest
+    for name, digest in m["files"]:
+        if file_hash(name.replace("@ROOT@", ROOT, 1)) != digest:
+            return None, manifest
+    os.utime(manifest)
+    return m["key"], manifest
+
+
+def write_manifest(manifest, key, directory, pre):
+    names = set()
+    for m in re.finditer(rb'^# \d+ "([^"<>]+)"', pre, re.MULTILINE):
+        names.add(os.path.normpath(os.path.join(directory, m.group(1).decode(errors="replace"))))
+    files = [[portable(n), file_hash(n)] for n in sorted(names)]
+    if any(d is None for _, d in files):
+        return
+    os.makedirs(os.path.dirname(manifest), exist_ok=True)
+    tmp = f"{manifest}.{os.getpid()}.{threading.get_ident()}"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump({"key": key, "files": files}, f)
+    os.replace(tmp, manifest)
+
+
+def key_of(opts, clang, salt, rel, path, entry):
     flags = flags_of(entry)
+    key, manifest = direct_key(opts, salt, rel, path, flags)
+    if key:
+        return key, flags, ""
     pre = subprocess.run([clang, *flags, "-E", "-C", path], cwd=entry["directory"],
                          capture_output=True)
     if pre.returncode != 0:
@@ -123,13 +183,16 @@ def key_of(clang, salt, rel, path, entry):
         h.update(part.encode())
         h.update(b"\0")
     h.update(pre.stdout.replace(ROOT.encode(), b"@ROOT@"))
-    return h.hexdigest(), flags, ""
+    key = h.hexdigest()
+    if not opts.no_cache:
+        write_manifest(manifest, key, entry["directory"], pre.stdout)
+    return key, flags, ""
 
 
 def check(job):
     rel, path, entry, opts, clang, tidy, salt = job
     t0 = time.monotonic()
-    key, flags, err = key_of(clang, salt, rel, path, entry)
+    key, flags, err = key_of(opts, clang, salt, rel, path, entry)
     if key is None:
         return rel, "failed", f"preprocessing failed:\n{err}", time.monotonic() - t0
     stamp = os.path.join(opts.cache_dir, key[:2], key)
