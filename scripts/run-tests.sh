@@ -18,7 +18,8 @@ ccache --zero-stats >/dev/null 2>&1 || true
 T0=$SECONDS
 # Budgets guard against hangs; they are sized for a cold ccache (a warm run on the idle machine took
 # ci 146 s, tsan 29 s, fuzz 115 s, asan 493 s), so that a first run on a new machine is not stopped.
-declare -A BUDGET_S=([ci]=1500 [tsan]=600 [fuzz]=600 [asan]=1500)
+# The ci stage's includes clang-tidy with an empty result cache (about 1200 CPU-s over the 101 TUs).
+declare -A BUDGET_S=([ci]=2100 [tsan]=600 [fuzz]=600 [asan]=1500)
 rm -rf "$PMC_CI_RESULTS" && mkdir -p "$PMC_CI_RESULTS"
 STAGES=(${PMC_CI_STAGES:-ci tsan fuzz asan})
 # Advisory stages (none by default) run after the blocking ones, within their budget, and report
