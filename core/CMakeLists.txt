@@ -1,10 +1,4 @@
 # The layer every host library stands on: the error type, FFTW planning, huge-page allocation.
 file(GLOB PMC_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(PMC_CORE_SOURCES)
-  pmc_add_library(core SOURCES ${PMC_CORE_SOURCES})
-  target_link_libraries(pmc_core PUBLIC PkgConfig::FFTW3F ${FFTW3F_THREADS_LIB} Threads::Threads)
-else()
-  add_library(pmc_core INTERFACE)
-  add_library(pmc::core ALIAS pmc_core)
-  target_include_directories(pmc_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-endif()
+pmc_add_library(core SOURCES ${PMC_CORE_SOURCES})
+target_link_libraries(pmc_core PUBLIC PkgConfig::FFTW3F ${FFTW3F_THREADS_LIB} Threads::Threads)
