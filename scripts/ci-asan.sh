@@ -6,11 +6,6 @@
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
-# Test folders not run under ASan, each with the reason (docs/RELIABILITY.md, "CI shape"). They
-# still run in the ci stage. Keep this list minimal: every entry is code ASan never sees.
-declare -A SKIPPED=(
-  [reproduce]="\`reproduce all --quick\` end to end takes ~1 min in release and over 10 under ASan; every code path it drives has its own suite here, run under ASan"
-)
 # Single tests not run under ASan because of their size alone (minutes under ASan on 2 cores; each
 # runs in the ci stage, and the code it drives is run under ASan by a smaller test named here).
 # All of them passed under ASan once, in full (docs/RELIABILITY.md, "CI shape").
@@ -23,26 +18,44 @@ declare -A HEAVY=(
   [Gradnl.PineappleWithB0IsAtTheB0QuadratureFloor]="pineapple direct-summation reference with B0, 282 s under ASan against the 300 s test timeout (passed 2026-12-12); gradnl with the dipole maps runs under ASan in no smaller test yet"
 )
 cmake --preset asan >/dev/null
+# Suites whose tests are all e2e (tests/CMakeLists.txt) are not built here.
+e2e_suites=" $(tr '\n' ' ' <build/asan/e2e-suites.txt) "
 suites=()
 for t in $(cmake --build build/asan --target help | sed -n 's/^\(test_[A-Za-z0-9_]*\): .*/\1/p'); do
-  [[ -n "${SKIPPED[${t#test_}]:-}" ]] || suites+=("$t")
+  [[ "$e2e_suites" == *" $t "* ]] || suites+=("$t")
 done
-cmake --build build/asan -j "$PMC_JOBS" --target pmcsim "${suites[@]}"
-for t in "${!HEAVY[@]}"; do echo "asan: $t not run under ASan (size): ${HEAVY[$t]}"; done
-heavy_re="^($(IFS='|'; echo "${!HEAVY[*]}" | sed 's/\./\\./g'))\$"
+pmc_phase asan build 1500 cmake --build build/asan -j "$PMC_JOBS" --target pmcsim "${suites[@]}" || exit 1
+# Left out of each folder's ctest: the HEAVY tests, and the placeholder ctest adds for a suite it
+# did not find built (SUITE_NOT_BUILT: the e2e suites).
+not_built="$(for t in $e2e_suites; do printf '|%s_NOT_BUILT' "$t"; done)"
+heavy_re="^($(IFS='|'; echo "${!HEAVY[*]}" | sed 's/\./\\./g')$not_built)\$"
+e2e_reason="label e2e: heavy end to end, run in the ci stage only"
+# The e2e tests are counted as skipped from the ci stage's build, which has every suite.
+for dir in build/ci/tests/*/; do
+  [[ -f "$dir/CTestTestfile.cmake" ]] && pmc_record_excluded asan "$dir" -L '^e2e$' "$e2e_reason"
+done
+[[ -d build/ci/tests ]] || echo "asan: no build/ci: the e2e tests left out here are not counted"
+test_budget="${PMC_CI_BUDGET_asan_test:-1200}"
+test_end=$((SECONDS + test_budget))
 failed=()
 for dir in build/asan/tests/*/; do
   [[ -f "$dir/CTestTestfile.cmake" ]] || continue
   area="$(basename "$dir")"
-  if [[ -n "${SKIPPED[$area]:-}" ]]; then
-    echo "asan: tests/$area not run under ASan: ${SKIPPED[$area]}"
-    continue
-  fi
-  echo "asan: tests/$area"
-  log="build/asan/ctest-$area.log"
+  ls "$dir"/test_* >/dev/null 2>&1 || continue  # an e2e-only folder: nothing built here
+  n_heavy=0
+  while read -r t; do
+    [[ -n "$t" && -n "${HEAVY[$t]:-}" ]] || continue
+    echo "asan: skipped $t: not run under ASan (size): ${HEAVY[$t]}" >>"$PMC_CI_RESULTS/skipped-asan"
+    n_heavy=$((n_heavy + 1))
+  done < <(ctest --test-dir "$dir" -N -R "$heavy_re" 2>/dev/null | sed -n 's/^ *Test *#[0-9]*: //p')
+  pmc_record asan 0 0 "$n_heavy"
+  junit="$PMC_ROOT/build/asan/ctest-$area.xml"
+  rm -f "$junit"
   rc=0
-  ctest --test-dir "$dir" -j "$PMC_JOBS" --timeout 300 --output-on-failure -E "$heavy_re" 2>&1 | tee "$log" || rc=$?
-  pmc_record_ctest asan "$log"
+  pmc_phase asan "test_$area" $((test_end - SECONDS)) --log "build/asan/ctest-$area.log" \
+    ctest --test-dir "$dir" -j "$PMC_JOBS" --timeout 300 --output-on-failure -E "$heavy_re" \
+    -LE '^e2e$' --output-junit "$junit" || rc=$?
+  pmc_record_ctest asan "$junit"
   ((rc == 0)) || failed+=("$area")
 done
 ((${#failed[@]} == 0)) || { echo "asan: failed areas: ${failed[*]}"; exit 1; }

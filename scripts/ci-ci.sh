@@ -26,12 +26,14 @@ run_check links python3 scripts/check-doc-links.py
 mkdir -p build/ci/graph
 cmake --preset ci --graphviz=build/ci/graph/deps.dot >/dev/null
 run_check deps python3 scripts/check-deps.py --dot build/ci/graph/deps.dot
-cmake --build --preset ci -j "$PMC_JOBS"
-run_check tidy python3 scripts/clang-tidy-cached.py -p build/ci -j "$PMC_JOBS"
-log="$PMC_ROOT/build/ci/ctest-summary.log"
 rc=0
-ctest --preset ci -j "$PMC_JOBS" 2>&1 | tee "$log" || rc=$?
-pmc_record_ctest ci "$log"
+pmc_phase ci build 1200 cmake --build --preset ci -j "$PMC_JOBS" || exit 1
+run_check tidy pmc_phase ci tidy 1200 python3 scripts/clang-tidy-cached.py -p build/ci -j "$PMC_JOBS"
+junit="$PMC_ROOT/build/ci/ctest.xml"
+rm -f "$junit"
+pmc_phase ci test 1200 --log "$PMC_ROOT/build/ci/ctest-summary.log" \
+  ctest --preset ci -j "$PMC_JOBS" --output-junit "$junit" || rc=$?
+pmc_record_ctest ci "$junit"
 if ((${#failed_checks[@]})); then
   echo "${failed_checks[*]}" >"$PMC_CI_RESULTS/checks-ci"
   echo "==== ci: FAILED checks: ${failed_checks[*]}"

@@ -11,7 +11,7 @@ SECS="${PMC_FUZZ_SECONDS:-15}"
 LIMITS=(-timeout=10 -rss_limit_mb=2048)
 CC=clang CXX=clang++ cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPMC_BUILD_FUZZ=ON -DPMC_BUILD_TESTS=OFF -DPMC_BUILD_BENCH=OFF >/dev/null
-cmake --build build/fuzz -j "$PMC_JOBS" --target fuzzers
+pmc_phase fuzz build 600 cmake --build build/fuzz -j "$PMC_JOBS" --target fuzzers || exit 1
 ART=build/fuzz/artifacts
 rm -rf "$ART" && mkdir -p "$ART"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0"

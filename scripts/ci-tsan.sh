@@ -17,16 +17,15 @@ for s in ${PMC_TSAN_SUITES:-test_tracker test_realtime test_experiments test_cor
   if grep -qx "$s" <<<"$targets"; then suites+=("$s"); else echo "tsan: no target $s yet, skipped"; fi
 done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }
-cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}"
+pmc_phase tsan build 600 cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}" || exit 1
 label="^($(IFS='|'; echo "${suites[*]}"))\$"
-# Not run under TSan because of their size alone (each runs in the ci stage): after the real-time
-# loop, `pmcsim scan` simulates the whole quick scan, and that engine under TSan took over the
-# 300 s test timeout on the loaded 2 cores. The real-time loop's threads (TR loop, tracker client,
-# SIGINT flag) still run under TSan in RealtimeInterrupt.* (docs/RELIABILITY.md, "CI shape").
-exclude='^ThreeProcesses\.'
-echo "tsan: not run under TSan (size): ThreeProcesses.* (a whole real-time scan then the engine)"
-log=build/tsan/ctest.log
+# Whole real-time scans followed by the engine (test_realtime_e2e, label e2e) run in the ci stage
+# only: the engine under TSan took over the 300 s test timeout on the loaded 2 cores. The real-time
+# loop's threads (TR loop, tracker client, SIGINT flag) run here in RealtimeInterrupt.*.
+junit="$PMC_ROOT/build/tsan/ctest.xml"
+rm -f "$junit"
 rc=0
-ctest --test-dir build/tsan -L "$label" -E "$exclude" -j "$PMC_JOBS" --output-on-failure --timeout 300 2>&1 | tee "$log" || rc=$?
-pmc_record_ctest tsan "$log"
+pmc_phase tsan test 400 --log build/tsan/ctest.log ctest --test-dir build/tsan -L "$label" -LE '^e2e$' \
+  -j "$PMC_JOBS" --output-on-failure --timeout 300 --output-junit "$junit" || rc=$?
+pmc_record_ctest tsan "$junit"
 exit "$rc"

@@ -8,9 +8,18 @@ file(GENERATE OUTPUT ${PMC_TEST_ENV_FILE} CONTENT
 set(ENV{PMC_SOURCE_DIR} [==[${PROJECT_SOURCE_DIR}]==])
 set(ENV{PMC_BINARY_DIR} [==[${PROJECT_BINARY_DIR}]==])
 ")
-# pmc_add_test_suite(NAME SOURCES ... LIBS ...): one googletest binary per area.
+# pmc_add_test_suite(NAME [E2E] SOURCES ... LIBS ...): one googletest binary per area. Its tests
+# carry the label NAME; with E2E also the label `e2e`: heavy end-to-end tests (whole reproduce runs,
+# full-size scans, several real processes), run by the ci stage and left out of the sanitizer stages
+# (docs/RELIABILITY.md, "CI shape"). The E2E suites are listed in the build folder's e2e-suites.txt.
+set_property(GLOBAL PROPERTY PMC_E2E_SUITES "")
 function(pmc_add_test_suite name)
-  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(A "E2E" "" "SOURCES;LIBS" ${ARGN})
+  set(labels ${name})
+  if(A_E2E)
+    list(APPEND labels e2e)
+    set_property(GLOBAL APPEND PROPERTY PMC_E2E_SUITES ${name})
+  endif()
   add_executable(${name} ${A_SOURCES})
   target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   # PMCSIM_EXE, PMC_SOURCE_DIR, PMC_BINARY_DIR: read from the environment (pmc_test_paths.hpp),
@@ -21,7 +30,7 @@ function(pmc_add_test_suite name)
   pmc_set_warnings(${name})
   add_dependencies(${name} pmcsim)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS ${name})
+    PROPERTIES LABELS "${labels}")
 endfunction()
 
 foreach(area core firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime)
@@ -29,3 +38,6 @@ foreach(area core firmware board phantoms tracker seqsim recon loop cli experime
     add_subdirectory(${area})
   endif()
 endforeach()
+get_property(PMC_E2E_SUITES GLOBAL PROPERTY PMC_E2E_SUITES)
+list(JOIN PMC_E2E_SUITES "\n" PMC_E2E_SUITES_TEXT)
+file(WRITE ${PROJECT_BINARY_DIR}/e2e-suites.txt "${PMC_E2E_SUITES_TEXT}\n")

@@ -16,7 +16,6 @@ constexpr double kTr_s = 7.5e-3;
 class ThreeProcesses : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (kDeviceCrashesInThisBuild) GTEST_SKIP() << kDeviceCrashReason;
     dev_ = start_device(link(), 5.0);
     ASSERT_TRUE(dev_.proc) << "device did not start";
     tracker_ = std::make_unique<e2e::RunningTracker>(tracker_args());

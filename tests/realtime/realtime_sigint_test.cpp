@@ -16,7 +16,6 @@ namespace {
 class RealtimeInterrupt : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (kDeviceCrashesInThisBuild) GTEST_SKIP() << kDeviceCrashReason;
     dev_ = start_device(dir_ / "imu", 5.0);
     ASSERT_TRUE(dev_.proc) << "device did not start";
     tracker_ =

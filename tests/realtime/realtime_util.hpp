@@ -24,18 +24,6 @@ inline constexpr double kQuickDuration_s = kQuickLines * 7.5e-3;
 inline const char* const kMotion = "fig9-moderate";
 inline const char* const kSeed = "4";
 
-// Open bug 7 (docs/RELIABILITY.md): in the TSan build `pmcsim device` dies at start-up (two Eigen
-// versions linked into pmcsim). The three-process tests skip there, saying why, until it is fixed;
-// the in-process RealtimeSource tests still run under TSan.
-inline constexpr bool kDeviceCrashesInThisBuild =
-#if defined(__SANITIZE_THREAD__)
-    true;
-#else
-    false;
-#endif
-inline constexpr const char* kDeviceCrashReason =
-    "open bug 7: pmcsim device crashes in the TSan build (ITK's Eigen 3.3.9 beside Eigen 3.4.0)";
-
 struct Device {
   std::unique_ptr<ChildProcess> proc;
   std::string epoch;  // epoch_unix_s as printed

@@ -1,2 +1,2 @@
-# `pmcsim reproduce --quick` end to end (minutes: run by the ci stage, not under sanitizers).
-pmc_add_test_suite(test_reproduce SOURCES reproduce_test.cpp acceptance_test.cpp LIBS pmc::recon)
+# `pmcsim reproduce --quick` end to end and the full-size acceptance (label e2e: ci stage only).
+pmc_add_test_suite(test_reproduce E2E SOURCES reproduce_test.cpp acceptance_test.cpp LIBS pmc::recon)
