@@ -33,7 +33,7 @@ function(pmc_add_test_suite name)
     PROPERTIES LABELS "${labels}")
 endfunction()
 
-foreach(area core firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime)
+foreach(area core firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime reference)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
