@@ -77,11 +77,6 @@ foreach(target fuzz_parser fuzz_request)
   target_compile_options(${target} PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined
     -fno-sanitize-recover=all)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
-  if(PMC_BUILD_TESTS)
-    # A short bounded run (also what CI runs when the fuzz build is enabled).
-    add_test(NAME ${target}.bounded COMMAND ${target} -runs=300000 -max_total_time=30 -max_len=4096)
-    set_tests_properties(${target}.bounded PROPERTIES LABELS fuzz TIMEOUT 120)
-  endif()
 endforeach()
 
 if(TARGET fuzz_parser)

@@ -1,6 +1,10 @@
-// Writes the binary seed corpora (fuzz/corpus/fuzz_ismrmrd, fuzz/corpus/fuzz_nifti) with the
-// project's own writers, so seeds follow the formats as the code writes them:
+// Writes the binary seed corpus fuzz/corpus/fuzz_nifti, and ISMRMRD files for fuzz_ismrmrd's seeds
+// (CORPUS_ROOT/fuzz_ismrmrd_raw/, not a corpus: fuzz_make_ismrmrd_seeds converts them into
+// fuzz_ismrmrd's input layout), with the project's own writers, so seeds follow the formats as the
+// code writes them:
 //   build/fuzz/fuzz/fuzz_make_seeds fuzz/corpus
+//   build/fuzz/fuzz/fuzz_make_ismrmrd_seeds fuzz/corpus/fuzz_ismrmrd
+//   fuzz/corpus/fuzz_ismrmrd_raw/*.h5 rm -r fuzz/corpus/fuzz_ismrmrd_raw
 // Text seeds (CSV, TOML) are written by hand and live beside them.
 #include <cstdio>
 #include <filesystem>
@@ -38,10 +42,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string root = argv[1];
-  std::filesystem::create_directories(root + "/fuzz_ismrmrd");
+  std::filesystem::create_directories(root + "/fuzz_ismrmrd_raw");
   std::filesystem::create_directories(root + "/fuzz_nifti");
-  write_raw(root + "/fuzz_ismrmrd", "seed_8x4x2_1coil.h5", 8, 4, 2, 1);
-  write_raw(root + "/fuzz_ismrmrd", "seed_4x2x1_2coil.h5", 4, 2, 1, 2);
+  write_raw(root + "/fuzz_ismrmrd_raw", "seed_8x4x2_1coil.h5", 8, 4, 2, 1);
+  write_raw(root + "/fuzz_ismrmrd_raw", "seed_4x2x1_2coil.h5", 4, 2, 1, 2);
   write_image(root + "/fuzz_nifti", "seed_4x3x2.nii", 4, 3, 2);
   write_image(root + "/fuzz_nifti", "seed_2x2x1.nii.gz", 2, 2, 1);
   return 0;

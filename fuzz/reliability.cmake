@@ -8,7 +8,12 @@ pmc_add_fuzzer(fuzz_nifti SOURCES fuzz_nifti.cpp ${PMC_RECON_SRC}/nifti_read.cpp
   LIBS pmc::core Eigen3::Eigen ZLIB::ZLIB)
 pmc_add_fuzzer(fuzz_ismrmrd SOURCES fuzz_ismrmrd.cpp ${PMC_RECON_SRC}/ismrmrd_read.cpp ${PMC_RECON_SRC}/ismrmrd_bulk.cpp
   LIBS pmc::core Eigen3::Eigen ISMRMRD::ISMRMRD HDF5::HDF5 Threads::Threads)
-foreach(t fuzz_nifti fuzz_ismrmrd)
+# fuzz_ismrmrd's seed writer (not a fuzzer; run by hand, its output is committed).
+add_executable(fuzz_make_ismrmrd_seeds EXCLUDE_FROM_ALL make_ismrmrd_seeds.cpp
+  ${PMC_RECON_SRC}/ismrmrd_bulk.cpp)
+target_link_libraries(fuzz_make_ismrmrd_seeds PRIVATE HDF5::HDF5)
+set_target_properties(fuzz_make_ismrmrd_seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+foreach(t fuzz_nifti fuzz_ismrmrd fuzz_make_ismrmrd_seeds)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/recon/include ${PMC_RECON_SRC})
 endforeach()
 # Seed writer for the binary corpora (not a fuzzer; run by hand, its output is committed).

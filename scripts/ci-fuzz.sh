@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Stage "fuzz": builds every libFuzzer target with clang (build/fuzz) and runs each for
-# PMC_FUZZ_SECONDS (default 15) on a scratch copy of its seed corpus fuzz/corpus/<target>/, so CI
-# never rewrites the repo. Prints executions per target. Every crash, leak, timeout or OOM input
-# (build/fuzz/artifacts/) is replayed and fails the stage unless it matches the target's
-# documented known bug (PMC_FUZZ_KNOWN_CRASH in fuzz/options/<target>.env, docs/RELIABILITY.md).
+# Stage "fuzz": builds every libFuzzer target with clang (build/fuzz), replays every input kept in
+# fuzz/known-crashes/<target>/ through it, then runs each target on a scratch copy of its seed
+# corpus fuzz/corpus/<target>/ (CI never rewrites the repo). The targets share one fixed total time,
+# PMC_FUZZ_TOTAL_SECONDS (default 90), split equally. Prints executions per target. No crash is
+# excused: a replayed input that fails, or any crash, leak, timeout or OOM input the run saves
+# (build/fuzz/artifacts/), fails the stage (docs/RELIABILITY.md, "Fuzzing").
 set -euo pipefail
 source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
-SECS="${PMC_FUZZ_SECONDS:-15}"
+TOTAL="${PMC_FUZZ_TOTAL_SECONDS:-90}"
 LIMITS=(-timeout=10 -rss_limit_mb=2048)
 CC=clang CXX=clang++ cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPMC_BUILD_FUZZ=ON -DPMC_BUILD_TESTS=OFF -DPMC_BUILD_BENCH=OFF >/dev/null
@@ -16,63 +17,72 @@ ART=build/fuzz/artifacts
 rm -rf "$ART" && mkdir -p "$ART"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=0"
 
-# Runs one target in a subshell with its options file; prints the executions count.
-fuzz_one() {
-  local name="$1" exe="$2" work="$3" log="$4"
+targets=()
+for exe in build/fuzz/fuzz/fuzz_*; do
+  name="$(basename "$exe")"
+  [[ -x "$exe" && "$name" != fuzz_make_* ]] && targets+=("$name")
+done
+((${#targets[@]})) || { echo "fuzz: no fuzz targets built"; exit 1; }
+SECS=$((TOTAL / ${#targets[@]}))
+((SECS >= 1)) || SECS=1
+echo "fuzz: ${#targets[@]} targets share $TOTAL s: $SECS s each"
+
+# Runs the target in a subshell with its options file (fuzz/options/<target>.env).
+run_target() {
+  local name="$1"
+  shift
   (
     PMC_FUZZ_ARGS=""
     [[ -f "fuzz/options/$name.env" ]] && set -a && source "fuzz/options/$name.env" && set +a
     # shellcheck disable=SC2086
-    "$exe" -max_total_time="$SECS" "${LIMITS[@]}" -print_final_stats=1 \
-      -artifact_prefix="$ART/$name-" $PMC_FUZZ_ARGS "$work" >"$log" 2>&1 || true
+    "build/fuzz/fuzz/$name" "${LIMITS[@]}" $PMC_FUZZ_ARGS "$@"
   )
-  local n
-  n="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
-  [[ -n "$n" ]] || n="$(sed -n 's/^#\([0-9]*\):* *\(cov\|DONE\|NEW\|pulse\|REDUCE\|INITED\).*/\1/p' "$log" | tail -1)"
-  echo "${n:-0}"
-}
-
-# Replays one saved input: "known" when the output matches the documented bug, "flaky" when the
-# replay passes (fork mode sometimes saves an empty input for a child that died at exit).
-classify() {
-  local name="$1" exe="$2" input="$3" known="$4" out rc=0
-  out="$( (
-    [[ -f "fuzz/options/$name.env" ]] && set -a && source "fuzz/options/$name.env" && set +a
-    "$exe" "${LIMITS[@]}" "$input" 2>&1) )" || rc=$?
-  if ((rc == 0)); then echo flaky
-  elif [[ -n "$known" ]] && grep -Eq "$known" <<<"$out"; then echo known
-  else grep -E 'ERROR|SUMMARY|runtime error|#[0-9]+ 0x.* in pmc::' <<<"$out" | head -8 >&2; echo new; fi
 }
 
 failed=()
 total=0
-for exe in build/fuzz/fuzz/fuzz_*; do
-  name="$(basename "$exe")"
-  [[ -x "$exe" && "$name" != fuzz_make_seeds ]] || continue
+for name in "${targets[@]}"; do
+  ok=1
+  # Every input ever found to crash the target is replayed first: each must now pass.
+  replayed=0
+  if [[ -d "fuzz/known-crashes/$name" ]]; then
+    for input in "fuzz/known-crashes/$name"/*; do
+      [[ -f "$input" ]] || continue
+      replayed=$((replayed + 1))
+      if ! run_target "$name" "$input" >"$ART/$name-replay.log" 2>&1; then
+        echo "fuzz: $name: the kept crash input $input fails again:"
+        grep -E 'ERROR|SUMMARY|runtime error|fuzz:' "$ART/$name-replay.log" | head -8
+        ok=0
+      fi
+    done
+  fi
   work="build/fuzz/corpus-run/$name"
   rm -rf "$work" && mkdir -p "$work"
   if [[ -d "fuzz/corpus/$name" ]]; then cp -r "fuzz/corpus/$name/." "$work/"
   else echo "fuzz: $name has no seed corpus in fuzz/corpus/$name"; fi
-  known="$( [[ -f "fuzz/options/$name.env" ]] && (source "fuzz/options/$name.env"; echo "${PMC_FUZZ_KNOWN_CRASH:-}") || true)"
-  execs="$(fuzz_one "$name" "$exe" "$work" "$ART/$name.log")"
+  log="$ART/$name.log"
+  run_target "$name" -max_total_time="$SECS" -print_final_stats=1 -artifact_prefix="$ART/$name-" \
+    "$work" >"$log" 2>&1 || ok=0
+  execs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)"
+  execs="${execs:-0}"
   total=$((total + execs))
-  n_known=0 n_new=0
+  saved=0
   for input in "$ART/$name"-{crash,leak,timeout,oom,slow-unit}-*; do
     [[ -f "$input" ]] || continue
-    case "$(classify "$name" "$exe" "$input" "$known")" in
-      known) n_known=$((n_known + 1)) ;;
-      flaky) echo "fuzz: $name: WARNING: $input does not reproduce (kept for inspection)" ;;
-      *) n_new=$((n_new + 1)); echo "fuzz: $name: NEW failing input $input" ;;
-    esac
+    saved=$((saved + 1))
+    echo "fuzz: $name: failing input $input (keep it in fuzz/known-crashes/$name/ once fixed):"
+    run_target "$name" "$input" 2>&1 | grep -E 'ERROR|SUMMARY|runtime error|fuzz:|#[0-9]+ 0x.* in pmc::' | head -8 || true
   done
-  msg="fuzz: $name: $execs executions in $SECS s, corpus $(ls "$work" | wc -l) files"
-  ((n_known)) && msg+=", $n_known input(s) hit the known bug /$known/"
-  if ((n_new)); then echo "$msg, $n_new NEW failing input(s): FAILED"; failed+=("$name")
-  elif ! grep -q 'Done [0-9]* runs\|INFO: exiting: [01]\|fuzzed for' "$ART/$name.log"; then
-    echo "$msg: FAILED (did not finish, see $ART/$name.log)"; failed+=("$name")
-  else echo "$msg: ok"; fi
-  # Each target counts as one test in CI's total.
-  if [[ " ${failed[*]} " == *" $name "* ]]; then pmc_record fuzz 0 1; else pmc_record fuzz 1 0; fi
+  ((saved == 0)) || ok=0
+  msg="fuzz: $name: $execs executions in $SECS s, corpus $(ls "$work" | wc -l) files, $replayed kept crash input(s) replayed"
+  if ((ok)); then
+    echo "$msg: ok"
+    pmc_record fuzz 1 0
+  else
+    echo "$msg: FAILED (see $log)"
+    failed+=("$name")
+    pmc_record fuzz 0 1
+  fi
 done
 echo "fuzz: $total executions in total"
 ((${#failed[@]} == 0)) || { echo "fuzz: failed targets: ${failed[*]}"; exit 1; }

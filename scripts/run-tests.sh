@@ -9,7 +9,7 @@
 #   tsan  the threaded suites under ThreadSanitizer (those targets only), but label e2e
 #   fuzz  every libFuzzer target for a short bounded run on its seed corpus (clang)
 # PMC_CI_STAGES="ci asan" sets the blocking stages, PMC_CI_ADVISORY="asan" runs stages that only report;
-# PMC_FUZZ_SECONDS sets the per-target fuzz time;
+# PMC_FUZZ_TOTAL_SECONDS sets the fuzz time all targets share (default 90 s);
 # PMC_CI_BUDGET_<stage>_<phase>=S overrides one phase's budget (phases: build, test; ci also tidy).
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,6 +1,5 @@
 // ISMRMRD reader for the CONVENTIONS layout. Third-party failures (HDF5, ISMRMRD, XML) are
 // translated here into one-line pmc::Error messages naming the file.
-#include <ismrmrd/dataset.h>
 #include <ismrmrd/ismrmrd.h>
 #include <ismrmrd/xml.h>
 
@@ -16,14 +15,6 @@
 
 namespace pmc::recon {
 namespace {
-
-// ISMRMRD's default handler prints to stderr; our errors carry the message instead.
-void quiet_ismrmrd_errors(const char*, int, const char*, int, const char*) {}
-
-void install_quiet_handler() {
-  static std::once_flag once;
-  std::call_once(once, [] { ISMRMRD::ismrmrd_set_error_handler(quiet_ismrmrd_errors); });
-}
 
 constexpr int kMaxDim = 65535;
 
@@ -57,9 +48,7 @@ double first_or_zero(const ISMRMRD::Optional<std::vector<float>>& v) {
   return (v && !v->empty()) ? double(v->front()) : 0.0;
 }
 
-HeaderInfo parse_header(ISMRMRD::Dataset& d, const std::string& path) {
-  std::string xml;
-  d.readHeader(xml);
+HeaderInfo parse_header(const std::string& xml, const std::string& path) {
   ISMRMRD::IsmrmrdHeader h;
   try {
     ISMRMRD::deserialize(xml.c_str(), h);
@@ -156,18 +145,15 @@ void add_line(KSpace& ks, const HeaderInfo& info, uint32_t index, uint32_t nacq,
   ks.data.insert(ks.data.end(), samples, samples + n);
 }
 
-KSpace read_file(const std::string& path) {
-  HeaderInfo info;
-  uint32_t nacq = 0;
-  nacq = uint32_t(detail::count_acquisitions(path, "/dataset"));
-  {
-    ISMRMRD::Dataset d(path.c_str(), "/dataset", false);
-    info = parse_header(d, path);
-  }
+// Reads the file's header and acquisitions through our own checked HDF5 code (ismrmrd_bulk.hpp);
+// `path` names the file in messages.
+KSpace read_file(const detail::H5File& file, const std::string& path) {
+  const uint32_t nacq = uint32_t(detail::count_acquisitions(file, "/dataset"));
+  HeaderInfo info = parse_header(detail::read_header_xml(file, "/dataset"), path);
   if (nacq == 0) fail(path, "the dataset holds no acquisitions");
   KSpace& ks = info.ks;
   detail::for_each_acquisition(
-      path, "/dataset",
+      file, "/dataset",
       [&](uint32_t a, const detail::AcqHead& head, const std::complex<float>* samples,
           std::size_t count) {
         if (ISMRMRD::ismrmrd_is_flag_set(head.flags, ISMRMRD::ISMRMRD_ACQ_IS_NOISE_MEASUREMENT))
@@ -178,15 +164,11 @@ KSpace read_file(const std::string& path) {
   return std::move(ks);
 }
 
-}  // namespace
-
-KSpace read_ismrmrd(const std::string& path) {
-  install_quiet_handler();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw bad_input("read_ismrmrd: no such file " + path);
+// Runs read(), translating third-party failures into one bad_input line naming `path`.
+template <class Read>
+KSpace read_checked(const std::string& path, Read&& read) {
   try {
-    KSpace ks = read_file(path);
+    KSpace ks = read();
     validate_kspace(ks, "read_ismrmrd " + path);
     return ks;
   } catch (const pmc::Error&) {
@@ -197,6 +179,24 @@ KSpace read_ismrmrd(const std::string& path) {
     throw bad_input("read_ismrmrd " + path + ": not a readable ISMRMRD file (" +
                     innermost(e.what()) + ")");
   }
+}
+
+}  // namespace
+
+KSpace read_ismrmrd(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw bad_input("read_ismrmrd: no such file " + path);
+  return read_checked(path, [&] { return read_file(detail::H5File::open(path), path); });
+}
+
+KSpace detail::read_open_file(const detail::H5File& file, const std::string& name) {
+  return read_checked(name, [&] { return read_file(file, name); });
+}
+
+KSpace read_ismrmrd_image(const void* data, std::size_t size, const std::string& name) {
+  return read_checked(name,
+                      [&] { return read_file(detail::H5File::open_image(data, size), name); });
 }
 
 void validate_kspace(const KSpace& ks, const std::string& what) {

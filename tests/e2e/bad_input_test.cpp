@@ -79,11 +79,12 @@ TEST(BadInput, ReconRejectsEveryCorruptRawFile) {
   }
 }
 
-// Inputs found by fuzz_ismrmrd that crashed libismrmrd inside read_ismrmrd (docs/RELIABILITY.md,
-// bug 1, fixed: the reader now counts acquisitions from the HDF5 dataspace itself).
+// Every raw file found to crash libismrmrd or libhdf5 inside read_ismrmrd (docs/RELIABILITY.md,
+// bug 1, fixed: the reader reads the header and acquisitions through its own checked HDF5 code),
+// kept in fuzz/known-crashes/raw_h5/ and replayed here, also under ASan.
 TEST(BadInput, ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
   TempDir dir("recon_fuzz");
-  const std::string root = std::string(PMC_SOURCE_DIR) + "/fuzz/known-crashes/fuzz_ismrmrd";
+  const std::string root = std::string(PMC_SOURCE_DIR) + "/fuzz/known-crashes/raw_h5";
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(root)) {
     const std::string out = dir / (e.path().stem().string() + ".nii.gz");
@@ -91,7 +92,7 @@ TEST(BadInput, ReconRejectsTheFuzzFoundRawFilesThatCrashIsmrmrd) {
                      e.path().string(), out, e.path().filename().string());
     ++n;
   }
-  EXPECT_GE(n, 1);
+  EXPECT_GE(n, 3);
 }
 
 }  // namespace

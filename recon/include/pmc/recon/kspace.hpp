@@ -3,6 +3,7 @@
 // Directions and positions here are in the SCANNER frame S (converted from the file's LPS).
 #include <Eigen/Core>
 #include <complex>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -54,7 +55,12 @@ struct KSpace {
 // Reads an ISMRMRD HDF5 file (group /dataset). Throws pmc::Error (bad input) naming the file, the
 // acquisition index and the field when the file is missing, unreadable, or inconsistent with its
 // header's encoding (sizes, counters out of the encoding limits, sample/coil counts).
+// The header and acquisitions are read through HDF5 with pmcsim's own checks; no libismrmrd file
+// function is called (the XML is parsed by ISMRMRD::deserialize).
 KSpace read_ismrmrd(const std::string& path);
+// The same from an in-memory HDF5 file image of `size` bytes (copied; nothing touches the disk);
+// `name` stands for the file in messages.
+KSpace read_ismrmrd_image(const void* data, std::size_t size, const std::string& name);
 
 // Checks a KSpace for internal consistency (sizes, counters); `what` prefixes the messages.
 void validate_kspace(const KSpace& ks, const std::string& what);
