@@ -9,7 +9,7 @@ PKGS=(
   libtomlplusplus-dev nlohmann-json3-dev libpng-dev zlib1g-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   clang libclang-rt-14-dev clang-format clang-tidy
-  python3-matplotlib python3-numpy python3-nibabel bart elastix
+  python3-matplotlib python3-numpy python3-nibabel python3-skimage bart elastix
 )
 missing=()
 for p in "${PKGS[@]}"; do
