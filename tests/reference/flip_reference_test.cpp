@@ -278,6 +278,70 @@ TEST(FlipReference, SlabEdgeIntegralMatchesTheExactFractionAtEveryPose) {
   }
 }
 
+// Through the whole engine: the k-space centre of a uniform sphere (radius 50 mm) moved off-centre
+// into the low-B1+ region is Σ_v amp_v·h³ (at k = 0 the phase, the voxel filter and the NUFFT's
+// kernel sum are exact), so its ratio with B1+ on and off is the object's mean flip factor. The
+// expectation integrates the documented B1+ over the ball (midpoint rule in r, cos θ, φ) with the
+// steady state written here.
+TEST(FlipReference, OffCentreSphereKSpaceCentreAgainstIntegratedB1) {
+  const phantoms::Phantom ph = phantoms::make_phantom("sphere");
+  const double radius = 50, t1 = ph.tissues[1].t1_ms;
+  Protocol p = preset_protocol("quick");
+  p.matrix = {24, 16, 8};
+  p.voxel_mm = {12, 15, 32};  // FOV 288 × 240 × 256 mm: the moved sphere stays inside
+  p.slab_mm = 256;
+  p.flip_deg = 30;  // well above the Ernst angle (8°): the signal follows B1+ (at 8° it is flat)
+  p.validate("test");
+  phantoms::Pose pose;
+  pose.d_mm = Eigen::Vector3d(60, -45, 20);  // B1+ from 0.70 to 0.98 over the sphere
+  const ScanPlan plan = plan_fixed(p, pose, Eigen::Matrix3d::Identity());
+  const auto scanner = phantoms::ScannerGeometry::defaults(1);
+  EngineOptions o;
+  o.max_spacing_mm = 3;
+  o.effects = Effects::none();
+  const KSpace off = simulate(plan, ph, scanner, o);
+  o.effects.b1 = true;
+  const KSpace on = simulate(plan, ph, scanner, o);
+  const int centre_line = p.tr_of(p.matrix[1] / 2, p.matrix[2] / 2);
+  const std::complex<float> dc_off = off.line(centre_line)[p.centre_sample()],
+                            dc_on = on.line(centre_line)[p.centre_sample()];
+  const double engine = std::abs(std::complex<double>(dc_on) / std::complex<double>(dc_off));
+
+  auto ernst = [&](double flip) {
+    const double e1 = std::exp(-p.tr_ms / t1);
+    return std::sin(flip) * (1 - e1) / (1 - std::cos(flip) * e1);
+  };
+  const int nr = 100, nt = 100, nf = 64;
+  double num = 0, den = 0, b1_lo = 1e9, b1_hi = -1e9;
+  for (int ir = 0; ir < nr; ++ir) {
+    const double r = radius * (ir + 0.5) / nr;
+    for (int it = 0; it < nt; ++it) {
+      const double ct = -1 + 2 * (it + 0.5) / nt, st = std::sqrt(1 - ct * ct);
+      for (int iff = 0; iff < nf; ++iff) {
+        const double phi = 2 * M_PI * (iff + 0.5) / nf;
+        const Eigen::Vector3d x =
+            pose.d_mm + r * Eigen::Vector3d(st * std::cos(phi), st * std::sin(phi), ct);
+        const double b1 = documented_b1(x, 0.0);
+        b1_lo = std::min(b1_lo, b1);
+        b1_hi = std::max(b1_hi, b1);
+        num += r * r * ernst(p.flip_deg * kDeg * b1);
+        den += r * r;
+      }
+    }
+  }
+  const double expected = num / den / ernst(p.flip_deg * kDeg);
+  std::printf(
+      "off-centre sphere, flip 30 deg, B1+ %.3f..%.3f: k-space centre ratio b1 on/off "
+      "%.6f, integrated %.6f, relative %.1e (bound 5e-3)\n",
+      b1_lo, b1_hi, engine, expected, std::abs(engine / expected - 1));
+  // Not rounding: the engine scales a voxel's flip by its centre sample's tissue, so the surface
+  // voxels whose centre lies in air keep their partial-volume signal at the nominal flip
+  // (fine_object.cpp). That is first order in the fine spacing: 3.0e-3 at 3 mm, 2.3e-3 at 2 mm,
+  // 1.5e-3 at 1.5 mm, whatever the supersampling (docs/references.md). A B1+ error of a factor 2
+  // in its variation moves the ratio by far more.
+  EXPECT_NEAR(engine / expected, 1.0, 5e-3);
+}
+
 struct ErnstCase {
   double t1_ms, tr_ms, te_ms, flip_deg;
 };
