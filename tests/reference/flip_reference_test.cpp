@@ -1,13 +1,13 @@
 // Slab profile, B1+ and the spoiled-GRE steady state against expectations written here from the
 // models' documented definitions (docs/references.md, "Slab, B1+ and the Ernst steady state"):
-//   - the steady state by a TR-by-TR recursion of the longitudinal magnetisation (ideal spoiling),
-//     never the closed-form Ernst formula;
+//   - the steady state by a TR-by-TR recursion of the longitudinal magnetisation (ideal spoiling);
+//     the closed-form Ernst expression only in the k = 0 test's quadrature over a ball;
 //   - B1+ from docs/phantoms.md ("Scanner geometry"): 1 − 0.1·(r/75 mm)² + 2e-4·y/mm, r = |x_S|,
 //     plus b1_gradient_per_mm·z; ScannerGeometry::b1_scale is never called here;
 //   - the slab as the exact fraction of the voxel (a box of the fine grid's spacing, rotated with
 //     the object) inside |z_S| ≤ slab/2, from the distribution of a sum of uniform variables.
 // The calls under test: VoxelPhysics::terms (the per-voxel amplitude the NUFFT transforms),
-// steady_state_signal and the fine object's raster of a uniform sphere.
+// steady_state_signal, the fine object's raster of a uniform sphere, and simulate's k-space centre.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
