@@ -210,6 +210,7 @@ TEST(CoilReference, EngineCoilTableWithinItsTrilinearInterpolationBound) {
     for (const V3& x : nearest_to_wire(all, ref[size_t(c)].loop(), 8)) pts.push_back(x);
 
   double e_max = 0, ratio_max = 0, num = 0, den = 0, e_near = 0;
+  int over = 0;
   const double step = 0.5;
   for (size_t p = 0; p < pts.size(); ++p) {
     const V3& x = pts[p];
@@ -235,7 +236,7 @@ TEST(CoilReference, EngineCoilTableWithinItsTrilinearInterpolationBound) {
         bound += h * h / 8 * (re + im);
       }
       bound += 1e-6 * std::abs(s);  // the table's complex<float> values and weights
-      EXPECT_LE(err, bound) << "coil " << c << " at " << x.transpose();
+      if (err > bound) ++over;
       e_max = std::max(e_max, err / std::abs(s));
       ratio_max = std::max(ratio_max, err / bound);
       if (p >= 600) e_near = std::max(e_near, err / std::abs(s));
@@ -249,6 +250,7 @@ TEST(CoilReference, EngineCoilTableWithinItsTrilinearInterpolationBound) {
       "relative error %.2e (bound 1.5e-2), at the points nearest the wires %.2e, normwise %.2e "
       "(bound 3e-3); max error / trilinear bound %.2f (bound 1)\n",
       h, pts.size(), nc, e_max, e_near, normwise, ratio_max);
+  EXPECT_EQ(over, 0) << "points x coils over their trilinear bound";
   EXPECT_LT(e_max, 1.5e-2);
   EXPECT_LT(normwise, 3e-3);
 }
