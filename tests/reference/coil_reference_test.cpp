@@ -154,7 +154,9 @@ TEST(CoilReference, ClosedFormLoopFieldEqualsBiotSavartAlongTheWire) {
       nearest.size(), e_near, d_min, hair.size(), e_hair);
   // Both sides are exact in double; a sign, factor or convention error is O(1). The closed form
   // loses a few digits to cancellation between K and E (1e-11 at 150-200 mm from a loop; the
-  // reference's own rounding is ~1e-14), so 4e-11 is ~3x the worst measured figure.
+  // reference's own rounding is ~1e-14), so 4e-11 is ~3x the worst measured figure; one bound
+  // serves the three sets, so it is wider than the near-axis and nearest-point figures. The
+  // reference's self-convergence bound (1e-13) is double rounding with margin.
   EXPECT_LT(self, 1e-13);
   EXPECT_LT(e_off, 4e-11);
   EXPECT_LT(e_axis, 4e-11);
@@ -250,6 +252,8 @@ TEST(CoilReference, EngineCoilTableWithinItsTrilinearInterpolationBound) {
       "relative error %.2e (bound 1.5e-2), at the points nearest the wires %.2e, normwise %.2e "
       "(bound 3e-3); max error / trilinear bound %.2f (bound 1)\n",
       h, pts.size(), nc, e_max, e_near, normwise, ratio_max);
+  // The interpolation bound is a theorem, not a fit: the measured error reaches a third of it
+  // (the bound takes the largest curvature over a ±h cube and adds |Re| and |Im|).
   EXPECT_EQ(over, 0) << "points x coils over their trilinear bound";
   EXPECT_LT(e_max, 1.5e-2);
   EXPECT_LT(normwise, 3e-3);

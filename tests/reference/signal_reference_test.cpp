@@ -279,6 +279,10 @@ TEST(SignalReference, ScanOfTheSphereEqualsTheBruteForceSignalIntegral) {
         c, e[size_t(c)]);
   std::printf("  (%.1f s)\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // Expected: the raster's floor. Measured by hand with one effect at a time against the matching
+  // reference: none 1.5e-3 (partial volume of the ss = 3 raster at h = 2 mm; docs/engine.md gives
+  // 1.4e-3 at ss = 4 and 4.6e-3 at ss = 2 for the ellipsoids), b1 1.5e-3, coils 1.7–1.9e-3 (the
+  // 4 mm coil table), t2star 2.0e-3 (the L = 4 readout segments interpolate e^{−t/T2*} linearly).
   for (double x : e) EXPECT_LT(x, 5e-3);
 }
 
