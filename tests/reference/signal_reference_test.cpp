@@ -1,10 +1,10 @@
 // The signal equation against a brute-force integral over the object (docs/references.md, "The
-// signal equation"): `pmcsim scan` of the sphere phantom, read back with the ISMRMRD library,
-// against s_c(k, t) = ∫_ball M(x)·c_c(x)·e^{−i2πΔf(x)t}·e^{−(t−TE)/T2*}·e^{−i2πk·x} dx evaluated in
-// the test by Gauss quadrature in spherical coordinates, with M = PD·Ernst(α·B1⁺(x), TR, T1)·
-// e^{−TE/T2*}, c_c the Biot–Savart receive sensitivity (biot_savart.hpp) and Δf the shim residual
-// (the susceptibility field inside a uniform sphere is zero). Nothing of the engine's raster, fine
-// grid, NUFFT, coil table or voxel physics is used.
+// signal equation"): scans of the sphere phantom, read back with the ISMRMRD library, against
+// s_c(k, t) = ∫_ball M(x)·c_c(x)·e^{−(t−TE)/T2*}·e^{−i2π(Δf(x)·t + k·x)} dx evaluated in the test
+// by Gauss quadrature in spherical coordinates, with M = PD·Ernst(α·B1⁺(x), TR, T1)·e^{−TE/T2*},
+// c_c the Biot–Savart receive sensitivity (biot_savart.hpp) and Δf the shim residual (with b0 on,
+// and a uniform χ so that the shim is the whole field). Nothing of the engine's raster, fine grid,
+// NUFFT, coil table or voxel physics is used.
 #include <gtest/gtest.h>
 #include <ismrmrd/dataset.h>
 #include <ismrmrd/ismrmrd.h>
