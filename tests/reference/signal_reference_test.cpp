@@ -117,7 +117,7 @@ Raw read_raw(const std::string& path) {
   ISMRMRD::deserialize(xml.c_str(), h);
   const auto& e = h.encoding.at(0);
   Raw r;
-  r.te_s = h.sequenceParameters->TE->at(0) * 1e-3;
+  r.te_s = double(h.sequenceParameters->TE->at(0)) * 1e-3;
   r.tr_ms = h.sequenceParameters->TR->at(0);
   r.flip_deg = h.sequenceParameters->flipAngle_deg->at(0);
   // The read axis: k = (n − centre_sample)/FOV_encoded (the readout samples the oversampled FOV).
@@ -132,7 +132,7 @@ Raw read_raw(const std::string& path) {
     r.nro = acq.number_of_samples();
     r.ncoils = acq.active_channels();
     r.centre_sample = acq.center_sample();
-    r.dwell_s = acq.sample_time_us() * 1e-6;
+    r.dwell_s = double(acq.sample_time_us()) * 1e-6;
     const V3 pe = scanner_from_lps(acq.phase_dir()), sl = scanner_from_lps(acq.slice_dir());
     r.read_dir.push_back(scanner_from_lps(acq.read_dir()));
     r.kpe.push_back((acq.idx().kspace_encode_step_1 - c1) / fov_pe * pe +
