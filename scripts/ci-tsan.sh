@@ -17,7 +17,7 @@ for s in ${PMC_TSAN_SUITES:-test_tracker test_realtime test_experiments test_cor
   if grep -qx "$s" <<<"$targets"; then suites+=("$s"); else echo "tsan: no target $s yet, skipped"; fi
 done
 ((${#suites[@]})) || { echo "tsan: no suites to run"; exit 1; }
-pmc_phase tsan build 600 cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}" || exit 1
+pmc_phase tsan build 900 cmake --build build/tsan -j "$PMC_JOBS" --target pmcsim "${suites[@]}" || exit 1
 label="^($(IFS='|'; echo "${suites[*]}"))\$"
 # Whole real-time scans followed by the engine (test_realtime_e2e, label e2e) run in the ci stage
 # only: the engine under TSan took over the 300 s test timeout on the loaded 2 cores. The real-time
