@@ -133,11 +133,7 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b,
   double sw = 0, s = 0;
   const auto& D = obj.dipole_ppm;
   for (std::uint32_t v : obj.active) {
-    const double ppm = b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) +
-                       b.z() * b.z() * double(D[2][v]) +
-                       2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) +
-                            b.y() * b.z() * double(D[5][v]));
-    s += double(std::abs(obj.m0[v])) * ppm;
+    s += double(std::abs(obj.m0[v])) * dipole_field_ppm(D, v, b);
     sw += double(std::abs(obj.m0[v]));
   }
   return sw > 0 ? larmor_hz_per_ppm * s / sw : 0;
@@ -168,12 +164,7 @@ void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc,
   out.amp = float(amp);
   double df = 0;
   if (effects_.b0) {
-    const Eigen::Vector3d& b = f.b_object;
-    const auto& D = obj.dipole_ppm;
-    const double ppm = b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) +
-                       b.z() * b.z() * double(D[2][v]) +
-                       2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) +
-                            b.y() * b.z() * double(D[5][v]));
+    const double ppm = dipole_field_ppm(obj.dipole_ppm, v, f.b_object);
     df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - df_ref_hz();
   }
   out.df_hz = float(df);

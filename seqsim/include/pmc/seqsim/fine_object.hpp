@@ -53,6 +53,16 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
 // Six dipole-kernel maps D_ij (ppm of B0 per unit susceptibility ppm), padded FFT with air around.
 std::array<std::vector<float>, 6> dipole_maps(const phantoms::Phantom& phantom,
                                               const phantoms::Grid3& grid, int threads = 2);
+// The susceptibility field at voxel v for B0 along the unit object-frame direction b: ppm of B0,
+// Σ_ij b_i b_j D_ij over the six maps (the off-diagonal ones count twice). Times the scanner's
+// larmor_hz_per_ppm it is the engine's field in Hz, before the centre frequency is taken out.
+inline double dipole_field_ppm(const std::array<std::vector<float>, 6>& D, size_t v,
+                               const Eigen::Vector3d& b) {
+  return b.x() * b.x() * double(D[0][v]) + b.y() * b.y() * double(D[1][v]) +
+         b.z() * b.z() * double(D[2][v]) +
+         2 * (b.x() * b.y() * double(D[3][v]) + b.x() * b.z() * double(D[4][v]) +
+              b.y() * b.z() * double(D[5][v]));
+}
 
 struct PoseFrame {
   Eigen::Matrix3d A = Eigen::Matrix3d::Identity();     // scanner_from_object
