@@ -145,7 +145,7 @@ Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vec
 }
 
 std::vector<std::string> phantom_names() {
-  return {"pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan"};
+  return {"pineapple", "sphere", "ellipsoids", "cylinder", "rod", "shepp-logan"};
 }
 
 Phantom make_phantom(const std::string& name) {
@@ -153,6 +153,7 @@ Phantom make_phantom(const std::string& name) {
   if (name == "sphere") return make_sphere();
   if (name == "ellipsoids") return make_ellipsoids();
   if (name == "cylinder") return make_cylinder();
+  if (name == "rod") return make_rod();
   if (name == "shepp-logan") return make_shepp_logan();
   std::string known;
   for (const auto& n : phantom_names()) known += (known.empty() ? "" : "|") + n;

@@ -1,5 +1,5 @@
-// Additive test phantoms with exact analytic Fourier transforms: sphere, ellipsoids, cylinder and
-// the 3D Shepp–Logan of Koay, Sarlls & Özarslan, MRM 58:430 (2007), Table 1, scaled to ~180 mm.
+// Additive test phantoms with exact analytic Fourier transforms: sphere, ellipsoids, cylinder, rod
+// and the 3D Shepp–Logan of Koay, Sarlls & Özarslan, MRM 58:430 (2007), Table 1, scaled to ~180 mm.
 #include <array>
 
 #include "shapes.hpp"
@@ -8,6 +8,8 @@ namespace pmc::phantoms {
 namespace {
 
 using V = Eigen::Vector3d;
+
+constexpr double kRodHalfLengthMm = 1000;
 
 Tissue air() { return {"air", 0.0, 0.0, 0.0, 0.36}; }
 Tissue gel(const std::string& name, double pd, double t1_ms, double t2star_ms) {
@@ -54,6 +56,19 @@ Phantom make_cylinder() {
   // Radius 40 mm, 120 mm long along X (the readout axis, like the pineapple).
   p.primitives = {
       make_primitive(ShapeKind::kCylinder, V::Zero(), V(40, 40, 60), frame_with_z(V::UnitX()), 1)};
+  return p;
+}
+
+Phantom make_rod() {
+  Phantom p;
+  p.name = "rod";
+  p.additive = true;
+  p.tissues = {air(), gel("gel", 1.0, 800.0, 40.0)};
+  // Radius 20 mm along X, 2 m long: it runs through every grid up to 1333 mm along X (2000 mm once
+  // the dipole field's 1.5× padding is added), so the susceptibility field sees an infinite
+  // cylinder (docs/references.md, "Susceptibility (B0)").
+  p.primitives = {make_primitive(ShapeKind::kCylinder, V::Zero(), V(20, 20, kRodHalfLengthMm),
+                                 frame_with_z(V::UnitX()), 1)};
   return p;
 }
 

@@ -35,6 +35,7 @@ Primitive make_primitive(ShapeKind kind, const Eigen::Vector3d& centre_mm,
 Phantom make_sphere();
 Phantom make_ellipsoids();
 Phantom make_cylinder();
+Phantom make_rod();
 Phantom make_shepp_logan();
 Phantom make_pineapple();
 

@@ -47,7 +47,7 @@ class Phantom {
   std::string name;
   std::vector<Tissue> tissues;  // index = label; label 0 is the background (air)
   std::vector<Primitive> primitives;
-  // Additive phantoms (sphere, ellipsoids, cylinder, Shepp–Logan): value(x) = Σ amplitude_i·1_i(x),
+  // Additive phantoms (sphere, ellipsoids, cylinder, rod, Shepp–Logan): value(x) = Σ amplitude_i·1_i(x),
   // and the analytic FT is exact. Painter phantoms (pineapple): label(x) = last primitive
   // containing x.
   bool additive = false;
@@ -73,7 +73,7 @@ class Phantom {
 // phantom" reference: a pose (A, c, d) is transformed(p, A, (I − A)c + d).
 Phantom transformed(const Phantom& p, const Eigen::Matrix3d& A, const Eigen::Vector3d& t_mm);
 
-// Built-in phantoms: "pineapple", "sphere", "ellipsoids", "cylinder", "shepp-logan".
+// Built-in phantoms: "pineapple", "sphere", "ellipsoids", "cylinder", "rod", "shepp-logan".
 // Throws pmc::Error (bad input) naming the unknown name and the known ones.
 Phantom make_phantom(const std::string& name);
 std::vector<std::string> phantom_names();
