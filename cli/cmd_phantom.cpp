@@ -29,15 +29,16 @@ namespace pp = pmc::phantoms;
 constexpr const char* kUsage =
     "usage: pmcsim phantom [--name pineapple|sphere|ellipsoids|cylinder|rod|shepp-logan]\n"
     "                      [--matrix NX,NY,NZ] [--voxel-mm X,Y,Z] [--supersample N]\n"
-    "                      [--maps PREFIX] [--b0-axis X,Y,Z] [-o OUT.nii.gz]\n"
+    "                      [--maps PREFIX] [--b0-axis X,Y,Z] [--coils N] [-o OUT.nii.gz]\n"
     "Rasterises the phantom's proton density with partial-volume supersampling (default 2, i.e.\n"
     "2^3 sub-samples a voxel) on a grid centred at the isocentre (voxel N/2 at 0). Defaults:\n"
     "--name pineapple --matrix 256,160,128 --voxel-mm 1,1,1 -o NAME_pd.nii.gz.\n"
     "--maps PREFIX also writes, each PREFIX_*.nii.gz: labels, t1 (ms), t2star (ms), chi (ppm),\n"
     "and the fields the simulator applies at the identity pose with the default scanner at 3 T:\n"
     "b0_chi_hz (susceptibility field, Hz, its PD-weighted mean over the object taken out),\n"
-    "b0_shim_hz (shim residual, Hz), b1 (relative B1+), and per receive coil K = 0..7\n"
-    "coilK_mag and coilK_phase (rad) of the complex sensitivity.\n"
+    "b0_shim_hz (shim residual, Hz), b1 (relative B1+), and per receive coil K = 0..N-1\n"
+    "coilK_mag and coilK_phase (rad) of the complex sensitivity (--coils N: the ring of\n"
+    "`pmcsim scan --coils N`, default 8).\n"
     "--b0-axis X,Y,Z: B0's direction in the object frame for b0_chi_hz (normalised; default the\n"
     "scanner's B0 at the identity pose, 0,0,1). World coordinates are the scanner frame (RAS), mm.";
 
@@ -163,9 +164,13 @@ int run_phantom(pmc::cli::Args& args) {
   const long ss = args.get_int("--supersample", 2);
   const auto maps = args.get("--maps");
   const auto b0_axis_text = args.get("--b0-axis");
+  const long coils = args.get_int("--coils", 8);
   const std::string out = args.get_or("-o", name + "_pd.nii.gz");
   args.finish();
-  const pp::ScannerGeometry scanner = pp::ScannerGeometry::defaults();
+  if (coils < 1 || coils > pmc::core::kMaxCoils)
+    throw pmc::bad_input("phantom: --coils=" + std::to_string(coils) + " must be in " +
+                         pmc::core::range_text(pmc::core::kMaxCoils));
+  const pp::ScannerGeometry scanner = pp::ScannerGeometry::defaults(int(coils));
   const Eigen::Vector3d b0_object = parse_b0_axis(b0_axis_text, scanner);
   if (b0_axis_text && !maps)
     throw pmc::bad_input("phantom: --b0-axis sets the field of --maps PREFIX, which is not given");
