@@ -142,26 +142,33 @@ Errors sphere_errors(const std::string& tag, int n, const V& b) {
   return compare(img, sphere_region, [&](const V& x) { return sphere_expected_ppm(x, u, dchi); });
 }
 
-// Least-squares fit of y = A·(a/r)³(3cos²θ − 1) + C over the comparison region: A is the measured
-// dipole amplitude, Δχ/3 analytically, and 2A the field at the pole.
-double fitted_dipole_amplitude_ppm(const pmc::recon::Image3& img, const V& b) {
-  double n = 0, sg = 0, sy = 0, sgg = 0, sgy = 0;
+// Least-squares fit of y = A·(a/r)³(3cos²θ − 1)·[r > a] + B·[r < a] + C over the comparison
+// region: A is the dipole amplitude (Δχ/3 analytically; 2A the field at the pole) and B the level
+// inside against the far field (0 analytically: the Lorentz term cancels the sphere's own field).
+struct SphereFit {
+  double amplitude_ppm = 0, inside_ppm = 0;
+};
+
+SphereFit fit_sphere(const pmc::recon::Image3& img, const V& b) {
+  Eigen::Matrix3d n = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
   for (int k = 0; k < img.n[2]; ++k)
     for (int j = 0; j < img.n[1]; ++j)
       for (int i = 0; i < img.n[0]; ++i) {
         const V x = img.position_mm(i, j, k);
         if (!sphere_region(x)) continue;
-        const double g = sphere_expected_ppm(x, b, 3.0);  // the shape with Δχ/3 = 1
-        const double y = double(img.at(i, j, k)) / kHzPerPpm;
-        n += 1, sg += g, sy += y, sgg += g * g, sgy += g * y;
+        const double inside = x.norm() < kSphereA ? 1 : 0;
+        const V g(sphere_expected_ppm(x, b, 3.0), inside, 1);  // the shape with Δχ/3 = 1
+        n += g * g.transpose();
+        rhs += g * (double(img.at(i, j, k)) / kHzPerPpm);
       }
-  return (n * sgy - sg * sy) / (n * sgg - sg * sg);
+  const V p = n.ldlt().solve(rhs);
+  return {p[0], p[1]};
 }
 
 TEST(Susceptibility, TissueInAirScale) {
   // Tissue (water, −9.05 ppm) in air (+0.36 ppm): Δχ = −9.41 ppm; at a sphere's pole the field is
-  // 2Δχ/3 = −6.27 ppm, −801 Hz at 3 T. Measured: the pole field 2A of the dipole fitted to the
-  // map outside the sphere.
+  // 2Δχ/3 = −6.27 ppm, −801 Hz at 3 T. Measured: 2A and B of the fit to the map.
   const double dchi = delta_chi_ppm("sphere");
   EXPECT_NEAR(dchi, -9.41, 1e-9);
   const double pole = sphere_expected_ppm(V(0, 0, kSphereA), V::UnitZ(), dchi);
@@ -169,14 +176,25 @@ TEST(Susceptibility, TissueInAirScale) {
   EXPECT_NEAR(pole * kHzPerPpm, -801.3, 0.1);
   const auto img = field_map("scale", "sphere", {64, 64, 64}, kSphereH, V::UnitZ());
   ASSERT_FALSE(img.data.empty());
-  const double measured = 2 * fitted_dipole_amplitude_ppm(img, V::UnitZ());
-  const double bound_ppm = 0.3;
+  const SphereFit fit = fit_sphere(img, V::UnitZ());
+  const double measured = 2 * fit.amplitude_ppm;
+  const double pole_bound = 0.3;
+  // B is zero up to float rounding whatever the grid: the Lorentz-corrected kernel is trace-free
+  // (the fields for B0 along x, y and z sum to zero), and the centre-sampled sphere and both parts
+  // of the region are symmetric under the cube's rotations, so each part averages to zero. The
+  // bound sits above the rounding; the 1/3 is what B tests (without it, B = −2Δχ/3).
+  const double inside_bound = 1e-4;
   std::printf(
       "sphere pole field: measured %.4f ppm (%.1f Hz), analytic %.4f ppm (%.1f Hz) at 3 T: error "
-      "%.4f ppm (%.2f Hz); bound %.4f ppm (%.2f Hz)\n",
+      "%.4f ppm (%.2f Hz); bound %.2f ppm (%.1f Hz)\n",
       measured, measured * kHzPerPpm, pole, pole * kHzPerPpm, measured - pole,
-      (measured - pole) * kHzPerPpm, bound_ppm, bound_ppm * kHzPerPpm);
-  EXPECT_NEAR(measured, pole, bound_ppm);
+      (measured - pole) * kHzPerPpm, pole_bound, pole_bound * kHzPerPpm);
+  std::printf(
+      "sphere inside against the far field: measured %.3g ppm (%.3g Hz), analytic 0; bound %.3g "
+      "ppm (%.3g Hz)\n",
+      fit.inside_ppm, fit.inside_ppm * kHzPerPpm, inside_bound, inside_bound * kHzPerPpm);
+  EXPECT_NEAR(measured, pole, pole_bound);
+  EXPECT_NEAR(fit.inside_ppm, 0.0, inside_bound);
 }
 
 TEST(Susceptibility, SphereB0AlongZ) {
