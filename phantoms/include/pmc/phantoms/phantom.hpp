@@ -47,9 +47,9 @@ class Phantom {
   std::string name;
   std::vector<Tissue> tissues;  // index = label; label 0 is the background (air)
   std::vector<Primitive> primitives;
-  // Additive phantoms (sphere, ellipsoids, cylinder, rod, Shepp–Logan): value(x) = Σ amplitude_i·1_i(x),
-  // and the analytic FT is exact. Painter phantoms (pineapple): label(x) = last primitive
-  // containing x.
+  // Additive phantoms (sphere, ellipsoids, cylinder, rod, Shepp–Logan):
+  // value(x) = Σ amplitude_i·1_i(x), and the analytic FT is exact. Painter phantoms (pineapple):
+  // label(x) = last primitive containing x.
   bool additive = false;
   // Optional multiplicative PD texture (e.g. the pineapple's radial fibres), 1 where absent.
   std::function<double(const Eigen::Vector3d&)> pd_texture;
