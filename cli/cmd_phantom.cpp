@@ -164,6 +164,7 @@ int run_phantom(pmc::cli::Args& args) {
   const long ss = args.get_int("--supersample", 2);
   const auto maps = args.get("--maps");
   const auto b0_axis_text = args.get("--b0-axis");
+  const bool coils_given = args.get("--coils").has_value();
   const long coils = args.get_int("--coils", 8);
   const std::string out = args.get_or("-o", name + "_pd.nii.gz");
   args.finish();
@@ -172,8 +173,9 @@ int run_phantom(pmc::cli::Args& args) {
                          pmc::core::range_text(pmc::core::kMaxCoils));
   const pp::ScannerGeometry scanner = pp::ScannerGeometry::defaults(int(coils));
   const Eigen::Vector3d b0_object = parse_b0_axis(b0_axis_text, scanner);
-  if (b0_axis_text && !maps)
-    throw pmc::bad_input("phantom: --b0-axis sets the field of --maps PREFIX, which is not given");
+  if (!maps && (b0_axis_text || coils_given))
+    throw pmc::bad_input(std::string("phantom: ") + (b0_axis_text ? "--b0-axis" : "--coils") +
+                         " sets the field maps of --maps PREFIX, which is not given");
   std::array<int, 3> n{};
   for (std::size_t a = 0; a < 3; ++a) {
     if (matrix[a] != std::floor(matrix[a]) || matrix[a] > pmc::core::kMaxMatrix)
@@ -189,6 +191,10 @@ int run_phantom(pmc::cli::Args& args) {
   const std::string prefix = maps.value_or("");
   if (maps) check_output_path(prefix + "_labels.nii.gz");
   const pp::Grid3 grid = pp::Grid3::centred(n, Eigen::Vector3d(voxel[0], voxel[1], voxel[2]));
+  if (maps && grid.size() > std::size_t(UINT32_MAX))
+    throw pmc::bad_input("phantom: --maps on a " + std::to_string(n[0]) + "x" +
+                         std::to_string(n[1]) + "x" + std::to_string(n[2]) +
+                         " grid: the field maps take at most 2^32 voxels");
   const auto pd =
       pp::rasterize(ph, grid, pp::tissue_property(ph, pp::TissueProperty::kPd), int(ss), true);
   pmc::recon::write_nifti(image_of(grid, pd), out);

@@ -159,8 +159,11 @@ TEST(CliPhantomMaps, BadB0AxisExitsTwoWithOneLine) {
   std::string err;
   EXPECT_EQ(run("phantom --coils 0 --maps " + prefix + " -o " + d + "/pd.nii.gz", &err), 2);
   EXPECT_NE(err.find("--coils"), std::string::npos) << err;
-  EXPECT_EQ(run("phantom --b0-axis 1,0,0 -o " + d + "/pd.nii.gz", &err), 2);  // no --maps
-  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  for (const char* without_maps : {"--b0-axis 1,0,0", "--coils 2"}) {
+    EXPECT_EQ(run(std::string("phantom ") + without_maps + " -o " + d + "/pd.nii.gz", &err), 2);
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("--maps"), std::string::npos) << err;
+  }
   EXPECT_TRUE(fs::is_empty(d)) << "bad input wrote files";
 }
 
