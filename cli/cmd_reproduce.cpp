@@ -29,7 +29,8 @@ const char* kUsage =
     "an\n"
     "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
     "line.\n"
-    "Files: DIR/table1.csv, table1.md, fig9_metrics.csv, ablation.csv, fig8/, fig9/, figures/, "
+    "Files: DIR/table1.csv, table1.md, fig8_metrics.csv, fig9_metrics.csv, ablation.csv, fig8/, "
+    "fig9/, figures/, "
     "report.html";
 
 std::vector<std::string> split_commas(const std::string& text) {

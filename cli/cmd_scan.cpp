@@ -25,7 +25,8 @@ const char* kUsage =
     "NAME|FILE.csv]\n"
     "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
     "all|none|LIST]\n"
-    "                   [--seed N] [--threads N] [--fft-table TABLE.csv] -o RAW.h5\n"
+    "                   [--seed N] [--noise-seed N] [--threads N] [--fft-table TABLE.csv] -o "
+    "RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
     "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
     "8\n"
@@ -47,6 +48,9 @@ const char* kUsage =
     "rebuilt per\n"
     "          time node: docs/engine.md).\n"
     "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.\n"
+    "--noise-seed: the receiver noise's own draw (>= 0; default: --seed, as without it); the\n"
+    "          noiseless k-space depends on --seed only, so two scans that differ only in\n"
+    "          --noise-seed differ by independent noise (docs/engine.md).\n"
     "--fft-table: FFTW's speed per length as written by bench_fft_sizes (CSV "
     "length,ns_per_point);\n"
     "          the NUFFT's oversampled lengths are then chosen for speed on the machine that "
@@ -94,6 +98,8 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.engine.n_coils = int(args.get_int("--coils", 8));
   a.engine.snr = args.get_double("--snr", 40);
   const long seed = args.get_int("--seed", 1);
+  const bool has_noise_seed = args.get("--noise-seed").has_value();
+  const long noise_seed = args.get_int("--noise-seed", 0);
   auto& req = a.source;
   req.correction = a.correction;
   req.clock = args.get_or("--clock", "virtual");
@@ -115,10 +121,13 @@ ScanArgs parse(pmc::cli::Args& args) {
                     pmc::core::range_text(pmc::core::kMaxCoils));
   if (!(e.snr > 0)) throw bad_input("--snr=" + std::to_string(e.snr) + " must be > 0");
   if (seed < 0) throw bad_input("--seed=" + std::to_string(seed) + " must be >= 0");
+  if (noise_seed < 0)
+    throw bad_input("--noise-seed=" + std::to_string(noise_seed) + " must be >= 0");
   if (e.threads < 1 || e.threads > pmc::core::kMaxThreads)
     throw bad_input("--threads=" + std::to_string(e.threads) + " must be in " +
                     pmc::core::range_text(pmc::core::kMaxThreads));
   a.engine.seed = std::uint64_t(seed);
+  if (has_noise_seed) a.engine.noise_seed = std::uint64_t(noise_seed);
   req.seed = std::uint64_t(seed);
   return a;
 }
@@ -195,7 +204,8 @@ int run_scan(pmc::cli::Args& cli_args) {
                        a.engine.effects.str(),
                        a.engine.seed,
                        a.engine.effects.noise ? a.engine.snr : 0.0,
-                       Eigen::Vector3d::Zero()};
+                       Eigen::Vector3d::Zero(),
+                       a.engine.noise_seed};
   if (complete)
     seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
   else

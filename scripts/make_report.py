@@ -20,6 +20,21 @@ def read_csv(path):
         return list(csv.DictReader(ln for ln in f if not ln.startswith("#")))
 
 
+def with_floor(rows):
+    """The noise floor's mean ± SD as one cell each, beside the NRMSE and SSIM columns."""
+    out = []
+    for r in rows:
+        r = dict(r)
+        for what, mean, sd in (("NRMSE", "nrmse_noise_floor", "nrmse_noise_floor_sd"),
+                               ("SSIM", "ssim_noise_floor", "ssim_noise_floor_sd")):
+            try:
+                r["noise floor " + what] = f"{float(r[mean]):.4f} ± {float(r[sd]):.4f}"
+            except (KeyError, TypeError, ValueError):
+                r["noise floor " + what] = ""
+        out.append(r)
+    return out
+
+
 def img(path, width=None):
     with open(path, "rb") as f:
         b64 = base64.b64encode(f.read()).decode()
@@ -83,12 +98,22 @@ def main():
                             "sensor_axis_y", "sensor_axis_z", "true_axis_x", "true_axis_y", "true_axis_z"]))
     parts.append("<h2>Fig. 8 — initial, corrected, final; |corrected (translation-registered) − initial|, "
                  "|final (rigidly registered) − initial|, scaled 0–25 % of the initial image</h2>")
+    parts.append("<p>NRMSE and SSIM against the initial image over its noiseless object mask; the noise floor "
+                 "is the same comparison between two initial scans that differ only in their noise "
+                 "(mean ± SD over the noise draws).</p>")
+    parts.append(table(with_floor(read_csv(os.path.join(d, "fig8_metrics.csv"))),
+                       ["test", "nrmse_corrected", "nrmse_final", "noise floor NRMSE", "ssim_corrected",
+                        "ssim_final", "noise floor SSIM"]))
     for f in figures_matching(figdir, "fig8"):
         parts.append(img(f))
         used.add(f)
     parts.append("<h2>Fig. 9 — stationary, |stationary − corrected|, |stationary − uncorrected|</h2>")
-    parts.append(table(read_csv(os.path.join(d, "fig9_metrics.csv")),
-                       ["level", "nrmse_corrected", "nrmse_uncorrected", "ssim_corrected", "ssim_uncorrected"]))
+    parts.append("<p>NRMSE and SSIM against the stationary image over its noiseless object mask; every scan "
+                 "has its own noise, and the noise floor is the same comparison between two stationary "
+                 "scans that differ only in their noise (mean ± SD over the noise draws).</p>")
+    parts.append(table(with_floor(read_csv(os.path.join(d, "fig9_metrics.csv"))),
+                       ["level", "nrmse_corrected", "nrmse_uncorrected", "noise floor NRMSE", "ssim_corrected",
+                        "ssim_uncorrected", "noise floor SSIM"]))
     for f in figures_matching(figdir, "fig9"):
         parts.append(img(f))
         used.add(f)

@@ -59,26 +59,50 @@ ScanResult run_scan(const ScanSpec& spec, const phantoms::Phantom& phantom) {
 
 void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom& phantom,
                  seqsim::EngineStats* stats) {
-  seqsim::EngineOptions opt = spec.engine;
-  opt.seed = spec.seed;
-  out.kspace = seqsim::simulate(out.plan, phantom, out.scanner, opt, stats);
-  out.image = recon::reconstruct_sos(to_recon_kspace(out.plan, out.kspace));
-  if (!spec.keep_kspace) out.kspace = seqsim::KSpace{};
+  simulate_physics({&out}, spec, phantom, stats);
+  finish_physics(out, spec);
 }
 
-void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
-                        const phantoms::Phantom& phantom, seqsim::EngineStats* stats) {
+void simulate_physics(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
+                      const phantoms::Phantom& phantom, seqsim::EngineStats* stats) {
   seqsim::EngineOptions opt = spec.engine;
   opt.seed = spec.seed;
+  opt.defer_noise = !spec.noise_role.empty();
   std::vector<const seqsim::ScanPlan*> plans;
   plans.reserve(scans.size());
   for (const ScanResult* r : scans) plans.push_back(&r->plan);
   std::vector<seqsim::KSpace> ks =
       seqsim::simulate_shared(plans, phantom, scans.front()->scanner, opt, stats);
-  for (std::size_t i = 0; i < scans.size(); ++i) {
-    scans[i]->image = recon::reconstruct_sos(to_recon_kspace(scans[i]->plan, ks[i]));
-    if (spec.keep_kspace) scans[i]->kspace = std::move(ks[i]);
+  for (std::size_t i = 0; i < scans.size(); ++i) scans[i]->kspace = std::move(ks[i]);
+}
+
+void finish_physics(ScanResult& out, const ScanSpec& spec) {
+  if (!spec.noise_role.empty()) {
+    if (spec.noise_repeats > 0) {
+      out.noiseless = recon::reconstruct_sos(to_recon_kspace(out.plan, out.kspace));
+      out.noise_repeats.clear();
+      for (int k = 1; k <= spec.noise_repeats; ++k) {
+        seqsim::KSpace ks = out.kspace;
+        seqsim::add_receiver_noise(
+            ks, seqsim::noise_seed_for(spec.seed, spec.noise_role + "#" + std::to_string(k)));
+        out.noise_repeats.push_back(recon::reconstruct_sos(to_recon_kspace(out.plan, ks)));
+      }
+    }
+    seqsim::add_receiver_noise(out.kspace, seqsim::noise_seed_for(spec.seed, spec.noise_role));
   }
+  out.image = recon::reconstruct_sos(to_recon_kspace(out.plan, out.kspace));
+  if (!spec.keep_kspace) out.kspace = seqsim::KSpace{};
+}
+
+void run_physics_shared(const std::vector<ScanResult*>& scans,
+                        const std::vector<const ScanSpec*>& specs, const phantoms::Phantom& phantom,
+                        seqsim::EngineStats* stats) {
+  if (specs.size() != scans.size()) throw internal_error("run_physics_shared: one spec per scan");
+  for (const ScanSpec* sp : specs)
+    if (sp->noise_role.empty() != specs.front()->noise_role.empty())
+      throw internal_error("run_physics_shared: either every scan has a noise role or none");
+  simulate_physics(scans, *specs.front(), phantom, stats);
+  for (std::size_t i = 0; i < scans.size(); ++i) finish_physics(*scans[i], *specs[i]);
 }
 
 ScanResult run_tr_loop(const ScanSpec& spec) {

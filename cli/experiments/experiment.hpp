@@ -33,6 +33,14 @@ struct ScanSpec {
   bool physics = true;  // false: run the TR loop only (the ablation needs no images)
   bool keep_kspace =
       true;  // false: drop the k-space once reconstructed (reproduce keeps only images)
+  // A stable name of the scan ("fig9/mild/stationary"): non-empty, the engine returns noiseless
+  // k-space and the scan adds its own draw, seqsim::noise_seed_for(seed, noise_role), so no two
+  // roles share their noise. Empty: the engine's draw of `seed`, as a lone `pmcsim scan`.
+  std::string noise_role;
+  // With a role: this many more draws of the same noiseless k-space, seeds of noise_role + "#k"
+  // (k = 1..n), reconstructed into ScanResult::noise_repeats, and the noiseless image into
+  // ScanResult::noiseless (the noise floor, docs/reproduce.md).
+  int noise_repeats = 0;
 };
 
 struct ScanResult {
@@ -43,6 +51,8 @@ struct ScanResult {
   seqsim::KSpace kspace;                            // empty unless physics
   recon::Image3 image;                              // empty unless physics
   phantoms::ScannerGeometry scanner;                // as used (tilts from the device profile)
+  std::vector<recon::Image3> noise_repeats;         // ScanSpec::noise_repeats: other noise draws
+  recon::Image3 noiseless;                          // with noise_repeats: the image without noise
 };
 
 // The device's configuration: the imperfection profile, then tweak_device.
@@ -56,9 +66,19 @@ void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom&
 
 // The physics of several scans of the same motion at once (seqsim::simulate_shared): each time
 // node's fill and FFT serve all of them. The scans must have identical poses, scanner and engine
-// options (spec is any one of their specs); only their gradient rotations differ.
-void run_physics_shared(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
-                        const phantoms::Phantom& phantom, seqsim::EngineStats* stats = nullptr);
+// options (specs[i] is scan i's; the engine options of specs[0] run); only their gradient
+// rotations differ. Each gets its own noise (its spec's noise role).
+void run_physics_shared(const std::vector<ScanResult*>& scans,
+                        const std::vector<const ScanSpec*>& specs, const phantoms::Phantom& phantom,
+                        seqsim::EngineStats* stats = nullptr);
+// The engine's k-space of the scans, noiseless where the spec has a noise role (no recon).
+void simulate_physics(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
+                      const phantoms::Phantom& phantom, seqsim::EngineStats* stats = nullptr);
+
+// The noise stage and recon of a scan whose out.kspace is the engine's noiseless k-space (spec has
+// a noise role): the repeats if asked for, then the scan's own draw into out.kspace, the image;
+// the k-space is dropped unless spec.keep_kspace. Without a role: the recon only.
+void finish_physics(ScanResult& out, const ScanSpec& spec);
 
 // In-memory conversion of the engine's k-space to the reconstruction's, in the raw-file layout.
 recon::KSpace to_recon_kspace(const seqsim::ScanPlan& plan, const seqsim::KSpace& ks);

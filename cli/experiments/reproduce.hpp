@@ -84,6 +84,26 @@ inline constexpr NodeSetting kNodes{4.0, 0.4};         // Fig 8, Fig 9 mild and 
 inline constexpr NodeSetting kCoarseNodes{12.0, 2.0};  // Fig 9 strong and severe
 void set_nodes(seqsim::EngineOptions& e, NodeSetting n);
 
+// Noise floors (docs/reproduce.md, "Noise"): each reference scan (Fig 9's stationary, Fig 8's
+// initial) draws this many more noise realisations of its noiseless k-space.
+inline constexpr int kNoiseRepeats = 5;
+// The object mask every Fig 8 / Fig 9 comparison uses: the reference's noiseless image above 10 %
+// of its maximum (recon::object_mask); the noisy image's when there is no noiseless one.
+std::vector<unsigned char> comparison_mask(const ScanResult& reference);
+struct MaskedMetrics {
+  double nrmse = 0, ssim = 0;
+};
+// NRMSE and SSIM of a against ref over the mask (recon::nrmse, recon::ssim).
+MaskedMetrics compare_masked(const recon::Image3& a, const recon::Image3& ref,
+                             const std::vector<unsigned char>& mask);
+// Mean and sample SD over the reference's noise repeats of their NRMSE and SSIM against the
+// reference image: two scans that differ only in their noise.
+struct NoiseFloor {
+  double nrmse = 0, nrmse_sd = 0, ssim = 0, ssim_sd = 0;
+  int draws = 0;
+};
+NoiseFloor noise_floor(const ScanResult& reference, const std::vector<unsigned char>& mask);
+
 // The scans each experiment makes, in the order it makes them (labels as in scans.csv).
 std::vector<PlannedScan> fig8_scans(const Context& ctx);  // test<k> {initial, corrected, final}
 std::vector<PlannedScan> fig9_scans(

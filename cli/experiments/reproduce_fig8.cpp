@@ -19,7 +19,18 @@ namespace {
 struct TableRow {
   int test = 0;
   recon::AxisAngle reg, sensor, truth;
+  MaskedMetrics corrected, final_;  // registered corrected / final image against the initial
+  NoiseFloor floor;                 // two initial scans that differ only in their noise
 };
+
+// fig8_metrics.csv: Fig 8's difference images as numbers, beside their noise floor.
+std::string metrics_row(const TableRow& r) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f\n", r.test,
+                r.corrected.nrmse, r.corrected.ssim, r.final_.nrmse, r.final_.ssim, r.floor.nrmse,
+                r.floor.nrmse_sd, r.floor.ssim, r.floor.ssim_sd);
+  return buf;
+}
 
 double axis_gap_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
@@ -96,6 +107,9 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
       // (docs/reproduce.md).
       ScanSpec spec = base_spec(ctx, protocol, m, Correction::kTracker);
       spec.engine.bake_static_pose = i == 2;
+      // Each scan its own noise; the initial one also the noise floor's repeats.
+      spec.noise_role = "fig8/test" + std::to_string(k) + "/" + kImages[i];
+      spec.noise_repeats = i == 0 ? kNoiseRepeats : 0;
       out.push_back(
           {scan_label(k, i), spec, i == 2 ? std::string() : std::string("fig8 initial+corrected")});
     }
@@ -157,6 +171,10 @@ void run_fig8(Context& ctx) {
                   "Fig 8 test " + std::to_string(k) + ": per-TR orientation (corrected scan)"});
       TableRow row;
       row.test = k;
+      const auto mask = comparison_mask(im[0]);
+      row.corrected = compare_masked(reg2.resampled, im[0].image, mask);
+      row.final_ = compare_masked(reg3.resampled, im[0].image, mask);
+      row.floor = noise_floor(im[0], mask);
       row.reg = reg3.rotation;
       row.sensor =
           recon::axis_angle_of(final_window_rotation(im[1].log, motion, true).toRotationMatrix());
@@ -182,6 +200,11 @@ void run_fig8(Context& ctx) {
   for (const auto& r : rows) csv += csv_row(r);
   write_text_atomic(ctx.opt.out_dir + "/table1.csv", csv);
   write_text_atomic(ctx.opt.out_dir + "/table1.md", markdown(rows));
+  std::string metrics =
+      "test,nrmse_corrected,ssim_corrected,nrmse_final,ssim_final,nrmse_noise_floor,"
+      "nrmse_noise_floor_sd,ssim_noise_floor,ssim_noise_floor_sd\n";
+  for (const auto& r : rows) metrics += metrics_row(r);
+  write_text_atomic(ctx.opt.out_dir + "/fig8_metrics.csv", metrics);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2f", worst_angle_gap);
   ctx.summary["max_sensor_reg_angle_gap_deg"] = buf;

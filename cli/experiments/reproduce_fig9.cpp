@@ -50,12 +50,18 @@ std::vector<PlannedScan> fig9_scans(const Context& ctx) {
     // One fine grid per level: the differences are then physics, not the B0 model's grid
     // dependence.
     const std::string grid = "fig9 " + level;
-    auto spec = [&](const phantoms::Trajectory& m, Correction c) {
-      return level_spec(base_spec(ctx, protocol, m, c), level, ctx.opt);
+    // Each scan its own noise (role "fig9/<level>/<kind>"); the stationary one also the noise
+    // floor's repeats.
+    auto spec = [&](const phantoms::Trajectory& m, Correction c, int kind) {
+      ScanSpec s = level_spec(base_spec(ctx, protocol, m, c), level, ctx.opt);
+      s.noise_role = "fig9/" + level + "/" + kKinds[kind];
+      s.noise_repeats = kind == 0 ? kNoiseRepeats : 0;
+      return s;
     };
-    out.push_back({scan_label(level, 0), spec(held_pose(motion, 0.0), Correction::kTracker), grid});
-    out.push_back({scan_label(level, 1), spec(motion, Correction::kTracker), grid});
-    out.push_back({scan_label(level, 2), spec(motion, Correction::kNone), grid});
+    out.push_back(
+        {scan_label(level, 0), spec(held_pose(motion, 0.0), Correction::kTracker, 0), grid});
+    out.push_back({scan_label(level, 1), spec(motion, Correction::kTracker, 1), grid});
+    out.push_back({scan_label(level, 2), spec(motion, Correction::kNone, 2), grid});
   }
   return out;
 }
@@ -67,7 +73,8 @@ void run_fig9(Context& ctx) {
   ensure_dir(figs);
   std::string csv =
       "level,nrmse_corrected,nrmse_uncorrected,ssim_corrected,ssim_uncorrected,misses,trs,"
-      "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms\n";
+      "age_p50_ms,age_max_ms,err_rms_deg,err_max_deg,delay_fit_ms,nrmse_noise_floor,"
+      "nrmse_noise_floor_sd,ssim_noise_floor,ssim_noise_floor_sd\n";
   int total_misses = 0, total_trs = 0;
   double age_max = 0;
   const std::size_t n_levels = ctx.opt.fig9_levels.size();
@@ -99,8 +106,12 @@ void run_fig9(Context& ctx) {
     // Metrics, panels and plots overlap the next level's scans (idle worker).
     post_task(ctx, [&ctx, &lines, l, level, stem, figs, r] {
       const ScanResult &stat = (*r)[0], &corr = (*r)[1], &unc = (*r)[2];
-      const auto mc = recon::compare_images(corr.image, stat.image);
-      const auto mu = recon::compare_images(unc.image, stat.image);
+      // One mask for all three (the noiseless stationary image's object), so each NRMSE sits
+      // beside the floor of the same estimator.
+      const auto mask = comparison_mask(stat);
+      const auto mc = compare_masked(corr.image, stat.image, mask);
+      const auto mu = compare_masked(unc.image, stat.image, mask);
+      const NoiseFloor nf = noise_floor(stat, mask);
       const double hi = image_max(stat.image);
       const int z = stat.image.n[2] / 2;
       recon::write_png(
@@ -114,11 +125,13 @@ void run_fig9(Context& ctx) {
           ctx, "plots.py",
           {"motion", stem + "_corrected.scanlog.csv", figs + "/fig9_" + level + "_orientation.png",
            "--title", "Fig 9 " + level + ": orientation and angular rate"});
-      char buf[512];
+      char buf[640];
       const auto& cs = corr.summary;
-      std::snprintf(buf, sizeof buf, "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f\n",
+      std::snprintf(buf, sizeof buf,
+                    "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f,%.5f,%.5f,%.5f,%.5f\n",
                     level.c_str(), mc.nrmse, mu.nrmse, mc.ssim, mu.ssim, cs.misses, cs.trs,
-                    cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg, cs.err_max_deg, cs.delay_fit_ms);
+                    cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg, cs.err_max_deg, cs.delay_fit_ms,
+                    nf.nrmse, nf.nrmse_sd, nf.ssim, nf.ssim_sd);
       lines[l] = buf;
     });
   }

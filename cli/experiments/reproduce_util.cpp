@@ -16,6 +16,7 @@
 #include <iostream>
 
 #include "pmc/core/error.hpp"
+#include "pmc/recon/compare.hpp"
 #include "reproduce.hpp"
 
 namespace pmc::experiments {
@@ -55,6 +56,34 @@ seqsim::Protocol fig8_protocol(const ReproduceOptions& o) {
 }
 seqsim::Protocol fig9_protocol(const ReproduceOptions& o) {
   return seqsim::preset_protocol(o.quick ? "quick" : "fig9");
+}
+
+std::vector<unsigned char> comparison_mask(const ScanResult& reference) {
+  return recon::object_mask(reference.noiseless.size() ? reference.noiseless : reference.image);
+}
+
+MaskedMetrics compare_masked(const recon::Image3& a, const recon::Image3& ref,
+                             const std::vector<unsigned char>& mask) {
+  return {recon::nrmse(a, ref, mask), recon::ssim(a, ref, mask)};
+}
+
+NoiseFloor noise_floor(const ScanResult& reference, const std::vector<unsigned char>& mask) {
+  NoiseFloor f;
+  std::vector<MaskedMetrics> m;
+  for (const recon::Image3& rep : reference.noise_repeats)
+    m.push_back(compare_masked(rep, reference.image, mask));
+  f.draws = int(m.size());
+  if (m.empty()) return f;
+  for (const auto& x : m)
+    f.nrmse += x.nrmse / double(m.size()), f.ssim += x.ssim / double(m.size());
+  if (m.size() > 1) {
+    for (const auto& x : m)
+      f.nrmse_sd += (x.nrmse - f.nrmse) * (x.nrmse - f.nrmse),
+          f.ssim_sd += (x.ssim - f.ssim) * (x.ssim - f.ssim);
+    f.nrmse_sd = std::sqrt(f.nrmse_sd / double(m.size() - 1));
+    f.ssim_sd = std::sqrt(f.ssim_sd / double(m.size() - 1));
+  }
+  return f;
 }
 
 ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,

@@ -178,6 +178,12 @@ int ScanRunner::index_of(const std::string& label) const {
   throw internal_error("reproduce: scan '" + label + "' was not planned");
 }
 
+bool ScanRunner::reused_later(int i) const {
+  for (const auto& other : records_)
+    if (other.reuse_of == i && !other.done) return true;
+  return false;
+}
+
 ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& phantom,
                            const std::function<void(double)>& lines_done) {
   const int i = index_of(label);
@@ -185,9 +191,16 @@ ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& ph
   if (rec.done) throw internal_error("reproduce: scan '" + label + "' was already run");
   ScanResult r = std::move(results_[size_t(i)]);
   if (rec.reuse_of >= 0) {
-    if (!records_[size_t(rec.reuse_of)].done)
+    const auto src = size_t(rec.reuse_of);
+    if (!records_[src].done)
       throw internal_error("reproduce: scan '" + label + "' reused too early");
-    r.image = kept_[size_t(rec.reuse_of)];
+    // The source's noiseless k-space (with a noise role): this scan adds its own draw.
+    r.kspace = kept_[src];
+    ScanSpec spec = scans_[size_t(i)].spec;
+    spec.keep_kspace = false;
+    finish_physics(r, spec);
+    rec.done = true;
+    if (!reused_later(int(src))) kept_[src] = seqsim::KSpace{};
   } else if (rec.shares_with >= 0) {
     // Computed (image in place) by the engine run of the scan it shares its time nodes with.
     if (!records_[size_t(rec.shares_with)].done)
@@ -196,11 +209,6 @@ ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& ph
   } else {
     run_engine(i, r, phantom, lines_done);
   }
-  for (const auto& other : records_)
-    if (other.reuse_of == i) {
-      kept_[size_t(i)] = r.image;
-      break;
-    }
   rec.done = true;
   // The last scan is run: no later one can reuse the cached object (~300 MB).
   if (std::all_of(records_.begin(), records_.end(), [](const ScanRecord& x) { return x.done; }))
@@ -212,18 +220,22 @@ void ScanRunner::run_engine(int i, ScanResult& r, const phantoms::Phantom& phant
                             const std::function<void(double)>& lines_done) {
   ScanRecord& rec = records_[size_t(i)];
   ScanSpec spec = scans_[size_t(i)].spec;
-  spec.keep_kspace = false;
   spec.engine.object_cache = object_cache_;
   const double n_lines = double(std::max<std::size_t>(1, r.plan.lines.size()));
   if (lines_done) spec.engine.lines_done = [&](int n) { lines_done(n / n_lines); };
   const auto wall0 = std::chrono::steady_clock::now();
   const double cpu0 = process_cpu_s();
-  if (rec.companions.empty()) {
-    run_physics(r, spec, phantom, &rec.stats);
-  } else {
-    std::vector<ScanResult*> group{&r};
-    for (int j : rec.companions) group.push_back(&results_[size_t(j)]);
-    run_physics_shared(group, spec, phantom, &rec.stats);
+  std::vector<ScanResult*> group{&r};
+  std::vector<int> members{i};
+  for (int j : rec.companions) group.push_back(&results_[size_t(j)]), members.push_back(j);
+  simulate_physics(group, spec, phantom, &rec.stats);
+  // Each scan's noise stage and recon; a scan that a later one reuses keeps its (noiseless)
+  // k-space for it.
+  for (std::size_t m = 0; m < group.size(); ++m) {
+    if (reused_later(members[m])) kept_[size_t(members[m])] = group[m]->kspace;
+    ScanSpec own = scans_[size_t(members[m])].spec;
+    own.keep_kspace = false;
+    finish_physics(*group[m], own);
   }
   rec.physics_cpu_s = process_cpu_s() - cpu0;
   rec.physics_wall_s =

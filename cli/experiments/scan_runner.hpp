@@ -1,11 +1,12 @@
 #pragma once
 // The scans of a reproduce run, planned up front: every TR loop is run first (cheap), the engine's
 // plan and a CPU estimate are computed for each (engine_cost.hpp), and scans whose plans are
-// identical — same poses, gradient rotations, engine options, seed and scanner — are simulated once
-// and their image reused (e.g. Fig 9's stationary scan is the same at every level), and scans of
-// the same motion that differ only in their gradient rotations (Fig 9's corrected and uncorrected
-// scans) share the engine's time nodes: one fill + FFT per node serves both. The same list
-// drives `--dry-run`, the progress units and DIR/scans.csv (planned vs measured cost per scan).
+// identical — same poses, gradient rotations, engine options, seed and scanner; not the noise,
+// which each scan draws itself — are simulated once and their noiseless k-space reused (e.g. Fig
+// 9's stationary scan is the same at every level), and scans of the same motion that differ only in
+// their gradient rotations (Fig 9's corrected and uncorrected scans) share the engine's time nodes:
+// one fill + FFT per node serves both. The same list drives `--dry-run`, the progress units and
+// DIR/scans.csv (planned vs measured cost per scan).
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -44,7 +45,8 @@ class ScanRunner {
  public:
   // Runs every TR loop and plans the engine for each scan (no physics).
   void prepare(std::vector<PlannedScan> scans, const phantoms::Phantom& phantom);
-  // The scan's result with its image: simulated, or the identical earlier scan's image. Each label
+  // The scan's result with its image: simulated, or the identical earlier scan's noiseless k-space
+  // with this scan's own noise draw (ScanSpec::noise_role) added and reconstructed. Each label
   // once. `lines_done(fraction)` is called as the engine finishes lines (progress within a long
   // scan).
   ScanResult run(const std::string& label, const phantoms::Phantom& phantom,
@@ -63,7 +65,10 @@ class ScanRunner {
   std::vector<PlannedScan> scans_;
   std::vector<ScanResult> results_;  // TR-loop halves, consumed by run()
   std::vector<ScanRecord> records_;
-  std::vector<recon::Image3> kept_;  // images of scans that a later scan reuses
+  // The engine's k-space (noiseless with a noise role) of scans that a later scan reuses, until the
+  // last of them has run: each reuse adds its own noise draw.
+  std::vector<seqsim::KSpace> kept_;
+  bool reused_later(int i) const;  // a scan not yet run reuses scan i
   // The engine's raster stage, shared by this run's scans on one grid (seqsim/object_cache.hpp).
   std::shared_ptr<seqsim::ObjectCache> object_cache_;
   void share(int lead_scan, int companion, const phantoms::Phantom& phantom);
@@ -72,7 +77,8 @@ class ScanRunner {
                   const std::function<void(double)>& lines_done);
 };
 
-// Identity of what the engine would compute from r's plan (FNV-1a of every input it reads).
+// Identity of what the engine would compute from r's plan (FNV-1a of every input it reads before
+// the noise stage: neither ScanSpec::noise_role nor EngineOptions::noise_seed is in it).
 // with_gradients = false: what scans sharing their time nodes must have in common (all but G).
 std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec,
                                   bool with_gradients = true);

@@ -226,7 +226,7 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
             std::complex<float>());
   if (o.effects.noise) {
     ks.noise_sd = noise_sd;
-    detail::add_noise(ks, ks.noise_sd, o.seed, ks.n_lines_complete);
+    if (!o.defer_noise) add_receiver_noise(ks, o.noise_seed.value_or(o.seed));
   }
 }
 

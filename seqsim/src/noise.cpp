@@ -3,6 +3,7 @@
 #include "noise.hpp"
 
 #include <cmath>
+#include <string>
 
 #include "parallel.hpp"
 
@@ -37,6 +38,24 @@ void add_noise(KSpace& ks, double sd, std::uint64_t seed, int n_lines) {
     }
   });
 }
+
+}  // namespace pmc::seqsim::detail
+
+namespace pmc::seqsim {
+
+void add_receiver_noise(KSpace& ks, std::uint64_t noise_seed) {
+  if (ks.noise_sd > 0) detail::add_noise(ks, ks.noise_sd, noise_seed, ks.n_lines_complete);
+}
+
+std::uint64_t noise_seed_for(std::uint64_t seed, const std::string& role) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : role) h = (h ^ c) * 1099511628211ull;
+  return detail::mix(detail::mix(seed) ^ h);
+}
+
+}  // namespace pmc::seqsim
+
+namespace pmc::seqsim::detail {
 
 double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
                          const PoseFrame& f) {

@@ -67,6 +67,7 @@ std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& in
   str("correction", info.correction);
   str("effects", info.effects);
   up.userParameterLong.push_back({"seed", long(info.seed)});
+  if (info.noise_seed) up.userParameterLong.push_back({"noise_seed", long(*info.noise_seed)});
   up.userParameterDouble.push_back({"snr", info.snr});
   up.userParameterDouble.push_back({"noise_sd", ks.noise_sd});
   up.userParameterDouble.push_back({"bandwidth_hz_per_pixel", p.bandwidth_hz_per_pixel});

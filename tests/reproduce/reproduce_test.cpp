@@ -72,6 +72,17 @@ void check_Fig9MetricsAndAblation(const fs::path& dir_) {
             (std::vector<std::string>{"level", "nrmse_corrected", "nrmse_uncorrected",
                                       "ssim_corrected", "ssim_uncorrected"}));
   EXPECT_EQ(csv_rows(dir_ / "fig9_metrics.csv"), 4);
+  const std::vector<std::string> floor = {"nrmse_noise_floor", "nrmse_noise_floor_sd",
+                                          "ssim_noise_floor", "ssim_noise_floor_sd"};
+  ASSERT_GE(h.size(), 16u);
+  EXPECT_EQ(std::vector<std::string>(h.end() - 4, h.end()), floor);
+  const auto h8 = csv_header(dir_ / "fig8_metrics.csv");
+  ASSERT_GE(h8.size(), 9u);
+  EXPECT_EQ(std::vector<std::string>(h8.begin(), h8.begin() + 5),
+            (std::vector<std::string>{"test", "nrmse_corrected", "ssim_corrected", "nrmse_final",
+                                      "ssim_final"}));
+  EXPECT_EQ(std::vector<std::string>(h8.end() - 4, h8.end()), floor);
+  EXPECT_EQ(csv_rows(dir_ / "fig8_metrics.csv"), 5);
   EXPECT_GT(csv_rows(dir_ / "ablation.csv"), 5 * 10);
 }
 
@@ -107,10 +118,11 @@ void check_ReportEmbedsEveryFigureAndThePapersNumbers(const fs::path& dir_) {
   EXPECT_NE(html.find("0.84"), std::string::npos);            // the paper's largest Table I gap
   EXPECT_NE(html.find("12.7"), std::string::npos);            // the paper's latency bound
   EXPECT_NE(html.find("max_sensor_reg_angle_gap_deg"), std::string::npos);
+  EXPECT_NE(html.find("noise floor NRMSE"), std::string::npos);
 }
 
-// scans.csv: one row per scan; only scans with identical plans reuse an image, and a reused image
-// is the same file content as its source's (the same computation).
+// scans.csv: one row per scan; only scans with identical plans reuse a simulation, and a reused
+// scan differs from its source by its own noise draw.
 void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   std::ifstream f(dir / "scans.csv");
   std::string line;
@@ -152,14 +164,15 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
     EXPECT_FALSE(reuse.count(t)) << t;
   for (const auto& [scan, source] : reuse)
     EXPECT_EQ(scan.find("corrected"), std::string::npos) << scan;
-  for (const auto& [scan, source] : reuse) {  // a reused image is the source's, byte for byte
+  // A reused scan is the source's noiseless k-space with its own noise draw: never the same bytes.
+  for (const auto& [scan, source] : reuse) {
     if (scan.rfind("fig9 ", 0) != 0) continue;
-    EXPECT_EQ(
+    EXPECT_NE(
         slurp(dir / "fig9" / (scan.substr(5, scan.find(' ', 5) - 5) + "_stationary.nii.gz")),
         slurp(dir / "fig9" / (source.substr(5, source.find(' ', 5) - 5) + "_stationary.nii.gz")))
         << scan;
   }
-  EXPECT_EQ(slurp(dir / "fig8" / "test3_initial.nii.gz"),
+  EXPECT_NE(slurp(dir / "fig8" / "test3_initial.nii.gz"),
             slurp(dir / "fig8" / "test4_initial.nii.gz"));
   EXPECT_NE(slurp(dir / "fig8" / "test0_initial.nii.gz"),
             slurp(dir / "fig8" / "test1_initial.nii.gz"));

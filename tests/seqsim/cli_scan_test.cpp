@@ -52,6 +52,10 @@ TEST(CliScan, BadInputsExitTwoWithOneLine) {
   expect_bad("--snr nan", "--snr");
   expect_bad("--snr -3", "--snr");
   expect_bad("--seed x", "--seed");
+  expect_bad("--noise-seed x", "--noise-seed=x is not an integer");
+  expect_bad("--noise-seed -1", "--noise-seed=-1 must be >= 0");
+  expect_bad("--noise-seed 1.5", "--noise-seed=1.5");
+  expect_bad("--noise-seed 99999999999999999999", "--noise-seed=99999999999999999999");
   expect_bad("--bogus 1", "--bogus");
   expect_bad("--fft-table /nonexistent-dir/t.csv", "/nonexistent-dir/t.csv: cannot open");
   expect_bad("--fft-table " + file_with("seven.csv", "length,ns_per_point\n16,1\n21,0.5\n"),

@@ -43,9 +43,16 @@ enum class NodeInterpolation { pose, time };
 
 struct EngineOptions {
   Effects effects = Effects::all();
-  int n_coils = 8;  // receive channels when effects.coils (else one ideal channel)
-  double snr = 40;  // mean flesh signal / noise SD of the stationary combined image
-  std::uint64_t seed = 1;
+  int n_coils = 8;         // receive channels when effects.coils (else one ideal channel)
+  double snr = 40;         // mean flesh signal / noise SD of the stationary combined image
+  std::uint64_t seed = 1;  // the receiver noise's seed unless noise_seed is set
+  // The receiver noise's own seed (docs/engine.md, "Noise stage"); unset: seed. Nothing before the
+  // noise stage reads it, so scans that differ only in it compute the same noiseless k-space.
+  std::optional<std::uint64_t> noise_seed;
+  // true: return the noiseless k-space, with KSpace::noise_sd set to the SD the noise stage would
+  // add; add_receiver_noise() then adds a draw of it (several draws of one simulation, each scan
+  // its own). false: the engine adds the draw of noise_seed (or seed) itself.
+  bool defer_noise = false;
   int threads = 2;
   int supersample = 3;          // partial-volume sub-samples per axis of the fine raster
   double grid_factor = 2.2;     // fine spacing h_a ≤ 1/(grid_factor · max |k_O,a|)
@@ -224,6 +231,17 @@ TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& opt
 // Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} ·
 // FT[phantom](Aᵀk_S) with the steady-state tissue values. One channel.
 KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom, int threads = 2);
+
+// The noise stage: complex Gaussian noise of E|n|² = ks.noise_sd² added to the complete lines
+// [0, n_lines_complete) from the counter-based generator of `noise_seed` — the same samples for a
+// seed whatever the thread count. simulate() with noise_seed = s (defer_noise off) returns exactly
+// simulate() with defer_noise on followed by add_receiver_noise(ks, s). No-op when noise_sd is 0.
+void add_receiver_noise(KSpace& ks, std::uint64_t noise_seed);
+
+// A scan's own noise seed from the run's seed and a stable name of the scan (its role, e.g.
+// "fig9/mild/stationary"): splitmix64 of the seed and the role's FNV-1a. Different roles give
+// independent draws; the same seed and role always the same one.
+std::uint64_t noise_seed_for(std::uint64_t seed, const std::string& role);
 
 // Noise SD per complex sample that gives `snr` for a mean combined flesh signal `mean_signal`
 // (continuous-object units) under the unnormalised inverse DFT of the recon.

@@ -3,6 +3,7 @@
 // TR/TE/flip, channels), one acquisition per line with its time stamp, counters, read/phase/slice
 // directions as rotated by G (LPS), the FOV position rotated by G (LPS mm) and user_float[0] = echo
 // time in scan seconds. Written as PATH.partial and renamed when complete.
+#include <optional>
 #include <string>
 
 #include "pmc/seqsim/engine.hpp"
@@ -15,6 +16,9 @@ struct RawInfo {
   std::uint64_t seed = 1;
   double snr = 0;
   Eigen::Vector3d fov_centre_mm = Eigen::Vector3d::Zero();  // scanner frame, at the reference
+  // The receiver noise's own seed when it is not `seed` (userParameterLong noise_seed; absent
+  // otherwise, so files without one are unchanged).
+  std::optional<std::uint64_t> noise_seed = {};
 };
 
 // Throws pmc::Error (bad input) if PATH.partial cannot be created next to PATH.
