@@ -10,13 +10,13 @@ using namespace pmc::seqsim;
 
 namespace {
 
-struct Setup {
+struct NoiseCase {
   Protocol p = preset_protocol("quick");
   ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());
   phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(2);
   EngineOptions o;
-  Setup() {
+  NoiseCase() {
     o.effects = Effects::parse("coils,noise");
     o.n_coils = 2;
   }
@@ -28,7 +28,7 @@ struct Setup {
 // explicit noise_seed equal to seed changes nothing (so `pmcsim scan` without --noise-seed writes
 // what it wrote before); another noise seed changes only the noise.
 TEST(NoiseStage, DeferredNoiseEqualsTheEnginesOwnDraw) {
-  Setup s;
+  NoiseCase s;
   s.o.seed = 7;
   const KSpace direct = simulate(s.plan, s.ph, s.scanner, s.o);
   EngineOptions same = s.o;
