@@ -1,7 +1,12 @@
 // pmcsim query: ask a running tracker for the newest orientation, its round trip, or its counters.
+#include <chrono>
 #include <cinttypes>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <string>
+#include <thread>
 #include <vector>
 
 #include "command.hpp"
@@ -39,19 +44,48 @@ int run_stats(QueryClient& client, double timeout_s) {
   return 0;
 }
 
-int run_count(QueryClient& client, long count, double timeout_s) {
+// One query at a time; with interval_s > 0 the queries leave on an absolute grid of that period
+// (as the TR loop sends them), else back to back. record: one round trip per row (µs), with the
+// command that recorded it in the header, written via FILE.partial.
+int run_count(QueryClient& client, long count, double timeout_s, double interval_s,
+              const std::string& record, const std::string& command) {
   std::vector<double> rtt_us;
   rtt_us.reserve(static_cast<std::size_t>(count));
   long errors = 0;
+  const auto grid0 = std::chrono::steady_clock::now();
   for (long i = 0; i < count; ++i) {
+    if (interval_s > 0)
+      std::this_thread::sleep_until(
+          grid0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                      std::chrono::duration<double>(double(i) * interval_s)));
     const double t0 = host_now_s();
     const auto r = client.query(timeout_s);
     const double t1 = host_now_s();
     if (!r || protocol::is_error(r->status)) {
       ++errors;
+      if (!r) client.connect(timeout_s);  // a timed-out reply would desynchronise the stream
       continue;
     }
     rtt_us.push_back((t1 - t0) * 1e6);
+  }
+  if (!record.empty()) {
+    const std::string tmp = record + ".partial";
+    std::ofstream f(tmp);
+    char when[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+    f << "# query round trips on a real socket, one per row (microseconds, request sent -> reply "
+         "read)\n"
+      << "# recorded " << when << " by: " << command << "\n"
+      << "rtt_us\n";
+    char buf[32];
+    for (double v : rtt_us) {
+      std::snprintf(buf, sizeof buf, "%.1f\n", v);
+      f << buf;
+    }
+    f.close();
+    if (!f || std::rename(tmp.c_str(), record.c_str()) != 0)
+      throw pmc::runtime_failure("query: cannot write " + record);
   }
   const LatencySummary s = summarize_latencies(rtt_us);
   std::printf("queries=%ld errors=%ld p50_us=%.1f p99_us=%.1f p999_us=%.1f max_us=%.1f\n", count,
@@ -65,7 +99,13 @@ int run_query(pmc::cli::Args& args) {
   const long count = args.get_int("--count", 0);
   const bool stats = args.flag("--stats");
   const double timeout_s = args.get_double("--timeout-ms", 1000.0) * 1e-3;
+  const double interval_s = args.get_double("--interval-ms", 0.0) * 1e-3;
+  const std::string record = args.get_or("--record-delays", "");
   args.finish();
+  if (!(interval_s >= 0.0 && interval_s <= 10.0))
+    throw pmc::bad_input("query: --interval-ms must be in [0, 10000]");
+  if ((interval_s > 0 || !record.empty()) && count == 0)
+    throw pmc::bad_input("query: --interval-ms and --record-delays need --count N");
   if (count < 0) throw pmc::bad_input("query: --count=" + std::to_string(count) + " must be >= 0");
   if (!(timeout_s > 0.0)) throw pmc::bad_input("query: --timeout-ms must be > 0");
   std::signal(SIGPIPE, SIG_IGN);
@@ -73,7 +113,13 @@ int run_query(pmc::cli::Args& args) {
   if (!client.connect(timeout_s))
     throw pmc::runtime_failure("query: cannot connect to " + format_endpoint(server));
   if (stats) return run_stats(client, timeout_s);
-  if (count > 0) return run_count(client, count, timeout_s);
+  if (count > 0) {
+    std::string command = "pmcsim query " + args.positionals()[0] + " --count " +
+                          std::to_string(count);
+    if (interval_s > 0) command += " --interval-ms " + args.get_or("--interval-ms", "");
+    if (!record.empty()) command += " --record-delays " + record;
+    return run_count(client, count, timeout_s, interval_s, record, command);
+  }
   const auto r = client.query(timeout_s);
   if (!r) throw pmc::runtime_failure("query: no reply from " + format_endpoint(server));
   if (protocol::is_error(r->status)) {
@@ -87,10 +133,17 @@ int run_query(pmc::cli::Args& args) {
 }  // namespace
 
 PMC_REGISTER_COMMAND("query", "query a running tracker",
-                     "usage: pmcsim query ADDR:PORT [--count N] [--stats] [--timeout-ms 1000]\n"
+                     "usage: pmcsim query ADDR:PORT [--count N [--interval-ms X] [--record-delays FILE]] "
+                     "[--stats]\n"
+                     "                    [--timeout-ms 1000]\n"
                      "  prints status=OK|STALE|NO_DATA q=W,X,Y,Z angle_deg=A axis=X,Y,Z age_us=N\n"
                      "  (q as stored, w first; angle in [0,180] from |w|; no q with NO_DATA)\n"
                      "  --count N   N queries back to back, then queries=N errors=E p50_us= "
                      "p99_us= p999_us= max_us=\n"
+                     "  --interval-ms X  the N queries leave on an absolute grid of period X (as "
+                     "the TR loop's)\n"
+                     "  --record-delays FILE  one round trip per row (rtt_us), the command in its "
+                     "header\n"
+                     "              (the virtual clock's delay file: docs/realtime.md)\n"
                      "  --stats     the server's counters",
                      {"--stats"}, run_query);

@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "command.hpp"
+#include "experiments/loop_measure.hpp"
 #include "experiments/reproduce.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/core/limits.hpp"
@@ -24,7 +25,12 @@ const char* kUsage =
     "Engine overrides (error-budget studies, docs/reproduce.md): --effects LIST, --coils N,\n"
     "--node-spacing-deg X (default 4), --node-tolerance-deg X (default 0.4), --readout-segments N\n"
     "(default 4), --levels LIST (Fig 9 levels, default mild,moderate,strong,severe),\n"
-    "--tests LIST (Fig 8 tests, default 0,1,2,3,4).\n"
+    "--tests LIST (Fig 8 tests, default 0,1,2,3,4), --query-delays FILE (the virtual clock's "
+    "round trips,\n"
+    "default the recorded data/query_delay_us.csv; `pmcsim query --record-delays` writes one).\n"
+    "`all` first measures the loop with real processes (device --realtime -> pty -> tracker, a\n"
+    "real-time TR loop of 7296 TRs, 1024 with --quick, and 10000 queries): summary.csv's loop_* "
+    "keys.\n"
     "Registrations, comparisons and plots of finished scans, and the ablation's TR loops, run on "
     "an\n"
     "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
@@ -82,6 +88,7 @@ int run_reproduce(pmc::cli::Args& args) {
     o.readout_segments = int(args.get_int("--readout-segments", 4));
   if (auto l = args.get("--levels")) o.fig9_levels = parse_levels(*l);
   if (auto t = args.get("--tests")) o.fig8_tests = parse_tests(*t);
+  if (auto f = args.get("--query-delays")) o.query_delays = pmc::loop::read_query_delays(*f);
   if (args.get("--node-spacing-deg"))
     o.node_spacing_deg = args.get_double("--node-spacing-deg", 4.0);
   if (args.get("--node-tolerance-deg"))
@@ -141,6 +148,18 @@ int run_reproduce(pmc::cli::Args& args) {
     ctx.summary["post_processing"] = "in line (--no-overlap)";
   }
   ensure_dir(o.out_dir);
+  if (o.what == "all") {
+    // On quiet cores, before any engine work: the loop with real processes (measured, reported
+    // beside the model's values; a failure is reported, not fatal).
+    LoopMeasureOptions lo;
+    lo.trs = o.quick ? 1024 : 7296;
+    lo.seed = o.seed;
+    if (const char* exe = std::getenv("PMCSIM_LOOP_EXE")) lo.pmcsim_exe = exe;  // default: this one
+    std::fprintf(stderr, "reproduce: measuring the loop (real processes, %d TRs)\n", lo.trs);
+    const LoopMeasurement lm = measure_loop(lo);
+    if (!lm.ok) std::fprintf(stderr, "reproduce: loop not measured: %s\n", lm.reason.c_str());
+    add_loop_summary(ctx.summary, lo, lm);
+  }
   if (fig8) run_fig8(ctx);
   // The ablation's 105 TR loops (no physics, virtual clock: the same results however they are
   // scheduled) overlap Fig 9's scans on the idle worker; in line without one.

@@ -51,6 +51,33 @@ def figures_matching(figdir, prefix):
     return [os.path.join(figdir, f) for f in sorted(os.listdir(figdir)) if f.startswith(prefix) and f.endswith(".png")]
 
 
+# The loop measured with real processes (cli/experiments/loop_measure.cpp): key, quantity, how.
+LOOP_ROWS = [
+    ("loop_packets_per_s", "packets per second ingested by the tracker", "tracker stats (packets_good) over the real-time TR loop"),
+    ("loop_query_p50_us", "query round trip p50 (µs)", "back-to-back queries over TCP loopback"),
+    ("loop_query_p99_us", "query round trip p99 (µs)", "same burst"),
+    ("loop_query_p999_us", "query round trip p99.9 (µs)", "same burst"),
+    ("loop_realtime_trs", "TRs of the real-time loop", "one query per TR on the wall-clock grid"),
+    ("loop_realtime_misses", "misses (reply not back by the next update)", "real-time TR loop"),
+    ("loop_realtime_age_p50_ms", "estimate age p50 (ms, tracker receipt to update)", "real-time TR loop"),
+    ("loop_realtime_age_max_ms", "estimate age max (ms)", "real-time TR loop"),
+]
+
+
+def loop_block(summary):
+    out = ["<h2>The loop measured (real processes)</h2>",
+           f"<p>{html.escape(summary.get('loop_setup', 'not run (only reproduce all measures the loop)'))}. "
+           "Measured in this run on this host, beside the model's values above; the virtual clock never uses them.</p>",
+           "<table><tr><th>quantity</th><th>measured</th><th>how</th><th>model (virtual clock)</th></tr>"]
+    model = {"loop_packets_per_s": summary.get("packet_rate_hz", ""),
+             "loop_query_p50_us": "mean " + summary.get("query_reply_ms", "") + " ms"}
+    for key, meaning, how in LOOP_ROWS:
+        out.append(f"<tr><td>{html.escape(meaning)}</td><td data-key=\"{key}\">{html.escape(summary.get(key, 'n/a'))}</td>"
+                   f"<td>{html.escape(how)}</td><td>{html.escape(model.get(key, ''))}</td></tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("dir")
@@ -77,6 +104,7 @@ def main():
         parts.append(f"<tr><td>{html.escape(n['meaning'])}</td><td>{html.escape(n['paper_value'])}</td>"
                      f"<td>{html.escape(n['where'])}</td><td>{html.escape(summary.get(n['key'], 'n/a'))}</td></tr>")
     parts.append("</table>")
+    parts.append(loop_block(summary))
     parts.append("<h2>Table I — change in orientation (scanner frame): registration, sensor, truth</h2>")
     parts.append(table(t1, ["test", "reg_angle_deg", "sensor_angle_deg", "true_angle_deg", "paper_reg_angle_deg",
                             "paper_sensor_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z", "sensor_axis_x",

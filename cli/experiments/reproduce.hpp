@@ -32,6 +32,8 @@ struct ReproduceOptions {
   std::vector<std::string> fig9_levels{"mild", "moderate", "strong",
                                        "severe"};  // --levels (studies)
   std::vector<int> fig8_tests{0, 1, 2, 3, 4};      // --tests (studies)
+  // The virtual clock's query delays (--query-delays FILE); null: the recorded distribution.
+  loop::DelaySamples query_delays;
 };
 
 // Stage, percent and time left on stderr; work is counted in arbitrary units planned up front.

@@ -32,14 +32,21 @@ std::string protocols_text(const ReproduceOptions& o) {
 }  // namespace
 
 void write_report(Context& ctx) {
-  if (!ctx.summary.contains("query_reply_ms")) {
+  // The model's values (what the virtual clock uses), not measurements: the loop measured with
+  // real processes is in the loop_* keys (loop_measure.cpp).
+  {
     loop::QueryDelayModel d;
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%.2f (virtual clock: modelled mean round trip)",
-                  d.base_ms + d.jitter_mean_ms);
+    if (ctx.opt.query_delays) d.recorded = ctx.opt.query_delays;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%.2f (model: virtual clock's mean round trip, %s)",
+                  d.mean_ms(),
+                  ctx.opt.query_delays ? "--query-delays file" : "data/query_delay_us.csv");
     ctx.summary["query_reply_ms"] = buf;
+    std::snprintf(buf, sizeof buf, "%g (model: the emulated device's configured rate, %g baud)",
+                  board::DeviceConfig::defaults(board::Imperfections::kAll).board.sample_rate_hz,
+                  board::DeviceConfig{}.baud);
+    ctx.summary["packet_rate_hz"] = buf;
   }
-  ctx.summary["packet_rate_hz"] = "300 (emulated device, 460800 baud)";
   ctx.summary["protocols"] = protocols_text(ctx.opt);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", ctx.progress->elapsed_s());

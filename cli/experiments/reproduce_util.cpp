@@ -79,6 +79,7 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
   if (o.effects) s.engine.effects = seqsim::Effects::parse(*o.effects);
   if (o.coils) s.engine.n_coils = *o.coils;
   if (o.readout_segments) s.engine.readout_segments = *o.readout_segments;
+  if (o.query_delays) s.tracker.delay.recorded = o.query_delays;
   set_nodes(s.engine, {o.node_spacing_deg.value_or(kNodes.spacing_deg),
                        o.node_tolerance_deg.value_or(kNodes.tolerance_deg)});
   return s;

@@ -4,6 +4,8 @@
 #include "pmc/loop/virtual_tracker.hpp"
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <limits>
 
 #include "pmc/core/error.hpp"
@@ -11,12 +13,76 @@
 
 namespace pmc::loop {
 
+namespace detail {  // generated from data/query_delay_us.csv (loop/CMakeLists.txt)
+extern const double kRecordedQueryDelaysUs[];
+extern const std::size_t kRecordedQueryDelayCount;
+}  // namespace detail
+
 double QueryDelayModel::sample_ms(std::mt19937_64& rng) const {
+  if (recorded && !recorded->empty()) {
+    std::uniform_int_distribution<std::size_t> pick(0, recorded->size() - 1);
+    return (*recorded)[pick(rng)] * 1e-3;
+  }
   std::uniform_real_distribution<double> u(0.0, 1.0);
   if (long_probability > 0 && u(rng) < long_probability)
     return long_min_ms + (long_max_ms - long_min_ms) * u(rng);
   double tail = jitter_mean_ms > 0 ? -jitter_mean_ms * std::log(1.0 - u(rng)) : 0.0;
   return base_ms + tail;
+}
+
+double QueryDelayModel::mean_ms() const {
+  if (recorded && !recorded->empty()) {
+    double sum = 0;
+    for (double v : *recorded) sum += v;
+    return sum / double(recorded->size()) * 1e-3;
+  }
+  return (1 - long_probability) * (base_ms + jitter_mean_ms) +
+         long_probability * 0.5 * (long_min_ms + long_max_ms);
+}
+
+QueryDelayModel QueryDelayModel::parametric(double base, double jitter_mean, double long_p) {
+  QueryDelayModel m;
+  m.recorded = nullptr;
+  m.base_ms = base;
+  m.jitter_mean_ms = jitter_mean;
+  m.long_probability = long_p;
+  return m;
+}
+
+DelaySamples read_query_delays(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw bad_input("query delays: cannot read " + path);
+  auto v = std::make_shared<std::vector<double>>();
+  std::string line;
+  int row = 0;
+  bool header = false;
+  while (std::getline(f, line)) {
+    ++row;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      if (line != "rtt_us")
+        throw bad_input("query delays: " + path + " must start with the header rtt_us");
+      header = true;
+      continue;
+    }
+    char* end = nullptr;
+    const double x = std::strtod(line.c_str(), &end);
+    if (end == line.c_str() || *end != '\0' || !std::isfinite(x) || x < 0 || x > 1e7)
+      throw bad_input("query delays: " + path + " row " + std::to_string(row) + " '" + line +
+                      "' must be a round trip in [0, 1e7] us");
+    v->push_back(x);
+  }
+  if (v->empty()) throw bad_input("query delays: " + path + " holds no round trips");
+  return v;
+}
+
+DelaySamples recorded_query_delays() {
+  static const DelaySamples kRecorded = [] {
+    return std::make_shared<const std::vector<double>>(
+        detail::kRecordedQueryDelaysUs, detail::kRecordedQueryDelaysUs + detail::kRecordedQueryDelayCount);
+  }();
+  return kRecorded;
 }
 
 MissPolicy parse_miss_policy(const std::string& text) {

@@ -4,7 +4,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
 
+#include "pmc/core/error.hpp"
 #include "pmc/firmware/packet.hpp"
 #include "pmc/loop/scan_log.hpp"
 #include "pmc/loop/virtual_tracker.hpp"
@@ -46,9 +53,7 @@ PacketProducer fake_device(bool extended) {
 
 VirtualTrackerSettings exact_settings() {
   VirtualTrackerSettings s;
-  s.delay.base_ms = 0.2;
-  s.delay.jitter_mean_ms = 0.0;
-  s.delay.long_probability = 0.0;
+  s.delay = QueryDelayModel::parametric(0.2, 0.0);
   s.tr_s = kTr_s;
   return s;
 }
@@ -157,6 +162,86 @@ TEST(ScanLog, SummaryLineHasTheContractKeys) {
   for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=",
                           " err_rms_deg=", " err_max_deg=", " delay_fit_ms="})
     EXPECT_NE(line.find(key), std::string::npos) << key;
+}
+
+}  // namespace
+}  // namespace pmc::loop
+
+namespace pmc::loop {
+namespace {
+
+std::vector<double> rows_of(const std::string& path) {
+  std::ifstream f(path);
+  std::vector<double> v;
+  for (std::string line; std::getline(f, line);)
+    if (!line.empty() && line[0] >= '0' && line[0] <= '9') v.push_back(std::stod(line));
+  return v;
+}
+
+// The default model is the distribution recorded in the repository, compiled in row for row.
+TEST(QueryDelays, DefaultModelIsTheRecordedFile) {
+  const auto file = rows_of(std::string(PMC_SOURCE_DIR) + "/data/query_delay_us.csv");
+  const QueryDelayModel m;
+  ASSERT_TRUE(m.recorded);
+  ASSERT_GT(file.size(), 1000u);
+  EXPECT_EQ(*m.recorded, file);
+  double mean = 0;
+  for (double x : file) mean += x;
+  EXPECT_NEAR(m.mean_ms(), mean / double(file.size()) * 1e-3, 1e-9);
+}
+
+// Every draw is one of the recorded round trips, the same ones for the same seed.
+TEST(QueryDelays, DrawsAreRecordedValuesAndFollowTheSeed) {
+  QueryDelayModel m;
+  m.recorded = std::make_shared<const std::vector<double>>(std::vector<double>{100, 250, 9000});
+  std::mt19937_64 a(7), b(7), c(8);
+  std::vector<double> da, db, dc;
+  for (int i = 0; i < 300; ++i) {
+    da.push_back(m.sample_ms(a));
+    db.push_back(m.sample_ms(b));
+    dc.push_back(m.sample_ms(c));
+  }
+  EXPECT_EQ(da, db);
+  EXPECT_NE(da, dc);
+  int slow = 0;
+  for (double d : da) {
+    EXPECT_TRUE(d == 0.1 || d == 0.25 || d == 9.0) << d;
+    slow += d == 9.0;
+  }
+  EXPECT_GT(slow, 60);
+  EXPECT_LT(slow, 140);
+}
+
+// A recorded 9 ms round trip is later than the next update at TR 7.5 ms: every such draw is a miss.
+TEST(QueryDelays, ARecordedDelayLongerThanATrIsAMiss) {
+  auto s = exact_settings();
+  s.delay.recorded = std::make_shared<const std::vector<double>>(std::vector<double>{9000});
+  VirtualTrackerSource src(fake_device(false), s);
+  const auto recs = run(src, 200);
+  for (std::size_t i = 1; i < recs.size(); ++i) EXPECT_TRUE(recs[i].miss) << i;
+}
+
+TEST(QueryDelays, BadFilesAreBadInputNamingTheRow) {
+  const std::string dir = std::string(PMC_BINARY_DIR) + "/query-delays-test";
+  std::filesystem::create_directories(dir);
+  const std::pair<const char*, const char*> cases[] = {
+      {"noheader.csv", "120\n"},       {"neg.csv", "rtt_us\n120\n-3\n"},
+      {"text.csv", "rtt_us\nabc\n"},  {"empty.csv", "# only a comment\nrtt_us\n"},
+      {"nan.csv", "rtt_us\nnan\n"}};
+  for (const auto& [name, text] : cases) {
+    const std::string p = dir + "/" + name;
+    std::ofstream(p) << text;
+    try {
+      read_query_delays(p);
+      ADD_FAILURE() << name;
+    } catch (const pmc::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  }
+  const std::string good = dir + "/good.csv";
+  std::ofstream(good) << "# comment\nrtt_us\n80.5\n120\n";
+  EXPECT_EQ(*read_query_delays(good), (std::vector<double>{80.5, 120}));
+  EXPECT_THROW(read_query_delays(dir + "/missing.csv"), pmc::Error);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // every figure and shows the measured numbers beside the paper's.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -41,6 +42,70 @@ int csv_rows(const fs::path& p) {
   while (std::getline(f, line))
     if (!line.empty() && line[0] != '#') ++n;
   return n;
+}
+
+// summary.csv: key,"value" rows.
+std::map<std::string, std::string> read_summary(const fs::path& dir) {
+  std::ifstream f(dir / "summary.csv");
+  std::map<std::string, std::string> out;
+  std::string line;
+  std::getline(f, line);
+  while (std::getline(f, line)) {
+    const auto comma = line.find(',');
+    if (comma == std::string::npos) continue;
+    std::string v = line.substr(comma + 1);
+    if (v.size() >= 2 && v.front() == '"' && v.back() == '"') v = v.substr(1, v.size() - 2);
+    out[line.substr(0, comma)] = v;
+  }
+  return out;
+}
+
+// A number and nothing else (a measured value, not "not measured: ...").
+double number(const std::map<std::string, std::string>& s, const std::string& key) {
+  const auto it = s.find(key);
+  if (it == s.end()) {
+    ADD_FAILURE() << key << " missing";
+    return std::nan("");
+  }
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  EXPECT_TRUE(end != it->second.c_str() && *end == '\0') << key << " = " << it->second;
+  EXPECT_TRUE(std::isfinite(v)) << key << " = " << it->second;
+  return v;
+}
+
+const char* const kLoopKeys[] = {"loop_packets_per_s",       "loop_query_p50_us",
+                                 "loop_query_p99_us",        "loop_query_p999_us",
+                                 "loop_realtime_trs",        "loop_realtime_misses",
+                                 "loop_realtime_age_p50_ms", "loop_realtime_age_max_ms"};
+
+// The loop measured with real processes: the device's rate within 1 %, ordered finite percentiles,
+// 1024 TRs with plausible misses and ages; the model's values say they are the model's.
+void check_LoopBlockIsMeasured(const fs::path& dir) {
+  const auto s = read_summary(dir);
+  EXPECT_NEAR(number(s, "loop_packets_per_s"), 300.0, 3.0);
+  const double p50 = number(s, "loop_query_p50_us"), p99 = number(s, "loop_query_p99_us"),
+               p999 = number(s, "loop_query_p999_us");
+  EXPECT_GT(p50, 0);
+  EXPECT_LE(p50, p99);
+  EXPECT_LE(p99, p999);
+  EXPECT_LT(p50, 5000);  // loopback: far below a TR
+  EXPECT_EQ(number(s, "loop_realtime_trs"), 1024);
+  const double misses = number(s, "loop_realtime_misses");
+  EXPECT_GE(misses, 0);
+  EXPECT_LT(misses, 1024 * 0.05);
+  const double age50 = number(s, "loop_realtime_age_p50_ms"),
+               age_max = number(s, "loop_realtime_age_max_ms");
+  EXPECT_GT(age50, 0);
+  EXPECT_LE(age50, age_max);
+  EXPECT_LT(age50, 7.5 + 1e3 / 300.0 + 1.0);  // a TR + a packet period + slack
+  EXPECT_NE(s.at("query_reply_ms").find("(model:"), std::string::npos) << s.at("query_reply_ms");
+  EXPECT_NE(s.at("packet_rate_hz").find("(model:"), std::string::npos) << s.at("packet_rate_hz");
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("The loop measured"), std::string::npos);
+  for (const char* k : kLoopKeys)
+    EXPECT_NE(html.find(std::string("data-key=\"") + k + "\">" + s.at(k) + "<"), std::string::npos)
+        << k;
 }
 
 // ctest runs every test in its own process, so the run and all the checks live in one test.
@@ -215,6 +280,54 @@ TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNu
   check_EveryImageAndScanLogParses(dir);
   check_ReportEmbedsEveryFigureAndThePapersNumbers(dir);
   check_ScansCsvReusesOnlyIdenticalScans(dir);
+  check_LoopBlockIsMeasured(dir);
+}
+
+// A small `reproduce all` (Fig 8 test 3, Fig 9 mild, the ablation) with extra options.
+fs::path run_small_all(const std::string& name, const std::string& options,
+                       const std::string& env = "") {
+  const fs::path dir = fs::path(PMC_BINARY_DIR) / name;
+  fs::remove_all(dir);
+  const std::string cmd = env + " " + std::string(PMCSIM_EXE) +
+                          " reproduce all --quick --tests 3 --levels mild " + options + " --out " +
+                          dir.string() + " > " + dir.string() + ".log 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(dir.string() + ".log");
+  return dir;
+}
+
+// The virtual clock's delay model made far slower than the recorded one (every round trip 9 ms,
+// later than the next update): the virtual scans miss every update and the model's value says
+// 9 ms, while no measured loop_* value follows it.
+TEST(Reproduce, MeasuredLoopDoesNotFollowTheDelayModel) {
+  const fs::path slow = fs::path(PMC_BINARY_DIR) / "reproduce-slow-delays.csv";
+  {
+    std::ofstream f(slow);
+    f << "rtt_us\n";
+    for (int i = 0; i < 100; ++i) f << "9000\n";
+  }
+  const fs::path dir = run_small_all("reproduce-slow-model", "--query-delays " + slow.string());
+  ASSERT_FALSE(HasFailure());
+  const auto s = read_summary(dir);
+  EXPECT_EQ(s.at("query_reply_ms").rfind("9.00 (model:", 0), 0u) << s.at("query_reply_ms");
+  EXPECT_GE(std::atoi(s.at("missed_updates").c_str()), 1023) << s.at("missed_updates");
+  EXPECT_NEAR(number(s, "loop_packets_per_s"), 300.0, 3.0);
+  EXPECT_LT(number(s, "loop_query_p50_us"), 2000);
+  EXPECT_LT(number(s, "loop_realtime_misses"), 1024 * 0.05);
+  EXPECT_LT(number(s, "loop_realtime_age_p50_ms"), 7.5 + 1e3 / 300.0 + 1.0);
+  EXPECT_EQ(number(s, "loop_realtime_trs"), 1024);
+}
+
+// A measurement that cannot run (here: device and tracker started from a program that prints
+// nothing) is reported as such and the rest of reproduce completes.
+TEST(Reproduce, AFailedLoopMeasurementIsReportedAndTheRestCompletes) {
+  const fs::path dir = run_small_all("reproduce-no-loop", "", "PMCSIM_LOOP_EXE=/bin/false");
+  ASSERT_FALSE(HasFailure());
+  const auto s = read_summary(dir);
+  for (const char* k : kLoopKeys)
+    EXPECT_EQ(s.at(k).rfind("not measured: device did not start", 0), 0u) << k << " = " << s.at(k);
+  EXPECT_TRUE(fs::exists(dir / "report.html"));
+  EXPECT_NE(slurp(dir / "report.html").find("not measured: device did not start"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -30,14 +30,31 @@ struct WirePacket {
 // Produces the device's packets in time order (the device emulator, or a test double).
 using PacketProducer = std::function<WirePacket()>;
 
-// Scanner ↔ tracker round trip. The server reads its store at server_fraction of the round trip.
+// Round trips recorded on a real socket, in µs, one per query (`pmcsim query --record-delays`).
+using DelaySamples = std::shared_ptr<const std::vector<double>>;
+// The distribution kept in the repository (data/query_delay_us.csv, compiled in; docs/realtime.md
+// says how it was recorded and how to re-record it).
+DelaySamples recorded_query_delays();
+// A file in that format (`#` comments, an `rtt_us` header, one value ≥ 0 per row); bad input names
+// the file and the row.
+DelaySamples read_query_delays(const std::string& path);
+
+// Scanner ↔ tracker round trip. By default each query draws one recorded round trip (uniformly, from
+// the scan's seeded generator); with `recorded` empty, the parametric model below. The server reads
+// its store at server_fraction of the round trip.
 struct QueryDelayModel {
-  double base_ms = 0.20;             // switched LAN + loopback-class reply (docs/performance.md)
-  double jitter_mean_ms = 0.10;      // exponential tail on top of base_ms
-  double long_probability = 2.7e-4;  // rare long delays: ≈ the paper's 2 of 7296
+  DelaySamples recorded = recorded_query_delays();
+  // Parametric model (tests; used only when `recorded` is empty).
+  double base_ms = 0.20;         // fixed part of the round trip
+  double jitter_mean_ms = 0.10;  // exponential tail on top of base_ms
+  double long_probability = 0;   // rare long delays, uniform in [long_min_ms, long_max_ms]
   double long_min_ms = 8, long_max_ms = 20;
   double server_fraction = 0.5;
   double sample_ms(std::mt19937_64& rng) const;
+  double mean_ms() const;  // of the distribution sample_ms draws from
+  // The parametric model with the given constants and no recorded distribution.
+  static QueryDelayModel parametric(double base_ms, double jitter_mean_ms,
+                                    double long_probability = 0);
 };
 
 struct LinkModel {
