@@ -2,6 +2,7 @@
 // output lines, exit codes for bad input, and a clean SIGTERM shutdown.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -100,6 +101,57 @@ TEST(TrackerCli, ReplayFastThenQueryGivesTheNewestPacketBitIdentical) {
   t.proc.signal(SIGTERM);
   EXPECT_EQ(t.proc.wait(), 0);
   std::filesystem::remove(file);
+}
+
+// --record-delays: one round trip per row under an rtt_us header, the recording command in the
+// comments (the virtual clock's delay file, docs/realtime.md); paced on --interval-ms.
+TEST(TrackerCli, RecordDelaysWritesOneRoundTripPerRowPacedOnTheInterval) {
+  const std::string file = temp_path("pmc_replay_rec.bin");
+  write_replay(file, 300, false);
+  Tracker t({"--replay", file, "--fast", "--listen", "127.0.0.1:0"});
+  ASSERT_FALSE(t.endpoint.empty());
+  const std::string rec = temp_path("pmc_delays.csv");
+  std::string out;
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(run_program({PMCSIM_EXE, "query", t.endpoint, "--count", "40", "--interval-ms", "5",
+                         "--record-delays", rec},
+                        &out),
+            0)
+      << out;
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            39 * 5e-3);
+  EXPECT_EQ(field(out, "queries"), "40") << out;
+  std::ifstream f(rec);
+  std::string line, comments;
+  int rows = 0;
+  bool header = false;
+  while (std::getline(f, line)) {
+    if (line.rfind('#', 0) == 0) {
+      comments += line + "\n";
+    } else if (!header) {
+      EXPECT_EQ(line, "rtt_us");
+      header = true;
+    } else {
+      EXPECT_GT(std::stod(line), 0.0) << line;
+      ++rows;
+    }
+  }
+  EXPECT_EQ(rows, 40);
+  EXPECT_NE(comments.find("by: pmcsim query " + t.endpoint + " --count 40 --interval-ms 5"),
+            std::string::npos)
+      << comments;
+  EXPECT_FALSE(std::filesystem::exists(rec + ".partial"));
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"--record-delays", rec}, {"--interval-ms", "5"},
+        {"--count", "3", "--interval-ms", "-1"}}) {
+    std::vector<std::string> argv{PMCSIM_EXE, "query", t.endpoint};
+    argv.insert(argv.end(), bad.begin(), bad.end());
+    EXPECT_EQ(run_program(argv, nullptr), 2) << bad.front();
+  }
+  t.proc.signal(SIGTERM);
+  EXPECT_EQ(t.proc.wait(), 0);
+  std::filesystem::remove(file);
+  std::filesystem::remove(rec);
 }
 
 TEST(TrackerCli, NoDataBeforeTheFirstPacketAndLogsAfterSigterm) {
