@@ -55,9 +55,9 @@ int run_count(QueryClient& client, long count, double timeout_s, double interval
   const auto grid0 = std::chrono::steady_clock::now();
   for (long i = 0; i < count; ++i) {
     if (interval_s > 0)
-      std::this_thread::sleep_until(
-          grid0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                      std::chrono::duration<double>(double(i) * interval_s)));
+      std::this_thread::sleep_until(grid0 +
+                                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(double(i) * interval_s)));
     const double t0 = host_now_s();
     const auto r = client.query(timeout_s);
     const double t1 = host_now_s();
@@ -114,8 +114,8 @@ int run_query(pmc::cli::Args& args) {
     throw pmc::runtime_failure("query: cannot connect to " + format_endpoint(server));
   if (stats) return run_stats(client, timeout_s);
   if (count > 0) {
-    std::string command = "pmcsim query " + args.positionals()[0] + " --count " +
-                          std::to_string(count);
+    std::string command =
+        "pmcsim query " + args.positionals()[0] + " --count " + std::to_string(count);
     if (interval_s > 0) command += " --interval-ms " + args.get_or("--interval-ms", "");
     if (!record.empty()) command += " --record-delays " + record;
     return run_count(client, count, timeout_s, interval_s, record, command);
@@ -132,18 +132,19 @@ int run_query(pmc::cli::Args& args) {
 
 }  // namespace
 
-PMC_REGISTER_COMMAND("query", "query a running tracker",
-                     "usage: pmcsim query ADDR:PORT [--count N [--interval-ms X] [--record-delays FILE]] "
-                     "[--stats]\n"
-                     "                    [--timeout-ms 1000]\n"
-                     "  prints status=OK|STALE|NO_DATA q=W,X,Y,Z angle_deg=A axis=X,Y,Z age_us=N\n"
-                     "  (q as stored, w first; angle in [0,180] from |w|; no q with NO_DATA)\n"
-                     "  --count N   N queries back to back, then queries=N errors=E p50_us= "
-                     "p99_us= p999_us= max_us=\n"
-                     "  --interval-ms X  the N queries leave on an absolute grid of period X (as "
-                     "the TR loop's)\n"
-                     "  --record-delays FILE  one round trip per row (rtt_us), the command in its "
-                     "header\n"
-                     "              (the virtual clock's delay file: docs/realtime.md)\n"
-                     "  --stats     the server's counters",
-                     {"--stats"}, run_query);
+PMC_REGISTER_COMMAND(
+    "query", "query a running tracker",
+    "usage: pmcsim query ADDR:PORT [--count N [--interval-ms X] [--record-delays FILE]] "
+    "[--stats]\n"
+    "                    [--timeout-ms 1000]\n"
+    "  prints status=OK|STALE|NO_DATA q=W,X,Y,Z angle_deg=A axis=X,Y,Z age_us=N\n"
+    "  (q as stored, w first; angle in [0,180] from |w|; no q with NO_DATA)\n"
+    "  --count N   N queries back to back, then queries=N errors=E p50_us= "
+    "p99_us= p999_us= max_us=\n"
+    "  --interval-ms X  the N queries leave on an absolute grid of period X (as "
+    "the TR loop's)\n"
+    "  --record-delays FILE  one round trip per row (rtt_us), the command in its "
+    "header\n"
+    "              (the virtual clock's delay file: docs/realtime.md)\n"
+    "  --stats     the server's counters",
+    {"--stats"}, run_query);

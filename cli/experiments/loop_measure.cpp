@@ -151,8 +151,8 @@ std::string self_exe() {
 LoopMeasurement measure_loop(const LoopMeasureOptions& o) {
   const auto t_start = std::chrono::steady_clock::now();
   LoopMeasurement m;
-  m.configured_rate_hz = board::DeviceConfig::defaults(board::Imperfections::kAll, o.seed)
-                             .board.sample_rate_hz;
+  m.configured_rate_hz =
+      board::DeviceConfig::defaults(board::Imperfections::kAll, o.seed).board.sample_rate_hz;
   ::signal(SIGPIPE, SIG_IGN);
   TempDir dir;
   if (dir.path.empty()) return fail(m, "no temporary directory");

@@ -38,8 +38,7 @@ void write_report(Context& ctx) {
     loop::QueryDelayModel d;
     if (ctx.opt.query_delays) d.recorded = ctx.opt.query_delays;
     char buf[160];
-    std::snprintf(buf, sizeof buf, "%.2f (model: virtual clock's mean round trip, %s)",
-                  d.mean_ms(),
+    std::snprintf(buf, sizeof buf, "%.2f (model: virtual clock's mean round trip, %s)", d.mean_ms(),
                   ctx.opt.query_delays ? "--query-delays file" : "data/query_delay_us.csv");
     ctx.summary["query_reply_ms"] = buf;
     std::snprintf(buf, sizeof buf, "%g (model: the emulated device's configured rate, %g baud)",

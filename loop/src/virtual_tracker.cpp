@@ -80,7 +80,8 @@ DelaySamples read_query_delays(const std::string& path) {
 DelaySamples recorded_query_delays() {
   static const DelaySamples kRecorded = [] {
     return std::make_shared<const std::vector<double>>(
-        detail::kRecordedQueryDelaysUs, detail::kRecordedQueryDelaysUs + detail::kRecordedQueryDelayCount);
+        detail::kRecordedQueryDelaysUs,
+        detail::kRecordedQueryDelaysUs + detail::kRecordedQueryDelayCount);
   }();
   return kRecorded;
 }

@@ -224,10 +224,11 @@ TEST(QueryDelays, ARecordedDelayLongerThanATrIsAMiss) {
 TEST(QueryDelays, BadFilesAreBadInputNamingTheRow) {
   const std::string dir = std::string(PMC_BINARY_DIR) + "/query-delays-test";
   std::filesystem::create_directories(dir);
-  const std::pair<const char*, const char*> cases[] = {
-      {"noheader.csv", "120\n"},       {"neg.csv", "rtt_us\n120\n-3\n"},
-      {"text.csv", "rtt_us\nabc\n"},  {"empty.csv", "# only a comment\nrtt_us\n"},
-      {"nan.csv", "rtt_us\nnan\n"}};
+  const std::pair<const char*, const char*> cases[] = {{"noheader.csv", "120\n"},
+                                                       {"neg.csv", "rtt_us\n120\n-3\n"},
+                                                       {"text.csv", "rtt_us\nabc\n"},
+                                                       {"empty.csv", "# only a comment\nrtt_us\n"},
+                                                       {"nan.csv", "rtt_us\nnan\n"}};
   for (const auto& [name, text] : cases) {
     const std::string p = dir + "/" + name;
     std::ofstream(p) << text;

@@ -141,9 +141,9 @@ TEST(TrackerCli, RecordDelaysWritesOneRoundTripPerRowPacedOnTheInterval) {
             std::string::npos)
       << comments;
   EXPECT_FALSE(std::filesystem::exists(rec + ".partial"));
-  for (const std::vector<std::string>& bad :
-       {std::vector<std::string>{"--record-delays", rec}, {"--interval-ms", "5"},
-        {"--count", "3", "--interval-ms", "-1"}}) {
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--record-delays", rec},
+                                              {"--interval-ms", "5"},
+                                              {"--count", "3", "--interval-ms", "-1"}}) {
     std::vector<std::string> argv{PMCSIM_EXE, "query", t.endpoint};
     argv.insert(argv.end(), bad.begin(), bad.end());
     EXPECT_EQ(run_program(argv, nullptr), 2) << bad.front();

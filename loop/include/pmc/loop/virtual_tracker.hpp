@@ -39,9 +39,9 @@ DelaySamples recorded_query_delays();
 // the file and the row.
 DelaySamples read_query_delays(const std::string& path);
 
-// Scanner ↔ tracker round trip. By default each query draws one recorded round trip (uniformly, from
-// the scan's seeded generator); with `recorded` empty, the parametric model below. The server reads
-// its store at server_fraction of the round trip.
+// Scanner ↔ tracker round trip. By default each query draws one recorded round trip (uniformly,
+// from the scan's seeded generator); with `recorded` empty, the parametric model below. The server
+// reads its store at server_fraction of the round trip.
 struct QueryDelayModel {
   DelaySamples recorded = recorded_query_delays();
   // Parametric model (tests; used only when `recorded` is empty).
