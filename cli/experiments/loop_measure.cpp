@@ -3,7 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,32 +23,36 @@
 #include "pmc/loop/realtime_tracker.hpp"
 #include "pmc/tracker/endpoint.hpp"
 
-extern char** environ;
-
 namespace pmc::experiments {
 
 namespace {
 
-// A child started with posix_spawn (safe in a threaded process), stdout on a pipe, stderr to a
-// file; killed by its pid (SIGTERM, then SIGKILL) when it goes out of scope.
+// A child with stdout on a pipe and stderr to a file, stopped by its pid (SIGTERM, then SIGKILL)
+// when it goes out of scope, and sent SIGTERM by the kernel if this process dies first
+// (PR_SET_PDEATHSIG), so neither device nor tracker outlives a killed reproduce. Between fork and
+// exec the child makes only async-signal-safe calls (this process has threads).
 class Child {
  public:
   Child(std::vector<std::string> argv, const std::string& stderr_path) {
     int fds[2];
     if (::pipe2(fds, O_CLOEXEC) != 0) return;
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
-    posix_spawn_file_actions_addopen(&fa, 2, stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                     0644);
+    const int err_fd = ::open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     std::vector<char*> args;
     for (auto& a : argv) args.push_back(a.data());
     args.push_back(nullptr);
-    const int err = ::posix_spawn(&pid_, args[0], &fa, nullptr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
+    const pid_t parent = ::getpid();
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
+      ::dup2(fds[1], 1);
+      if (err_fd >= 0) ::dup2(err_fd, 2);
+      ::execv(args[0], args.data());
+      ::_exit(127);
+    }
     ::close(fds[1]);
-    if (err != 0) {
-      pid_ = -1;
+    if (err_fd >= 0) ::close(err_fd);
+    if (pid_ < 0) {
       ::close(fds[0]);
       return;
     }
