@@ -69,8 +69,10 @@ def loop_block(summary):
            f"<p>{html.escape(summary.get('loop_setup', 'not run (only reproduce all measures the loop)'))}. "
            "Measured in this run on this host, beside the model's values above; the virtual clock never uses them.</p>",
            "<table><tr><th>quantity</th><th>measured</th><th>how</th><th>model (virtual clock)</th></tr>"]
-    model = {"loop_packets_per_s": summary.get("packet_rate_hz", ""),
-             "loop_query_p50_us": "mean " + summary.get("query_reply_ms", "") + " ms"}
+    model = {k: f"{m} = {summary[m]}" for k, m in (("loop_packets_per_s", "packet_rate_hz"),
+                                                   ("loop_query_p50_us", "query_reply_ms"),
+                                                   ("loop_realtime_misses", "missed_updates"))
+             if m in summary}
     for key, meaning, how in LOOP_ROWS:
         out.append(f"<tr><td>{html.escape(meaning)}</td><td data-key=\"{key}\">{html.escape(summary.get(key, 'n/a'))}</td>"
                    f"<td>{html.escape(how)}</td><td>{html.escape(model.get(key, ''))}</td></tr>")
