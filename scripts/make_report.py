@@ -43,10 +43,33 @@ def img(path, width=None):
     return f'<figure><img alt="{name}" data-file="{name}" src="data:image/png;base64,{b64}"{w}><figcaption>{name}</figcaption></figure>'
 
 
-def table(rows, cols, fmt=None):
+# Provenance of every CSV column (DIR/provenance.csv, written by pmcsim from
+# cli/experiments/provenance.cpp): file -> column -> (provenance, source).
+PROVENANCE = {}
+# Report columns derived from a CSV column: their provenance is that column's.
+DERIVED = {"noise floor NRMSE": "nrmse_noise_floor", "noise floor SSIM": "ssim_noise_floor"}
+PAPER_COLUMNS = ("paper_reg_angle_deg", "paper_sensor_angle_deg")
+
+
+def load_provenance(d):
+    for r in read_csv(os.path.join(d, "provenance.csv")):
+        PROVENANCE.setdefault(r["file"], {})[r["column"]] = (r["provenance"], r["source"])
+
+
+def header(c, src):
+    """A column header with its provenance under it (and its source as the tooltip)."""
+    if c in PAPER_COLUMNS:
+        prov, source = "paper", "the paper's Table I (docs/paper/table1.csv)"
+    else:
+        prov, source = PROVENANCE.get(src, {}).get(DERIVED.get(c, c), ("", ""))
+    tag = f"<br><small class='prov-{prov}'>{html.escape(prov)}</small>" if prov else ""
+    return f"<th title=\"{html.escape(source)}\" data-provenance=\"{html.escape(prov)}\">{html.escape(c)}{tag}</th>"
+
+
+def table(rows, cols, fmt=None, src=None):
     if not rows:
         return "<p><em>not produced</em></p>"
-    out = ["<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>"]
+    out = ["<table><tr>" + "".join(header(c, src) for c in cols) + "</tr>"]
     for r in rows:
         cells = []
         for c in cols:
@@ -104,7 +127,10 @@ def main():
     figdir = os.path.join(d, "figures")
     paper_t1 = {r["test"]: r for r in read_csv(os.path.join(a.paper_dir, "table1.csv"))}
     numbers = read_csv(os.path.join(a.paper_dir, "numbers.csv"))
-    summary = {r["key"]: r["value"] for r in read_csv(os.path.join(d, "summary.csv"))}
+    summary_rows = read_csv(os.path.join(d, "summary.csv"))
+    summary = {r["key"]: r["value"] for r in summary_rows}
+    origin = {r["key"]: (r.get("provenance", ""), r.get("source", "")) for r in summary_rows}
+    load_provenance(d)
     t1 = read_csv(os.path.join(d, "table1.csv"))
     for r in t1:
         pr = paper_t1.get(r["test"], {})
@@ -116,14 +142,26 @@ def main():
              "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;font-size:90%}"
              "figure{display:inline-block;margin:4px}img{max-width:100%}figcaption{font-size:75%;color:#555}</style>",
              "</head><body><h1>pmcsim — reproduction of VectOrient (IEEE TMI 2017)</h1>"]
-    parts.append("<h2>Measured against the paper</h2><table><tr><th>quantity</th><th>paper</th><th>where</th><th>measured</th></tr>")
+    parts.append("<p>Every number in this report is <b>measured</b> (computed from this run's data), "
+                 "<b>model</b> (a model input, a fitted parameter or the run's configuration) or "
+                 "<b>paper</b> (quoted from the paper); each table marks it per column or per row, "
+                 "and provenance.csv lists it for every column of every CSV file.</p>")
+    parts.append("<h2>This run against the paper</h2><table><tr><th>quantity</th><th>paper</th><th>where</th>"
+                 "<th>this run</th><th>provenance</th><th>source</th></tr>")
     for n in numbers:
+        prov, source = origin.get(n["key"], ("", ""))
         parts.append(f"<tr><td>{html.escape(n['meaning'])}</td><td>{html.escape(n['paper_value'])}</td>"
-                     f"<td>{html.escape(n['where'])}</td><td>{html.escape(summary.get(n['key'], 'n/a'))}</td></tr>")
+                     f"<td>{html.escape(n['where'])}</td><td>{html.escape(summary.get(n['key'], 'n/a'))}</td>"
+                     f"<td data-provenance=\"{html.escape(prov)}\">{html.escape(prov)}</td><td>{html.escape(source)}</td></tr>")
     parts.append("</table>")
+    params = read_csv(os.path.join(d, "model_parameters.csv"))
+    parts.append("<h2>Model parameters</h2><p>Every device, scanner and loop parameter that shapes a "
+                 "headline number, as this run used it, with its origin.</p>")
+    parts.append(table(params, ["parameter", "value", "unit", "provenance", "source"], fmt="{:g}",
+                       src="model_parameters.csv"))
     parts.append(loop_block(summary))
     parts.append("<h2>Table I — change in orientation (scanner frame): registration, sensor, truth</h2>")
-    parts.append(table(t1, ["test", "reg_angle_deg", "sensor_angle_deg", "true_angle_deg", "paper_reg_angle_deg",
+    parts.append(table(t1, src="table1.csv", cols=["test", "reg_angle_deg", "sensor_angle_deg", "true_angle_deg", "paper_reg_angle_deg",
                             "paper_sensor_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z", "sensor_axis_x",
                             "sensor_axis_y", "sensor_axis_z", "true_axis_x", "true_axis_y", "true_axis_z"]))
     parts.append("<h2>Fig. 8 — initial, corrected, final; |corrected (translation-registered) − initial|, "
@@ -133,7 +171,7 @@ def main():
                  "(mean ± SD over the noise draws).</p>")
     parts.append(table(with_floor(read_csv(os.path.join(d, "fig8_metrics.csv"))),
                        ["test", "nrmse_corrected", "nrmse_final", "noise floor NRMSE", "ssim_corrected",
-                        "ssim_final", "noise floor SSIM"]))
+                        "ssim_final", "noise floor SSIM"], src="fig8_metrics.csv"))
     for f in figures_matching(figdir, "fig8"):
         parts.append(img(f))
         used.add(f)
@@ -143,13 +181,13 @@ def main():
                  "scans that differ only in their noise (mean ± SD over the noise draws).</p>")
     parts.append(table(with_floor(read_csv(os.path.join(d, "fig9_metrics.csv"))),
                        ["level", "nrmse_corrected", "nrmse_uncorrected", "noise floor NRMSE", "ssim_corrected",
-                        "ssim_uncorrected", "noise floor SSIM"]))
+                        "ssim_uncorrected", "noise floor SSIM"], src="fig9_metrics.csv"))
     for f in figures_matching(figdir, "fig9"):
         parts.append(img(f))
         used.add(f)
     parts.append("<h2>Ablation — each device imperfection alone</h2>")
     abl = read_csv(os.path.join(d, "ablation.csv"))
-    parts.append(table(abl, list(abl[0].keys()) if abl else []))
+    parts.append(table(abl, list(abl[0].keys()) if abl else [], src="ablation.csv"))
     for f in figures_matching(figdir, "ablation"):
         parts.append(img(f))
         used.add(f)
@@ -157,7 +195,7 @@ def main():
     if rest:
         parts.append("<h2>Other figures</h2>")
         parts.extend(img(f) for f in rest)
-    parts.append("<h2>Run summary</h2>" + table([{"key": k, "value": v} for k, v in summary.items()], ["key", "value"]))
+    parts.append("<h2>Run summary</h2>" + table(summary_rows, ["key", "value", "provenance", "source"]))
     parts.append("</body></html>")
     tmp = os.path.join(d, "report.html.partial")
     with open(tmp, "w") as f:

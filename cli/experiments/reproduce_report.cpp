@@ -1,6 +1,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "provenance.hpp"
 #include "reproduce.hpp"
 
 namespace pmc::experiments {
@@ -50,9 +51,20 @@ void write_report(Context& ctx) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.1f", ctx.progress->elapsed_s());
   ctx.summary["wall_s"] = buf;
-  std::string csv = "key,value\n";
-  for (const auto& [k, v] : ctx.summary) csv += k + ",\"" + v + "\"\n";
+  // Every key with its provenance (provenance.cpp): an unlabelled key is an internal error.
+  auto quoted = [](const std::string& v) {
+    std::string q = "\"";
+    for (char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  };
+  std::string csv = "key,value,provenance,source\n";
+  for (const auto& [k, v] : ctx.summary) {
+    const Origin o = summary_origin(k);
+    csv += k + "," + quoted(v) + "," + o.provenance + "," + quoted(o.source) + "\n";
+  }
   write_text_atomic(ctx.opt.out_dir + "/summary.csv", csv);
+  write_model_parameters(ctx.opt.out_dir, ctx.opt);
+  write_provenance(ctx.opt.out_dir);
   run_python(ctx, "make_report.py", {ctx.opt.out_dir, "--paper-dir", ctx.opt.paper_dir});
 }
 

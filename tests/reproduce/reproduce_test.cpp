@@ -44,18 +44,37 @@ int csv_rows(const fs::path& p) {
   return n;
 }
 
-// summary.csv: key,"value" rows.
-std::map<std::string, std::string> read_summary(const fs::path& dir) {
+// The fields of one CSV row ("..." quoting with "" for a quote, as pmcsim writes them).
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> out(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+      out.back() += '"';
+      ++i;
+    } else if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
+
+// summary.csv: key,value,provenance,source rows; column `field` of each (1: the value).
+std::map<std::string, std::string> read_summary(const fs::path& dir, std::size_t field = 1) {
   std::ifstream f(dir / "summary.csv");
   std::map<std::string, std::string> out;
   std::string line;
   std::getline(f, line);
+  EXPECT_EQ(line, "key,value,provenance,source");
   while (std::getline(f, line)) {
-    const auto comma = line.find(',');
-    if (comma == std::string::npos) continue;
-    std::string v = line.substr(comma + 1);
-    if (v.size() >= 2 && v.front() == '"' && v.back() == '"') v = v.substr(1, v.size() - 2);
-    out[line.substr(0, comma)] = v;
+    const auto fields = csv_fields(line);
+    EXPECT_EQ(fields.size(), 4u) << line;
+    if (fields.size() > field) out[fields[0]] = fields[field];
   }
   return out;
 }
@@ -81,6 +100,59 @@ const char* const kLoopKeys[] = {"loop_packets_per_s",       "loop_query_p50_us"
 
 // The loop measured with real processes: the device's rate within 1 %, ordered finite percentiles,
 // 1024 TRs with plausible misses and ages; the model's values say they are the model's.
+// Every column of every CSV file has a provenance in provenance.csv, every summary key one in
+// summary.csv; the fitted compliance is listed as fitted; the report marks provenance and shows
+// the model parameters.
+void check_ProvenanceCoversEveryNumber(const fs::path& dir) {
+  std::map<std::string, std::string> prov;  // "file/column" -> provenance
+  {
+    std::ifstream f(dir / "provenance.csv");
+    std::string line;
+    std::getline(f, line);
+    EXPECT_EQ(line, "file,column,provenance,source");
+    while (std::getline(f, line)) {
+      const auto fields = csv_fields(line);
+      ASSERT_EQ(fields.size(), 4u) << line;
+      EXPECT_FALSE(fields[3].empty()) << line;
+      prov[fields[0] + "/" + fields[1]] = fields[2];
+    }
+  }
+  int columns = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() != ".csv" || name == "provenance.csv") continue;
+    std::ifstream f(e.path());
+    std::string header;
+    while (std::getline(f, header) && !header.empty() && header[0] == '#') {
+    }
+    for (const auto& column : csv_fields(header)) {
+      const auto it = prov.find(name + "/" + column);
+      ASSERT_NE(it, prov.end()) << name << " column " << column << " has no provenance";
+      EXPECT_TRUE(it->second == "measured" || it->second == "model" || it->second == "paper")
+          << name << "/" << column << ": " << it->second;
+      ++columns;
+    }
+  }
+  EXPECT_GE(columns, 60);
+  for (const auto& [key, p] : read_summary(dir, 2))
+    EXPECT_TRUE(p == "measured" || p == "model" || p == "paper") << key << ": " << p;
+  const auto model_prov = read_summary(dir, 2);
+  for (const char* k : {"query_reply_ms", "packet_rate_hz", "missed_updates", "latency_bound_ms"})
+    EXPECT_EQ(model_prov.at(k), "model") << k;
+  const std::string params = slurp(dir / "model_parameters.csv");
+  EXPECT_NE(params.find("mount compliance fraction,0.015,,model,\"fitted to Table I"),
+            std::string::npos)
+      << params;
+  EXPECT_GE(csv_rows(dir / "model_parameters.csv"), 15);
+  const std::string report = slurp(dir / "report.html");
+  EXPECT_NE(report.find("<h2>Model parameters</h2>"), std::string::npos);
+  EXPECT_NE(report.find("data-provenance=\"measured\""), std::string::npos);
+  EXPECT_NE(report.find("data-provenance=\"paper\""), std::string::npos);
+}
+
+// A quarter of the quick loop's 1024 TRs (see check_LoopBlockIsMeasured).
+constexpr double kRealtimeMissBound = 1024 * 0.25;
+
 void check_LoopBlockIsMeasured(const fs::path& dir) {
   const auto s = read_summary(dir);
   EXPECT_NEAR(number(s, "loop_packets_per_s"), 300.0, 3.0);
@@ -93,7 +165,9 @@ void check_LoopBlockIsMeasured(const fs::path& dir) {
   EXPECT_EQ(number(s, "loop_realtime_trs"), 1024);
   const double misses = number(s, "loop_realtime_misses");
   EXPECT_GE(misses, 0);
-  EXPECT_LT(misses, 1024 * 0.05);
+  // Real-time misses: 0–1 of 1024 on an idle host, 54–203 with other builds running on the same
+  // 2 cores. The bound catches a broken loop (which misses every update), not a loaded host.
+  EXPECT_LT(misses, kRealtimeMissBound);
   const double age50 = number(s, "loop_realtime_age_p50_ms"),
                age_max = number(s, "loop_realtime_age_max_ms");
   EXPECT_GT(age50, 0);
@@ -294,6 +368,7 @@ TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNu
   check_ReportEmbedsEveryFigureAndThePapersNumbers(dir);
   check_ScansCsvReusesOnlyIdenticalScans(dir);
   check_LoopBlockIsMeasured(dir);
+  check_ProvenanceCoversEveryNumber(dir);
 }
 
 // A small `reproduce all` (Fig 8 test 3, Fig 9 mild, the ablation) with extra options.
@@ -308,26 +383,53 @@ fs::path run_small_all(const std::string& name, const std::string& options,
   return dir;
 }
 
-// The virtual clock's delay model made far slower than the recorded one (every round trip 9 ms,
-// later than the next update): the virtual scans miss every update and the model's value says
-// 9 ms, while no measured loop_* value follows it.
-TEST(Reproduce, MeasuredLoopDoesNotFollowTheDelayModel) {
+// The virtual clock's delay model made slower than the recorded one (every round trip 2 ms, still
+// well inside a TR, so the experiments run as designed): the model's value says 2 ms and the
+// virtual clock's ages follow it. Every summary value that changes is labelled `model`; every
+// `measured` one is either the same as in a run with the recorded model (same seed) or a
+// real-time measurement of real processes, which does not follow the model.
+TEST(Reproduce, MeasuredValuesDoNotFollowTheDelayModel) {
   const fs::path slow = fs::path(PMC_BINARY_DIR) / "reproduce-slow-delays.csv";
   {
     std::ofstream f(slow);
     f << "rtt_us\n";
-    for (int i = 0; i < 100; ++i) f << "9000\n";
+    for (int i = 0; i < 100; ++i) f << "2000\n";
   }
+  const fs::path base = run_small_all("reproduce-base-model", "");
   const fs::path dir = run_small_all("reproduce-slow-model", "--query-delays " + slow.string());
   ASSERT_FALSE(HasFailure());
-  const auto s = read_summary(dir);
-  EXPECT_EQ(s.at("query_reply_ms").rfind("9.00 (model:", 0), 0u) << s.at("query_reply_ms");
-  EXPECT_GE(std::atoi(s.at("missed_updates").c_str()), 1023) << s.at("missed_updates");
+  const auto s = read_summary(dir), b = read_summary(base);
+  const auto prov = read_summary(dir, 2);
+  EXPECT_EQ(s.at("query_reply_ms").rfind("2.00 (model:", 0), 0u) << s.at("query_reply_ms");
+  EXPECT_EQ(prov.at("missed_updates"), "model");
+  // Real-time measurements vary run to run, so they are checked against the model instead.
   EXPECT_NEAR(number(s, "loop_packets_per_s"), 300.0, 3.0);
-  EXPECT_LT(number(s, "loop_query_p50_us"), 2000);
-  EXPECT_LT(number(s, "loop_realtime_misses"), 1024 * 0.05);
+  EXPECT_LT(number(s, "loop_query_p50_us"), 1000);  // the model says 2000
+  EXPECT_LT(number(s, "loop_realtime_misses"), kRealtimeMissBound);
   EXPECT_LT(number(s, "loop_realtime_age_p50_ms"), 7.5 + 1e3 / 300.0 + 1.0);
   EXPECT_EQ(number(s, "loop_realtime_trs"), 1024);
+  // The model's own value changes about 28-fold (0.07 -> 2 ms). A measured value computed through
+  // the simulated loop may move a little with the estimates' age (the sensor axis: 3.90 -> 3.91°),
+  // never with the model: at most 5 % here.
+  int changed_model = 0;
+  for (const auto& [key, value] : s) {
+    ASSERT_TRUE(b.count(key)) << key;
+    const std::string& p = prov.at(key);
+    EXPECT_TRUE(p == "measured" || p == "model" || p == "paper") << key << ": " << p;
+    const bool real_time = key.rfind("loop_", 0) == 0 || key == "wall_s";
+    if (real_time || value == b.at(key)) continue;
+    if (p == "model") {
+      ++changed_model;
+      continue;
+    }
+    char* end = nullptr;
+    const double now = std::strtod(value.c_str(), &end),
+                 before = std::strtod(b.at(key).c_str(), nullptr);
+    EXPECT_TRUE(end != value.c_str() && std::abs(now - before) <= 0.05 * std::abs(before))
+        << key << " is labelled " << p << " but follows the delay model: " << b.at(key) << " -> "
+        << value;
+  }
+  EXPECT_GE(changed_model, 2);  // query_reply_ms, latency_bound_ms
 }
 
 // A measurement that cannot run (here: device and tracker started from a program that prints
