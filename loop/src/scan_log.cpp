@@ -103,6 +103,12 @@ std::string fmt(double v, int precision) {
   return s.str();
 }
 
+// A summary value: "none" where there is no value (no age without an applied estimate, no delay
+// fit when the object never moved), so the summary line never prints a NaN.
+std::string fmt_summary(double v, int precision) {
+  return std::isfinite(v) ? fmt(v, precision) : "none";
+}
+
 }  // namespace
 
 ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
@@ -127,9 +133,12 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
 
 std::string ScanLogSummary::line() const {
   return "trs=" + std::to_string(trs) + " misses=" + std::to_string(misses) +
-         " age_p50_ms=" + fmt(age_p50_ms, 3) + " age_p999_ms=" + fmt(age_p999_ms, 3) +
-         " age_max_ms=" + fmt(age_max_ms, 3) + " err_rms_deg=" + fmt(err_rms_deg, 4) +
-         " err_max_deg=" + fmt(err_max_deg, 4) + " delay_fit_ms=" + fmt(delay_fit_ms, 2);
+         " age_p50_ms=" + fmt_summary(age_p50_ms, 3) +
+         " age_p999_ms=" + fmt_summary(age_p999_ms, 3) +
+         " age_max_ms=" + fmt_summary(age_max_ms, 3) +
+         " err_rms_deg=" + fmt_summary(err_rms_deg, 4) +
+         " err_max_deg=" + fmt_summary(err_max_deg, 4) +
+         " delay_fit_ms=" + fmt_summary(delay_fit_ms, 2);
 }
 
 void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows,

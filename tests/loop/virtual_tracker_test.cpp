@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -162,6 +163,21 @@ TEST(ScanLog, SummaryLineHasTheContractKeys) {
   for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=",
                           " err_rms_deg=", " err_max_deg=", " delay_fit_ms="})
     EXPECT_NE(line.find(key), std::string::npos) << key;
+}
+
+// A scan whose object never moves has no delay to fit, and one without tracker replies no ages:
+// the summary line says "none", never "nan", so a parser of the line never reads a NaN.
+TEST(ScanLog, SummaryLineSaysNoneForValuesThatDoNotExist) {
+  ScanLogSummary s;
+  s.trs = 3;
+  s.age_p50_ms = s.age_p999_ms = s.age_max_ms = s.delay_fit_ms =
+      std::numeric_limits<double>::quiet_NaN();
+  const std::string line = s.line();
+  EXPECT_NE(line.find(" delay_fit_ms=none"), std::string::npos) << line;
+  EXPECT_NE(line.find(" age_p50_ms=none"), std::string::npos) << line;
+  EXPECT_EQ(line.find("nan"), std::string::npos) << line;
+  s.delay_fit_ms = 16.5;
+  EXPECT_NE(s.line().find(" delay_fit_ms=16.50"), std::string::npos) << s.line();
 }
 
 }  // namespace

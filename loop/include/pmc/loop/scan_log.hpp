@@ -27,8 +27,9 @@ struct ScanLogSummary {
   int misses = 0;
   double age_p50_ms = 0, age_p999_ms = 0, age_max_ms = 0;
   double err_rms_deg = 0, err_max_deg = 0;
-  double delay_fit_ms = 0;   // NaN when the object never moved
-  std::string line() const;  // "trs=N misses=M age_p50_ms=… …"
+  double delay_fit_ms = 0;  // NaN when the object never moved
+  // "trs=N misses=M age_p50_ms=… …"; a value that does not exist (NaN above) reads "none".
+  std::string line() const;
 };
 
 // records: the tracker source's per-TR records (nullptr for none/truth/file: status_name is used).
