@@ -35,7 +35,8 @@ const char* kUsage =
     "an\n"
     "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
     "line.\n"
-    "Files: DIR/table1.csv, table1.md, fig8_metrics.csv, fig9_metrics.csv, ablation.csv, fig8/, "
+    "Files: DIR/table1.csv, table1.md, fig8_metrics.csv, fig9_metrics.csv, ablation.csv,\n"
+    "compliance_sweep.csv, fig8/, "
     "fig9/, figures/, "
     "report.html";
 
@@ -130,8 +131,9 @@ int run_reproduce(pmc::cli::Args& args) {
   std::fprintf(stderr, "reproduce: planning %zu scans (TR loops only)\n", list.size());
   scans.prepare(std::move(list), ctx.phantom);
   ctx.ablation_job_units = std::max(0.1, scans.mean_tr_loop_cpu_s("fig8"));
-  const double other_units = (fig8 ? double(o.fig8_tests.size()) * kRegistrationUnits : 0.0) +
-                             (ablation ? kAblationJobs * ctx.ablation_job_units : 0.0);
+  const double other_units =
+      (fig8 ? double(o.fig8_tests.size()) * kRegistrationUnits : 0.0) +
+      (ablation ? (kAblationJobs + kComplianceSweepJobs) * ctx.ablation_job_units : 0.0);
   if (o.dry_run) {
     std::printf("%s", plan_summary(scans, other_units, o.threads).c_str());
     return 0;
@@ -162,8 +164,9 @@ int run_reproduce(pmc::cli::Args& args) {
     add_loop_summary(ctx.summary, lo, lm);
   }
   if (fig8) run_fig8(ctx);
-  // The ablation's 105 TR loops (no physics, virtual clock: the same results however they are
-  // scheduled) overlap Fig 9's scans on the idle worker; in line without one.
+  // The ablation's 105 TR loops and the compliance sweep's 20 (no physics, virtual clock: the same
+  // results however they are scheduled) overlap Fig 9's scans on the idle worker; in line without
+  // one.
   if (ablation) post_task(ctx, [&ctx] { run_ablation(ctx); });
   if (fig9) run_fig9(ctx);
   if (ctx.worker) ctx.worker->wait();

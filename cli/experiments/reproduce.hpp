@@ -57,6 +57,8 @@ class Progress {
 constexpr double kRegistrationUnits = 10.0;
 // The ablation's TR loops (device emulation + tracker, no physics; the planner measures one).
 constexpr int kAblationJobs = 21 * 5;  // 20 imperfections alone + all, × 5 tests
+// The compliance sweep's TR loops (compliance_sweep.csv): 4 scales of the fraction × 5 tests.
+constexpr int kComplianceSweepJobs = 4 * 5;
 
 struct Context {
   ReproduceOptions opt;

@@ -1,9 +1,13 @@
 // Ablation: Table I's sensor rotation rerun with each device imperfection alone (and all off, and
-// all on), against the true rotation, to show which of them make the sensor deviate.
+// all on), against the true rotation, to show which of them make the sensor deviate. Then the
+// sensitivity of the same comparison to the one fitted device parameter, the mount compliance
+// fraction (every imperfection on, the fraction at 0, ½, 1 and 2 times its default).
 #include <cstdio>
 #include <functional>
+#include <iterator>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "pmc/recon/register.hpp"
 #include "reproduce.hpp"
@@ -45,7 +49,7 @@ std::vector<Imperfection> imperfections() {
 }
 
 struct Job {
-  std::string name;
+  std::string name;  // ablation: the imperfection; sweep: the scale of the compliance fraction
   int test = 0;
   ScanSpec spec;
   std::string line;  // result
@@ -66,6 +70,17 @@ std::string run_job(const Job& job, const seqsim::Protocol& protocol) {
   std::snprintf(buf, sizeof buf, "%s,%d,%.4f,%.4f,%+.4f,%.3f,%.4f\n", job.name.c_str(), job.test,
                 sensor.angle_deg, truth.angle_deg, sensor.angle_deg - truth.angle_deg, axis_err,
                 r.summary.err_rms_deg);
+  return buf;
+}
+
+// The compliance sweep's scales of the default fraction (label, scale): one "x" label per CSV row.
+constexpr std::pair<const char*, double> kComplianceScales[] = {
+    {"x0", 0.0}, {"x0.5", 0.5}, {"x1", 1.0}, {"x2", 2.0}};
+static_assert(std::size(kComplianceScales) * 5 == kComplianceSweepJobs);
+
+std::string fmt_fraction(double f) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4f", f);
   return buf;
 }
 
@@ -93,6 +108,23 @@ void run_ablation(Context& ctx) {
       jobs.push_back(std::move(j));
     }
   }
+  // The sweep: the default device (every imperfection on) with the compliance fraction scaled.
+  const std::size_t n_ablation = jobs.size();
+  const double fraction = board::BoardConfig{}.mech.compliance_fraction;
+  for (const auto& [label, scale] : kComplianceScales) {
+    for (int k = 0; k < 5; ++k) {
+      const auto motion = phantoms::make_scenario(
+          "fig8-test" + std::to_string(k), protocol.scan_duration_s(), unsigned(ctx.opt.seed + k));
+      Job j;
+      j.name = std::string(label) + "," + fmt_fraction(scale * fraction);
+      j.test = k;
+      j.spec = base_spec(ctx, protocol, motion, Correction::kTracker);
+      j.spec.physics = false;
+      const double f = scale * fraction;
+      j.spec.tweak_device = [f](board::DeviceConfig& c) { c.board.mech.compliance_fraction = f; };
+      jobs.push_back(std::move(j));
+    }
+  }
   const int threads = std::max(1, ctx.opt.threads);
   std::size_t next = 0;
   std::mutex m;
@@ -116,8 +148,13 @@ void run_ablation(Context& ctx) {
   for (auto& t : pool) t.join();
   std::string csv =
       "imperfection,test,sensor_angle_deg,true_angle_deg,angle_err_deg,axis_err_deg,err_rms_deg\n";
-  for (const auto& j : jobs) csv += j.line;
+  for (std::size_t i = 0; i < n_ablation; ++i) csv += jobs[i].line;
   write_text_atomic(ctx.opt.out_dir + "/ablation.csv", csv);
+  std::string sweep =
+      "scale,compliance_fraction,test,sensor_angle_deg,true_angle_deg,angle_err_deg,axis_err_deg,"
+      "err_rms_deg\n";
+  for (std::size_t i = n_ablation; i < jobs.size(); ++i) sweep += jobs[i].line;
+  write_text_atomic(ctx.opt.out_dir + "/compliance_sweep.csv", sweep);
   ensure_dir(ctx.opt.out_dir + "/figures");
   run_python(
       ctx, "plots.py",
