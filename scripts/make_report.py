@@ -95,6 +95,144 @@ def loop_block(summary):
     return "\n".join(out)
 
 
+def _num(r, key):
+    try:
+        return float(r[key])
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def compliance_fit(sweep, paper_t1, tests=("0", "1", "2")):
+    """The compliance fraction that reproduces the paper's sensor − registration gaps of TESTS in
+    this run's sweep: per test, sensor − truth is a line in the fraction (least squares over the
+    sweep's scales); the fraction minimises the squared gap to the paper's sensor − registration
+    over the tests (registration ≈ truth: docs/reproduce.md). None when the sweep lacks a test."""
+    num = den = 0.0
+    for t in tests:
+        pts = [(_num(r, "compliance_fraction"), _num(r, "angle_err_deg")) for r in sweep if r.get("test") == t]
+        pts = [(f, e) for f, e in pts if f is not None and e is not None]
+        pr = paper_t1.get(t, {})
+        gap = None if not pr else _num(pr, "sensor_angle_deg") - _num(pr, "reg_angle_deg")
+        if len(pts) < 2 or gap is None:
+            return None
+        mf = sum(f for f, _ in pts) / len(pts)
+        me = sum(e for _, e in pts) / len(pts)
+        sxx = sum((f - mf) ** 2 for f, _ in pts)
+        if sxx == 0:
+            return None
+        b = sum((f - mf) * (e - me) for f, e in pts) / sxx
+        a = me - b * mf
+        num += b * (gap - a)
+        den += b * b
+    return num / den if den else None
+
+
+def compliance_block(sweep, paper_t1):
+    """The compliance sweep (compliance_sweep.csv): sensor − truth per test at each scale of the
+    fitted compliance fraction, how the fraction was fitted, and what follows from it."""
+    out = ["<h2>Compliance sweep — the fitted device parameter</h2>"]
+    if not sweep:
+        return "\n".join(out + ["<p><em>not produced</em></p>"])
+    gaps = []
+    for t in ("0", "1", "2"):
+        pr = paper_t1.get(t)
+        if pr:
+            reg, sen = _num(pr, "reg_angle_deg"), _num(pr, "sensor_angle_deg")
+            gaps.append(f"test {t}: {sen - reg:+.2f}° of {reg:.2f}° ({100 * (sen - reg) / reg:+.1f} %)")
+    default = [r for r in sweep if r.get("scale") == "x1"]
+    f_default = _num(default[0], "compliance_fraction") if default else None
+    fit = compliance_fit(sweep, paper_t1)
+    text = ("<p>The mount compliance fraction (the device turns this fraction less than the object, "
+            "<code>Mechanics::compliance_fraction</code>) is not measured: it is <strong>fitted to Table I</strong>. "
+            "The paper's sensor − registration gaps of its large rotations, "
+            + html.escape("; ".join(gaps)) +
+            ", are the 1–3 % range the default "
+            + (f"{100 * f_default:.1f} %" if f_default is not None else "fraction") +
+            " was chosen from (the hand-held tests' large rotations; compliance scales with the angle). "
+            "The wobbler tests 3 and 4 are not used: their gaps (5–6 % of the angle in the paper) would ask "
+            "for a larger fraction.")
+    if fit is not None:
+        text += (f" Fitted again on this run's sweep (sensor − truth of tests 0–2 linear in the fraction, "
+                 f"least squares against the paper's gaps): {100 * fit:.2f} %.")
+    text += (" The outcome \"sensor smaller than registration\" therefore follows from this fit; it is not an "
+             "independent result. The sweep below reruns the ablation's TR loops with every imperfection on "
+             "and the fraction at 0, ½, 1 and 2 times its default.</p>")
+    out.append(text)
+    tests = sorted({r["test"] for r in sweep}, key=int)
+    rows = []
+    for scale in dict.fromkeys(r["scale"] for r in sweep):
+        rs = {r["test"]: r for r in sweep if r["scale"] == scale}
+        row = {"scale": scale, "compliance_fraction": next(iter(rs.values()))["compliance_fraction"]}
+        smaller = 0
+        for t in tests:
+            e = _num(rs.get(t, {}), "angle_err_deg")
+            row[f"test {t} sensor − truth °"] = "" if e is None else f"{e:+.3f}"
+            smaller += 1 if e is not None and e < 0 else 0
+        row["tests with sensor < truth"] = f"{smaller} of {len(tests)}"
+        rows.append(row)
+    out.append(table(rows, ["scale", "compliance_fraction"] + [f"test {t} sensor − truth °" for t in tests]
+                     + ["tests with sensor < truth"], fmt="{:.4f}"))
+    return "\n".join(out)
+
+
+LEVELS = ["mild", "moderate", "strong", "severe"]
+
+
+def claims_block(t1, fig9, sweep):
+    """The paper's qualitative claims as they hold in this run's files, with the reason where one
+    does not (docs/reproduce.md, "Results at full size")."""
+    out = ["<h2>Claims as they hold in this run</h2><ul>"]
+    if t1:
+        not_smaller = [r for r in t1 if _num(r, "sensor_angle_deg") >= _num(r, "reg_angle_deg")]
+        if not not_smaller:
+            out.append(f"<li>Sensor angle smaller than the registration's in all {len(t1)} tests.</li>")
+        else:
+            why = []
+            for r in not_smaller:
+                t = r["test"]
+                ang = _num(r, "true_angle_deg")
+                x0 = [_num(s, "angle_err_deg") for s in sweep if s.get("scale") == "x0" and s.get("test") == t]
+                x1 = [s for s in sweep if s.get("scale") == "x1" and s.get("test") == t]
+                f = _num(x1[0], "compliance_fraction") if x1 else None
+                w = f"test {t}: sensor {_num(r, 'sensor_angle_deg'):.2f}° vs registration {_num(r, 'reg_angle_deg'):.2f}°"
+                if f is not None and ang is not None:
+                    w += f"; the compliance share is {f:.3f} × {ang:.2f}° = {f * ang:.3f}°"
+                    if x0 and x0[0] is not None:
+                        w += f", while without compliance the sensor is already {x0[0]:+.3f}° from the truth"
+                w += " (registration vs truth " + f"{_num(r, 'reg_angle_deg') - ang:+.3f}°)"
+                why.append(w)
+            out.append(f"<li><strong>Sensor angle not smaller than the registration's in {len(not_smaller)} of "
+                       f"{len(t1)} tests</strong> (summary <code>sensor_smaller_all_tests</code> = no; the paper: "
+                       "all smaller). " + html.escape("; ".join(why)) + ". There the compliance share is not larger than the "
+                       "registration's own error and the sensor's deviation without compliance (noise and bias "
+                       "terms), so compliance does not set the sign of sensor − registration.</li>")
+    levels = {r["level"]: r for r in fig9}
+    present = [lv for lv in LEVELS if lv in levels]
+    if present:
+        nrmse = [(lv, _num(levels[lv], "nrmse_corrected")) for lv in present]
+        helped = [lv for lv in present
+                  if _num(levels[lv], "nrmse_corrected") < _num(levels[lv], "nrmse_uncorrected")]
+        failed = [lv for lv in present if lv not in helped]
+        out.append(f"<li>Fig. 9: corrected NRMSE below uncorrected at {len(helped)} of {len(present)} levels "
+                   f"({html.escape(', '.join(present))})"
+                   + (f"; <strong>not at {html.escape(', '.join(failed))}</strong>" if failed else "") + ".</li>")
+        inverted = [(a, b) for (a, x), (b, y) in zip(nrmse, nrmse[1:]) if x > y]
+        if len(present) < 2:
+            out.append("<li>Fig. 9's order over the levels: not shown (one level in this run).</li>")
+        elif not inverted:
+            out.append("<li>Fig. 9's corrected NRMSE grows with the level.</li>")
+        else:
+            pairs = "; ".join(f"{a} {dict(nrmse)[a]:.3f} > {b} {dict(nrmse)[b]:.3f}" for a, b in inverted)
+            out.append("<li><strong>Fig. 9's corrected NRMSE is not monotone in the level</strong> (" + html.escape(pairs)
+                       + "; the paper's levels grow monotonically). The levels are not one motion scaled: each "
+                       "draws its own seeded motion, and strong and severe are simulated with coarser time nodes "
+                       "(12° / 2° against 4° / 0.4°, their error budget); the corrected NRMSE follows the "
+                       "rotation from the reference pose while the centre of k-space is acquired "
+                       "(docs/reproduce.md, \"Results at full size\").</li>")
+    out.append("</ul>")
+    return "\n".join(out)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("dir")
@@ -153,6 +291,9 @@ def main():
     for f in figures_matching(figdir, "ablation"):
         parts.append(img(f))
         used.add(f)
+    sweep = read_csv(os.path.join(d, "compliance_sweep.csv"))
+    parts.append(compliance_block(sweep, paper_t1))
+    parts.append(claims_block(t1, read_csv(os.path.join(d, "fig9_metrics.csv")), sweep))
     rest = [f for f in figures_matching(figdir, "") if f not in used]
     if rest:
         parts.append("<h2>Other figures</h2>")
