@@ -151,6 +151,18 @@ int run_reproduce(pmc::cli::Args& args) {
     ctx.summary["post_processing"] = "in line (--no-overlap)";
   }
   ensure_dir(o.out_dir);
+  // The selection, so a reader of the files knows which tests and levels a run holds (a run of
+  // --tests / --levels is a subset, not an incomplete run).
+  if (fig8) {
+    std::string tests;
+    for (int t : o.fig8_tests) tests += (tests.empty() ? "" : ",") + std::to_string(t);
+    ctx.summary["fig8_tests"] = tests;
+  }
+  if (fig9) {
+    std::string levels;
+    for (const auto& l : o.fig9_levels) levels += (levels.empty() ? "" : ",") + l;
+    ctx.summary["fig9_levels"] = levels;
+  }
   if (o.what == "all") {
     // On quiet cores, before any engine work: the loop with real processes (measured, reported
     // beside the model's values; a failure is reported, not fatal).
