@@ -162,7 +162,8 @@ def compliance_block(sweep, paper_t1):
     rows = []
     for scale in dict.fromkeys(r["scale"] for r in sweep):
         rs = {r["test"]: r for r in sweep if r["scale"] == scale}
-        row = {"scale": scale, "compliance_fraction": next(iter(rs.values()))["compliance_fraction"]}
+        f = _num(next(iter(rs.values())), "compliance_fraction")
+        row = {"scale": scale, "compliance fraction": "" if f is None else f"{100 * f:.2f} %"}
         smaller = 0
         for t in tests:
             e = _num(rs.get(t, {}), "angle_err_deg")
@@ -170,8 +171,8 @@ def compliance_block(sweep, paper_t1):
             smaller += 1 if e is not None and e < 0 else 0
         row["tests with sensor < truth"] = f"{smaller} of {len(tests)}"
         rows.append(row)
-    out.append(table(rows, ["scale", "compliance_fraction"] + [f"test {t} sensor − truth °" for t in tests]
-                     + ["tests with sensor < truth"], fmt="{:.4f}"))
+    out.append(table(rows, ["scale", "compliance fraction"] + [f"test {t} sensor − truth °" for t in tests]
+                     + ["tests with sensor < truth"], fmt="{:+.3f}"))
     return "\n".join(out)
 
 

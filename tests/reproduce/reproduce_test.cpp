@@ -1,5 +1,6 @@
-// `pmcsim reproduce --quick` writes every file of the contract; each parses; the report embeds
-// every figure and shows the measured numbers beside the paper's.
+// `pmcsim reproduce --quick` writes every file of the contract; each parses; its numbers are finite
+// and within bounds measured on it (each bound says where it comes from); the report embeds every
+// figure and shows the measured numbers beside the paper's.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "pmc/recon/nifti.hpp"
+#include "reproduce_files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -243,6 +245,103 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
             slurp(dir / "fig8" / "test1_initial.nii.gz"));
 }
 
+namespace rf = pmc::test::reproduce;
+
+// No CSV of the run (table1, the metrics, the ablation and its sweep, scans, summary, every scan
+// log and its summary line) holds a NaN or an infinity: a value that does not exist says so in
+// words (a held scan's delay fit reads "none").
+void check_NoCsvValueIsNanOrInf(const fs::path& dir) {
+  const auto bad = rf::non_finite_values(dir);
+  std::string list;
+  for (std::size_t i = 0; i < bad.size() && i < 20; ++i) list += "\n  " + bad[i];
+  EXPECT_TRUE(bad.empty()) << bad.size() << " non-finite values:" << list;
+  // The held first pose: the object never moves, so there is no delay to fit.
+  EXPECT_NE(slurp(dir / "fig8" / "test0_initial.scanlog.csv").find(" delay_fit_ms=none"),
+            std::string::npos);
+}
+
+// Fig 9 at every level: correction lowers the NRMSE by more than 3 SD of the noise floor, so the
+// gain is not noise. Measured (quick, seed 1): uncorrected − corrected 0.0173 (mild) … 0.0816
+// (moderate) against 3 SD = 0.0003 … 0.0007. The floor SD must be positive (5 draws) or the test
+// says nothing, and the corrected NRMSE cannot sit far below the floor: it compares two
+// independently noisy images too (measured: mild 0.0429 against the floor 0.0413 ± 0.0002).
+void check_Fig9CorrectionBeatsTheNoiseFloorAtEveryLevel(const fs::path& dir) {
+  const auto rows = rf::read_rows(dir / "fig9_metrics.csv");
+  ASSERT_EQ(rows.size(), 4u);
+  for (const auto& r : rows) {
+    SCOPED_TRACE(r.at("level"));
+    const double corrected = rf::cell(r, "nrmse_corrected"),
+                 uncorrected = rf::cell(r, "nrmse_uncorrected"),
+                 floor = rf::cell(r, "nrmse_noise_floor"),
+                 floor_sd = rf::cell(r, "nrmse_noise_floor_sd");
+    EXPECT_GT(floor_sd, 0.0);
+    EXPECT_GT(uncorrected - corrected, 3.0 * floor_sd);
+    EXPECT_GT(corrected, floor - 3.0 * floor_sd);
+    EXPECT_GT(rf::cell(r, "ssim_corrected"), rf::cell(r, "ssim_uncorrected"));
+  }
+}
+
+// Table I per test. Bounds (quick, seed 1, measured per test 0–4):
+//   |sensor − registration| ≤ 1.0°: measured 0.30, 0.71, 0.23, 0.18, 0.39 (max 0.71, × 1.4); 1.0°
+//     is also the full-size acceptance bound (the paper's largest gap is 0.84°).
+//   |registration − truth| ≤ 0.35°: measured 0.14, 0.10, 0.12, 0.13, 0.17 (max 0.17, × 2.1).
+//   |sensor − truth| ≤ 1.0°: measured 0.16, 0.62, 0.34, 0.05, 0.22 (max 0.62, × 1.6).
+void check_Table1WithinBounds(const fs::path& dir) {
+  const auto rows = rf::read_rows(dir / "table1.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  for (const auto& r : rows) {
+    SCOPED_TRACE("test " + r.at("test"));
+    const double reg = rf::cell(r, "reg_angle_deg"), sensor = rf::cell(r, "sensor_angle_deg"),
+                 truth = rf::cell(r, "true_angle_deg");
+    EXPECT_LE(std::abs(sensor - reg), 1.0);
+    EXPECT_LE(std::abs(reg - truth), 0.35);
+    EXPECT_LE(std::abs(sensor - truth), 1.0);
+  }
+}
+
+// A scan summary line's KEY value ("# trs=… misses=…" in a scan log).
+double summary_value(const std::string& text, const std::string& key) {
+  const std::size_t at = text.find(" " + key + "=");
+  if (at == std::string::npos) {
+    ADD_FAILURE() << key << " not in the summary line";
+    return std::nan("");
+  }
+  return std::strtod(text.c_str() + at + key.size() + 2, nullptr);
+}
+
+// Misses and estimate ages of the virtual clock's scans (Fig 9's corrected scans in
+// fig9_metrics.csv, Fig 8's corrected scans in their scan logs; 1024 TRs each). Bounds:
+//   misses ≤ 2 per scan: measured 0 in every scan; 2 is the paper's count (of 7296 TRs).
+//   age p50 in [8, 13.4] ms: measured 10.70 ms in every scan (the recorded delay file, seed 1;
+//     deterministic), ± 25 %: a change of the delay model by more than a few ms shows here.
+//   age max ≤ 19 ms: measured 12.41 ms (× 1.5); the full-size fig9 scan's max is 18.9 ms
+//     (docs/realtime.md, more TRs draw more of the tail).
+void check_MissesAndAgesWithinBounds(const fs::path& dir) {
+  auto check = [](const std::string& what, double trs, double misses, double p50, double max) {
+    SCOPED_TRACE(what);
+    EXPECT_EQ(trs, 1024);
+    EXPECT_GE(misses, 0);
+    EXPECT_LE(misses, 2);
+    EXPECT_GE(p50, 8.0);
+    EXPECT_LE(p50, 13.4);
+    EXPECT_LE(p50, max);
+    EXPECT_LE(max, 19.0);
+  };
+  for (const auto& r : rf::read_rows(dir / "fig9_metrics.csv"))
+    check("fig9 " + r.at("level"), rf::cell(r, "trs"), rf::cell(r, "misses"),
+          rf::cell(r, "age_p50_ms"), rf::cell(r, "age_max_ms"));
+  for (int k = 0; k < 5; ++k) {
+    const std::string log =
+        slurp(dir / "fig8" / ("test" + std::to_string(k) + "_corrected.scanlog.csv"));
+    const std::size_t at = log.find("# trs=");
+    ASSERT_NE(at, std::string::npos);
+    const std::string line = " " + log.substr(at + 2);
+    check("fig8 test" + std::to_string(k), summary_value(line, "trs"),
+          summary_value(line, "misses"), summary_value(line, "age_p50_ms"),
+          summary_value(line, "age_max_ms"));
+  }
+}
+
 TEST(Reproduce, DryRunListsEveryScanWithItsPlanAndWritesNothing) {
   const fs::path dir = fs::path(PMC_BINARY_DIR) / "reproduce-dry";
   fs::remove_all(dir);
@@ -294,6 +393,10 @@ TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNu
   check_ReportEmbedsEveryFigureAndThePapersNumbers(dir);
   check_ScansCsvReusesOnlyIdenticalScans(dir);
   check_LoopBlockIsMeasured(dir);
+  check_NoCsvValueIsNanOrInf(dir);
+  check_Fig9CorrectionBeatsTheNoiseFloorAtEveryLevel(dir);
+  check_Table1WithinBounds(dir);
+  check_MissesAndAgesWithinBounds(dir);
 }
 
 // A small `reproduce all` (Fig 8 test 3, Fig 9 mild, the ablation) with extra options.
