@@ -284,7 +284,7 @@ void check_Fig9CorrectionBeatsTheNoiseFloorAtEveryLevel(const fs::path& dir) {
 // Table I per test. Bounds (quick, seed 1, measured per test 0–4):
 //   |sensor − registration| ≤ 1.0°: measured 0.30, 0.71, 0.23, 0.18, 0.39 (max 0.71, × 1.4); 1.0°
 //     is also the full-size acceptance bound (the paper's largest gap is 0.84°).
-//   |registration − truth| ≤ 0.35°: measured 0.14, 0.10, 0.12, 0.13, 0.17 (max 0.17, × 2.1).
+//   |registration − truth| ≤ 0.35°: measured 0.14, 0.10, 0.11, 0.13, 0.17 (max 0.17, × 2.1).
 //   |sensor − truth| ≤ 1.0°: measured 0.16, 0.62, 0.34, 0.05, 0.22 (max 0.62, × 1.6).
 void check_Table1WithinBounds(const fs::path& dir) {
   const auto rows = rf::read_rows(dir / "table1.csv");
@@ -312,18 +312,18 @@ double summary_value(const std::string& text, const std::string& key) {
 // Misses and estimate ages of the virtual clock's scans (Fig 9's corrected scans in
 // fig9_metrics.csv, Fig 8's corrected scans in their scan logs; 1024 TRs each). Bounds:
 //   misses ≤ 2 per scan: measured 0 in every scan; 2 is the paper's count (of 7296 TRs).
-//   age p50 in [8, 13.4] ms: measured 10.70 ms in every scan (the recorded delay file, seed 1;
+//   age p50 in [8.1, 13.5] ms: measured 10.82 ms in every scan (the recorded delay file, seed 1;
 //     deterministic), ± 25 %: a change of the delay model by more than a few ms shows here.
-//   age max ≤ 19 ms: measured 12.41 ms (× 1.5); the full-size fig9 scan's max is 18.9 ms
-//     (docs/realtime.md, more TRs draw more of the tail).
+//   age max ≤ 19 ms: measured 12.50 ms (× 1.5); at full size (7296 TRs draw more of the delay
+//     file's tail) Fig 9 mild's max is 18.93 ms.
 void check_MissesAndAgesWithinBounds(const fs::path& dir) {
   auto check = [](const std::string& what, double trs, double misses, double p50, double max) {
     SCOPED_TRACE(what);
     EXPECT_EQ(trs, 1024);
     EXPECT_GE(misses, 0);
     EXPECT_LE(misses, 2);
-    EXPECT_GE(p50, 8.0);
-    EXPECT_LE(p50, 13.4);
+    EXPECT_GE(p50, 8.1);
+    EXPECT_LE(p50, 13.5);
     EXPECT_LE(p50, max);
     EXPECT_LE(max, 19.0);
   };
@@ -335,7 +335,7 @@ void check_MissesAndAgesWithinBounds(const fs::path& dir) {
         slurp(dir / "fig8" / ("test" + std::to_string(k) + "_corrected.scanlog.csv"));
     const std::size_t at = log.find("# trs=");
     ASSERT_NE(at, std::string::npos);
-    const std::string line = " " + log.substr(at + 2);
+    const std::string line = log.substr(at + 1);  // " trs=… misses=…"
     check("fig8 test" + std::to_string(k), summary_value(line, "trs"),
           summary_value(line, "misses"), summary_value(line, "age_p50_ms"),
           summary_value(line, "age_max_ms"));
