@@ -151,6 +151,11 @@ void check_Fig9MetricsAndAblation(const fs::path& dir_) {
   EXPECT_EQ(std::vector<std::string>(h8.end() - 4, h8.end()), floor);
   EXPECT_EQ(csv_rows(dir_ / "fig8_metrics.csv"), 5);
   EXPECT_GT(csv_rows(dir_ / "ablation.csv"), 5 * 10);
+  EXPECT_EQ(
+      csv_header(dir_ / "compliance_sweep.csv"),
+      (std::vector<std::string>{"scale", "compliance_fraction", "test", "sensor_angle_deg",
+                                "true_angle_deg", "angle_err_deg", "axis_err_deg", "err_rms_deg"}));
+  EXPECT_EQ(csv_rows(dir_ / "compliance_sweep.csv"), 4 * 5);
 }
 
 void check_EveryImageAndScanLogParses(const fs::path& dir_) {
@@ -186,6 +191,11 @@ void check_ReportEmbedsEveryFigureAndThePapersNumbers(const fs::path& dir_) {
   EXPECT_NE(html.find("12.7"), std::string::npos);            // the paper's latency bound
   EXPECT_NE(html.find("max_sensor_reg_angle_gap_deg"), std::string::npos);
   EXPECT_NE(html.find("noise floor NRMSE"), std::string::npos);
+  // The fitted parameter is shown as fitted, and the claims as the run's files state them.
+  EXPECT_NE(html.find("Compliance sweep"), std::string::npos);
+  EXPECT_NE(html.find("fitted to Table I"), std::string::npos);
+  EXPECT_NE(html.find("Fitted again on this run's sweep"), std::string::npos);
+  EXPECT_NE(html.find("Claims as they hold in this run"), std::string::npos);
 }
 
 // scans.csv: one row per scan; only scans with identical plans reuse a simulation, and a reused
