@@ -141,8 +141,10 @@ void run_ablation(Context& ctx) {
         }
         jobs[i].line = run_job(jobs[i], protocol);
         std::lock_guard<std::mutex> lock(m);
-        ctx.progress->step("ablation " + jobs[i].name + " test " + std::to_string(jobs[i].test),
-                           ctx.ablation_job_units);
+        const std::string what =
+            i < n_ablation ? "ablation " + jobs[i].name
+                           : "compliance " + jobs[i].name.substr(0, jobs[i].name.find(','));
+        ctx.progress->step(what + " test " + std::to_string(jobs[i].test), ctx.ablation_job_units);
       }
     });
   for (auto& t : pool) t.join();
