@@ -64,6 +64,8 @@ const std::map<std::string, Origin>& summary_table() {
       {"loop_realtime_age_max_ms", {kMeasured, "real processes: the real-time TR loop"}},
       {"loop_measure_wall_s", {kMeasured, "real processes: wall time of the loop measurement"}},
       {"loop_setup", {kModel, "this run's configuration of the loop measurement"}},
+      {"fig8_tests", {kModel, "this run's configuration (--tests)"}},
+      {"fig9_levels", {kModel, "this run's configuration (--levels)"}},
   };
   return t;
 }
@@ -131,6 +133,16 @@ const std::map<std::string, std::map<std::string, Origin>>& column_table() {
         {"ssim_noise_floor_sd", floor}}},
       {"ablation.csv",
        {{"imperfection", id},
+        {"test", id},
+        {"sensor_angle_deg", sensor},
+        {"true_angle_deg", truth},
+        {"angle_err_deg", {kMeasured, "this run: sensor angle − true angle"}},
+        {"axis_err_deg", {kMeasured, "this run: sensor axis against the true axis"}},
+        {"err_rms_deg", err}}},
+      {"compliance_sweep.csv",
+       {{"scale", id},
+        {"compliance_fraction",
+         {kModel, "the swept model parameter: the fitted default (model_parameters.csv) × scale"}},
         {"test", id},
         {"sensor_angle_deg", sensor},
         {"true_angle_deg", truth},
