@@ -54,7 +54,7 @@ std::map<std::string, std::string> read_summary(const fs::path& dir, std::size_t
   std::getline(f, line);
   EXPECT_EQ(line, "key,value,provenance,source");
   while (std::getline(f, line)) {
-    const auto fields = split_csv_line(line);
+    const auto fields = pmc::test::reproduce::split_csv_line(line);
     EXPECT_EQ(fields.size(), 4u) << line;
     if (fields.size() > field) out[fields[0]] = fields[field];
   }
@@ -93,7 +93,7 @@ void check_ProvenanceCoversEveryNumber(const fs::path& dir) {
     std::getline(f, line);
     EXPECT_EQ(line, "file,column,provenance,source");
     while (std::getline(f, line)) {
-      const auto fields = split_csv_line(line);
+      const auto fields = pmc::test::reproduce::split_csv_line(line);
       ASSERT_EQ(fields.size(), 4u) << line;
       EXPECT_FALSE(fields[3].empty()) << line;
       prov[fields[0] + "/" + fields[1]] = fields[2];
@@ -107,7 +107,7 @@ void check_ProvenanceCoversEveryNumber(const fs::path& dir) {
     std::string header;
     while (std::getline(f, header) && !header.empty() && header[0] == '#') {
     }
-    for (const auto& column : split_csv_line(header)) {
+    for (const auto& column : pmc::test::reproduce::split_csv_line(header)) {
       const auto it = prov.find(name + "/" + column);
       ASSERT_NE(it, prov.end()) << name << " column " << column << " has no provenance";
       EXPECT_TRUE(it->second == "measured" || it->second == "model" || it->second == "paper")
