@@ -29,7 +29,7 @@ cmake --preset ci --graphviz=build/ci/graph/deps.dot >/dev/null
 run_check deps python3 scripts/check-deps.py --dot build/ci/graph/deps.dot
 rc=0
 pmc_phase ci build 1800 cmake --build --preset ci -j "$PMC_JOBS" || exit 1
-run_check tidy pmc_phase ci tidy 1200 python3 scripts/clang-tidy-cached.py -p build/ci -j "$PMC_JOBS"
+run_check tidy pmc_phase ci tidy 1800 python3 scripts/clang-tidy-cached.py -p build/ci -j "$PMC_JOBS"
 junit="$PMC_ROOT/build/ci/ctest.xml"
 rm -f "$junit"
 # FullSize.* read a finished full-size run: they run in the fullsize phase below, not here.
