@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
@@ -203,10 +204,15 @@ void for_each_acquisition(const H5File& file, const std::string& group, const Ac
     Hid mem(H5Screate_simple(1, &count, nullptr), H5Sclose, "make memory space");
     if (H5Sselect_hyperslab(space, H5S_SELECT_SET, &start, nullptr, &count, nullptr) < 0)
       throw std::runtime_error("HDF5: cannot select acquisitions");
-    if (H5Dread(ds, rec, mem, space, dxpl, buf.data()) < 0)
+    // Zeroed first: a read that fails part-way leaves the sequences it had already converted
+    // allocated, and reclaiming them must not touch the previous chunk's freed pointers.
+    std::fill(buf.begin(), buf.end(), Record{});
+    if (H5Dread(ds, rec, mem, space, dxpl, buf.data()) < 0) {
+      H5Dvlen_reclaim(rec, mem, H5P_DEFAULT, buf.data());
       throw std::runtime_error("HDF5: reading acquisitions " + std::to_string(start) + ".." +
                                std::to_string(start + count - 1) +
                                " failed (truncated or corrupt file)");
+    }
     try {
       for (hsize_t i = 0; i < count; ++i)
         visit(std::uint32_t(start + i), buf[i].head,
