@@ -30,11 +30,13 @@ pmc_phase asan build 1500 cmake --build build/asan -j "$PMC_JOBS" --target pmcsi
 not_built="$(for t in $e2e_suites; do printf '|%s_NOT_BUILT' "$t"; done)"
 heavy_re="^($(IFS='|'; echo "${!HEAVY[*]}" | sed 's/\./\\./g')$not_built)\$"
 e2e_reason="label e2e: heavy end to end, run in the ci stage only"
-# The e2e tests are counted as skipped from the ci stage's build, which has every suite.
-for dir in build/ci/tests/*/; do
-  [[ -f "$dir/CTestTestfile.cmake" ]] && pmc_record_excluded asan "$dir" -L '^e2e$' "$e2e_reason"
-done
-[[ -d build/ci/tests ]] || echo "asan: no build/ci: the e2e tests left out here are not counted"
+# The e2e tests are counted as skipped from the ci stage's build, which has every suite (from its
+# top folder: ctest matches labels there, not in a test subfolder).
+if [[ -f build/ci/CTestTestfile.cmake ]]; then
+  pmc_record_excluded asan build/ci -L '^e2e$' "$e2e_reason"
+else
+  echo "asan: no build/ci: the e2e tests left out here are not counted"
+fi
 test_budget="${PMC_CI_BUDGET_asan_test:-1200}"
 test_end=$((SECONDS + test_budget))
 failed=()

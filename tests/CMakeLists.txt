@@ -9,18 +9,20 @@ set(ENV{PMC_SOURCE_DIR} [==[${PROJECT_SOURCE_DIR}]==])
 set(ENV{PMC_BINARY_DIR} [==[${PROJECT_BINARY_DIR}]==])
 ")
 # pmc_add_test_suite(NAME [E2E] SOURCES ... LIBS ...): one googletest binary per area. Its tests
-# carry the label NAME; with E2E also the label `e2e`: heavy end-to-end tests (whole reproduce runs,
-# full-size scans, several real processes), run by the ci stage and left out of the sanitizer stages
-# (docs/RELIABILITY.md, "CI shape"). The E2E suites are listed in the build folder's e2e-suites.txt.
-# Their tests run alone (RUN_SERIAL): they time real processes against the wall clock (the
-# real-time loop's misses and ages), which a concurrent test on the same 2 cores would skew.
+# carry the label NAME; with E2E instead the label `e2e`: heavy end-to-end tests (whole reproduce
+# runs, full-size scans, several real processes), run by the ci stage and left out of the sanitizer
+# stages (docs/RELIABILITY.md, "CI shape"). One label each: gtest_discover_tests flattens a
+# list-valued property into set_tests_properties' arguments. The E2E suites are listed in the build
+# folder's e2e-suites.txt. Their tests run alone (RUN_SERIAL): they time real processes against the
+# wall clock (the real-time loop's misses and ages), which a concurrent test on the same 2 cores
+# would skew.
 set_property(GLOBAL PROPERTY PMC_E2E_SUITES "")
 function(pmc_add_test_suite name)
   cmake_parse_arguments(A "E2E" "" "SOURCES;LIBS" ${ARGN})
-  set(labels ${name})
+  set(label ${name})
   set(serial FALSE)
   if(A_E2E)
-    list(APPEND labels e2e)
+    set(label e2e)
     set(serial TRUE)
     set_property(GLOBAL APPEND PROPERTY PMC_E2E_SUITES ${name})
   endif()
@@ -34,7 +36,7 @@ function(pmc_add_test_suite name)
   pmc_set_warnings(${name})
   add_dependencies(${name} pmcsim)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${labels}" RUN_SERIAL ${serial})
+    PROPERTIES LABELS ${label} RUN_SERIAL ${serial})
 endfunction()
 
 foreach(area core firmware board phantoms tracker seqsim recon loop cli experiments reproduce e2e realtime reference)
