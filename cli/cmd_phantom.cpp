@@ -100,6 +100,7 @@ template <class F>
 void parallel_slices(int nz, int threads, const F& body) {
   const int n = std::clamp(threads, 1, std::max(1, nz));
   std::vector<std::thread> pool;
+  pool.reserve(std::size_t(n));
   for (int t = 0; t < n; ++t) pool.emplace_back([&, t] { body(nz * t / n, nz * (t + 1) / n); });
   for (auto& th : pool) th.join();
 }

@@ -38,6 +38,7 @@ class Child {
     if (::pipe2(fds, O_CLOEXEC) != 0) return;
     const int err_fd = ::open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     std::vector<char*> args;
+    args.reserve(argv.size() + 1);
     for (auto& a : argv) args.push_back(a.data());
     args.push_back(nullptr);
     const pid_t parent = ::getpid();

@@ -179,9 +179,8 @@ int ScanRunner::index_of(const std::string& label) const {
 }
 
 bool ScanRunner::reused_later(int i) const {
-  for (const auto& other : records_)
-    if (other.reuse_of == i && !other.done) return true;
-  return false;
+  return std::ranges::any_of(records_,
+                             [i](const auto& other) { return other.reuse_of == i && !other.done; });
 }
 
 ScanResult ScanRunner::run(const std::string& label, const phantoms::Phantom& phantom,

@@ -105,10 +105,10 @@ Eigen::Quaterniond to_quat(const std::array<float, 4>& q) {
 
 VirtualTrackerSource::VirtualTrackerSource(PacketProducer producer, VirtualTrackerSettings settings)
     : producer_(std::move(producer)),
-      settings_(settings),
-      parser_(settings.format),
-      store_(settings.stale_timeout_s),
-      rng_(settings.seed * 0x9E3779B97F4A7C15ull + 17) {}
+      settings_(std::move(settings)),
+      parser_(settings_.format),
+      store_(settings_.stale_timeout_s),
+      rng_(settings_.seed * 0x9E3779B97F4A7C15ull + 17) {}
 
 void VirtualTrackerSource::corrupt(WirePacket& p) {
   if (settings_.link.byte_error_rate <= 0) return;
