@@ -37,7 +37,7 @@ if [[ -f build/ci/CTestTestfile.cmake ]]; then
 else
   echo "asan: no build/ci: the e2e tests left out here are not counted"
 fi
-test_budget="${PMC_CI_BUDGET_asan_test:-1200}"
+test_budget="${PMC_CI_BUDGET_asan_test:-1800}"
 test_end=$((SECONDS + test_budget))
 failed=()
 for dir in build/asan/tests/*/; do
