@@ -15,6 +15,9 @@ declare -A HEAVY=(
   [Scanner.CoilMapsSmoothAndNonZeroOverThePineapple]="full-size coil maps on a fine grid; coil maps also in Effects.CoilsAgainstDirectSummationWithContinuousMotion and Scanner.B1AndShimWithinStatedRanges"
   [Pineapple.RasterEqualsBruteForceSupersampling]="a brute-force supersampled reference raster; the rasteriser also in Rasterize.* and Pineapple.RotatedGridMatchesPointwiseLabels"
   [Gradnl.PineappleWithAllEffectsButB0AgainstDirectSummation]="pineapple direct-summation reference, 235 s under ASan (passed 2026-12-12); the gradnl warp also in Gradnl.StationaryAgainstDirectSummation and Gradnl.RotatedMovingScanAgainstDirectSummation"
+  [BakeStaticPose.GradientNonlinearityWithABakedPose]="116 s under ASan (passed 2026-12-25); a baked pose also in BakeStaticPose.HeldObliqueScanMatchesDirectSummation, the gradnl warp in Gradnl.StationaryAgainstDirectSummation"
+  [TimeNodes.B0AndCoilsAgainstDirectSummationWithContinuousMotion]="96 s under ASan (passed 2026-12-25); time nodes with coils also in TimeNodes.CoilsAgainstDirectSummationWithContinuousMotion, the B0 terms in CliFieldMaps.AreTheEnginesPerVoxelTerms and Effects.B0ImagePhaseErrorSmallIn99PercentOfObjectVoxels"
+  [ObjectCache.OtherRasterInputsMissAndStayExact]="58 s under ASan (passed 2026-12-25); the cache also in ObjectCache.SecondScanOnTheSameGridReusesTheObjectBitForBit"
   [Gradnl.PineappleWithB0IsAtTheB0QuadratureFloor]="pineapple direct-summation reference with B0, 282 s under ASan against the 300 s test timeout (passed 2026-12-12); gradnl with the dipole maps runs under ASan in no smaller test yet"
 )
 cmake --preset asan >/dev/null
