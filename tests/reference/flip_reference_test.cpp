@@ -126,6 +126,22 @@ struct PoseCase {
   Eigen::Vector3d c, d;
 };
 
+// The call under test: the engine's terms of one voxel of tissue `label` at scanner position
+// x_s (mm), the object at pose pc (x_s = A·(x_o − c) + c + d, A scanner-from-object).
+VoxelTerms engine_terms(const Eigen::Vector3d& x_s, const PoseCase& pc, const Eigen::Vector3d& h,
+                        std::uint16_t label, const phantoms::Phantom& ph,
+                        const phantoms::ScannerGeometry& scanner, const Protocol& p,
+                        const Effects& fx) {
+  OneVoxel one(x_s, pc.A, pc.c, pc.d, h, label);
+  VoxelPhysics phys(one.obj, ph, scanner, p, fx, 1, pc.c);
+  phantoms::Pose pose;
+  pose.q_scanner_from_object = Eigen::Quaterniond(pc.A);
+  pose.d_mm = pc.d;
+  VoxelTerms out;
+  phys.terms(0, phys.frame(pose), 0, 1, out);
+  return out;
+}
+
 std::vector<PoseCase> pose_cases() {
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(30 * kDeg, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
@@ -178,13 +194,7 @@ TEST(FlipReference, SlabAndB1AmplitudePerPositionAgainstDocumentedModel) {
         const phantoms::Tissue& t = ph.tissues[label];
         const double nominal = spoiled_gre_recursion(p.flip_deg * kDeg, p.tr_ms, t.t1_ms).signal;
         for (const Eigen::Vector3d& x_s : xs) {
-          OneVoxel one(x_s, pc.A, pc.c, pc.d, h, label);
-          VoxelPhysics phys(one.obj, ph, scanner, p, fx, 1, pc.c);
-          phantoms::Pose pose;
-          pose.q_scanner_from_object = Eigen::Quaterniond(pc.A);
-          pose.d_mm = pc.d;
-          VoxelTerms out;
-          phys.terms(0, phys.frame(pose), 0, 1, out);
+          const VoxelTerms out = engine_terms(x_s, pc, h, label, ph, scanner, p, fx);
           const double b1 = documented_b1(x_s, gradient);
           const double ratio =
               spoiled_gre_recursion(p.flip_deg * kDeg * b1, p.tr_ms, t.t1_ms).signal / nominal;
@@ -255,13 +265,7 @@ TEST(FlipReference, SlabEdgeIntegralMatchesTheExactFractionAtEveryPose) {
     for (int i = 0; i < int(std::lround(6 / dz)); ++i) {
       const double z = e - 3 + (i + 0.5) * dz;  // midpoints of [e − 3, e + 3]
       const Eigen::Vector3d x_s(20, -10, z);
-      OneVoxel one(x_s, pc.A, pc.c, pc.d, h, 2);
-      VoxelPhysics phys(one.obj, ph, scanner, p, fx, 1, pc.c);
-      phantoms::Pose pose;
-      pose.q_scanner_from_object = Eigen::Quaterniond(pc.A);
-      pose.d_mm = pc.d;
-      VoxelTerms out;
-      phys.terms(0, phys.frame(pose), 0, 1, out);
+      const VoxelTerms out = engine_terms(x_s, pc, h, 2, ph, scanner, p, fx);
       engine += double(out.amp) * dz;
       exact += exact_slab_fraction(z, pc.A, h, p.slab_mm) * dz;
     }
