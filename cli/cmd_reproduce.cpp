@@ -29,8 +29,8 @@ const char* kUsage =
     "round trips,\n"
     "default the recorded data/query_delay_us.csv; `pmcsim query --record-delays` writes one).\n"
     "`all` first measures the loop with real processes (device --realtime -> pty -> tracker, a\n"
-    "real-time TR loop of 7296 TRs, 1024 with --quick, and 10000 queries): summary.csv's loop_* "
-    "keys.\n"
+    "real-time TR loop of 7296 TRs, 1024 with --quick, --loop-trs N to choose, and 10000\n"
+    "queries): summary.csv's loop_* keys.\n"
     "Registrations, comparisons and plots of finished scans, and the ablation's TR loops, run on "
     "an\n"
     "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
@@ -91,6 +91,12 @@ int run_reproduce(pmc::cli::Args& args) {
   if (auto l = args.get("--levels")) o.fig9_levels = parse_levels(*l);
   if (auto t = args.get("--tests")) o.fig8_tests = parse_tests(*t);
   if (auto f = args.get("--query-delays")) o.query_delays = pmc::loop::read_query_delays(*f);
+  if (args.get("--loop-trs")) {
+    const long n = args.get_int("--loop-trs", 7296);
+    if (n < 100 || n > 1000000)
+      throw pmc::bad_input("reproduce: --loop-trs=" + std::to_string(n) + " must be in 100..1000000");
+    o.loop_trs = int(n);
+  }
   if (args.get("--node-spacing-deg"))
     o.node_spacing_deg = args.get_double("--node-spacing-deg", 4.0);
   if (args.get("--node-tolerance-deg"))
@@ -167,7 +173,7 @@ int run_reproduce(pmc::cli::Args& args) {
     // On quiet cores, before any engine work: the loop with real processes (measured, reported
     // beside the model's values; a failure is reported, not fatal).
     LoopMeasureOptions lo;
-    lo.trs = o.quick ? 1024 : 7296;
+    lo.trs = o.loop_trs.value_or(o.quick ? 1024 : 7296);
     lo.seed = o.seed;
     if (const char* exe = std::getenv("PMCSIM_LOOP_EXE")) lo.pmcsim_exe = exe;  // default: this one
     std::fprintf(stderr, "reproduce: measuring the loop (real processes, %d TRs)\n", lo.trs);

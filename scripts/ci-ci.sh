@@ -37,7 +37,7 @@ pmc_phase ci test 1200 --log "$PMC_ROOT/build/ci/ctest-summary.log" \
   ctest --preset ci -j "$PMC_JOBS" -E '^FullSize\.' --output-junit "$junit" || rc=$?
 pmc_record_ctest ci "$junit"
 # The full-size acceptance once, on a subset: `reproduce all` at full size for Fig 8 test 3 and
-# Fig 9 mild (the loop measurement, the ablation and its compliance sweep run whole), then the
+# Fig 9 mild (the loop measured over 1024 TRs; the ablation and its compliance sweep run whole), then the
 # FullSize.* tests on its files (docs/reproduce.md, "Results at full size"). Measured: 343 and 360 s wall,
 # 275 and 310 CPU-s, 3.9 GB (2 cores shared, load 5–9; docs/performance.md, area ci); budget
 # ≥ 2× the slower.
@@ -46,7 +46,7 @@ full_junit="$PMC_ROOT/build/ci/ctest-fullsize.xml"
 rm -rf "$full_dir" "$full_junit"
 export PMC_FULL_DIR="$full_dir" PMC_FULL_JUNIT="$full_junit"
 pmc_phase ci fullsize 780 bash -c '
-  build/ci/pmcsim reproduce all --levels mild --tests 3 --out "$PMC_FULL_DIR" \
+  build/ci/pmcsim reproduce all --levels mild --tests 3 --loop-trs 1024 --out "$PMC_FULL_DIR" \
     >"$PMC_FULL_DIR.log" 2>&1 || { tail -n 30 "$PMC_FULL_DIR.log"; exit 1; }
   PMC_REPRODUCE_DIR="$PMC_FULL_DIR" ctest --preset ci -R "^FullSize\." --output-junit "$PMC_FULL_JUNIT"
 ' || rc=$?

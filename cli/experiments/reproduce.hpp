@@ -32,6 +32,8 @@ struct ReproduceOptions {
   std::vector<std::string> fig9_levels{"mild", "moderate", "strong",
                                        "severe"};  // --levels (studies)
   std::vector<int> fig8_tests{0, 1, 2, 3, 4};      // --tests (studies)
+  // The measured loop's real-time TRs (--loop-trs); unset: 7296 (the fig9 scan), 1024 with --quick.
+  std::optional<int> loop_trs;
   // The virtual clock's query delays (--query-delays FILE); null: the recorded distribution.
   loop::DelaySamples query_delays;
 };

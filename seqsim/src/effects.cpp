@@ -8,7 +8,7 @@ namespace pmc::seqsim {
 
 Effects Effects::all() {
   Effects e;
-  e.coils = e.b0 = e.b1 = e.slab = e.noise = e.t2star = true;
+  e.coils = e.b0 = e.b1 = e.slab = e.noise = e.t2star = e.spinhistory = true;
   return e;
 }
 
@@ -39,10 +39,12 @@ Effects Effects::parse(const std::string& spec) {
       e.t2star = true;
     else if (item == "gradnl")
       e.gradnl = true;
+    else if (item == "spinhistory")
+      e.spinhistory = true;
     else
       throw bad_input("effects: '" + item + "' in '" + spec +
                       "' is not an effect (expected all, none or a list of "
-                      "all,coils,b0,b1,slab,noise,t2star,gradnl)");
+                      "all,coils,b0,b1,slab,noise,t2star,gradnl,spinhistory)");
   }
   return e;
 }
@@ -61,7 +63,21 @@ std::string Effects::str() const {
   add(noise, "noise");
   add(t2star, "t2star");
   add(gradnl, "gradnl");
+  add(spinhistory, "spinhistory");
   return s.empty() ? "none" : s;
+}
+
+unsigned Effects::depends() const {
+  // coils, b1, b0 (shim and the orientation of B0), gradnl: where the voxel is in the scanner.
+  // slab: its position along the slab-select direction, which the sequence rotates with G.
+  // t2star: the decay along the readout. spinhistory: the voxel's flips at every earlier
+  // excitation (through b1 and slab, which add their own dependences).
+  unsigned d = 0;
+  if (coils || b0 || b1 || gradnl) d |= kDependsPose;
+  if (slab) d |= kDependsPose | kDependsGradientFrame;
+  if (t2star || b0) d |= kDependsReadoutTime;
+  if (spinhistory) d |= kDependsHistory;
+  return d;
 }
 
 double steady_state_signal(const phantoms::Tissue& t, const Protocol& p, double b1_scale) {

@@ -18,6 +18,7 @@
 #include "pmc/seqsim/object_cache.hpp"
 #include "separable.hpp"
 #include "sim_frame.hpp"
+#include "spin_history.hpp"
 #include "stage.hpp"
 #include "time_nodes.hpp"
 
@@ -40,6 +41,11 @@ std::string stage_text(const EngineStats& st) {
                 st.cpu_fft, st.seconds_gather, st.cpu_gather);
   std::string text = buf;
   if (st.object_reused) text += " (object reused)";
+  if (st.cpu_history > 0 || st.seconds_history > 0) {
+    std::snprintf(buf, sizeof buf, ", spin history nodes %.2f/%.2f (%d nodes, max deviation %.3g)",
+                  st.seconds_history, st.cpu_history, st.history_nodes, st.history_max_deviation);
+    text += buf;
+  }
   if (st.cpu_gradnl > 0 || st.seconds_gradnl > 0) {
     std::snprintf(buf, sizeof buf, ", gradnl warp %.2f/%.2f", st.seconds_gradnl, st.cpu_gradnl);
     text += buf;
@@ -82,7 +88,13 @@ struct NodeRun {
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
   detail::SeparableNode*
       separable;  // non-null: every line runs along the object's x axis (separable.hpp)
+  detail::SpinHistory* history;  // null without spin history
   detail::NodeWeights weights{};      // reused by every node
+  // Spin history: the flips of the previous and this node's frame, the factors of this node.
+  std::array<detail::Flips, 2> flips{};
+  int flips_cur = 0;
+  std::vector<float> factors{}, mapped{};
+  std::vector<std::int32_t> dense_truth{};
   std::vector<std::int32_t> dense{};  // fine voxel → active index of dense_of (detail::dense_index)
   const FineObject* dense_of = nullptr;
 
@@ -134,9 +146,34 @@ struct NodeRun {
     }
     return true;
   }
+  // The history's factor per active voxel at node i (advanced from node i−1), or null.
+  const float* history_at(size_t i, const PoseFrame& f, const VoxelPhysics& node_physics) {
+    if (!history) return nullptr;
+    const ScanPlan& plan = *targets.front().plan;
+    if (i == 0) {
+      history->flips(f, flips[0]);
+      history->start(flips[0], plan.protocol.start, plan.protocol.dummy_trs);
+      flips_cur = 0;
+    } else {
+      const bool same = nodes.frame_line[i] == nodes.frame_line[i - 1];
+      const int prev = flips_cur;
+      if (!same) {
+        flips_cur = 1 - flips_cur;
+        history->flips(f, flips[size_t(flips_cur)]);
+      }
+      detail::advance_history(plan, nodes, i - 1, flips[size_t(prev)], flips[size_t(flips_cur)],
+                              *history);
+    }
+    history->factors(flips[size_t(flips_cur)], factors);
+    if (&node_physics.object() == &physics.object()) return factors.data();
+    // gradnl: the apparent object's voxel takes the history of the voxel its signal comes from.
+    if (dense_truth.empty()) detail::dense_index(physics.object(), dense_truth);
+    detail::map_history(physics.object(), dense_truth, node_physics.object(), factors, mapped);
+    return mapped.data();
+  }
   void node(size_t i) {
     const ScanPlan& plan = *targets.front().plan;
-    const PoseFrame f = physics.frame(plan.lines[size_t(nodes.lines[i])].pose);
+    const PoseFrame f = detail::node_frame(plan, nodes, i, physics);
     const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
     // Lines after this node's own still wait for the next node's share.
     const int final_lines =
@@ -148,8 +185,9 @@ struct NodeRun {
     }
     {
       Stage s(st.seconds_fill, st.cpu_fill);
+      const float* h = history_at(i, f, *node_physics);
       detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads,
-                           weights);
+                           weights, h);
       if (gradnl ||
           dense_of != &node_physics->object()) {  // gradnl's apparent object changes per node
         detail::dense_index(node_physics->object(), dense);
@@ -187,6 +225,16 @@ struct NodeRun {
   }
 };
 
+// The node rule of these plans: the engine's options, and the slab frame when the slab follows G
+// and reaches the object (margin: a fine voxel's half diagonal and half extent at the 2 mm cap).
+detail::NodeRule node_rule_for(const std::vector<const ScanPlan*>& plans,
+                               const phantoms::Phantom& phantom, const EngineOptions& o) {
+  detail::NodeRule rule = detail::node_rule(o);
+  rule.slab_frame =
+      o.effects.slab && detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
+  return rule;
+}
+
 std::string grid_text(const std::array<int, 3>& n) {
   return std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" + std::to_string(n[2]);
 }
@@ -216,6 +264,60 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
           " of a shared simulation differs from plan 0 in protocol, encoding or poses (only the "
           "gradient rotations may differ)");
   }
+}
+
+// Plans that differ in G cannot share a node's weights when an effect depends on G and reaches
+// the object (the slab, followed by the spin history: its profile lies along G·ẑ).
+bool needs_own_nodes(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                     const EngineOptions& o) {
+  if (!(o.effects.depends() & kDependsGradientFrame)) return false;
+  bool same_g = true;
+  for (size_t j = 1; j < plans.size() && same_g; ++j)
+    for (size_t l = 0; l < plans[0]->lines.size() && same_g; ++l)
+      same_g = plans[j]->lines[l].G == plans[0]->lines[l].G;
+  if (same_g) return false;
+  return o.effects.slab &&
+         detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
+}
+
+std::vector<KSpace> simulate_each(const std::vector<const ScanPlan*>& plans,
+                                  const phantoms::Phantom& phantom,
+                                  const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
+                                  EngineStats* stats) {
+  // One fine grid for all of them, as a shared run would use.
+  EngineOptions each = o;
+  each.fine_grid = fine_grid_for(plans, phantom, scanner, o);
+  if (o.progress)
+    o.progress("engine: the slab follows each plan's G and reaches the object: " +
+               std::to_string(plans.size()) + " plans simulated one by one");
+  std::vector<KSpace> out;
+  EngineStats total;
+  for (size_t j = 0; j < plans.size(); ++j) {
+    EngineStats st;
+    out.push_back(std::move(simulate_shared({plans[j]}, phantom, scanner, each, &st).front()));
+    if (j == 0) {
+      total = st;
+    } else {
+      total.n_nodes += st.n_nodes;
+      total.history_nodes += st.history_nodes;
+      total.history_max_deviation = std::max(total.history_max_deviation, st.history_max_deviation);
+      for (auto [sum, add] : {std::pair{&total.seconds_raster, st.seconds_raster},
+                              {&total.cpu_raster, st.cpu_raster},
+                              {&total.seconds_fill, st.seconds_fill},
+                              {&total.cpu_fill, st.cpu_fill},
+                              {&total.seconds_fft, st.seconds_fft},
+                              {&total.cpu_fft, st.cpu_fft},
+                              {&total.seconds_gather, st.seconds_gather},
+                              {&total.cpu_gather, st.cpu_gather},
+                              {&total.seconds_history, st.seconds_history},
+                              {&total.cpu_history, st.cpu_history},
+                              {&total.seconds_gradnl, st.seconds_gradnl},
+                              {&total.cpu_gradnl, st.cpu_gradnl}})
+        *sum += add;
+    }
+  }
+  if (stats) *stats = total;
+  return out;
 }
 
 void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
@@ -260,6 +362,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   // The frame to discretise in: the object frame, or the plans' one static pose baked into the
   // phantom.
   const detail::SimFrame frame(plans, phantom_in, scanner, o);
+  if (plans.size() > 1 && needs_own_nodes(frame.plans(), frame.phantom(), o))
+    return simulate_each(plans, phantom_in, scanner, o, stats);
   const phantoms::Phantom& phantom = frame.phantom();
   const ScanPlan& plan = *frame.plans().front();
   const Protocol& p = plan.protocol;
@@ -275,11 +379,20 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   const ScanObject scan = scan_object(plan, phantom, scanner, o, grid, channels, !frame.baked());
   const VoxelPhysics& physics = scan.physics;
   st.object_reused = scan.reused;
-  const PoseFrame ref = physics.frame(plan.lines.front().pose);
+  const PoseFrame ref = physics.frame(plan.lines.front().pose, plan.lines.front().G);
   raster.reset();
   const Segments seg = detail::make_segments(p, simulated_segments(o));
-  const detail::TimeNodes nodes =
-      detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  detail::TimeNodes nodes = detail::make_time_nodes(plan, node_rule_for(frame.plans(), phantom, o),
+                                                    o.effects.pose_dependent());
+  std::unique_ptr<detail::SpinHistory> history;
+  if (o.effects.spinhistory) {
+    Stage s(st.seconds_history, st.cpu_history);
+    history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.threads);
+    const size_t pose_nodes = nodes.lines.size();
+    nodes = detail::add_history_nodes(plan, nodes, *history, physics, o.history_tolerance,
+                                      &st.history_max_deviation);
+    st.history_nodes = int(nodes.lines.size() - pose_nodes);
+  }
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
   // separable path, which needs no oversampled grid (separable.hpp).
   const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
@@ -314,7 +427,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   std::unique_ptr<detail::GradnlWarp> gradnl;
   if (o.effects.gradnl && scanner.gradnl_strength != 0)
     gradnl = std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.threads);
-  NodeRun run{targets, physics, o, seg, chunks, nufft, st, nodes, gradnl.get(), sep.get()};
+  NodeRun run{targets, physics, o,          seg,      chunks,         nufft,
+              st,      nodes,   gradnl.get(), sep.get(), history.get()};
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
   for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {
@@ -341,9 +455,12 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   return out;
 }
 
-std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o) {
+std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o,
+                                 const phantoms::Phantom* phantom) {
   check_options(o);
-  return detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent()).lines;
+  const detail::NodeRule rule =
+      phantom ? node_rule_for({&plan}, *phantom, o) : detail::node_rule(o);
+  return detail::make_time_nodes(plan, rule, o.effects.pose_dependent()).lines;
 }
 
 bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
@@ -353,10 +470,12 @@ bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
          detail::lines_along_object_x(detail::SimFrame(plans, phantom, scanner, o).plans());
 }
 
-TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o) {
+TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o,
+                                  const phantoms::Phantom* phantom) {
   check_options(o);
-  detail::TimeNodes nodes =
-      detail::make_time_nodes(plan, detail::node_rule(o), o.effects.pose_dependent());
+  const detail::NodeRule rule =
+      phantom ? node_rule_for({&plan}, *phantom, o) : detail::node_rule(o);
+  detail::TimeNodes nodes = detail::make_time_nodes(plan, rule, o.effects.pose_dependent());
   TimeNodeSummary out;
   for (int l = 0; l < int(plan.lines.size()); ++l) {
     const int g = detail::gathers_of(nodes, l);

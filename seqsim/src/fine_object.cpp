@@ -31,6 +31,44 @@ phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& 
   return phantoms::Grid3::centred(n, h, box.center());
 }
 
+namespace {
+// Each tissue's share of every active voxel's m0: one raster per tissue of the steady-state value
+// of that tissue alone (the raster is linear in the values; the same partial-volume rule).
+void history_shares(const phantoms::Phantom& phantom, const Protocol& p, const EngineOptions& o,
+                    FineObject& obj) {
+  const std::vector<double> values = steady_state_values(phantom, p);
+  const size_t n_active = obj.active.size();
+  std::vector<std::array<float, 2>> best(n_active, {0.0f, 0.0f});
+  obj.history_tissues.assign(n_active, {0, 0});
+  for (size_t t = 0; t < values.size(); ++t) {
+    if (values[t] == 0) continue;
+    std::vector<double> only(values.size(), 0.0);
+    only[t] = values[t];
+    const std::vector<float> m =
+        phantoms::rasterize(phantom, obj.grid, only, o.supersample, true);
+    for (size_t a = 0; a < n_active; ++a) {
+      const float v = std::abs(m[obj.active[a]]);
+      auto& b = best[a];
+      auto& tt = obj.history_tissues[a];
+      if (v > b[0]) {
+        b[1] = b[0], tt[1] = tt[0];
+        b[0] = v, tt[0] = std::uint16_t(t);
+      } else if (v > b[1]) {
+        b[1] = v, tt[1] = std::uint16_t(t);
+      }
+    }
+  }
+  obj.history_share.resize(n_active);
+  for (size_t a = 0; a < n_active; ++a) {
+    const float m0 = std::abs(obj.m0[obj.active[a]]);
+    auto& tt = obj.history_tissues[a];
+    if (best[a][1] == 0) tt[1] = tt[0];
+    obj.history_share[a] = m0 > 0 ? std::clamp(best[a][0] / m0, 0.0f, 1.0f) : 1.0f;
+    if (tt[1] == tt[0]) obj.history_share[a] = 1.0f;
+  }
+}
+}  // namespace
+
 FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phantom,
                              const EngineOptions& o, const phantoms::Grid3& grid) {
   FineObject obj;
@@ -44,6 +82,7 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
   for (size_t v = 0; v < obj.m0.size(); ++v)
     if (obj.m0[v] != 0.0f) obj.active.push_back(std::uint32_t(v));
   if (o.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid, o.threads);
+  if (o.effects.spinhistory) history_shares(phantom, plan.protocol, o, obj);
   return obj;
 }
 
@@ -103,6 +142,7 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
       te_s_(protocol.te_ms * 1e-3),
       flip_rad_(protocol.flip_deg * M_PI / 180),
       slab_mm_(protocol.slab_mm),
+      slab_edge_mm_(protocol.slab_edge_mm),
       coil_maps_(std::move(coil_table)) {
   check_channels(scanner, effects, n_channels);
   for (const auto& t : phantom.tissues) {
@@ -119,12 +159,77 @@ VoxelPhysics VoxelPhysics::with_object(const FineObject& obj) const {
   return p;
 }
 
-PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose) const {
+PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose, const Eigen::Matrix3d& G) const {
   PoseFrame f;
   f.A = pose.q_scanner_from_object.normalized().toRotationMatrix();
   f.shift_mm = centre_mm_ - f.A * centre_mm_ + pose.d_mm;
   f.b_object = f.A.transpose() * scanner_.b0_direction();
+  f.slab_normal_scanner = G.col(2);
+  f.slab_normal_object = f.A.transpose() * f.slab_normal_scanner;
   return f;
+}
+
+double slab_fraction(double z, double half, double slab_mm, double edge_mm) {
+  if (!(edge_mm > 0)) {
+    if (!(half > 0)) return std::abs(z) < 0.5 * slab_mm ? 1.0 : 0.0;
+    return std::clamp((0.5 * slab_mm - std::abs(z)) / (2 * half) + 0.5, 0.0, 1.0);
+  }
+  const double a = 0.5 * (slab_mm - edge_mm), b = 0.5 * (slab_mm + edge_mm);
+  // The antiderivative of the symmetric trapezoid, G(u) = ∫_0^u p for u ≥ 0, odd in z.
+  auto prim = [&](double zz) {
+    const double u = std::abs(zz);
+    const double g = u <= a   ? u
+                     : u >= b ? 0.5 * slab_mm
+                              : a + (u - a) - (u - a) * (u - a) / (2 * edge_mm);
+    return zz < 0 ? -g : g;
+  };
+  if (!(half > 0)) {
+    const double u = std::abs(z);
+    return u <= a ? 1.0 : u >= b ? 0.0 : (b - u) / edge_mm;
+  }
+  return std::clamp((prim(z + half) - prim(z - half)) / (2 * half), 0.0, 1.0);
+}
+
+double VoxelPhysics::flip_scale(std::uint32_t v, const PoseFrame& f) const {
+  if (!effects_.b1 && !effects_.slab) return 1.0;
+  const Eigen::Vector3d x_s = f.A * position_of(v) + f.shift_mm;
+  double scale = effects_.b1 ? scanner_.b1_scale(x_s) : 1.0;
+  if (effects_.slab) scale *= slab_of(x_s, f);
+  return scale;
+}
+
+double VoxelPhysics::steady_amp(std::uint32_t v, const Eigen::Vector3d& x_s,
+                                const PoseFrame& f) const {
+  const std::uint16_t lab = obj_->label[v];
+  double amp = obj_->m0[v];
+  if (effects_.b1 && e1_[lab] > 0)
+    amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst_nominal_[lab];
+  if (effects_.slab) amp *= slab_of(x_s, f);
+  return amp;
+}
+
+double VoxelPhysics::steady_amp(std::uint32_t v, const PoseFrame& f) const {
+  return steady_amp(v, f.A * position_of(v) + f.shift_mm, f);
+}
+
+double VoxelPhysics::slab_of(const Eigen::Vector3d& x_s, const PoseFrame& f) const {
+  // The voxel's extent along the slab normal, then the profile averaged over it.
+  const phantoms::Grid3& g = obj_->grid;
+  const Eigen::Vector3d& n = f.slab_normal_object;
+  const double half = 0.5 * (std::abs(n.x()) * g.spacing_mm.x() +
+                             std::abs(n.y()) * g.spacing_mm.y() + std::abs(n.z()) * g.spacing_mm.z());
+  return slab_fraction(f.slab_normal_scanner.dot(x_s), half, slab_mm_, slab_edge_mm_);
+}
+
+Eigen::Vector3d VoxelPhysics::position_of(std::uint32_t v) const {
+  const FineObject& obj = *obj_;
+  const phantoms::Grid3& g = obj.grid;
+  const int i = int(v % std::uint32_t(g.n[0])),
+            j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+            k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
+  Eigen::Vector3d x_o = g.position_mm(i, j, k);
+  if (!obj.origin_offset_mm.empty()) x_o += obj.origin_offset_mm[v].cast<double>();
+  return x_o;
 }
 
 double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b,
@@ -142,26 +247,11 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b,
 void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc,
                          VoxelTerms& out) const {
   const FineObject& obj = *obj_;
-  const phantoms::Grid3& g = obj.grid;
-  const int i = int(v % std::uint32_t(g.n[0])),
-            j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
-            k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
-  Eigen::Vector3d x_o = g.position_mm(i, j, k);
-  if (!obj.origin_offset_mm.empty()) x_o += obj.origin_offset_mm[v].cast<double>();
-  const Eigen::Vector3d x_s = f.A * x_o + f.shift_mm;
+  const Eigen::Vector3d x_s = f.A * position_of(v) + f.shift_mm;
   const std::uint16_t lab = obj.label[v];
-  double amp = obj.m0[v];
-  if (effects_.b1 && e1_[lab] > 0)
-    amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst_nominal_[lab];
-  if (effects_.slab) {
-    // Ideal profile, partial volume over the voxel's extent along scanner z.
-    const double half =
-        0.5 * (std::abs(f.A(2, 0)) * g.spacing_mm.x() + std::abs(f.A(2, 1)) * g.spacing_mm.y() +
-               std::abs(f.A(2, 2)) * g.spacing_mm.z());
-    const double inside = (0.5 * slab_mm_ - std::abs(x_s.z())) / (2 * half) + 0.5;
-    amp *= std::clamp(inside, 0.0, 1.0);
-  }
-  out.amp = float(amp);
+  // With spin history the flip (B1⁺, slab profile) acts through the magnetisation it leaves
+  // (spin_history.hpp): the amplitude is m0 here and the history's factor multiplies it.
+  out.amp = float(effects_.spinhistory ? double(obj.m0[v]) : steady_amp(v, x_s, f));
   double df = 0;
   if (effects_.b0) {
     const double ppm = dipole_field_ppm(obj.dipole_ppm, v, f.b_object);

@@ -65,7 +65,8 @@ std::vector<Chunk> chunks_of(const ChunkLayout& lay, int channels, int segments)
 }
 
 void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f,
-                  int channels, const Segments& seg, int threads, NodeWeights& out) {
+                  int channels, const Segments& seg, int threads, NodeWeights& out,
+                  const float* history) {
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
   const size_t n_vox = obj.active.size(), S = seg.t_s.size();
@@ -97,7 +98,8 @@ void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFr
       float s0, c0, s1, c1;
       sincosf(float(-2 * M_PI * double(t.df_hz) * t0), &s0, &c0);
       sincosf(float(-2 * M_PI * double(t.df_hz) * seg.step), &s1, &c1);
-      std::complex<double> w = double(t.amp) * decay_t0 * std::complex<double>(c0, s0);
+      const double amp = history ? double(t.amp) * double(history[a]) : double(t.amp);
+      std::complex<double> w = amp * decay_t0 * std::complex<double>(c0, s0);
       const std::complex<double> step = decay_step * std::complex<double>(c1, s1);
       w *= double(nufft.deapod(i, j, k));
       for (size_t s = 0; s < S; ++s, w *= step)

@@ -57,8 +57,11 @@ struct NodeWeights {
   std::vector<std::complex<float>>
       coil;  // [voxel][channel]: a voxel's channels in one or two cache lines
 };
+// history: the spin history's factor per active voxel of physics' object (spin_history.hpp), or
+// null (1).
 void node_weights(const Nufft3& nufft, const VoxelPhysics& physics, const PoseFrame& f,
-                  int channels, const Segments& seg, int threads, NodeWeights& out);
+                  int channels, const Segments& seg, int threads, NodeWeights& out,
+                  const float* history = nullptr);
 // The factor each sample of a line carries besides its kernel sum: the node share, the voxel
 // volume, the raster's voxel filter divided out (voxel_filter at the sample's u) and the phase
 // e^{−i2π(k_S·shift + k_O·centre)}. Along the line u and the phase are linear in the sample index,

@@ -69,7 +69,10 @@ double mean_flesh_signal(const VoxelPhysics& physics, const phantoms::Phantom& p
     physics.terms(v, f, 0, physics.n_channels(), t);
     double rss = 0;
     for (const auto& c : t.coil) rss += double(std::norm(c));
-    sum += std::abs(double(t.amp)) * std::sqrt(rss);
+    // The steady state at this frame (with spin history too: the noise does not follow the
+    // history, and a scan's SD is the same with it on or off).
+    const double amp = physics.effects().spinhistory ? physics.steady_amp(v, f) : double(t.amp);
+    sum += std::abs(amp) * std::sqrt(rss);
     ++count;
   }
   return count ? sum / double(count) : 0.0;

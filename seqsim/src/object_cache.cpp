@@ -68,6 +68,7 @@ std::string object_key(const ScanPlan& plan, const phantoms::Phantom& phantom,
   w.num(o.supersample);
   for (double v : steady_state_values(phantom, plan.protocol)) w.num(v);
   w.num(o.effects.b0 ? 1 : 0);
+  w.num(o.effects.spinhistory ? 1 : 0);  // the tissue shares
   const bool table = o.effects.coils && o.coil_table_mm > 0;
   w.num(table ? 1 : 0);
   if (table) {
@@ -114,7 +115,7 @@ ScanObject scan_object(const ScanPlan& plan, const phantoms::Phantom& phantom,
                VoxelPhysics(*shared.object, phantom, scanner, plan.protocol, o.effects, n_channels,
                             plan.centre_mm, shared.coil_table),
                reused};
-  const PoseFrame ref = s.physics.frame(plan.lines.front().pose);
+  const PoseFrame ref = s.physics.frame(plan.lines.front().pose, plan.lines.front().G);
   s.physics.set_df_ref_hz(
       mean_object_field_hz(*shared.object, ref.b_object, scanner.larmor_hz_per_ppm()));
   return s;

@@ -4,7 +4,8 @@
 
 namespace pmc::seqsim {
 
-KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads) {
+KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads,
+                       const std::vector<float>* history) {
   const Protocol& p = plan.protocol;
   const FineObject& obj = physics.object();
   const auto& g = obj.grid;
@@ -17,10 +18,12 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
     std::vector<std::complex<double>> acc(size_t(nc * nro));
     for (int li = b; li < e; ++li) {
       const LinePlan& l = plan.lines[size_t(li)];
-      const PoseFrame f = physics.frame(l.pose);
+      const PoseFrame f = physics.frame(l.pose, l.G);
       std::fill(acc.begin(), acc.end(), std::complex<double>());
-      for (std::uint32_t v : obj.active) {
+      for (size_t a = 0; a < obj.active.size(); ++a) {
+        const std::uint32_t v = obj.active[a];
         physics.terms(v, f, 0, nc, t);
+        if (history) t.amp *= (*history)[size_t(li) * obj.active.size() + a];
         const int i = int(v % std::uint32_t(g.n[0])),
                   j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                   k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));

@@ -29,29 +29,64 @@ bool within(const ScanPlan& plan, int l, const Eigen::Quaterniond& q, const Eige
   return angle_between(q, q_of(plan, l)) <= tol_rad && (d - d_of(plan, l)).norm() <= tol_mm;
 }
 
+// The slab frame of line l (NodeRule::slab_frame): its normal in the object frame and its offset.
+struct SlabFrame {
+  Eigen::Vector3d n;
+  double offset;
+};
+SlabFrame slab_of(const ScanPlan& plan, int l) {
+  const LinePlan& line = plan.lines[size_t(l)];
+  const Eigen::Matrix3d A = q_of(plan, l).toRotationMatrix();
+  const Eigen::Vector3d n_s = line.G.col(2);
+  return {A.transpose() * n_s, n_s.dot(plan.centre_mm - A * plan.centre_mm + line.pose.d_mm)};
+}
+double angle_of(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+bool slab_within(const SlabFrame& a, const SlabFrame& b, double tol_rad, double tol_mm) {
+  return angle_of(a.n, b.n) <= tol_rad && std::abs(a.offset - b.offset) <= tol_mm;
+}
+
 // The pose segment a → b, in units of the tolerance (rotation vector relative to R_a, translation).
 struct Segment {
   Eigen::Quaterniond qa;
   Eigen::Vector3d da, r_rad, t_mm;
   double tol_rad, tol_mm;
+  bool slab;
+  SlabFrame sa{}, sb{};
   Segment(const ScanPlan& plan, int a, int b, const NodeRule& rule)
       : qa(q_of(plan, a)),
         da(d_of(plan, a)),
         tol_rad(rule.tolerance_deg * kRad),
-        tol_mm(rule.tolerance_mm) {
+        tol_mm(rule.tolerance_mm),
+        slab(rule.slab_frame) {
     r_rad = rotation_vector(qa.conjugate() * q_of(plan, b));
     t_mm = d_of(plan, b) - da;
+    if (slab) sa = slab_of(plan, a), sb = slab_of(plan, b);
   }
   // The line's pose projected onto the segment, clamped to [0, 1] (0 when the segment is a point).
   double lambda(const ScanPlan& plan, int l) const {
     const Eigen::Vector3d r = rotation_vector(qa.conjugate() * q_of(plan, l)),
                           t = d_of(plan, l) - da;
-    const double along = r.dot(r_rad) / (tol_rad * tol_rad) + t.dot(t_mm) / (tol_mm * tol_mm),
-                 length2 = r_rad.squaredNorm() / (tol_rad * tol_rad) +
-                           t_mm.squaredNorm() / (tol_mm * tol_mm);
+    double along = r.dot(r_rad) / (tol_rad * tol_rad) + t.dot(t_mm) / (tol_mm * tol_mm),
+           length2 =
+               r_rad.squaredNorm() / (tol_rad * tol_rad) + t_mm.squaredNorm() / (tol_mm * tol_mm);
+    if (slab) {  // the normal's change (small angles: the chord) and the offset's, likewise
+      const SlabFrame sl = slab_of(plan, l);
+      const Eigen::Vector3d dn = sb.n - sa.n;
+      const double doff = sb.offset - sa.offset;
+      along += (sl.n - sa.n).dot(dn) / (tol_rad * tol_rad) +
+               (sl.offset - sa.offset) * doff / (tol_mm * tol_mm);
+      length2 += dn.squaredNorm() / (tol_rad * tol_rad) + doff * doff / (tol_mm * tol_mm);
+    }
     return length2 > 0 ? std::clamp(along / length2, 0.0, 1.0) : 0.0;
   }
   bool holds(const ScanPlan& plan, int l, double lam) const {
+    if (slab) {
+      const SlabFrame at{((1 - lam) * sa.n + lam * sb.n).normalized(),
+                         (1 - lam) * sa.offset + lam * sb.offset};
+      if (!slab_within(at, slab_of(plan, l), tol_rad, tol_mm)) return false;
+    }
     return within(plan, l, qa * from_rotation_vector(lam * r_rad), da + lam * t_mm, tol_rad,
                   tol_mm);
   }
@@ -74,6 +109,11 @@ bool interpolates(const ScanPlan& plan, int a, int b, const NodeRule& r) {
       if (!within(plan, l, seg.qa.slerp(lam, qb), (1 - lam) * seg.da + lam * d_of(plan, b),
                   seg.tol_rad, seg.tol_mm))
         return false;
+      if (r.slab_frame &&
+          !slab_within({((1 - lam) * seg.sa.n + lam * seg.sb.n).normalized(),
+                        (1 - lam) * seg.sa.offset + lam * seg.sb.offset},
+                       slab_of(plan, l), seg.tol_rad, seg.tol_mm))
+        return false;
     }
   }
   return true;
@@ -81,7 +121,9 @@ bool interpolates(const ScanPlan& plan, int a, int b, const NodeRule& r) {
 
 bool within_spacing(const ScanPlan& plan, int a, int b, const NodeRule& r) {
   return angle_between(q_of(plan, a), q_of(plan, b)) <= r.spacing_deg * kRad &&
-         (d_of(plan, b) - d_of(plan, a)).norm() <= r.spacing_mm;
+         (d_of(plan, b) - d_of(plan, a)).norm() <= r.spacing_mm &&
+         (!r.slab_frame ||
+          slab_within(slab_of(plan, a), slab_of(plan, b), r.spacing_deg * kRad, r.spacing_mm));
 }
 
 // Time rule: the last line within the spacing of node i, moved earlier (bisection) until the
@@ -154,6 +196,51 @@ double snap(double lam) {
 
 }  // namespace
 
+bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
+                         const phantoms::Phantom& phantom, double margin_mm) {
+  std::vector<const phantoms::Primitive*> prims;
+  for (const auto& prim : phantom.primitives) {
+    const auto t = size_t(prim.tissue);
+    if (t < phantom.tissues.size() && phantom.tissues[t].pd == 0) continue;  // no signal
+    prims.push_back(&prim);
+  }
+  for (const ScanPlan* plan : plans) {
+    const double flat = 0.5 * (plan->protocol.slab_mm - plan->protocol.slab_edge_mm) - margin_mm;
+    if (flat <= 0) return true;
+    const LinePlan* last = nullptr;
+    for (const LinePlan& l : plan->lines) {
+      if (last && l.G == last->G &&
+          l.pose.q_scanner_from_object.coeffs() == last->pose.q_scanner_from_object.coeffs() &&
+          l.pose.d_mm == last->pose.d_mm)
+        continue;
+      last = &l;
+      const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
+      const Eigen::Vector3d n = l.G.col(2),
+                            shift = plan->centre_mm - A * plan->centre_mm + l.pose.d_mm;
+      for (const phantoms::Primitive* prim : prims) {
+        // The support of the posed primitive along n: n·centre ± the local shape's support.
+        const Eigen::Vector3d u = (A * prim->R_object_from_local).transpose() * n;
+        const Eigen::Vector3d& a = prim->semi_axes_mm;
+        double reach = 0;
+        switch (prim->kind) {
+          case phantoms::ShapeKind::kEllipsoid:
+            reach = a.cwiseProduct(u).norm();
+            break;
+          case phantoms::ShapeKind::kBox:
+            reach = a.cwiseProduct(u).cwiseAbs().sum();
+            break;
+          case phantoms::ShapeKind::kCylinder:
+            reach = std::hypot(a.x() * u.x(), a.y() * u.y()) + a.z() * std::abs(u.z());
+            break;
+        }
+        const double centre = n.dot(A * prim->centre_mm + shift);
+        if (std::abs(centre) + reach > flat) return true;
+      }
+    }
+  }
+  return false;
+}
+
 NodeRule node_rule(const EngineOptions& o) {
   return {o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm,
           o.node_interpolation};
@@ -164,10 +251,14 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
   TimeNodes out;
   out.lines = {0};
   out.next.assign(size_t(n), 0.0);
+  out.frame_line = {0};
   if (!pose_dependent || n <= 1) return out;
   bool still = true;
   for (int l = 1; l < n && still; ++l)
-    still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad, r.tolerance_mm);
+    still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad,
+                   r.tolerance_mm) &&
+            (!r.slab_frame || slab_within(slab_of(plan, 0), slab_of(plan, l),
+                                          r.tolerance_deg * kRad, r.tolerance_mm));
   if (still) return out;  // one set of weights
   for (int i = 0; i < n - 1;) {
     const int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, i, r)
@@ -178,6 +269,8 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
           snap(r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l)
                                                           : time_lambda(plan, i, j, l));
     out.lines.push_back(j);
+    out.frame_line.push_back(j);
+    out.by_time.push_back(0);
     i = j;
   }
   return out;

@@ -12,8 +12,10 @@
 // tolerance bounds the miss of the pose interpolated linearly in time (nodes also at the start and
 // end of every ramp).
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <vector>
 
+#include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim::detail {
@@ -22,12 +24,22 @@ struct NodeRule {
   double spacing_deg, spacing_mm;      // largest pose change between neighbouring nodes
   double tolerance_deg, tolerance_mm;  // largest miss of the interpolated pose between them
   NodeInterpolation interpolation = NodeInterpolation::pose;
+  // The slab frame is part of the pose the rule interpolates (an effect that depends on G reaches
+  // the object, engine.cpp): per line the slab normal in the object frame, n_O = AᵀG·ẑ, against
+  // the angular spacing and tolerance, and its offset n_S·((I − A)c + d) against the mm ones.
+  bool slab_frame = false;
 };
 
 struct TimeNodes {
   std::vector<int> lines;    // node line indices, increasing, first and last line included
   std::vector<double> next;  // per line between two nodes: its share λ of the later node (0 at
                              // nodes; snapped to 0 or 1 within 1e-7)
+  // Per node, the line whose pose and G its weights are evaluated at: the node's own line, or for
+  // a node the spin history added inside a stretch held at one node's pose, that node's line.
+  std::vector<int> frame_line;
+  // Per segment (node i → i+1): its lines share the nodes by their time fraction (both nodes at
+  // one frame: a spin-history node pair), not by pose.
+  std::vector<std::uint8_t> by_time;
 };
 
 struct LineWeight {
@@ -41,6 +53,12 @@ inline double angle_between(const Eigen::Quaterniond& a, const Eigen::Quaternion
 }
 
 NodeRule node_rule(const EngineOptions& o);
+// Whether the slab profile can be below 1 anywhere on the object on some line of the plans: the
+// object's extent along each line's slab normal (the exact support of its signal-carrying
+// primitives at the line's pose) plus margin_mm against the flat top of the profile,
+// slab/2 − edge/2. When it cannot, the slab weighs every voxel 1 whatever G is.
+bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
+                         const phantoms::Phantom& phantom, double margin_mm);
 // One node without pose dependence or when every pose is within the tolerance of the first.
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent);
 // The lines node i contributes to, in time order, with their weights (none of weight 0).

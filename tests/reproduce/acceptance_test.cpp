@@ -175,3 +175,28 @@ TEST(FullSize, ComplianceSweepScalesTheSensorsDeficitWithTheFraction) {
     EXPECT_NEAR(x0 - x2, share, 0.05 * share);
   }
 }
+
+// The measured loop block of a full-size run (docs/reproduce.md, "The loop, measured"): the device
+// streams at its configured 300 Hz on a clock 2000 ppm slow (299.4 packets/s; within 1 %), the
+// query percentiles are ordered, and the real-time loop ran its TRs (7296 by default; CI's subset
+// run passes --loop-trs) with misses far below the quarter that flags a broken loop.
+TEST(FullSize, LoopBlockIsMeasured) {
+  NEED_FULL_RUN();
+  const auto value = [&](const char* key) {
+    const std::string v = rf::summary_value(dir, key);
+    EXPECT_FALSE(v.empty()) << key << " missing from summary.csv";
+    return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::stod(v);
+  };
+  EXPECT_NEAR(value("loop_packets_per_s"), 299.4, 0.01 * 299.4);
+  const double p50 = value("loop_query_p50_us"), p99 = value("loop_query_p99_us"),
+               p999 = value("loop_query_p999_us");
+  EXPECT_GT(p50, 0);
+  EXPECT_LE(p50, p99);
+  EXPECT_LE(p99, p999);
+  const double trs = value("loop_realtime_trs"), misses = value("loop_realtime_misses");
+  EXPECT_GE(trs, 1024);
+  EXPECT_GE(misses, 0);
+  EXPECT_LT(misses, 0.25 * trs);
+  EXPECT_GT(value("loop_realtime_age_p50_ms"), 0);
+  EXPECT_LE(value("loop_realtime_age_p50_ms"), value("loop_realtime_age_max_ms"));
+}

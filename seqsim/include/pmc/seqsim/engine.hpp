@@ -26,15 +26,28 @@ namespace pmc::seqsim {
 class ObjectCache;  // object_cache.hpp
 class FftTable;     // fft_table.hpp
 
+// What an effect's voxel factor depends on besides the voxel (docs/adding-an-effect.md): the
+// voxel's scanner position (the pose), the time within the readout, its excitation history (the TR
+// index), the gradient frame G the sequence applied.
+enum Depends : unsigned {
+  kDependsPose = 1u << 0,
+  kDependsReadoutTime = 1u << 1,
+  kDependsHistory = 1u << 2,
+  kDependsGradientFrame = 1u << 3,
+};
+
 struct Effects {
   bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false,
-       gradnl = false;
+       gradnl = false, spinhistory = false;
   static Effects all();  // everything but the opt-in gradnl
   static Effects none();
-  // "all" | "none" | comma list of coils,b0,b1,slab,noise,t2star,gradnl. Throws pmc::Error.
+  // "all" | "none" | comma list of coils,b0,b1,slab,noise,t2star,gradnl,spinhistory. Throws
+  // pmc::Error.
   static Effects parse(const std::string& spec);
   std::string str() const;
-  bool pose_dependent() const { return coils || b0 || b1 || slab || gradnl; }
+  // The union of the active effects' Depends (effects.cpp: one table, one row per effect).
+  unsigned depends() const;
+  bool pose_dependent() const { return (depends() & kDependsPose) != 0; }
 };
 
 // How a line between two time nodes shares them (docs/engine.md, Time nodes): by its pose projected
@@ -77,6 +90,11 @@ struct EngineOptions {
   double node_tolerance_deg = 0.1;  // 3-axis tremor: 6.4e-4 at 0.1°, 9.5e-4 at 0.2°, 1.3e-3 at 0.4°
   double node_tolerance_mm = 0.04;
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
+  // Spin history (docs/engine.md): nodes in the stretches held at one pose, so that the factor of
+  // every voxel interpolated in time between them misses by at most this fraction of the voxel's
+  // nominal steady-state signal (through-slab scan against per-TR direct summation, normwise:
+  // 0.84–2.6 × the tolerance, tests/seqsim/spin_history_test.cpp).
+  double history_tolerance = 3e-4;
   double coil_table_mm = 4.0;  // receive fields tabulated at this spacing (0 = exact per voxel)
   double grid_memory_gib =
       2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
@@ -136,6 +154,9 @@ struct EngineStats {
   double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;  // wall
   double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0,
          cpu_gather = 0;  // process CPU seconds (all threads)
+  double seconds_history = 0, cpu_history = 0;  // spin history: placing its nodes (one pass)
+  int history_nodes = 0;  // time nodes the spin history added to the pose's
+  double history_max_deviation = 0;  // largest |factor − its steady state| at a node's pose node
   double seconds_gradnl = 0,
          cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked =
@@ -216,7 +237,11 @@ bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
 // (a dry run's cost estimate must use the same).
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
 
-std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& options);
+// phantom: with effects.slab, whether the slab reaches it decides whether the slab frame joins the
+// pose the nodes follow (docs/engine.md, "Time nodes"); null: it does not. Without the physics,
+// neither counts the nodes the spin history adds.
+std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& options,
+                                 const phantoms::Phantom* phantom = nullptr);
 // The node lines and the line gathers they take together (a line between two nodes is gathered from
 // each node whose share of it is not zero; a line at a node's pose only from that node).
 struct TimeNodeSummary {
@@ -226,7 +251,8 @@ struct TimeNodeSummary {
   long phase_slots =
       0;  // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
 };
-TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options);
+TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options,
+                                  const phantoms::Phantom* phantom = nullptr);
 
 // Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} ·
 // FT[phantom](Aᵀk_S) with the steady-state tissue values. One channel.

@@ -30,6 +30,11 @@ struct FineObject {
   // (its true position, where coils, B1, slab and shim act); empty = every offset zero.
   std::vector<Eigen::Vector3f> origin_offset_mm;
   int supersample = 1;  // raster sub-samples per axis (sets the voxel filter)
+  // spinhistory (spin_history.hpp): per active voxel (index into `active`) the two tissues that
+  // hold most of its m0 and the first one's share of it (1 for a voxel of one tissue; a third
+  // tissue's share goes to the second). Empty without spinhistory.
+  std::vector<std::array<std::uint16_t, 2>> history_tissues;
+  std::vector<float> history_share;
 };
 
 // Transfer function of the raster's voxel average at u = k·h (cycles per voxel) per axis: the mean
@@ -68,10 +73,19 @@ struct PoseFrame {
   Eigen::Matrix3d A = Eigen::Matrix3d::Identity();     // scanner_from_object
   Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();  // x_S = A·x_O + shift = A(x_O − c) + c + d
   Eigen::Vector3d b_object{0, 0, 1};  // B0 direction in the object frame, Aᵀ·b̂0
+  // The slab-select direction: the logical z axis under the applied gradient rotation, n_S = G·ẑ
+  // (the sequence rotates its whole logical frame, slab select included; CONVENTIONS.md), and the
+  // same in the object frame, Aᵀ·n_S.
+  Eigen::Vector3d slab_normal_scanner{0, 0, 1}, slab_normal_object{0, 0, 1};
 };
 
+// The slab profile averaged over an interval [z − half, z + half] (mm along the slab normal, the
+// slab centred at 0): the ideal profile (edge 0: 1 inside |z| < slab/2, 0 outside) or a linear
+// transition of width `edge` centred on each nominal edge. half = 0: the profile at z.
+double slab_fraction(double z, double half, double slab_mm, double edge_mm);
+
 struct VoxelTerms {
-  float amp = 0;          // real: m0 · B1 factor · slab fraction
+  float amp = 0;          // real: m0 · B1 factor · slab fraction (spin history: m0 alone)
   float df_hz = 0;        // off-resonance
   float decay_per_s = 0;  // 1/T2* along the readout (0 without t2star)
   std::vector<std::complex<float>> coil;
@@ -100,7 +114,17 @@ class VoxelPhysics {
                const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
                const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                std::shared_ptr<const detail::CoilMaps> coil_table);
-  PoseFrame frame(const phantoms::Pose& pose) const;
+  // The frame of a line: its pose and the gradient rotation G it was acquired with (G only sets
+  // the slab-select direction; the default is a frame for pose-only quantities).
+  PoseFrame frame(const phantoms::Pose& pose,
+                  const Eigen::Matrix3d& G = Eigen::Matrix3d::Identity()) const;
+  // The voxel's flip relative to the nominal one at this frame: B1⁺ at its scanner position (with
+  // b1) times the slab profile averaged over its extent along the slab normal (with slab).
+  double flip_scale(std::uint32_t v, const PoseFrame& f) const;
+  // The voxel's steady-state amplitude at this frame: m0 times the B1⁺ ratio of its label's
+  // spoiled-GRE signal and the slab fraction (the amplitude terms() gives without spin history).
+  double steady_amp(std::uint32_t v, const PoseFrame& f) const;
+  const Effects& effects() const { return effects_; }
   int n_channels() const { return n_channels_; }
   // Terms of voxel v for channels [c0, c0+nc).
   void terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const;
@@ -116,13 +140,16 @@ class VoxelPhysics {
   VoxelPhysics with_object(const FineObject& obj) const;
 
  private:
+  Eigen::Vector3d position_of(std::uint32_t v) const;  // object frame (gradnl: its true origin)
+  double slab_of(const Eigen::Vector3d& x_s, const PoseFrame& f) const;
+  double steady_amp(std::uint32_t v, const Eigen::Vector3d& x_s, const PoseFrame& f) const;
   const FineObject* obj_;
   const phantoms::Phantom& phantom_;
   const phantoms::ScannerGeometry& scanner_;
   Effects effects_;
   int n_channels_;
   Eigen::Vector3d centre_mm_;
-  double te_s_, flip_rad_, slab_mm_;
+  double te_s_, flip_rad_, slab_mm_, slab_edge_mm_;
   std::vector<double> e1_, r2s_, ernst_nominal_;
   std::shared_ptr<const detail::CoilMaps> coil_maps_;
   std::optional<double> df_ref_hz_;
@@ -141,6 +168,9 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b_obje
 
 // Direct summation over the fine grid, per line at its exact pose and per sample at its exact time
 // (the test reference; cost lines·samples·voxels). Same output layout as simulate(), without noise.
-KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads = 2);
+// history: with spin history, the factor of every line and active voxel ([line][active index],
+// the test's own recursion); null: 1.
+KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int threads = 2,
+                       const std::vector<float>* history = nullptr);
 
 }  // namespace pmc::seqsim

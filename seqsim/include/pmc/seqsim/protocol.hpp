@@ -12,6 +12,7 @@
 namespace pmc::seqsim {
 
 enum class LineOrder { kPhaseOuter, kPartitionOuter };  // phase outer: ℓ = j·Nz + p
+enum class SpinStart { steady, relaxed };
 
 struct Protocol {
   std::string name = "quick";
@@ -24,6 +25,9 @@ struct Protocol {
   double bandwidth_hz_per_pixel = 400;
   LineOrder line_order = LineOrder::kPhaseOuter;
   double slab_mm = 128;  // ideal slab along scanner z, centred at the isocentre
+  SpinStart start = SpinStart::steady;
+  int dummy_trs = 0;
+  double slab_edge_mm = 0;
 
   Eigen::Vector3d fov_mm() const {
     return voxel_mm.cwiseProduct(Eigen::Vector3d(matrix[0], matrix[1], matrix[2]));

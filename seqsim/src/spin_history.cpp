@@ -1,0 +1,310 @@
+#include "spin_history.hpp"
+
+#include <cmath>
+
+#include "parallel.hpp"
+#include "pmc/core/error.hpp"
+
+namespace pmc::seqsim::detail {
+
+SpinHistory::SpinHistory(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
+                         const Protocol& p, int threads)
+    : physics_(physics), threads_(threads), flip_rad_(p.flip_deg * M_PI / 180) {
+  const FineObject& obj = physics.object();
+  if (obj.history_tissues.size() != obj.active.size() ||
+      obj.history_share.size() != obj.active.size())
+    throw internal_error("spin history: the fine object was built without tissue shares");
+  for (const auto& t : phantom.tissues) {
+    const double e1 = t.t1_ms > 0 ? std::exp(-p.tr_ms / t.t1_ms) : 0.0;
+    e1_.push_back(e1);
+    ernst_nominal_.push_back(std::sin(flip_rad_) * (1 - e1) / (1 - std::cos(flip_rad_) * e1));
+  }
+  tissue_ = obj.history_tissues;
+  share_ = obj.history_share;
+  mz_[0].assign(share_.size(), 1.0);
+  mz_[1].assign(share_.size(), 1.0);
+}
+
+void SpinHistory::flips(const PoseFrame& f, Flips& out) const {
+  const FineObject& obj = physics_.object();
+  const size_t n = obj.active.size();
+  out.c.resize(n);
+  out.s.resize(n);
+  parallel_ranges(int(n), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      const double alpha = flip_rad_ * physics_.flip_scale(obj.active[size_t(a)], f);
+      out.c[size_t(a)] = std::cos(alpha);
+      out.s[size_t(a)] = std::sin(alpha);
+    }
+  });
+}
+
+namespace {
+double steady(double e1, double c) { return (1 - e1) / (1 - e1 * c); }
+}  // namespace
+
+void SpinHistory::start(const Flips& f, SpinStart start, int dummy) {
+  const size_t n = share_.size();
+  parallel_ranges(int(n), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a)
+      for (int k = 0; k < 2; ++k) {
+        const double e1 = e1_[tissue_[size_t(a)][size_t(k)]], c = f.c[size_t(a)];
+        mz_[size_t(k)][size_t(a)] =
+            start == SpinStart::steady
+                ? steady(e1, c)
+                : steady(e1, c) + (1 - steady(e1, c)) * std::pow(e1 * c, double(dummy));
+      }
+  });
+}
+
+void SpinHistory::hold(const Flips& f, long n) {
+  if (n <= 0) return;
+  const size_t count = share_.size();
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a)
+      for (int k = 0; k < 2; ++k) {
+        if (k == 1 && share_[size_t(a)] == 1.0f) continue;
+        const double e1 = e1_[tissue_[size_t(a)][size_t(k)]], c = f.c[size_t(a)];
+        const double mss = steady(e1, c);
+        double& mz = mz_[size_t(k)][size_t(a)];
+        const double dev = mz - mss;
+        mz = dev == 0 ? mss : mss + dev * std::pow(e1 * c, double(n));
+      }
+  });
+}
+
+void SpinHistory::step(const Flips& fa, const Flips& fb, double lambda) {
+  const size_t count = share_.size();
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      const double c = lambda == 0   ? fa.c[size_t(a)]
+                       : lambda == 1 ? fb.c[size_t(a)]
+                                     : (1 - lambda) * fa.c[size_t(a)] + lambda * fb.c[size_t(a)];
+      for (int k = 0; k < 2; ++k) {
+        if (k == 1 && share_[size_t(a)] == 1.0f) continue;
+        const double e1 = e1_[tissue_[size_t(a)][size_t(k)]];
+        double& mz = mz_[size_t(k)][size_t(a)];
+        mz = 1 + (mz * c - 1) * e1;
+      }
+    }
+  });
+}
+
+void SpinHistory::factors(const Flips& f, std::vector<float>& out) const {
+  const size_t count = share_.size();
+  out.resize(count);
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      const auto& t = tissue_[size_t(a)];
+      const double w = share_[size_t(a)];
+      double h = w * mz_[0][size_t(a)] / ernst_nominal_[t[0]];
+      if (w < 1) h += (1 - w) * mz_[1][size_t(a)] / ernst_nominal_[t[1]];
+      out[size_t(a)] = float(h * f.s[size_t(a)]);
+    }
+  });
+}
+
+SpinHistory::Deviation SpinHistory::deviation(const Flips& f, double floor) const {
+  Deviation d;
+  for (size_t a = 0; a < share_.size(); ++a) {
+    const auto& t = tissue_[a];
+    const double w = share_[a], c = f.c[a], s = f.s[a];
+    for (int k = 0; k < (w < 1 ? 2 : 1); ++k) {
+      const double e1 = e1_[t[size_t(k)]];
+      const double dev = std::abs((k == 0 ? w : 1 - w) * (mz_[size_t(k)][a] - steady(e1, c)) *
+                                  s / ernst_nominal_[t[size_t(k)]]);
+      if (!(dev > floor)) continue;
+      d.max = std::max(d.max, dev);
+      d.r_slow = std::max(d.r_slow, e1 * c);
+      d.r_fast = std::min(d.r_fast, e1 * c);
+    }
+  }
+  return d;
+}
+
+}  // namespace pmc::seqsim::detail
+
+namespace pmc::seqsim::detail {
+
+double chord_miss(double r, long delta) {
+  if (delta <= 1 || !(r > 0) || r >= 1) return 0;
+  // e(m) = (1 − m/Δ) + (m/Δ)·r^Δ − r^m ≥ 0 (r^m is convex); its maximum where r^m·ln r =
+  // (r^Δ − 1)/Δ, checked at the integers around it.
+  const double d = double(delta), lr = std::log(r), rd = std::pow(r, d);
+  const double m_star = std::log((rd - 1) / (d * lr)) / lr;
+  double worst = 0;
+  for (double m : {std::floor(m_star), std::ceil(m_star)}) {
+    m = std::clamp(m, 0.0, d);
+    worst = std::max(worst, (1 - m / d) + (m / d) * rd - std::pow(r, m));
+  }
+  return worst;
+}
+
+void map_history(const FineObject& truth, const std::vector<std::int32_t>& dense_truth,
+                 const FineObject& apparent, const std::vector<float>& factors,
+                 std::vector<float>& out) {
+  const phantoms::Grid3& g = apparent.grid;
+  out.assign(apparent.active.size(), 1.0f);
+  for (size_t a = 0; a < apparent.active.size(); ++a) {
+    const std::uint32_t v = apparent.active[a];
+    const int i = int(v % std::uint32_t(g.n[0])),
+              j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
+              k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
+    Eigen::Vector3d x = g.position_mm(i, j, k);
+    if (!apparent.origin_offset_mm.empty()) x += apparent.origin_offset_mm[v].cast<double>();
+    const Eigen::Vector3d u = (truth.grid.direction.transpose() * (x - truth.grid.origin_mm))
+                                  .cwiseQuotient(truth.grid.spacing_mm);
+    const int ti = int(std::lround(u.x())), tj = int(std::lround(u.y())),
+              tk = int(std::lround(u.z()));
+    if (ti < 0 || tj < 0 || tk < 0 || ti >= truth.grid.n[0] || tj >= truth.grid.n[1] ||
+        tk >= truth.grid.n[2])
+      continue;
+    const std::int32_t t = dense_truth[truth.grid.index(ti, tj, tk)];
+    if (t >= 0) out[a] = factors[size_t(t)];
+  }
+}
+
+PoseFrame node_frame(const ScanPlan& plan, const TimeNodes& nodes, size_t i,
+                     const VoxelPhysics& physics) {
+  const int fl = nodes.frame_line.empty() ? nodes.lines[i] : nodes.frame_line[i];
+  const LinePlan& l = plan.lines[size_t(fl)];
+  return physics.frame(l.pose, l.G);
+}
+
+namespace {
+
+// The share of node i+1 of line l (node i's line: 0).
+double share_of(const TimeNodes& nodes, size_t i, int l) {
+  return l == nodes.lines[i] ? 0.0 : nodes.next[size_t(l)];
+}
+
+// Excitations of lines [from, to) of segment i at their shares, runs of share 0 or 1 in closed
+// form.
+void excite(const TimeNodes& nodes, size_t i, int from, int to, const Flips& fa, const Flips& fb,
+            SpinHistory& h) {
+  for (int l = from; l < to;) {
+    const double lam = share_of(nodes, i, l);
+    if (lam == 0 || lam == 1) {
+      int e = l + 1;
+      while (e < to && share_of(nodes, i, e) == lam) ++e;
+      h.hold(lam == 0 ? fa : fb, e - l);
+      l = e;
+    } else {
+      h.step(fa, fb, lam);
+      ++l;
+    }
+  }
+}
+
+// History nodes in a run of lines [k, end) held at flips f, starting with the state at line k:
+// greedy, each as far as the chord's miss allows; returns the node lines (after k; `end` itself
+// only when end_is_node is false it is never returned). The state ends at line `end`.
+std::vector<int> place_in_run(SpinHistory& h, const Flips& f, int k, int end, double tol,
+                              bool end_is_node, bool node_at_start) {
+  std::vector<int> out;
+  bool first = true;
+  while (k < end) {
+    const SpinHistory::Deviation d = h.deviation(f, tol * 1e-3);
+    if (d.max <= tol) break;
+    if (first && node_at_start) out.push_back(k);
+    first = false;
+    // The deviation at most d.max·r_slow^m at m TRs on; the chord's miss at most the fastest
+    // decay's.
+    auto miss = [&](long delta) {
+      return d.max * std::max(chord_miss(d.r_fast, delta), chord_miss(d.r_slow, delta));
+    };
+    long delta = 1;
+    const long room = end - k;
+    while (delta * 2 <= room && miss(delta * 2) <= tol) delta *= 2;
+    long lo = delta, hi = std::min(room, delta * 2);
+    while (hi - lo > 1) {
+      const long mid = (lo + hi) / 2;
+      (miss(mid) <= tol ? lo : hi) = mid;
+    }
+    if (hi == room && miss(room) <= tol) lo = room;
+    h.hold(f, lo);
+    k += int(lo);
+    if (k < end || !end_is_node) out.push_back(k);
+  }
+  if (k < end) h.hold(f, end - k);
+  // A node at `end` (the run's last line) of a run that is not closed by a node is kept only
+  // inside the scan's lines.
+  return out;
+}
+
+}  // namespace
+
+void advance_history(const ScanPlan& plan, const TimeNodes& nodes, size_t i, const Flips& fa,
+                     const Flips& fb, SpinHistory& h) {
+  (void)plan;
+  const int a = nodes.lines[i], b = nodes.lines[i + 1];
+  if (!nodes.by_time.empty() && nodes.by_time[i]) {
+    h.hold(fa, b - a);  // both nodes at one frame: fa = fb
+    return;
+  }
+  excite(nodes, i, a, b, fa, fb, h);
+}
+
+TimeNodes add_history_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHistory& h,
+                            const VoxelPhysics& physics, double tol, double* max_deviation) {
+  double worst = 0;
+  auto note = [&](const Flips& f) { worst = std::max(worst, h.deviation(f, 0).max); };
+  const int n = int(plan.lines.size());
+  const Protocol& p = plan.protocol;
+  TimeNodes out;
+  out.next = pose.next;
+  out.lines = {0};
+  out.frame_line = {0};
+  Flips fa, fb;
+  h.flips(node_frame(plan, pose, 0, physics), fa);
+  h.start(fa, p.start, p.dummy_trs);
+  // Appends history nodes at frame line fl (segments by time) and sets their lines' shares.
+  auto push = [&](int line, int fl, bool by_time) {
+    const int prev = out.lines.back();
+    out.lines.push_back(line);
+    out.frame_line.push_back(fl);
+    out.by_time.push_back(by_time ? 1 : 0);
+    if (by_time)
+      for (int l = prev + 1; l < line; ++l)
+        out.next[size_t(l)] = double(l - prev) / double(line - prev);
+  };
+  note(fa);
+  if (pose.lines.size() == 1) {  // one frame for the whole scan
+    for (int line : place_in_run(h, fa, 0, n - 1, tol, false, false)) push(line, 0, true);
+    note(fa);
+    if (max_deviation) *max_deviation = worst;
+    // The last line closes the last segment (by time: the deviation is below the tolerance).
+    if (out.lines.size() > 1 && out.lines.back() != n - 1) push(n - 1, 0, true);
+    return out;
+  }
+  for (size_t i = 0; i + 1 < pose.lines.size(); ++i) {
+    const int a = pose.lines[i], b = pose.lines[i + 1];
+    if (pose.frame_line[i + 1] == pose.frame_line[i])
+      fb = fa;
+    else
+      h.flips(node_frame(plan, pose, i + 1, physics), fb);
+    // The leading run held at node i (share 0), the trailing one at node i+1 (share 1).
+    int e0 = a + 1;
+    while (e0 < b && share_of(pose, i, e0) == 0) ++e0;
+    int s1 = b;
+    while (s1 - 1 >= e0 && share_of(pose, i, s1 - 1) == 1) --s1;
+    // Leading: nodes inside (a, e0); the lines after the last take it alone (share 0).
+    for (int line : place_in_run(h, fa, a, e0, tol, true, false))
+      if (line < e0) push(line, pose.frame_line[i], true);
+    excite(pose, i, e0, s1, fa, fb, h);
+    // Trailing: a node at its start when the deviation there is above the tolerance, then by time
+    // to node i+1.
+    const std::vector<int> trail = place_in_run(h, fb, s1, b, tol, true, true);
+    for (int line : trail)
+      if (line < b && line > out.lines.back())
+        push(line, pose.frame_line[i + 1], out.frame_line.back() == pose.frame_line[i + 1]);
+    // node i+1: by time from a trailing history node (same frame), else by pose.
+    push(b, pose.frame_line[i + 1], out.frame_line.back() == pose.frame_line[i + 1]);
+    note(fb);
+    std::swap(fa, fb);
+  }
+  if (max_deviation) *max_deviation = worst;
+  return out;
+}
+
+}  // namespace pmc::seqsim::detail
