@@ -73,7 +73,10 @@ std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec, boo
   for (int v : p.matrix) f.num(v);
   f.mat(p.voxel_mm);
   f.num(p.readout_oversampling), f.num(int(p.line_order));
-  for (double v : {p.tr_ms, p.te_ms, p.flip_deg, p.bandwidth_hz_per_pixel, p.slab_mm}) f.num(v);
+  for (double v :
+       {p.tr_ms, p.te_ms, p.flip_deg, p.bandwidth_hz_per_pixel, p.slab_mm, p.slab_edge_mm})
+    f.num(v);
+  f.num(int(p.start)), f.num(p.dummy_trs);
   f.mat(r.plan.centre_mm);
   for (const auto& l : r.plan.lines) {
     f.num(l.tr), f.num(l.phase), f.num(l.partition), f.num(l.t_echo_s);

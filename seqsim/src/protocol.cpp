@@ -77,6 +77,11 @@ void Protocol::validate(const std::string& where) const {
           "bandwidth_hz_per_pixel", bandwidth_hz_per_pixel, "must be a finite number > 0");
   require(std::isfinite(slab_mm) && slab_mm > 0, where, "slab_mm", slab_mm,
           "must be a finite number > 0");
+  require(std::isfinite(slab_edge_mm) && slab_edge_mm >= 0 && slab_edge_mm < slab_mm, where,
+          "slab_edge_mm", slab_edge_mm,
+          "must be a finite number >= 0 and < slab_mm=" + num(slab_mm));
+  require(dummy_trs >= 0 && dummy_trs <= kMaxDummyTrs, where, "dummy_trs", dummy_trs,
+          "must be an integer in 0.." + std::to_string(kMaxDummyTrs));
   const double half_ro_ms = 0.5e3 * readout_s();
   require(te_ms - half_ro_ms >= 1.0, where, "te_ms", te_ms,
           "must leave >= 1 ms before the readout (te_ms - readout/2 = " + num(te_ms - half_ro_ms) +
@@ -112,5 +117,7 @@ Protocol resolve_protocol(const std::string& preset_or_file) {
 std::string to_string(LineOrder order) {
   return order == LineOrder::kPhaseOuter ? "phase_outer" : "partition_outer";
 }
+
+std::string to_string(SpinStart start) { return start == SpinStart::steady ? "steady" : "relaxed"; }
 
 }  // namespace pmc::seqsim

@@ -76,11 +76,25 @@ void apply(Protocol& p, const std::string& file, const std::string& key, const t
     if (!n.is_string() || (*s != "phase_outer" && *s != "partition_outer"))
       fail(file, key, show(n), "must be \"phase_outer\" or \"partition_outer\"");
     p.line_order = *s == "phase_outer" ? LineOrder::kPhaseOuter : LineOrder::kPartitionOuter;
+  } else if (key == "slab_edge_mm") {
+    p.slab_edge_mm = number(file, key, n);
+  } else if (key == "start") {
+    const auto s = n.value<std::string>();
+    if (!n.is_string() || (*s != "steady" && *s != "relaxed"))
+      fail(file, key, show(n), "must be \"steady\" or \"relaxed\"");
+    p.start = *s == "steady" ? SpinStart::steady : SpinStart::relaxed;
+  } else if (key == "dummy_trs") {
+    // The range is Protocol::validate's; a value beyond int gets the same message here.
+    const std::string rule = "must be an integer in 0.." + std::to_string(kMaxDummyTrs);
+    if (!n.is_integer()) fail(file, key, show(n), rule);
+    const int64_t v = *n.value<int64_t>();
+    if (v < 0 || v > kMaxDummyTrs) fail(file, key, show(n), rule);
+    p.dummy_trs = int(v);
   } else {
     fail(file, key, show(n),
          "is not a protocol key (expected preset, name, matrix, voxel_mm, readout_oversampling, "
-         "tr_ms, te_ms, "
-         "flip_deg, bandwidth_hz_per_pixel, slab_mm, line_order)");
+         "tr_ms, te_ms, flip_deg, bandwidth_hz_per_pixel, slab_mm, slab_edge_mm, line_order, "
+         "start, dummy_trs)");
   }
 }
 

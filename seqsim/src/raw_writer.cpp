@@ -72,6 +72,10 @@ std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& in
   up.userParameterDouble.push_back({"noise_sd", ks.noise_sd});
   up.userParameterDouble.push_back({"bandwidth_hz_per_pixel", p.bandwidth_hz_per_pixel});
   up.userParameterDouble.push_back({"slab_mm", p.slab_mm});
+  // Only when not the defaults: with the defaults the header has none of them.
+  if (p.slab_edge_mm > 0) up.userParameterDouble.push_back({"slab_edge_mm", p.slab_edge_mm});
+  if (p.start != SpinStart::steady) str("start", to_string(p.start));
+  if (p.dummy_trs > 0) up.userParameterLong.push_back({"dummy_trs", long(p.dummy_trs)});
   if (!incomplete.empty()) str("incomplete", incomplete);
   h.userParameters = up;
   std::ostringstream xml;

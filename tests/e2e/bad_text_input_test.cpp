@@ -70,6 +70,9 @@ std::vector<BadFile> bad_protocol_files() {
                 {"unknown_line_order", "\"phase_outer\"", "\"spiral\""},
                 {"unknown_preset", "name = \"tiny\"\n", "preset = \"fig99\"\n"},
                 {"flip_negative", "flip_deg = 8.0", "flip_deg = -8.0"},
+                {"unknown_start", "slab_mm = 128.0", "start = \"warm\""},
+                {"dummy_trs_negative", "slab_mm = 128.0", "dummy_trs = -1"},
+                {"slab_edge_too_wide", "slab_mm = 128.0", "slab_edge_mm = 128.0"},
             });
   return v;
 }

@@ -29,6 +29,19 @@ std::string error_of(const std::string& toml_text) {
   return "";
 }
 
+// The whole message for a bad file (its own scratch name: ctest runs the tests in parallel).
+std::string message_of(const std::string& toml_text, std::string* path) {
+  *path = write_toml("bad_spin.toml", toml_text);
+  try {
+    load_protocol_toml(*path);
+  } catch (const pmc::Error& e) {
+    EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);
+    return e.what();
+  }
+  ADD_FAILURE() << "no error for: " << toml_text;
+  return "";
+}
+
 }  // namespace
 
 TEST(Protocol, PresetsMatchThePaperProtocols) {
@@ -99,4 +112,91 @@ TEST(Protocol, BadInputsGiveOneLineNamingFileKeyValue) {
   EXPECT_NE(error_of("te_ms = 2.0").find("bad.toml"), std::string::npos);
   EXPECT_THROW(preset_protocol("fig10"), pmc::Error);
   EXPECT_THROW(load_protocol_toml("/nonexistent/x.toml"), pmc::Error);
+}
+
+TEST(Protocol, SpinHistoryKeysDefaultAndAreAccepted) {
+  for (const auto& name : preset_names()) {
+    const Protocol p = preset_protocol(name);
+    EXPECT_EQ(p.start, SpinStart::steady) << name;
+    EXPECT_EQ(p.dummy_trs, 0) << name;
+    EXPECT_EQ(p.slab_edge_mm, 0) << name;
+  }
+  const Protocol d = load_protocol_toml(write_toml("spin_default.toml", "preset = \"fig9\"\n"));
+  EXPECT_EQ(d.start, SpinStart::steady);
+  EXPECT_EQ(d.dummy_trs, 0);
+  EXPECT_EQ(d.slab_edge_mm, 0);
+  const Protocol p = load_protocol_toml(
+      write_toml("spin_keys.toml",
+                 "start = \"relaxed\"\ndummy_trs = 100000\nslab_mm = 80\nslab_edge_mm = 4.5\n"));
+  EXPECT_EQ(p.start, SpinStart::relaxed);
+  EXPECT_EQ(p.dummy_trs, 100000);
+  EXPECT_DOUBLE_EQ(p.slab_mm, 80);
+  EXPECT_DOUBLE_EQ(p.slab_edge_mm, 4.5);
+  const Protocol s = load_protocol_toml(
+      write_toml("spin_steady.toml", "start = \"steady\"\ndummy_trs = 0\nslab_edge_mm = 0\n"));
+  EXPECT_EQ(s.start, SpinStart::steady);
+  EXPECT_EQ(to_string(SpinStart::steady), "steady");
+  EXPECT_EQ(to_string(SpinStart::relaxed), "relaxed");
+}
+
+TEST(Protocol, ThinSlabFilesArePresetsWithAnEightyMillimetreSlab) {
+  for (const std::string name : {"quick", "fig9"}) {
+    const Protocol a =
+        resolve_protocol(std::string(PMC_SOURCE_DIR) + "/protocols/" + name + "-thin-slab.toml");
+    const Protocol b = preset_protocol(name);
+    EXPECT_EQ(a.matrix, b.matrix) << name;
+    EXPECT_TRUE(a.voxel_mm.isApprox(b.voxel_mm)) << name;
+    EXPECT_DOUBLE_EQ(a.tr_ms, b.tr_ms) << name;
+    EXPECT_DOUBLE_EQ(a.fov_mm().z(), 128) << name;
+    EXPECT_DOUBLE_EQ(a.slab_mm, 80) << name;
+    EXPECT_EQ(a.slab_edge_mm, 0) << name;
+    EXPECT_EQ(a.start, SpinStart::steady) << name;
+  }
+}
+
+TEST(Protocol, BadSpinHistoryValuesNameFileKeyValueAndExpectation) {
+  struct Case {
+    std::string toml, key_value, expected;  // toml++ prints a string value in single quotes
+  };
+  const std::string start_rule = "must be \"steady\" or \"relaxed\"";
+  const std::string dummy_rule = "must be an integer in 0..100000";
+  const Case cases[] = {
+      {"start = \"warm\"", "start='warm'", start_rule},
+      {"start = \"Steady\"", "start='Steady'", start_rule},
+      {"start = 1", "start=1", start_rule},
+      {"dummy_trs = -1", "dummy_trs=-1", dummy_rule},
+      {"dummy_trs = 100001", "dummy_trs=100001", dummy_rule},
+      {"dummy_trs = 10000000000", "dummy_trs=10000000000", dummy_rule},
+      {"dummy_trs = 2.5", "dummy_trs=2.5", dummy_rule},
+      {"dummy_trs = \"3\"", "dummy_trs='3'", dummy_rule},
+      {"slab_edge_mm = -1", "slab_edge_mm=-1", "must be a finite number >= 0 and < slab_mm=128"},
+      {"slab_edge_mm = 128", "slab_edge_mm=128", "must be a finite number >= 0 and < slab_mm=128"},
+      {"slab_mm = 80\nslab_edge_mm = 80.5", "slab_edge_mm=80.5",
+       "must be a finite number >= 0 and < slab_mm=80"},
+      {"slab_edge_mm = nan", "slab_edge_mm=nan", "must be a finite number"},
+      {"slab_edge_mm = inf", "slab_edge_mm=inf", "must be a finite number"},
+      {"slab_edge_mm = \"2\"", "slab_edge_mm='2'", "must be a number"},
+  };
+  for (const Case& c : cases) {
+    std::string path;
+    const std::string m = message_of(c.toml, &path);
+    EXPECT_EQ(m, "protocol " + path + ": " + c.key_value + " " + c.expected) << c.toml;
+  }
+  std::string path;
+  EXPECT_NE(message_of("slab_edge = 2", &path).find("slab_edge_mm, line_order, start, dummy_trs)"),
+            std::string::npos);
+  // The ranges are Protocol::validate's, so a preset changed in code meets them too.
+  Protocol p = preset_protocol("quick");
+  p.dummy_trs = -3;
+  EXPECT_THROW(p.validate("test"), pmc::Error);
+  p = preset_protocol("quick");
+  p.slab_edge_mm = p.slab_mm;
+  try {
+    p.validate("preset quick");
+    ADD_FAILURE() << "no error";
+  } catch (const pmc::Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "protocol preset quick: slab_edge_mm=128 must be a finite number >= 0 and < "
+              "slab_mm=128");
+  }
 }

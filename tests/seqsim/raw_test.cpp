@@ -80,6 +80,37 @@ TEST(RawWriter, RoundTripThroughTheIsmrmrdLibrary) {
   EXPECT_TRUE(last.isFlagSet(ISMRMRD::ISMRMRD_ACQ_LAST_IN_MEASUREMENT));
 }
 
+// The spin-history fields enter the header only when they are not the defaults.
+TEST(RawWriter, SpinHistoryFieldsOnlyWhenSet) {
+  auto header_of = [](const Raw& r, const std::string& name) {
+    const std::string path = seqsim_test::scratch(name);
+    std::filesystem::remove(path);
+    write_ismrmrd(path, r.plan, r.ks, RawInfo{});
+    ISMRMRD::Dataset d(path.c_str(), "dataset", false);
+    std::string xml;
+    d.readHeader(xml);
+    return xml;
+  };
+  Raw r = make_raw();
+  const std::string plain = header_of(r, "spin_default.h5");
+  for (const char* name : {"slab_edge_mm", "start", "dummy_trs"})
+    EXPECT_EQ(plain.find(std::string("<name>") + name + "</name>"), std::string::npos) << name;
+  r.plan.protocol.start = SpinStart::relaxed;
+  r.plan.protocol.dummy_trs = 20;
+  r.plan.protocol.slab_edge_mm = 3;
+  ISMRMRD::IsmrmrdHeader h;
+  ISMRMRD::deserialize(header_of(r, "spin_set.h5").c_str(), h);
+  ASSERT_TRUE(h.userParameters);
+  auto has = [](const auto& params, const std::string& name, const auto& value) {
+    for (const auto& u : params)
+      if (u.name == name) return u.value == value;
+    return false;
+  };
+  EXPECT_TRUE(has(h.userParameters->userParameterString, "start", std::string("relaxed")));
+  EXPECT_TRUE(has(h.userParameters->userParameterLong, "dummy_trs", long(20)));
+  EXPECT_TRUE(has(h.userParameters->userParameterDouble, "slab_edge_mm", 3.0));
+}
+
 TEST(RawWriter, ReferenceToolReadsIt) {
   const Raw r = make_raw();
   const std::string path = seqsim_test::scratch("timing.h5");

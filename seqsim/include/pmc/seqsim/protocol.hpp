@@ -13,6 +13,13 @@ namespace pmc::seqsim {
 
 enum class LineOrder { kPhaseOuter, kPartitionOuter };  // phase outer: ℓ = j·Nz + p
 
+// The magnetisation before the first acquired line. steady: every voxel at its steady state for
+// the first line's pose. relaxed: fully relaxed (M0), then `dummy_trs` dummy excitations at the
+// first line's pose.
+enum class SpinStart { steady, relaxed };
+
+inline constexpr int kMaxDummyTrs = 100000;
+
 struct Protocol {
   std::string name = "quick";
   std::array<int, 3> matrix{80, 64, 16};  // reconstructed read × phase × partition
@@ -23,7 +30,12 @@ struct Protocol {
   double flip_deg = 8;
   double bandwidth_hz_per_pixel = 400;
   LineOrder line_order = LineOrder::kPhaseOuter;
-  double slab_mm = 128;  // ideal slab along scanner z, centred at the isocentre
+  double slab_mm = 128;  // slab along scanner z, centred at the isocentre
+  // 0: ideal slab profile. > 0: the flip rises linearly from 0 to full over this width, centred on
+  // each nominal edge ±slab_mm/2; < slab_mm.
+  double slab_edge_mm = 0;
+  SpinStart start = SpinStart::steady;
+  int dummy_trs = 0;  // 0..kMaxDummyTrs; dummy excitations before line 0 (start = relaxed)
 
   Eigen::Vector3d fov_mm() const {
     return voxel_mm.cwiseProduct(Eigen::Vector3d(matrix[0], matrix[1], matrix[2]));
@@ -56,5 +68,6 @@ Protocol load_protocol_toml(const std::string& path);
 Protocol resolve_protocol(const std::string& preset_or_file);
 
 std::string to_string(LineOrder order);
+std::string to_string(SpinStart start);  // "steady", "relaxed"
 
 }  // namespace pmc::seqsim
