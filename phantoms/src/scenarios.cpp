@@ -1,6 +1,7 @@
 // Built-in motion scenarios (design and figures: docs/phantoms.md).
-// fig8-* and fig9-* timings scale with duration_s / nominal (the 8 s move of a 145.9 s scan stays
-// at the same fraction of the scan); wobble, physio and tremor keep their physical frequencies.
+// fig8-*, fig9-* and through-slab timings scale with duration_s / nominal (the 8 s move of a
+// 145.9 s scan stays at the same fraction of the scan); wobble, physio and tremor keep their
+// physical frequencies.
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -20,6 +21,7 @@ using Q = Eigen::Quaterniond;
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kFig8NominalS = 145.9;
 constexpr double kFig9NominalS = 54.7;
+constexpr double kThroughSlabNominalS = 12.0;
 
 Q about(const V& axis, double angle_deg) {
   return Q(Eigen::AngleAxisd(angle_deg * kDeg, axis.normalized()));
@@ -71,16 +73,24 @@ std::function<Q(double)> tremor(unsigned seed) {
   };
 }
 
-Trajectory sample(double duration_s, double dt_s, const std::function<Q(double)>& q_of_t,
-                  const V& centre) {
+// Rows at most dt_s apart over [0, duration_s], the first at 0 and the last at duration_s.
+Trajectory sample_poses(double duration_s, double dt_s,
+                        const std::function<Pose(double)>& pose_of_t, const V& centre) {
   const int n = std::max(2, int(std::ceil(duration_s / dt_s)) + 1);
   std::vector<PoseSample> s;
   s.reserve(std::size_t(n));
   for (int i = 0; i < n; ++i) {
     const double t = duration_s * i / (n - 1);
-    s.push_back({t, {q_of_t(t).normalized(), V::Zero()}});
+    s.push_back({t, pose_of_t(t)});
   }
   return Trajectory(std::move(s), centre);
+}
+
+// Rotation only (d = 0).
+Trajectory sample(double duration_s, double dt_s, const std::function<Q(double)>& q_of_t,
+                  const V& centre) {
+  auto pose = [&](double t) { return Pose{q_of_t(t).normalized(), V::Zero()}; };
+  return sample_poses(duration_s, dt_s, pose, centre);
 }
 
 struct Fig8Test {
@@ -189,6 +199,21 @@ Trajectory physio(double duration_s, unsigned seed) {
   return sample(duration_s, 0.02, q, scenario_pivot_mm());
 }
 
+// Through the slab edges, nominal 12 s: still to 2 s; a 10 mm minimum-jerk translation along
+// scanner +z (the slab axis) over 2–2.5 s, held to 4.5 s, back over 4.5–5 s; still to 7 s; a 10°
+// nod about scanner x over 7–7.5 s, held to 9.5 s, back over 9.5–10 s; still to the end.
+Trajectory through_slab(double duration_s) {
+  const double scale = duration_s / kThroughSlabNominalS, move_s = 0.5 * scale;
+  const Q nod = about(V::UnitX(), 10.0);
+  const std::vector<Move> nods{{7.0 * scale, move_s, Q::Identity(), nod},
+                               {9.5 * scale, move_s, nod, Q::Identity()}};
+  auto dz_mm = [&](double t) {
+    return 10.0 * (min_jerk((t - 2.0 * scale) / move_s) - min_jerk((t - 4.5 * scale) / move_s));
+  };
+  auto pose = [&](double t) { return Pose{moves_at(nods, t).normalized(), V(0, 0, dz_mm(t))}; };
+  return sample_poses(duration_s, 0.01 * scale, pose, scenario_pivot_mm());
+}
+
 const std::map<std::string, Fig9Level>& fig9_levels() {
   static const std::map<std::string, Fig9Level> levels{
       {"fig9-mild", {3, 3.0, 6, 1.0, 2.0, 5.0, 5.0}},
@@ -208,13 +233,15 @@ const std::map<std::string, Fig9Level>& fig9_levels() {
 }  // namespace
 
 std::vector<std::string> scenario_names() {
-  return {"stationary", "fig8-test0",    "fig8-test1",  "fig8-test2",  "fig8-test3", "fig8-test4",
-          "fig9-mild",  "fig9-moderate", "fig9-strong", "fig9-severe", "wobble",     "physio"};
+  return {"stationary", "fig8-test0", "fig8-test1",    "fig8-test2",  "fig8-test3",
+          "fig8-test4", "fig9-mild",  "fig9-moderate", "fig9-strong", "fig9-severe",
+          "wobble",     "physio",     "through-slab"};
 }
 
 double scenario_nominal_duration_s(const std::string& name) {
   if (name.rfind("fig8-test", 0) == 0 && name.size() == 10 && name[9] >= '0' && name[9] <= '4')
     return kFig8NominalS;
+  if (name == "through-slab") return kThroughSlabNominalS;
   for (const auto& n : scenario_names())
     if (n == name) return kFig9NominalS;
   unknown(name);
@@ -234,6 +261,8 @@ std::string scenario_description(const std::string& name) {
       {"fig9-severe", "26 changes of ~10 deg and 40 of 3-5 deg in 50 s, 20 dps peak"},
       {"wobble", "+-15 deg sinusoid about one oblique axis, 20 dps peak"},
       {"physio", "respiratory 0.25 Hz + cardiac 1 Hz, ~0.14 deg peak to peak"},
+      {"through-slab",
+       "10 mm along z (the slab axis) and back, then a 10 deg nod about x and back, in 12 s"},
   };
   const auto it = d.find(name);
   if (it == d.end()) unknown(name);
@@ -250,6 +279,7 @@ Trajectory make_scenario(const std::string& name, double duration_s, unsigned se
     return fig9(it->second, duration_s, seed);
   if (name == "wobble") return wobble(duration_s);
   if (name == "physio") return physio(duration_s, seed);
+  if (name == "through-slab") return through_slab(duration_s);
   unknown(name);
 }
 

@@ -1,10 +1,13 @@
-// Built-in motion scenarios: Table I's rotations, Fig 9's move statistics, timing scaling,
-// determinism, and the pineapple staying inside the phase FOV and the slab in every pose.
+// Built-in motion scenarios: Table I's rotations, Fig 9's move statistics, through-slab's
+// translation and nod, timing scaling, determinism, and the pineapple staying inside the phase FOV
+// and the slab in every pose.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
+#include <utility>
 
 #include "pmc/core/error.hpp"
 #include "pmc/phantoms/motion.hpp"
@@ -172,7 +175,9 @@ TEST(Scenarios, DeterministicForASeed) {
 }
 
 // Every pose a scenario visits keeps every part of the pineapple (its primitives' exact posed
-// bounds) inside the 160 mm phase FOV (Y) and the 128 mm slab (Z) centred at the isocentre.
+// bounds) inside the 160 mm phase FOV (Y) and the 128 mm slab (Z) centred at the isocentre. 128 mm
+// is also the partition FOV of quick and fig9: through-slab, meant to cross the edges of the 80 mm
+// slab of protocols/*-thin-slab.toml, is held to it as well (and no scenario is exempt).
 TEST(Scenarios, PineappleStaysInsideFovAndSlab) {
   const pp::Phantom ph = pp::make_phantom("pineapple");
   for (const auto& name : pp::scenario_names()) {
@@ -194,6 +199,103 @@ TEST(Scenarios, PineappleStaysInsideFovAndSlab) {
                 y_max, z_max);
     EXPECT_LT(y_max, 80.0) << name;
     EXPECT_LT(z_max, 64.0) << name;
+  }
+}
+
+// Timing on the nominal 12 s and on the scans it is run with (quick 7.68 s, fig9 54.72 s): every
+// time below is nominal × duration_s / 12.
+TEST(Scenarios, ThroughSlabTranslatesAlongZThenNodsAboutX) {
+  EXPECT_EQ(pp::scenario_nominal_duration_s("through-slab"), 12.0);
+  const Q nod(Eigen::AngleAxisd(10 / kRad2Deg, V::UnitX()));
+  for (const double T : {12.0, 7.68, 54.72}) {
+    const double k = T / 12.0;
+    const auto tr = pp::make_scenario("through-slab", T);
+    EXPECT_EQ(tr.centre_mm(), pp::scenario_pivot_mm());
+    const auto& s = tr.samples();
+    EXPECT_EQ(s.front().t_s, 0);
+    EXPECT_NEAR(s.back().t_s, T, 1e-12);
+    int held_shift = 0, held_nod = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (i > 0) {
+        EXPECT_LE(s[i].t_s - s[i - 1].t_s, 0.01 * k + 1e-12);
+      }
+      const double t = s[i].t_s / k;  // nominal time
+      const V d = s[i].pose.d_mm;
+      const Q& q = s[i].pose.q_scanner_from_object;
+      EXPECT_EQ(d.x(), 0);
+      EXPECT_EQ(d.y(), 0);
+      if (t >= 2.5 && t <= 4.5) {
+        ++held_shift;
+        EXPECT_NEAR(d.z(), 10, 1e-9) << t;
+      } else if (t <= 2.0 || t >= 5.0) {
+        EXPECT_NEAR(d.z(), 0, 1e-9) << t;
+      } else {
+        EXPECT_GE(d.z(), 0);
+        EXPECT_LE(d.z(), 10);
+      }
+      if (t >= 7.5 && t <= 9.5) {
+        ++held_nod;
+        EXPECT_NEAR(angle_deg(q, nod), 0, 1e-9) << t;
+      } else if (t <= 7.0 || t >= 10.0) {
+        EXPECT_NEAR(angle_deg(q, Q::Identity()), 0, 1e-9) << t;
+      } else {
+        EXPECT_LE(angle_deg(q, Q::Identity()), 10 + 1e-9);
+        EXPECT_NEAR(angle_deg(q, Q::Identity()) + angle_deg(q, nod), 10, 1e-9) << t;
+      }
+    }
+    EXPECT_GT(held_shift, 150);  // 2 s of nominal time at ≤ 10 ms steps
+    EXPECT_GT(held_nod, 150);
+    // Halfway through each move (minimum jerk is symmetric): 5 mm, 5°.
+    EXPECT_NEAR(tr.at(2.25 * k).d_mm.z(), 5, 1e-2);
+    EXPECT_NEAR(tr.at(4.75 * k).d_mm.z(), 5, 1e-2);
+    EXPECT_NEAR(angle_deg(tr.at(7.25 * k).q_scanner_from_object, Q::Identity()), 5, 1e-2);
+    EXPECT_NEAR(angle_deg(tr.at(9.75 * k).q_scanner_from_object, Q::Identity()), 5, 1e-2);
+    // The moves start at 2 s and 7 s nominal: nothing just before, something just after.
+    EXPECT_NEAR(tr.at(1.98 * k).d_mm.z(), 0, 1e-12);
+    EXPECT_GT(tr.at(2.05 * k).d_mm.z(), 0.05);
+    EXPECT_NEAR(angle_deg(tr.at(6.98 * k).q_scanner_from_object, Q::Identity()), 0, 1e-12);
+    EXPECT_GT(angle_deg(tr.at(7.05 * k).q_scanner_from_object, Q::Identity()), 0.05);
+  }
+}
+
+// The pineapple (±51.9 mm along z at rest) already reaches past an 80 mm slab's edges (±40 mm);
+// the translation carries 10 mm more of it across the upper edge and back.
+TEST(Scenarios, ThroughSlabCrossesTheThinSlabEdges) {
+  const pp::Phantom ph = pp::make_phantom("pineapple");
+  const auto tr = pp::make_scenario("through-slab", 12.0);
+  auto z_range = [&](const pp::Pose& pose) {
+    const Eigen::Matrix3d A = pose.q_scanner_from_object.toRotationMatrix();
+    double lo = 1e9, hi = -1e9;
+    for (const auto& prim : ph.primitives) {
+      if (prim.tissue == 0 || prim.tissue == ph.label_of("cavity")) continue;
+      pp::Primitive posed = prim;
+      posed.centre_mm = A * (prim.centre_mm - tr.centre_mm()) + tr.centre_mm() + pose.d_mm;
+      posed.R_object_from_local = A * prim.R_object_from_local;
+      lo = std::min(lo, posed.bounds_mm().min().z());
+      hi = std::max(hi, posed.bounds_mm().max().z());
+    }
+    return std::pair{lo, hi};
+  };
+  const auto still = z_range(tr.at(1.0)), shifted = z_range(tr.at(3.5));
+  EXPECT_LT(still.first, -40);
+  EXPECT_GT(still.second, 40);
+  EXPECT_NEAR(shifted.first - still.first, 10, 1e-9);
+  EXPECT_NEAR(shifted.second - still.second, 10, 1e-9);
+  EXPECT_LT(shifted.second, 64);
+}
+
+TEST(Scenarios, ThroughSlabBadDurationIsOneLine) {
+  for (const double T : {0.0, -12.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    try {
+      pp::make_scenario("through-slab", T);
+      ADD_FAILURE() << "no error for " << T;
+    } catch (const pmc::Error& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(e.kind(), pmc::ErrorKind::kBadInput);
+      EXPECT_EQ(m.rfind("motion: duration_s=", 0), 0u) << m;
+      EXPECT_NE(m.find("must be > 0"), std::string::npos) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
   }
 }
 

@@ -46,8 +46,8 @@ void write_motion_csv(const Trajectory& traj, const std::string& path);  // .par
 // Built-in scenarios, timed for a scan of duration_s seconds. Throws on unknown names.
 Trajectory make_scenario(const std::string& name, double duration_s, unsigned seed = 1);
 std::vector<std::string> scenario_names();
-// The scan length a scenario is designed for (fig8-*: 145.9 s, others 54.7 s); throws on unknown
-// names.
+// The scan length a scenario is designed for (fig8-*: 145.9 s, through-slab: 12 s, others
+// 54.7 s); throws on unknown names.
 double scenario_nominal_duration_s(const std::string& name);
 std::string scenario_description(const std::string& name);  // one line, for `pmcsim motion --list`
 // Default wobbler pivot of the moving scenarios: a few mm off the isocentre, as a real wobbler.
