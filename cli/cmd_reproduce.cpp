@@ -94,7 +94,8 @@ int run_reproduce(pmc::cli::Args& args) {
   if (args.get("--loop-trs")) {
     const long n = args.get_int("--loop-trs", 7296);
     if (n < 100 || n > 1000000)
-      throw pmc::bad_input("reproduce: --loop-trs=" + std::to_string(n) + " must be in 100..1000000");
+      throw pmc::bad_input("reproduce: --loop-trs=" + std::to_string(n) +
+                           " must be in 100..1000000");
     o.loop_trs = int(n);
   }
   if (args.get("--node-spacing-deg"))

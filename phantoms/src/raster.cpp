@@ -26,7 +26,7 @@ struct FastPrim {
   std::array<int, 3> lo, hi;  // inclusive voxel index range that can touch the primitive
 };
 
-enum class Mode { kValue, kLabelValue, kLabel };
+enum class Mode { kValue, kLabelValue, kLabel, kShares };
 
 std::array<int, 3> block_counts(const Grid3& g) {
   return {(g.n[0] + kBlock - 1) / kBlock, (g.n[1] + kBlock - 1) / kBlock,
@@ -82,6 +82,7 @@ struct Job {
   std::vector<FastPrim> prims;
   float* out_value = nullptr;
   int* out_label = nullptr;
+  TissueShares* out_shares = nullptr;               // Mode::kShares
   std::array<Eigen::Vector3d, 8> corner_offsets{};  // voxel centre → its 8 corners (mm)
   double voxel_radius_mm = 0;
 
@@ -132,7 +133,9 @@ void classify(const Job& job, const FastPrim& f, const std::array<Eigen::Vector3
   const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
   const Relation rel = relation(f, corners, centre, radius);
   if (rel == Relation::kOutside) return;
-  if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
+  if (job.mode == Mode::kShares && job.phantom.additive) {  // every tissue's part counted
+    plan.cand.push_back(&f);
+  } else if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
     plan.base_sum += f.amplitude * (*job.values)[std::size_t(f.tissue)];
   } else if (rel == Relation::kInside && !sum_mode) {
     plan.cand.clear();
@@ -177,6 +180,7 @@ void plan_voxel(const Job& job, const BlockPlan& block, const Eigen::Vector3d& c
 
 bool uniform(const Job& job, const BlockPlan& plan) {
   const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
+  if (job.mode == Mode::kShares) return plan.cand.empty();
   return plan.cand.empty() &&
          (job.mode == Mode::kLabel || sum_mode || !textured(job, plan.base_label));
 }
@@ -209,6 +213,47 @@ double sample(const Job& job, const BlockPlan& plan, const Eigen::Vector3d& x, i
   return textured(job, l) ? v * job.phantom.pd_texture(x) : v;
 }
 
+// Mode::kShares: one sub-sample's value per tissue into acc.
+void sample_shares(const Job& job, const BlockPlan& plan, const Eigen::Vector3d& x,
+                   std::vector<double>& acc) {
+  const std::vector<double>& values = *job.values;
+  if (job.phantom.additive) {
+    for (const FastPrim* f : plan.cand) {
+      if (!inside(*f, x)) continue;
+      const double v = f->amplitude * values[std::size_t(f->tissue)];
+      acc[std::size_t(f->tissue)] += textured(job, f->tissue) ? v * job.phantom.pd_texture(x) : v;
+    }
+    return;
+  }
+  int l = plan.base_label;
+  for (auto it = plan.cand.rbegin(); it != plan.cand.rend(); ++it)
+    if (inside(**it, x)) {
+      l = (*it)->tissue;
+      break;
+    }
+  const double v = values[std::size_t(l)];
+  acc[std::size_t(l)] += textured(job, l) ? v * job.phantom.pd_texture(x) : v;
+}
+
+TissueShares shares_of(const std::vector<double>& acc) {
+  TissueShares out{{0, 0}, 1.0f};
+  double total = 0, best = 0, second = 0;
+  for (std::size_t t = 0; t < acc.size(); ++t) {
+    total += acc[t];
+    const double a = std::abs(acc[t]);
+    if (a > best) {
+      second = best, out.tissue[1] = out.tissue[0];
+      best = a, out.tissue[0] = std::uint16_t(t);
+    } else if (a > second) {
+      second = a, out.tissue[1] = std::uint16_t(t);
+    }
+  }
+  if (second == 0) out.tissue[1] = out.tissue[0];
+  out.first_share =
+      total != 0 && second > 0 ? float(std::clamp(best / std::abs(total), 0.0, 1.0)) : 1.0f;
+  return out;
+}
+
 void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan, BlockPlan& voxel) {
   const Grid3& g = job.grid;
   const int i0 = bi * kBlock, j0 = bj * kBlock, k0 = bk * kBlock;
@@ -230,6 +275,22 @@ void run_block(const Job& job, int bi, int bj, int bk, BlockPlan& plan, BlockPla
         if (block_uniform || uniform(job, *use)) {
           if (job.out_value) job.out_value[idx] = float(uniform_value(job, *use));
           if (job.out_label) job.out_label[idx] = use->base_label;
+          if (job.out_shares) {
+            const auto t = std::uint16_t(job.phantom.additive ? 0 : use->base_label);
+            job.out_shares[idx] = {{t, t}, 1.0f};
+          }
+          continue;
+        }
+        if (job.mode == Mode::kShares) {
+          std::vector<double> acc(job.values->size(), 0.0);
+          for (int c = 0; c < ss; ++c)
+            for (int b = 0; b < ss; ++b)
+              for (int a = 0; a < ss; ++a)
+                sample_shares(job, *use,
+                              g.position_mm(i + (a + 0.5) / ss - 0.5, j + (b + 0.5) / ss - 0.5,
+                                            k + (c + 0.5) / ss - 0.5),
+                              acc);
+          job.out_shares[idx] = shares_of(acc);
           continue;
         }
         double acc = 0;
@@ -288,6 +349,22 @@ std::vector<float> rasterize(const Phantom& p, const Grid3& grid,
   Job job{
       p,          grid,   &tissue_values, supersample, with_texture, Mode::kValue, prepare(p, grid),
       out.data(), nullptr};
+  run(job);
+  return out;
+}
+
+std::vector<TissueShares> rasterize_shares(const Phantom& p, const Grid3& grid,
+                                           const std::vector<double>& tissue_values,
+                                           int supersample, bool with_texture) {
+  check_grid(grid, supersample);
+  if (tissue_values.size() < p.tissues.size())
+    throw internal_error("rasterize_shares: tissue_values has " +
+                         std::to_string(tissue_values.size()) + " entries, expected " +
+                         std::to_string(p.tissues.size()));
+  std::vector<TissueShares> out(grid.size());
+  Job job{
+      p,       grid,    &tissue_values, supersample, with_texture, Mode::kShares, prepare(p, grid),
+      nullptr, nullptr, out.data()};
   run(job);
   return out;
 }

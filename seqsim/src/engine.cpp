@@ -88,8 +88,8 @@ struct NodeRun {
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
   detail::SeparableNode*
       separable;  // non-null: every line runs along the object's x axis (separable.hpp)
-  detail::SpinHistory* history;  // null without spin history
-  detail::NodeWeights weights{};      // reused by every node
+  detail::SpinHistory* history;   // null without spin history
+  detail::NodeWeights weights{};  // reused by every node
   // Spin history: the flips of the previous and this node's frame, the factors of this node.
   std::array<detail::Flips, 2> flips{};
   int flips_cur = 0;
@@ -230,8 +230,8 @@ struct NodeRun {
 detail::NodeRule node_rule_for(const std::vector<const ScanPlan*>& plans,
                                const phantoms::Phantom& phantom, const EngineOptions& o) {
   detail::NodeRule rule = detail::node_rule(o);
-  rule.slab_frame =
-      o.effects.slab && detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
+  rule.slab_frame = o.effects.slab &&
+                    detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
   return rule;
 }
 
@@ -387,10 +387,14 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   std::unique_ptr<detail::SpinHistory> history;
   if (o.effects.spinhistory) {
     Stage s(st.seconds_history, st.cpu_history);
-    history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.threads);
+    // Placement follows at most ~200 000 voxels (every stride-th active one): the deviation's
+    // maximum and decay over a sample of the object; the engine's own pass follows every voxel.
+    const int stride = std::max(1, int(physics.object().active.size() / 200000));
+    detail::SpinHistory placement(physics, phantom, p, o.threads, stride);
     const size_t pose_nodes = nodes.lines.size();
-    nodes = detail::add_history_nodes(plan, nodes, *history, physics, o.history_tolerance,
+    nodes = detail::add_history_nodes(plan, nodes, placement, physics, o.history_tolerance,
                                       &st.history_max_deviation);
+    history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.threads);
     st.history_nodes = int(nodes.lines.size() - pose_nodes);
   }
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
@@ -427,8 +431,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   std::unique_ptr<detail::GradnlWarp> gradnl;
   if (o.effects.gradnl && scanner.gradnl_strength != 0)
     gradnl = std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.threads);
-  NodeRun run{targets, physics, o,          seg,      chunks,         nufft,
-              st,      nodes,   gradnl.get(), sep.get(), history.get()};
+  NodeRun run{targets, physics,      o,         seg,          chunks, nufft, st,
+              nodes,   gradnl.get(), sep.get(), history.get()};
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
   for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {

@@ -32,39 +32,18 @@ phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& 
 }
 
 namespace {
-// Each tissue's share of every active voxel's m0: one raster per tissue of the steady-state value
-// of that tissue alone (the raster is linear in the values; the same partial-volume rule).
+// Each active voxel's two main tissues and the first one's share of its m0, from the raster's own
+// sub-samples (phantoms::rasterize_shares: the same partial-volume rule and texture).
 void history_shares(const phantoms::Phantom& phantom, const Protocol& p, const EngineOptions& o,
                     FineObject& obj) {
-  const std::vector<double> values = steady_state_values(phantom, p);
-  const size_t n_active = obj.active.size();
-  std::vector<std::array<float, 2>> best(n_active, {0.0f, 0.0f});
-  obj.history_tissues.assign(n_active, {0, 0});
-  for (size_t t = 0; t < values.size(); ++t) {
-    if (values[t] == 0) continue;
-    std::vector<double> only(values.size(), 0.0);
-    only[t] = values[t];
-    const std::vector<float> m =
-        phantoms::rasterize(phantom, obj.grid, only, o.supersample, true);
-    for (size_t a = 0; a < n_active; ++a) {
-      const float v = std::abs(m[obj.active[a]]);
-      auto& b = best[a];
-      auto& tt = obj.history_tissues[a];
-      if (v > b[0]) {
-        b[1] = b[0], tt[1] = tt[0];
-        b[0] = v, tt[0] = std::uint16_t(t);
-      } else if (v > b[1]) {
-        b[1] = v, tt[1] = std::uint16_t(t);
-      }
-    }
-  }
-  obj.history_share.resize(n_active);
-  for (size_t a = 0; a < n_active; ++a) {
-    const float m0 = std::abs(obj.m0[obj.active[a]]);
-    auto& tt = obj.history_tissues[a];
-    if (best[a][1] == 0) tt[1] = tt[0];
-    obj.history_share[a] = m0 > 0 ? std::clamp(best[a][0] / m0, 0.0f, 1.0f) : 1.0f;
-    if (tt[1] == tt[0]) obj.history_share[a] = 1.0f;
+  const std::vector<phantoms::TissueShares> shares = phantoms::rasterize_shares(
+      phantom, obj.grid, steady_state_values(phantom, p), o.supersample, true);
+  obj.history_tissues.resize(obj.active.size());
+  obj.history_share.resize(obj.active.size());
+  for (size_t a = 0; a < obj.active.size(); ++a) {
+    const phantoms::TissueShares& s = shares[obj.active[a]];
+    obj.history_tissues[a] = s.tissue;
+    obj.history_share[a] = s.tissue[0] == s.tissue[1] ? 1.0f : s.first_share;
   }
 }
 }  // namespace
@@ -216,8 +195,9 @@ double VoxelPhysics::slab_of(const Eigen::Vector3d& x_s, const PoseFrame& f) con
   // The voxel's extent along the slab normal, then the profile averaged over it.
   const phantoms::Grid3& g = obj_->grid;
   const Eigen::Vector3d& n = f.slab_normal_object;
-  const double half = 0.5 * (std::abs(n.x()) * g.spacing_mm.x() +
-                             std::abs(n.y()) * g.spacing_mm.y() + std::abs(n.z()) * g.spacing_mm.z());
+  const double half =
+      0.5 * (std::abs(n.x()) * g.spacing_mm.x() + std::abs(n.y()) * g.spacing_mm.y() +
+             std::abs(n.z()) * g.spacing_mm.z());
   return slab_fraction(f.slab_normal_scanner.dot(x_s), half, slab_mm_, slab_edge_mm_);
 }
 

@@ -8,7 +8,7 @@
 namespace pmc::seqsim::detail {
 
 SpinHistory::SpinHistory(const VoxelPhysics& physics, const phantoms::Phantom& phantom,
-                         const Protocol& p, int threads)
+                         const Protocol& p, int threads, int stride)
     : physics_(physics), threads_(threads), flip_rad_(p.flip_deg * M_PI / 180) {
   const FineObject& obj = physics.object();
   if (obj.history_tissues.size() != obj.active.size() ||
@@ -17,24 +17,30 @@ SpinHistory::SpinHistory(const VoxelPhysics& physics, const phantoms::Phantom& p
   for (const auto& t : phantom.tissues) {
     const double e1 = t.t1_ms > 0 ? std::exp(-p.tr_ms / t.t1_ms) : 0.0;
     e1_.push_back(e1);
+    log_e1_.push_back(e1 > 0 ? std::log(e1) : -INFINITY);
     ernst_nominal_.push_back(std::sin(flip_rad_) * (1 - e1) / (1 - std::cos(flip_rad_) * e1));
   }
-  tissue_ = obj.history_tissues;
-  share_ = obj.history_share;
+  for (size_t a = 0; a < obj.active.size(); a += size_t(std::max(1, stride))) {
+    voxel_.push_back(obj.active[a]);
+    tissue_.push_back(obj.history_tissues[a]);
+    share_.push_back(obj.history_share[a]);
+  }
   mz_[0].assign(share_.size(), 1.0);
   mz_[1].assign(share_.size(), 1.0);
 }
 
 void SpinHistory::flips(const PoseFrame& f, Flips& out) const {
-  const FineObject& obj = physics_.object();
-  const size_t n = obj.active.size();
+  const size_t n = voxel_.size();
   out.c.resize(n);
   out.s.resize(n);
+  out.log_c.resize(n);
   parallel_ranges(int(n), threads_, [&](int b, int e) {
     for (int a = b; a < e; ++a) {
-      const double alpha = flip_rad_ * physics_.flip_scale(obj.active[size_t(a)], f);
-      out.c[size_t(a)] = std::cos(alpha);
+      const double alpha = flip_rad_ * physics_.flip_scale(voxel_[size_t(a)], f);
+      const double c = std::cos(alpha);
+      out.c[size_t(a)] = c;
       out.s[size_t(a)] = std::sin(alpha);
+      out.log_c[size_t(a)] = c > 0 ? std::log(c) : NAN;
     }
   });
 }
@@ -60,15 +66,28 @@ void SpinHistory::start(const Flips& f, SpinStart start, int dummy) {
 void SpinHistory::hold(const Flips& f, long n) {
   if (n <= 0) return;
   const size_t count = share_.size();
+  const double dn = double(n);
+  if (f.log_c.size() != f.c.size() || f.c.size() != count)
+    throw internal_error("spin history: flips of " + std::to_string(f.c.size()) +
+                         " voxels for a history of " + std::to_string(count));
   parallel_ranges(int(count), threads_, [&](int b, int e) {
     for (int a = b; a < e; ++a)
       for (int k = 0; k < 2; ++k) {
         if (k == 1 && share_[size_t(a)] == 1.0f) continue;
-        const double e1 = e1_[tissue_[size_t(a)][size_t(k)]], c = f.c[size_t(a)];
+        const int t = tissue_[size_t(a)][size_t(k)];
+        const double e1 = e1_[size_t(t)], c = f.c[size_t(a)];
         const double mss = steady(e1, c);
         double& mz = mz_[size_t(k)][size_t(a)];
         const double dev = mz - mss;
-        mz = dev == 0 ? mss : mss + dev * std::pow(e1 * c, double(n));
+        if (dev == 0) {
+          mz = mss;
+          continue;
+        }
+        // (E1·cos α)^n: from the logarithms (one exp instead of a pow) where cos α > 0.
+        const double lc = f.log_c[size_t(a)];
+        const double rn =
+            std::isnan(lc) ? std::pow(e1 * c, dn) : std::exp(dn * (log_e1_[size_t(t)] + lc));
+        mz = mss + dev * rn;
       }
   });
 }
@@ -90,6 +109,35 @@ void SpinHistory::step(const Flips& fa, const Flips& fb, double lambda) {
   });
 }
 
+void SpinHistory::steps(const Flips& fa, const Flips& fb, const std::vector<double>& lambdas) {
+  if (lambdas.empty()) return;
+  const size_t count = share_.size();
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    constexpr int kBlock = 256;
+    double ca[kBlock], dc[kBlock], e1[2][kBlock], mz[2][kBlock];
+    for (int v0 = b; v0 < e; v0 += kBlock) {
+      const int nb = std::min(kBlock, e - v0);
+      for (int i = 0; i < nb; ++i) {
+        const size_t a = size_t(v0 + i);
+        ca[i] = fa.c[a];
+        dc[i] = fb.c[a] - fa.c[a];
+        for (int k = 0; k < 2; ++k) {
+          e1[k][i] = e1_[tissue_[a][size_t(k)]];
+          mz[k][i] = mz_[size_t(k)][a];
+        }
+      }
+      for (double lam : lambdas)
+        for (int k = 0; k < 2; ++k)
+          for (int i = 0; i < nb; ++i) {
+            const double c = ca[i] + lam * dc[i];
+            mz[k][i] = 1 + (mz[k][i] * c - 1) * e1[k][i];
+          }
+      for (int i = 0; i < nb; ++i)
+        for (int k = 0; k < 2; ++k) mz_[size_t(k)][size_t(v0 + i)] = mz[k][i];
+    }
+  });
+}
+
 void SpinHistory::factors(const Flips& f, std::vector<float>& out) const {
   const size_t count = share_.size();
   out.resize(count);
@@ -105,19 +153,30 @@ void SpinHistory::factors(const Flips& f, std::vector<float>& out) const {
 }
 
 SpinHistory::Deviation SpinHistory::deviation(const Flips& f, double floor) const {
-  Deviation d;
-  for (size_t a = 0; a < share_.size(); ++a) {
-    const auto& t = tissue_[a];
-    const double w = share_[a], c = f.c[a], s = f.s[a];
-    for (int k = 0; k < (w < 1 ? 2 : 1); ++k) {
-      const double e1 = e1_[t[size_t(k)]];
-      const double dev = std::abs((k == 0 ? w : 1 - w) * (mz_[size_t(k)][a] - steady(e1, c)) *
-                                  s / ernst_nominal_[t[size_t(k)]]);
-      if (!(dev > floor)) continue;
-      d.max = std::max(d.max, dev);
-      d.r_slow = std::max(d.r_slow, e1 * c);
-      d.r_fast = std::min(d.r_fast, e1 * c);
+  const int slices = std::max(1, threads_);
+  std::vector<Deviation> part(static_cast<size_t>(slices));
+  parallel_slices(int(share_.size()), slices, [&](int th, int b, int e) {
+    Deviation& d = part[size_t(th)];
+    for (int ai = b; ai < e; ++ai) {
+      const size_t a = size_t(ai);
+      const auto& t = tissue_[a];
+      const double w = share_[a], c = f.c[a], s = f.s[a];
+      for (int k = 0; k < (w < 1 ? 2 : 1); ++k) {
+        const double e1 = e1_[t[size_t(k)]];
+        const double dev = std::abs((k == 0 ? w : 1 - w) * (mz_[size_t(k)][a] - steady(e1, c)) * s /
+                                    ernst_nominal_[t[size_t(k)]]);
+        if (!(dev > floor)) continue;
+        d.max = std::max(d.max, dev);
+        d.r_slow = std::max(d.r_slow, e1 * c);
+        d.r_fast = std::min(d.r_fast, e1 * c);
+      }
     }
+  });
+  Deviation d;
+  for (const Deviation& p : part) {
+    d.max = std::max(d.max, p.max);
+    d.r_slow = std::max(d.r_slow, p.r_slow);
+    d.r_fast = std::min(d.r_fast, p.r_fast);
   }
   return d;
 }
@@ -182,17 +241,24 @@ double share_of(const TimeNodes& nodes, size_t i, int l) {
 // form.
 void excite(const TimeNodes& nodes, size_t i, int from, int to, const Flips& fa, const Flips& fb,
             SpinHistory& h) {
+  std::vector<double> lambdas;
   for (int l = from; l < to;) {
     const double lam = share_of(nodes, i, l);
+    int e = l + 1;
     if (lam == 0 || lam == 1) {
-      int e = l + 1;
       while (e < to && share_of(nodes, i, e) == lam) ++e;
       h.hold(lam == 0 ? fa : fb, e - l);
-      l = e;
     } else {
-      h.step(fa, fb, lam);
-      ++l;
+      lambdas.clear();
+      lambdas.push_back(lam);
+      for (; e < to; ++e) {
+        const double next = share_of(nodes, i, e);
+        if (next == 0 || next == 1) break;
+        lambdas.push_back(next);
+      }
+      h.steps(fa, fb, lambdas);
     }
+    l = e;
   }
 }
 

@@ -21,17 +21,19 @@
 
 namespace pmc::seqsim::detail {
 
-// A frame's flips, per active voxel.
+// A frame's flips, per tracked voxel.
 struct Flips {
-  std::vector<double> c, s;  // cos α, sin α
+  std::vector<double> c, s;   // cos α, sin α
+  std::vector<double> log_c;  // ln cos α (NaN where cos α ≤ 0)
 };
 
 class SpinHistory {
  public:
   // physics' object must hold the tissue shares (FineObject::history_tissues, build_fine_object
-  // with spinhistory).
+  // with spinhistory). stride > 1: only every stride-th active voxel is tracked (node placement's
+  // estimate of the deviation; factors() then needs stride 1).
   SpinHistory(const VoxelPhysics& physics, const phantoms::Phantom& phantom, const Protocol& p,
-              int threads);
+              int threads, int stride = 1);
   // The flips of every active voxel at a frame.
   void flips(const PoseFrame& f, Flips& out) const;
   // The state before the first acquired line, at its flips: the steady state (start = steady), or
@@ -41,6 +43,9 @@ class SpinHistory {
   void hold(const Flips& f, long n);
   // One excitation with cos α = (1 − λ)·a.c + λ·b.c (the flip a line between two nodes takes).
   void step(const Flips& a, const Flips& b, double lambda);
+  // One excitation per λ in turn, cos α = a.c + λ·(b.c − a.c): blocks of voxels kept in cache
+  // while every λ is applied.
+  void steps(const Flips& a, const Flips& b, const std::vector<double>& lambdas);
   // The factor H of every active voxel at the current state (its next excitation at flips f).
   void factors(const Flips& f, std::vector<float>& out) const;
   // For history-node placement (time_nodes.hpp): the largest |H − H_steady| over the voxels, with
@@ -53,14 +58,16 @@ class SpinHistory {
   Deviation deviation(const Flips& f, double floor) const;
 
   size_t voxels() const { return share_.size(); }
-  // Mz of compartment k (0: the voxel's first tissue, 1: its second) of active voxel a.
-  double mz(size_t a, int k) const { return mz_[k][a]; }
+  // Mz of compartment k (0: the voxel's first tissue, 1: its second) of tracked voxel a (stride
+  // 1: active voxel a).
+  double mz(size_t a, int k) const { return mz_[size_t(k)][a]; }
 
  private:
   const VoxelPhysics& physics_;
   int threads_;
   double flip_rad_;
-  std::vector<double> e1_, ernst_nominal_;   // per tissue
+  std::vector<double> e1_, log_e1_, ernst_nominal_;   // per tissue
+  std::vector<std::uint32_t> voxel_;                  // tracked voxels' fine indices
   std::vector<std::array<std::uint16_t, 2>> tissue_;  // per active voxel
   std::vector<float> share_;                          // of the first tissue
   std::array<std::vector<double>, 2> mz_;

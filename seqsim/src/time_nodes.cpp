@@ -109,10 +109,9 @@ bool interpolates(const ScanPlan& plan, int a, int b, const NodeRule& r) {
       if (!within(plan, l, seg.qa.slerp(lam, qb), (1 - lam) * seg.da + lam * d_of(plan, b),
                   seg.tol_rad, seg.tol_mm))
         return false;
-      if (r.slab_frame &&
-          !slab_within({((1 - lam) * seg.sa.n + lam * seg.sb.n).normalized(),
-                        (1 - lam) * seg.sa.offset + lam * seg.sb.offset},
-                       slab_of(plan, l), seg.tol_rad, seg.tol_mm))
+      if (r.slab_frame && !slab_within({((1 - lam) * seg.sa.n + lam * seg.sb.n).normalized(),
+                                        (1 - lam) * seg.sa.offset + lam * seg.sb.offset},
+                                       slab_of(plan, l), seg.tol_rad, seg.tol_mm))
         return false;
     }
   }
@@ -255,8 +254,7 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
   if (!pose_dependent || n <= 1) return out;
   bool still = true;
   for (int l = 1; l < n && still; ++l)
-    still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad,
-                   r.tolerance_mm) &&
+    still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad, r.tolerance_mm) &&
             (!r.slab_frame || slab_within(slab_of(plan, 0), slab_of(plan, l),
                                           r.tolerance_deg * kRad, r.tolerance_mm));
   if (still) return out;  // one set of weights

@@ -217,3 +217,41 @@ TEST(Grid3, CentredPutsVoxelHalfNOnTheCentre) {
   EXPECT_LT((g.position_mm(128, 114, 16) - V(1, 2, 3)).norm(), 1e-12);
   EXPECT_LT((g.position_mm(0, 0, 0) - V(1 - 128 * 0.7, 2 - 114 * 0.7, 3 - 64)).norm(), 1e-9);
 }
+
+// The tissue shares of one pass against one raster per tissue (rasterize is linear in the values):
+// the same first tissue wherever it holds most of the value, its part within float rounding.
+TEST(Rasterize, TissueSharesMatchOneRasterPerTissue) {
+  for (const auto& name : {"pineapple", "ellipsoids"}) {
+    const pp::Phantom ph = pp::make_phantom(name);
+    const pp::Grid3 g = pp::Grid3::centred({48, 40, 40}, V(3.1, 3.3, 3.2), ph.bounds_mm().center());
+    std::vector<double> values;
+    for (size_t t = 0; t < ph.tissues.size(); ++t) values.push_back(0.3 + 0.1 * double(t));
+    values[0] = 0;
+    const auto shares = pp::rasterize_shares(ph, g, values, 3);
+    const auto total = pp::rasterize(ph, g, values, 3);
+    std::vector<std::vector<float>> per(values.size());
+    for (size_t t = 0; t < values.size(); ++t) {
+      std::vector<double> only(values.size(), 0.0);
+      only[t] = values[t];
+      per[t] = pp::rasterize(ph, g, only, 3);
+    }
+    size_t mixed = 0, checked = 0;
+    for (size_t v = 0; v < g.size(); ++v) {
+      if (total[v] == 0) continue;
+      size_t best = 0;
+      for (size_t t = 1; t < values.size(); ++t)
+        if (std::abs(per[t][v]) > std::abs(per[best][v])) best = t;
+      double second = 0;
+      for (size_t t = 0; t < values.size(); ++t)
+        if (t != best) second = std::max(second, double(std::abs(per[t][v])));
+      if (std::abs(per[best][v]) - second < 1e-3 * std::abs(total[v])) continue;  // a tie
+      ++checked;
+      EXPECT_EQ(shares[v].tissue[0], best) << name << " voxel " << v;
+      const double part = std::clamp(double(per[best][v]) / double(total[v]), 0.0, 1.0);
+      EXPECT_NEAR(shares[v].first_share, part, 1e-5) << name << " voxel " << v;
+      mixed += shares[v].tissue[0] != shares[v].tissue[1];
+    }
+    std::printf("%s: %zu voxels checked, %zu of two tissues\n", name, checked, mixed);
+    EXPECT_GT(mixed, std::string(name) == "pineapple" ? 1000u : 0u) << name;  // few overlaps
+  }
+}

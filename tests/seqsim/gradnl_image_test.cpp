@@ -112,7 +112,8 @@ TEST(GradnlImage, CliTakesAllPlusGradnl) {
       0)
       << err;
   EXPECT_TRUE(std::filesystem::exists(out));
-  EXPECT_NE(err.find("effects coils,b0,b1,slab,noise,t2star,gradnl,spinhistory"), std::string::npos) << err;
+  EXPECT_NE(err.find("effects coils,b0,b1,slab,noise,t2star,gradnl,spinhistory"), std::string::npos)
+      << err;
   EXPECT_NE(err.find("gradnl warp"), std::string::npos) << err;  // the engine's stage line
   EXPECT_EQ(seqsim_test::run_pmcsim("scan --effects all,bogus -o " + out, &err), 2);
 }

@@ -40,9 +40,9 @@ struct Case {
         options(small_case(effects, 2)),
         plan(std::move(pl)) {
     object = build_fine_object(plan, phantom, options, choose_fine_grid(plan, phantom, options));
-    physics = std::make_unique<VoxelPhysics>(object, phantom, scanner, plan.protocol,
-                                             options.effects, options.effects.coils ? 2 : 1,
-                                             plan.centre_mm, 0.0, 2);
+    physics =
+        std::make_unique<VoxelPhysics>(object, phantom, scanner, plan.protocol, options.effects,
+                                       options.effects.coils ? 2 : 1, plan.centre_mm, 0.0, 2);
   }
   double e1(int tissue) const {
     const double t1 = phantom.tissues[size_t(tissue)].t1_ms;
@@ -68,6 +68,7 @@ Flips flips_of(const std::vector<double>& alpha) {
   for (double a : alpha) {
     f.c.push_back(std::cos(a));
     f.s.push_back(std::sin(a));
+    f.log_c.push_back(std::cos(a) > 0 ? std::log(std::cos(a)) : NAN);
   }
   return f;
 }
@@ -151,7 +152,8 @@ TEST(SpinHistory, MzMatchesAnIndependentRecursionOverAThousandTrs) {
       for (int k = 0; k < 2; ++k) {
         const double e = c.e1(c.object.history_tissues[a][size_t(k)]);
         ref[a][size_t(k)] = start == SpinStart::steady ? steady_mz(alpha[a], e) : 1.0;
-        for (int d = 0; d < p.dummy_trs; ++d) ref[a][size_t(k)] = next_mz(ref[a][size_t(k)], alpha[a], e);
+        for (int d = 0; d < p.dummy_trs; ++d)
+          ref[a][size_t(k)] = next_mz(ref[a][size_t(k)], alpha[a], e);
       }
     for (int tr = 0; tr < 1000;) {
       for (size_t a = 0; a < n; ++a) alpha[a] = alpha_at(tr, a);
@@ -198,7 +200,8 @@ TEST(SpinHistory, SpinsCrossingTheSlabEdgeFollowTheAnalyticFigures) {
     const auto& g = c.object.grid;
     for (size_t a = 0; a < n; ++a) {
       const std::uint32_t v = c.object.active[a];
-      const Eigen::Vector3d x = g.position_mm(v % g.n[0], (v / g.n[0]) % g.n[1], v / (g.n[0] * g.n[1]));
+      const Eigen::Vector3d x =
+          g.position_mm(v % g.n[0], (v / g.n[0]) % g.n[1], v / (g.n[0] * g.n[1]));
       if (x.head<2>().norm() > 15 || c.object.history_share[a] < 1) continue;
       if (x.z() >= 32 && x.z() <= 38) entering.push_back(a);
       if (x.z() >= -28 && x.z() <= -22) leaving.push_back(a);
@@ -233,10 +236,11 @@ TEST(SpinHistory, SpinsCrossingTheSlabEdgeFollowTheAnalyticFigures) {
     }
     const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
     const double tau_trs = -1 / slope, expect_tau = -1 / std::log(e1 * std::cos(alpha));
-    std::printf("TR %.1f ms, %.0f deg: entering %.4fx (1/Mss %.4f), tau %.2f TRs (%.2f), %zu and "
-                "%zu voxels\n",
-                tr_ms, flip, double(factor[size_t(step_at)][a0]), 1 / mss, tau_trs, expect_tau,
-                entering.size(), leaving.size());
+    std::printf(
+        "TR %.1f ms, %.0f deg: entering %.4fx (1/Mss %.4f), tau %.2f TRs (%.2f), %zu and "
+        "%zu voxels\n",
+        tr_ms, flip, double(factor[size_t(step_at)][a0]), 1 / mss, tau_trs, expect_tau,
+        entering.size(), leaving.size());
     EXPECT_NEAR(tau_trs, expect_tau, 0.02 * expect_tau);
     // Leaving and coming back: outside from step_at to back_at − 1 (α = 0), Mz recovers.
     const double dt_s = (back_at - step_at) * tr_ms * 1e-3;
@@ -275,10 +279,11 @@ TEST(SpinHistory, ThroughSlabScanMatchesBruteForceDirectSummation) {
     }
     const KSpace ks = simulate(c.plan, c.phantom, c.scanner, c.options, &st);
     const Err e = rel_error(ks.data, ref.data);
-    std::printf("start %s: %d nodes (%d for the history), max deviation %.3f; vs direct %.2e / "
-                "%.2e\n",
-                start == SpinStart::steady ? "steady" : "relaxed", st.n_nodes, st.history_nodes,
-                st.history_max_deviation, e.norm, e.max);
+    std::printf(
+        "start %s: %d nodes (%d for the history), max deviation %.3f; vs direct %.2e / "
+        "%.2e\n",
+        start == SpinStart::steady ? "steady" : "relaxed", st.n_nodes, st.history_nodes,
+        st.history_max_deviation, e.norm, e.max);
     EXPECT_GT(st.history_nodes, 0);
     EXPECT_LE(e.norm, 1e-3);
   }
@@ -310,7 +315,8 @@ TEST(SpinHistory, SlabFollowsTheCorrectionAboutTheIsocentre) {
     ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());  // pivot at the isocentre
     for (auto& l : plan.lines) {
       const double a = 10 * kDeg * std::min(1.0, l.tr / 40.0);
-      l.pose.q_scanner_from_object = Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()));
+      l.pose.q_scanner_from_object =
+          Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()));
       if (corrected) l.G = l.pose.q_scanner_from_object.toRotationMatrix();
     }
     EngineStats st;
@@ -330,7 +336,8 @@ TEST(SpinHistory, SlabFollowsTheCorrectionAboutTheIsocentre) {
 
 // Acceptance: the history's signal change lies at the slab edges: in the object frame ≥ 80 % of
 // Σ_n |ΔMz_n·sin α_n|² (spin history on minus the steady state of the same flips) within the
-// displacement plus one partition of the edges, for a 10 mm step of the sphere through a 60 mm slab.
+// displacement plus one partition of the edges, for a 10 mm step of the sphere through a 60 mm
+// slab.
 TEST(SpinHistory, ChangeLiesWithinTheDisplacementOfTheSlabEdges) {
   Protocol p = thin_slab(7.5, 8, 60);
   p.voxel_mm.z() = 4;  // one partition: 4 mm
@@ -350,7 +357,8 @@ TEST(SpinHistory, ChangeLiesWithinTheDisplacementOfTheSlabEdges) {
       const std::uint32_t v = c.object.active[a];
       const double z = g.position_mm(v % g.n[0], (v / g.n[0]) % g.n[1], v / (g.n[0] * g.n[1])).z();
       all += d2;
-      // The edge at object z = ±30 at rest, ±30 + 10 displaced: the band spans both and a partition.
+      // The edge at object z = ±30 at rest, ±30 + 10 displaced: the band spans both and a
+      // partition.
       if ((z > 0 && z >= 30 - p.voxel_mm.z() && z <= 40 + p.voxel_mm.z()) ||
           (z < 0 && z >= -30 - p.voxel_mm.z() && z <= -20 + p.voxel_mm.z()))
         near += d2;

@@ -4,7 +4,9 @@
 // Convention: FT(k) = ∫ f(x) exp(-i 2π k·x) dx  (dx in mm³).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <complex>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -83,6 +85,16 @@ std::vector<std::string> phantom_names();
 std::vector<float> rasterize(const Phantom& p, const Grid3& grid,
                              const std::vector<double>& tissue_values, int supersample = 4,
                              bool with_texture = true);
+// Per voxel, the two tissues whose values make up most of rasterize()'s value (same sub-samples,
+// texture and painter or additive rule) and the first one's part of the whole value (clamped to
+// [0, 1]; 1 for a voxel of one tissue, whose two entries are then equal).
+struct TissueShares {
+  std::array<std::uint16_t, 2> tissue{};
+  float first_share = 1.0f;
+};
+std::vector<TissueShares> rasterize_shares(const Phantom& p, const Grid3& grid,
+                                           const std::vector<double>& tissue_values,
+                                           int supersample = 4, bool with_texture = true);
 // Dominant label per voxel (centre sample), for label maps.
 std::vector<int> rasterize_labels(const Phantom& p, const Grid3& grid);
 

@@ -153,9 +153,9 @@ struct EngineStats {
   Eigen::Vector3d fine_spacing_mm = Eigen::Vector3d::Zero();
   double seconds_raster = 0, seconds_fill = 0, seconds_fft = 0, seconds_gather = 0;  // wall
   double cpu_raster = 0, cpu_fill = 0, cpu_fft = 0,
-         cpu_gather = 0;  // process CPU seconds (all threads)
+         cpu_gather = 0;                        // process CPU seconds (all threads)
   double seconds_history = 0, cpu_history = 0;  // spin history: placing its nodes (one pass)
-  int history_nodes = 0;  // time nodes the spin history added to the pose's
+  int history_nodes = 0;                        // time nodes the spin history added to the pose's
   double history_max_deviation = 0;  // largest |factor − its steady state| at a node's pose node
   double seconds_gradnl = 0,
          cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
