@@ -176,7 +176,7 @@ TEST(FullSize, ComplianceSweepScalesTheSensorsDeficitWithTheFraction) {
   }
 }
 
-// The measured loop block of a full-size run (docs/reproduce.md, "The loop, measured"): the device
+// The measured loop block of a full-size run (docs/reproduce.md, "The loop measured"): the device
 // streams at its configured 300 Hz on a clock 2000 ppm slow (299.4 packets/s; within 1 %), the
 // query percentiles are ordered, and the real-time loop ran its TRs (7296 by default; CI's subset
 // run passes --loop-trs) with misses far below the quarter that flags a broken loop.
