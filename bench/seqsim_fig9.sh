@@ -6,7 +6,9 @@
 # MAX_NODES=N stops the scan (SIGINT: the engine's cancel between nodes) once node N is done, for
 # runs too long to finish: the stage times then cover N nodes (per-node CPU = stage CPU / N).
 # PMCSIM=path selects the binary (default build/release/pmcsim); SCAN_ARGS adds arguments to every
-# scan, e.g. SCAN_ARGS="--fft-table fft_table.csv" (lengths from bench_fft_sizes' table).
+# scan, e.g. SCAN_ARGS="--fft-table fft_table.csv" (lengths from bench_fft_sizes' table); EFFECTS
+# replaces `all`, e.g. the cost of spin history:
+#   EFFECTS=coils,b0,b1,slab,noise,t2star bash bench/seqsim_fig9.sh fig9 fig9-moderate truth
 set -euo pipefail
 exe=${PMCSIM:-build/release/pmcsim}
 out=${TMPDIR:-/tmp}/pmcsim_seqsim_bench_$$.h5
@@ -15,7 +17,7 @@ run() {
   local protocol=$1 motion=$2 correction=$3 log pid
   log=$(mktemp)
   echo "== $protocol, motion $motion, correction $correction; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-  /usr/bin/time -v "$exe" scan --protocol "$protocol" --coils 8 --effects all --motion "$motion" \
+  /usr/bin/time -v "$exe" scan --protocol "$protocol" --coils 8 --effects "${EFFECTS:-all}" --motion "$motion" \
     --correction "$correction" -o "$out" ${SCAN_ARGS:-} >"$log" 2>&1 &
   pid=$!
   if [ -n "${MAX_NODES:-}" ]; then

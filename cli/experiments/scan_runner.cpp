@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "pmc/core/error.hpp"
+#include "pmc/seqsim/fft_table.hpp"
 #include "pmc/seqsim/object_cache.hpp"
 
 namespace pmc::experiments {
@@ -43,20 +44,38 @@ void hash_scanner(Fnv& f, const phantoms::ScannerGeometry& s) {
     f.mat(c.centre_mm), f.mat(c.normal), f.num(c.radius_mm), f.num(c.phase_rad);
 }
 
+// Every field of EngineOptions, in declaration order: hashed, or named with why it is left out.
+// The size check below fails to compile when a field is added: hash it here (or add it to the
+// left-out list) and update the size; Fingerprint.EveryEngineFieldChangesIt (tests/experiments)
+// checks that each hashed field changes the fingerprint.
 void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
   f.str(o.effects.str());
-  f.num(o.n_coils), f.num(o.supersample), f.num(o.kernel_width), f.num(o.readout_segments);
-  for (double v : {o.snr, o.grid_factor, o.max_spacing_mm, o.margin_mm, o.sigma,
-                   o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg,
-                   o.node_tolerance_mm, o.coil_table_mm, o.grid_memory_gib})
+  f.num(o.n_coils), f.num(o.snr);
+  // seed, noise_seed, defer_noise: the noise stage, after the noiseless k-space the fingerprint
+  // names (the seed of the scan's device and tracker is ScanSpec::seed, hashed below).
+  // threads: results do not depend on it (static partitions).
+  f.num(o.supersample), f.num(o.grid_factor), f.num(o.max_spacing_mm), f.num(o.margin_mm);
+  f.num(o.kernel_width), f.num(o.sigma);
+  f.str(o.fft_table ? o.fft_table->source() : std::string("rule"));
+  f.num(o.readout_segments);
+  for (double v :
+       {o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm})
     f.num(v);
+  f.num(int(o.node_interpolation));
+  f.num(o.history_tolerance);
+  f.num(o.coil_table_mm), f.num(o.grid_memory_gib);
   f.num(o.bake_static_pose ? 1 : 0);
+  f.num(o.separable_lines ? 1 : 0);
   f.num(o.fine_grid ? 1 : 0);
   if (o.fine_grid) {
     for (int n : o.fine_grid->n) f.num(n);
     f.mat(o.fine_grid->spacing_mm), f.mat(o.fine_grid->origin_mm), f.mat(o.fine_grid->direction);
   }
+  // object_cache: bit-identical k-space with or without it. progress, cancel, lines_done: hooks.
 }
+static_assert(sizeof(seqsim::EngineOptions) == 432,
+              "EngineOptions changed: hash the new field in hash_engine (or list it as left out) "
+              "and update this size");
 
 }  // namespace
 

@@ -133,11 +133,12 @@ void classify(const Job& job, const FastPrim& f, const std::array<Eigen::Vector3
   const bool sum_mode = job.mode == Mode::kValue && job.phantom.additive;
   const Relation rel = relation(f, corners, centre, radius);
   if (rel == Relation::kOutside) return;
-  if (job.mode == Mode::kShares && job.phantom.additive) {  // every tissue's part counted
-    plan.cand.push_back(&f);
-  } else if (rel == Relation::kInside && sum_mode && !textured(job, f.tissue)) {
+  // Tissue shares of an additive phantom: every primitive that reaches the voxel is sampled, so
+  // each tissue's part is counted (no base sum across tissues).
+  const bool shares_additive = job.mode == Mode::kShares && job.phantom.additive;
+  if (rel == Relation::kInside && !shares_additive && sum_mode && !textured(job, f.tissue)) {
     plan.base_sum += f.amplitude * (*job.values)[std::size_t(f.tissue)];
-  } else if (rel == Relation::kInside && !sum_mode) {
+  } else if (rel == Relation::kInside && !shares_additive && !sum_mode) {
     plan.cand.clear();
     plan.base_label = f.tissue;
   } else {

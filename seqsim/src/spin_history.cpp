@@ -1,6 +1,7 @@
 #include "spin_history.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
@@ -17,7 +18,7 @@ SpinHistory::SpinHistory(const VoxelPhysics& physics, const phantoms::Phantom& p
   for (const auto& t : phantom.tissues) {
     const double e1 = t.t1_ms > 0 ? std::exp(-p.tr_ms / t.t1_ms) : 0.0;
     e1_.push_back(e1);
-    log_e1_.push_back(e1 > 0 ? std::log(e1) : -INFINITY);
+    log_e1_.push_back(e1 > 0 ? std::log(e1) : -std::numeric_limits<double>::infinity());
     ernst_nominal_.push_back(std::sin(flip_rad_) * (1 - e1) / (1 - std::cos(flip_rad_) * e1));
   }
   for (size_t a = 0; a < obj.active.size(); a += size_t(std::max(1, stride))) {
@@ -40,7 +41,7 @@ void SpinHistory::flips(const PoseFrame& f, Flips& out) const {
       const double c = std::cos(alpha);
       out.c[size_t(a)] = c;
       out.s[size_t(a)] = std::sin(alpha);
-      out.log_c[size_t(a)] = c > 0 ? std::log(c) : NAN;
+      out.log_c[size_t(a)] = c > 0 ? std::log(c) : std::numeric_limits<double>::quiet_NaN();
     }
   });
 }
