@@ -36,7 +36,7 @@ const char* kUsage =
     "idle-priority thread while the next scans run (same results); --no-overlap runs them in "
     "line.\n"
     "Files: DIR/table1.csv, table1.md, fig8_metrics.csv, fig9_metrics.csv, ablation.csv,\n"
-    "compliance_sweep.csv, fig8/, "
+    "compliance_sweep.csv, spin_history.csv (all, with Fig 9 moderate), fig8/, "
     "fig9/, figures/, "
     "report.html";
 
@@ -135,6 +135,11 @@ int run_reproduce(pmc::cli::Args& args) {
   if (fig8) list = fig8_scans(ctx);
   if (fig9)
     for (auto& s : fig9_scans(ctx)) list.push_back(std::move(s));
+  // Spin history beside Fig 9 moderate: in `all` runs whose levels include it.
+  const bool spin_history = o.what == "all" && std::find(o.fig9_levels.begin(), o.fig9_levels.end(),
+                                                         "moderate") != o.fig9_levels.end();
+  if (spin_history)
+    for (auto& s : spin_history_scans(ctx)) list.push_back(std::move(s));
   std::fprintf(stderr, "reproduce: planning %zu scans (TR loops only)\n", list.size());
   scans.prepare(std::move(list), ctx.phantom);
   ctx.ablation_job_units = std::max(0.1, scans.mean_tr_loop_cpu_s("fig8"));
@@ -188,6 +193,7 @@ int run_reproduce(pmc::cli::Args& args) {
   // one.
   if (ablation) post_task(ctx, [&ctx] { run_ablation(ctx); });
   if (fig9) run_fig9(ctx);
+  if (spin_history) run_spin_history(ctx);
   if (ctx.worker) ctx.worker->wait();
   write_text_atomic(o.out_dir + "/scans.csv", scans.csv());
   write_report(ctx);

@@ -324,6 +324,14 @@ def main():
     for f in figures_matching(figdir, "fig9"):
         parts.append(img(f))
         used.add(f)
+    sh = read_csv(os.path.join(d, "spin_history.csv"))
+    if sh:
+        parts.append("<h2>Spin history — what correction cannot remove</h2>")
+        parts.append("<p>Each case simulated with spin history on and off, corrected with the true "
+                     "rotation, against its own stationary scan: NRMSE over the object and over the "
+                     "slab-edge bands (object voxels within the slab displacement plus one partition "
+                     "of an edge).</p>")
+        parts.append(table(sh, list(sh[0].keys()), src="spin_history.csv"))
     parts.append("<h2>Ablation — each device imperfection alone</h2>")
     abl = read_csv(os.path.join(d, "ablation.csv"))
     parts.append(table(abl, list(abl[0].keys()) if abl else [], src="ablation.csv"))

@@ -118,6 +118,9 @@ phantoms::Trajectory fig8_motion(const Context& ctx, const seqsim::Protocol& p, 
 phantoms::Trajectory fig9_motion(const Context& ctx, const seqsim::Protocol& p,
                                  const std::string& level);
 
+// spin_history.csv: Fig 9 moderate and the through-slab case, spin history on and off.
+std::vector<PlannedScan> spin_history_scans(const Context& ctx);
+void run_spin_history(Context& ctx);
 void run_fig8(Context& ctx);  // also writes table1.csv / table1.md
 void run_fig9(Context& ctx);
 void run_ablation(Context& ctx);

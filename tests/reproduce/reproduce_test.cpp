@@ -210,6 +210,24 @@ void check_Fig9MetricsAndAblation(const fs::path& dir_) {
       (std::vector<std::string>{"scale", "compliance_fraction", "test", "sensor_angle_deg",
                                 "true_angle_deg", "angle_err_deg", "axis_err_deg", "err_rms_deg"}));
   EXPECT_EQ(csv_rows(dir_ / "compliance_sweep.csv"), 4 * 5);
+  // spin_history.csv: two cases, on and off. Through the slab, the history's transients are what
+  // the stationary scan lacks: on, the corrected scan differs more at the slab edges.
+  EXPECT_EQ(csv_header(dir_ / "spin_history.csv"),
+            (std::vector<std::string>{"case", "spin_history", "nrmse_object", "nrmse_edge_bands",
+                                      "edge_band_voxels", "slab_mm", "slab_displacement_mm",
+                                      "history_nodes", "history_max_deviation"}));
+  const auto sh = pmc::test::reproduce::read_rows(dir_ / "spin_history.csv");
+  ASSERT_EQ(sh.size(), 4u);
+  std::map<std::string, double> edge, nodes;
+  for (const auto& r : sh) {
+    const std::string key = r.at("case") + "/" + r.at("spin_history");
+    edge[key] = pmc::test::reproduce::cell(r, "nrmse_edge_bands");
+    nodes[key] = pmc::test::reproduce::cell(r, "history_nodes");
+    EXPECT_GT(pmc::test::reproduce::cell(r, "edge_band_voxels"), 0) << key;
+  }
+  EXPECT_GT(edge["through-slab/on"], edge["through-slab/off"]);
+  EXPECT_GT(nodes["through-slab/on"], 0);
+  EXPECT_EQ(nodes["through-slab/off"], 0);
 }
 
 void check_EveryImageAndScanLogParses(const fs::path& dir_) {
@@ -270,7 +288,12 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
     if (!c[8].empty()) reuse[c[0]] = c[8];
     grid[c[0]] = c[3];
   }
-  EXPECT_EQ(rows, 27);
+  EXPECT_EQ(rows, 35);  // 15 Fig 8, 12 Fig 9, 8 spin history
+  for (const char* c : {"fig9-moderate", "through-slab"})
+    for (const char* i : {" on corrected", " off stationary", " off corrected"})
+      EXPECT_EQ(grid[std::string("spin history ") + c + i],
+                grid[std::string("spin history ") + c + " on stationary"])
+          << c << i;
   // One fine grid per Fig 9 level, one for every Fig 8 initial and corrected scan.
   const char* const levels[] = {"mild", "moderate", "strong", "severe"};
   for (const std::string level : levels)
@@ -423,7 +446,7 @@ TEST(Reproduce, DryRunListsEveryScanWithItsPlanAndWritesNothing) {
     for (const char* i : {"stationary", "corrected", "uncorrected"})
       EXPECT_NE(out.find(std::string("| fig9 ") + level + " " + i + " |"), std::string::npos)
           << level << i;
-  EXPECT_NE(out.find("27 scans:"), std::string::npos) << out;
+  EXPECT_NE(out.find("35 scans:"), std::string::npos) << out;
   EXPECT_NE(out.find("estimated CPU:"), std::string::npos) << out;
 }
 
