@@ -26,7 +26,8 @@ struct TableRow {
 // fig8_metrics.csv: Fig 8's difference images as numbers, beside their noise floor.
 std::string metrics_row(const TableRow& r) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f\n", r.test,
+  // The SDs with three significant digits: they are far below the means' 1e-5 resolution.
+  std::snprintf(buf, sizeof buf, "%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.3g,%.5f,%.3g\n", r.test,
                 r.corrected.nrmse, r.corrected.ssim, r.final_.nrmse, r.final_.ssim, r.floor.nrmse,
                 r.floor.nrmse_sd, r.floor.ssim, r.floor.ssim_sd);
   return buf;

@@ -128,7 +128,7 @@ void run_fig9(Context& ctx) {
       char buf[640];
       const auto& cs = corr.summary;
       std::snprintf(buf, sizeof buf,
-                    "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f,%.5f,%.5f,%.5f,%.5f\n",
+                    "%s,%.5f,%.5f,%.5f,%.5f,%d,%d,%.3f,%.3f,%.4f,%.4f,%.2f,%.5f,%.3g,%.5f,%.3g\n",
                     level.c_str(), mc.nrmse, mu.nrmse, mc.ssim, mu.ssim, cs.misses, cs.trs,
                     cs.age_p50_ms, cs.age_max_ms, cs.err_rms_deg, cs.err_max_deg, cs.delay_fit_ms,
                     nf.nrmse, nf.nrmse_sd, nf.ssim, nf.ssim_sd);
