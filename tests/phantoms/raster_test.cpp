@@ -244,7 +244,8 @@ TEST(Rasterize, TissueSharesMatchOneRasterPerTissue) {
       double second = 0;
       for (size_t t = 0; t < values.size(); ++t)
         if (t != best) second = std::max(second, double(std::abs(per[t][v])));
-      if (std::abs(per[best][v]) - second < 1e-3 * std::abs(total[v])) continue;  // a tie
+      if (double(std::abs(per[best][v])) - second < 1e-3 * double(std::abs(total[v])))
+        continue;  // a tie
       ++checked;
       EXPECT_EQ(shares[v].tissue[0], best) << name << " voxel " << v;
       const double part = std::clamp(double(per[best][v]) / double(total[v]), 0.0, 1.0);

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "direct_util.hpp"
@@ -68,7 +69,8 @@ Flips flips_of(const std::vector<double>& alpha) {
   for (double a : alpha) {
     f.c.push_back(std::cos(a));
     f.s.push_back(std::sin(a));
-    f.log_c.push_back(std::cos(a) > 0 ? std::log(std::cos(a)) : NAN);
+    f.log_c.push_back(std::cos(a) > 0 ? std::log(std::cos(a))
+                                      : std::numeric_limits<double>::quiet_NaN());
   }
   return f;
 }
