@@ -22,8 +22,8 @@ struct Case {
   const char* motion;
   double slab_mm;  // 0: the protocol's own
 };
-constexpr std::array<Case, 2> kCases{{{"fig9-moderate", "fig9-moderate", 0.0},
-                                      {"through-slab", "through-slab", 80.0}}};
+constexpr std::array<Case, 2> kCases{
+    {{"fig9-moderate", "fig9-moderate", 0.0}, {"through-slab", "through-slab", 80.0}}};
 const char* const kKinds[2] = {"stationary", "corrected"};
 
 std::string label_of(const Case& c, bool on, int kind) {
@@ -77,10 +77,11 @@ std::vector<PlannedScan> spin_history_scans(const Context& ctx) {
         phantoms::make_scenario(c.motion, p.scan_duration_s(), unsigned(ctx.opt.seed));
     for (bool on : {true, false})
       for (int kind = 0; kind < 2; ++kind) {
-        ScanSpec s = base_spec(ctx, p, kind == 0 ? held_pose(motion, 0.0) : motion,
-                               Correction::kTruth);
+        ScanSpec s =
+            base_spec(ctx, p, kind == 0 ? held_pose(motion, 0.0) : motion, Correction::kTruth);
         s.engine.effects = effects_of(s.engine.effects, on);
-        s.noise_role = std::string("spin-history/") + c.name + (on ? "/on/" : "/off/") + kKinds[kind];
+        s.noise_role =
+            std::string("spin-history/") + c.name + (on ? "/on/" : "/off/") + kKinds[kind];
         // One fine grid per case: on and off, stationary and corrected differ by physics only.
         out.push_back({label_of(c, on, kind), s, std::string("spin history ") + c.name});
       }
@@ -124,7 +125,8 @@ void run_spin_history(Context& ctx) {
           for (int j = 0; j < img.n[1]; ++j)
             for (int i = 0; i < img.n[0]; ++i) {
               const std::size_t v = img.index(i, j, k);
-              const double edge = std::abs(std::abs(img.position_mm(i, j, k).z()) - 0.5 * p.slab_mm);
+              const double edge =
+                  std::abs(std::abs(img.position_mm(i, j, k).z()) - 0.5 * p.slab_mm);
               if (mask[v] && edge <= reach) bands[v] = 1, ++n_bands;
             }
         const auto whole = compare_masked(corr.image, stat.image, mask);
