@@ -1,7 +1,7 @@
 // spin_history.csv: what spin history adds to a corrected scan, the effect prospective correction
 // cannot remove. Two cases, each simulated with spin history on and off, each against its own
-// stationary scan (docs/reproduce.md, "What a run computes"): Fig 9 moderate (the fig9 protocol: the
-// slab covers the object, so only B1⁺ changes the flips) and the through-slab scenario on the
+// stationary scan (docs/reproduce.md, "What a run computes"): Fig 9 moderate (the fig9 protocol:
+// the slab covers the object, so only B1⁺ changes the flips) and the through-slab scenario on the
 // thin-slab protocol (80 mm slab, a 10 mm translation along it that rotation-only correction
 // leaves, then a 10° nod), corrected with the true rotation.
 #include <algorithm>
