@@ -1,6 +1,6 @@
 #pragma once
 // Time nodes: the scanner-frame effect weights (coils, B1, slab, shim, B0 orientation) depend on
-// the pose only; they are evaluated at the poses of a few lines, the nodes (in time order), and a
+// the pose (the slab also on G: NodeRule::slab_frame); they are evaluated at the poses of a few lines, the nodes (in time order), and a
 // line between nodes i and i+1 takes (1−λ)·s_i + λ·s_{i+1}, s_i its samples gathered from node i's
 // weighted bases. The rigid motion itself is exact per line (k_O = Aᵀ k_S and the phase).
 // Pose rule (default): λ is the line's pose projected onto the segment p_i → p_{i+1} (rotation
