@@ -1,14 +1,14 @@
 #pragma once
 // Time nodes: the scanner-frame effect weights (coils, B1, slab, shim, B0 orientation) depend on
-// the pose (the slab also on G: NodeRule::slab_frame); they are evaluated at the poses of a few lines, the nodes (in time order), and a
-// line between nodes i and i+1 takes (1−λ)·s_i + λ·s_{i+1}, s_i its samples gathered from node i's
-// weighted bases. The rigid motion itself is exact per line (k_O = Aᵀ k_S and the phase).
-// Pose rule (default): λ is the line's pose projected onto the segment p_i → p_{i+1} (rotation
-// vectors relative to R_i and translations, each divided by its tolerance); nodes are placed
-// greedily so that each segment is at most the spacing long and every line between its ends lies
-// within the tolerance of the interpolated pose. A move along one geodesic then needs nodes only by
-// spacing, an oscillation about one axis only at its turning points.
-// Time rule (the earlier one, kept for comparison): λ is the line's time fraction, and the
+// the pose (the slab also on G: NodeRule::slab_frame); they are evaluated at the poses of a few
+// lines, the nodes (in time order), and a line between nodes i and i+1 takes (1−λ)·s_i + λ·s_{i+1},
+// s_i its samples gathered from node i's weighted bases. The rigid motion itself is exact per line
+// (k_O = Aᵀ k_S and the phase). Pose rule (default): λ is the line's pose projected onto the
+// segment p_i → p_{i+1} (rotation vectors relative to R_i and translations, each divided by its
+// tolerance); nodes are placed greedily so that each segment is at most the spacing long and every
+// line between its ends lies within the tolerance of the interpolated pose. A move along one
+// geodesic then needs nodes only by spacing, an oscillation about one axis only at its turning
+// points. Time rule (the earlier one, kept for comparison): λ is the line's time fraction, and the
 // tolerance bounds the miss of the pose interpolated linearly in time (nodes also at the start and
 // end of every ramp).
 #include <Eigen/Geometry>
