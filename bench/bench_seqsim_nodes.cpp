@@ -21,7 +21,11 @@ int count(const seqsim::ScanPlan& plan, double spacing_deg, double spacing_mm, d
   o.node_tolerance_deg = tol_deg;
   o.node_tolerance_mm = tol_mm;
   o.node_interpolation = how;
-  return int(seqsim::time_node_lines(plan, o).size());
+  // The pose's nodes (coils: no slab frame, no spin history), on any phantom.
+  o.effects = seqsim::Effects::parse("coils");
+  static const phantoms::Phantom ph = phantoms::make_phantom("sphere");
+  static const phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(8);
+  return seqsim::make_engine_plan({&plan}, ph, scanner, o).nodes();
 }
 
 }  // namespace

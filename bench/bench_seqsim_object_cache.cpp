@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
   for (int k = 0; k < 5; ++k) plans.push_back(plan_of(p, k, false, "truth"));
   std::vector<const seqsim::ScanPlan*> ptrs;
   for (const auto& pl : plans) ptrs.push_back(&pl);
-  o.fine_grid = seqsim::fine_grid_for(ptrs, ph, scanner, o);
+  o.fine_grid = seqsim::common_grid(ptrs, ph, scanner, o).grid;
   o.object_cache = std::make_shared<seqsim::ObjectCache>();
   const auto& n = o.fine_grid->n;
   std::printf("protocol %s, fine grid %dx%dx%d, effects %s, %d coils, threads %d\n", p.name.c_str(),

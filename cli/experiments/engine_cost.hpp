@@ -1,6 +1,6 @@
 #pragma once
-// What the k-space engine will do for a scan plan — fine grid, time nodes, coil chunks — computed
-// without the physics (milliseconds), and a CPU-time estimate from measured per-item costs, so that
+// A CPU-time estimate of the k-space engine's plan (seqsim::EnginePlan: fine grid, time nodes, coil
+// chunks, made without the physics in milliseconds) from measured per-item costs, so that
 // `reproduce --dry-run` can list every scan and its cost before anything expensive runs.
 #include <array>
 #include <string>
@@ -11,37 +11,9 @@
 
 namespace pmc::experiments {
 
-struct EnginePlan {
-  int lines = 0, samples = 0, channels = 0, segments = 1;
-  int nodes = 1;  // time nodes (docs/engine.md): each repeats fill + FFT of every chunk
-  int per_chunk = 1, n_chunks = 1;  // coils per chunk; chunks in all (coil groups × segment groups)
-  int segments_per_chunk = 1;  // = segments unless one coil's segments exceed the memory budget
-  std::array<int, 3> fine_n{}, oversampled_n{};
-  bool pose_baked = false;  // the static pose baked into the phantom (seqsim::bakes_static_pose)
-  bool separable = false;  // every readout along the object's x axis (seqsim::takes_separable_path)
-  long y_slots = 0;  // Σ over nodes of their phase encodes (seqsim::TimeNodeSummary::phase_slots)
-  double fine_voxels() const { return double(fine_n[0]) * fine_n[1] * fine_n[2]; }
-  double oversampled_points() const {
-    return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2];
-  }
-  double grid_gib() const {  // one chunk's grids: the engine's largest allocation
-    return 8.0 * double(per_chunk) * segments_per_chunk * oversampled_points() / double(1ull << 30);
-  }
-  // Gathered line-passes: a line between two nodes is gathered from both, unless it sits at one
-  // node's pose (seqsim::time_node_summary). -1: not known, counted as if every line needed both.
-  long gathered = -1;
-  long gathered_along_x = 0;  // of those, readouts along the object's x axis (cheaper per sample)
-  double gathered_lines() const {
-    return gathered >= 0 ? double(gathered) : nodes > 1 ? 2.0 * lines - nodes : double(lines);
-  }
-};
-
-// The engine's own choices (same functions and rules as seqsim::simulate). grid_plan: the plan
-// whose k extent sets the fine grid, if not `plan` (simulate_shared: every shared plan's lines);
-// o.fine_grid (a common grid) overrides both, as in the engine.
-EnginePlan plan_engine(const seqsim::ScanPlan& plan, const phantoms::Phantom& phantom,
-                       const phantoms::ScannerGeometry& scanner, const seqsim::EngineOptions& o,
-                       const seqsim::ScanPlan* grid_plan = nullptr);
+// The dry run reads the engine's own plan (seqsim::make_engine_plan): fine grid, frame, path,
+// chunks, time nodes and gathers, as simulate_shared will execute it.
+using seqsim::EnginePlan;
 
 // CPU seconds (user + sys, all threads) per unit of work. Fitted to the stage times in scans.csv of
 // a full `reproduce all` on 2 idle cores (1010 CPU-s in all; docs/performance.md, docs/reproduce.md
@@ -91,6 +63,9 @@ struct CostEstimate {
   double total_s() const { return raster_s + fft_fill_s + gather_s + other_s; }
 };
 
+// The first plan's cost, with every plan's fill + FFT (each scan counts its own gather:
+// ScanRunner). A plan of parts (plans whose G the slab follows, simulated one by one): every part's
+// fill + FFT, one raster (ScanRunner's object cache serves the later parts).
 CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m = {});
 
 std::string grid_text(const std::array<int, 3>& n);

@@ -82,7 +82,7 @@ std::string plan_summary(const ScanRunner& scans, double other_cpu_s, int thread
     else if (r.shares_with >= 0)
       ++shared;
     else
-      ++unique, nodes += r.engine.nodes;
+      ++unique, nodes += r.engine.nodes();
     tr_loops += r.tr_loop_cpu_s;
   }
   const double physics = scans.estimated_cpu_s(), total = physics + other_cpu_s + tr_loops;

@@ -79,6 +79,17 @@ static_assert(sizeof(seqsim::EngineOptions) == 432,
 
 }  // namespace
 
+// The engine's plan of these plans, as a record of figures: the plans it references move on.
+seqsim::EnginePlan engine_plan(const std::vector<const seqsim::ScanPlan*>& plans,
+                               const phantoms::Phantom& phantom,
+                               const phantoms::ScannerGeometry& scanner,
+                               const seqsim::EngineOptions& o) {
+  seqsim::EnginePlan e = seqsim::make_engine_plan(plans, phantom, scanner, o);
+  e.state.reset();
+  for (seqsim::EnginePlan& part : e.parts) part.state.reset();
+  return e;
+}
+
 double process_cpu_s() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -123,12 +134,13 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
     ScanRecord rec;
     rec.label = scans_[i].label;
     rec.tr_loop_cpu_s = tr_loop_cpu_s[i];
-    rec.engine = plan_engine(results_[i].plan, phantom, results_[i].scanner, scans_[i].spec.engine);
+    rec.engine =
+        engine_plan({&results_[i].plan}, phantom, results_[i].scanner, scans_[i].spec.engine);
     rec.estimate = estimate_cost(rec.engine);
     // The object cache: a scan of an earlier simulated scan's grid group (and not baked: a baked
     // scan neither uses nor evicts the entry) reuses its raster stage.
-    for (std::size_t j = 0; j < i && !rec.engine.pose_baked && !scans_[i].grid_group.empty(); ++j)
-      if (scans_[j].grid_group == scans_[i].grid_group && !records_[j].engine.pose_baked)
+    for (std::size_t j = 0; j < i && !rec.engine.baked && !scans_[i].grid_group.empty(); ++j)
+      if (scans_[j].grid_group == scans_[i].grid_group && !records_[j].engine.baked)
         rec.estimate.raster_s = 0;
     rec.fingerprint = physics_fingerprint(results_[i], scans_[i].spec);
     poses.push_back(physics_fingerprint(results_[i], scans_[i].spec, false));
@@ -136,7 +148,7 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
       if (records_[j].fingerprint == rec.fingerprint && records_[j].reuse_of < 0)
         rec.reuse_of = int(j);
     // Only moving scans gain: a single-node scan pays its gather, not its fill + FFT.
-    for (std::size_t j = 0; j < i && rec.reuse_of < 0 && rec.engine.nodes > 1; ++j)
+    for (std::size_t j = 0; j < i && rec.reuse_of < 0 && rec.engine.nodes() > 1; ++j)
       if (poses[j] == poses[i] && records_[j].reuse_of < 0 && records_[j].shares_with < 0) {
         share(int(j), int(i), phantom);
         rec.shares_with = int(j);
@@ -167,16 +179,19 @@ void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
     // the group's grid is chosen in (baked only if all of them bake the same pose, which the
     // group's own decision then implies: a baked group has one pose on every line). Otherwise none
     // bakes.
-    const bool group_bakes = seqsim::bakes_static_pose(plans, phantom, results_[first].scanner,
-                                                       scans_[first].spec.engine);
+    const bool group_bakes =
+        seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine)
+            .baked;
     bool agree = true;
     for (std::size_t i : members)
-      agree = agree && seqsim::bakes_static_pose({&results_[i].plan}, phantom, results_[i].scanner,
-                                                 scans_[i].spec.engine) == group_bakes;
+      agree = agree && seqsim::common_grid({&results_[i].plan}, phantom, results_[i].scanner,
+                                           scans_[i].spec.engine)
+                               .baked == group_bakes;
     if (!agree)
       for (std::size_t i : members) scans_[i].spec.engine.bake_static_pose = false;
     const phantoms::Grid3 grid =
-        seqsim::fine_grid_for(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
+        seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine)
+            .grid;
     for (std::size_t i : members) scans_[i].spec.engine.fine_grid = grid;
   }
 }
@@ -188,9 +203,7 @@ void ScanRunner::share(int lead_scan, int companion, const phantoms::Phantom& ph
   lead.companions.push_back(companion);
   std::vector<const seqsim::ScanPlan*> plans{&results_[j].plan};
   for (int c : lead.companions) plans.push_back(&results_[size_t(c)].plan);
-  const seqsim::ScanPlan all = seqsim::lines_of_all(plans);
-  lead.engine =
-      plan_engine(results_[j].plan, phantom, results_[j].scanner, scans_[j].spec.engine, &all);
+  lead.engine = engine_plan(plans, phantom, results_[j].scanner, scans_[j].spec.engine);
   lead.estimate = estimate_cost(lead.engine);
 }
 
@@ -301,7 +314,7 @@ std::string ScanRunner::plan_table() const {
       std::snprintf(buf, sizeof buf,
                     "| %s | %d | %d (shared with %s) | — | — | — | — | %.0f (gather %.0f / other "
                     "%.0f) | %.2f |\n",
-                    r.label.c_str(), e.lines, e.nodes,
+                    r.label.c_str(), e.lines, e.nodes(),
                     records_[size_t(r.shares_with)].label.c_str(), c.total_s(), c.gather_s,
                     c.other_s, r.tr_loop_cpu_s);
     } else {
@@ -309,13 +322,13 @@ std::string ScanRunner::plan_table() const {
       if (e.separable)  // seqsim's separable path: no oversampled grid, every coil at once
         std::snprintf(layout, sizeof layout, "separable (%d x %d)", e.channels, e.segments);
       else
-        std::snprintf(layout, sizeof layout, "%d x %d x %d", e.n_chunks, e.per_chunk,
-                      e.segments_per_chunk);
+        std::snprintf(layout, sizeof layout, "%d x %d x %d", e.chunks.n_chunks(),
+                      e.chunks.coils_per_chunk, e.chunks.segments_per_chunk);
       std::snprintf(
           buf, sizeof buf,
-          "| %s | %d | %d | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
-          r.label.c_str(), e.lines, e.nodes,
-          (grid_text(e.fine_n) + (e.pose_baked ? " (pose baked)" : "")).c_str(),
+          "| %s | %d | %d%s | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
+          r.label.c_str(), e.lines, e.nodes(), e.history ? " + spin history's" : "",
+          (grid_text(e.grid.n) + (e.baked ? " (pose baked)" : "")).c_str(),
           grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s,
           c.fft_fill_s, c.gather_s, c.other_s, r.tr_loop_cpu_s);
     }
@@ -330,21 +343,25 @@ std::string ScanRunner::csv() const {
       "est_fft_fill_s,"
       "est_gather_s,tr_loop_cpu_s,physics_cpu_s,physics_wall_s,cpu_raster_s,cpu_fill_s,cpu_fft_s,"
       "cpu_gather_s,"
-      "object_reused,shares_nodes_with\n";
+      "object_reused,shares_nodes_with,history_nodes\n";
   char buf[512];
   for (const auto& r : records_) {
     const auto& e = r.engine;
     const auto& st = r.stats;
+    // The nodes the spin history added when the scan's engine ran (empty: none ran, or no history).
+    const std::string history = e.history && r.reuse_of < 0 && r.shares_with < 0 && r.done
+                                    ? std::to_string(st.history_nodes)
+                                    : "";
     std::snprintf(
         buf, sizeof buf,
-        "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%s\n",
-        r.label.c_str(), e.lines, e.nodes, grid_text(e.fine_n).c_str(),
-        grid_text(e.oversampled_n).c_str(), e.n_chunks, e.per_chunk, e.segments,
-        r.reuse_of >= 0 ? records_[size_t(r.reuse_of)].label.c_str() : "", r.estimate.total_s(),
-        r.estimate.fft_fill_s, r.estimate.gather_s, r.tr_loop_cpu_s, r.physics_cpu_s,
-        r.physics_wall_s, st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather,
+        "%s,%d,%d,%s,%s,%d,%d,%d,%s,%.1f,%.1f,%.1f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%s,%s\n",
+        r.label.c_str(), e.lines, e.nodes(), grid_text(e.grid.n).c_str(),
+        grid_text(e.oversampled_n).c_str(), e.chunks.n_chunks(), e.chunks.coils_per_chunk,
+        e.segments, r.reuse_of >= 0 ? records_[size_t(r.reuse_of)].label.c_str() : "",
+        r.estimate.total_s(), r.estimate.fft_fill_s, r.estimate.gather_s, r.tr_loop_cpu_s,
+        r.physics_cpu_s, r.physics_wall_s, st.cpu_raster, st.cpu_fill, st.cpu_fft, st.cpu_gather,
         st.object_reused ? 1 : 0,
-        r.shares_with >= 0 ? records_[size_t(r.shares_with)].label.c_str() : "");
+        r.shares_with >= 0 ? records_[size_t(r.shares_with)].label.c_str() : "", history.c_str());
     s += buf;
   }
   return s;

@@ -280,46 +280,6 @@ bool needs_own_nodes(const std::vector<const ScanPlan*>& plans, const phantoms::
          detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
 }
 
-std::vector<KSpace> simulate_each(const std::vector<const ScanPlan*>& plans,
-                                  const phantoms::Phantom& phantom,
-                                  const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
-                                  EngineStats* stats) {
-  // One fine grid for all of them, as a shared run would use.
-  EngineOptions each = o;
-  each.fine_grid = fine_grid_for(plans, phantom, scanner, o);
-  if (o.progress)
-    o.progress("engine: the slab follows each plan's G and reaches the object: " +
-               std::to_string(plans.size()) + " plans simulated one by one");
-  std::vector<KSpace> out;
-  EngineStats total;
-  for (size_t j = 0; j < plans.size(); ++j) {
-    EngineStats st;
-    out.push_back(std::move(simulate_shared({plans[j]}, phantom, scanner, each, &st).front()));
-    if (j == 0) {
-      total = st;
-    } else {
-      total.n_nodes += st.n_nodes;
-      total.history_nodes += st.history_nodes;
-      total.history_max_deviation = std::max(total.history_max_deviation, st.history_max_deviation);
-      for (auto [sum, add] : {std::pair{&total.seconds_raster, st.seconds_raster},
-                              {&total.cpu_raster, st.cpu_raster},
-                              {&total.seconds_fill, st.seconds_fill},
-                              {&total.cpu_fill, st.cpu_fill},
-                              {&total.seconds_fft, st.seconds_fft},
-                              {&total.cpu_fft, st.cpu_fft},
-                              {&total.seconds_gather, st.seconds_gather},
-                              {&total.cpu_gather, st.cpu_gather},
-                              {&total.seconds_history, st.seconds_history},
-                              {&total.cpu_history, st.cpu_history},
-                              {&total.seconds_gradnl, st.seconds_gradnl},
-                              {&total.cpu_gradnl, st.cpu_gradnl}})
-        *sum += add;
-    }
-  }
-  if (stats) *stats = total;
-  return out;
-}
-
 void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
   // Lines after the last complete one hold a partial share of a node: a cancelled scan returns
   // zeros there.
@@ -331,8 +291,6 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
     if (!o.defer_noise) add_receiver_noise(ks, o.noise_seed.value_or(o.seed));
   }
 }
-
-}  // namespace
 
 int simulated_channels(const EngineOptions& o) {
   if (!o.effects.coils) return 1;
@@ -347,23 +305,148 @@ int simulated_segments(const EngineOptions& o) {
   return (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
 }
 
-KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
-                const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
-                EngineStats* stats) {
-  return std::move(simulate_shared({&plan}, phantom, scanner, o, stats).front());
+}  // namespace
+
+namespace detail {
+
+struct PlanState {
+  std::vector<const ScanPlan*> plans;  // as given
+  const phantoms::Phantom* phantom = nullptr;
+  const phantoms::ScannerGeometry* scanner = nullptr;
+  EngineOptions options;
+  std::unique_ptr<SimFrame> frame;  // the frame to discretise in (null for a plan of parts)
+  TimeNodes nodes;                  // the pose's
+};
+
+}  // namespace detail
+
+int EnginePlan::nodes() const {
+  if (parts.empty()) return int(node_lines.size());
+  int n = 0;
+  for (const EnginePlan& p : parts) n += p.nodes();
+  return n;
 }
 
-std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
-                                    const phantoms::Phantom& phantom_in,
-                                    const phantoms::ScannerGeometry& scanner,
-                                    const EngineOptions& o, EngineStats* stats) {
+EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
+                            const phantoms::Phantom& phantom,
+                            const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   check_options(o);
   check_shared(plans);
+  auto state = std::make_shared<detail::PlanState>();
+  state->plans = plans;
+  state->phantom = &phantom;
+  state->scanner = &scanner;
+  state->options = o;
+  EnginePlan e;
+  e.n_plans = int(plans.size());
+  e.lines = int(plans.front()->lines.size());
+  e.samples = plans.front()->protocol.n_readout();
+  e.channels = simulated_channels(o);
+  e.segments = simulated_segments(o);
+  e.history = o.effects.spinhistory;
   // The frame to discretise in: the object frame, or the plans' one static pose baked into the
   // phantom.
-  const detail::SimFrame frame(plans, phantom_in, scanner, o);
-  if (plans.size() > 1 && needs_own_nodes(frame.plans(), frame.phantom(), o))
-    return simulate_each(plans, phantom_in, scanner, o, stats);
+  state->frame = std::make_unique<detail::SimFrame>(plans, phantom, scanner, o);
+  const detail::SimFrame& frame = *state->frame;
+  e.grid = frame.grid(o);
+  e.object_frame_n = frame.object_frame_need().n;
+  e.baked = frame.baked();
+  if (plans.size() > 1 && needs_own_nodes(frame.plans(), frame.phantom(), o)) {
+    // One fine grid for all of them, as a shared run would use; each plan its own nodes.
+    EngineOptions each = o;
+    each.fine_grid = e.grid;
+    for (const ScanPlan* p : plans)
+      e.parts.push_back(make_engine_plan({p}, phantom, scanner, each));
+    const EnginePlan& first = e.parts.front();
+    e.oversampled_n = first.oversampled_n;
+    e.chunks = first.chunks;
+    e.separable = std::all_of(e.parts.begin(), e.parts.end(),
+                              [](const EnginePlan& p) { return p.separable; });
+    e.slab_frame = true;
+    e.gathered_lines = first.gathered_lines;
+    e.gathered_along_x = first.gathered_along_x;
+    for (const EnginePlan& p : e.parts) e.phase_slots += p.phase_slots;
+    state->frame.reset();
+    e.state = std::move(state);
+    return e;
+  }
+  const ScanPlan& plan = *frame.plans().front();
+  const detail::NodeRule rule = node_rule_for(frame.plans(), frame.phantom(), o);
+  e.slab_frame = rule.slab_frame;
+  state->nodes = detail::make_time_nodes(plan, rule, o.effects.pose_dependent());
+  const detail::TimeNodes& nodes = state->nodes;
+  e.node_lines = nodes.lines;
+  // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
+  // separable path, which needs no oversampled grid (separable.hpp).
+  e.separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
+  e.chunks = chunk_layout(e.grid.n, o, e.channels, e.segments);
+  e.oversampled_n = Nufft3::oversampled_size(e.grid.n, o.sigma, o.kernel_width, o.fft_table.get());
+  for (int l = 0; l < e.lines; ++l) {
+    const int g = detail::gathers_of(nodes, l);
+    e.gathered_lines += g;
+    if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)])) e.gathered_along_x += g;
+  }
+  for (size_t i = 0; i < nodes.lines.size(); ++i) {
+    std::vector<int> phases;
+    for (const LineWeight& lw : detail::node_lines(nodes, e.lines, i))
+      phases.push_back(plan.lines[size_t(lw.line)].phase);
+    std::sort(phases.begin(), phases.end());
+    e.phase_slots += long(std::unique(phases.begin(), phases.end()) - phases.begin());
+  }
+  e.state = std::move(state);
+  return e;
+}
+
+namespace {
+
+void add_stats(EngineStats& total, const EngineStats& st) {
+  total.n_nodes += st.n_nodes;
+  total.history_nodes += st.history_nodes;
+  total.history_max_deviation = std::max(total.history_max_deviation, st.history_max_deviation);
+  for (auto [sum, add] : {std::pair{&total.seconds_raster, st.seconds_raster},
+                          {&total.cpu_raster, st.cpu_raster},
+                          {&total.seconds_fill, st.seconds_fill},
+                          {&total.cpu_fill, st.cpu_fill},
+                          {&total.seconds_fft, st.seconds_fft},
+                          {&total.cpu_fft, st.cpu_fft},
+                          {&total.seconds_gather, st.seconds_gather},
+                          {&total.cpu_gather, st.cpu_gather},
+                          {&total.seconds_history, st.seconds_history},
+                          {&total.cpu_history, st.cpu_history},
+                          {&total.seconds_gradnl, st.seconds_gradnl},
+                          {&total.cpu_gradnl, st.cpu_gradnl}})
+    *sum += add;
+}
+
+// The plan's parts one by one (the slab follows each plan's G and reaches the object).
+std::vector<KSpace> execute_parts(const EnginePlan& e, EngineStats* stats) {
+  const EngineOptions& o = e.state->options;
+  if (o.progress)
+    o.progress("engine: the slab follows each plan's G and reaches the object: " +
+               std::to_string(e.parts.size()) + " plans simulated one by one");
+  std::vector<KSpace> out;
+  EngineStats total;
+  for (size_t j = 0; j < e.parts.size(); ++j) {
+    EngineStats st;
+    out.push_back(std::move(execute(e.parts[j], &st).front()));
+    if (j == 0)
+      total = st;
+    else
+      add_stats(total, st);
+  }
+  if (stats) *stats = total;
+  return out;
+}
+
+}  // namespace
+
+std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
+  if (!e.state) throw internal_error("engine: execute of an empty EnginePlan");
+  if (!e.parts.empty()) return execute_parts(e, stats);
+  const detail::PlanState& state = *e.state;
+  const EngineOptions& o = state.options;
+  const detail::SimFrame& frame = *state.frame;
+  const phantoms::ScannerGeometry& scanner = *state.scanner;
   const phantoms::Phantom& phantom = frame.phantom();
   const ScanPlan& plan = *frame.plans().front();
   const Protocol& p = plan.protocol;
@@ -371,9 +454,9 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
     if (o.progress) o.progress(s);
   };
   EngineStats st;
-  const int channels = simulated_channels(o);
+  const int channels = e.channels;
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
-  const phantoms::Grid3 grid = frame.grid(o);
+  const phantoms::Grid3& grid = e.grid;
   // A baked phantom is this scan's own: not worth a key, and it must not evict the entry the
   // object-frame scans around it share.
   const ScanObject scan = scan_object(plan, phantom, scanner, o, grid, channels, !frame.baked());
@@ -381,11 +464,10 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   st.object_reused = scan.reused;
   const PoseFrame ref = physics.frame(plan.lines.front().pose, plan.lines.front().G);
   raster.reset();
-  const Segments seg = detail::make_segments(p, simulated_segments(o));
-  detail::TimeNodes nodes = detail::make_time_nodes(plan, node_rule_for(frame.plans(), phantom, o),
-                                                    o.effects.pose_dependent());
+  const Segments seg = detail::make_segments(p, e.segments);
+  detail::TimeNodes nodes = state.nodes;
   std::unique_ptr<detail::SpinHistory> history;
-  if (o.effects.spinhistory) {
+  if (e.history) {
     Stage s(st.seconds_history, st.cpu_history);
     // Placement follows at most ~200 000 voxels (every stride-th active one): the deviation's
     // maximum and decay over a sample of the object; the engine's own pass follows every voxel.
@@ -397,10 +479,8 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
     history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.threads);
     st.history_nodes = int(nodes.lines.size() - pose_nodes);
   }
-  // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
-  // separable path, which needs no oversampled grid (separable.hpp).
-  const bool separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
-  const ChunkLayout lay = chunk_layout(grid.n, o, channels, int(seg.t_s.size()));
+  const bool separable = e.separable;
+  const ChunkLayout& lay = e.chunks;
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
   Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable,
                o.fft_table.get());
@@ -417,14 +497,15 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
       (o.fft_table ? ", lengths by " + o.fft_table->source() : "") + "), " +
       std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
       " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
-      (plans.size() > 1 ? ", shared by " + std::to_string(plans.size()) + " plans" : "") +
+      (e.n_plans > 1 ? ", shared by " + std::to_string(e.n_plans) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " +
                            grid_text(frame.object_frame_need().n) + ")"
                      : ""));
 
-  std::vector<KSpace> out(plans.size(), KSpace{p.n_lines(), channels, p.n_readout(), {}, 0, 0});
+  std::vector<KSpace> out(size_t(e.n_plans),
+                          KSpace{p.n_lines(), channels, p.n_readout(), {}, 0, 0});
   std::vector<Target> targets;
-  for (size_t j = 0; j < plans.size(); ++j) {
+  for (size_t j = 0; j < out.size(); ++j) {
     out[j].data.assign(size_t(p.n_lines()) * size_t(channels) * size_t(p.n_readout()), {});
     targets.push_back({frame.plans()[j], &out[j]});
   }
@@ -459,42 +540,17 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
   return out;
 }
 
-std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& o,
-                                 const phantoms::Phantom* phantom) {
-  check_options(o);
-  const detail::NodeRule rule =
-      phantom ? node_rule_for({&plan}, *phantom, o) : detail::node_rule(o);
-  return detail::make_time_nodes(plan, rule, o.effects.pose_dependent()).lines;
+KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
+                const phantoms::ScannerGeometry& scanner, const EngineOptions& o,
+                EngineStats* stats) {
+  return std::move(simulate_shared({&plan}, phantom, scanner, o, stats).front());
 }
 
-bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
-                          const phantoms::Phantom& phantom,
-                          const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  return o.separable_lines &&
-         detail::lines_along_object_x(detail::SimFrame(plans, phantom, scanner, o).plans());
-}
-
-TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& o,
-                                  const phantoms::Phantom* phantom) {
-  check_options(o);
-  const detail::NodeRule rule =
-      phantom ? node_rule_for({&plan}, *phantom, o) : detail::node_rule(o);
-  detail::TimeNodes nodes = detail::make_time_nodes(plan, rule, o.effects.pose_dependent());
-  TimeNodeSummary out;
-  for (int l = 0; l < int(plan.lines.size()); ++l) {
-    const int g = detail::gathers_of(nodes, l);
-    out.gathered_lines += g;
-    if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)])) out.gathered_along_x += g;
-  }
-  for (size_t i = 0; i < nodes.lines.size(); ++i) {
-    std::vector<int> phases;
-    for (const LineWeight& lw : detail::node_lines(nodes, int(plan.lines.size()), i))
-      phases.push_back(plan.lines[size_t(lw.line)].phase);
-    std::sort(phases.begin(), phases.end());
-    out.phase_slots += long(std::unique(phases.begin(), phases.end()) - phases.begin());
-  }
-  out.lines = std::move(nodes.lines);
-  return out;
+std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
+                                    const phantoms::Phantom& phantom,
+                                    const phantoms::ScannerGeometry& scanner,
+                                    const EngineOptions& o, EngineStats* stats) {
+  return execute(make_engine_plan(plans, phantom, scanner, o), stats);
 }
 
 }  // namespace pmc::seqsim

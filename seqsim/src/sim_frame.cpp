@@ -61,7 +61,7 @@ struct Need {
 // (displaced) object.
 Need need_of(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  const ScanPlan extent = lines_of_all(plans);
+  const ScanPlan extent = detail::lines_of_all(plans);
   EngineOptions grid_options = o;
   if (o.effects.gradnl)
     grid_options.margin_mm =
@@ -76,7 +76,7 @@ namespace detail {
 SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                    const phantoms::ScannerGeometry& scanner, const EngineOptions& o)
     : phantom_(phantom), plans_(plans) {
-  if (plans.empty()) throw internal_error("engine: fine_grid_for needs at least one plan");
+  if (plans.empty()) throw internal_error("engine: a plan of no scan plans");
   for (const ScanPlan* p : plans)
     if (!p || p->lines.empty()) throw internal_error("engine: the scan plan has no lines");
   const Need plain = need_of(plans, phantom, scanner, o);
@@ -119,16 +119,13 @@ phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
 
 }  // namespace detail
 
-phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans,
-                              const phantoms::Phantom& phantom,
-                              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  return detail::SimFrame(plans, phantom, scanner, o).grid(o);
+CommonGrid common_grid(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
+  const detail::SimFrame frame(plans, phantom, scanner, o);
+  return {frame.grid(o), frame.baked()};
 }
 
-bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                       const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  return detail::SimFrame(plans, phantom, scanner, o).baked();
-}
+namespace detail {
 
 ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {
   ScanPlan u = *plans.front();
@@ -136,5 +133,7 @@ ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans) {
     u.lines.insert(u.lines.end(), plans[j]->lines.begin(), plans[j]->lines.end());
   return u;
 }
+
+}  // namespace detail
 
 }  // namespace pmc::seqsim

@@ -6,8 +6,8 @@
 // act at x_S; b = Aᵀb̂0 becomes b̂0 for the moved phantom) on another grid: its k_O = G·P·k_L is
 // axis-aligned when G = I. The engine bakes the pose in exactly when
 // EngineOptions::bake_static_pose is set and the baked fine grid has fewer voxels than the
-// object-frame one: one rule, used by simulate_shared, fine_grid_for and bakes_static_pose (hence
-// the dry run's cost model).
+// object-frame one: one rule, applied by make_engine_plan (EnginePlan::baked, hence the dry run's
+// cost model).
 #include <optional>
 #include <vector>
 
@@ -16,6 +16,9 @@
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim::detail {
+
+// The first plan with every plan's lines appended: what the fine grid is chosen from.
+ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
 
 class SimFrame {
  public:

@@ -38,38 +38,42 @@ pmc::seqsim::EngineOptions with_coils(int n) {
   return o;
 }
 
+// The engine's plan of a quick still scan of the sphere (what simulate() and reproduce --dry-run's
+// cost model both read).
+pmc::seqsim::EnginePlan plan_of(const pmc::seqsim::EngineOptions& o) {
+  static const auto protocol = pmc::seqsim::preset_protocol("quick");
+  static const auto plan = pmc::seqsim::plan_fixed(protocol, {}, Eigen::Matrix3d::Identity());
+  static const auto phantom = pmc::phantoms::make_phantom("sphere");
+  static const auto scanner = pmc::phantoms::ScannerGeometry::defaults(kMaxCoils);
+  return pmc::seqsim::make_engine_plan({&plan}, phantom, scanner, o);
+}
+
 TEST(Limits, CoilCountInEngineScannerAndCostModel) {
-  EXPECT_EQ(pmc::seqsim::simulated_channels(with_coils(kMaxCoils)), kMaxCoils);
+  EXPECT_EQ(plan_of(with_coils(kMaxCoils)).channels, kMaxCoils);
   expect_bad_input(
-      [] { pmc::seqsim::simulated_channels(with_coils(kMaxCoils + 1)); },
+      [] { plan_of(with_coils(kMaxCoils + 1)); },
       "coils=" + std::to_string(kMaxCoils + 1) + " must be in " + range_text(kMaxCoils));
-  expect_bad_input([] { pmc::seqsim::simulated_channels(with_coils(0)); }, "coils=0");
+  expect_bad_input([] { plan_of(with_coils(0)); }, "coils=0");
 
   EXPECT_EQ(pmc::phantoms::ScannerGeometry::defaults(kMaxCoils).coils.size(),
             std::size_t(kMaxCoils));
   expect_bad_input([] { pmc::phantoms::ScannerGeometry::defaults(kMaxCoils + 1); },
                    range_text(kMaxCoils));
 
-  // reproduce --dry-run's cost model reads the engine's channels.
-  const auto protocol = pmc::seqsim::preset_protocol("quick");
-  const auto plan = pmc::seqsim::plan_fixed(protocol, {}, Eigen::Matrix3d::Identity());
-  const auto phantom = pmc::phantoms::make_phantom("sphere");
-  const auto scanner = pmc::phantoms::ScannerGeometry::defaults(kMaxCoils);
-  EXPECT_EQ(pmc::experiments::plan_engine(plan, phantom, scanner, with_coils(kMaxCoils)).channels,
-            kMaxCoils);
-  expect_bad_input(
-      [&] { pmc::experiments::plan_engine(plan, phantom, scanner, with_coils(kMaxCoils + 1)); },
-      range_text(kMaxCoils));
+  // reproduce --dry-run's cost model counts the plan's channels.
+  auto fewer = with_coils(kMaxCoils);
+  fewer.n_coils = kMaxCoils / 2;
+  EXPECT_GT(pmc::experiments::estimate_cost(plan_of(with_coils(kMaxCoils))).gather_s,
+            pmc::experiments::estimate_cost(plan_of(fewer)).gather_s);
 }
 
 TEST(Limits, ReadoutSegmentsInEngineAndCostModel) {
   pmc::seqsim::EngineOptions o;
   o.effects = pmc::seqsim::Effects::parse("b0");
   o.readout_segments = pmc::core::kMaxReadoutSegments;
-  EXPECT_EQ(pmc::seqsim::simulated_segments(o), pmc::core::kMaxReadoutSegments);
+  EXPECT_EQ(plan_of(o).segments, pmc::core::kMaxReadoutSegments);
   o.readout_segments = pmc::core::kMaxReadoutSegments + 1;
-  expect_bad_input([&] { pmc::seqsim::simulated_segments(o); },
-                   range_text(pmc::core::kMaxReadoutSegments));
+  expect_bad_input([&] { plan_of(o); }, range_text(pmc::core::kMaxReadoutSegments));
 }
 
 TEST(Limits, MatrixSizeInProtocols) {

@@ -277,8 +277,10 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   std::string line;
   std::getline(f, line);
   EXPECT_EQ(line.rfind("scan,lines,nodes,fine_grid,", 0), 0u) << line;
+  // The spin history's own nodes, counted when the engine ran (the last column).
+  EXPECT_NE(line.find(",history_nodes"), std::string::npos) << line;
   int rows = 0;
-  std::map<std::string, std::string> reuse, grid;
+  std::map<std::string, std::string> reuse, grid, history_nodes;
   while (std::getline(f, line)) {
     std::vector<std::string> c;
     std::stringstream ss(line);
@@ -287,6 +289,18 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
     ++rows;
     if (!c[8].empty()) reuse[c[0]] = c[8];
     grid[c[0]] = c[3];
+    history_nodes[c[0]] = line.back() == ',' ? "" : c.back();
+  }
+  // Spin history on: a count for each scan its engine ran (the moving scan places nodes in its
+  // holds); off: none.
+  for (const char* c : {"fig9-moderate", "through-slab"}) {
+    const std::string on = std::string("spin history ") + c + " on ",
+                      off = std::string("spin history ") + c + " off ";
+    for (const char* i : {"stationary", "corrected"}) {
+      EXPECT_FALSE(history_nodes[on + i].empty()) << c << i;
+      EXPECT_EQ(history_nodes[off + i], "") << c << i;
+    }
+    EXPECT_GT(std::stoi(history_nodes[on + "corrected"]), 0) << c;
   }
   EXPECT_EQ(rows, 35);  // 15 Fig 8, 12 Fig 9, 8 spin history
   for (const char* c : {"fig9-moderate", "through-slab"})
@@ -578,17 +592,25 @@ TEST(Reproduce, Fig9UncorrectedScanSharesTheCorrectedScansTimeNodes) {
   std::string line;
   std::getline(f, line);
   ASSERT_NE(line.find(",shares_nodes_with"), std::string::npos) << line;
+  size_t shares = 0;  // the column's index, by name
+  {
+    std::stringstream hs(line);
+    std::string x;
+    for (size_t k = 0; std::getline(hs, x, ','); ++k)
+      if (x == "shares_nodes_with") shares = k;
+  }
   std::map<std::string, std::vector<std::string>> rows;
   while (std::getline(f, line)) {
     std::vector<std::string> c;
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
     if (line.back() == ',') c.push_back("");
+    c.resize(std::max(c.size(), shares + 1));
     rows[c.front()] = c;
   }
   ASSERT_TRUE(rows.count("fig9 mild uncorrected") && rows.count("fig9 mild corrected"));
-  EXPECT_EQ(rows["fig9 mild uncorrected"].back(), "fig9 mild corrected");
-  EXPECT_EQ(rows["fig9 mild corrected"].back(), "");
+  EXPECT_EQ(rows["fig9 mild uncorrected"][shares], "fig9 mild corrected");
+  EXPECT_EQ(rows["fig9 mild corrected"][shares], "");
   EXPECT_GT(std::stoi(rows["fig9 mild corrected"][2]), 1);  // nodes
   std::ifstream m(dir / "fig9_metrics.csv");
   std::getline(m, line);

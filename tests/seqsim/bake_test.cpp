@@ -116,7 +116,7 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesDirectSummation) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions o = options("coils,b1,slab,b0,t2star");
-  ASSERT_TRUE(bakes_static_pose({&plan}, ph, scanner, o));
+  ASSERT_TRUE(common_grid({&plan}, ph, scanner, o).baked);
   const Case all = compare(plan, ph, scanner, o);
   report("held 25 deg, coils+b1+slab+b0+t2star", all);
   EXPECT_TRUE(all.baked.pose_baked);
@@ -127,9 +127,9 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesDirectSummation) {
                               seqsim_test::direct_reference(plan, ph, o).data);
   std::printf("  unbaked vs its own direct sum: %.2e (max %.2e)\n", plain.norm, plain.max);
   EXPECT_LE(plain.norm, 1e-2);
-  // (b) the baked grid is smaller, and it is the one fine_grid_for reports.
-  const phantoms::Grid3 g = fine_grid_for({&plan}, ph, scanner, o),
-                        g0 = fine_grid_for({&plan}, ph, scanner, unbaked(o));
+  // (b) the baked grid is smaller, and it is the one common_grid reports.
+  const phantoms::Grid3 g = common_grid({&plan}, ph, scanner, o).grid,
+                        g0 = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
   EXPECT_EQ(all.baked.fine_n, g.n);
   EXPECT_EQ(all.plain.fine_n, g0.n);
   EXPECT_LT(g.size(), g0.size());
@@ -181,7 +181,7 @@ TEST(BakeStaticPose, TheMovedPhantomIsTheSamePhysicsWhereTheGridsCoincide) {
       plan_fixed(tiny(), pose, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
   EngineOptions o = options("b0,t2star");
   o.max_spacing_mm = 4;
-  EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o));
+  EXPECT_FALSE(common_grid({&plan}, ph, scanner, o).baked);
   const Err e = rel_error(simulate(at_identity(plan), moved(ph, plan), scanner, o).data,
                           simulate(plan, ph, scanner, o).data);
   std::printf("b0+t2star, 90 deg about z, moved phantom vs object frame: %.2e (max %.2e)\n", e.norm,
@@ -196,9 +196,9 @@ TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions o = options("coils,b0");
   auto same_grid = [&](const ScanPlan& plan, const char* what) {
-    EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o)) << what;
-    const phantoms::Grid3 on = fine_grid_for({&plan}, ph, scanner, o),
-                          off = fine_grid_for({&plan}, ph, scanner, unbaked(o));
+    EXPECT_FALSE(common_grid({&plan}, ph, scanner, o).baked) << what;
+    const phantoms::Grid3 on = common_grid({&plan}, ph, scanner, o).grid,
+                          off = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
     EXPECT_EQ(on.n, off.n) << what;
     EXPECT_EQ(on.spacing_mm, off.spacing_mm) << what;
     EXPECT_EQ(on.origin_mm, off.origin_mm) << what;
@@ -211,7 +211,7 @@ TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   EXPECT_FALSE(st.pose_baked);
   same_grid(seqsim_test::oblique_sweep(25, kAxis, Eigen::Vector3d(0.1, 0, 0), false), "sweep");
   ScanPlan nudged = held(oblique(25));
-  ASSERT_TRUE(bakes_static_pose({&nudged}, ph, scanner, o));
+  ASSERT_TRUE(common_grid({&nudged}, ph, scanner, o).baked);
   auto& d = nudged.lines.back().pose.d_mm.x();
   d = std::nextafter(d, 10.0);
   same_grid(nudged, "last line 1 ulp off");
@@ -219,7 +219,7 @@ TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   const ScanPlan a = held(oblique(25));
   ScanPlan b = a;
   b.centre_mm.x() += 1;
-  EXPECT_FALSE(bakes_static_pose({&a, &b}, ph, scanner, o));
+  EXPECT_FALSE(common_grid({&a, &b}, ph, scanner, o).baked);
 }
 
 // (d) At the identity rotation (translated or not) baking gains nothing: bit-identical either way.
@@ -230,7 +230,7 @@ TEST(BakeStaticPose, IdentityRotationIsBitIdenticalWithTheFlagOnOrOff) {
   for (const phantoms::Pose& pose :
        {phantoms::Pose{}, phantoms::Pose{Eigen::Quaterniond::Identity(), {2, -1, 0.5}}}) {
     const ScanPlan plan = held(pose);
-    EXPECT_FALSE(bakes_static_pose({&plan}, ph, scanner, o));
+    EXPECT_FALSE(common_grid({&plan}, ph, scanner, o).baked);
     EngineStats st;
     EXPECT_TRUE(simulate(plan, ph, scanner, o, &st).data ==
                 simulate(plan, ph, scanner, unbaked(o)).data);
@@ -238,7 +238,7 @@ TEST(BakeStaticPose, IdentityRotationIsBitIdenticalWithTheFlagOnOrOff) {
   }
 }
 
-// (e) A given fine_grid is read in the frame the rule picks: fine_grid_for's grid passed back in
+// (e) A given fine_grid is read in the frame the rule picks: common_grid's grid passed back in
 // changes nothing (bit-identical), and the object-frame grid of the same scan does not fit there.
 TEST(BakeStaticPose, AGivenFineGridIsInTheBakedFrame) {
   const ScanPlan plan = held(oblique(25));
@@ -246,13 +246,13 @@ TEST(BakeStaticPose, AGivenFineGridIsInTheBakedFrame) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils,b0,t2star");
   const KSpace own = simulate(plan, ph, scanner, o);
-  o.fine_grid = fine_grid_for({&plan}, ph, scanner, o);
+  o.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
   EngineStats st;
   EXPECT_TRUE(simulate(plan, ph, scanner, o, &st).data == own.data);
   EXPECT_TRUE(st.pose_baked);
   EXPECT_EQ(st.fine_n, o.fine_grid->n);
   o.fine_grid.reset();
-  o.fine_grid = fine_grid_for({&plan}, ph, scanner, unbaked(o));
+  o.fine_grid = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
   EXPECT_THROW(simulate(plan, ph, scanner, o), Error);
 }
 
@@ -265,7 +265,7 @@ TEST(BakeStaticPose, GradientNonlinearityWithABakedPose) {
   auto scanner = phantoms::ScannerGeometry::defaults(8);
   scanner.gradnl_strength = 5.0;
   const EngineOptions o = options("coils,b1,slab,t2star,gradnl");
-  ASSERT_TRUE(bakes_static_pose({&plan}, ph, scanner, o));
+  ASSERT_TRUE(common_grid({&plan}, ph, scanner, o).baked);
   const Case c = compare(plan, ph, scanner, o);
   report("held 25 deg, coils+b1+slab+t2star+gradnl (5 mm at 100 mm)", c);
   EngineOptions off = o;

@@ -4,6 +4,8 @@
 // plan and for shared plans.
 #include <gtest/gtest.h>
 
+#include "sim_frame.hpp"  // detail::lines_of_all
+
 #include "direct_util.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/seqsim/nufft.hpp"
@@ -32,7 +34,7 @@ EngineOptions options() {
 double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
                const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  const auto m = Nufft3::oversampled_size(fine_grid_for({&plan}, ph, scanner, o).n, o.sigma,
+  const auto m = Nufft3::oversampled_size(common_grid({&plan}, ph, scanner, o).grid.n, o.sigma,
                                           o.kernel_width, o.fft_table.get());
   return (bases + 0.5) * 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
 }
@@ -94,7 +96,7 @@ TEST(ChunkLayout, SharedPlansWithPartCoilChunksAreBitIdentical) {
   const EngineOptions whole = options();
   const std::vector<KSpace> ref = simulate_shared({&corrected, &uncorrected}, ph, scanner, whole);
   EngineOptions part = whole;
-  const ScanPlan both = lines_of_all({&corrected, &uncorrected});
+  const ScanPlan both = detail::lines_of_all({&corrected, &uncorrected});
   part.grid_memory_gib = gib_for(1, both, ph, whole);
   EngineStats st;
   const std::vector<KSpace> ks =

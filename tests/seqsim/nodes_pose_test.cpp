@@ -45,6 +45,13 @@ EngineOptions coils_only(NodeInterpolation how) {
   return o;
 }
 
+// The engine's plan of `plan` (its nodes: the pose's; coils only, so the phantom does not matter).
+EnginePlan plan_of(const ScanPlan& plan, const EngineOptions& o) {
+  static const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  static const phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(4);
+  return make_engine_plan({&plan}, ph, scanner, o);
+}
+
 struct NodeRun {
   int nodes;
   seqsim_test::Err err;
@@ -52,7 +59,7 @@ struct NodeRun {
 
 NodeRun run_rule(const ScanPlan& plan, const phantoms::Phantom& ph, const KSpace& ref,
                  const EngineOptions& o) {
-  return {int(time_node_lines(plan, o).size()), versus(ref, plan, ph, o)};
+  return {plan_of(plan, o).nodes(), versus(ref, plan, ph, o)};
 }
 
 // Pose rule against time rule at the defaults: fewer nodes, error within the limit and no worse.
@@ -95,11 +102,11 @@ TEST(PoseNodes, MinJerkMoveNeedsNodesOnlyBySpacing) {
   }
   // First and last line and one node per 2° of the move: 3 by the angle, 4 on these discrete lines
   // (the nodes land at 1.86°, 3.77°, 5.71°); none at the ramps' ends.
-  EXPECT_LE(time_node_lines(plan, coils_only(NodeInterpolation::pose)).size(), 6u);
+  EXPECT_LE(plan_of(plan, coils_only(NodeInterpolation::pose)).nodes(), 6);
   // The holds (the first and last 20 % of the lines) sit at the first and the last node's pose:
   // each of their lines is gathered from that node alone (the error above is with this in place).
-  const TimeNodeSummary nodes = time_node_summary(plan, coils_only(NodeInterpolation::pose));
-  const long lines = long(plan.lines.size()), both = 2 * lines - long(nodes.lines.size());
+  const EnginePlan nodes = plan_of(plan, coils_only(NodeInterpolation::pose));
+  const long lines = long(plan.lines.size()), both = 2 * lines - long(nodes.nodes());
   std::printf("min-jerk move: %ld line gathers of %ld if every line took both nodes\n",
               nodes.gathered_lines, both);
   EXPECT_LE(nodes.gathered_lines, both - long(0.35 * double(lines)));
@@ -111,7 +118,7 @@ TEST(PoseNodes, OneAxisOscillationNeedsNodesOnlyAtItsTurningPoints) {
   const ScanPlan plan = moving(
       tiny(), [](double f) { return Eigen::Vector3d(0.8 * std::sin(6 * M_PI * f) * kAxis); });
   compare_rules("oscillation 3 x +-0.8 deg about one axis", plan);
-  EXPECT_LE(time_node_lines(plan, coils_only(NodeInterpolation::pose)).size(), 8u);
+  EXPECT_LE(plan_of(plan, coils_only(NodeInterpolation::pose)).nodes(), 8);
 }
 
 TEST(PoseNodes, TremorAboutThreeAxesAgainstDirectSummation) {

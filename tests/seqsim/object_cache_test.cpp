@@ -56,7 +56,7 @@ EngineOptions shared_grid(const char* effects, const phantoms::Phantom& ph,
                           const phantoms::ScannerGeometry& scanner) {
   EngineOptions o = seqsim_test::small_case(effects, 2);
   const ScanPlan a = still(), b = sweep();
-  o.fine_grid = fine_grid_for({&a, &b}, ph, scanner, o);
+  o.fine_grid = common_grid({&a, &b}, ph, scanner, o).grid;
   o.object_cache = std::make_shared<ObjectCache>();
   return o;
 }

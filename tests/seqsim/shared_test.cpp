@@ -3,6 +3,8 @@
 // simulate() or direct summation gives for that plan alone.
 #include <gtest/gtest.h>
 
+#include "sim_frame.hpp"  // detail::lines_of_all
+
 #include "direct_util.hpp"
 #include "pmc/core/error.hpp"
 
@@ -63,7 +65,7 @@ TEST(SharedNodes, CorrectedAndUncorrectedEachMatchDirectSummation) {
   EngineStats st;
   const std::vector<KSpace> shared =
       simulate_shared({&corrected, &uncorrected}, ph, scanner, o, &st);
-  const ScanPlan grid_plan = lines_of_all({&corrected, &uncorrected});
+  const ScanPlan grid_plan = detail::lines_of_all({&corrected, &uncorrected});
   const seqsim_test::Err ec =
       rel_error(shared[0].data, direct_on(corrected, grid_plan, ph, o).data);
   const seqsim_test::Err eu =
@@ -101,7 +103,7 @@ TEST(FineGrid, TheChosenGridGivenExplicitlyIsBitIdentical) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils,b0,t2star", 2);
   const KSpace own = simulate(plan, ph, scanner, o);
-  o.fine_grid = fine_grid_for({&plan}, ph, scanner, o);
+  o.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
   EXPECT_TRUE(simulate(plan, ph, scanner, o).data == own.data);
 }
 
@@ -116,8 +118,8 @@ TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere)
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils", 2);
   o.max_spacing_mm = 12;  // so that k, not the cap, sets the spacing
-  const phantoms::Grid3 own = fine_grid_for({&still}, ph, scanner, o);
-  const phantoms::Grid3 common = fine_grid_for({&still, &moving}, ph, scanner, o);
+  const phantoms::Grid3 own = common_grid({&still}, ph, scanner, o).grid;
+  const phantoms::Grid3 common = common_grid({&still, &moving}, ph, scanner, o).grid;
   ASSERT_GT(common.size(), own.size());  // the rotating scan's k needs a finer grid
   for (int a = 0; a < 3; ++a) EXPECT_LE(common.spacing_mm[a], own.spacing_mm[a] * (1 + 1e-12)) << a;
   o.fine_grid = common;
@@ -126,8 +128,8 @@ TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere)
   EXPECT_EQ(st.fine_n, common.n);
   EngineOptions direct = o;
   direct.fine_grid.reset();
-  const seqsim_test::Err e =
-      rel_error(ks.data, direct_on(still, lines_of_all({&still, &moving}), ph, direct).data);
+  const seqsim_test::Err e = rel_error(
+      ks.data, direct_on(still, detail::lines_of_all({&still, &moving}), ph, direct).data);
   EXPECT_LE(e.norm, 1e-3) << e.norm;
 }
 
@@ -136,7 +138,7 @@ TEST(FineGrid, TooCoarseOrTooSmallAGridIsRefusedWithOneLine) {
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils", 2);
-  const phantoms::Grid3 need = fine_grid_for({&plan}, ph, scanner, o);
+  const phantoms::Grid3 need = common_grid({&plan}, ph, scanner, o).grid;
   auto refused = [&](const phantoms::Grid3& g, const std::string& why) {
     o.fine_grid = g;
     try {

@@ -103,7 +103,7 @@ struct EngineOptions {
   // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if
   // its fine grid has fewer voxels than the object frame's (a scan held at a rotated pose under G =
   // I: its k is axis-aligned in the scanner frame, not in the object's). Never for a moving plan,
-  // nor when baking gains nothing (G = A, identity pose). bakes_static_pose() tells which. Off by
+  // nor when baking gains nothing (G = A, identity pose). EnginePlan::baked tells which. Off by
   // default: a still scan compared with moving ones (truth- or tracker-corrected: their k_O is the
   // still scan's) must share their frame and grid, or the comparison carries the raster's grid
   // dependence (1e-2, tests/loop/closed_loop_test.cpp); reproduce turns it on for Fig 8's finals.
@@ -116,11 +116,11 @@ struct EngineOptions {
   bool separable_lines = true;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
-  // when baked, else the object frame); fine_grid_for() of the same plans and options gives a grid
+  // when baked, else the object frame); common_grid() of the same plans and options gives a grid
   // in that same frame. Scans that are compared with each other (stationary / corrected /
   // uncorrected) must share one: the B0 model depends on the fine grid (docs/reproduce.md) — and
   // hence one frame (set bake_static_pose the same way for all of them). It must be at least as
-  // fine and as large as the grid the plan needs (fine_grid_for), else simulate() throws.
+  // fine and as large as the grid the plan needs (EnginePlan::grid), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
   // Opt-in reuse of the raster stage (fine object + coil table) by later scans whose inputs equal
   // an earlier one's (object_cache.hpp; bit-identical k-space). Null: every scan builds its own.
@@ -166,13 +166,6 @@ struct EngineStats {
   bool separable = false;  // the separable path ran (EngineOptions::separable_lines)
 };
 
-// The channels simulate() computes for these options: n_coils with effects.coils (throws
-// pmc::Error, bad input, outside 1..core::kMaxCoils), else one ideal channel.
-int simulated_channels(const EngineOptions& options);
-// The readout time segments it uses: readout_segments with effects.b0 or effects.t2star, else 1
-// (throws pmc::Error for invalid options).
-int simulated_segments(const EngineOptions& options);
-
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
 // (each chunk is filled, transformed and gathered in turn at every time node) so that one chunk
 // stays within options.grid_memory_gib: as many whole coils (all segments) as fit, at most 32; when
@@ -187,6 +180,75 @@ struct ChunkLayout {
 ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& options,
                          int channels, int segments);
 
+namespace detail {
+struct PlanState;  // engine_plan.cpp
+}
+
+// What simulate_shared will do for a set of plans, decided before anything expensive runs: make
+// the plan, then execute it (as FINUFFT does; docs/engine.md, "The plan"). `reproduce --dry-run`
+// and its cost model read it; simulate() and simulate_shared() are make_engine_plan + execute. The
+// spin history places its own nodes on the fine object when the plan is executed (history), after
+// the raster: node_lines are the pose's.
+struct EnginePlan {
+  int n_plans = 0, lines = 0, samples = 0;  // lines and readout samples per plan
+  int channels = 1;  // n_coils with effects.coils (1..core::kMaxCoils), else one ideal channel
+  int segments = 1;  // readout time segments: readout_segments with b0 or t2star, else 1
+  // The fine grid, in the frame `baked` picks (EngineOptions::fine_grid if set, checked against
+  // what the plans need; else the coarsest grid that resolves every plan's object-frame k and
+  // holds the phantom, with gradnl its apparent displaced object). Scans compared with each other
+  // take the grid of a plan of all of their plans (EngineOptions::fine_grid).
+  phantoms::Grid3 grid;
+  std::array<int, 3> object_frame_n{};  // what the object frame would need (= grid.n unless baked)
+  std::array<int, 3> oversampled_n{};   // the NUFFT's grid (unused on the separable path)
+  ChunkLayout chunks;
+  bool baked = false;       // EngineOptions::bake_static_pose applies (one pose on every line)
+  bool separable = false;   // every line of every plan reads k_O along the object's x axis
+  bool slab_frame = false;  // the slab reaches the object: its frame joins the pose nodes follow
+  // Plans whose G differ when an effect that depends on G reaches the object (the slab, and the
+  // spin history through it): each is simulated alone on this plan's grid, by its own part.
+  std::vector<EnginePlan> parts;
+  std::vector<int> node_lines;  // the pose's time nodes (increasing, first and last line)
+  bool history = false;         // the spin history adds nodes when executed (EngineStats)
+  // Per plan (of the first, for parts): line gathers (a line between two nodes is gathered from
+  // each node whose share of it is not zero), of which readouts along the object's x axis; and Σ
+  // over nodes of the distinct phase encodes of their lines (the separable path's y slots; over
+  // every part).
+  long gathered_lines = 0, gathered_along_x = 0, phase_slots = 0;
+  int nodes() const;  // the pose's nodes, summed over parts
+  double fine_voxels() const { return double(grid.n[0]) * grid.n[1] * grid.n[2]; }
+  double oversampled_points() const {
+    return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2];
+  }
+  double grid_gib() const {  // one chunk's grids: the engine's largest allocation
+    return separable ? 0.0
+                     : 8.0 * double(chunks.bases()) * oversampled_points() / double(1ull << 30);
+  }
+  // The plans, phantom and scanner it was made from (referenced: they must outlive it), the
+  // frame, the nodes and a copy of the options.
+  std::shared_ptr<const detail::PlanState> state;
+};
+
+// Throws pmc::Error: bad input for invalid options or a fine_grid that is too coarse or too small;
+// an internal error when the plans differ in more than G (protocol, encoding or poses).
+EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
+                            const phantoms::Phantom& phantom,
+                            const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+// One k-space per plan, in the plans' order.
+std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats = nullptr);
+
+// The fine grid of scans that are compared with each other (stationary / corrected / uncorrected:
+// any poses), by the rule make_engine_plan applies to one plan: the grid that resolves every plan's
+// object-frame k and holds the phantom, in the frame the plans pick together (baked: all of them
+// hold one pose, bitwise, and bake_static_pose is on). Pass it to each scan as
+// EngineOptions::fine_grid, with bake_static_pose set so that each scan alone picks the same frame.
+// Throws pmc::Error as make_engine_plan.
+struct CommonGrid {
+  phantoms::Grid3 grid;
+  bool baked = false;
+};
+CommonGrid common_grid(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                       const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
+
 // Steady-state spoiled-GRE signal of a tissue (PD · Ernst · e^{−TE/T2*}) at flip·b1_scale.
 double steady_state_signal(const phantoms::Tissue& t, const Protocol& p, double b1_scale = 1.0);
 std::vector<double> steady_state_values(const phantoms::Phantom& ph, const Protocol& p);
@@ -196,8 +258,6 @@ KSpace simulate(const ScanPlan& plan, const phantoms::Phantom& phantom,
                 const phantoms::ScannerGeometry& scanner, const EngineOptions& options,
                 EngineStats* stats = nullptr);
 
-// The lines the production path places its time nodes at (increasing; one node for a scan without
-// pose-dependent effects or whose poses all stay within the tolerance of the first).
 // Several plans of the same motion — identical protocol, encoding order and poses at the same echo
 // times; only their gradient rotations G differ (e.g. a corrected and an uncorrected scan) — at the
 // cost of one: every time node's fill and FFT serve all of them, each plan's lines are gathered at
@@ -208,51 +268,6 @@ std::vector<KSpace> simulate_shared(const std::vector<const ScanPlan*>& plans,
                                     const phantoms::Phantom& phantom,
                                     const phantoms::ScannerGeometry& scanner,
                                     const EngineOptions& options, EngineStats* stats = nullptr);
-
-// The fine grid simulate_shared(plans, …) uses: options.fine_grid if set (checked against what the
-// plans need), else the coarsest grid that resolves every plan's object-frame k and holds the
-// phantom (with gradnl, its apparent displaced object) — in the frame of bakes_static_pose(plans,
-// …): when baked, of the moved phantom and the identity poses. Throws pmc::Error for a fine_grid
-// that is too coarse or too small. For a common grid of several scans, call it with all of their
-// plans.
-phantoms::Grid3 fine_grid_for(const std::vector<const ScanPlan*>& plans,
-                              const phantoms::Phantom& phantom,
-                              const phantoms::ScannerGeometry& scanner,
-                              const EngineOptions& options);
-
-// Whether simulate_shared(plans, …) bakes the plans' static pose into the phantom
-// (EngineOptions::bake_static_pose): options.bake_static_pose, one pose and centre on every line,
-// bitwise, and a baked fine grid of fewer voxels. fine_grid_for's grid is in the frame this picks.
-bool bakes_static_pose(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                       const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
-
-// Whether simulate_shared(plans, …) takes the separable path (EngineOptions::separable_lines):
-// every line of every plan, in the frame bakes_static_pose picks, reads k_O along the object's x
-// axis.
-bool takes_separable_path(const std::vector<const ScanPlan*>& plans,
-                          const phantoms::Phantom& phantom,
-                          const phantoms::ScannerGeometry& scanner, const EngineOptions& options);
-
-// The first plan with every plan's lines appended: what simulate_shared chooses its fine grid from
-// (a dry run's cost estimate must use the same).
-ScanPlan lines_of_all(const std::vector<const ScanPlan*>& plans);
-
-// phantom: with effects.slab, whether the slab reaches it decides whether the slab frame joins the
-// pose the nodes follow (docs/engine.md, "Time nodes"); null: it does not. Without the physics,
-// neither counts the nodes the spin history adds.
-std::vector<int> time_node_lines(const ScanPlan& plan, const EngineOptions& options,
-                                 const phantoms::Phantom* phantom = nullptr);
-// The node lines and the line gathers they take together (a line between two nodes is gathered from
-// each node whose share of it is not zero; a line at a node's pose only from that node).
-struct TimeNodeSummary {
-  std::vector<int> lines;
-  long gathered_lines = 0;
-  long gathered_along_x = 0;  // of which readouts along the object's x axis (the cheaper gather)
-  long phase_slots =
-      0;  // Σ over nodes of the distinct phase encodes of its lines (separable path: y slots)
-};
-TimeNodeSummary time_node_summary(const ScanPlan& plan, const EngineOptions& options,
-                                  const phantoms::Phantom* phantom = nullptr);
 
 // Analytic path: effects off, additive phantoms only: s = e^{−i2πk_S·((I−A)c+d)} ·
 // FT[phantom](Aᵀk_S) with the steady-state tissue values. One channel.
