@@ -20,12 +20,13 @@ void run(benchmark::State& state, const std::string& protocol, const std::string
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(std::max(coils, 1));
   seqsim::EngineOptions o;
-  o.effects = seqsim::Effects::parse(effects);
-  o.n_coils = coils;
+  o.physics.effects = seqsim::Effects::parse(effects);
+  o.physics.n_coils = coils;
   seqsim::EngineStats st;
   for (auto _ : state)
     benchmark::DoNotOptimize(seqsim::simulate(plan, ph, scanner, o, &st).data.data());
-  const double per_coil = double(p.n_lines()) * p.n_readout() * (o.effects.coils ? coils : 1);
+  const double per_coil =
+      double(p.n_lines()) * p.n_readout() * (o.physics.effects.coils ? coils : 1);
   state.counters["samples_per_s_per_coil"] =
       benchmark::Counter(per_coil, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["gather_s"] = st.seconds_gather;

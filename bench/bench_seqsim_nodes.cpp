@@ -16,13 +16,13 @@ namespace {
 int count(const seqsim::ScanPlan& plan, double spacing_deg, double spacing_mm, double tol_deg,
           double tol_mm, seqsim::NodeInterpolation how) {
   seqsim::EngineOptions o;
-  o.node_rotation_deg = spacing_deg;
-  o.node_translation_mm = spacing_mm;
-  o.node_tolerance_deg = tol_deg;
-  o.node_tolerance_mm = tol_mm;
-  o.node_interpolation = how;
+  o.accuracy.node_rotation_deg = spacing_deg;
+  o.accuracy.node_translation_mm = spacing_mm;
+  o.accuracy.node_tolerance_deg = tol_deg;
+  o.accuracy.node_tolerance_mm = tol_mm;
+  o.accuracy.node_interpolation = how;
   // The pose's nodes (coils: no slab frame, no spin history), on any phantom.
-  o.effects = seqsim::Effects::parse("coils");
+  o.physics.effects = seqsim::Effects::parse("coils");
   static const phantoms::Phantom ph = phantoms::make_phantom("sphere");
   static const phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(8);
   return seqsim::make_engine_plan({&plan}, ph, scanner, o).nodes();
@@ -46,12 +46,12 @@ int main(int argc, char** argv) {
   std::printf(
       "%s %s %s: nodes time/pose rule: defaults (%.1f deg/%.2f mm, tol %.2f deg/%.3f mm) %d/%d; "
       "reproduce (4 deg/1.6 mm, tol 0.4 deg/0.16 mm) %d/%d\n",
-      argv[1], argv[2], correction.c_str(), d.node_rotation_deg, d.node_translation_mm,
-      d.node_tolerance_deg, d.node_tolerance_mm,
-      count(plan, d.node_rotation_deg, d.node_translation_mm, d.node_tolerance_deg,
-            d.node_tolerance_mm, NodeInterpolation::time),
-      count(plan, d.node_rotation_deg, d.node_translation_mm, d.node_tolerance_deg,
-            d.node_tolerance_mm, NodeInterpolation::pose),
+      argv[1], argv[2], correction.c_str(), d.accuracy.node_rotation_deg,
+      d.accuracy.node_translation_mm, d.accuracy.node_tolerance_deg, d.accuracy.node_tolerance_mm,
+      count(plan, d.accuracy.node_rotation_deg, d.accuracy.node_translation_mm,
+            d.accuracy.node_tolerance_deg, d.accuracy.node_tolerance_mm, NodeInterpolation::time),
+      count(plan, d.accuracy.node_rotation_deg, d.accuracy.node_translation_mm,
+            d.accuracy.node_tolerance_deg, d.accuracy.node_tolerance_mm, NodeInterpolation::pose),
       count(plan, 4.0, 1.6, 0.4, 0.16, NodeInterpolation::time),
       count(plan, 4.0, 1.6, 0.4, 0.16, NodeInterpolation::pose));
   return 0;

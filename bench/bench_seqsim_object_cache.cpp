@@ -47,9 +47,9 @@ double object_mib(const seqsim::FineObject& o) {
 int main(int argc, char** argv) {
   const seqsim::Protocol p = seqsim::resolve_protocol(argc > 1 ? argv[1] : "fig8");
   seqsim::EngineOptions o;  // production defaults: all effects, 8 coils, 4 mm coil table
-  o.threads = argc > 2 ? std::stoi(argv[2]) : 2;
+  o.resources.threads = argc > 2 ? std::stoi(argv[2]) : 2;
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
-  const auto scanner = phantoms::ScannerGeometry::defaults(o.n_coils);
+  const auto scanner = phantoms::ScannerGeometry::defaults(o.physics.n_coils);
   // reproduce's common grid: test 0's initial scan and the five tests' corrected scans together
   // (corrected by the truth here: their k extent is the tracker-corrected scans' within the grid
   // step).
@@ -57,17 +57,18 @@ int main(int argc, char** argv) {
   for (int k = 0; k < 5; ++k) plans.push_back(plan_of(p, k, false, "truth"));
   std::vector<const seqsim::ScanPlan*> ptrs;
   for (const auto& pl : plans) ptrs.push_back(&pl);
-  o.fine_grid = seqsim::common_grid(ptrs, ph, scanner, o).grid;
-  o.object_cache = std::make_shared<seqsim::ObjectCache>();
-  const auto& n = o.fine_grid->n;
+  o.accuracy.fine_grid = seqsim::common_grid(ptrs, ph, scanner, o).grid;
+  o.resources.object_cache = std::make_shared<seqsim::ObjectCache>();
+  const auto& n = o.accuracy.fine_grid->n;
   std::printf("protocol %s, fine grid %dx%dx%d, effects %s, %d coils, threads %d\n", p.name.c_str(),
-              n[0], n[1], n[2], o.effects.str().c_str(), o.n_coils, o.threads);
+              n[0], n[1], n[2], o.physics.effects.str().c_str(), o.physics.n_coils,
+              o.resources.threads);
   for (int run = 0; run < 3; ++run) {
     const seqsim::ScanPlan& plan = plans[size_t(run)];  // other motions: other first poses
     const double c0 = cpu_s();
     const auto w0 = std::chrono::steady_clock::now();
     const seqsim::ScanObject s =
-        seqsim::scan_object(plan, ph, scanner, o, *o.fine_grid, o.n_coils, true);
+        seqsim::scan_object(plan, ph, scanner, o, *o.accuracy.fine_grid, o.physics.n_coils, true);
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     std::printf(
@@ -78,10 +79,11 @@ int main(int argc, char** argv) {
   }
   // A miss's parts: the raster (object) and the coil table.
   const double c0 = cpu_s();
-  const seqsim::FineObject obj = seqsim::build_fine_object(plans[0], ph, o, *o.fine_grid);
+  const seqsim::FineObject obj = seqsim::build_fine_object(plans[0], ph, o, *o.accuracy.fine_grid);
   const double c1 = cpu_s();
-  const auto table = seqsim::make_coil_table(obj.grid, scanner, o.effects, o.n_coils,
-                                             plans[0].centre_mm, o.coil_table_mm, o.threads);
+  const auto table =
+      seqsim::make_coil_table(obj.grid, scanner, o.physics.effects, o.physics.n_coils,
+                              plans[0].centre_mm, o.accuracy.coil_table_mm, o.resources.threads);
   std::printf("miss parts: build_fine_object CPU %.3f s, make_coil_table CPU %.3f s\n", c1 - c0,
               cpu_s() - c1);
   return 0;

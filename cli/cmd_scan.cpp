@@ -94,9 +94,9 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.phantom = args.get_or("--phantom", "pineapple");
   a.motion = args.get_or("--motion", "stationary");
   a.correction = args.get_or("--correction", "truth");
-  a.engine.effects = pmc::seqsim::Effects::parse(args.get_or("--effects", "all"));
-  a.engine.n_coils = int(args.get_int("--coils", 8));
-  a.engine.snr = args.get_double("--snr", 40);
+  a.engine.physics.effects = pmc::seqsim::Effects::parse(args.get_or("--effects", "all"));
+  a.engine.physics.n_coils = int(args.get_int("--coils", 8));
+  a.engine.physics.snr = args.get_double("--snr", 40);
   const long seed = args.get_int("--seed", 1);
   const bool has_noise_seed = args.get("--noise-seed").has_value();
   const long noise_seed = args.get_int("--noise-seed", 0);
@@ -109,25 +109,26 @@ ScanArgs parse(pmc::cli::Args& args) {
   req.miss_policy = args.get_or("--miss-policy", "hold");
   req.query_offset_ms = args.get_double("--query-offset-ms", 0);
   a.log = args.get_or("--log", "");
-  a.engine.threads = int(args.get_int("--threads", 2));
+  a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");
   args.finish();
   if (!fft_table.empty())
-    a.engine.fft_table =
+    a.engine.accuracy.fft_table =
         std::make_shared<const pmc::seqsim::FftTable>(pmc::seqsim::FftTable::read(fft_table));
   const auto& e = a.engine;
-  if (e.n_coils < 1 || e.n_coils > pmc::core::kMaxCoils)
-    throw bad_input("--coils=" + std::to_string(e.n_coils) + " must be in " +
+  if (e.physics.n_coils < 1 || e.physics.n_coils > pmc::core::kMaxCoils)
+    throw bad_input("--coils=" + std::to_string(e.physics.n_coils) + " must be in " +
                     pmc::core::range_text(pmc::core::kMaxCoils));
-  if (!(e.snr > 0)) throw bad_input("--snr=" + std::to_string(e.snr) + " must be > 0");
+  if (!(e.physics.snr > 0))
+    throw bad_input("--snr=" + std::to_string(e.physics.snr) + " must be > 0");
   if (seed < 0) throw bad_input("--seed=" + std::to_string(seed) + " must be >= 0");
   if (noise_seed < 0)
     throw bad_input("--noise-seed=" + std::to_string(noise_seed) + " must be >= 0");
-  if (e.threads < 1 || e.threads > pmc::core::kMaxThreads)
-    throw bad_input("--threads=" + std::to_string(e.threads) + " must be in " +
+  if (e.resources.threads < 1 || e.resources.threads > pmc::core::kMaxThreads)
+    throw bad_input("--threads=" + std::to_string(e.resources.threads) + " must be in " +
                     pmc::core::range_text(pmc::core::kMaxThreads));
-  a.engine.seed = std::uint64_t(seed);
-  if (has_noise_seed) a.engine.noise_seed = std::uint64_t(noise_seed);
+  a.engine.physics.seed = std::uint64_t(seed);
+  if (has_noise_seed) a.engine.physics.noise_seed = std::uint64_t(noise_seed);
   req.seed = std::uint64_t(seed);
   return a;
 }
@@ -165,7 +166,7 @@ Simulated simulate_played(pmc::seqsim::ScanPlan& plan, const pmc::phantoms::Phan
   if (choice.realtime_tracker) plan.lines.resize(choice.realtime_tracker->records().size());
   if (loop_stopped && !choice.realtime_tracker) plan.lines.clear();
   if (plan.lines.empty()) return s;
-  if (!loop_stopped) engine.cancel = &g_interrupted;
+  if (!loop_stopped) engine.hooks.cancel = &g_interrupted;
   s.ks = pmc::seqsim::simulate(plan, phantom, choice.scanner, engine, &s.stats);
   s.done =
       std::min(int(plan.lines.size()), s.ks.n_lines);  // the engine sizes k-space by the protocol
@@ -179,20 +180,20 @@ int run_scan(pmc::cli::Args& cli_args) {
   const auto t0 = std::chrono::steady_clock::now();
   install_sigint_handler();
   ScanArgs a = parse(cli_args);
-  a.engine.progress = [](const std::string& s) { std::cerr << s << "\n"; };
+  a.engine.hooks.progress = [](const std::string& s) { std::cerr << s << "\n"; };
   a.source.cancel = &g_interrupted;
   const seqsim::Protocol protocol = seqsim::resolve_protocol(a.protocol);
   const phantoms::Phantom phantom = phantoms::make_phantom(a.phantom);
   const phantoms::Trajectory motion =
-      load_motion(a.motion, protocol.scan_duration_s(), unsigned(a.engine.seed));
+      load_motion(a.motion, protocol.scan_duration_s(), unsigned(a.engine.physics.seed));
   seqsim::check_writable(a.out);
   auto choice = experiments::make_scan_source(
       a.source, protocol, motion,
-      phantoms::ScannerGeometry::defaults(std::max(a.engine.n_coils, 1)));
+      phantoms::ScannerGeometry::defaults(std::max(a.engine.physics.n_coils, 1)));
   std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x "
             << protocol.n_readout() << " samples, phantom " << a.phantom << ", motion " << a.motion
-            << ", correction " << choice.source->name() << ", effects " << a.engine.effects.str()
-            << "\n";
+            << ", correction " << choice.source->name() << ", effects "
+            << a.engine.physics.effects.str() << "\n";
   seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source);
   const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
   const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
@@ -201,11 +202,11 @@ int run_scan(pmc::cli::Args& cli_args) {
   seqsim::RawInfo info{a.phantom,
                        a.motion,
                        a.correction,
-                       a.engine.effects.str(),
-                       a.engine.seed,
-                       a.engine.effects.noise ? a.engine.snr : 0.0,
+                       a.engine.physics.effects.str(),
+                       a.engine.physics.seed,
+                       a.engine.physics.effects.noise ? a.engine.physics.snr : 0.0,
                        Eigen::Vector3d::Zero(),
-                       a.engine.noise_seed};
+                       a.engine.physics.noise_seed};
   if (complete)
     seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
   else
@@ -215,7 +216,7 @@ int run_scan(pmc::cli::Args& cli_args) {
   std::printf(
       "scan: protocol=%s lines=%d samples=%d coils=%d effects=%s nodes=%d wall_s=%.2f out=%s\n",
       protocol.name.c_str(), sim.done, sim.ks.n_samples, sim.ks.n_coils,
-      a.engine.effects.str().c_str(), sim.stats.n_nodes, wall,
+      a.engine.physics.effects.str().c_str(), sim.stats.n_nodes, wall,
       (complete ? a.out : a.out + ".partial").c_str());
   print_loop_stats(choice);
   std::printf("%s\n", summary.line().c_str());

@@ -66,8 +66,8 @@ void run_physics(ScanResult& out, const ScanSpec& spec, const phantoms::Phantom&
 void simulate_physics(const std::vector<ScanResult*>& scans, const ScanSpec& spec,
                       const phantoms::Phantom& phantom, seqsim::EngineStats* stats) {
   seqsim::EngineOptions opt = spec.engine;
-  opt.seed = spec.seed;
-  opt.defer_noise = !spec.noise_role.empty();
+  opt.physics.seed = spec.seed;
+  opt.hooks.defer_noise = !spec.noise_role.empty();
   std::vector<const seqsim::ScanPlan*> plans;
   plans.reserve(scans.size());
   for (const ScanResult* r : scans) plans.push_back(&r->plan);
@@ -110,7 +110,8 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
   const board::DeviceConfig device = device_for(spec);
   // The scanner both the device and the engine see: defaults with the device profile's tilts.
   out.scanner = board::scanner_for_board(
-      phantoms::ScannerGeometry::defaults(std::max(spec.engine.n_coils, 1)), device.board.mech);
+      phantoms::ScannerGeometry::defaults(std::max(spec.engine.physics.n_coils, 1)),
+      device.board.mech);
   const double t_ref = seqsim::tr_timing(spec.protocol, 0).t_echo_s;
   std::unique_ptr<seqsim::OrientationSource> source;
   loop::VirtualTrackerSource* tracker_source = nullptr;

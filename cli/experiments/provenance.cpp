@@ -276,7 +276,8 @@ void write_model_parameters(const std::string& dir, const ReproduceOptions& opt)
   const board::DeviceConfig dev = board::DeviceConfig::defaults(board::Imperfections::kAll);
   const board::BoardConfig& b = dev.board;
   const seqsim::EngineOptions engine;
-  const int coils = opt.coils.value_or(opt.quick ? 1 : engine.n_coils);  // as reproduce_util.cpp
+  const int coils =
+      opt.coils.value_or(opt.quick ? 1 : engine.physics.n_coils);  // as reproduce_util.cpp
   const phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(coils);
   loop::QueryDelayModel delays;
   if (opt.query_delays) delays.recorded = opt.query_delays;
@@ -320,7 +321,7 @@ void write_model_parameters(const std::string& dir, const ReproduceOptions& opt)
       {"B0", num(scanner.b0_tesla), "T", "paper", "the paper's 3 T scanner"},
       {"receive coils", std::to_string(coils), "", kModel,
        opt.quick ? "the quick protocol's one coil" : "chosen: an 8-element head ring"},
-      {"stationary image SNR", num(engine.snr), "", kModel,
+      {"stationary image SNR", num(engine.physics.snr), "", kModel,
        "chosen: mean flesh signal over noise SD of the stationary combined image; not fitted"},
       {"query delay distribution", num(delays.mean_ms()), "ms (mean)", kModel,
        opt.query_delays ? "--query-delays file"

@@ -107,7 +107,7 @@ std::vector<PlannedScan> fig8_scans(const Context& ctx) {
       // bake_static_pose: a grid like the initial one, in another frame), so it keeps its own
       // (docs/reproduce.md).
       ScanSpec spec = base_spec(ctx, protocol, m, Correction::kTracker);
-      spec.engine.bake_static_pose = i == 2;
+      spec.engine.accuracy.bake_static_pose = i == 2;
       // Each scan its own noise; the initial one also the noise floor's repeats.
       spec.noise_role = "fig8/test" + std::to_string(k) + "/" + kImages[i];
       spec.noise_repeats = i == 0 ? kNoiseRepeats : 0;

@@ -79,7 +79,7 @@ std::vector<PlannedScan> spin_history_scans(const Context& ctx) {
       for (int kind = 0; kind < 2; ++kind) {
         ScanSpec s =
             base_spec(ctx, p, kind == 0 ? held_pose(motion, 0.0) : motion, Correction::kTruth);
-        s.engine.effects = effects_of(s.engine.effects, on);
+        s.engine.physics.effects = effects_of(s.engine.physics.effects, on);
         s.noise_role =
             std::string("spin-history/") + c.name + (on ? "/on/" : "/off/") + kKinds[kind];
         // One fine grid per case: on and off, stationary and corrected differ by physics only.

@@ -93,7 +93,7 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
   s.motion = motion;
   s.correction = c;
   s.seed = ctx.opt.seed;
-  s.engine.threads = ctx.opt.threads;
+  s.engine.resources.threads = ctx.opt.threads;
   // Scanner-frame effects are evaluated at time nodes and every node repeats the fill and FFT of
   // all basis grids, so continuous motion is paid per node: coarser nodes than the engine's
   // accuracy default (2° spacing, 0.1° tolerance, coils ≤ 1e-3) keep whole experiments affordable —
@@ -101,13 +101,13 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
   // below the differences Figs 8–9 show.
   if (ctx.opt.quick) {
     // CI-sized: only the pose-independent effects, so every scan is one time node.
-    s.engine.effects = seqsim::Effects::parse("noise,t2star");
-    s.engine.n_coils = 1;
+    s.engine.physics.effects = seqsim::Effects::parse("noise,t2star");
+    s.engine.physics.n_coils = 1;
   }
   const ReproduceOptions& o = ctx.opt;
-  if (o.effects) s.engine.effects = seqsim::Effects::parse(*o.effects);
-  if (o.coils) s.engine.n_coils = *o.coils;
-  if (o.readout_segments) s.engine.readout_segments = *o.readout_segments;
+  if (o.effects) s.engine.physics.effects = seqsim::Effects::parse(*o.effects);
+  if (o.coils) s.engine.physics.n_coils = *o.coils;
+  if (o.readout_segments) s.engine.accuracy.readout_segments = *o.readout_segments;
   if (o.query_delays) s.tracker.delay.recorded = o.query_delays;
   set_nodes(s.engine, {o.node_spacing_deg.value_or(kNodes.spacing_deg),
                        o.node_tolerance_deg.value_or(kNodes.tolerance_deg)});
@@ -115,8 +115,10 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
 }
 
 void set_nodes(seqsim::EngineOptions& e, NodeSetting n) {
-  e.node_rotation_deg = n.spacing_deg, e.node_translation_mm = 0.4 * n.spacing_deg;
-  e.node_tolerance_deg = n.tolerance_deg, e.node_tolerance_mm = 0.4 * n.tolerance_deg;
+  e.accuracy.node_rotation_deg = n.spacing_deg,
+  e.accuracy.node_translation_mm = 0.4 * n.spacing_deg;
+  e.accuracy.node_tolerance_deg = n.tolerance_deg,
+  e.accuracy.node_tolerance_mm = 0.4 * n.tolerance_deg;
 }
 
 void ensure_dir(const std::string& path) {

@@ -44,16 +44,22 @@ void hash_scanner(Fnv& f, const phantoms::ScannerGeometry& s) {
     f.mat(c.centre_mm), f.mat(c.normal), f.num(c.radius_mm), f.num(c.phase_rad);
 }
 
-// Every field of EngineOptions, in declaration order: hashed, or named with why it is left out.
-// The size check below fails to compile when a field is added: hash it here (or add it to the
-// left-out list) and update the size; Fingerprint.EveryEngineFieldChangesIt (tests/experiments)
-// checks that each hashed field changes the fingerprint.
-void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
+// The reuse fingerprint's serialisers, one per group of EngineOptions: every field in declaration
+// order, hashed or named with why it is left out. The size checks fail to compile when a field is
+// added to a group: hash it (or list it as left out) and update the size;
+// Fingerprint.EveryEngineFieldChangesIt (tests/experiments) checks that each hashed field changes
+// the fingerprint. Resources and hooks change no bit of the k-space and are not hashed.
+void hash_physics(Fnv& f, const seqsim::EnginePhysics& o) {
   f.str(o.effects.str());
   f.num(o.n_coils), f.num(o.snr);
-  // seed, noise_seed, defer_noise: the noise stage, after the noiseless k-space the fingerprint
-  // names (the seed of the scan's device and tracker is ScanSpec::seed, hashed below).
-  // threads: results do not depend on it (static partitions).
+  // seed, noise_seed: the noise stage, after the noiseless k-space the fingerprint names (the seed
+  // of the scan's device and tracker is ScanSpec::seed, hashed below).
+}
+static_assert(sizeof(seqsim::EnginePhysics) == 48,
+              "EnginePhysics changed: hash the new field in hash_physics (or list it as left out) "
+              "and update this size");
+
+void hash_accuracy(Fnv& f, const seqsim::EngineAccuracy& o) {
   f.num(o.supersample), f.num(o.grid_factor), f.num(o.max_spacing_mm), f.num(o.margin_mm);
   f.num(o.kernel_width), f.num(o.sigma);
   f.str(o.fft_table ? o.fft_table->source() : std::string("rule"));
@@ -63,7 +69,7 @@ void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
     f.num(v);
   f.num(int(o.node_interpolation));
   f.num(o.history_tolerance);
-  f.num(o.coil_table_mm), f.num(o.grid_memory_gib);
+  f.num(o.coil_table_mm);
   f.num(o.bake_static_pose ? 1 : 0);
   f.num(o.separable_lines ? 1 : 0);
   f.num(o.fine_grid ? 1 : 0);
@@ -71,11 +77,24 @@ void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
     for (int n : o.fine_grid->n) f.num(n);
     f.mat(o.fine_grid->spacing_mm), f.mat(o.fine_grid->origin_mm), f.mat(o.fine_grid->direction);
   }
-  // object_cache: bit-identical k-space with or without it. progress, cancel, lines_done: hooks.
 }
-static_assert(sizeof(seqsim::EngineOptions) == 432,
-              "EngineOptions changed: hash the new field in hash_engine (or list it as left out) "
-              "and update this size");
+static_assert(sizeof(seqsim::EngineAccuracy) == 280,
+              "EngineAccuracy changed: hash the new field in hash_accuracy and update this size");
+
+// threads (static partitions), grid_memory_gib (every chunk layout gives the same bits) and
+// object_cache (bit-identical k-space with or without it): not hashed.
+static_assert(sizeof(seqsim::EngineResources) == 32,
+              "EngineResources changed: a field that changes the k-space belongs in physics or "
+              "accuracy; update this size");
+// defer_noise (the noise stage), progress, cancel, lines_done: not hashed.
+static_assert(sizeof(seqsim::EngineHooks) == 80,
+              "EngineHooks changed: a field that changes the k-space belongs in physics or "
+              "accuracy; update this size");
+
+void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
+  hash_physics(f, o.physics);
+  hash_accuracy(f, o.accuracy);
+}
 
 }  // namespace
 
@@ -188,11 +207,11 @@ void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
                                            scans_[i].spec.engine)
                                .baked == group_bakes;
     if (!agree)
-      for (std::size_t i : members) scans_[i].spec.engine.bake_static_pose = false;
+      for (std::size_t i : members) scans_[i].spec.engine.accuracy.bake_static_pose = false;
     const phantoms::Grid3 grid =
         seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine)
             .grid;
-    for (std::size_t i : members) scans_[i].spec.engine.fine_grid = grid;
+    for (std::size_t i : members) scans_[i].spec.engine.accuracy.fine_grid = grid;
   }
 }
 
@@ -254,9 +273,9 @@ void ScanRunner::run_engine(int i, ScanResult& r, const phantoms::Phantom& phant
                             const std::function<void(double)>& lines_done) {
   ScanRecord& rec = records_[size_t(i)];
   ScanSpec spec = scans_[size_t(i)].spec;
-  spec.engine.object_cache = object_cache_;
+  spec.engine.resources.object_cache = object_cache_;
   const double n_lines = double(std::max<std::size_t>(1, r.plan.lines.size()));
-  if (lines_done) spec.engine.lines_done = [&](int n) { lines_done(n / n_lines); };
+  if (lines_done) spec.engine.hooks.lines_done = [&](int n) { lines_done(n / n_lines); };
   const auto wall0 = std::chrono::steady_clock::now();
   const double cpu0 = process_cpu_s();
   std::vector<ScanResult*> group{&r};

@@ -78,7 +78,7 @@ class ScanRunner {
 };
 
 // Identity of what the engine would compute from r's plan (FNV-1a of every input it reads before
-// the noise stage: neither ScanSpec::noise_role nor EngineOptions::noise_seed is in it).
+// the noise stage: neither ScanSpec::noise_role nor EnginePhysics::noise_seed is in it).
 // with_gradients = false: what scans sharing their time nodes must have in common (all but G).
 std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec,
                                   bool with_gradients = true);

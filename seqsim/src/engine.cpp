@@ -54,21 +54,23 @@ std::string stage_text(const EngineStats& st) {
 }
 
 void check_options(const EngineOptions& o) {
-  if (o.effects.noise && !(std::isfinite(o.snr) && o.snr > 0))
-    throw bad_input("engine: snr=" + std::to_string(o.snr) + " must be a finite number > 0");
-  if (o.readout_segments < 1 || o.readout_segments > core::kMaxReadoutSegments)
-    throw bad_input("engine: readout_segments=" + std::to_string(o.readout_segments) +
+  if (o.physics.effects.noise && !(std::isfinite(o.physics.snr) && o.physics.snr > 0))
+    throw bad_input("engine: snr=" + std::to_string(o.physics.snr) +
+                    " must be a finite number > 0");
+  if (o.accuracy.readout_segments < 1 || o.accuracy.readout_segments > core::kMaxReadoutSegments)
+    throw bad_input("engine: readout_segments=" + std::to_string(o.accuracy.readout_segments) +
                     " must be in " + core::range_text(core::kMaxReadoutSegments));
-  if (!(o.node_rotation_deg > 0) || !(o.node_translation_mm > 0) || !(o.node_tolerance_deg > 0) ||
-      !(o.node_tolerance_mm > 0))
+  if (!(o.accuracy.node_rotation_deg > 0) || !(o.accuracy.node_translation_mm > 0) ||
+      !(o.accuracy.node_tolerance_deg > 0) || !(o.accuracy.node_tolerance_mm > 0))
     throw bad_input(
         "engine: node_rotation_deg, node_translation_mm, node_tolerance_deg and node_tolerance_mm "
         "must be > 0");
-  if (!(o.grid_memory_gib > 0) || !std::isfinite(o.grid_memory_gib))
-    throw bad_input("engine: grid_memory_gib=" + std::to_string(o.grid_memory_gib) +
+  if (!(o.resources.grid_memory_gib > 0) || !std::isfinite(o.resources.grid_memory_gib))
+    throw bad_input("engine: grid_memory_gib=" + std::to_string(o.resources.grid_memory_gib) +
                     " must be a finite number > 0");
-  if (o.supersample < 1 || o.supersample > 8)
-    throw bad_input("engine: supersample=" + std::to_string(o.supersample) + " must be in 1..8");
+  if (o.accuracy.supersample < 1 || o.accuracy.supersample > 8)
+    throw bad_input("engine: supersample=" + std::to_string(o.accuracy.supersample) +
+                    " must be in 1..8");
 }
 
 // One node: per chunk fill, FFT, gather of the node's lines into the output of every target (plans
@@ -98,12 +100,12 @@ struct NodeRun {
   std::vector<std::int32_t> dense{};  // fine voxel → active index of dense_of (detail::dense_index)
   const FineObject* dense_of = nullptr;
 
-  bool cancelled() const { return o.cancel && o.cancel->load(); }
+  bool cancelled() const { return o.hooks.cancel && o.hooks.cancel->load(); }
   int n_lines_complete() const { return targets.front().ks->n_lines_complete; }
   void complete(int lines) {
     if (lines <= n_lines_complete()) return;
     for (const Target& t : targets) t.ks->n_lines_complete = lines;
-    if (o.lines_done) o.lines_done(lines);
+    if (o.hooks.lines_done) o.hooks.lines_done(lines);
   }
   // The rows every target's lines read (their union); empty: all rows.
   std::vector<std::uint8_t> rows_read(const std::vector<LineWeight>& lines) const {
@@ -137,7 +139,7 @@ struct NodeRun {
         Stage s(st.seconds_gather, st.cpu_gather);
         for (size_t t = 0; t < targets.size(); ++t)
           detail::gather_lines(nufft, *targets[t].plan, physics, lines.data() + q0, int(q1 - q0),
-                               ch, seg, o.threads, *targets[t].ks,
+                               ch, seg, o.resources.threads, *targets[t].ks,
                                carry.empty() ? nullptr : carry[t].data() + q0 * per_line);
       }
       if (!last) continue;
@@ -186,8 +188,8 @@ struct NodeRun {
     {
       Stage s(st.seconds_fill, st.cpu_fill);
       const float* h = history_at(i, f, *node_physics);
-      detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg, o.threads,
-                           weights, h);
+      detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg,
+                           o.resources.threads, weights, h);
       if (gradnl ||
           dense_of != &node_physics->object()) {  // gradnl's apparent object changes per node
         detail::dense_index(node_physics->object(), dense);
@@ -230,8 +232,9 @@ struct NodeRun {
 detail::NodeRule node_rule_for(const std::vector<const ScanPlan*>& plans,
                                const phantoms::Phantom& phantom, const EngineOptions& o) {
   detail::NodeRule rule = detail::node_rule(o);
-  rule.slab_frame = o.effects.slab &&
-                    detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
+  rule.slab_frame =
+      o.physics.effects.slab &&
+      detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.accuracy.max_spacing_mm);
   return rule;
 }
 
@@ -270,14 +273,14 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
 // the object (the slab, followed by the spin history: its profile lies along G·ẑ).
 bool needs_own_nodes(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                      const EngineOptions& o) {
-  if (!(o.effects.depends() & kDependsGradientFrame)) return false;
+  if (!(o.physics.effects.depends() & kDependsGradientFrame)) return false;
   bool same_g = true;
   for (size_t j = 1; j < plans.size() && same_g; ++j)
     for (size_t l = 0; l < plans[0]->lines.size() && same_g; ++l)
       same_g = plans[j]->lines[l].G == plans[0]->lines[l].G;
   if (same_g) return false;
-  return o.effects.slab &&
-         detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.max_spacing_mm);
+  return o.physics.effects.slab &&
+         detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.accuracy.max_spacing_mm);
 }
 
 void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
@@ -286,23 +289,23 @@ void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
   const size_t per_line = size_t(ks.n_coils) * size_t(ks.n_samples);
   std::fill(ks.data.begin() + std::ptrdiff_t(size_t(ks.n_lines_complete) * per_line), ks.data.end(),
             std::complex<float>());
-  if (o.effects.noise) {
+  if (o.physics.effects.noise) {
     ks.noise_sd = noise_sd;
-    if (!o.defer_noise) add_receiver_noise(ks, o.noise_seed.value_or(o.seed));
+    if (!o.hooks.defer_noise) add_receiver_noise(ks, o.physics.noise_seed.value_or(o.physics.seed));
   }
 }
 
 int simulated_channels(const EngineOptions& o) {
-  if (!o.effects.coils) return 1;
-  if (o.n_coils < 1 || o.n_coils > core::kMaxCoils)
-    throw bad_input("engine: coils=" + std::to_string(o.n_coils) + " must be in " +
+  if (!o.physics.effects.coils) return 1;
+  if (o.physics.n_coils < 1 || o.physics.n_coils > core::kMaxCoils)
+    throw bad_input("engine: coils=" + std::to_string(o.physics.n_coils) + " must be in " +
                     core::range_text(core::kMaxCoils));
-  return o.n_coils;
+  return o.physics.n_coils;
 }
 
 int simulated_segments(const EngineOptions& o) {
   check_options(o);
-  return (o.effects.b0 || o.effects.t2star) ? o.readout_segments : 1;
+  return (o.physics.effects.b0 || o.physics.effects.t2star) ? o.accuracy.readout_segments : 1;
 }
 
 }  // namespace
@@ -343,7 +346,7 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   e.samples = plans.front()->protocol.n_readout();
   e.channels = simulated_channels(o);
   e.segments = simulated_segments(o);
-  e.history = o.effects.spinhistory;
+  e.history = o.physics.effects.spinhistory;
   // The frame to discretise in: the object frame, or the plans' one static pose baked into the
   // phantom.
   state->frame = std::make_unique<detail::SimFrame>(plans, phantom, scanner, o);
@@ -354,7 +357,7 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   if (plans.size() > 1 && needs_own_nodes(frame.plans(), frame.phantom(), o)) {
     // One fine grid for all of them, as a shared run would use; each plan its own nodes.
     EngineOptions each = o;
-    each.fine_grid = e.grid;
+    each.accuracy.fine_grid = e.grid;
     for (const ScanPlan* p : plans)
       e.parts.push_back(make_engine_plan({p}, phantom, scanner, each));
     const EnginePlan& first = e.parts.front();
@@ -373,14 +376,15 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   const ScanPlan& plan = *frame.plans().front();
   const detail::NodeRule rule = node_rule_for(frame.plans(), frame.phantom(), o);
   e.slab_frame = rule.slab_frame;
-  state->nodes = detail::make_time_nodes(plan, rule, o.effects.pose_dependent());
+  state->nodes = detail::make_time_nodes(plan, rule, o.physics.effects.pose_dependent());
   const detail::TimeNodes& nodes = state->nodes;
   e.node_lines = nodes.lines;
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
   // separable path, which needs no oversampled grid (separable.hpp).
-  e.separable = o.separable_lines && detail::lines_along_object_x(frame.plans());
+  e.separable = o.accuracy.separable_lines && detail::lines_along_object_x(frame.plans());
   e.chunks = chunk_layout(e.grid.n, o, e.channels, e.segments);
-  e.oversampled_n = Nufft3::oversampled_size(e.grid.n, o.sigma, o.kernel_width, o.fft_table.get());
+  e.oversampled_n = Nufft3::oversampled_size(e.grid.n, o.accuracy.sigma, o.accuracy.kernel_width,
+                                             o.accuracy.fft_table.get());
   for (int l = 0; l < e.lines; ++l) {
     const int g = detail::gathers_of(nodes, l);
     e.gathered_lines += g;
@@ -421,9 +425,9 @@ void add_stats(EngineStats& total, const EngineStats& st) {
 // The plan's parts one by one (the slab follows each plan's G and reaches the object).
 std::vector<KSpace> execute_parts(const EnginePlan& e, EngineStats* stats) {
   const EngineOptions& o = e.state->options;
-  if (o.progress)
-    o.progress("engine: the slab follows each plan's G and reaches the object: " +
-               std::to_string(e.parts.size()) + " plans simulated one by one");
+  if (o.hooks.progress)
+    o.hooks.progress("engine: the slab follows each plan's G and reaches the object: " +
+                     std::to_string(e.parts.size()) + " plans simulated one by one");
   std::vector<KSpace> out;
   EngineStats total;
   for (size_t j = 0; j < e.parts.size(); ++j) {
@@ -451,7 +455,7 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
   const ScanPlan& plan = *frame.plans().front();
   const Protocol& p = plan.protocol;
   auto say = [&](const std::string& s) {
-    if (o.progress) o.progress(s);
+    if (o.hooks.progress) o.hooks.progress(s);
   };
   EngineStats st;
   const int channels = e.channels;
@@ -472,29 +476,29 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
     // Placement follows at most ~200 000 voxels (every stride-th active one): the deviation's
     // maximum and decay over a sample of the object; the engine's own pass follows every voxel.
     const int stride = std::max(1, int(physics.object().active.size() / 200000));
-    detail::SpinHistory placement(physics, phantom, p, o.threads, stride);
+    detail::SpinHistory placement(physics, phantom, p, o.resources.threads, stride);
     const size_t pose_nodes = nodes.lines.size();
-    nodes = detail::add_history_nodes(plan, nodes, placement, physics, o.history_tolerance,
+    nodes = detail::add_history_nodes(plan, nodes, placement, physics, o.accuracy.history_tolerance,
                                       &st.history_max_deviation);
-    history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.threads);
+    history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.resources.threads);
     st.history_nodes = int(nodes.lines.size() - pose_nodes);
   }
   const bool separable = e.separable;
   const ChunkLayout& lay = e.chunks;
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
-  Nufft3 nufft(grid.n, lay.bases(), o.kernel_width, o.sigma, o.threads, !separable,
-               o.fft_table.get());
+  Nufft3 nufft(grid.n, lay.bases(), o.accuracy.kernel_width, o.accuracy.sigma, o.resources.threads,
+               !separable, o.accuracy.fft_table.get());
   std::unique_ptr<detail::SeparableNode> sep;
   if (separable)
-    sep =
-        std::make_unique<detail::SeparableNode>(nufft, channels, seg, o.grid_memory_gib, o.threads);
+    sep = std::make_unique<detail::SeparableNode>(nufft, channels, seg, o.resources.grid_memory_gib,
+                                                  o.resources.threads);
   const std::string layout = separable ? "separable (every readout along the object's x axis)"
                                        : "in " + std::to_string(lay.n_chunks()) + " chunk(s) of " +
                                              std::to_string(lay.coils_per_chunk) + " x " +
                                              std::to_string(lay.segments_per_chunk) + ", " +
                                              std::to_string(nufft.bytes() >> 20) + " MiB";
   say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) +
-      (o.fft_table ? ", lengths by " + o.fft_table->source() : "") + "), " +
+      (o.accuracy.fft_table ? ", lengths by " + o.accuracy.fft_table->source() : "") + "), " +
       std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
       " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (e.n_plans > 1 ? ", shared by " + std::to_string(e.n_plans) + " plans" : "") +
@@ -510,8 +514,9 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
     targets.push_back({frame.plans()[j], &out[j]});
   }
   std::unique_ptr<detail::GradnlWarp> gradnl;
-  if (o.effects.gradnl && scanner.gradnl_strength != 0)
-    gradnl = std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.threads);
+  if (o.physics.effects.gradnl && scanner.gradnl_strength != 0)
+    gradnl =
+        std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.resources.threads);
   NodeRun run{targets, physics,      o,         seg,          chunks, nufft, st,
               nodes,   gradnl.get(), sep.get(), history.get()};
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
@@ -523,8 +528,9 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
           ", lines complete " + std::to_string(run.n_lines_complete()));
   }
   const double noise_sd =
-      o.effects.noise ? noise_sd_for_snr(p, detail::mean_flesh_signal(physics, phantom, ref), o.snr)
-                      : 0;
+      o.physics.effects.noise
+          ? noise_sd_for_snr(p, detail::mean_flesh_signal(physics, phantom, ref), o.physics.snr)
+          : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
   st.n_nodes = int(nodes.lines.size());
   st.n_bases = channels * int(seg.t_s.size());

@@ -21,11 +21,11 @@ phantoms::Grid3 choose_fine_grid(const ScanPlan& plan, const phantoms::Phantom& 
   }
   const Eigen::AlignedBox3d box = phantom.bounds_mm();
   if (box.isEmpty()) throw bad_input("engine: phantom '" + phantom.name + "' has no extent");
-  const Eigen::Vector3d extent = box.sizes() + Eigen::Vector3d::Constant(2 * o.margin_mm);
+  const Eigen::Vector3d extent = box.sizes() + Eigen::Vector3d::Constant(2 * o.accuracy.margin_mm);
   Eigen::Vector3d h;
   std::array<int, 3> n{};
   for (int a = 0; a < 3; ++a) {
-    h[a] = std::min(1.0 / (o.grid_factor * kmax[a]), o.max_spacing_mm);
+    h[a] = std::min(1.0 / (o.accuracy.grid_factor * kmax[a]), o.accuracy.max_spacing_mm);
     n[size_t(a)] = std::max(2, int(std::ceil(extent[a] / h[a])) + 1);
   }
   return phantoms::Grid3::centred(n, h, box.center());
@@ -37,7 +37,7 @@ namespace {
 void history_shares(const phantoms::Phantom& phantom, const Protocol& p, const EngineOptions& o,
                     FineObject& obj) {
   const std::vector<phantoms::TissueShares> shares = phantoms::rasterize_shares(
-      phantom, obj.grid, steady_state_values(phantom, p), o.supersample, true);
+      phantom, obj.grid, steady_state_values(phantom, p), o.accuracy.supersample, true);
   obj.history_tissues.resize(obj.active.size());
   obj.history_share.resize(obj.active.size());
   for (size_t a = 0; a < obj.active.size(); ++a) {
@@ -52,16 +52,16 @@ FineObject build_fine_object(const ScanPlan& plan, const phantoms::Phantom& phan
                              const EngineOptions& o, const phantoms::Grid3& grid) {
   FineObject obj;
   obj.grid = grid;
-  obj.supersample = o.supersample;
+  obj.supersample = o.accuracy.supersample;
   obj.m0 = phantoms::rasterize(phantom, grid, steady_state_values(phantom, plan.protocol),
-                               o.supersample, true);
+                               o.accuracy.supersample, true);
   const std::vector<int> labels = phantoms::rasterize_labels(phantom, grid);
   obj.label.resize(labels.size());
   for (size_t v = 0; v < labels.size(); ++v) obj.label[v] = std::uint16_t(labels[v]);
   for (size_t v = 0; v < obj.m0.size(); ++v)
     if (obj.m0[v] != 0.0f) obj.active.push_back(std::uint32_t(v));
-  if (o.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid, o.threads);
-  if (o.effects.spinhistory) history_shares(phantom, plan.protocol, o, obj);
+  if (o.physics.effects.b0) obj.dipole_ppm = dipole_maps(phantom, grid, o.resources.threads);
+  if (o.physics.effects.spinhistory) history_shares(phantom, plan.protocol, o, obj);
   return obj;
 }
 

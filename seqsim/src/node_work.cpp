@@ -33,10 +33,10 @@ constexpr int kMaxCoilsPerChunk = 32;
 
 ChunkLayout chunk_layout(const std::array<int, 3>& fine_n, const EngineOptions& o, int channels,
                          int segments) {
-  const std::array<int, 3> m =
-      Nufft3::oversampled_size(fine_n, o.sigma, o.kernel_width, o.fft_table.get());
+  const std::array<int, 3> m = Nufft3::oversampled_size(
+      fine_n, o.accuracy.sigma, o.accuracy.kernel_width, o.accuracy.fft_table.get());
   const double basis_bytes = 8.0 * m[0] * m[1] * m[2],
-               budget = o.grid_memory_gib * double(1ull << 30);
+               budget = o.resources.grid_memory_gib * double(1ull << 30);
   ChunkLayout lay;
   const int whole_coils = int(budget / (basis_bytes * segments));
   if (whole_coils >= 1 || segments == 1) {

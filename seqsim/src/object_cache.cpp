@@ -65,14 +65,14 @@ std::string object_key(const ScanPlan& plan, const phantoms::Phantom& phantom,
   write_phantom(w, phantom);
   for (int n : grid.n) w.num(n);
   w.mat(grid.spacing_mm), w.mat(grid.origin_mm), w.mat(grid.direction);
-  w.num(o.supersample);
+  w.num(o.accuracy.supersample);
   for (double v : steady_state_values(phantom, plan.protocol)) w.num(v);
-  w.num(o.effects.b0 ? 1 : 0);
-  w.num(o.effects.spinhistory ? 1 : 0);  // the tissue shares
-  const bool table = o.effects.coils && o.coil_table_mm > 0;
+  w.num(o.physics.effects.b0 ? 1 : 0);
+  w.num(o.physics.effects.spinhistory ? 1 : 0);  // the tissue shares
+  const bool table = o.physics.effects.coils && o.accuracy.coil_table_mm > 0;
   w.num(table ? 1 : 0);
   if (table) {
-    w.num(n_channels), w.num(o.coil_table_mm), w.mat(plan.centre_mm);
+    w.num(n_channels), w.num(o.accuracy.coil_table_mm), w.mat(plan.centre_mm);
     for (int c = 0; c < n_channels && c < int(scanner.coils.size()); ++c) {
       const phantoms::CoilElement& e = scanner.coils[size_t(c)];
       w.mat(e.centre_mm), w.mat(e.normal), w.num(e.radius_mm), w.num(e.phase_rad);
@@ -102,18 +102,19 @@ ScanObject scan_object(const ScanPlan& plan, const phantoms::Phantom& phantom,
                        const phantoms::Grid3& grid, int n_channels, bool cacheable) {
   auto build = [&] {
     auto obj = std::make_shared<const FineObject>(build_fine_object(plan, phantom, o, grid));
-    return SharedObject{obj, make_coil_table(grid, scanner, o.effects, n_channels, plan.centre_mm,
-                                             o.coil_table_mm, o.threads)};
+    return SharedObject{
+        obj, make_coil_table(grid, scanner, o.physics.effects, n_channels, plan.centre_mm,
+                             o.accuracy.coil_table_mm, o.resources.threads)};
   };
   bool reused = false;
   const SharedObject shared =
-      cacheable && o.object_cache
-          ? o.object_cache->get(object_key(plan, phantom, scanner, o, grid, n_channels), build,
-                                reused)
+      cacheable && o.resources.object_cache
+          ? o.resources.object_cache->get(object_key(plan, phantom, scanner, o, grid, n_channels),
+                                          build, reused)
           : build();
   ScanObject s{shared.object,
-               VoxelPhysics(*shared.object, phantom, scanner, plan.protocol, o.effects, n_channels,
-                            plan.centre_mm, shared.coil_table),
+               VoxelPhysics(*shared.object, phantom, scanner, plan.protocol, o.physics.effects,
+                            n_channels, plan.centre_mm, shared.coil_table),
                reused};
   const PoseFrame ref = s.physics.frame(plan.lines.front().pose, plan.lines.front().G);
   s.physics.set_df_ref_hz(

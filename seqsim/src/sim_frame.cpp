@@ -63,10 +63,11 @@ Need need_of(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom&
              const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   const ScanPlan extent = detail::lines_of_all(plans);
   EngineOptions grid_options = o;
-  if (o.effects.gradnl)
-    grid_options.margin_mm =
-        std::max(o.margin_mm, detail::gradnl_reach_mm(extent, phantom, scanner) + o.max_spacing_mm);
-  return {choose_fine_grid(extent, phantom, grid_options), grid_options.margin_mm};
+  if (o.physics.effects.gradnl)
+    grid_options.accuracy.margin_mm =
+        std::max(o.accuracy.margin_mm,
+                 detail::gradnl_reach_mm(extent, phantom, scanner) + o.accuracy.max_spacing_mm);
+  return {choose_fine_grid(extent, phantom, grid_options), grid_options.accuracy.margin_mm};
 }
 
 }  // namespace
@@ -82,7 +83,7 @@ SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Ph
   const Need plain = need_of(plans, phantom, scanner, o);
   need_ = object_need_ = plain.grid;
   margin_mm_ = plain.margin_mm;
-  const phantoms::Pose* pose = o.bake_static_pose ? static_pose(plans) : nullptr;
+  const phantoms::Pose* pose = o.accuracy.bake_static_pose ? static_pose(plans) : nullptr;
   if (!pose) return;
   // The same rotation and shift as VoxelPhysics::frame: x_S = A·x_O + (c − A·c + d).
   const Eigen::Matrix3d A = pose->q_scanner_from_object.normalized().toRotationMatrix();
@@ -108,13 +109,13 @@ SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Ph
 }
 
 phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
-  if (!o.fine_grid) return need_;
+  if (!o.accuracy.fine_grid) return need_;
   // The chosen grid itself is centred FFT-style (voxel n/2 at the centre), so it may fall short of
   // the margin by up to one voxel on one side: ask the same of the given grid.
   const Eigen::AlignedBox3d box = phantom().bounds_mm();
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(margin_mm_) - need_.spacing_mm;
-  check_fine_grid(*o.fine_grid, need_, box.min() - margin, box.max() + margin);
-  return *o.fine_grid;
+  check_fine_grid(*o.accuracy.fine_grid, need_, box.min() - margin, box.max() + margin);
+  return *o.accuracy.fine_grid;
 }
 
 }  // namespace detail

@@ -5,7 +5,7 @@
 // (I − A)c + d), with every line's pose the identity, is the same physics (coils, B1, slab and shim
 // act at x_S; b = Aᵀb̂0 becomes b̂0 for the moved phantom) on another grid: its k_O = G·P·k_L is
 // axis-aligned when G = I. The engine bakes the pose in exactly when
-// EngineOptions::bake_static_pose is set and the baked fine grid has fewer voxels than the
+// EngineAccuracy::bake_static_pose is set and the baked fine grid has fewer voxels than the
 // object-frame one: one rule, applied by make_engine_plan (EnginePlan::baked, hence the dry run's
 // cost model).
 #include <optional>

@@ -241,8 +241,9 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
 }
 
 NodeRule node_rule(const EngineOptions& o) {
-  return {o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm,
-          o.node_interpolation};
+  return {o.accuracy.node_rotation_deg, o.accuracy.node_translation_mm,
+          o.accuracy.node_tolerance_deg, o.accuracy.node_tolerance_mm,
+          o.accuracy.node_interpolation};
 }
 
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent) {

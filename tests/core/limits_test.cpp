@@ -33,8 +33,8 @@ void expect_bad_input(F&& f, const std::string& needle) {
 
 pmc::seqsim::EngineOptions with_coils(int n) {
   pmc::seqsim::EngineOptions o;
-  o.effects = pmc::seqsim::Effects::parse("coils");
-  o.n_coils = n;
+  o.physics.effects = pmc::seqsim::Effects::parse("coils");
+  o.physics.n_coils = n;
   return o;
 }
 
@@ -62,17 +62,17 @@ TEST(Limits, CoilCountInEngineScannerAndCostModel) {
 
   // reproduce --dry-run's cost model counts the plan's channels.
   auto fewer = with_coils(kMaxCoils);
-  fewer.n_coils = kMaxCoils / 2;
+  fewer.physics.n_coils = kMaxCoils / 2;
   EXPECT_GT(pmc::experiments::estimate_cost(plan_of(with_coils(kMaxCoils))).gather_s,
             pmc::experiments::estimate_cost(plan_of(fewer)).gather_s);
 }
 
 TEST(Limits, ReadoutSegmentsInEngineAndCostModel) {
   pmc::seqsim::EngineOptions o;
-  o.effects = pmc::seqsim::Effects::parse("b0");
-  o.readout_segments = pmc::core::kMaxReadoutSegments;
+  o.physics.effects = pmc::seqsim::Effects::parse("b0");
+  o.accuracy.readout_segments = pmc::core::kMaxReadoutSegments;
   EXPECT_EQ(plan_of(o).segments, pmc::core::kMaxReadoutSegments);
-  o.readout_segments = pmc::core::kMaxReadoutSegments + 1;
+  o.accuracy.readout_segments = pmc::core::kMaxReadoutSegments + 1;
   expect_bad_input([&] { plan_of(o); }, range_text(pmc::core::kMaxReadoutSegments));
 }
 

@@ -75,7 +75,7 @@ TEST(Interrupt, SigintDuringAVirtualScanLeavesAValidPartialFileThatSaysSo) {
   EXPECT_EQ(rec.exit_code, 0) << rec.err;
 }
 
-// The engine stops between its time nodes / line blocks (EngineOptions::cancel): fewer lines than
+// The engine stops between its time nodes / line blocks (EngineHooks::cancel): fewer lines than
 // the protocol's, and they are the first ones in TR order.
 TEST(Interrupt, SigintStopsTheVirtualEngineBeforeItsLastLine) {
   TempDir dir("sigint_engine");

@@ -23,11 +23,11 @@ ScanSpec spec_of(const phantoms::Trajectory& motion, Correction c, const std::st
   s.motion = motion;
   s.correction = c;
   s.seed = 3;
-  s.engine.effects = seqsim::Effects::parse(coils > 1 ? "coils,noise" : "noise");
-  s.engine.n_coils = coils;
+  s.engine.physics.effects = seqsim::Effects::parse(coils > 1 ? "coils,noise" : "noise");
+  s.engine.physics.n_coils = coils;
   // Coarse time nodes: the pose dependence of the coils is not what is measured here.
-  s.engine.node_rotation_deg = 12, s.engine.node_translation_mm = 4.8;
-  s.engine.node_tolerance_deg = 2, s.engine.node_tolerance_mm = 0.8;
+  s.engine.accuracy.node_rotation_deg = 12, s.engine.accuracy.node_translation_mm = 4.8;
+  s.engine.accuracy.node_tolerance_deg = 2, s.engine.accuracy.node_tolerance_mm = 0.8;
   s.noise_role = role;
   return s;
 }
@@ -91,7 +91,7 @@ TEST(Noise, BackgroundOfStationaryMinusCorrectedHasTwoIndependentDrawsSpread) {
 }
 
 // Same seed and role: the same bytes; another role: another draw of the same noiseless k-space;
-// neither the role nor EngineOptions::noise_seed enters the reuse fingerprint, and a reused scan
+// neither the role nor EnginePhysics::noise_seed enters the reuse fingerprint, and a reused scan
 // adds its own draw to the source's noiseless k-space.
 TEST(Noise, RolesGiveOwnDrawsAndDoNotChangeTheReuseFingerprint) {
   const seqsim::Protocol p = seqsim::preset_protocol("quick");
@@ -108,7 +108,7 @@ TEST(Noise, RolesGiveOwnDrawsAndDoNotChangeTheReuseFingerprint) {
   EXPECT_NE(ra.noise_repeats.at(0).data, ra.image.data);
   EXPECT_NE(ra.noise_repeats.at(0).data, rb.noise_repeats.at(0).data);
   ScanSpec c = a;
-  c.engine.noise_seed = 99;
+  c.engine.physics.noise_seed = 99;
   EXPECT_EQ(physics_fingerprint(ra, a), physics_fingerprint(rb, b));
   EXPECT_EQ(physics_fingerprint(ra, a), physics_fingerprint(ra, c));
 

@@ -48,8 +48,8 @@ ScanSpec spec_for(const seqsim::Protocol& p, const phantoms::Trajectory& m, Corr
   s.protocol = p;
   s.motion = m;
   s.correction = c;
-  s.engine.effects = seqsim::Effects::none();  // scanner-frame effects off
-  s.engine.threads = 2;
+  s.engine.physics.effects = seqsim::Effects::none();  // scanner-frame effects off
+  s.engine.resources.threads = 2;
   s.seed = 3;
   return s;
 }
@@ -118,7 +118,8 @@ TEST(ClosedLoop, SameSeedSameSamples) {
   const auto motion = phantoms::make_scenario("fig9-mild", p.scan_duration_s(), 2);
   const auto phantom = phantoms::make_phantom("pineapple");
   auto s = spec_for(p, motion, Correction::kTracker);
-  s.engine.effects = seqsim::Effects::parse("noise,t2star");  // pose-independent: no pose bins
+  s.engine.physics.effects =
+      seqsim::Effects::parse("noise,t2star");  // pose-independent: no pose bins
   const auto a = run_scan(s, phantom);
   const auto b = run_scan(s, phantom);
   ASSERT_EQ(a.kspace.data.size(), b.kspace.data.size());

@@ -183,16 +183,16 @@ TEST(CoilReference, EngineCoilTableWithinItsTrilinearInterpolationBound) {
   // The fine grid and table of a production scan (quick protocol, default options, the moving
   // scenarios' pivot).
   seqsim::EngineOptions o;
-  o.effects = seqsim::Effects::parse("coils");
+  o.physics.effects = seqsim::Effects::parse("coils");
   const seqsim::ScanPlan plan = seqsim::plan_fixed(seqsim::preset_protocol("quick"), {},
                                                    Eigen::Matrix3d::Identity(), V3(0, -3, 4));
   seqsim::FineObject obj;
   obj.grid = seqsim::choose_fine_grid(plan, ph, o);
   obj.m0.assign(obj.grid.size(), 1.0f);
   obj.label.assign(obj.grid.size(), 0);
-  const seqsim::VoxelPhysics physics(obj, ph, scanner, plan.protocol, o.effects, nc, plan.centre_mm,
-                                     o.coil_table_mm, 2);
-  const double h = o.coil_table_mm;
+  const seqsim::VoxelPhysics physics(obj, ph, scanner, plan.protocol, o.physics.effects, nc,
+                                     plan.centre_mm, o.accuracy.coil_table_mm, 2);
+  const double h = o.accuracy.coil_table_mm;
   // x_S = A·x_O(voxel 0) + shift: the table read at any scanner position through the engine's
   // own per-voxel path.
   const auto table_at = [&](const V3& x) {

@@ -301,10 +301,10 @@ TEST(FlipReference, OffCentreSphereKSpaceCentreAgainstIntegratedB1) {
   const ScanPlan plan = plan_fixed(p, pose, Eigen::Matrix3d::Identity());
   const auto scanner = phantoms::ScannerGeometry::defaults(1);
   EngineOptions o;
-  o.max_spacing_mm = 3;
-  o.effects = Effects::none();
+  o.accuracy.max_spacing_mm = 3;
+  o.physics.effects = Effects::none();
   const KSpace off = simulate(plan, ph, scanner, o);
-  o.effects.b1 = true;
+  o.physics.effects.b1 = true;
   const KSpace on = simulate(plan, ph, scanner, o);
   const int centre_line = p.tr_of(p.matrix[1] / 2, p.matrix[2] / 2);
   const std::complex<float> dc_off = off.line(centre_line)[p.centre_sample()],
@@ -407,14 +407,14 @@ TEST(FlipReference, UniformSphereAmplitudeAgainstTrByTrRecursion) {
     p.validate("test");
     const ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());
     EngineOptions o;
-    o.effects = Effects::none();
-    o.max_spacing_mm = 4;
+    o.physics.effects = Effects::none();
+    o.accuracy.max_spacing_mm = 4;
     const FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
     const std::array<int, 3> ci = obj.grid.centre_index();
     const std::uint32_t v = std::uint32_t(obj.grid.index(ci[0], ci[1], ci[2]));
     ASSERT_LT(obj.grid.centre_voxel_mm().norm(), 10.0);  // deep inside the 50 mm sphere
     const auto scanner = phantoms::ScannerGeometry::defaults(1);
-    VoxelPhysics phys(obj, ph, scanner, p, o.effects, 1, plan.centre_mm);
+    VoxelPhysics phys(obj, ph, scanner, p, o.physics.effects, 1, plan.centre_mm);
     VoxelTerms out;
     phys.terms(v, phys.frame({}), 0, 1, out);
     const Recursion r = spoiled_gre_recursion(c.flip_deg * kDeg, c.tr_ms, c.t1_ms);

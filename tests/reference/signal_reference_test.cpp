@@ -301,13 +301,13 @@ TEST(SignalReference, OffResonanceOfTheShimResidual) {
   std::ofstream(toml) << kProtocol;
   const auto scanner = pmc::phantoms::ScannerGeometry::defaults(kCoils);
   pmc::seqsim::EngineOptions o;
-  o.effects = pmc::seqsim::Effects::parse("coils,b0,b1,t2star");
-  o.n_coils = kCoils;
+  o.physics.effects = pmc::seqsim::Effects::parse("coils,b0,b1,t2star");
+  o.physics.n_coils = kCoils;
   const pmc::seqsim::ScanPlan plan =
       pmc::seqsim::plan_fixed(pmc::seqsim::resolve_protocol(toml), {}, Eigen::Matrix3d::Identity());
   pmc::seqsim::RawInfo info;
   info.phantom = "sphere";
-  info.effects = o.effects.str();
+  info.effects = o.physics.effects.str();
   pmc::seqsim::write_ismrmrd(out, plan, pmc::seqsim::simulate(plan, ph, scanner, o), info);
   const Raw raw = read_raw(out);
   std::filesystem::remove(out);

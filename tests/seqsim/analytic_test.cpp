@@ -83,11 +83,11 @@ TEST(ProductionPath, RasterAndNufftApproachTheAnalyticTransform) {
   const ScanPlan plan = moving_plan(p, pivot, 5);
   const KSpace ref = simulate_analytic(plan, ph, 2);
   EngineOptions o;
-  o.effects = Effects::none();
-  o.max_spacing_mm = 1.0;
+  o.physics.effects = Effects::none();
+  o.accuracy.max_spacing_mm = 1.0;
   double last = 1;
   for (int ss : {1, 2, 4}) {
-    o.supersample = ss;
+    o.accuracy.supersample = ss;
     EngineStats st;
     const KSpace ks = simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), o, &st);
     const auto e = seqsim_test::rel_error(ks.data, ref.data);

@@ -1,7 +1,8 @@
-// Static pose baked into the phantom (EngineOptions::bake_static_pose, docs/engine.md): a scan held
-// at one rotated pose under G = I is simulated as the phantom moved into that pose at the identity
-// pose, on the smaller grid that frame needs. It must match direct summation of that problem and
-// the object-frame (unbaked) simulation of the original one; scans that gain nothing stay unbaked.
+// Static pose baked into the phantom (EngineAccuracy::bake_static_pose, docs/engine.md): a scan
+// held at one rotated pose under G = I is simulated as the phantom moved into that pose at the
+// identity pose, on the smaller grid that frame needs. It must match direct summation of that
+// problem and the object-frame (unbaked) simulation of the original one; scans that gain nothing
+// stay unbaked.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -36,15 +37,15 @@ ScanPlan held(const phantoms::Pose& pose, bool corrected = false) {
 // scanner frame), with the tests' finer raster.
 EngineOptions options(const char* effects) {
   EngineOptions o = seqsim_test::small_case(effects, 2);
-  o.grid_factor = 7;
-  o.max_spacing_mm = 8;
-  o.supersample = 4;
-  o.bake_static_pose = true;  // off by default (engine.hpp)
+  o.accuracy.grid_factor = 7;
+  o.accuracy.max_spacing_mm = 8;
+  o.accuracy.supersample = 4;
+  o.accuracy.bake_static_pose = true;  // off by default (engine.hpp)
   return o;
 }
 
 EngineOptions unbaked(EngineOptions o) {
-  o.bake_static_pose = false;
+  o.accuracy.bake_static_pose = false;
   return o;
 }
 
@@ -63,8 +64,8 @@ phantoms::Phantom moved(const phantoms::Phantom& ph, const ScanPlan& plan) {
 KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph,
               const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, o.effects.coils ? o.n_coils : 1,
-                     plan.centre_mm, 0.0, 2);
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.physics.effects,
+                     o.physics.effects.coils ? o.physics.n_coils : 1, plan.centre_mm, 0.0, 2);
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
@@ -148,7 +149,7 @@ TEST(BakeStaticPose, HeldObliqueScanMatchesTheAnalyticTransform) {
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("none");
-  o.grid_factor = 14;  // 1.1 / 1.4 / 3.0 mm baked
+  o.accuracy.grid_factor = 14;  // 1.1 / 1.4 / 3.0 mm baked
   EngineStats st, st0;
   const KSpace baked = simulate(plan, ph, scanner, o, &st),
                plain = simulate(plan, ph, scanner, unbaked(o), &st0);
@@ -180,7 +181,7 @@ TEST(BakeStaticPose, TheMovedPhantomIsTheSamePhysicsWhereTheGridsCoincide) {
   const ScanPlan plan =
       plan_fixed(tiny(), pose, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
   EngineOptions o = options("b0,t2star");
-  o.max_spacing_mm = 4;
+  o.accuracy.max_spacing_mm = 4;
   EXPECT_FALSE(common_grid({&plan}, ph, scanner, o).baked);
   const Err e = rel_error(simulate(at_identity(plan), moved(ph, plan), scanner, o).data,
                           simulate(plan, ph, scanner, o).data);
@@ -246,13 +247,13 @@ TEST(BakeStaticPose, AGivenFineGridIsInTheBakedFrame) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils,b0,t2star");
   const KSpace own = simulate(plan, ph, scanner, o);
-  o.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
+  o.accuracy.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
   EngineStats st;
   EXPECT_TRUE(simulate(plan, ph, scanner, o, &st).data == own.data);
   EXPECT_TRUE(st.pose_baked);
-  EXPECT_EQ(st.fine_n, o.fine_grid->n);
-  o.fine_grid.reset();
-  o.fine_grid = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
+  EXPECT_EQ(st.fine_n, o.accuracy.fine_grid->n);
+  o.accuracy.fine_grid.reset();
+  o.accuracy.fine_grid = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
   EXPECT_THROW(simulate(plan, ph, scanner, o), Error);
 }
 
@@ -269,7 +270,7 @@ TEST(BakeStaticPose, GradientNonlinearityWithABakedPose) {
   const Case c = compare(plan, ph, scanner, o);
   report("held 25 deg, coils+b1+slab+t2star+gradnl (5 mm at 100 mm)", c);
   EngineOptions off = o;
-  off.effects.gradnl = false;
+  off.physics.effects.gradnl = false;
   const Err without =
       rel_error(simulate(plan, ph, scanner, off).data, simulate(plan, ph, scanner, o).data);
   std::printf("  gradnl off vs on (baked): %.2e\n", without.norm);

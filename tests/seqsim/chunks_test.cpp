@@ -26,7 +26,7 @@ ScanPlan sweep(bool corrected) {
 // groups instead: separable_test.cpp).
 EngineOptions options() {
   EngineOptions o = seqsim_test::small_case("coils,b0,t2star", 3);
-  o.separable_lines = false;
+  o.accuracy.separable_lines = false;
   return o;
 }
 
@@ -34,8 +34,9 @@ EngineOptions options() {
 double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
                const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
-  const auto m = Nufft3::oversampled_size(common_grid({&plan}, ph, scanner, o).grid.n, o.sigma,
-                                          o.kernel_width, o.fft_table.get());
+  const auto m =
+      Nufft3::oversampled_size(common_grid({&plan}, ph, scanner, o).grid.n, o.accuracy.sigma,
+                               o.accuracy.kernel_width, o.accuracy.fft_table.get());
   return (bases + 0.5) * 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
 }
 
@@ -44,24 +45,27 @@ double gib_for(int bases, const ScanPlan& plan, const phantoms::Phantom& ph,
 TEST(ChunkLayout, SplitsACoilsSegmentsOnlyWhenOneCoilDoesNotFit) {
   EngineOptions o;
   const std::array<int, 3> n{100, 100, 100};
-  const auto m = Nufft3::oversampled_size(n, o.sigma, o.kernel_width, o.fft_table.get());
+  const auto m = Nufft3::oversampled_size(n, o.accuracy.sigma, o.accuracy.kernel_width,
+                                          o.accuracy.fft_table.get());
   const double basis_gib = 8.0 * m[0] * m[1] * m[2] / double(1ull << 30);
-  o.grid_memory_gib = 8.5 * basis_gib;  // two whole coils of 4 segments
+  o.resources.grid_memory_gib = 8.5 * basis_gib;  // two whole coils of 4 segments
   ChunkLayout lay = chunk_layout(n, o, 8, 4);
   EXPECT_EQ(lay.coils_per_chunk, 2);
   EXPECT_EQ(lay.segments_per_chunk, 4);
   EXPECT_EQ(lay.n_chunks(), 4);
-  o.grid_memory_gib = 3.5 * basis_gib;  // 3 grids: 4 segments in two groups of 2 (not 3 + 1)
+  o.resources.grid_memory_gib =
+      3.5 * basis_gib;  // 3 grids: 4 segments in two groups of 2 (not 3 + 1)
   lay = chunk_layout(n, o, 8, 4);
   EXPECT_EQ(lay.coils_per_chunk, 1);
   EXPECT_EQ(lay.segments_per_chunk, 2);
   EXPECT_EQ(lay.n_chunks(), 16);
-  EXPECT_LE(lay.bases() * basis_gib, o.grid_memory_gib);
-  o.grid_memory_gib = 0.1 * basis_gib;  // less than one grid: one segment a chunk, the floor
+  EXPECT_LE(lay.bases() * basis_gib, o.resources.grid_memory_gib);
+  o.resources.grid_memory_gib =
+      0.1 * basis_gib;  // less than one grid: one segment a chunk, the floor
   lay = chunk_layout(n, o, 8, 4);
   EXPECT_EQ(lay.segments_per_chunk, 1);
   EXPECT_EQ(lay.n_chunks(), 32);
-  o.grid_memory_gib = 0;
+  o.resources.grid_memory_gib = 0;
   EXPECT_THROW(simulate(sweep(false), phantoms::make_phantom("ellipsoids"),
                         phantoms::ScannerGeometry::defaults(8), o),
                pmc::Error);
@@ -79,7 +83,7 @@ TEST(ChunkLayout, PartCoilChunksGiveBitIdenticalKSpace) {
   ASSERT_EQ(ref_stats.n_chunks, 1);  // all 3 coils × 4 segments in one chunk
   for (int bases : {1, 2, 3}) {      // segment groups 1+1+1+1, 2+2, 2+2 (3 does not split 4 evenly)
     EngineOptions part = whole;
-    part.grid_memory_gib = gib_for(bases, plan, ph, whole);
+    part.resources.grid_memory_gib = gib_for(bases, plan, ph, whole);
     EngineStats st;
     const KSpace ks = simulate(plan, ph, scanner, part, &st);
     EXPECT_EQ(st.n_chunks, 3 * (bases == 1 ? 4 : 2)) << bases;
@@ -97,7 +101,7 @@ TEST(ChunkLayout, SharedPlansWithPartCoilChunksAreBitIdentical) {
   const std::vector<KSpace> ref = simulate_shared({&corrected, &uncorrected}, ph, scanner, whole);
   EngineOptions part = whole;
   const ScanPlan both = detail::lines_of_all({&corrected, &uncorrected});
-  part.grid_memory_gib = gib_for(1, both, ph, whole);
+  part.resources.grid_memory_gib = gib_for(1, both, ph, whole);
   EngineStats st;
   const std::vector<KSpace> ks =
       simulate_shared({&corrected, &uncorrected}, ph, scanner, part, &st);

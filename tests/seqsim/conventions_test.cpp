@@ -21,12 +21,13 @@ Protocol conv_protocol() {
 
 EngineOptions no_effects() {
   EngineOptions o;
-  o.effects = Effects::none();
-  o.supersample = 4;
-  o.max_spacing_mm = 0.8;  // the raster's edge error scales with h: 5.5e-3 at 2 mm, 7.8e-4 at 1 mm
+  o.physics.effects = Effects::none();
+  o.accuracy.supersample = 4;
+  o.accuracy.max_spacing_mm =
+      0.8;  // the raster's edge error scales with h: 5.5e-3 at 2 mm, 7.8e-4 at 1 mm
   // These tests check the frames of the object-frame simulation: a static rotated pose must not be
   // baked into the phantom (which would make G = I against the rotated phantom's scan trivial).
-  o.bake_static_pose = false;
+  o.accuracy.bake_static_pose = false;
   return o;
 }
 

@@ -20,9 +20,9 @@ inline pmc::seqsim::Protocol tiny() {
 // Engine options of the small cases: these effects, `coils` channels, fine spacing capped at 4 mm.
 inline EngineOptions small_case(const char* effects, int coils) {
   EngineOptions o;
-  o.effects = Effects::parse(effects);
-  o.n_coils = coils;
-  o.max_spacing_mm = 4;
+  o.physics.effects = Effects::parse(effects);
+  o.physics.n_coils = coils;
+  o.accuracy.max_spacing_mm = 4;
   return o;
 }
 
@@ -45,8 +45,9 @@ inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph
                                const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  const int channels = o.effects.coils ? o.n_coils : 1;
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, channels, plan.centre_mm, 0.0, 2);
+  const int channels = o.physics.effects.coils ? o.physics.n_coils : 1;
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.physics.effects, channels, plan.centre_mm,
+                     0.0, 2);
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);

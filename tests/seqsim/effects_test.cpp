@@ -22,15 +22,15 @@ TEST(Effects, B0AgainstDirectSummation) {
   for (auto& l : plan.lines) l.pose.q_scanner_from_object = q;  // a pose-dependent field
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   EngineOptions o;
-  o.effects = Effects::parse("b0,t2star");
-  o.max_spacing_mm = 3;
+  o.physics.effects = Effects::parse("b0,t2star");
+  o.accuracy.max_spacing_mm = 3;
   const KSpace ref =
       direct_reference(plan, ph, o);  // exact time per sample: independent of segments
   for (int segs : {2, 4, 8}) {
-    o.readout_segments = segs;
+    o.accuracy.readout_segments = segs;
     const auto e = versus(ref, plan, ph, o);
     std::printf("b0+t2star, %d readout segments: normwise %.2e, max %.2e\n", segs, e.norm, e.max);
-    if (segs == EngineOptions{}.readout_segments) {
+    if (segs == EngineOptions{}.accuracy.readout_segments) {
       EXPECT_LE(e.norm, 1e-2);
     }
   }
@@ -40,12 +40,12 @@ TEST(Effects, B0ImagePhaseErrorSmallIn99PercentOfObjectVoxels) {
   const ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity());
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   EngineOptions o;
-  o.effects = Effects::parse("b0");
-  o.max_spacing_mm = 3;
+  o.physics.effects = Effects::parse("b0");
+  o.accuracy.max_spacing_mm = 3;
   const auto scanner = phantoms::ScannerGeometry::defaults(1);
   const KSpace prod = simulate(plan, ph, scanner, o);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, 1, plan.centre_mm, 0.0, 2);
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.physics.effects, 1, plan.centre_mm, 0.0, 2);
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame({}).b_object, scanner.larmor_hz_per_ppm());
   const KSpace ref = simulate_direct(plan, exact, 2);
   const auto a = recon::reconstruct_coils(seqsim_test::to_recon(plan, prod))[0].data;
@@ -72,7 +72,7 @@ TEST(Effects, ErnstSignalOfAUniformSphereAgainstFlipAngle) {
     p.flip_deg = flip;
     const ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity());
     EngineOptions o;
-    o.effects = Effects::none();
+    o.physics.effects = Effects::none();
     const auto img =
         seqsim_test::sos_image(plan, simulate(plan, ph, phantoms::ScannerGeometry::defaults(1), o));
     double sum = 0;
@@ -94,14 +94,14 @@ TEST(Effects, MeasuredSnrWithinTenPercentOfRequested) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o;
-  o.effects = Effects::parse("coils");
-  o.n_coils = 8;
-  o.snr = 25;
+  o.physics.effects = Effects::parse("coils");
+  o.physics.n_coils = 8;
+  o.physics.snr = 25;
   const auto clean = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
-  o.effects.noise = true;
-  o.seed = 1;
+  o.physics.effects.noise = true;
+  o.physics.seed = 1;
   const auto n1 = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
-  o.seed = 2;
+  o.physics.seed = 2;
   const auto n2 = seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o));
   const auto geom = recon::reconstruct_sos(seqsim_test::to_recon(
       plan, KSpace{p.n_lines(), 1, p.n_readout(),
@@ -130,6 +130,6 @@ TEST(Effects, MeasuredSnrWithinTenPercentOfRequested) {
   std::printf("SNR requested 25, measured %.2f (%zu flesh voxels)\n", snr, n);
   EXPECT_NEAR(snr / 25, 1.0, 0.10);
   // Same seed, same samples (determinism).
-  o.seed = 2;
+  o.physics.seed = 2;
   EXPECT_EQ(seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)), n2);
 }

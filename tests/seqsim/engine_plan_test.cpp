@@ -42,9 +42,10 @@ ScanPlan z_ramp(const Protocol& p) {  // 6 mm along z over the middle third of t
 std::vector<PlanCase> cases() {
   const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
   EngineOptions bake = small_case("coils,b0,t2star", 2);
-  bake.bake_static_pose = true;
-  bake.grid_factor = 7;  // so that k, not the spacing cap, sets the fine spacing (bake_test.cpp)
-  bake.max_spacing_mm = 8;
+  bake.accuracy.bake_static_pose = true;
+  bake.accuracy.grid_factor =
+      7;  // so that k, not the spacing cap, sets the fine spacing (bake_test.cpp)
+  bake.accuracy.max_spacing_mm = 8;
   return {
       {"still, coils", plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity()), small_case("coils", 2)},
       {"sweep uncorrected, all", oblique_sweep(4, axis, Eigen::Vector3d(0.1, 0, 0), false),
@@ -73,7 +74,8 @@ TEST(EnginePlan, IsWhatTheEngineExecutes) {
     EXPECT_EQ(st.segments, plan.segments) << c.what;
     EXPECT_EQ(ks.n_coils, plan.channels) << c.what;
     EXPECT_EQ(st.n_nodes, plan.nodes() + st.history_nodes) << c.what;
-    EXPECT_EQ(plan.history, st.history_nodes > 0 || c.options.effects.spinhistory) << c.what;
+    EXPECT_EQ(plan.history, st.history_nodes > 0 || c.options.physics.effects.spinhistory)
+        << c.what;
     if (!plan.separable) {
       EXPECT_EQ(st.oversampled_n, plan.oversampled_n) << c.what;
       EXPECT_EQ(st.n_chunks, plan.chunks.n_chunks()) << c.what;
@@ -109,7 +111,7 @@ TEST(EnginePlan, PlansWhoseGDifferUnderAThinSlabArePartsOnTheCommonGrid) {
   const std::vector<KSpace> both = execute(plan, &st);
   EXPECT_EQ(st.n_nodes, plan.nodes());
   EngineOptions alone = o;
-  alone.fine_grid = plan.grid;
+  alone.accuracy.fine_grid = plan.grid;
   EXPECT_TRUE(both[0].data == simulate(corrected, ph, scanner, alone).data);
   EXPECT_TRUE(both[1].data == simulate(uncorrected, ph, scanner, alone).data);
   // A slab wider than the object: the two share their nodes again.
@@ -123,7 +125,7 @@ TEST(EnginePlan, BadOptionsAndUnsharablePlansAreRefused) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const ScanPlan still = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity());
   EngineOptions o = small_case("coils,noise", 2);
-  o.snr = -1;
+  o.physics.snr = -1;
   try {
     make_engine_plan({&still}, ph, scanner, o);
     ADD_FAILURE() << "snr -1 accepted";

@@ -222,7 +222,7 @@ TEST(FftLengths, EngineUsesTheTablesLengths) {
   const auto ph = pmc::phantoms::make_phantom("pineapple");
   const auto scanner = pmc::phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = small_case("coils", 2);
-  o.separable_lines = false;
+  o.accuracy.separable_lines = false;
   EngineStats rule_stats, table_stats;
   const KSpace rule = simulate(plan, ph, scanner, o, &rule_stats);
   std::array<int, 3> expected{};
@@ -242,7 +242,7 @@ TEST(FftLengths, EngineUsesTheTablesLengths) {
       if (r.length == longer[a]) r.ns_per_point = 0.1;
   }
   ASSERT_NE(longer, expected);
-  o.fft_table = std::make_shared<const FftTable>(rates);
+  o.accuracy.fft_table = std::make_shared<const FftTable>(rates);
   const KSpace table = simulate(plan, ph, scanner, o, &table_stats);
   EXPECT_EQ(table_stats.oversampled_n, longer);
   const Err e = rel_error(table.data, rule.data);

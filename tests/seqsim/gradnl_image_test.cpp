@@ -71,10 +71,10 @@ TEST(GradnlImage, OffCentreSphereAppearsDisplacedByTheField) {
   scanner.gradnl_strength = 5.0;
   const phantoms::Phantom ph = small_sphere();
   EngineOptions o;
-  o.effects = Effects::parse("gradnl");
+  o.physics.effects = Effects::parse("gradnl");
   const Eigen::Vector3d on =
       centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
-  o.effects.gradnl = false;
+  o.physics.effects.gradnl = false;
   const Eigen::Vector3d off =
       centroid_mm(p, seqsim_test::sos_image(plan, simulate(plan, ph, scanner, o)));
   const Eigen::Vector3d shift = on - off, expected = mean_displacement_mm(scanner);

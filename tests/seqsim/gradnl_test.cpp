@@ -24,8 +24,9 @@ phantoms::ScannerGeometry strong_gradnl() {
 KSpace direct(const ScanPlan& plan, const phantoms::Phantom& ph,
               const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
-  const int channels = o.effects.coils ? o.n_coils : 1;
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, channels, plan.centre_mm, 0.0, 2);
+  const int channels = o.physics.effects.coils ? o.physics.n_coils : 1;
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.physics.effects, channels, plan.centre_mm,
+                     0.0, 2);
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
@@ -46,9 +47,9 @@ ScanPlan rotating(const Protocol& p) {
 
 EngineOptions options(const std::string& effects) {
   EngineOptions o;
-  o.effects = Effects::parse(effects);
-  o.n_coils = 2;
-  o.supersample = 4;
+  o.physics.effects = Effects::parse(effects);
+  o.physics.n_coils = 2;
+  o.accuracy.supersample = 4;
   return o;
 }
 
@@ -65,7 +66,7 @@ Case compare(const ScanPlan& plan, const phantoms::Phantom& ph, const EngineOpti
   c.with = rel_error(simulate(plan, ph, scanner, o, &st).data, ref.data);
   c.nodes = st.n_nodes;
   EngineOptions off = o;
-  off.effects.gradnl = false;
+  off.physics.effects.gradnl = false;
   c.without = rel_error(simulate(plan, ph, scanner, off).data, ref.data);
   return c;
 }
@@ -109,7 +110,7 @@ TEST(Gradnl, PineappleWithAllEffectsButB0AgainstDirectSummation) {
   // the true position.
   const ScanPlan plan = rotating(seqsim_test::tiny());
   EngineOptions o = options("coils,b1,slab,t2star,gradnl");
-  o.supersample = 3;
+  o.accuracy.supersample = 3;
   const Case c = compare(plan, phantoms::make_phantom("pineapple"), o);
   report("pineapple, 20-26 deg sweep, coils,b1,slab,t2star", c);
   EXPECT_LE(c.with.norm, 1e-2);
@@ -126,13 +127,13 @@ TEST(Gradnl, PineappleWithB0IsAtTheB0QuadratureFloor) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);  // the default 2 mm at 100 mm
   EngineOptions o = options("b0,gradnl");
-  o.supersample = 3;
+  o.accuracy.supersample = 3;
   const KSpace ref = direct(plan, ph, scanner, o);
   const Err with = rel_error(simulate(plan, ph, scanner, o).data, ref.data);
   EngineOptions control = o;
-  control.effects.gradnl = false;
+  control.physics.effects.gradnl = false;
   const KSpace ref_off = direct(plan, ph, scanner, control);
-  control.max_spacing_mm = 1.9;
+  control.accuracy.max_spacing_mm = 1.9;
   const Err floor = rel_error(simulate(plan, ph, scanner, control).data, ref_off.data);
   std::printf(
       "gradnl pineapple, b0, stationary, 2 mm at 100 mm: production vs direct normwise %.2e, max "

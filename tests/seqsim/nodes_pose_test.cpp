@@ -38,10 +38,10 @@ ScanPlan moving(const Protocol& p, const std::function<Eigen::Vector3d(double)>&
 
 EngineOptions coils_only(NodeInterpolation how) {
   EngineOptions o;
-  o.effects = Effects::parse("coils");
-  o.n_coils = 4;
-  o.max_spacing_mm = 4;
-  o.node_interpolation = how;
+  o.physics.effects = Effects::parse("coils");
+  o.physics.n_coils = 4;
+  o.accuracy.max_spacing_mm = 4;
+  o.accuracy.node_interpolation = how;
   return o;
 }
 
@@ -92,13 +92,14 @@ TEST(PoseNodes, MinJerkMoveNeedsNodesOnlyBySpacing) {
   const EngineOptions defaults;
   for (double spacing :
        {6.0, 4.0, 3.0, 2.0, 1.0}) {  // the error against the spacing (no assertion)
-    o.node_rotation_deg = spacing;
-    o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
+    o.accuracy.node_rotation_deg = spacing;
+    o.accuracy.node_translation_mm =
+        spacing * defaults.accuracy.node_translation_mm / defaults.accuracy.node_rotation_deg;
     const NodeRun r = run_rule(plan, ph, ref, o);
     std::printf(
         "coils, min-jerk move 0-6 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, "
         "max %.2e\n",
-        spacing, o.node_translation_mm, r.nodes, r.err.norm, r.err.max);
+        spacing, o.accuracy.node_translation_mm, r.nodes, r.err.norm, r.err.max);
   }
   // First and last line and one node per 2° of the move: 3 by the angle, 4 on these discrete lines
   // (the nodes land at 1.86°, 3.77°, 5.71°); none at the ramps' ends.
@@ -137,14 +138,15 @@ TEST(PoseNodes, TremorAboutThreeAxesAgainstDirectSummation) {
   const KSpace ref = direct_reference(plan, ph, o);
   const EngineOptions defaults;
   for (double tol : {0.8, 0.4, 0.2, 0.1, 0.05}) {
-    o.node_tolerance_deg = tol;
-    o.node_tolerance_mm = tol * defaults.node_tolerance_mm / defaults.node_tolerance_deg;
+    o.accuracy.node_tolerance_deg = tol;
+    o.accuracy.node_tolerance_mm =
+        tol * defaults.accuracy.node_tolerance_mm / defaults.accuracy.node_tolerance_deg;
     const NodeRun r = run_rule(plan, ph, ref, o);
     std::printf(
         "coils, tremor 3 x 0.3 deg, node tolerance %.2f deg / %.3f mm: %d nodes, normwise %.2e, "
         "max %.2e\n",
-        tol, o.node_tolerance_mm, r.nodes, r.err.norm, r.err.max);
-    if (tol == defaults.node_tolerance_deg) {
+        tol, o.accuracy.node_tolerance_mm, r.nodes, r.err.norm, r.err.max);
+    if (tol == defaults.accuracy.node_tolerance_deg) {
       EXPECT_LE(r.err.norm, 1e-3);
     }
   }

@@ -34,9 +34,9 @@ ScanPlan sweep(const Protocol& p) {  // 0 → 8°, 0 → 2.3 mm at constant rate
 
 EngineOptions coils_only() {
   EngineOptions o;
-  o.effects = Effects::parse("coils");
-  o.n_coils = 4;
-  o.max_spacing_mm = 4;
+  o.physics.effects = Effects::parse("coils");
+  o.physics.n_coils = 4;
+  o.accuracy.max_spacing_mm = 4;
   return o;
 }
 
@@ -55,14 +55,15 @@ TEST(TimeNodes, CoilsAgainstDirectSummationWithContinuousMotion) {
   const KSpace ref = direct_reference(plan, ph, o);
   const EngineOptions defaults;
   for (double spacing : {8.0, 4.0, 3.0, 2.0, 1.0, 0.5}) {
-    o.node_rotation_deg = spacing;
-    o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
+    o.accuracy.node_rotation_deg = spacing;
+    o.accuracy.node_translation_mm =
+        spacing * defaults.accuracy.node_translation_mm / defaults.accuracy.node_rotation_deg;
     const auto e = versus(ref, plan, ph, o);
     std::printf(
         "coils, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, max "
         "%.2e\n",
-        spacing, o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
-    if (spacing == defaults.node_rotation_deg) {
+        spacing, o.accuracy.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    if (spacing == defaults.accuracy.node_rotation_deg) {
       EXPECT_LE(e.norm, 1e-3);
     }
   }
@@ -76,14 +77,15 @@ TEST(TimeNodes, CoilsAgainstDirectSummationWithOscillation) {
   const KSpace ref = direct_reference(plan, ph, o);
   const EngineOptions defaults;
   for (double tol : {0.4, 0.2, 0.1, 0.05}) {
-    o.node_tolerance_deg = tol;
-    o.node_tolerance_mm = tol * defaults.node_tolerance_mm / defaults.node_tolerance_deg;
+    o.accuracy.node_tolerance_deg = tol;
+    o.accuracy.node_tolerance_mm =
+        tol * defaults.accuracy.node_tolerance_mm / defaults.accuracy.node_tolerance_deg;
     const auto e = versus(ref, plan, ph, o);
     std::printf(
         "coils, oscillation 3 x +-1.5 deg, node tolerance %.2f deg / %.2f mm: %d nodes, normwise "
         "%.2e, max %.2e\n",
-        tol, o.node_tolerance_mm, nodes_of(plan, ph, o), e.norm, e.max);
-    if (tol == defaults.node_tolerance_deg) {
+        tol, o.accuracy.node_tolerance_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    if (tol == defaults.accuracy.node_tolerance_deg) {
       EXPECT_LE(e.norm, 1e-3);
     }
   }
@@ -93,20 +95,21 @@ TEST(TimeNodes, B0AndCoilsAgainstDirectSummationWithContinuousMotion) {
   const ScanPlan plan = sweep(tiny());
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   EngineOptions o;
-  o.effects = Effects::parse("b0,t2star,coils,b1,slab");
-  o.n_coils = 2;
-  o.max_spacing_mm = 3;
+  o.physics.effects = Effects::parse("b0,t2star,coils,b1,slab");
+  o.physics.n_coils = 2;
+  o.accuracy.max_spacing_mm = 3;
   const KSpace ref = direct_reference(plan, ph, o);
   const EngineOptions defaults;
   for (double spacing : {4.0, 3.0, 2.0}) {
-    o.node_rotation_deg = spacing;
-    o.node_translation_mm = spacing * defaults.node_translation_mm / defaults.node_rotation_deg;
+    o.accuracy.node_rotation_deg = spacing;
+    o.accuracy.node_translation_mm =
+        spacing * defaults.accuracy.node_translation_mm / defaults.accuracy.node_rotation_deg;
     const auto e = versus(ref, plan, ph, o);
     std::printf(
         "all but noise, sweep 0-8 deg, node spacing %.2f deg / %.2f mm: %d nodes, normwise %.2e, "
         "max %.2e\n",
-        spacing, o.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
-    if (spacing == defaults.node_rotation_deg) {
+        spacing, o.accuracy.node_translation_mm, nodes_of(plan, ph, o), e.norm, e.max);
+    if (spacing == defaults.accuracy.node_rotation_deg) {
       EXPECT_LE(e.norm, 1e-2);
     }
   }
@@ -122,14 +125,14 @@ TEST(TimeNodes, CancelledScanKeepsItsCompleteLinesBitIdentical) {
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = coils_only();
-  o.effects.noise = true;
-  o.node_rotation_deg = 0.5;  // several nodes
+  o.physics.effects.noise = true;
+  o.accuracy.node_rotation_deg = 0.5;  // several nodes
   const KSpace full = simulate(plan, ph, scanner, o);
   EXPECT_EQ(full.n_lines_complete, full.n_lines);
   std::atomic<bool> cancel{false};
   int reported = -1, calls = 0;
-  o.cancel = &cancel;
-  o.lines_done = [&](int lines) {
+  o.hooks.cancel = &cancel;
+  o.hooks.lines_done = [&](int lines) {
     reported = lines;
     if (++calls == 2) cancel = true;  // after the second node
   };
@@ -159,8 +162,8 @@ TEST(TimeNodes, CancelWithinTheSingleNodeOfAStationaryScan) {
   EngineOptions o = coils_only();
   const KSpace full = simulate(plan, ph, scanner, o);
   std::atomic<bool> cancel{false};
-  o.cancel = &cancel;
-  o.lines_done = [&](int) { cancel = true; };
+  o.hooks.cancel = &cancel;
+  o.hooks.lines_done = [&](int) { cancel = true; };
   const KSpace part = simulate(plan, ph, scanner, o);
   ASSERT_GT(part.n_lines_complete, 0);
   ASSERT_LT(part.n_lines_complete, part.n_lines);

@@ -17,8 +17,8 @@ struct NoiseCase {
   phantoms::ScannerGeometry scanner = phantoms::ScannerGeometry::defaults(2);
   EngineOptions o;
   NoiseCase() {
-    o.effects = Effects::parse("coils,noise");
-    o.n_coils = 2;
+    o.physics.effects = Effects::parse("coils,noise");
+    o.physics.n_coils = 2;
   }
 };
 
@@ -29,13 +29,13 @@ struct NoiseCase {
 // what it wrote before); another noise seed changes only the noise.
 TEST(NoiseStage, DeferredNoiseEqualsTheEnginesOwnDraw) {
   NoiseCase s;
-  s.o.seed = 7;
+  s.o.physics.seed = 7;
   const KSpace direct = simulate(s.plan, s.ph, s.scanner, s.o);
   EngineOptions same = s.o;
-  same.noise_seed = 7;
+  same.physics.noise_seed = 7;
   EXPECT_EQ(simulate(s.plan, s.ph, s.scanner, same).data, direct.data);
   EngineOptions deferred = s.o;
-  deferred.defer_noise = true;
+  deferred.hooks.defer_noise = true;
   KSpace clean = simulate(s.plan, s.ph, s.scanner, deferred);
   EXPECT_EQ(clean.noise_sd, direct.noise_sd);
   EXPECT_GT(clean.noise_sd, 0);
@@ -43,7 +43,7 @@ TEST(NoiseStage, DeferredNoiseEqualsTheEnginesOwnDraw) {
   add_receiver_noise(again, 7);
   EXPECT_EQ(again.data, direct.data);
   EngineOptions other = s.o;
-  other.noise_seed = 8;
+  other.physics.noise_seed = 8;
   const KSpace o8 = simulate(s.plan, s.ph, s.scanner, other);
   EXPECT_NE(o8.data, direct.data);
   KSpace c8 = clean;

@@ -206,11 +206,11 @@ TEST(Nufft, EngineDefaultsMatchExactDtftToOneInTenToTheFive) {
   const pmc::seqsim::EngineOptions o;
   const std::array<int, 3> n{19, 16, 11};
   std::mt19937 rng(5);
-  Nufft3 nufft(n, 1, o.kernel_width, o.sigma, 1);
+  Nufft3 nufft(n, 1, o.accuracy.kernel_width, o.accuracy.sigma, 1);
   const Bases f = load_random(nufft, 1, rng);
   const auto e = versus_dtft(nufft, f, rng, 0.46, 300);  // the fine grid keeps |u| ≤ 1/2.2
   std::printf("NUFFT W=%d sigma=%.2f (engine defaults) vs exact DTFT: normwise %.2e, max %.2e\n",
-              o.kernel_width, o.sigma, e.norm, e.max);
+              o.accuracy.kernel_width, o.accuracy.sigma, e.norm, e.max);
   EXPECT_LE(e.norm, 1e-5);
   EXPECT_LE(e.max, 1e-5);
 }

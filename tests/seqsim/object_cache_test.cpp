@@ -1,6 +1,6 @@
-// EngineOptions::object_cache (object_cache.hpp): a scan whose raster inputs equal an earlier one's
-// reuses its fine object and coil table, and its k-space is bit for bit (==) the k-space of the
-// same scan simulated without a cache; a scan with other inputs misses and is just as exact; a
+// EngineResources::object_cache (object_cache.hpp): a scan whose raster inputs equal an earlier
+// one's reuses its fine object and coil table, and its k-space is bit for bit (==) the k-space of
+// the same scan simulated without a cache; a scan with other inputs misses and is just as exact; a
 // baked static pose bypasses the cache; gradient nonlinearity works on a cached object.
 #include <gtest/gtest.h>
 
@@ -46,7 +46,7 @@ Scan scan(const ScanPlan& plan, const phantoms::Phantom& ph,
 // The same scan without a cache, compared exactly.
 bool same_as_uncached(const Scan& cached, const ScanPlan& plan, const phantoms::Phantom& ph,
                       const phantoms::ScannerGeometry& scanner, EngineOptions o) {
-  o.object_cache = nullptr;
+  o.resources.object_cache = nullptr;
   const KSpace fresh = simulate(plan, ph, scanner, o);
   return fresh.data == cached.ks.data && fresh.noise_sd == cached.ks.noise_sd;
 }
@@ -56,8 +56,8 @@ EngineOptions shared_grid(const char* effects, const phantoms::Phantom& ph,
                           const phantoms::ScannerGeometry& scanner) {
   EngineOptions o = seqsim_test::small_case(effects, 2);
   const ScanPlan a = still(), b = sweep();
-  o.fine_grid = common_grid({&a, &b}, ph, scanner, o).grid;
-  o.object_cache = std::make_shared<ObjectCache>();
+  o.accuracy.fine_grid = common_grid({&a, &b}, ph, scanner, o).grid;
+  o.resources.object_cache = std::make_shared<ObjectCache>();
   return o;
 }
 
@@ -75,8 +75,8 @@ TEST(ObjectCache, SecondScanOnTheSameGridReusesTheObjectBitForBit) {
   EXPECT_TRUE(second.stats.object_reused);
   EXPECT_TRUE(again.stats.object_reused);
   EXPECT_GT(second.stats.n_nodes, 1);
-  EXPECT_EQ(o.object_cache->misses(), 1);
-  EXPECT_EQ(o.object_cache->hits(), 2);
+  EXPECT_EQ(o.resources.object_cache->misses(), 1);
+  EXPECT_EQ(o.resources.object_cache->hits(), 2);
   EXPECT_TRUE(same_as_uncached(first, a, ph, scanner, o));
   EXPECT_TRUE(same_as_uncached(second, b, ph, scanner, o));
   EXPECT_TRUE(same_as_uncached(again, a, ph, scanner, o));
@@ -90,7 +90,8 @@ TEST(ObjectCache, OptionsTheRasterDoesNotReadStillHit) {
   EngineOptions o = shared_grid("all", ph, scanner);
   const ScanPlan b = sweep();
   scan(still(), ph, scanner, o);
-  o.seed = 7, o.snr = 20, o.node_rotation_deg = 2, o.readout_segments = 3;
+  o.physics.seed = 7, o.physics.snr = 20, o.accuracy.node_rotation_deg = 2,
+  o.accuracy.readout_segments = 3;
   const Scan other = scan(b, ph, scanner, o);
   EXPECT_TRUE(other.stats.object_reused);
   EXPECT_TRUE(same_as_uncached(other, b, ph, scanner, o));
@@ -114,19 +115,19 @@ TEST(ObjectCache, OtherRasterInputsMissAndStayExact) {
   te.protocol.validate("test");
   expect_miss("TE", te, ph, base);
   EngineOptions no_b0 = base;
-  no_b0.effects.b0 = false;
+  no_b0.physics.effects.b0 = false;
   expect_miss("effects without b0", a, ph, no_b0);
   EngineOptions finer = base;
-  finer.fine_grid.reset();
-  finer.max_spacing_mm = 3;
+  finer.accuracy.fine_grid.reset();
+  finer.accuracy.max_spacing_mm = 3;
   expect_miss("grid", a, ph, finer);
   EngineOptions channels = base;
-  channels.n_coils = 3;
+  channels.physics.n_coils = 3;
   expect_miss("channels", a, ph, channels);
   phantoms::Phantom other = ph;
   other.tissues[1].pd *= 0.9;
   expect_miss("phantom", a, other, base);
-  EXPECT_EQ(base.object_cache->hits(), 0);
+  EXPECT_EQ(base.resources.object_cache->hits(), 0);
 }
 
 // A baked static pose simulates a moved phantom: the cache is neither used nor replaced by it.
@@ -134,9 +135,10 @@ TEST(ObjectCache, BakedPoseBypassesTheCache) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = seqsim_test::small_case("coils,b1,slab,b0,t2star", 2);
-  o.grid_factor = 7, o.max_spacing_mm = 8, o.supersample = 4;  // as bake_test: k sets the grid
-  o.bake_static_pose = true;
-  o.object_cache = std::make_shared<ObjectCache>();
+  o.accuracy.grid_factor = 7, o.accuracy.max_spacing_mm = 8,
+  o.accuracy.supersample = 4;  // as bake_test: k sets the grid
+  o.accuracy.bake_static_pose = true;
+  o.resources.object_cache = std::make_shared<ObjectCache>();
   const phantoms::Pose pose{Eigen::Quaterniond(Eigen::AngleAxisd(
                                 25 * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())),
                             Eigen::Vector3d(1.5, -2.0, 0.7)};
@@ -150,7 +152,7 @@ TEST(ObjectCache, BakedPoseBypassesTheCache) {
     EXPECT_TRUE(same_as_uncached(baked, held, ph, scanner, o));
   }
   EXPECT_TRUE(scan(a, ph, scanner, o).stats.object_reused);  // the entry survived the baked scans
-  EXPECT_EQ(o.object_cache->misses(), 1);
+  EXPECT_EQ(o.resources.object_cache->misses(), 1);
 }
 
 TEST(ObjectCache, GradnlWorksOnACachedObject) {
@@ -173,14 +175,14 @@ TEST(ObjectCache, ConcurrentScansBuildOnce) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = shared_grid("coils,b0,t2star", ph, scanner);
-  o.threads = 1;
+  o.resources.threads = 1;
   const ScanPlan plans[3] = {still(), sweep(), still()};
   Scan runs[3];
   std::vector<std::thread> pool;
   for (int i = 0; i < 3; ++i)
     pool.emplace_back([&, i] { runs[i] = scan(plans[i], ph, scanner, o); });
   for (auto& t : pool) t.join();
-  EXPECT_EQ(o.object_cache->misses(), 1);
-  EXPECT_EQ(o.object_cache->hits(), 2);
+  EXPECT_EQ(o.resources.object_cache->misses(), 1);
+  EXPECT_EQ(o.resources.object_cache->hits(), 2);
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(same_as_uncached(runs[i], plans[i], ph, scanner, o)) << i;
 }

@@ -34,7 +34,7 @@ static void corrected_sweep_on_both_paths(const char* effects, int coils, const 
   EngineOptions o = seqsim_test::small_case(effects, coils);
   EngineStats sep_st, gen_st;
   const KSpace sep = run(plan, o, &sep_st);
-  o.separable_lines = false;
+  o.accuracy.separable_lines = false;
   const KSpace gen = run(plan, o, &gen_st);
   ASSERT_TRUE(sep_st.separable);
   ASSERT_FALSE(gen_st.separable);
@@ -63,7 +63,7 @@ TEST(Separable, StillScanUnderNoCorrectionEqualsTheGeneralPathAndTheDirectSum) {
   EngineOptions o = seqsim_test::small_case("coils,b0", 4);
   EngineStats sep_st, gen_st;
   const KSpace sep = run(plan, o, &sep_st, "ellipsoids");
-  o.separable_lines = false;
+  o.accuracy.separable_lines = false;
   const KSpace gen = run(plan, o, &gen_st, "ellipsoids");
   ASSERT_TRUE(sep_st.separable);
   const seqsim_test::Err e = seqsim_test::rel_error(sep.data, gen.data);
@@ -88,7 +88,7 @@ TEST(Separable, CoilGroupsGiveBitIdenticalKSpace) {
   const KSpace ref = run(plan, whole, &st);
   ASSERT_TRUE(st.separable);
   EngineOptions part = whole;
-  part.grid_memory_gib = 1e-6;  // less than one coil's passes: one coil a group
+  part.resources.grid_memory_gib = 1e-6;  // less than one coil's passes: one coil a group
   const KSpace ks = run(plan, part, nullptr);
   EXPECT_TRUE(ks.data == ref.data) << "normwise " << seqsim_test::rel_error(ks.data, ref.data).norm;
 }

@@ -31,7 +31,8 @@ KSpace direct_on(const ScanPlan& plan, const ScanPlan& grid_plan, const phantoms
                  const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(grid_plan, ph, o));
-  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.effects, o.n_coils, plan.centre_mm, 0.0, 2);
+  VoxelPhysics exact(obj, ph, scanner, plan.protocol, o.physics.effects, o.physics.n_coils,
+                     plan.centre_mm, 0.0, 2);
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
@@ -93,7 +94,7 @@ TEST(SharedNodes, PlansThatDifferInMoreThanTheirGradientsAreRejected) {
                pmc::Error);
 }
 
-// A common fine grid (EngineOptions::fine_grid): scans compared with each other are simulated on
+// A common fine grid (EngineAccuracy::fine_grid): scans compared with each other are simulated on
 // the grid all of them need. Giving a scan its own chosen grid changes nothing; a stationary scan
 // on the common grid of itself and a rotated one runs on that grid and still matches direct
 // summation there; a grid that is too coarse or too small is refused with one line.
@@ -103,7 +104,7 @@ TEST(FineGrid, TheChosenGridGivenExplicitlyIsBitIdentical) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils,b0,t2star", 2);
   const KSpace own = simulate(plan, ph, scanner, o);
-  o.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
+  o.accuracy.fine_grid = common_grid({&plan}, ph, scanner, o).grid;
   EXPECT_TRUE(simulate(plan, ph, scanner, o).data == own.data);
 }
 
@@ -117,17 +118,17 @@ TEST(FineGrid, AStationaryScanRunsOnTheCommonGridAndMatchesDirectSummationThere)
   const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineOptions o = options("coils", 2);
-  o.max_spacing_mm = 12;  // so that k, not the cap, sets the spacing
+  o.accuracy.max_spacing_mm = 12;  // so that k, not the cap, sets the spacing
   const phantoms::Grid3 own = common_grid({&still}, ph, scanner, o).grid;
   const phantoms::Grid3 common = common_grid({&still, &moving}, ph, scanner, o).grid;
   ASSERT_GT(common.size(), own.size());  // the rotating scan's k needs a finer grid
   for (int a = 0; a < 3; ++a) EXPECT_LE(common.spacing_mm[a], own.spacing_mm[a] * (1 + 1e-12)) << a;
-  o.fine_grid = common;
+  o.accuracy.fine_grid = common;
   EngineStats st;
   const KSpace ks = simulate(still, ph, scanner, o, &st);
   EXPECT_EQ(st.fine_n, common.n);
   EngineOptions direct = o;
-  direct.fine_grid.reset();
+  direct.accuracy.fine_grid.reset();
   const seqsim_test::Err e = rel_error(
       ks.data, direct_on(still, detail::lines_of_all({&still, &moving}), ph, direct).data);
   EXPECT_LE(e.norm, 1e-3) << e.norm;
@@ -140,7 +141,7 @@ TEST(FineGrid, TooCoarseOrTooSmallAGridIsRefusedWithOneLine) {
   EngineOptions o = options("coils", 2);
   const phantoms::Grid3 need = common_grid({&plan}, ph, scanner, o).grid;
   auto refused = [&](const phantoms::Grid3& g, const std::string& why) {
-    o.fine_grid = g;
+    o.accuracy.fine_grid = g;
     try {
       simulate(plan, ph, scanner, o);
       ADD_FAILURE() << "accepted: " << why;

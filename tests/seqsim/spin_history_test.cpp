@@ -41,9 +41,9 @@ struct Case {
         options(small_case(effects, 2)),
         plan(std::move(pl)) {
     object = build_fine_object(plan, phantom, options, choose_fine_grid(plan, phantom, options));
-    physics =
-        std::make_unique<VoxelPhysics>(object, phantom, scanner, plan.protocol, options.effects,
-                                       options.effects.coils ? 2 : 1, plan.centre_mm, 0.0, 2);
+    physics = std::make_unique<VoxelPhysics>(
+        object, phantom, scanner, plan.protocol, options.physics.effects,
+        options.physics.effects.coils ? 2 : 1, plan.centre_mm, 0.0, 2);
   }
   double e1(int tissue) const {
     const double t1 = phantom.tissues[size_t(tissue)].t1_ms;
@@ -264,17 +264,17 @@ TEST(SpinHistory, ThroughSlabScanMatchesBruteForceDirectSummation) {
     const std::vector<float> history = brute_force_factors(c);
     const KSpace ref = simulate_direct(c.plan, *c.physics, 2, &history);
     EngineStats st;
-    // The error against the history tolerance (EngineOptions::history_tolerance; docs/engine.md).
+    // The error against the history tolerance (EngineAccuracy::history_tolerance; docs/engine.md).
     for (double tol : {3e-3, 3e-5}) {
       EngineOptions other = c.options;
-      other.history_tolerance = tol;
+      other.accuracy.history_tolerance = tol;
       const KSpace k = simulate(c.plan, c.phantom, c.scanner, other, &st);
       std::printf("  history_tolerance %.0e: %d nodes (%d for the history), vs direct %.2e\n", tol,
                   st.n_nodes, st.history_nodes, rel_error(k.data, ref.data).norm);
     }
     {
       EngineOptions off = c.options;
-      off.effects.spinhistory = false;
+      off.physics.effects.spinhistory = false;
       const KSpace k = simulate(c.plan, c.phantom, c.scanner, off, &st);
       std::printf("  spin history off vs the direct sum with it: %.3f\n",
                   rel_error(k.data, ref.data).norm);

@@ -54,7 +54,9 @@ struct Effects {
 // onto the segment between the nodes' poses (default), or by its time fraction (the earlier rule).
 enum class NodeInterpolation { pose, time };
 
-struct EngineOptions {
+// What is simulated: the effects, the receive channels and the receiver noise. Its serialiser (the
+// reuse fingerprint, cli/experiments/scan_runner.cpp) hashes all but the noise draw's seeds.
+struct EnginePhysics {
   Effects effects = Effects::all();
   int n_coils = 8;         // receive channels when effects.coils (else one ideal channel)
   double snr = 40;         // mean flesh signal / noise SD of the stationary combined image
@@ -62,11 +64,12 @@ struct EngineOptions {
   // The receiver noise's own seed (docs/engine.md, "Noise stage"); unset: seed. Nothing before the
   // noise stage reads it, so scans that differ only in it compute the same noiseless k-space.
   std::optional<std::uint64_t> noise_seed;
-  // true: return the noiseless k-space, with KSpace::noise_sd set to the SD the noise stage would
-  // add; add_receiver_noise() then adds a draw of it (several draws of one simulation, each scan
-  // its own). false: the engine adds the draw of noise_seed (or seed) itself.
-  bool defer_noise = false;
-  int threads = 2;
+};
+
+// How finely: discretisation and numerics (fine grid, raster, NUFFT kernel, readout segments, time
+// nodes, coil table, the frame and path rules). Every field changes the k-space at the accuracy
+// level (docs/engine.md, Accuracy): the fingerprint hashes all of them.
+struct EngineAccuracy {
   int supersample = 3;          // partial-volume sub-samples per axis of the fine raster
   double grid_factor = 2.2;     // fine spacing h_a ≤ 1/(grid_factor · max |k_O,a|)
   double max_spacing_mm = 2.0;  // and never coarser than this (B0 dephasing lives on this grid)
@@ -96,8 +99,6 @@ struct EngineOptions {
   // 0.84–2.6 × the tolerance, tests/seqsim/spin_history_test.cpp).
   double history_tolerance = 3e-4;
   double coil_table_mm = 4.0;  // receive fields tabulated at this spacing (0 = exact per voxel)
-  double grid_memory_gib =
-      2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
   // Static pose baked into the phantom (docs/engine.md): when every line of every plan has the same
   // pose (A, d) and rotation centre c, bitwise, simulate the phantom moved rigidly into that pose,
   // phantoms::transformed(phantom, A, (I − A)c + d), at the identity pose — the same physics — if
@@ -122,16 +123,43 @@ struct EngineOptions {
   // hence one frame (set bake_static_pose the same way for all of them). It must be at least as
   // fine and as large as the grid the plan needs (EnginePlan::grid), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
+};
+
+// What the run may use: threads, memory, the raster cache. None changes a bit of the k-space
+// (static partitions; chunk layouts give the same bits, docs/engine.md "Chunks"; the cache is
+// bit-identical): not in the fingerprint.
+struct EngineResources {
+  int threads = 2;
+  double grid_memory_gib =
+      2.75;  // budget for one chunk of interleaved oversampled grids (chunk_layout)
   // Opt-in reuse of the raster stage (fine object + coil table) by later scans whose inputs equal
   // an earlier one's (object_cache.hpp; bit-identical k-space). Null: every scan builds its own.
   // Scans with a baked static pose neither use nor replace the cached entry.
   std::shared_ptr<ObjectCache> object_cache;
+};
+
+// How the result is handed back and watched: deferred noise, progress, cancel, lines done. Not in
+// the fingerprint.
+struct EngineHooks {
+  // true: return the noiseless k-space, with KSpace::noise_sd set to the SD the noise stage would
+  // add; add_receiver_noise() then adds a draw of it (several draws of one simulation, each scan
+  // its own). false: the engine adds the draw of noise_seed (or seed) itself.
+  bool defer_noise = false;
   std::function<void(const std::string&)> progress;  // optional progress lines
   // Checked between nodes and between blocks of 256 lines within one: when set, simulate() stops
   // and returns the lines completed so far (KSpace::n_lines_complete, at least the first block).
   const std::atomic<bool>* cancel = nullptr;
   // Called whenever the number of leading lines that are final grows (nodes are in time order).
   std::function<void(int lines_complete)> lines_done;
+};
+
+// The engine's options in four groups (docs/engine.md, "Options"): physics and accuracy make the
+// k-space, resources and hooks only run it.
+struct EngineOptions {
+  EnginePhysics physics;
+  EngineAccuracy accuracy;
+  EngineResources resources;
+  EngineHooks hooks;
 };
 
 struct KSpace {
@@ -160,10 +188,10 @@ struct EngineStats {
   double seconds_gradnl = 0,
          cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked =
-      false;  // the static pose was baked into the phantom (EngineOptions::bake_static_pose)
+      false;  // the static pose was baked into the phantom (EngineAccuracy::bake_static_pose)
   bool object_reused =
-      false;               // the fine object and coil table came from EngineOptions::object_cache
-  bool separable = false;  // the separable path ran (EngineOptions::separable_lines)
+      false;               // the fine object and coil table came from EngineResources::object_cache
+  bool separable = false;  // the separable path ran (EngineAccuracy::separable_lines)
 };
 
 // How simulate() splits channels × readout segments into chunks of interleaved oversampled grids
@@ -193,15 +221,15 @@ struct EnginePlan {
   int n_plans = 0, lines = 0, samples = 0;  // lines and readout samples per plan
   int channels = 1;  // n_coils with effects.coils (1..core::kMaxCoils), else one ideal channel
   int segments = 1;  // readout time segments: readout_segments with b0 or t2star, else 1
-  // The fine grid, in the frame `baked` picks (EngineOptions::fine_grid if set, checked against
+  // The fine grid, in the frame `baked` picks (EngineAccuracy::fine_grid if set, checked against
   // what the plans need; else the coarsest grid that resolves every plan's object-frame k and
   // holds the phantom, with gradnl its apparent displaced object). Scans compared with each other
-  // take the grid of a plan of all of their plans (EngineOptions::fine_grid).
+  // take the grid of a plan of all of their plans (EngineAccuracy::fine_grid).
   phantoms::Grid3 grid;
   std::array<int, 3> object_frame_n{};  // what the object frame would need (= grid.n unless baked)
   std::array<int, 3> oversampled_n{};   // the NUFFT's grid (unused on the separable path)
   ChunkLayout chunks;
-  bool baked = false;       // EngineOptions::bake_static_pose applies (one pose on every line)
+  bool baked = false;       // EngineAccuracy::bake_static_pose applies (one pose on every line)
   bool separable = false;   // every line of every plan reads k_O along the object's x axis
   bool slab_frame = false;  // the slab reaches the object: its frame joins the pose nodes follow
   // Plans whose G differ when an effect that depends on G reaches the object (the slab, and the
@@ -240,8 +268,8 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats = nullptr);
 // any poses), by the rule make_engine_plan applies to one plan: the grid that resolves every plan's
 // object-frame k and holds the phantom, in the frame the plans pick together (baked: all of them
 // hold one pose, bitwise, and bake_static_pose is on). Pass it to each scan as
-// EngineOptions::fine_grid, with bake_static_pose set so that each scan alone picks the same frame.
-// Throws pmc::Error as make_engine_plan.
+// EngineAccuracy::fine_grid, with bake_static_pose set so that each scan alone picks the same
+// frame. Throws pmc::Error as make_engine_plan.
 struct CommonGrid {
   phantoms::Grid3 grid;
   bool baked = false;

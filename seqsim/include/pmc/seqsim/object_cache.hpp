@@ -4,7 +4,7 @@
 // on the phantom, the fine grid, the raster options, the steady-state tissue values and the coils —
 // not on the motion, the gradient rotations or the noise. Scans that agree in all of those (e.g.
 // reproduce's scans on one common grid) can share them: an ObjectCache passed through
-// EngineOptions::object_cache holds the most recent one, and a scan whose inputs are equal, byte
+// EngineResources::object_cache holds the most recent one, and a scan whose inputs are equal, byte
 // for byte, reuses it. The k-space is bit-identical to building it afresh; only the per-scan centre
 // frequency (the mean object field at the scan's first pose) is computed per scan.
 #include <cstdint>
