@@ -259,10 +259,8 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
                   int threads, KSpace& out, std::complex<float>* carry) {
   const Protocol& p = plan.protocol;
   const auto& g = physics.object().grid;
-  const Eigen::Vector3d h = g.spacing_mm, centre = g.centre_voxel_mm();
-  const double volume = h.prod();
-  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1,
-            ss = physics.object().supersample;
+  const Eigen::Vector3d h = g.spacing_mm;
+  const int nro = p.n_readout(), span = seg.t_s.size() > 1 ? 2 : 1;
   detail::parallel_ranges(n_lines, threads, [&](int b, int e) {
     std::vector<std::complex<float>> vals(size_t(span * ch.stride));
     Nufft3::XLine xline;
@@ -272,7 +270,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const LinePlan& l = plan.lines[size_t(li)];
       const PoseFrame f = physics.frame(l.pose);
       const LineK k = line_k(p, l, f.A);
-      const Eigen::Vector3d &ks0 = k.ks0, &dks = k.dks, &ko0 = k.ko0, &dko = k.dko;
+      const Eigen::Vector3d &ko0 = k.ko0, &dko = k.dko;
       std::complex<float>* dst = out.line(li);
       std::complex<float>* kept =
           carry ? carry + size_t(q) * size_t(nro) * size_t(ch.stride) : nullptr;
@@ -285,9 +283,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
         else
           nufft.interpolate(u, b0, count, to);
       };
-      LineFactor factor_of(weight * volume, ss, ko0.cwiseProduct(h), dko.cwiseProduct(h),
-                           -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)),
-                           -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+      LineFactor factor_of = line_factor(k, f, physics.object(), weight);
       auto sample = [&](int n) {
         int s;
         float frac;
@@ -307,12 +303,12 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
           interpolate(u, 0, ch.nc,
                       vals.data() + ch.stride);  // segment s+1 = s0, where whole has it
         for (int c = 0; c < ch.nc; ++c) {
-          std::complex<float> v = part == Part::whole
-                                      ? vals[size_t(c)]
-                                      : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
-          if (span == 2) v = (1.0f - frac) * v + frac * vals[size_t(ch.stride + c)];
-          dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)] +=
-              std::complex<float>(factor * std::complex<double>(v));
+          const std::complex<float> v0 = part == Part::whole
+                                             ? vals[size_t(c)]
+                                             : kept[size_t(n) * size_t(ch.stride) + size_t(c)];
+          accumulate_sample(
+              dst[size_t(ch.c0 + c) * size_t(nro) + size_t(n)], factor,
+              blend_segments(v0, span == 2 ? vals[size_t(ch.stride + c)] : v0, frac, span));
         }
       };
       for (int n = 0; n < nro; ++n) {

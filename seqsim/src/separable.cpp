@@ -279,7 +279,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
             const LinePlan& l = plan.lines[size_t(li)];
             const PoseFrame f = physics.frame(l.pose);
             const LineK k = line_k(p, l, f.A);
-            const Eigen::Vector3d &ks0 = k.ks0, &dks = k.dks, &ko0 = k.ko0, &dko = k.dko;
+            const Eigen::Vector3d &ko0 = k.ko0, &dko = k.dko;
             const cfloat* src = t2 + size_t(ref.pair) * cols;
             for (int x = 0; x < nx; ++x) {
               const size_t mx = size_t(wrap_index(x, nx, Mx));
@@ -288,14 +288,10 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
             }
             for (int bb = 0; bb < nb; ++bb)
               d.plan_x.execute(in + size_t(bb) * d.ldx, out + size_t(bb) * d.ldx);
-            // The sample's factor exactly as gather_lines'.
-            const auto& g = obj.grid;
-            const Eigen::Vector3d centre = g.centre_voxel_mm();
+            // The sample's factor, blend and accumulation: the combiner gather_lines uses.
             const int span = S > 1 ? 2 : 1;
             const Eigen::Vector3d u0 = ko0.cwiseProduct(h), du = dko.cwiseProduct(h);
-            LineFactor factor_of(weight * h.prod(), obj.supersample, u0, du,
-                                 -2 * M_PI * (ks0.dot(f.shift_mm) + ko0.dot(centre)),
-                                 -2 * M_PI * (dks.dot(f.shift_mm) + dko.dot(centre)));
+            LineFactor factor_of = line_factor(k, f, obj, weight);
             std::complex<float>* dst = target.ks->line(li);
             for (int smp = 0; smp < nro; ++smp) {
               int s;
@@ -307,16 +303,14 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
               const Taps tp = taps_of(nufft, 0, ux);
               for (int c = 0; c < nc; ++c) {
                 const cfloat* r0p = out + size_t(s * nc + c) * d.ldx;
-                cfloat v{};
+                cfloat v{}, v1{};
                 for (int q = 0; q < W; ++q) v += tp.w[q] * r0p[tp.index[q]];
                 if (span == 2) {
                   const cfloat* r1p = out + size_t((s + 1) * nc + c) * d.ldx;
-                  cfloat v1{};
                   for (int q = 0; q < W; ++q) v1 += tp.w[q] * r1p[tp.index[q]];
-                  v = (1.0f - frac) * v + frac * v1;
                 }
-                dst[size_t(c0 + c) * size_t(nro) + size_t(smp)] +=
-                    std::complex<float>(factor * std::complex<double>(v));
+                accumulate_sample(dst[size_t(c0 + c) * size_t(nro) + size_t(smp)], factor,
+                                  blend_segments(v, v1, frac, span));
               }
               factor_of.advance();
             }
