@@ -203,6 +203,13 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
     if (t < phantom.tissues.size() && phantom.tissues[t].pd == 0) continue;  // no signal
     prims.push_back(&prim);
   }
+  // A bound first: the box around those primitives (object frame) along each line's slab normal.
+  // Where the box stays within the flat top so does every primitive in it; only the lines where it
+  // does not are checked primitive by primitive (the same answer, at a fraction of the cost).
+  Eigen::AlignedBox3d box;
+  for (const phantoms::Primitive* prim : prims) box.extend(prim->bounds_mm());
+  if (box.isEmpty()) return false;
+  const Eigen::Vector3d box_centre = box.center(), box_half = 0.5 * box.sizes();
   for (const ScanPlan* plan : plans) {
     const double flat = 0.5 * (plan->protocol.slab_mm - plan->protocol.slab_edge_mm) - margin_mm;
     if (flat <= 0) return true;
@@ -216,6 +223,10 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
       const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
       const Eigen::Vector3d n = l.G.col(2),
                             shift = plan->centre_mm - A * plan->centre_mm + l.pose.d_mm;
+      const Eigen::Vector3d u_box = A.transpose() * n;
+      if (std::abs(n.dot(A * box_centre + shift)) + box_half.cwiseProduct(u_box).cwiseAbs().sum() <=
+          flat)
+        continue;
       for (const phantoms::Primitive* prim : prims) {
         // The support of the posed primitive along n: n·centre ± the local shape's support.
         const Eigen::Vector3d u = (A * prim->R_object_from_local).transpose() * n;

@@ -4,8 +4,11 @@
 // reaches the object become parts, each equal to its plan simulated alone on the common grid.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "direct_util.hpp"
 #include "pmc/core/error.hpp"
+#include "time_nodes.hpp"  // detail::slab_reaches_object
 
 namespace {
 
@@ -136,6 +139,49 @@ TEST(EnginePlan, BadOptionsAndUnsharablePlansAreRefused) {
   const ScanPlan moved = oblique_sweep(2, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::Zero(), false);
   EXPECT_THROW(make_engine_plan({&still, &moved}, ph, scanner, small_case("coils", 2)), Error);
   EXPECT_THROW(execute(EnginePlan{}), Error);
+}
+
+// Whether the slab reaches the object (the slab frame joins the nodes' pose): against the analytic
+// support of a sphere, |n·x_S| + R > slab/2 − edge/2 − margin, with n = G·ẑ and x_S its posed
+// centre, at random poses, slab directions and widths within ±0.5 mm of the boundary. A second,
+// signal-free primitive far out must not count.
+TEST(EnginePlan, SlabReachMatchesASpheresSupport) {
+  phantoms::Phantom ph = phantoms::make_phantom("sphere");
+  ph.primitives.front().centre_mm = Eigen::Vector3d(12, -7, 18);
+  ph.primitives.front().semi_axes_mm = Eigen::Vector3d::Constant(30);
+  phantoms::Primitive air = ph.primitives.front();
+  air.tissue = 0;  // air: pd 0
+  air.centre_mm = Eigen::Vector3d(0, 0, 400);
+  ph.primitives.push_back(air);
+  ASSERT_EQ(ph.tissues[0].pd, 0.0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  auto rotation = [&] {
+    return Eigen::Quaterniond(Eigen::AngleAxisd(
+        M_PI * unit(rng), Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized()));
+  };
+  const double margin = 2.0;
+  int reached = 0, held = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    ScanPlan plan = plan_fixed(tiny(), {}, Eigen::Matrix3d::Identity(),
+                               Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) * 20);
+    plan.lines.resize(1);
+    LinePlan& l = plan.lines.front();
+    l.pose.q_scanner_from_object = rotation();
+    l.pose.d_mm = Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) * 10;
+    l.G = rotation().toRotationMatrix();
+    const Eigen::Matrix3d A = l.pose.q_scanner_from_object.toRotationMatrix();
+    const Eigen::Vector3d x_s =
+        A * ph.primitives.front().centre_mm + plan.centre_mm - A * plan.centre_mm + l.pose.d_mm;
+    const double extent = std::abs(l.G.col(2).dot(x_s)) + 30;
+    const bool reach = trial % 2 == 0;  // the flat top 0.5 mm inside or outside the extent
+    plan.protocol.slab_edge_mm = 4;
+    plan.protocol.slab_mm = 2 * (extent + margin + (reach ? -0.5 : 0.5)) + 4;
+    EXPECT_EQ(detail::slab_reaches_object({&plan}, ph, margin), reach) << trial;
+    (reach ? reached : held) += 1;
+  }
+  EXPECT_EQ(reached, 200);
+  EXPECT_EQ(held, 200);
 }
 
 }  // namespace
