@@ -227,15 +227,13 @@ struct NodeRun {
   }
 };
 
-// The node rule of these plans: the engine's options, and the slab frame when the slab follows G
-// and reaches the object (margin: a fine voxel's half diagonal and half extent at the 2 mm cap).
-detail::NodeRule node_rule_for(const std::vector<const ScanPlan*>& plans,
-                               const phantoms::Phantom& phantom, const EngineOptions& o) {
-  detail::NodeRule rule = detail::node_rule(o);
-  rule.slab_frame =
-      o.physics.effects.slab &&
-      detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.accuracy.max_spacing_mm);
-  return rule;
+// Whether the slab can be below 1 on the object on some line of these plans (margin: a fine voxel's
+// half diagonal and half extent at the 2 mm cap): it then weighs the voxels by G, and its frame
+// joins the pose the time nodes follow.
+bool slab_reaches(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
+                  const EngineOptions& o) {
+  return o.physics.effects.slab &&
+         detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.accuracy.max_spacing_mm);
 }
 
 std::string grid_text(const std::array<int, 3>& n) {
@@ -269,18 +267,11 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
   }
 }
 
-// Plans that differ in G cannot share a node's weights when an effect depends on G and reaches
-// the object (the slab, followed by the spin history: its profile lies along G·ẑ).
-bool needs_own_nodes(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
-                     const EngineOptions& o) {
-  if (!(o.physics.effects.depends() & kDependsGradientFrame)) return false;
-  bool same_g = true;
-  for (size_t j = 1; j < plans.size() && same_g; ++j)
-    for (size_t l = 0; l < plans[0]->lines.size() && same_g; ++l)
-      same_g = plans[j]->lines[l].G == plans[0]->lines[l].G;
-  if (same_g) return false;
-  return o.physics.effects.slab &&
-         detail::slab_reaches_object(plans, phantom, std::sqrt(3.0) * o.accuracy.max_spacing_mm);
+bool gradient_frames_differ(const std::vector<const ScanPlan*>& plans) {
+  for (size_t j = 1; j < plans.size(); ++j)
+    for (size_t l = 0; l < plans[0]->lines.size(); ++l)
+      if (plans[j]->lines[l].G != plans[0]->lines[l].G) return true;
+  return false;
 }
 
 void finish_kspace(KSpace& ks, const EngineOptions& o, double noise_sd) {
@@ -304,7 +295,6 @@ int simulated_channels(const EngineOptions& o) {
 }
 
 int simulated_segments(const EngineOptions& o) {
-  check_options(o);
   return (o.physics.effects.b0 || o.physics.effects.t2star) ? o.accuracy.readout_segments : 1;
 }
 
@@ -313,8 +303,6 @@ int simulated_segments(const EngineOptions& o) {
 namespace detail {
 
 struct PlanState {
-  std::vector<const ScanPlan*> plans;  // as given
-  const phantoms::Phantom* phantom = nullptr;
   const phantoms::ScannerGeometry* scanner = nullptr;
   EngineOptions options;
   std::unique_ptr<SimFrame> frame;  // the frame to discretise in (null for a plan of parts)
@@ -336,8 +324,6 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   check_options(o);
   check_shared(plans);
   auto state = std::make_shared<detail::PlanState>();
-  state->plans = plans;
-  state->phantom = &phantom;
   state->scanner = &scanner;
   state->options = o;
   EnginePlan e;
@@ -354,7 +340,11 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   e.grid = frame.grid(o);
   e.object_frame_n = frame.object_frame_need().n;
   e.baked = frame.baked();
-  if (plans.size() > 1 && needs_own_nodes(frame.plans(), frame.phantom(), o)) {
+  const bool reaches = slab_reaches(frame.plans(), frame.phantom(), o);
+  // Plans that differ in G cannot share a node's weights when an effect that depends on G reaches
+  // the object (the slab, and the spin history through it: its profile lies along G·ẑ).
+  if (reaches && (o.physics.effects.depends() & kDependsGradientFrame) &&
+      gradient_frames_differ(frame.plans())) {
     // One fine grid for all of them, as a shared run would use; each plan its own nodes.
     EngineOptions each = o;
     each.accuracy.fine_grid = e.grid;
@@ -374,8 +364,8 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
     return e;
   }
   const ScanPlan& plan = *frame.plans().front();
-  const detail::NodeRule rule = node_rule_for(frame.plans(), frame.phantom(), o);
-  e.slab_frame = rule.slab_frame;
+  detail::NodeRule rule = detail::node_rule(o);
+  rule.slab_frame = e.slab_frame = reaches;
   state->nodes = detail::make_time_nodes(plan, rule, o.physics.effects.pose_dependent());
   const detail::TimeNodes& nodes = state->nodes;
   e.node_lines = nodes.lines;
