@@ -16,6 +16,7 @@
 #include "reproduce_files.hpp"
 
 namespace fs = std::filesystem;
+namespace rf = pmc::test::reproduce;
 
 namespace {
 
@@ -216,7 +217,7 @@ void check_Fig9MetricsAndAblation(const fs::path& dir_) {
             (std::vector<std::string>{"case", "spin_history", "nrmse_object", "nrmse_edge_bands",
                                       "edge_band_voxels", "slab_mm", "slab_displacement_mm",
                                       "history_nodes", "history_max_deviation"}));
-  const auto sh = pmc::test::reproduce::read_rows(dir_ / "spin_history.csv");
+  const auto sh = rf::read_rows(dir_ / "spin_history.csv");
   ASSERT_EQ(sh.size(), 4u);
   std::map<std::string, double> edge, nodes;
   for (const auto& r : sh) {
@@ -277,19 +278,15 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   std::string line;
   std::getline(f, line);
   EXPECT_EQ(line.rfind("scan,lines,nodes,fine_grid,", 0), 0u) << line;
-  // The spin history's own nodes, counted when the engine ran (the last column).
+  // The spin history's own nodes, counted when the engine ran.
   EXPECT_NE(line.find(",history_nodes"), std::string::npos) << line;
   int rows = 0;
   std::map<std::string, std::string> reuse, grid, history_nodes;
-  while (std::getline(f, line)) {
-    std::vector<std::string> c;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
-    ASSERT_GE(c.size(), 10u) << line;
+  for (const rf::Row& r : rf::read_rows(dir / "scans.csv")) {
     ++rows;
-    if (!c[8].empty()) reuse[c[0]] = c[8];
-    grid[c[0]] = c[3];
-    history_nodes[c[0]] = line.back() == ',' ? "" : c.back();
+    if (!r.at("reuse_of").empty()) reuse[r.at("scan")] = r.at("reuse_of");
+    grid[r.at("scan")] = r.at("fine_grid");
+    history_nodes[r.at("scan")] = r.at("history_nodes");
   }
   // Spin history on: a count for each scan its engine ran (the moving scan places nodes in its
   // holds); off: none.
@@ -345,8 +342,6 @@ void check_ScansCsvReusesOnlyIdenticalScans(const fs::path& dir) {
   EXPECT_NE(slurp(dir / "fig8" / "test0_initial.nii.gz"),
             slurp(dir / "fig8" / "test1_initial.nii.gz"));
 }
-
-namespace rf = pmc::test::reproduce;
 
 // No CSV of the run (table1, the metrics, the ablation and its sweep, scans, summary, every scan
 // log and its summary line) holds a NaN or an infinity: a value that does not exist says so in
@@ -588,30 +583,14 @@ TEST(Reproduce, Fig9UncorrectedScanSharesTheCorrectedScansTimeNodes) {
                           " reproduce fig9 --quick --levels mild --effects coils,t2star " +
                           "--coils 2 --out " + dir.string() + " > " + log + " 2>&1";
   ASSERT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0) << slurp(log);
-  std::ifstream f(dir / "scans.csv");
-  std::string line;
-  std::getline(f, line);
-  ASSERT_NE(line.find(",shares_nodes_with"), std::string::npos) << line;
-  size_t shares = 0;  // the column's index, by name
-  {
-    std::stringstream hs(line);
-    std::string x;
-    for (size_t k = 0; std::getline(hs, x, ','); ++k)
-      if (x == "shares_nodes_with") shares = k;
-  }
-  std::map<std::string, std::vector<std::string>> rows;
-  while (std::getline(f, line)) {
-    std::vector<std::string> c;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) c.push_back(x);
-    if (line.back() == ',') c.push_back("");
-    c.resize(std::max(c.size(), shares + 1));
-    rows[c.front()] = c;
-  }
+  std::map<std::string, rf::Row> rows;
+  for (const rf::Row& r : rf::read_rows(dir / "scans.csv")) rows[r.at("scan")] = r;
   ASSERT_TRUE(rows.count("fig9 mild uncorrected") && rows.count("fig9 mild corrected"));
-  EXPECT_EQ(rows["fig9 mild uncorrected"][shares], "fig9 mild corrected");
-  EXPECT_EQ(rows["fig9 mild corrected"][shares], "");
-  EXPECT_GT(std::stoi(rows["fig9 mild corrected"][2]), 1);  // nodes
+  ASSERT_TRUE(rows["fig9 mild corrected"].count("shares_nodes_with"));
+  EXPECT_EQ(rows["fig9 mild uncorrected"].at("shares_nodes_with"), "fig9 mild corrected");
+  EXPECT_EQ(rows["fig9 mild corrected"].at("shares_nodes_with"), "");
+  EXPECT_GT(std::stoi(rows["fig9 mild corrected"].at("nodes")), 1);
+  std::string line;
   std::ifstream m(dir / "fig9_metrics.csv");
   std::getline(m, line);
   ASSERT_TRUE(std::getline(m, line));
