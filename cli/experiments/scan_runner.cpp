@@ -96,8 +96,6 @@ void hash_engine(Fnv& f, const seqsim::EngineOptions& o) {
   hash_accuracy(f, o.accuracy);
 }
 
-}  // namespace
-
 // The engine's plan of these plans, as a record of figures: the plans it references move on.
 seqsim::EnginePlan engine_plan(const std::vector<const seqsim::ScanPlan*>& plans,
                                const phantoms::Phantom& phantom,
@@ -108,6 +106,8 @@ seqsim::EnginePlan engine_plan(const std::vector<const seqsim::ScanPlan*>& plans
   for (seqsim::EnginePlan& part : e.parts) part.state.reset();
   return e;
 }
+
+}  // namespace
 
 double process_cpu_s() {
   timespec ts{};
@@ -198,19 +198,19 @@ void ScanRunner::assign_common_grids(const phantoms::Phantom& phantom) {
     // the group's grid is chosen in (baked only if all of them bake the same pose, which the
     // group's own decision then implies: a baked group has one pose on every line). Otherwise none
     // bakes.
-    const bool group_bakes =
-        seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine)
-            .baked;
+    seqsim::CommonGrid common =
+        seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
     bool agree = true;
     for (std::size_t i : members)
       agree = agree && seqsim::common_grid({&results_[i].plan}, phantom, results_[i].scanner,
                                            scans_[i].spec.engine)
-                               .baked == group_bakes;
-    if (!agree)
+                               .baked == common.baked;
+    if (!agree) {
       for (std::size_t i : members) scans_[i].spec.engine.accuracy.bake_static_pose = false;
-    const phantoms::Grid3 grid =
-        seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine)
-            .grid;
+      common =
+          seqsim::common_grid(plans, phantom, results_[first].scanner, scans_[first].spec.engine);
+    }
+    const phantoms::Grid3& grid = common.grid;
     for (std::size_t i : members) scans_[i].spec.engine.accuracy.fine_grid = grid;
   }
 }
