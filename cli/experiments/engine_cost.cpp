@@ -4,16 +4,28 @@
 
 namespace pmc::experiments {
 
+namespace {
+double history_cost(const EnginePlan& p, const CostModel& m) {
+  if (!p.history) return 0;
+  return p.fine_voxels() * (m.history_place_s_per_voxel + m.history_s_per_voxel_node * p.nodes());
+}
+}  // namespace
+
 CostEstimate estimate_cost(const EnginePlan& p, const CostModel& m) {
   CostEstimate c;
   if (!p.parts.empty()) {
-    for (const EnginePlan& part : p.parts) c.fft_fill_s += estimate_cost(part, m).fft_fill_s;
+    for (const EnginePlan& part : p.parts) {
+      const CostEstimate each = estimate_cost(part, m);
+      c.fft_fill_s += each.fft_fill_s;
+      c.history_s += each.history_s;  // each part runs its own history
+    }
     const CostEstimate first = estimate_cost(p.parts.front(), m);
     c.raster_s = first.raster_s, c.gather_s = first.gather_s, c.other_s = first.other_s;
     c.per_node_s = c.fft_fill_s / std::max(1, p.nodes());
     return c;
   }
   const int nodes = p.nodes();
+  c.history_s = history_cost(p, m);
   const double gathered = double(p.gathered_lines);
   if (p.separable) {  // seqsim/src/separable.hpp: no oversampled grid, no coil chunks
     const double bases = double(p.channels) * p.segments;

@@ -56,11 +56,20 @@ struct CostModel {
   double sep_y_s_per_point = 4.0e-10;
   double sep_slot_s_per_column = 2.6e-8;
   double sep_x_s_per_sample = 2.5e-8;
+  // Spin history (seqsim/src/spin_history.hpp), fitted to two runs of fig9-moderate uncorrected
+  // (325×197×64 fine voxels, 45 nodes with it, 33 without; docs/performance.md): the pass that
+  // places its nodes, per fine voxel (2.40 and 2.56 CPU-s), and the history's advance and factors
+  // per fine voxel and node (the fill stage's CPU beyond 45 nodes at the per-node fill of the run
+  // without it: 7.3 and 9.1 CPU-s). The nodes it adds are placed on the rasterised object, so a
+  // plan does not know them: their fill + FFT is not counted.
+  double history_place_s_per_voxel = 6.0e-7;
+  double history_s_per_voxel_node = 4.4e-8;
 };
 
 struct CostEstimate {
   double raster_s = 0, per_node_s = 0, fft_fill_s = 0, gather_s = 0, other_s = 0;
-  double total_s() const { return raster_s + fft_fill_s + gather_s + other_s; }
+  double history_s = 0;  // the spin history's pass (EnginePlan::history), without its own nodes
+  double total_s() const { return raster_s + fft_fill_s + gather_s + other_s + history_s; }
 };
 
 // The first plan's cost, with every plan's fill + FFT (each scan counts its own gather:

@@ -172,6 +172,7 @@ void ScanRunner::prepare(std::vector<PlannedScan> scans, const phantoms::Phantom
         share(int(j), int(i), phantom);
         rec.shares_with = int(j);
         rec.estimate.raster_s = rec.estimate.fft_fill_s = 0;  // paid by scan j's engine run
+        rec.estimate.history_s = 0;
         break;
       }
     records_.push_back(rec);
@@ -335,7 +336,7 @@ std::string ScanRunner::plan_table() const {
                     "%.0f) | %.2f |\n",
                     r.label.c_str(), e.lines, e.nodes(),
                     records_[size_t(r.shares_with)].label.c_str(), c.total_s(), c.gather_s,
-                    c.other_s, r.tr_loop_cpu_s);
+                    c.other_s + c.history_s, r.tr_loop_cpu_s);
     } else {
       char layout[64];
       if (e.separable)  // seqsim's separable path: no oversampled grid, every coil at once
@@ -349,7 +350,7 @@ std::string ScanRunner::plan_table() const {
           r.label.c_str(), e.lines, e.nodes(), e.history ? " + spin history's" : "",
           (grid_text(e.grid.n) + (e.baked ? " (pose baked)" : "")).c_str(),
           grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s,
-          c.fft_fill_s, c.gather_s, c.other_s, r.tr_loop_cpu_s);
+          c.fft_fill_s, c.gather_s, c.other_s + c.history_s, r.tr_loop_cpu_s);
     }
     t += buf;
   }

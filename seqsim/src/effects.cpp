@@ -1,18 +1,29 @@
 #include <cmath>
 #include <sstream>
 
+#include "effect_units.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/seqsim/engine.hpp"
 
 namespace pmc::seqsim {
 
+// Every word, flag, default and dependence comes from the units (effect_units.hpp).
 Effects Effects::all() {
   Effects e;
-  e.coils = e.b0 = e.b1 = e.slab = e.noise = e.t2star = e.spinhistory = true;
+  detail::for_each_unit([&](auto u) { e.*decltype(u)::flag = decltype(u)::in_all; });
   return e;
 }
 
 Effects Effects::none() { return Effects{}; }
+
+std::string Effects::names() {
+  std::string s;
+  detail::for_each_unit([&](auto u) {
+    if (!s.empty()) s += ',';
+    s += decltype(u)::name;
+  });
+  return s;
+}
 
 Effects Effects::parse(const std::string& spec) {
   if (spec == "all") return all();
@@ -21,62 +32,44 @@ Effects Effects::parse(const std::string& spec) {
   std::stringstream in(spec);
   std::string item;
   while (std::getline(in, item, ',')) {
-    if (item == "all") {  // "all,gradnl": the defaults plus the opt-in effect
-      const bool gradnl = e.gradnl;
+    if (item == "all") {  // "all,gradnl": the defaults plus the opt-in effects named
+      const Effects before = e;
       e = all();
-      e.gradnl = gradnl;
-    } else if (item == "coils")
-      e.coils = true;
-    else if (item == "b0")
-      e.b0 = true;
-    else if (item == "b1")
-      e.b1 = true;
-    else if (item == "slab")
-      e.slab = true;
-    else if (item == "noise")
-      e.noise = true;
-    else if (item == "t2star")
-      e.t2star = true;
-    else if (item == "gradnl")
-      e.gradnl = true;
-    else if (item == "spinhistory")
-      e.spinhistory = true;
-    else
+      detail::for_each_unit([&](auto u) {
+        using U = decltype(u);
+        if (before.*U::flag) e.*U::flag = true;
+      });
+      continue;
+    }
+    bool known = false;
+    detail::for_each_unit([&](auto u) {
+      using U = decltype(u);
+      if (item == U::name) e.*U::flag = known = true;
+    });
+    if (!known)
       throw bad_input("effects: '" + item + "' in '" + spec +
-                      "' is not an effect (expected all, none or a list of "
-                      "all,coils,b0,b1,slab,noise,t2star,gradnl,spinhistory)");
+                      "' is not an effect (expected all, none or a list of " + names() + ")");
   }
   return e;
 }
 
 std::string Effects::str() const {
   std::string s;
-  auto add = [&](bool on, const char* name) {
-    if (!on) return;
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (!(this->*U::flag)) return;
     if (!s.empty()) s += ',';
-    s += name;
-  };
-  add(coils, "coils");
-  add(b0, "b0");
-  add(b1, "b1");
-  add(slab, "slab");
-  add(noise, "noise");
-  add(t2star, "t2star");
-  add(gradnl, "gradnl");
-  add(spinhistory, "spinhistory");
+    s += U::name;
+  });
   return s.empty() ? "none" : s;
 }
 
 unsigned Effects::depends() const {
-  // coils, b1, b0 (shim and the orientation of B0), gradnl: where the voxel is in the scanner.
-  // slab: its position along the slab-select direction, which the sequence rotates with G.
-  // t2star: the decay along the readout. spinhistory: the voxel's flips at every earlier
-  // excitation (through b1 and slab, which add their own dependences).
   unsigned d = 0;
-  if (coils || b0 || b1 || gradnl) d |= kDependsPose;
-  if (slab) d |= kDependsPose | kDependsGradientFrame;
-  if (t2star || b0) d |= kDependsReadoutTime;
-  if (spinhistory) d |= kDependsHistory;
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (this->*U::flag) d |= U::depends;
+  });
   return d;
 }
 

@@ -295,7 +295,8 @@ int simulated_channels(const EngineOptions& o) {
 }
 
 int simulated_segments(const EngineOptions& o) {
-  return (o.physics.effects.b0 || o.physics.effects.t2star) ? o.accuracy.readout_segments : 1;
+  // Readout segments for the factors that change along the readout (effect_units.hpp's Depends).
+  return (o.physics.effects.depends() & kDependsReadoutTime) ? o.accuracy.readout_segments : 1;
 }
 
 }  // namespace
@@ -332,7 +333,7 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   e.samples = plans.front()->protocol.n_readout();
   e.channels = simulated_channels(o);
   e.segments = simulated_segments(o);
-  e.history = o.physics.effects.spinhistory;
+  e.history = (o.physics.effects.depends() & kDependsHistory) != 0;
   // The frame to discretise in: the object frame, or the plans' one static pose baked into the
   // phantom.
   state->frame = std::make_unique<detail::SimFrame>(plans, phantom, scanner, o);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "coil_maps.hpp"
+#include "effect_units.hpp"
 #include "parallel.hpp"
 #include "pmc/core/error.hpp"
 
@@ -102,33 +103,23 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
                    make_coil_table(obj.grid, scanner, effects, n_channels, centre_mm, coil_table_mm,
                                    threads)) {}
 
-namespace {
-double ernst(double flip, double e1) {
-  return std::sin(flip) * (1 - e1) / (1 - std::cos(flip) * e1);
-}
-}  // namespace
-
 VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phantom,
                            const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
                            const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                            std::shared_ptr<const detail::CoilMaps> coil_table)
-    : obj_(&obj),
-      phantom_(phantom),
-      scanner_(scanner),
-      effects_(effects),
-      n_channels_(n_channels),
-      centre_mm_(centre_mm),
-      te_s_(protocol.te_ms * 1e-3),
-      flip_rad_(protocol.flip_deg * M_PI / 180),
-      slab_mm_(protocol.slab_mm),
-      slab_edge_mm_(protocol.slab_edge_mm),
-      coil_maps_(std::move(coil_table)) {
+    : obj_(&obj), effects_(effects), n_channels_(n_channels), centre_mm_(centre_mm) {
   check_channels(scanner, effects, n_channels);
-  for (const auto& t : phantom.tissues) {
-    e1_.push_back(t.t1_ms > 0 ? std::exp(-protocol.tr_ms / t.t1_ms) : 0.0);
-    ernst_nominal_.push_back(
-        ernst(flip_rad_, e1_.back()));  // the B1 ratio's denominator, per tissue
-    r2s_.push_back(effects.t2star && t.t2star_ms > 0 ? 1e3 / t.t2star_ms : 0.0);
+  detail::VoxelTables& t = tables_;
+  t.scanner = &scanner;
+  t.te_s = protocol.te_ms * 1e-3;
+  t.flip_rad = protocol.flip_deg * M_PI / 180;
+  t.slab_mm = protocol.slab_mm;
+  t.slab_edge_mm = protocol.slab_edge_mm;
+  t.coil_maps = std::move(coil_table);
+  for (const auto& tissue : phantom.tissues) {
+    t.e1.push_back(tissue.t1_ms > 0 ? std::exp(-protocol.tr_ms / tissue.t1_ms) : 0.0);
+    t.ernst_nominal.push_back(detail::ernst(t.flip_rad, t.e1.back()));  // B1 ratio's denominator
+    t.r2s.push_back(tissue.t2star_ms > 0 ? 1e3 / tissue.t2star_ms : 0.0);
   }
 }
 
@@ -142,7 +133,7 @@ PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose, const Eigen::Matrix3d&
   PoseFrame f;
   f.A = pose.q_scanner_from_object.normalized().toRotationMatrix();
   f.shift_mm = centre_mm_ - f.A * centre_mm_ + pose.d_mm;
-  f.b_object = f.A.transpose() * scanner_.b0_direction();
+  f.b_object = f.A.transpose() * tables_.scanner->b0_direction();
   f.slab_normal_scanner = G.col(2);
   f.slab_normal_object = f.A.transpose() * f.slab_normal_scanner;
   return f;
@@ -169,36 +160,33 @@ double slab_fraction(double z, double half, double slab_mm, double edge_mm) {
   return std::clamp((prim(z + half) - prim(z - half)) / (2 * half), 0.0, 1.0);
 }
 
+detail::VoxelSite VoxelPhysics::site(std::uint32_t v, const PoseFrame& f) const {
+  return detail::VoxelSite{*this, tables_, v, obj_->label[v], f.A * position_of(v) + f.shift_mm, f};
+}
+
 double VoxelPhysics::flip_scale(std::uint32_t v, const PoseFrame& f) const {
-  if (!effects_.b1 && !effects_.slab) return 1.0;
-  const Eigen::Vector3d x_s = f.A * position_of(v) + f.shift_mm;
-  double scale = effects_.b1 ? scanner_.b1_scale(x_s) : 1.0;
-  if (effects_.slab) scale *= slab_of(x_s, f);
+  const detail::VoxelSite s = site(v, f);
+  double scale = 1.0;
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (effects_.*U::flag) scale *= U::flip(s);
+  });
   return scale;
 }
 
-double VoxelPhysics::steady_amp(std::uint32_t v, const Eigen::Vector3d& x_s,
-                                const PoseFrame& f) const {
-  const std::uint16_t lab = obj_->label[v];
-  double amp = obj_->m0[v];
-  if (effects_.b1 && e1_[lab] > 0)
-    amp *= ernst(flip_rad_ * scanner_.b1_scale(x_s), e1_[lab]) / ernst_nominal_[lab];
-  if (effects_.slab) amp *= slab_of(x_s, f);
+namespace {
+double steady_of(const Effects& e, double m0, const detail::VoxelSite& s) {
+  double amp = m0;
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (e.*U::flag) amp *= U::steady(s);
+  });
   return amp;
 }
+}  // namespace
 
 double VoxelPhysics::steady_amp(std::uint32_t v, const PoseFrame& f) const {
-  return steady_amp(v, f.A * position_of(v) + f.shift_mm, f);
-}
-
-double VoxelPhysics::slab_of(const Eigen::Vector3d& x_s, const PoseFrame& f) const {
-  // The voxel's extent along the slab normal, then the profile averaged over it.
-  const phantoms::Grid3& g = obj_->grid;
-  const Eigen::Vector3d& n = f.slab_normal_object;
-  const double half =
-      0.5 * (std::abs(n.x()) * g.spacing_mm.x() + std::abs(n.y()) * g.spacing_mm.y() +
-             std::abs(n.z()) * g.spacing_mm.z());
-  return slab_fraction(f.slab_normal_scanner.dot(x_s), half, slab_mm_, slab_edge_mm_);
+  return steady_of(effects_, double(obj_->m0[v]), site(v, f));
 }
 
 Eigen::Vector3d VoxelPhysics::position_of(std::uint32_t v) const {
@@ -226,27 +214,21 @@ double mean_object_field_hz(const FineObject& obj, const Eigen::Vector3d& b,
 
 void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc,
                          VoxelTerms& out) const {
-  const FineObject& obj = *obj_;
-  const Eigen::Vector3d x_s = f.A * position_of(v) + f.shift_mm;
-  const std::uint16_t lab = obj.label[v];
-  // With spin history the flip (B1⁺, slab profile) acts through the magnetisation it leaves
+  detail::VoxelSite s = site(v, f);
+  s.c0 = c0;
+  s.nc = nc;
+  // With spin history the flip factors act through the magnetisation they leave
   // (spin_history.hpp): the amplitude is m0 here and the history's factor multiplies it.
-  out.amp = float(effects_.spinhistory ? double(obj.m0[v]) : steady_amp(v, x_s, f));
-  double df = 0;
-  if (effects_.b0) {
-    const double ppm = dipole_field_ppm(obj.dipole_ppm, v, f.b_object);
-    df = scanner_.shim_residual_hz(x_s) + scanner_.larmor_hz_per_ppm() * ppm - df_ref_hz();
-  }
-  out.df_hz = float(df);
-  out.decay_per_s = float(r2s_[lab]);
-  out.coil.resize(size_t(nc));
-  if (!effects_.coils) {
-    std::fill(out.coil.begin(), out.coil.end(), std::complex<float>(1.0f));
-  } else if (!coil_maps_ || !coil_maps_->lookup(x_s, c0, nc, out.coil.data())) {
-    for (int c = 0; c < nc; ++c)
-      out.coil[size_t(c)] = std::complex<float>(scanner_.coil_sensitivity(c0 + c, x_s));
-  }
-  if (effects_.gradnl) out.gradnl_mm = scanner_.gradnl_displacement_mm(x_s);
+  const double m0 = double(obj_->m0[v]);
+  out.amp = float(effects_.spinhistory ? m0 : steady_of(effects_, m0, s));
+  out.df_hz = 0;
+  out.decay_per_s = 0;
+  out.gradnl_mm.setZero();
+  out.coil.assign(size_t(nc), std::complex<float>(1.0f));
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (effects_.*U::flag) U::terms(s, out);
+  });
 }
 
 }  // namespace pmc::seqsim

@@ -39,13 +39,16 @@ enum Depends : unsigned {
 struct Effects {
   bool coils = false, b0 = false, b1 = false, slab = false, noise = false, t2star = false,
        gradnl = false, spinhistory = false;
+  // One switch per effect unit (seqsim/src/effect_units.hpp: each unit's word, default, Depends
+  // and factor).
   static Effects all();  // everything but the opt-in gradnl
   static Effects none();
-  // "all" | "none" | comma list of coils,b0,b1,slab,noise,t2star,gradnl,spinhistory. Throws
-  // pmc::Error.
+  // "all" | "none" | comma list of the units' words (names()); "all,gradnl" adds an opt-in one.
+  // Throws pmc::Error.
   static Effects parse(const std::string& spec);
   std::string str() const;
-  // The union of the active effects' Depends (effects.cpp: one table, one row per effect).
+  static std::string names();  // every unit's word, comma separated, in order
+  // The union of the active units' Depends.
   unsigned depends() const;
   bool pose_dependent() const { return (depends() & kDependsPose) != 0; }
 };

@@ -17,7 +17,8 @@
 namespace pmc::seqsim {
 namespace detail {
 class CoilMaps;
-}
+struct VoxelSite;  // effect_units.hpp
+}  // namespace detail
 
 struct FineObject {
   phantoms::Grid3 grid;              // object frame, Grid3::centred
@@ -101,6 +102,18 @@ std::shared_ptr<const detail::CoilMaps> make_coil_table(const phantoms::Grid3& g
                                                         const Eigen::Vector3d& centre_mm,
                                                         double coil_table_mm, int threads);
 
+namespace detail {
+// The per-scan tables the effect units read (seqsim/src/effect_units.hpp).
+struct VoxelTables {
+  const phantoms::ScannerGeometry* scanner = nullptr;
+  double te_s = 0, flip_rad = 0, slab_mm = 0, slab_edge_mm = 0;
+  std::vector<double> e1, r2s, ernst_nominal;  // per tissue: E1, 1/T2* (s⁻¹), Ernst(α, E1)
+  std::shared_ptr<const CoilMaps> coil_maps;   // null: fields exact per voxel
+};
+}  // namespace detail
+
+// The voxel's factors at a frame: each effect of `effects` is one unit (effect_units.hpp) that
+// gives its factor through one interface; this class runs the active units' hooks.
 class VoxelPhysics {
  public:
   // coil_table_mm > 0: receive fields tabulated at that spacing (production); 0: exact per voxel.
@@ -118,18 +131,21 @@ class VoxelPhysics {
   // the slab-select direction; the default is a frame for pose-only quantities).
   PoseFrame frame(const phantoms::Pose& pose,
                   const Eigen::Matrix3d& G = Eigen::Matrix3d::Identity()) const;
-  // The voxel's flip relative to the nominal one at this frame: B1⁺ at its scanner position (with
-  // b1) times the slab profile averaged over its extent along the slab normal (with slab).
+  // The voxel's flip relative to the nominal one at this frame: the product of the active units'
+  // flip factors (B1⁺ at its scanner position with b1, the slab profile averaged over its extent
+  // along the slab normal with slab).
   double flip_scale(std::uint32_t v, const PoseFrame& f) const;
-  // The voxel's steady-state amplitude at this frame: m0 times the B1⁺ ratio of its label's
-  // spoiled-GRE signal and the slab fraction (the amplitude terms() gives without spin history).
+  // The voxel's steady-state amplitude at this frame: m0 times the active units' steady factors
+  // (the B1⁺ ratio of its label's spoiled-GRE signal, the slab fraction): the amplitude terms()
+  // gives without spin history.
   double steady_amp(std::uint32_t v, const PoseFrame& f) const;
   const Effects& effects() const { return effects_; }
   int n_channels() const { return n_channels_; }
   // Terms of voxel v for channels [c0, c0+nc).
   void terms(std::uint32_t v, const PoseFrame& f, int c0, int nc, VoxelTerms& out) const;
-  double te_s() const { return te_s_; }
+  double te_s() const { return tables_.te_s; }
   const FineObject& object() const { return *obj_; }
+  const detail::VoxelTables& tables() const { return tables_; }
   // The centre frequency b0 is relative to: object().df_ref_hz unless set here — the engine sets it
   // per scan, so that an object shared by several scans (ObjectCache) is never written to.
   double df_ref_hz() const { return df_ref_hz_ ? *df_ref_hz_ : obj_->df_ref_hz; }
@@ -141,17 +157,12 @@ class VoxelPhysics {
 
  private:
   Eigen::Vector3d position_of(std::uint32_t v) const;  // object frame (gradnl: its true origin)
-  double slab_of(const Eigen::Vector3d& x_s, const PoseFrame& f) const;
-  double steady_amp(std::uint32_t v, const Eigen::Vector3d& x_s, const PoseFrame& f) const;
+  detail::VoxelSite site(std::uint32_t v, const PoseFrame& f) const;
   const FineObject* obj_;
-  const phantoms::Phantom& phantom_;
-  const phantoms::ScannerGeometry& scanner_;
   Effects effects_;
   int n_channels_;
   Eigen::Vector3d centre_mm_;
-  double te_s_, flip_rad_, slab_mm_, slab_edge_mm_;
-  std::vector<double> e1_, r2s_, ernst_nominal_;
-  std::shared_ptr<const detail::CoilMaps> coil_maps_;
+  detail::VoxelTables tables_;
   std::optional<double> df_ref_hz_;
 };
 
