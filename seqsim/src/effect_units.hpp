@@ -35,8 +35,10 @@ struct VoxelSite {
   int c0 = 0, nc = 0;   // channels asked for (terms)
 };
 
-// The defaults: no factor.
+// The defaults: no factor. A unit that writes the coil vector says so (sets_coil): without one
+// the vector is ones.
 struct EffectUnit {
+  static constexpr bool sets_coil = false;
   static double steady(const VoxelSite&) { return 1.0; }
   static double flip(const VoxelSite&) { return 1.0; }
   static void terms(const VoxelSite&, VoxelTerms&) {}
@@ -62,6 +64,7 @@ struct CoilsEffect : EffectUnit {
   static constexpr bool Effects::*flag = &Effects::coils;
   static constexpr bool in_all = true;
   static constexpr unsigned depends = kDependsPose;
+  static constexpr bool sets_coil = true;
   static void terms(const VoxelSite& s, VoxelTerms& out) {
     if (s.tables.coil_maps && s.tables.coil_maps->lookup(s.x_s, s.c0, s.nc, out.coil.data()))
       return;

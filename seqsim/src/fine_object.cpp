@@ -109,6 +109,10 @@ VoxelPhysics::VoxelPhysics(const FineObject& obj, const phantoms::Phantom& phant
                            std::shared_ptr<const detail::CoilMaps> coil_table)
     : obj_(&obj), effects_(effects), n_channels_(n_channels), centre_mm_(centre_mm) {
   check_channels(scanner, effects, n_channels);
+  detail::for_each_unit([&](auto u) {
+    using U = decltype(u);
+    if (effects.*U::flag && U::sets_coil) coil_set_ = true;
+  });
   detail::VoxelTables& t = tables_;
   t.scanner = &scanner;
   t.te_s = protocol.te_ms * 1e-3;
@@ -224,7 +228,8 @@ void VoxelPhysics::terms(std::uint32_t v, const PoseFrame& f, int c0, int nc,
   out.df_hz = 0;
   out.decay_per_s = 0;
   out.gradnl_mm.setZero();
-  out.coil.assign(size_t(nc), std::complex<float>(1.0f));
+  out.coil.resize(size_t(nc));
+  if (!coil_set_) std::fill(out.coil.begin(), out.coil.end(), std::complex<float>(1.0f));
   detail::for_each_unit([&](auto u) {
     using U = decltype(u);
     if (effects_.*U::flag) U::terms(s, out);

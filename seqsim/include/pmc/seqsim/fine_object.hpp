@@ -163,6 +163,7 @@ class VoxelPhysics {
   int n_channels_;
   Eigen::Vector3d centre_mm_;
   detail::VoxelTables tables_;
+  bool coil_set_ = false;  // an active unit writes the coil vector (else it is ones)
   std::optional<double> df_ref_hz_;
 };
 
