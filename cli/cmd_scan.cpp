@@ -25,7 +25,8 @@ const char* kUsage =
     "NAME|FILE.csv]\n"
     "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
     "all|none|LIST]\n"
-    "                   [--seed N] [--noise-seed N] [--threads N] [--fft-table TABLE.csv] -o "
+    "                   [--seed N] [--noise-seed N] [--threads N] [--fft-table TABLE.csv]\n"
+    "                   [--node-reuse on|off] -o "
     "RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
     "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
@@ -51,6 +52,9 @@ const char* kUsage =
     "--noise-seed: the receiver noise's own draw (>= 0; default: --seed, as without it); the\n"
     "          noiseless k-space depends on --seed only, so two scans that differ only in\n"
     "          --noise-seed differ by independent noise (docs/engine.md).\n"
+    "--node-reuse on|off: a segment between time nodes may end at an earlier node's pose, so a\n"
+    "          motion that revisits poses pays for the poses it covers (default on; off: a node\n"
+    "          wherever the path needs one; docs/engine.md, Time nodes).\n"
     "--fft-table: FFTW's speed per length as written by bench_fft_sizes (CSV "
     "length,ns_per_point);\n"
     "          the NUFFT's oversampled lengths are then chosen for speed on the machine that "
@@ -111,7 +115,11 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.log = args.get_or("--log", "");
   a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");
+  const std::string node_reuse = args.get_or("--node-reuse", "on");
   args.finish();
+  if (node_reuse != "on" && node_reuse != "off")
+    throw bad_input("--node-reuse=" + node_reuse + " must be on or off");
+  a.engine.accuracy.node_reuse = node_reuse == "on";
   if (!fft_table.empty())
     a.engine.accuracy.fft_table =
         std::make_shared<const pmc::seqsim::FftTable>(pmc::seqsim::FftTable::read(fft_table));

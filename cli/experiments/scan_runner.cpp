@@ -68,6 +68,7 @@ void hash_accuracy(Fnv& f, const seqsim::EngineAccuracy& o) {
        {o.node_rotation_deg, o.node_translation_mm, o.node_tolerance_deg, o.node_tolerance_mm})
     f.num(v);
   f.num(int(o.node_interpolation));
+  f.num(o.node_reuse ? 1 : 0);
   f.num(o.history_tolerance);
   f.num(o.coil_table_mm);
   f.num(o.bake_static_pose ? 1 : 0);

@@ -182,6 +182,16 @@ Trajectory wobble(double duration_s) {
       scenario_pivot_mm());
 }
 
+// ±15° at 0.2 Hz about (1,1,1)/√3 (the wobbler's amplitude about an axis no gradient follows):
+// the case whose cost grows with its path under a node per 3° of travel.
+Trajectory wobble_oblique(double duration_s) {
+  const V axis = V(1, 1, 1).normalized();
+  return sample(
+      duration_s, 0.02,
+      [&](double t) { return about(axis, 15.0 * std::sin(2 * std::numbers::pi * 0.2 * t)); },
+      scenario_pivot_mm());
+}
+
 // Respiratory 0.25 Hz (±0.057°) and cardiac 1 Hz with a harmonic (±0.025°): ~0.14° peak to peak.
 Trajectory physio(double duration_s, unsigned seed) {
   std::mt19937 rng(seed * 31u + 5u);
@@ -233,9 +243,9 @@ const std::map<std::string, Fig9Level>& fig9_levels() {
 }  // namespace
 
 std::vector<std::string> scenario_names() {
-  return {"stationary", "fig8-test0", "fig8-test1",    "fig8-test2",  "fig8-test3",
-          "fig8-test4", "fig9-mild",  "fig9-moderate", "fig9-strong", "fig9-severe",
-          "wobble",     "physio",     "through-slab"};
+  return {"stationary", "fig8-test0",     "fig8-test1",    "fig8-test2",  "fig8-test3",
+          "fig8-test4", "fig9-mild",      "fig9-moderate", "fig9-strong", "fig9-severe",
+          "wobble",     "wobble-oblique", "physio",        "through-slab"};
 }
 
 double scenario_nominal_duration_s(const std::string& name) {
@@ -260,6 +270,7 @@ std::string scenario_description(const std::string& name) {
       {"fig9-strong", "16 changes of ~8 deg and 24 of 3-4 deg in 50 s, 15 dps peak"},
       {"fig9-severe", "26 changes of ~10 deg and 40 of 3-5 deg in 50 s, 20 dps peak"},
       {"wobble", "+-15 deg sinusoid about one oblique axis, 20 dps peak"},
+      {"wobble-oblique", "+-15 deg sinusoid at 0.2 Hz about (1,1,1)/sqrt(3), 18.8 dps peak"},
       {"physio", "respiratory 0.25 Hz + cardiac 1 Hz, ~0.14 deg peak to peak"},
       {"through-slab",
        "10 mm along z (the slab axis) and back, then a 10 deg nod about x and back, in 12 s"},
@@ -278,6 +289,7 @@ Trajectory make_scenario(const std::string& name, double duration_s, unsigned se
   if (const auto it = fig9_levels().find(name); it != fig9_levels().end())
     return fig9(it->second, duration_s, seed);
   if (name == "wobble") return wobble(duration_s);
+  if (name == "wobble-oblique") return wobble_oblique(duration_s);
   if (name == "physio") return physio(duration_s, seed);
   if (name == "through-slab") return through_slab(duration_s);
   unknown(name);

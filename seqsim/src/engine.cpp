@@ -99,6 +99,7 @@ struct NodeRun {
   std::vector<std::int32_t> dense_truth{};
   std::vector<std::int32_t> dense{};  // fine voxel → active index of dense_of (detail::dense_index)
   const FineObject* dense_of = nullptr;
+  std::vector<int> done_after{};  // per weight set, the leading lines complete after it
 
   bool cancelled() const { return o.hooks.cancel && o.hooks.cancel->load(); }
   int n_lines_complete() const { return targets.front().ks->n_lines_complete; }
@@ -173,13 +174,15 @@ struct NodeRun {
     detail::map_history(physics.object(), dense_truth, node_physics.object(), factors, mapped);
     return mapped.data();
   }
-  void node(size_t i) {
+  // Weight set q (one node, or with node reuse every node at its pose): its weights, filled and
+  // transformed once, gathered into every line its nodes share.
+  void node(int q) {
     const ScanPlan& plan = *targets.front().plan;
+    const size_t i = detail::nodes_of_set(nodes, q).front();
     const PoseFrame f = detail::node_frame(plan, nodes, i, physics);
-    const std::vector<LineWeight> lines = detail::node_lines(nodes, int(plan.lines.size()), i);
-    // Lines after this node's own still wait for the next node's share.
-    const int final_lines =
-        i + 1 == nodes.lines.size() ? int(plan.lines.size()) : nodes.lines[i] + 1;
+    const std::vector<LineWeight> lines = detail::set_lines(nodes, int(plan.lines.size()), q);
+    // Lines that still wait for a later set's share are not complete.
+    const int final_lines = done_after[size_t(q)];
     const VoxelPhysics* node_physics = &physics;
     if (gradnl) {
       Stage s(st.seconds_gradnl, st.cpu_gradnl);
@@ -313,7 +316,9 @@ struct PlanState {
 }  // namespace detail
 
 int EnginePlan::nodes() const {
-  if (parts.empty()) return int(node_lines.size());
+  if (parts.empty())
+    return node_sets.empty() ? int(node_lines.size())
+                             : 1 + *std::max_element(node_sets.begin(), node_sets.end());
   int n = 0;
   for (const EnginePlan& p : parts) n += p.nodes();
   return n;
@@ -367,9 +372,11 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   const ScanPlan& plan = *frame.plans().front();
   detail::NodeRule rule = detail::node_rule(o);
   rule.slab_frame = e.slab_frame = reaches;
+  rule.reuse = rule.reuse && !e.history;  // the history's factor depends on the path
   state->nodes = detail::make_time_nodes(plan, rule, o.physics.effects.pose_dependent());
   const detail::TimeNodes& nodes = state->nodes;
   e.node_lines = nodes.lines;
+  e.node_sets = nodes.pool;
   // Every line along the object's x axis (a truth-corrected or still, unrotated scan): the
   // separable path, which needs no oversampled grid (separable.hpp).
   e.separable = o.accuracy.separable_lines && detail::lines_along_object_x(frame.plans());
@@ -381,9 +388,9 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
     e.gathered_lines += g;
     if (detail::readout_along_x(plan.protocol, plan.lines[size_t(l)])) e.gathered_along_x += g;
   }
-  for (size_t i = 0; i < nodes.lines.size(); ++i) {
+  for (int q = 0; q < detail::weight_sets(nodes); ++q) {
     std::vector<int> phases;
-    for (const LineWeight& lw : detail::node_lines(nodes, e.lines, i))
+    for (const LineWeight& lw : detail::set_lines(nodes, e.lines, q))
       phases.push_back(plan.lines[size_t(lw.line)].phase);
     std::sort(phases.begin(), phases.end());
     e.phase_slots += long(std::unique(phases.begin(), phases.end()) - phases.begin());
@@ -490,7 +497,7 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
                                              std::to_string(nufft.bytes() >> 20) + " MiB";
   say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) +
       (o.accuracy.fft_table ? ", lengths by " + o.accuracy.fft_table->source() : "") + "), " +
-      std::to_string(nodes.lines.size()) + " time node(s), " + std::to_string(channels) +
+      std::to_string(detail::weight_sets(nodes)) + " time node(s), " + std::to_string(channels) +
       " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (e.n_plans > 1 ? ", shared by " + std::to_string(e.n_plans) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " +
@@ -510,12 +517,14 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
         std::make_unique<detail::GradnlWarp>(physics, phantom, scanner, p, o.resources.threads);
   NodeRun run{targets, physics,      o,         seg,          chunks, nufft, st,
               nodes,   gradnl.get(), sep.get(), history.get()};
+  run.done_after = detail::lines_done_after(nodes, int(plan.lines.size()));
+  const int sets = detail::weight_sets(nodes);
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
-  for (size_t i = 0; i < nodes.lines.size() && (i == 0 || !run.cancelled()); ++i) {
-    run.node(i);
-    if (nodes.lines.size() > 1)
-      say("engine: node " + std::to_string(i + 1) + "/" + std::to_string(nodes.lines.size()) +
+  for (int q = 0; q < sets && (q == 0 || !run.cancelled()); ++q) {
+    run.node(q);
+    if (sets > 1)
+      say("engine: node " + std::to_string(q + 1) + "/" + std::to_string(sets) +
           ", lines complete " + std::to_string(run.n_lines_complete()));
   }
   const double noise_sd =
@@ -523,7 +532,7 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
           ? noise_sd_for_snr(p, detail::mean_flesh_signal(physics, phantom, ref), o.physics.snr)
           : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
-  st.n_nodes = int(nodes.lines.size());
+  st.n_nodes = sets;
   st.n_bases = channels * int(seg.t_s.size());
   st.n_chunks = separable ? 1 : lay.n_chunks();
   st.separable = separable;

@@ -97,15 +97,17 @@ double time_lambda(const ScanPlan& plan, int a, int b, int l) {
   return span > 0 ? (plan.lines[size_t(l)].t_echo_s - plan.lines[size_t(a)].t_echo_s) / span : 0.0;
 }
 
-// Every line strictly between a and b is within the tolerance of its interpolated pose.
-bool interpolates(const ScanPlan& plan, int a, int b, const NodeRule& r) {
+// Every line strictly between lo and b is within the tolerance of its pose interpolated on the
+// segment a → b (a = lo: the segment starts at the first line; node reuse: at the pose of the node
+// line lo takes).
+bool interpolates(const ScanPlan& plan, int a, int lo, int b, const NodeRule& r) {
   const Segment seg(plan, a, b, r);
   const Eigen::Quaterniond qb = q_of(plan, b);
-  for (int l = a + 1; l < b; ++l) {
+  for (int l = lo + 1; l < b; ++l) {
     if (r.interpolation == NodeInterpolation::pose) {
       if (!seg.holds(plan, l, seg.lambda(plan, l))) return false;
     } else {
-      const double lam = time_lambda(plan, a, b, l);
+      const double lam = time_lambda(plan, lo, b, l);
       if (!within(plan, l, seg.qa.slerp(lam, qb), (1 - lam) * seg.da + lam * d_of(plan, b),
                   seg.tol_rad, seg.tol_mm))
         return false;
@@ -132,24 +134,24 @@ int next_node_time(const ScanPlan& plan, int i, const NodeRule& r) {
   int far = i + 1;
   while (far + 1 < n && within_spacing(plan, i, far + 1, r)) ++far;
   int lo = i + 1, hi = far;
-  if (interpolates(plan, i, hi, r)) return hi;
+  if (interpolates(plan, i, i, hi, r)) return hi;
   while (hi - lo > 1) {
     const int mid = lo + (hi - lo) / 2;
-    (interpolates(plan, i, mid, r) ? lo : hi) = mid;
+    (interpolates(plan, i, i, mid, r) ? lo : hi) = mid;
   }
   return lo;
 }
 
-// The line in (i, j] farthest from line i (rotation and translation in units of their
+// The line in (i, j] farthest from line from's pose (rotation and translation in units of their
 // tolerances), the later one on ties.
-int farthest_line(const ScanPlan& plan, int i, int j, const NodeRule& r) {
-  const Eigen::Quaterniond qi = q_of(plan, i);
+int farthest_line(const ScanPlan& plan, int from, int i, int j, const NodeRule& r) {
+  const Eigen::Quaterniond qi = q_of(plan, from);
   const double tol_rad = r.tolerance_deg * kRad;
   int best = j;
   double best_d2 = -1;
   for (int l = j; l > i; --l) {
     const double a = angle_between(qi, q_of(plan, l)) / tol_rad,
-                 t = (d_of(plan, l) - d_of(plan, i)).norm() / r.tolerance_mm, d2 = a * a + t * t;
+                 t = (d_of(plan, l) - d_of(plan, from)).norm() / r.tolerance_mm, d2 = a * a + t * t;
     if (d2 > best_d2) {
       best_d2 = d2;
       best = l;
@@ -160,10 +162,11 @@ int farthest_line(const ScanPlan& plan, int i, int j, const NodeRule& r) {
 
 // Pose rule: galloping then bisection for the farthest end whose segment is within the spacing
 // and interpolates (each accepted end is checked, so the result always holds; the next line is
-// always accepted). O(lines · log lines) per node.
-int next_node_pose(const ScanPlan& plan, int i, const NodeRule& r) {
+// always accepted). O(lines · log lines) per node. The segment starts at line a's pose (the pose
+// of the node line i takes; a = i without reuse).
+int next_node_pose(const ScanPlan& plan, int a, int i, const NodeRule& r) {
   const int n = int(plan.lines.size());
-  auto ok = [&](int j) { return within_spacing(plan, i, j, r) && interpolates(plan, i, j, r); };
+  auto ok = [&](int j) { return within_spacing(plan, a, j, r) && interpolates(plan, a, i, j, r); };
   int good = i + 1, bad = -1;
   for (int off = 2;; off *= 2) {
     const int j = std::min(i + off, n - 1);
@@ -181,7 +184,7 @@ int next_node_pose(const ScanPlan& plan, int i, const NodeRule& r) {
   // The farthest end found may lie past a turning point (the way back is within the tolerance of
   // the segment); the line farthest from node i is then the better node: its segment misses
   // nothing.
-  const int turn = farthest_line(plan, i, good, r);
+  const int turn = farthest_line(plan, a, i, good, r);
   return turn < good && ok(turn) ? turn : good;
 }
 
@@ -191,6 +194,33 @@ int next_node_pose(const ScanPlan& plan, int i, const NodeRule& r) {
 double snap(double lam) {
   constexpr double kSnap = 1e-7;
   return lam < kSnap ? 0.0 : lam > 1 - kSnap ? 1.0 : lam;
+}
+
+// Node reuse (NodeRule::reuse): the farthest line j in (i, limit] within the tolerance of an
+// existing node's pose such that the segment from line a's pose (the node line i takes) to that
+// node's holds every line in (i, j); line −1 when there is none.
+struct ReuseEnd {
+  int line = -1, node = -1;
+};
+ReuseEnd reuse_end(const ScanPlan& plan, int a, int i, int limit, const std::vector<int>& frames,
+                   const NodeRule& r) {
+  const double tol = r.tolerance_deg * kRad;
+  ReuseEnd best;
+  for (int p = 0; p < int(frames.size()); ++p) {
+    const int b = frames[size_t(p)];
+    if (!within_spacing(plan, a, b, r)) continue;
+    const Segment seg(plan, a, b, r);
+    const Eigen::Quaterniond qb = q_of(plan, b);
+    const SlabFrame sb = r.slab_frame ? slab_of(plan, b) : SlabFrame{};
+    for (int l = i + 1; l <= limit; ++l) {
+      const bool at_node =
+          within(plan, l, qb, d_of(plan, b), tol, r.tolerance_mm) &&
+          (!r.slab_frame || slab_within(sb, slab_of(plan, l), tol, r.tolerance_mm));
+      if (at_node && l > best.line) best = {l, p};
+      if (!seg.holds(plan, l, seg.lambda(plan, l))) break;
+    }
+  }
+  return best;
 }
 
 }  // namespace
@@ -252,9 +282,11 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
 }
 
 NodeRule node_rule(const EngineOptions& o) {
-  return {o.accuracy.node_rotation_deg, o.accuracy.node_translation_mm,
-          o.accuracy.node_tolerance_deg, o.accuracy.node_tolerance_mm,
-          o.accuracy.node_interpolation};
+  NodeRule r{o.accuracy.node_rotation_deg, o.accuracy.node_translation_mm,
+             o.accuracy.node_tolerance_deg, o.accuracy.node_tolerance_mm,
+             o.accuracy.node_interpolation};
+  r.reuse = o.accuracy.node_reuse && o.accuracy.node_interpolation == NodeInterpolation::pose;
+  return r;
 }
 
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent) {
@@ -270,20 +302,86 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
             (!r.slab_frame || slab_within(slab_of(plan, 0), slab_of(plan, l),
                                           r.tolerance_deg * kRad, r.tolerance_mm));
   if (still) return out;  // one set of weights
+  const bool reuse = r.reuse && r.interpolation == NodeInterpolation::pose;
+  std::vector<int> frames{0};  // reuse: each weight set's frame line
+  if (reuse) out.pool = {0};
   for (int i = 0; i < n - 1;) {
-    const int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, i, r)
-                                                             : next_node_time(plan, i, r);
-    const Segment seg(plan, i, j, r);
+    const int a = out.frame_line.back();  // the pose of the weights line i takes
+    int j = r.interpolation == NodeInterpolation::pose ? next_node_pose(plan, a, i, r)
+                                                       : next_node_time(plan, i, r);
+    int frame = j, set = int(frames.size());
+    if (reuse) {
+      // An earlier node's weights when a segment to its pose holds the lines up to one near it:
+      // preferred to a new node however far the new one would reach (a node costs a fill and FFT
+      // of every basis, a segment end nothing).
+      const ReuseEnd e = reuse_end(plan, a, i, std::min(n - 1, j + (j - i)), frames, r);
+      if (e.line > i) j = e.line, frame = frames[size_t(e.node)], set = e.node;
+    }
+    const Segment seg(plan, a, frame, r);
     for (int l = i + 1; l < j; ++l)
       out.next[size_t(l)] =
           snap(r.interpolation == NodeInterpolation::pose ? seg.lambda(plan, l)
                                                           : time_lambda(plan, i, j, l));
     out.lines.push_back(j);
-    out.frame_line.push_back(j);
+    out.frame_line.push_back(frame);
     out.by_time.push_back(0);
+    if (reuse) {
+      if (set == int(frames.size())) frames.push_back(j);
+      out.pool.push_back(set);
+    }
     i = j;
   }
   return out;
+}
+
+int weight_sets(const TimeNodes& nodes) {
+  if (nodes.pool.empty()) return int(nodes.lines.size());
+  return 1 + *std::max_element(nodes.pool.begin(), nodes.pool.end());
+}
+
+std::vector<size_t> nodes_of_set(const TimeNodes& nodes, int set) {
+  if (nodes.pool.empty()) return {size_t(set)};
+  std::vector<size_t> out;
+  for (size_t i = 0; i < nodes.pool.size(); ++i)
+    if (nodes.pool[i] == set) out.push_back(i);
+  return out;
+}
+
+std::vector<LineWeight> set_lines(const TimeNodes& nodes, int n_lines, int set) {
+  const std::vector<size_t> of = nodes_of_set(nodes, set);
+  if (of.size() == 1) return node_lines(nodes, n_lines, of.front());
+  std::vector<LineWeight> all;
+  for (size_t i : of) {
+    const std::vector<LineWeight> l = node_lines(nodes, n_lines, i);
+    all.insert(all.end(), l.begin(), l.end());
+  }
+  std::sort(all.begin(), all.end(),
+            [](const LineWeight& x, const LineWeight& y) { return x.line < y.line; });
+  std::vector<LineWeight> out;  // a line between two nodes of one set takes both shares
+  for (const LineWeight& w : all) {
+    if (!out.empty() && out.back().line == w.line)
+      out.back().weight += w.weight;
+    else
+      out.push_back(w);
+  }
+  return out;
+}
+
+std::vector<int> lines_done_after(const TimeNodes& nodes, int n_lines) {
+  const int sets = weight_sets(nodes);
+  // Per line the last set (in set order) it is gathered from; a prefix of lines is done once
+  // every line in it has its last set done.
+  std::vector<int> last(size_t(n_lines), 0);
+  for (int q = 0; q < sets; ++q)
+    for (const LineWeight& w : set_lines(nodes, n_lines, q)) last[size_t(w.line)] = q;
+  std::vector<int> done(size_t(sets), 0);
+  int need = 0, l = 0;
+  for (int q = 0; q < sets; ++q) {
+    while (l < n_lines && std::max(need, last[size_t(l)]) <= q)
+      need = std::max(need, last[size_t(l++)]);
+    done[size_t(q)] = l;
+  }
+  return done;
 }
 
 std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i) {

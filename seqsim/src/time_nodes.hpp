@@ -28,6 +28,9 @@ struct NodeRule {
   // the object, engine.cpp): per line the slab normal in the object frame, n_O = AᵀG·ẑ, against
   // the angular spacing and tolerance, and its offset n_S·((I − A)c + d) against the mm ones.
   bool slab_frame = false;
+  // Node reuse (EngineAccuracy::node_reuse; pose interpolation only): a segment may end at an
+  // earlier node's pose (TimeNodes::pool).
+  bool reuse = false;
 };
 
 struct TimeNodes {
@@ -40,6 +43,10 @@ struct TimeNodes {
   // Per segment (node i → i+1): its lines share the nodes by their time fraction (both nodes at
   // one frame: a spin-history node pair), not by pose.
   std::vector<std::uint8_t> by_time;
+  // Node reuse: per node, the weight set it takes (0, 1, … in order of first use); nodes of one
+  // set share its frame line and its weights, which the engine computes once. Empty: one set per
+  // node.
+  std::vector<int> pool;
 };
 
 struct LineWeight {
@@ -63,6 +70,15 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
 TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dependent);
 // The lines node i contributes to, in time order, with their weights (none of weight 0).
 std::vector<LineWeight> node_lines(const TimeNodes& nodes, int n_lines, size_t i);
+// The weight sets: one per node without reuse, else 1 + the largest pool index.
+int weight_sets(const TimeNodes& nodes);
+// The nodes of weight set q, in time order.
+std::vector<size_t> nodes_of_set(const TimeNodes& nodes, int set);
+// The lines weight set q contributes to (its nodes' node_lines, merged in line order; a line
+// between two nodes of the set takes the sum of their shares).
+std::vector<LineWeight> set_lines(const TimeNodes& nodes, int n_lines, int set);
+// Per weight set q, the number of leading lines complete once sets 0..q are gathered.
+std::vector<int> lines_done_after(const TimeNodes& nodes, int n_lines);
 // The nodes line l is gathered from (Σ_i over node_lines(…, i)): 1 at a node, at a node's pose or
 // with a single node (next = 0 or 1), 2 between two nodes.
 inline int gathers_of(const TimeNodes& nodes, int l) {

@@ -22,6 +22,7 @@ seqsim::EnginePlan plan_of(const char* motion, const char* effects) {
   const seqsim::ScanPlan plan = seqsim::plan_scan(protocol, truth, *none);
   seqsim::EngineOptions o;
   o.physics.effects = seqsim::Effects::parse(effects);
+  o.accuracy.node_reuse = false;  // as with spin history, which keeps a node wherever needed
   return seqsim::make_engine_plan({&plan}, phantom, scanner, o);
 }
 }  // namespace

@@ -47,6 +47,7 @@ TEST(Fingerprint, EveryEngineFieldChangesIt) {
       {"node_tolerance_mm", [](auto& o) { o.accuracy.node_tolerance_mm += 0.1; }},
       {"node_interpolation",
        [](auto& o) { o.accuracy.node_interpolation = seqsim::NodeInterpolation::time; }},
+      {"node_reuse", [](auto& o) { o.accuracy.node_reuse = false; }},
       {"history_tolerance", [](auto& o) { o.accuracy.history_tolerance *= 2; }},
       {"coil_table_mm", [](auto& o) { o.accuracy.coil_table_mm += 1; }},
       {"bake_static_pose",

@@ -150,6 +150,21 @@ TEST(Scenarios, WobbleAndPhysio) {
   }
   EXPECT_NEAR(max_angle, 15, 0.05);
   EXPECT_NEAR(max_rate, 20, 0.5);
+  // wobble-oblique: ±15° at 0.2 Hz about (1,1,1)/√3, every pose on that axis.
+  const auto wo = pp::make_scenario("wobble-oblique", 54.7);
+  double wo_angle = 0, off_axis = 0;
+  for (const auto& p : wo.samples()) {
+    wo_angle = std::max(wo_angle, angle_deg(p.pose.q_scanner_from_object, Q::Identity()));
+    const Eigen::Vector3d v = p.pose.q_scanner_from_object.vec();
+    if (v.norm() > 1e-9)
+      off_axis =
+          std::max(off_axis, v.normalized().cross(Eigen::Vector3d(1, 1, 1).normalized()).norm());
+  }
+  EXPECT_NEAR(wo_angle, 15, 0.05);
+  EXPECT_LT(off_axis, 1e-9);
+  EXPECT_NEAR(angle_deg(wo.at(2.5).q_scanner_from_object, Q::Identity()), 0, 1e-6);  // half period
+  // The peak, between two of the 20 ms samples (interpolated: 15·(1 − cos(2π·0.2·0.01)) ≈ 1.2e-3°).
+  EXPECT_NEAR(angle_deg(wo.at(1.25).q_scanner_from_object, Q::Identity()), 15, 2e-3);
   const auto ph = pp::make_scenario("physio", 54.7, 2);
   double pp_deg = 0;
   for (std::size_t i = 0; i < ph.samples().size(); i += 7)

@@ -151,3 +151,36 @@ TEST(PoseNodes, TremorAboutThreeAxesAgainstDirectSummation) {
     }
   }
 }
+
+TEST(PoseNodes, RevisitedPosesReuseTheirNodes) {
+  // ±6° about one axis (twice the node spacing): four periods of 24 lines each revisit the first
+  // period's poses exactly; 4.3 periods revisit them between lines.
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  for (double periods : {4.0, 4.3}) {
+    const ScanPlan plan = moving(tiny(), [&](double f) {
+      return Eigen::Vector3d(6.0 * std::sin(2 * M_PI * periods * f) * kAxis);
+    });
+    EngineOptions o = coils_only(NodeInterpolation::pose);
+    const KSpace ref = direct_reference(plan, ph, o);
+    const NodeRun reuse = run_rule(plan, ph, ref, o);
+    o.accuracy.node_reuse = false;
+    const NodeRun path = run_rule(plan, ph, ref, o);
+    std::printf(
+        "coils, %.1f periods of +-6 deg about one axis: reuse %d nodes, normwise %.2e, max %.2e; "
+        "a node wherever the path needs one: %d nodes, %.2e, %.2e\n",
+        periods, reuse.nodes, reuse.err.norm, reuse.err.max, path.nodes, path.err.norm,
+        path.err.max);
+    EXPECT_LE(reuse.err.norm, 1e-3);
+    EXPECT_LE(reuse.err.norm, 2 * path.err.norm + 1e-4);
+    if (periods == 4.0) {
+      // The first period's nodes serve the other three.
+      const ScanPlan first = moving(tiny(), [&](double f) {
+        return Eigen::Vector3d(6.0 * std::sin(2 * M_PI * periods * std::min(f, 0.25)) * kAxis);
+      });
+      EXPECT_LE(reuse.nodes, plan_of(first, coils_only(NodeInterpolation::pose)).nodes() + 1);
+      EXPECT_GE(path.nodes, 3 * reuse.nodes);
+    } else {
+      EXPECT_LT(reuse.nodes, path.nodes);
+    }
+  }
+}

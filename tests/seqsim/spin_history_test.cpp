@@ -300,7 +300,11 @@ TEST(SpinHistory, SlabLargerThanTheObjectChangesNothing) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   EngineStats st;
   const KSpace on = simulate(plan, ph, scanner, small_case("coils,slab,spinhistory", 2), &st);
-  const KSpace off = simulate(plan, ph, scanner, small_case("coils,slab", 2));
+  // Off on the same nodes: a scan with spin history keeps a node wherever the path needs one
+  // (EngineAccuracy::node_reuse does not apply to it).
+  EngineOptions off_options = small_case("coils,slab", 2);
+  off_options.accuracy.node_reuse = false;
+  const KSpace off = simulate(plan, ph, scanner, off_options);
   const Err e = rel_error(on.data, off.data);
   std::printf("on vs off %.2e / %.2e, history nodes %d, max deviation %.2e\n", e.norm, e.max,
               st.history_nodes, st.history_max_deviation);

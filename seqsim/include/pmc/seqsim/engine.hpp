@@ -96,6 +96,11 @@ struct EngineAccuracy {
   double node_tolerance_deg = 0.1;  // 3-axis tremor: 6.4e-4 at 0.1°, 9.5e-4 at 0.2°, 1.3e-3 at 0.4°
   double node_tolerance_mm = 0.04;
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
+  // Nodes reused across time (docs/engine.md, "Time nodes"): a segment may end at an earlier
+  // node's pose when the lines between hold within the tolerance, so a motion that revisits poses
+  // pays for the poses it covers, not for its path. Pose interpolation only; not with spin history
+  // (its factor depends on the path).
+  bool node_reuse = true;
   // Spin history (docs/engine.md): nodes in the stretches held at one pose, so that the factor of
   // every voxel interpolated in time between them misses by at most this fraction of the voxel's
   // nominal steady-state signal (through-slab scan against per-TR direct summation, normwise:
@@ -239,13 +244,16 @@ struct EnginePlan {
   // spin history through it): each is simulated alone on this plan's grid, by its own part.
   std::vector<EnginePlan> parts;
   std::vector<int> node_lines;  // the pose's time nodes (increasing, first and last line)
-  bool history = false;         // the spin history adds nodes when executed (EngineStats)
+  // With node reuse (EngineAccuracy::node_reuse), per node the weight set it takes: nodes of one
+  // set share one fill and FFT. Empty: one set per node.
+  std::vector<int> node_sets;
+  bool history = false;  // the spin history adds nodes when executed (EngineStats)
   // Per plan (of the first, for parts): line gathers (a line between two nodes is gathered from
   // each node whose share of it is not zero), of which readouts along the object's x axis; and Σ
   // over nodes of the distinct phase encodes of their lines (the separable path's y slots; over
   // every part).
   long gathered_lines = 0, gathered_along_x = 0, phase_slots = 0;
-  int nodes() const;  // the pose's nodes, summed over parts
+  int nodes() const;  // the pose's weight sets (one per node without reuse), summed over parts
   double fine_voxels() const { return double(grid.n[0]) * grid.n[1] * grid.n[2]; }
   double oversampled_points() const {
     return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2];
