@@ -3,9 +3,13 @@
 // (within the node spacing) and a 3-axis tremor.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cmath>
 #include <functional>
+#include <vector>
 
 #include "direct_util.hpp"
+#include "time_nodes.hpp"
 
 using namespace pmc;
 using namespace pmc::seqsim;
@@ -182,5 +186,62 @@ TEST(PoseNodes, RevisitedPosesReuseTheirNodes) {
     } else {
       EXPECT_LT(reuse.nodes, path.nodes);
     }
+  }
+}
+
+TEST(PoseNodes, CancelledRevisitingScanKeepsItsCompleteLinesBitIdentical) {
+  // With reuse a line is final once every weight set it takes is done: a cancel returns those
+  // lines as the full run has them, and zeros after them.
+  const ScanPlan plan = moving(
+      tiny(), [](double f) { return Eigen::Vector3d(6.0 * std::sin(2 * M_PI * 4.0 * f) * kAxis); });
+  const phantoms::Phantom ph = phantoms::make_phantom("ellipsoids");
+  const auto scanner = phantoms::ScannerGeometry::defaults(8);
+  EngineOptions o = coils_only(NodeInterpolation::pose);
+  const KSpace full = simulate(plan, ph, scanner, o);
+  ASSERT_EQ(full.n_lines_complete, full.n_lines);
+  std::atomic<bool> cancel{false};
+  std::vector<int> reported;
+  o.hooks.cancel = &cancel;
+  o.hooks.lines_done = [&](int lines) {
+    reported.push_back(lines);
+    if (lines > 1) cancel = true;
+  };
+  const KSpace part = simulate(plan, ph, scanner, o);
+  ASSERT_FALSE(reported.empty());
+  for (size_t k = 1; k < reported.size(); ++k) EXPECT_GT(reported[k], reported[k - 1]);
+  EXPECT_EQ(part.n_lines_complete, reported.back());
+  ASSERT_GT(part.n_lines_complete, 1);
+  ASSERT_LT(part.n_lines_complete, part.n_lines);
+  const size_t done = size_t(part.n_lines_complete) * size_t(part.n_coils) * size_t(part.n_samples);
+  for (size_t i = 0; i < part.data.size(); ++i) {
+    if (i < done) {
+      ASSERT_EQ(part.data[i], full.data[i]) << "sample " << i;
+    } else {
+      ASSERT_EQ(part.data[i], std::complex<float>()) << "sample " << i;
+    }
+  }
+}
+
+TEST(PoseNodes, EveryLineTakesItsWeightSetsWithSharesSummingToOne) {
+  // Over the sets a line is gathered from, its shares sum to 1, and the sets' frames are nodes'.
+  for (double periods : {1.0, 4.0, 4.3}) {
+    const ScanPlan plan = moving(tiny(), [&](double f) {
+      return Eigen::Vector3d(6.0 * std::sin(2 * M_PI * periods * f) * kAxis);
+    });
+    const EngineOptions o = coils_only(NodeInterpolation::pose);
+    const detail::TimeNodes nodes = detail::make_time_nodes(plan, detail::node_rule(o), true);
+    const int n = int(plan.lines.size()), sets = detail::weight_sets(nodes);
+    std::vector<double> sum(size_t(n), 0.0);
+    for (int q = 0; q < sets; ++q) {
+      ASSERT_FALSE(detail::nodes_of_set(nodes, q).empty()) << q;
+      for (const detail::LineWeight& w : detail::set_lines(nodes, n, q)) {
+        EXPECT_GT(w.weight, 0.0);
+        sum[size_t(w.line)] += w.weight;
+      }
+    }
+    for (int l = 0; l < n; ++l) EXPECT_NEAR(sum[size_t(l)], 1.0, 1e-12) << "line " << l;
+    const std::vector<int> done = detail::lines_done_after(nodes, n);
+    EXPECT_EQ(done.back(), n);
+    for (size_t q = 1; q < done.size(); ++q) EXPECT_GE(done[q], done[q - 1]);
   }
 }
