@@ -355,9 +355,13 @@ TimeNodes add_history_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHis
     while (e0 < b && share_of(pose, i, e0) == 0) ++e0;
     int s1 = b;
     while (s1 - 1 >= e0 && share_of(pose, i, s1 - 1) == 1) --s1;
-    // Leading: nodes inside (a, e0); the lines after the last take it alone (share 0).
-    for (int line : place_in_run(h, fa, a, e0, tol, true, false))
-      if (line < e0) push(line, pose.frame_line[i], true);
+    // Leading: nodes inside (a, e0), and one at its last line e0 − 1 while the deviation there is
+    // still above the tolerance (the pose segment then starts from that line's factor, not from
+    // an earlier node's).
+    if (e0 - 1 > a)
+      for (int line : place_in_run(h, fa, a, e0 - 1, tol, false, false))
+        if (line > a && line <= e0 - 1) push(line, pose.frame_line[i], true);
+    h.hold(fa, e0 - std::max(a, e0 - 1));
     excite(pose, i, e0, s1, fa, fb, h);
     // Trailing: a node at its start when the deviation there is above the tolerance, then by time
     // to node i+1.

@@ -291,6 +291,29 @@ TEST(SpinHistory, ThroughSlabScanMatchesBruteForceDirectSummation) {
   }
 }
 
+// A relaxed start held only a few lines before the first move: the history is still far from its
+// steady state when the pose starts to move, so the held run's last lines must not keep an earlier
+// history node's factor (against the brute-force per-TR direct sum, as above).
+TEST(SpinHistory, ShortLeadingHoldOfARelaxedStartMatchesBruteForce) {
+  for (int from : {6, 12, 30}) {
+    Protocol p = thin_slab(7.5, 8, 60);
+    p.start = SpinStart::relaxed;
+    Case c("sphere", p, "coils,slab,spinhistory", z_steps(p, 10, from, 70, 8));
+    c.object.df_ref_hz = 0;
+    const std::vector<float> history = brute_force_factors(c);
+    const KSpace ref = simulate_direct(c.plan, *c.physics, 2, &history);
+    EngineStats st;
+    const KSpace ks = simulate(c.plan, c.phantom, c.scanner, c.options, &st);
+    const Err e = rel_error(ks.data, ref.data);
+    std::printf("held %d lines: %d nodes (%d for the history), vs direct %.2e / %.2e\n", from,
+                st.n_nodes, st.history_nodes, e.norm, e.max);
+    // The held run's last line is a node while the deviation is above the tolerance: the error
+    // of the through-slab case above (1.1e-4). Holding an earlier node's factor to the end of the
+    // run gave 2.5e-4, 7.5e-4 and 4.1e-4 here.
+    EXPECT_LE(e.norm, 2e-4);
+  }
+}
+
 // Acceptance: with a slab larger than the object, B1⁺ off and the steady start, spin history
 // changes nothing (≤ 1e-6), on a rotating, translating scan.
 TEST(SpinHistory, SlabLargerThanTheObjectChangesNothing) {
