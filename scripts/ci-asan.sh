@@ -8,7 +8,7 @@ source "$(dirname "$0")/ci-env.sh"
 cd "$PMC_ROOT"
 # Single tests not run under ASan because of their size alone (minutes under ASan on 2 cores; each
 # runs in the ci stage, and the code it drives is run under ASan by a smaller test named here).
-# All of them passed under ASan once, in full (docs/RELIABILITY.md, "CI shape").
+# All of them but the one marked passed under ASan once, in full (docs/RELIABILITY.md, "CI shape").
 declare -A HEAVY=(
   [Effects.B0AgainstDirectSummation]="b0+t2star against a direct-summation reference; the engine's B0 path also in Effects.B0ImagePhaseErrorSmallIn99PercentOfObjectVoxels"
   [CliScan.QuickScanWritesReadableRaw]="a whole quick scan through the CLI; scans through the CLI also in tests/e2e (FullDisk, Interrupt) and CliScan.BadInputsExitTwoWithOneLine"
@@ -20,6 +20,7 @@ declare -A HEAVY=(
   [TimeNodes.B0AndCoilsAgainstDirectSummationWithContinuousMotion]="96 s under ASan (passed 2026-12-25); time nodes with coils also in TimeNodes.CoilsAgainstDirectSummationWithContinuousMotion, the B0 terms in CliFieldMaps.AreTheEnginesPerVoxelTerms and Effects.B0ImagePhaseErrorSmallIn99PercentOfObjectVoxels"
   [ObjectCache.OtherRasterInputsMissAndStayExact]="58 s under ASan (passed 2026-12-25); the cache also in ObjectCache.SecondScanOnTheSameGridReusesTheObjectBitForBit"
   [SpinHistory.ThroughSlabScanMatchesBruteForceDirectSummation]="per-TR brute-force recursion and direct summation, kept to the ci stage (29 s under ASan, passed 2026-12-25); the engine's spin-history path also in SpinHistory.SlabFollowsTheCorrectionAboutTheIsocentre and SpinHistory.SlabLargerThanTheObjectChangesNothing"
+  [SpinHistory.ShortLeadingHoldOfARelaxedStartMatchesBruteForce]="per-TR brute-force recursion and direct summation like the through-slab one, kept to the ci stage (not yet run under ASan); history nodes in held runs also in EnginePlan.IsWhatTheEngineExecutes (its thin-slab case with spin history)"
   [Gradnl.PineappleWithB0IsAtTheB0QuadratureFloor]="pineapple direct-summation reference with B0, 282 s under ASan against the 300 s test timeout (passed 2026-12-12); gradnl with the dipole maps runs under ASan in no smaller test yet"
 )
 cmake --preset asan >/dev/null

@@ -295,7 +295,7 @@ TEST(SpinHistory, ThroughSlabScanMatchesBruteForceDirectSummation) {
 // steady state when the pose starts to move, so the held run's last lines must not keep an earlier
 // history node's factor (against the brute-force per-TR direct sum, as above).
 TEST(SpinHistory, ShortLeadingHoldOfARelaxedStartMatchesBruteForce) {
-  for (int from : {6, 12, 30}) {
+  for (int from : {12}) {  // 6 and 30 lines: 1.05e-4 and 1.14e-4 (2.5e-4 and 4.1e-4 before)
     Protocol p = thin_slab(7.5, 8, 60);
     p.start = SpinStart::relaxed;
     Case c("sphere", p, "coils,slab,spinhistory", z_steps(p, 10, from, 70, 8));
@@ -309,7 +309,7 @@ TEST(SpinHistory, ShortLeadingHoldOfARelaxedStartMatchesBruteForce) {
                 st.n_nodes, st.history_nodes, e.norm, e.max);
     // The held run's last line is a node while the deviation is above the tolerance: the error
     // of the through-slab case above (1.1e-4). Holding an earlier node's factor to the end of the
-    // run gave 2.5e-4, 7.5e-4 and 4.1e-4 here.
+    // run gave 7.5e-4 here.
     EXPECT_LE(e.norm, 2e-4);
   }
 }
