@@ -360,8 +360,8 @@ TimeNodes add_history_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHis
     // an earlier node's).
     if (e0 - 1 > a)
       for (int line : place_in_run(h, fa, a, e0 - 1, tol, false, false))
-        if (line > a && line <= e0 - 1) push(line, pose.frame_line[i], true);
-    h.hold(fa, e0 - std::max(a, e0 - 1));
+        push(line, pose.frame_line[i], true);
+    h.hold(fa, 1);  // line e0 − 1's excitation: the state is at e0
     excite(pose, i, e0, s1, fa, fb, h);
     // Trailing: a node at its start when the deviation there is above the tolerance, then by time
     // to node i+1.

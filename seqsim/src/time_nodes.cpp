@@ -285,7 +285,7 @@ NodeRule node_rule(const EngineOptions& o) {
   NodeRule r{o.accuracy.node_rotation_deg, o.accuracy.node_translation_mm,
              o.accuracy.node_tolerance_deg, o.accuracy.node_tolerance_mm,
              o.accuracy.node_interpolation};
-  r.reuse = o.accuracy.node_reuse && o.accuracy.node_interpolation == NodeInterpolation::pose;
+  r.reuse = o.accuracy.node_reuse;
   return r;
 }
 
@@ -301,8 +301,8 @@ TimeNodes make_time_nodes(const ScanPlan& plan, const NodeRule& r, bool pose_dep
     still = within(plan, l, q_of(plan, 0), d_of(plan, 0), r.tolerance_deg * kRad, r.tolerance_mm) &&
             (!r.slab_frame || slab_within(slab_of(plan, 0), slab_of(plan, l),
                                           r.tolerance_deg * kRad, r.tolerance_mm));
-  if (still) return out;  // one set of weights
-  const bool reuse = r.reuse && r.interpolation == NodeInterpolation::pose;
+  if (still) return out;                                                     // one set of weights
+  const bool reuse = r.reuse && r.interpolation == NodeInterpolation::pose;  // pose rule only
   std::vector<int> frames{0};  // reuse: each weight set's frame line
   if (reuse) out.pool = {0};
   for (int i = 0; i < n - 1;) {

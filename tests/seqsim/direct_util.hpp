@@ -1,6 +1,10 @@
 #pragma once
 // A small protocol and the direct-summation reference (exact pose per line, exact time per
 // sample, exact coil fields) on the production path's own fine object.
+#include <gtest/gtest.h>
+
+#include <complex>
+
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/seqsim/fine_object.hpp"
 #include "test_util.hpp"
@@ -51,6 +55,18 @@ inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
+}
+
+// A cancelled run against the full one: its complete lines bit for bit, zeros after them.
+inline void expect_complete_lines_of(const KSpace& part, const KSpace& full) {
+  const size_t done = size_t(part.n_lines_complete) * size_t(part.n_coils) * size_t(part.n_samples);
+  for (size_t i = 0; i < part.data.size(); ++i) {
+    if (i < done) {
+      ASSERT_EQ(part.data[i], full.data[i]) << "sample " << i;
+    } else {
+      ASSERT_EQ(part.data[i], std::complex<float>()) << "sample " << i;
+    }
+  }
 }
 
 inline Err versus(const KSpace& ref, const ScanPlan& plan, const phantoms::Phantom& ph,

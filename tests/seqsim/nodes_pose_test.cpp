@@ -212,14 +212,7 @@ TEST(PoseNodes, CancelledRevisitingScanKeepsItsCompleteLinesBitIdentical) {
   EXPECT_EQ(part.n_lines_complete, reported.back());
   ASSERT_GT(part.n_lines_complete, 1);
   ASSERT_LT(part.n_lines_complete, part.n_lines);
-  const size_t done = size_t(part.n_lines_complete) * size_t(part.n_coils) * size_t(part.n_samples);
-  for (size_t i = 0; i < part.data.size(); ++i) {
-    if (i < done) {
-      ASSERT_EQ(part.data[i], full.data[i]) << "sample " << i;
-    } else {
-      ASSERT_EQ(part.data[i], std::complex<float>()) << "sample " << i;
-    }
-  }
+  seqsim_test::expect_complete_lines_of(part, full);
 }
 
 TEST(PoseNodes, EveryLineTakesItsWeightSetsWithSharesSummingToOne) {
