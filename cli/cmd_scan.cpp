@@ -26,8 +26,7 @@ const char* kUsage =
     "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
     "all|none|LIST]\n"
     "                   [--seed N] [--noise-seed N] [--threads N] [--fft-table TABLE.csv]\n"
-    "                   [--node-reuse on|off] -o "
-    "RAW.h5\n"
+    "                   [--node-reuse on|off] [--first-pose-frame on|off] -o RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
     "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
     "8\n"
@@ -55,6 +54,9 @@ const char* kUsage =
     "--node-reuse on|off: a segment between time nodes may end at an earlier node's pose, so a\n"
     "          motion that revisits poses pays for the poses it covers (default on; off: a node\n"
     "          wherever the path needs one; docs/engine.md, Time nodes).\n"
+    "--first-pose-frame on|off: a scan corrected with the true pose from a rotated first pose is\n"
+    "          simulated with the phantom in that pose's frame, where its readouts run along x\n"
+    "          (the separable path; default on; off: the object frame; docs/engine.md).\n"
     "--fft-table: FFTW's speed per length as written by bench_fft_sizes (CSV "
     "length,ns_per_point);\n"
     "          the NUFFT's oversampled lengths are then chosen for speed on the machine that "
@@ -116,10 +118,14 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");
   const std::string node_reuse = args.get_or("--node-reuse", "on");
+  const std::string first_pose = args.get_or("--first-pose-frame", "on");
   args.finish();
-  if (node_reuse != "on" && node_reuse != "off")
-    throw bad_input("--node-reuse=" + node_reuse + " must be on or off");
+  for (const auto& [flag, value] :
+       {std::pair{"--node-reuse", node_reuse}, {"--first-pose-frame", first_pose}})
+    if (value != "on" && value != "off")
+      throw bad_input(std::string(flag) + "=" + value + " must be on or off");
   a.engine.accuracy.node_reuse = node_reuse == "on";
+  a.engine.accuracy.first_pose_frame = first_pose == "on";
   if (!fft_table.empty())
     a.engine.accuracy.fft_table =
         std::make_shared<const pmc::seqsim::FftTable>(pmc::seqsim::FftTable::read(fft_table));

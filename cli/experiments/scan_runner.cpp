@@ -73,6 +73,7 @@ void hash_accuracy(Fnv& f, const seqsim::EngineAccuracy& o) {
   f.num(o.coil_table_mm);
   f.num(o.bake_static_pose ? 1 : 0);
   f.num(o.separable_lines ? 1 : 0);
+  f.num(o.first_pose_frame ? 1 : 0);
   f.num(o.fine_grid ? 1 : 0);
   if (o.fine_grid) {
     for (int n : o.fine_grid->n) f.num(n);
@@ -349,7 +350,10 @@ std::string ScanRunner::plan_table() const {
           buf, sizeof buf,
           "| %s | %d | %d%s | %s | %s | %s | %.1f | %.0f (%.0f / %.0f / %.0f / %.0f) | %.2f |\n",
           r.label.c_str(), e.lines, e.nodes(), e.history ? " + spin history's" : "",
-          (grid_text(e.grid.n) + (e.baked ? " (pose baked)" : "")).c_str(),
+          (grid_text(e.grid.n) + (e.baked              ? " (pose baked)"
+                                  : e.first_pose_frame ? " (first pose's frame)"
+                                                       : ""))
+              .c_str(),
           grid_text(e.oversampled_n).c_str(), layout, c.per_node_s, c.total_s(), c.raster_s,
           c.fft_fill_s, c.gather_s, c.other_s + c.history_s, r.tr_loop_cpu_s);
     }

@@ -346,6 +346,7 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   e.grid = frame.grid(o);
   e.object_frame_n = frame.object_frame_need().n;
   e.baked = frame.baked();
+  e.first_pose_frame = frame.first_pose();
   const bool reaches = slab_reaches(frame.plans(), frame.phantom(), o);
   // Plans that differ in G cannot share a node's weights when an effect that depends on G reaches
   // the object (the slab, and the spin history through it: its profile lies along G·ẑ).
@@ -354,6 +355,7 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
     // One fine grid for all of them, as a shared run would use; each plan its own nodes.
     EngineOptions each = o;
     each.accuracy.fine_grid = e.grid;
+    each.accuracy.first_pose_frame = e.first_pose_frame;  // the grid's frame
     for (const ScanPlan* p : plans)
       e.parts.push_back(make_engine_plan({p}, phantom, scanner, each));
     const EnginePlan& first = e.parts.front();
@@ -459,9 +461,10 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
   const int channels = e.channels;
   std::unique_ptr<Stage> raster = std::make_unique<Stage>(st.seconds_raster, st.cpu_raster);
   const phantoms::Grid3& grid = e.grid;
-  // A baked phantom is this scan's own: not worth a key, and it must not evict the entry the
-  // object-frame scans around it share.
-  const ScanObject scan = scan_object(plan, phantom, scanner, o, grid, channels, !frame.baked());
+  // A moved phantom (baked, or the first pose's frame) is this scan's own: not worth a key, and it
+  // must not evict the entry the object-frame scans around it share.
+  const ScanObject scan =
+      scan_object(plan, phantom, scanner, o, grid, channels, !frame.baked() && !frame.first_pose());
   const VoxelPhysics& physics = scan.physics;
   st.object_reused = scan.reused;
   const PoseFrame ref = physics.frame(plan.lines.front().pose, plan.lines.front().G);
@@ -502,7 +505,9 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
       (e.n_plans > 1 ? ", shared by " + std::to_string(e.n_plans) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " +
                            grid_text(frame.object_frame_need().n) + ")"
-                     : ""));
+       : frame.first_pose() ? ", in the first pose's frame (object frame: " +
+                                  grid_text(frame.object_frame_need().n) + ")"
+                            : ""));
 
   std::vector<KSpace> out(size_t(e.n_plans),
                           KSpace{p.n_lines(), channels, p.n_readout(), {}, 0, 0});
@@ -541,6 +546,7 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
   st.oversampled_n = nufft.oversampled();
   st.fine_spacing_mm = grid.spacing_mm;
   st.pose_baked = frame.baked();
+  st.first_pose_frame = frame.first_pose();
   say(stage_text(st));
   if (stats) *stats = st;
   return out;

@@ -6,6 +6,7 @@
 #include "gradnl_warp.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/seqsim/fine_object.hpp"
+#include "separable.hpp"
 
 namespace pmc::seqsim {
 
@@ -52,6 +53,25 @@ const phantoms::Pose* static_pose(const std::vector<const ScanPlan*>& plans) {
   return &p0;
 }
 
+// The rotation of the first line of every plan, bitwise the same with one rotation centre, if
+// there is one.
+const Eigen::Quaterniond* first_rotation(const std::vector<const ScanPlan*>& plans) {
+  const ScanPlan& first = *plans.front();
+  const Eigen::Quaterniond& q0 = first.lines.front().pose.q_scanner_from_object;
+  for (const ScanPlan* plan : plans)
+    if (!(plan->centre_mm == first.centre_mm) ||
+        !(plan->lines.front().pose.q_scanner_from_object.coeffs() == q0.coeffs()))
+      return nullptr;
+  return &q0;
+}
+
+std::vector<const ScanPlan*> pointers(const std::vector<ScanPlan>& plans) {
+  std::vector<const ScanPlan*> out;
+  out.reserve(plans.size());
+  for (const ScanPlan& p : plans) out.push_back(&p);
+  return out;
+}
+
 struct Need {
   phantoms::Grid3 grid;
   double margin_mm = 0;
@@ -83,29 +103,57 @@ SimFrame::SimFrame(const std::vector<const ScanPlan*>& plans, const phantoms::Ph
   const Need plain = need_of(plans, phantom, scanner, o);
   need_ = object_need_ = plain.grid;
   margin_mm_ = plain.margin_mm;
-  const phantoms::Pose* pose = o.accuracy.bake_static_pose ? static_pose(plans) : nullptr;
-  if (!pose) return;
-  // The same rotation and shift as VoxelPhysics::frame: x_S = A·x_O + (c − A·c + d).
-  const Eigen::Matrix3d A = pose->q_scanner_from_object.normalized().toRotationMatrix();
   const Eigen::Vector3d& c = plans.front()->centre_mm;
-  phantoms::Phantom moved = phantoms::transformed(phantom, A, c - A * c + pose->d_mm);
-  std::vector<ScanPlan> baked;
-  baked.reserve(plans.size());
-  for (const ScanPlan* p : plans) {
-    baked.push_back(*p);
-    for (LinePlan& l : baked.back().lines) l.pose = phantoms::Pose{};
+  auto adopt = [&](phantoms::Phantom&& moved, std::vector<ScanPlan>&& moved_plans, Need&& need) {
+    moved_ = std::move(moved);
+    moved_plans_ = std::move(moved_plans);
+    plans_.clear();
+    for (const ScanPlan& p : moved_plans_) plans_.push_back(&p);
+    need_ = need.grid;
+    margin_mm_ = need.margin_mm;
+  };
+  if (const phantoms::Pose* pose = o.accuracy.bake_static_pose ? static_pose(plans) : nullptr) {
+    // The same rotation and shift as VoxelPhysics::frame: x_S = A·x_O + (c − A·c + d).
+    const Eigen::Matrix3d A = pose->q_scanner_from_object.normalized().toRotationMatrix();
+    phantoms::Phantom moved = phantoms::transformed(phantom, A, c - A * c + pose->d_mm);
+    std::vector<ScanPlan> baked;
+    baked.reserve(plans.size());
+    for (const ScanPlan* p : plans) {
+      baked.push_back(*p);
+      for (LinePlan& l : baked.back().lines) l.pose = phantoms::Pose{};
+    }
+    Need b = need_of(pointers(baked), moved, scanner, o);
+    // Not when it gains nothing, e.g. G = A: k_O is axis-aligned already.
+    if (b.grid.size() < plain.grid.size()) {
+      adopt(std::move(moved), std::move(baked), std::move(b));
+      frame_ = Frame::baked;
+      return;
+    }
   }
-  std::vector<const ScanPlan*> baked_ptrs;
-  baked_ptrs.reserve(baked.size());
-  for (const ScanPlan& p : baked) baked_ptrs.push_back(&p);
-  const Need b = need_of(baked_ptrs, moved, scanner, o);
-  if (b.grid.size() >= plain.grid.size()) return;  // e.g. G = A: k_O is axis-aligned already
-  moved_ = std::move(moved);
-  baked_plans_ = std::move(baked);
-  plans_.clear();
-  for (const ScanPlan& p : baked_plans_) plans_.push_back(&p);
-  need_ = b.grid;
-  margin_mm_ = b.margin_mm;
+  // A given fine grid is in the object frame (common_grid picks it so).
+  if (!o.accuracy.first_pose_frame || o.accuracy.fine_grid) return;
+  const Eigen::Quaterniond* q0 = first_rotation(plans);
+  if (!q0 || q0->vec() == Eigen::Vector3d::Zero()) return;  // none shared, or the identity
+  // x_O' = R0·(x_O − c) + c: every line's x_S = A·x_O + (I − A)c + d = A'·x_O' + (I − A')c + d
+  // with A' = A·R0ᵀ, the translation d unchanged.
+  const Eigen::Quaterniond r0 = q0->normalized();
+  const Eigen::Matrix3d R0 = r0.toRotationMatrix();
+  std::vector<ScanPlan> rotated;
+  rotated.reserve(plans.size());
+  for (const ScanPlan* p : plans) {
+    rotated.push_back(*p);
+    for (LinePlan& l : rotated.back().lines)
+      l.pose.q_scanner_from_object = l.pose.q_scanner_from_object.normalized() * r0.conjugate();
+  }
+  phantoms::Phantom moved = phantoms::transformed(phantom, R0, c - R0 * c);
+  // Not when it would lose the separable path (G = A at a rotated pose: k_O = k_L in the object
+  // frame, R0·k_L in this one).
+  if (o.accuracy.separable_lines && lines_along_object_x(plans) &&
+      !lines_along_object_x(pointers(rotated)))
+    return;
+  Need b = need_of(pointers(rotated), moved, scanner, o);
+  adopt(std::move(moved), std::move(rotated), std::move(b));
+  frame_ = Frame::first_pose;
 }
 
 phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
@@ -122,8 +170,11 @@ phantoms::Grid3 SimFrame::grid(const EngineOptions& o) const {
 
 CommonGrid common_grid(const std::vector<const ScanPlan*>& plans, const phantoms::Phantom& phantom,
                        const phantoms::ScannerGeometry& scanner, const EngineOptions& o) {
-  const detail::SimFrame frame(plans, phantom, scanner, o);
-  return {frame.grid(o), frame.baked()};
+  // In the object frame (or baked): a scan given the grid does not take the first pose's frame.
+  EngineOptions object_frame = o;
+  object_frame.accuracy.first_pose_frame = false;
+  const detail::SimFrame frame(plans, phantom, scanner, object_frame);
+  return {frame.grid(object_frame), frame.baked()};
 }
 
 namespace detail {

@@ -54,6 +54,8 @@ TEST(Fingerprint, EveryEngineFieldChangesIt) {
        [](auto& o) { o.accuracy.bake_static_pose = !o.accuracy.bake_static_pose; }},
       {"separable_lines",
        [](auto& o) { o.accuracy.separable_lines = !o.accuracy.separable_lines; }},
+      {"first_pose_frame",
+       [](auto& o) { o.accuracy.first_pose_frame = !o.accuracy.first_pose_frame; }},
       {"fine_grid",
        [](auto& o) {
          o.accuracy.fine_grid = phantoms::Grid3::centred({8, 8, 8}, Eigen::Vector3d::Ones());

@@ -44,8 +44,11 @@ EngineOptions options(const char* effects) {
   return o;
 }
 
+// The object frame (neither baked nor the first pose's frame, which a held rotated pose would
+// otherwise take).
 EngineOptions unbaked(EngineOptions o) {
   o.accuracy.bake_static_pose = false;
+  o.accuracy.first_pose_frame = false;
   return o;
 }
 
@@ -196,10 +199,12 @@ TEST(BakeStaticPose, CorrectedAndMovingScansAreNotBaked) {
   const phantoms::Phantom ph = phantoms::make_phantom("pineapple");
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   const EngineOptions o = options("coils,b0");
+  EngineOptions bake_off = o;  // the first pose's frame as in o: baking's own decision
+  bake_off.accuracy.bake_static_pose = false;
   auto same_grid = [&](const ScanPlan& plan, const char* what) {
     EXPECT_FALSE(common_grid({&plan}, ph, scanner, o).baked) << what;
     const phantoms::Grid3 on = common_grid({&plan}, ph, scanner, o).grid,
-                          off = common_grid({&plan}, ph, scanner, unbaked(o)).grid;
+                          off = common_grid({&plan}, ph, scanner, bake_off).grid;
     EXPECT_EQ(on.n, off.n) << what;
     EXPECT_EQ(on.spacing_mm, off.spacing_mm) << what;
     EXPECT_EQ(on.origin_mm, off.origin_mm) << what;

@@ -59,6 +59,7 @@ TEST(CliScan, BadInputsExitTwoWithOneLine) {
   expect_bad("--bogus 1", "--bogus");
   expect_bad("--fft-table /nonexistent-dir/t.csv", "/nonexistent-dir/t.csv: cannot open");
   expect_bad("--node-reuse maybe", "--node-reuse=maybe must be on or off");
+  expect_bad("--first-pose-frame yes", "--first-pose-frame=yes must be on or off");
   expect_bad("--fft-table " + file_with("seven.csv", "length,ns_per_point\n16,1\n21,0.5\n"),
              "seven.csv:3: length=21 must be a 2,3,5-smooth integer");
   expect_bad("--fft-table " + file_with("rate.csv", "length,ns_per_point\n16,fast\n"),

@@ -45,8 +45,9 @@ inline ScanPlan oblique_sweep(double deg, const Eigen::Vector3d& axis,
   return plan;
 }
 
-inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph,
-                               const EngineOptions& o) {
+// Direct summation on the fine object of `plan` as given (its object frame).
+inline KSpace direct_in_object_frame(const ScanPlan& plan, const phantoms::Phantom& ph,
+                                     const EngineOptions& o) {
   const auto scanner = phantoms::ScannerGeometry::defaults(8);
   FineObject obj = build_fine_object(plan, ph, o, choose_fine_grid(plan, ph, o));
   const int channels = o.physics.effects.coils ? o.physics.n_coils : 1;
@@ -55,6 +56,22 @@ inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph
   obj.df_ref_hz = mean_object_field_hz(obj, exact.frame(plan.lines.front().pose).b_object,
                                        scanner.larmor_hz_per_ppm());
   return simulate_direct(plan, exact, 2);
+}
+
+// Direct summation in the frame the engine discretises the plan in: the object frame, or the first
+// pose's (docs/engine.md), written out here from its definition — the phantom rotated about the
+// centre by the first rotation R0, every line's rotation A·R0ᵀ.
+inline KSpace direct_reference(const ScanPlan& plan, const phantoms::Phantom& ph,
+                               const EngineOptions& o) {
+  if (!make_engine_plan({&plan}, ph, phantoms::ScannerGeometry::defaults(8), o).first_pose_frame)
+    return direct_in_object_frame(plan, ph, o);
+  const Eigen::Quaterniond r0 = plan.lines.front().pose.q_scanner_from_object.normalized();
+  const Eigen::Matrix3d R0 = r0.toRotationMatrix();
+  ScanPlan rotated = plan;
+  for (auto& l : rotated.lines)
+    l.pose.q_scanner_from_object = l.pose.q_scanner_from_object.normalized() * r0.conjugate();
+  return direct_in_object_frame(
+      rotated, phantoms::transformed(ph, R0, plan.centre_mm - R0 * plan.centre_mm), o);
 }
 
 // A cancelled run against the full one: its complete lines bit for bit, zeros after them.

@@ -115,11 +115,18 @@ TEST(Separable, OnlyWhenEveryLineRunsAlongTheObjectsX) {
   run(seqsim_test::oblique_sweep(3.0, Eigen::Vector3d(0, 0, 1), Eigen::Vector3d::Zero(), false), o,
       &st, "sphere");
   EXPECT_FALSE(st.separable);
-  // A still scan at a rotated pose without correction.
+  // A still scan at a rotated pose without correction: in the object frame its k_O is rotated; in
+  // the first pose's frame (the default) it is the logical grid.
   phantoms::Pose tilted;
   tilted.q_scanner_from_object =
       Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()));
-  run(plan_fixed(seqsim_test::tiny(), tilted, Eigen::Matrix3d::Identity()), o, &st, "sphere");
+  const ScanPlan still = plan_fixed(seqsim_test::tiny(), tilted, Eigen::Matrix3d::Identity());
+  run(still, o, &st, "sphere");
+  EXPECT_TRUE(st.separable);
+  EXPECT_TRUE(st.first_pose_frame);
+  EngineOptions object_frame = o;
+  object_frame.accuracy.first_pose_frame = false;
+  run(still, object_frame, &st, "sphere");
   EXPECT_FALSE(st.separable);
   // The same pose under G = A: k_O = Aᵀ·A·k_L = k_L.
   run(plan_fixed(seqsim_test::tiny(), tilted, tilted.q_scanner_from_object.toRotationMatrix()), o,

@@ -123,12 +123,24 @@ struct EngineAccuracy {
   // (docs/engine.md, Separable path). The same NUFFT to float rounding; false: the general 3D path
   // (for comparison).
   bool separable_lines = true;
+  // The first pose's frame (docs/engine.md, "The first pose's frame"): when every plan's first line
+  // has one rotation R0 other than the identity (bitwise) and one rotation centre, simulate the
+  // phantom rotated about the centre by R0 with every line's rotation A·R0ᵀ — the same physics — so
+  // that the grid is the object's at its first pose: a scan corrected with the true pose from R0
+  // (G = A(t)·A(t₀)ᵀ, k_O = R0ᵀ·k_L) then reads k along x and takes the separable path, and every
+  // scan starting at R0 (still, corrected, uncorrected) is in the same frame. Not when
+  // bake_static_pose bakes the pose, nor when every readout runs along the object's x axis and
+  // would not in that frame (G = A), nor when fine_grid is given (it is in the object frame:
+  // scans compared on a common grid stay there). EnginePlan::first_pose_frame tells which. false:
+  // the object frame (for comparison).
+  bool first_pose_frame = true;
   // The fine grid to simulate on, instead of the one the plan's k extent chooses, IN THE FRAME THE
   // bake rule above picks for the plans simulated (the moved phantom's frame = the scanner frame
-  // when baked, else the object frame); common_grid() of the same plans and options gives a grid
-  // in that same frame. Scans that are compared with each other (stationary / corrected /
-  // uncorrected) must share one: the B0 model depends on the fine grid (docs/reproduce.md) — and
-  // hence one frame (set bake_static_pose the same way for all of them). It must be at least as
+  // when baked, else the object frame: never the first pose's); common_grid() of the same plans
+  // and options gives a grid in that same frame. Scans that are compared with each other
+  // (stationary / corrected / uncorrected) must share one: the B0 model depends on the fine grid
+  // (docs/reproduce.md) — and hence one frame (set bake_static_pose the same way for all of
+  // them; a scan given a grid is never in the first pose's frame). It must be at least as
   // fine and as large as the grid the plan needs (EnginePlan::grid), else simulate() throws.
   std::optional<phantoms::Grid3> fine_grid;
 };
@@ -197,6 +209,7 @@ struct EngineStats {
          cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked =
       false;  // the static pose was baked into the phantom (EngineAccuracy::bake_static_pose)
+  bool first_pose_frame = false;  // simulated in the first pose's frame (EngineAccuracy)
   bool object_reused =
       false;               // the fine object and coil table came from EngineResources::object_cache
   bool separable = false;  // the separable path ran (EngineAccuracy::separable_lines)
@@ -237,8 +250,9 @@ struct EnginePlan {
   std::array<int, 3> object_frame_n{};  // what the object frame would need (= grid.n unless baked)
   std::array<int, 3> oversampled_n{};   // the NUFFT's grid (unused on the separable path)
   ChunkLayout chunks;
-  bool baked = false;       // EngineAccuracy::bake_static_pose applies (one pose on every line)
-  bool separable = false;   // every line of every plan reads k_O along the object's x axis
+  bool baked = false;  // EngineAccuracy::bake_static_pose applies (one pose on every line)
+  bool first_pose_frame = false;  // EngineAccuracy::first_pose_frame applies
+  bool separable = false;         // every line of every plan reads k_O along the object's x axis
   bool slab_frame = false;  // the slab reaches the object: its frame joins the pose nodes follow
   // Plans whose G differ when an effect that depends on G reaches the object (the slab, and the
   // spin history through it): each is simulated alone on this plan's grid, by its own part.
