@@ -21,6 +21,8 @@ declare -A HEAVY=(
   [ObjectCache.OtherRasterInputsMissAndStayExact]="58 s under ASan (passed 2026-12-25); the cache also in ObjectCache.SecondScanOnTheSameGridReusesTheObjectBitForBit"
   [SpinHistory.ThroughSlabScanMatchesBruteForceDirectSummation]="per-TR brute-force recursion and direct summation, kept to the ci stage (29 s under ASan, passed 2026-12-25); the engine's spin-history path also in SpinHistory.SlabFollowsTheCorrectionAboutTheIsocentre and SpinHistory.SlabLargerThanTheObjectChangesNothing"
   [SpinHistory.ShortLeadingHoldOfARelaxedStartMatchesBruteForce]="per-TR brute-force recursion and direct summation like the through-slab one, kept to the ci stage (not yet run under ASan); history nodes in held runs also in EnginePlan.IsWhatTheEngineExecutes (its thin-slab case with spin history)"
+  [SpinHistory.RevisitingMotionWithNodeReuseMatchesBruteForce]="per-TR brute-force recursion and direct summation on 512 lines, 20 s in the release build, kept to the ci stage (not yet run under ASan); the deviation's own nodes also in PoseNodes.RevisitedPosesReuseTheirNodes' scans only without spin history, the history's engine path in SpinHistory.SlabLargerThanTheObjectChangesNothing"
+  [FirstPoseFrame.TruthCorrectedScanFromARotatedPoseMatchesDirectSummation]="direct-summation references, 9 s in the release build, kept to the ci stage (not yet run under ASan); the first pose's frame also in FirstPoseFrame.IsTheRotatedProblemBitForBit"
   [Gradnl.PineappleWithB0IsAtTheB0QuadratureFloor]="pineapple direct-summation reference with B0, 282 s under ASan against the 300 s test timeout (passed 2026-12-12); gradnl with the dipole maps runs under ASan in no smaller test yet"
 )
 cmake --preset asan >/dev/null

@@ -90,8 +90,12 @@ struct NodeRun {
   detail::GradnlWarp* gradnl;  // null without gradient nonlinearity
   detail::SeparableNode*
       separable;  // non-null: every line runs along the object's x axis (separable.hpp)
-  detail::SpinHistory* history;   // null without spin history
-  detail::NodeWeights weights{};  // reused by every node
+  detail::SpinHistory* history;  // null without spin history
+  // Spin history with node reuse (EnginePlan::history_split): the weight sets carry the steady
+  // state of their flips, and the deviation's own nodes (non-null, maybe none) the rest.
+  const detail::TimeNodes* deviation = nullptr;
+  std::unique_ptr<detail::FlipCache> pose_flips{};  // the deviation nodes' pass along the pose
+  detail::NodeWeights weights{};                    // reused by every node
   // Spin history: the flips of the previous and this node's frame, the factors of this node.
   std::array<detail::Flips, 2> flips{};
   int flips_cur = 0;
@@ -149,9 +153,23 @@ struct NodeRun {
     }
     return true;
   }
-  // The history's factor per active voxel at node i (advanced from node i−1), or null.
+  // The factors for the node's object: the apparent object's voxel under gradnl takes the
+  // history of the voxel its signal comes from.
+  const float* for_object(const VoxelPhysics& node_physics) {
+    if (&node_physics.object() == &physics.object()) return factors.data();
+    if (dense_truth.empty()) detail::dense_index(physics.object(), dense_truth);
+    detail::map_history(physics.object(), dense_truth, node_physics.object(), factors, mapped);
+    return mapped.data();
+  }
+  // The history's factor per active voxel at node i (advanced from node i−1), or null; with the
+  // deviation on nodes of its own, the steady state's at the set's flips.
   const float* history_at(size_t i, const PoseFrame& f, const VoxelPhysics& node_physics) {
     if (!history) return nullptr;
+    if (deviation) {
+      history->flips(f, flips[0]);
+      history->steady_factors(flips[0], factors);
+      return for_object(node_physics);
+    }
     const ScanPlan& plan = *targets.front().plan;
     if (i == 0) {
       history->flips(f, flips[0]);
@@ -168,11 +186,21 @@ struct NodeRun {
                               *history);
     }
     history->factors(flips[size_t(flips_cur)], factors);
-    if (&node_physics.object() == &physics.object()) return factors.data();
-    // gradnl: the apparent object's voxel takes the history of the voxel its signal comes from.
-    if (dense_truth.empty()) detail::dense_index(physics.object(), dense_truth);
-    detail::map_history(physics.object(), dense_truth, node_physics.object(), factors, mapped);
-    return mapped.data();
+    return for_object(node_physics);
+  }
+  // The deviation H − H_steady at deviation node k, the history advanced to its line along the
+  // pose nodes.
+  const float* deviation_at(size_t k, const VoxelPhysics& node_physics) {
+    const ScanPlan& plan = *targets.front().plan;
+    if (!pose_flips)
+      pose_flips = std::make_unique<detail::FlipCache>(plan, nodes, physics, *history);
+    if (k == 0)
+      history->start(pose_flips->at(0), plan.protocol.start, plan.protocol.dummy_trs);
+    else
+      detail::excite_lines(nodes, deviation->lines[k - 1], deviation->lines[k], *pose_flips,
+                           *history);
+    detail::line_deviation(nodes, deviation->lines[k], *pose_flips, *history, factors);
+    return for_object(node_physics);
   }
   // Weight set q (one node, or with node reuse every node at its pose): its weights, filled and
   // transformed once, gathered into every line its nodes share.
@@ -180,9 +208,24 @@ struct NodeRun {
     const ScanPlan& plan = *targets.front().plan;
     const size_t i = detail::nodes_of_set(nodes, q).front();
     const PoseFrame f = detail::node_frame(plan, nodes, i, physics);
-    const std::vector<LineWeight> lines = detail::set_lines(nodes, int(plan.lines.size()), q);
     // Lines that still wait for a later set's share are not complete.
-    const int final_lines = done_after[size_t(q)];
+    run(f, detail::set_lines(nodes, int(plan.lines.size()), q), done_after[size_t(q)],
+        [&](const VoxelPhysics& np) { return history_at(i, f, np); });
+  }
+  // Deviation node k (after every weight set): the lines up to its own are then complete.
+  void deviation_node(size_t k) {
+    const ScanPlan& plan = *targets.front().plan;
+    const int n = int(plan.lines.size());
+    const PoseFrame f = detail::node_frame(plan, *deviation, k, physics);
+    run(f, detail::node_lines(*deviation, n, k),
+        k + 1 == deviation->lines.size() ? n : deviation->lines[k] + 1,
+        [&](const VoxelPhysics& np) { return deviation_at(k, np); });
+  }
+  // One node's weights at frame f with the history's factors h(object), filled and transformed
+  // once, gathered into `lines` with their weights; final_lines: the leading lines then complete.
+  template <class Factors>
+  void run(const PoseFrame& f, const std::vector<LineWeight>& lines, int final_lines,
+           Factors&& factors_for) {
     const VoxelPhysics* node_physics = &physics;
     if (gradnl) {
       Stage s(st.seconds_gradnl, st.cpu_gradnl);
@@ -190,7 +233,7 @@ struct NodeRun {
     }
     {
       Stage s(st.seconds_fill, st.cpu_fill);
-      const float* h = history_at(i, f, *node_physics);
+      const float* h = factors_for(*node_physics);
       detail::node_weights(nufft, *node_physics, f, targets.front().ks->n_coils, seg,
                            o.resources.threads, weights, h);
       if (gradnl ||
@@ -311,14 +354,16 @@ struct PlanState {
   EngineOptions options;
   std::unique_ptr<SimFrame> frame;  // the frame to discretise in (null for a plan of parts)
   TimeNodes nodes;                  // the pose's
+  TimeNodes plain;                  // history_split: the pose's without reuse (the fallback)
 };
 
 }  // namespace detail
 
 int EnginePlan::nodes() const {
   if (parts.empty())
-    return node_sets.empty() ? int(node_lines.size())
-                             : 1 + *std::max_element(node_sets.begin(), node_sets.end());
+    return history_split       ? path_nodes
+           : node_sets.empty() ? int(node_lines.size())
+                               : 1 + *std::max_element(node_sets.begin(), node_sets.end());
   int n = 0;
   for (const EnginePlan& p : parts) n += p.nodes();
   return n;
@@ -374,8 +419,17 @@ EnginePlan make_engine_plan(const std::vector<const ScanPlan*>& plans,
   const ScanPlan& plan = *frame.plans().front();
   detail::NodeRule rule = detail::node_rule(o);
   rule.slab_frame = e.slab_frame = reaches;
-  rule.reuse = rule.reuse && !e.history;  // the history's factor depends on the path
   state->nodes = detail::make_time_nodes(plan, rule, o.physics.effects.pose_dependent());
+  // The history's factor depends on the path: with reuse, its deviation from the steady state
+  // takes nodes of its own (docs/engine.md, "Spin history with node reuse"), when reuse gains.
+  if (e.history && rule.reuse) {
+    e.history_split = detail::weight_sets(state->nodes) < int(state->nodes.lines.size());
+    rule.reuse = false;
+    detail::TimeNodes plain =
+        detail::make_time_nodes(plan, rule, o.physics.effects.pose_dependent());
+    e.path_nodes = int(plain.lines.size());
+    (e.history_split ? state->plain : state->nodes) = std::move(plain);
+  }
   const detail::TimeNodes& nodes = state->nodes;
   e.node_lines = nodes.lines;
   e.node_sets = nodes.pool;
@@ -472,7 +526,26 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
   const Segments seg = detail::make_segments(p, e.segments);
   detail::TimeNodes nodes = state.nodes;
   std::unique_ptr<detail::SpinHistory> history;
-  if (e.history) {
+  std::unique_ptr<detail::TimeNodes> deviation;
+  if (e.history && e.history_split) {
+    Stage s(st.seconds_history, st.cpu_history);
+    // Every line's deviation is kept on at most ~4096 voxels (every stride-th active one).
+    const int stride = std::max(1, int(physics.object().active.size() / 4096));
+    detail::SpinHistory placement(physics, phantom, p, 1, stride);
+    detail::TimeNodes dev = detail::deviation_nodes(
+        plan, nodes, placement, physics, o.accuracy.history_tolerance, &st.history_max_deviation);
+    // Only when that is fewer nodes than the path without reuse needs (with its history nodes,
+    // at least as many as its pose nodes).
+    if (size_t(detail::weight_sets(nodes)) + dev.lines.size() < state.plain.lines.size()) {
+      deviation = std::make_unique<detail::TimeNodes>(std::move(dev));
+      history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.resources.threads);
+      st.history_nodes = int(deviation->lines.size());
+      st.history_split = true;
+    } else {
+      nodes = state.plain;
+    }
+  }
+  if (e.history && !deviation) {
     Stage s(st.seconds_history, st.cpu_history);
     // Placement follows at most ~200 000 voxels (every stride-th active one): the deviation's
     // maximum and decay over a sample of the object; the engine's own pass follows every voxel.
@@ -484,6 +557,8 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
     history = std::make_unique<detail::SpinHistory>(physics, phantom, p, o.resources.threads);
     st.history_nodes = int(nodes.lines.size() - pose_nodes);
   }
+  const int sets = detail::weight_sets(nodes);
+  const int units = sets + (deviation ? int(deviation->lines.size()) : 0);
   const bool separable = e.separable;
   const ChunkLayout& lay = e.chunks;
   const std::vector<Chunk> chunks = detail::chunks_of(lay, channels, int(seg.t_s.size()));
@@ -500,8 +575,8 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
                                              std::to_string(nufft.bytes() >> 20) + " MiB";
   say("engine: fine grid " + grid_text(grid.n) + " (oversampled " + grid_text(nufft.oversampled()) +
       (o.accuracy.fft_table ? ", lengths by " + o.accuracy.fft_table->source() : "") + "), " +
-      std::to_string(detail::weight_sets(nodes)) + " time node(s), " + std::to_string(channels) +
-      " channel(s) x " + std::to_string(seg.t_s.size()) + " segment(s) " + layout +
+      std::to_string(units) + " time node(s), " + std::to_string(channels) + " channel(s) x " +
+      std::to_string(seg.t_s.size()) + " segment(s) " + layout +
       (e.n_plans > 1 ? ", shared by " + std::to_string(e.n_plans) + " plans" : "") +
       (frame.baked() ? ", static pose baked into the phantom (object frame: " +
                            grid_text(frame.object_frame_need().n) + ")"
@@ -523,13 +598,20 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
   NodeRun run{targets, physics,      o,         seg,          chunks, nufft, st,
               nodes,   gradnl.get(), sep.get(), history.get()};
   run.done_after = detail::lines_done_after(nodes, int(plan.lines.size()));
-  const int sets = detail::weight_sets(nodes);
+  if (deviation) {
+    run.deviation = deviation.get();
+    // Every line takes a share of the deviation's nodes, which come after the weight sets.
+    if (!deviation->lines.empty()) std::fill(run.done_after.begin(), run.done_after.end(), 0);
+  }
   // A cancel is seen after the first block of lines, never before: a cancelled scan still returns
   // the lines it had time for, and at least one block of them.
-  for (int q = 0; q < sets && (q == 0 || !run.cancelled()); ++q) {
-    run.node(q);
-    if (sets > 1)
-      say("engine: node " + std::to_string(q + 1) + "/" + std::to_string(sets) +
+  for (int u = 0; u < units && (u == 0 || !run.cancelled()); ++u) {
+    if (u < sets)
+      run.node(u);
+    else
+      run.deviation_node(size_t(u - sets));
+    if (units > 1)
+      say("engine: node " + std::to_string(u + 1) + "/" + std::to_string(units) +
           ", lines complete " + std::to_string(run.n_lines_complete()));
   }
   const double noise_sd =
@@ -537,7 +619,7 @@ std::vector<KSpace> execute(const EnginePlan& e, EngineStats* stats) {
           ? noise_sd_for_snr(p, detail::mean_flesh_signal(physics, phantom, ref), o.physics.snr)
           : 0;
   for (KSpace& ks : out) finish_kspace(ks, o, noise_sd);
-  st.n_nodes = sets;
+  st.n_nodes = units;
   st.n_bases = channels * int(seg.t_s.size());
   st.n_chunks = separable ? 1 : lay.n_chunks();
   st.separable = separable;

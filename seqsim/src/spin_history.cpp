@@ -1,5 +1,7 @@
 #include "spin_history.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -153,6 +155,45 @@ void SpinHistory::factors(const Flips& f, std::vector<float>& out) const {
   });
 }
 
+void SpinHistory::steady_factors(const Flips& f, std::vector<float>& out) const {
+  const size_t count = share_.size();
+  out.resize(count);
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      const auto& t = tissue_[size_t(a)];
+      const double w = share_[size_t(a)], c = f.c[size_t(a)];
+      double h = w * steady(e1_[t[0]], c) / ernst_nominal_[t[0]];
+      if (w < 1) h += (1 - w) * steady(e1_[t[1]], c) / ernst_nominal_[t[1]];
+      out[size_t(a)] = float(h * f.s[size_t(a)]);
+    }
+  });
+}
+
+void SpinHistory::deviation_factors(const Flips& f, std::vector<float>& out) const {
+  out.resize(share_.size());
+  deviation_at(f, f, 0.0, out.data());
+}
+
+void SpinHistory::deviation_at(const Flips& fa, const Flips& fb, double lambda, float* out) const {
+  const size_t count = share_.size();
+  parallel_ranges(int(count), threads_, [&](int b, int e) {
+    for (int a = b; a < e; ++a) {
+      double c, s;
+      if (lambda == 0) {
+        c = fa.c[size_t(a)], s = fa.s[size_t(a)];
+      } else {
+        c = (1 - lambda) * fa.c[size_t(a)] + lambda * fb.c[size_t(a)];
+        s = std::sqrt(std::max(0.0, 1 - c * c));
+      }
+      const auto& t = tissue_[size_t(a)];
+      const double w = share_[size_t(a)];
+      double h = w * (mz_[0][size_t(a)] - steady(e1_[t[0]], c)) / ernst_nominal_[t[0]];
+      if (w < 1) h += (1 - w) * (mz_[1][size_t(a)] - steady(e1_[t[1]], c)) / ernst_nominal_[t[1]];
+      out[size_t(a)] = float(h * s);
+    }
+  });
+}
+
 SpinHistory::Deviation SpinHistory::deviation(const Flips& f, double floor) const {
   const int slices = std::max(1, threads_);
   std::vector<Deviation> part(static_cast<size_t>(slices));
@@ -300,6 +341,126 @@ std::vector<int> place_in_run(SpinHistory& h, const Flips& f, int k, int end, do
 }
 
 }  // namespace
+
+const Flips& FlipCache::at(size_t i, const Flips* keep) {
+  const int fl = pose_.frame_line.empty() ? pose_.lines[i] : pose_.frame_line[i];
+  for (size_t k = 0; k < 2; ++k)
+    if (line_[k] == fl) return f_[k];
+  // The slot that is not `keep`'s (the second while the first is empty or kept).
+  size_t k = line_[0] < 0 ? 0 : 1;
+  if (keep == f_.data()) k = 1;
+  if (keep == f_.data() + 1) k = 0;
+  h_.flips(node_frame(plan_, pose_, i, physics_), f_[k]);
+  line_[k] = fl;
+  return f_[k];
+}
+
+void excite_lines(const TimeNodes& pose, int from, int to, FlipCache& flips, SpinHistory& h) {
+  if (from >= to) return;
+  if (pose.lines.size() == 1) {  // one frame for the whole scan
+    h.hold(flips.at(0), to - from);
+    return;
+  }
+  size_t i =
+      size_t(std::upper_bound(pose.lines.begin(), pose.lines.end(), from) - pose.lines.begin()) - 1;
+  for (; i + 1 < pose.lines.size() && pose.lines[i] < to; ++i) {
+    const int a = std::max(from, pose.lines[i]), b = std::min(to, pose.lines[i + 1]);
+    if (a >= b) continue;
+    const Flips& fa = flips.at(i);
+    const Flips& fb = flips.at(i + 1, &fa);
+    excite(pose, i, a, b, fa, fb, h);
+  }
+}
+
+void line_deviation(const TimeNodes& pose, int l, FlipCache& flips, const SpinHistory& h,
+                    std::vector<float>& out) {
+  out.resize(h.voxels());
+  if (pose.lines.size() == 1) {
+    h.deviation_at(flips.at(0), flips.at(0), 0.0, out.data());
+    return;
+  }
+  size_t i =
+      size_t(std::upper_bound(pose.lines.begin(), pose.lines.end(), l) - pose.lines.begin()) - 1;
+  if (i + 1 == pose.lines.size()) {  // the last node's line
+    h.deviation_at(flips.at(i), flips.at(i), 0.0, out.data());
+    return;
+  }
+  const Flips& fa = flips.at(i);
+  const Flips& fb = flips.at(i + 1, &fa);
+  h.deviation_at(fa, fb, share_of(pose, i, l), out.data());
+}
+
+TimeNodes deviation_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHistory& h,
+                          const VoxelPhysics& physics, double tol, double* max_deviation) {
+  const int n = int(plan.lines.size());
+  const size_t nv = h.voxels();
+  // Every line's deviation on the tracked voxels, line by line along the pose nodes.
+  std::vector<float> dev(size_t(n) * nv);
+  FlipCache cache(plan, pose, physics, h);
+  auto flips = [&](size_t i) -> const Flips& { return cache.at(i); };
+  h.start(flips(0), plan.protocol.start, plan.protocol.dummy_trs);
+  if (pose.lines.size() == 1) {
+    for (int l = 0; l < n; ++l) {
+      h.deviation_at(flips(0), flips(0), 0.0, dev.data() + size_t(l) * nv);
+      h.hold(flips(0), 1);
+    }
+  } else {
+    for (size_t i = 0; i + 1 < pose.lines.size(); ++i) {
+      const int a = pose.lines[i], b = pose.lines[i + 1];
+      const Flips& fa = cache.at(i);
+      const Flips& fb = cache.at(i + 1, &fa);
+      for (int l = a; l < b; ++l) {
+        const double lam = share_of(pose, i, l);
+        h.deviation_at(fa, fb, lam, dev.data() + size_t(l) * nv);
+        if (lam == 0 || lam == 1)
+          h.hold(lam == 0 ? fa : fb, 1);
+        else
+          h.step(fa, fb, lam);
+      }
+    }
+    const Flips& last = flips(pose.lines.size() - 1);
+    h.deviation_at(last, last, 0.0, dev.data() + size_t(n - 1) * nv);
+  }
+  double worst = 0;
+  for (float v : dev) worst = std::max(worst, double(std::abs(v)));
+  if (max_deviation) *max_deviation = worst;
+  TimeNodes out;
+  out.next.assign(size_t(n), 0.0);
+  if (worst <= tol) return out;  // no nodes: the deviation is within the tolerance everywhere
+  // Segment [a, b] holds when every line between misses the chord by at most tol on every voxel.
+  auto holds = [&](int a, int b) {
+    const float* da = dev.data() + size_t(a) * nv;
+    const float* db = dev.data() + size_t(b) * nv;
+    for (int m = a + 1; m < b; ++m) {
+      const double mu = double(m - a) / double(b - a);
+      const float* dm = dev.data() + size_t(m) * nv;
+      for (size_t v = 0; v < nv; ++v)
+        if (std::abs(double(dm[v]) - ((1 - mu) * double(da[v]) + mu * double(db[v]))) > tol)
+          return false;
+    }
+    return true;
+  };
+  out.lines = {0};
+  for (int a = 0; a < n - 1;) {
+    const int room = n - 1 - a;
+    int d = 1;
+    while (d * 2 <= room && holds(a, a + d * 2)) d *= 2;
+    int lo = d, hi = std::min(room, d * 2);
+    while (hi - lo > 1) {
+      const int mid = (lo + hi) / 2;
+      (holds(a, a + mid) ? lo : hi) = mid;
+    }
+    if (hi == room && holds(a, n - 1)) lo = room;
+    a += lo;
+    out.lines.push_back(a);
+  }
+  out.frame_line = out.lines;
+  out.by_time.assign(out.lines.size() - 1, 1);
+  for (size_t k = 0; k + 1 < out.lines.size(); ++k)
+    for (int l = out.lines[k] + 1; l < out.lines[k + 1]; ++l)
+      out.next[size_t(l)] = double(l - out.lines[k]) / double(out.lines[k + 1] - out.lines[k]);
+  return out;
+}
 
 void advance_history(const ScanPlan& plan, const TimeNodes& nodes, size_t i, const Flips& fa,
                      const Flips& fb, SpinHistory& h) {

@@ -48,6 +48,14 @@ class SpinHistory {
   void steps(const Flips& a, const Flips& b, const std::vector<double>& lambdas);
   // The factor H of every active voxel at the current state (its next excitation at flips f).
   void factors(const Flips& f, std::vector<float>& out) const;
+  // The factor of the steady state of flips f (every compartment at Mss(α), whatever the state),
+  // and the current state's deviation from it, H − H_steady: the two parts of H when the
+  // deviation has time nodes of its own (docs/engine.md, "Spin history with node reuse").
+  void steady_factors(const Flips& f, std::vector<float>& out) const;
+  void deviation_factors(const Flips& f, std::vector<float>& out) const;
+  // H − H_steady of every tracked voxel at the flip a line between two nodes takes (cos α =
+  // (1 − λ)·a.c + λ·b.c, sin α ≥ 0 from it), into out[0, voxels()).
+  void deviation_at(const Flips& a, const Flips& b, double lambda, float* out) const;
   // For history-node placement (time_nodes.hpp): the largest |H − H_steady| over the voxels, with
   // the slowest and fastest decay per TR, r = E1·cos α, among the voxels whose deviation is above
   // `floor`.
@@ -94,6 +102,45 @@ double chord_miss(double r, long delta);
 TimeNodes add_history_nodes(const ScanPlan& plan, const TimeNodes& pose_nodes, SpinHistory& h,
                             const VoxelPhysics& physics, double tolerance,
                             double* max_deviation = nullptr);
+
+// Spin history with node reuse (docs/engine.md, "Spin history with node reuse"): the weight sets
+// of `pose` (reused poses) carry the steady-state factor of their flips, and the history's
+// deviation from it, H − H_steady, gets nodes of its own in time order, each at its own line's
+// pose, the lines between two of them sharing them by time. Placed greedily on the tracked voxels
+// of h (a sample of the object: every line's deviation is kept, lines × voxels floats) so that the
+// deviation interpolated linearly in time misses every line's by at most `tolerance` on each
+// tracked voxel; none when the deviation never exceeds the tolerance. Every line's flip is its
+// share between its pose segment's nodes, as the engine's pass takes it (excite_lines). Runs the
+// history through the scan (h is left at the end).
+TimeNodes deviation_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHistory& h,
+                          const VoxelPhysics& physics, double tolerance,
+                          double* max_deviation = nullptr);
+
+// The flips at the frames of pose nodes, two at a time (a segment's ends), on h's tracked voxels.
+class FlipCache {
+ public:
+  FlipCache(const ScanPlan& plan, const TimeNodes& pose, const VoxelPhysics& physics,
+            const SpinHistory& h)
+      : plan_(plan), pose_(pose), physics_(physics), h_(h) {}
+  // The flips at node i's frame; `keep`, if given, stays cached (the other end of a segment).
+  const Flips& at(size_t i, const Flips* keep = nullptr);
+
+ private:
+  const ScanPlan& plan_;
+  const TimeNodes& pose_;
+  const VoxelPhysics& physics_;
+  const SpinHistory& h_;
+  std::array<Flips, 2> f_{};
+  std::array<int, 2> line_{-1, -1};
+};
+
+// The excitations of lines [from, to) along the pose nodes, each at its share between its
+// segment's nodes' flips.
+void excite_lines(const TimeNodes& pose, int from, int to, FlipCache& flips, SpinHistory& h);
+// H − H_steady of every tracked voxel at line l's flip (its share between its segment's nodes'
+// flips, as excite_lines takes it), the state before line l's excitation.
+void line_deviation(const TimeNodes& pose, int l, FlipCache& flips, const SpinHistory& h,
+                    std::vector<float>& out);
 
 // The excitations of the lines from node i's line up to node i+1's (exclusive), each at the flip
 // of its share between the two nodes' frames: fa, fb the flips at node i's and node i+1's frames.

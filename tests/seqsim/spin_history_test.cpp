@@ -314,6 +314,69 @@ TEST(SpinHistory, ShortLeadingHoldOfARelaxedStartMatchesBruteForce) {
   }
 }
 
+// Node reuse with spin history (docs/engine.md, "Spin history with node reuse"): a motion that
+// revisits its poses takes its weight sets at the poses it covers (the steady state of their
+// flips) and the history's deviation from that steady state on nodes of its own, when that is
+// fewer nodes than the path without reuse needs; otherwise it runs on those. Both against
+// brute-force per-TR direct summation as above (within the through-slab case's 1e-3), beside the
+// scan without reuse:
+// - four periods of ±15° about an oblique axis through a pivot 27 mm off the isocentre, 0.96 s
+//   each, from the steady state, B1⁺ moving the flips: a smooth deviation, few nodes of its own;
+// - four periods of a ±5 mm triangle along scanner z through the edge of a 60 mm slab: the flips
+//   jump at the edge, the deviation needs a node on nearly every line, more than the path.
+TEST(SpinHistory, RevisitingMotionWithNodeReuseMatchesBruteForce) {
+  struct Motion {
+    const char* name;
+    const char* effects;
+    bool split;
+  };
+  for (const Motion& m : {Motion{"rotation, B1", "coils,b1,spinhistory", true},
+                          Motion{"z triangle through the slab", "coils,slab,spinhistory", false}}) {
+    Protocol p = thin_slab(7.5, 8, 60);
+    if (m.split) {  // 512 lines on a coarse grid: periods of 1 s, slow against the line spacing
+      p.matrix = {16, 32, 16};
+      p.voxel_mm = {12, 5, 8};
+      p.validate("test");
+    }
+    p.start = m.split ? SpinStart::steady : SpinStart::relaxed;
+    ScanPlan plan = plan_fixed(p, {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d(20, -15, 10));
+    const Eigen::Vector3d axis = Eigen::Vector3d(0.3, 0.4, 1).normalized();
+    const double period = double(plan.lines.size()) / 4;
+    for (auto& l : plan.lines) {
+      const double phase = std::fmod(double(l.tr), period) / period;  // 0 → 1 per period
+      if (m.split)
+        l.pose.q_scanner_from_object =
+            Eigen::Quaterniond(Eigen::AngleAxisd(15 * kDeg * std::sin(2 * M_PI * phase), axis));
+      else
+        l.pose.d_mm = Eigen::Vector3d(0, 0, -5 * (1 - std::abs(2 * phase - 1)));
+    }
+    Case c("sphere", p, m.effects, plan);
+    c.object.df_ref_hz = 0;
+    const std::vector<float> history = brute_force_factors(c);
+    const KSpace ref = simulate_direct(c.plan, *c.physics, 2, &history);
+    EngineStats on, off;
+    const EnginePlan plan_on = make_engine_plan({&c.plan}, c.phantom, c.scanner, c.options);
+    ASSERT_TRUE(plan_on.history_split) << m.name;
+    const Err e_on =
+        rel_error(simulate(c.plan, c.phantom, c.scanner, c.options, &on).data, ref.data);
+    EngineOptions no_reuse = c.options;
+    no_reuse.accuracy.node_reuse = false;
+    const Err e_off =
+        rel_error(simulate(c.plan, c.phantom, c.scanner, no_reuse, &off).data, ref.data);
+    std::printf(
+        "%s: reuse %d nodes (%s, %d for the history), vs direct %.2e / %.2e; without reuse %d "
+        "nodes (%d for the history), %.2e / %.2e; max deviation %.3f\n",
+        m.name, on.n_nodes, on.history_split ? "split" : "the path's", on.history_nodes, e_on.norm,
+        e_on.max, off.n_nodes, off.history_nodes, e_off.norm, e_off.max, on.history_max_deviation);
+    EXPECT_EQ(on.history_split, m.split) << m.name;
+    if (m.split) {
+      EXPECT_GT(on.history_nodes, 0);
+      EXPECT_LT(on.n_nodes, off.n_nodes);
+    }
+    EXPECT_LE(e_on.norm, 1e-3) << m.name;
+  }
+}
+
 // Acceptance: with a slab larger than the object, B1⁺ off and the steady start, spin history
 // changes nothing (≤ 1e-6), on a rotating, translating scan.
 TEST(SpinHistory, SlabLargerThanTheObjectChangesNothing) {

@@ -98,8 +98,9 @@ struct EngineAccuracy {
   NodeInterpolation node_interpolation = NodeInterpolation::pose;
   // Nodes reused across time (docs/engine.md, "Time nodes"): a segment may end at an earlier
   // node's pose when the lines between hold within the tolerance, so a motion that revisits poses
-  // pays for the poses it covers, not for its path. Pose interpolation only; not with spin history
-  // (its factor depends on the path).
+  // pays for the poses it covers, not for its path. Pose interpolation only. With spin history
+  // (its factor depends on the path) only when reuse gains, the history's deviation from the steady
+  // state then on time nodes of its own (EnginePlan::history_split).
   bool node_reuse = true;
   // Spin history (docs/engine.md): nodes in the stretches held at one pose, so that the factor of
   // every voxel interpolated in time between them misses by at most this fraction of the voxel's
@@ -205,6 +206,9 @@ struct EngineStats {
   double seconds_history = 0, cpu_history = 0;  // spin history: placing its nodes (one pass)
   int history_nodes = 0;                        // time nodes the spin history added to the pose's
   double history_max_deviation = 0;  // largest |factor − its steady state| at a node's pose node
+  // The deviation from the steady state ran on nodes of its own beside reused weight sets
+  // (EnginePlan::history_split, when that is fewer nodes than the path without reuse).
+  bool history_split = false;
   double seconds_gradnl = 0,
          cpu_gradnl = 0;  // the per-node apparent object under gradient nonlinearity
   bool pose_baked =
@@ -262,12 +266,20 @@ struct EnginePlan {
   // set share one fill and FFT. Empty: one set per node.
   std::vector<int> node_sets;
   bool history = false;  // the spin history adds nodes when executed (EngineStats)
+  // With node reuse and spin history, when reuse gains: the weight sets carry the steady state of
+  // their flips and the history's deviation from it takes nodes of its own, in time order — if,
+  // once they are placed (when executed), the sets and they are fewer than the nodes without
+  // reuse; else the scan runs on those (EngineStats::history_split tells which). path_nodes: those
+  // nodes' count, which nodes() then reports (the most the scan runs).
+  bool history_split = false;
+  int path_nodes = 0;
   // Per plan (of the first, for parts): line gathers (a line between two nodes is gathered from
   // each node whose share of it is not zero), of which readouts along the object's x axis; and Σ
   // over nodes of the distinct phase encodes of their lines (the separable path's y slots; over
   // every part).
   long gathered_lines = 0, gathered_along_x = 0, phase_slots = 0;
-  int nodes() const;  // the pose's weight sets (one per node without reuse), summed over parts
+  int nodes() const;  // the pose's weight sets (one per node without reuse; path_nodes with
+                      // history_split), summed over parts
   double fine_voxels() const { return double(grid.n[0]) * grid.n[1] * grid.n[2]; }
   double oversampled_points() const {
     return double(oversampled_n[0]) * oversampled_n[1] * oversampled_n[2];
