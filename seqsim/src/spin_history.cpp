@@ -141,17 +141,20 @@ void SpinHistory::steps(const Flips& fa, const Flips& fb, const std::vector<doub
   });
 }
 
+double SpinHistory::share_weighted(size_t a, double m0, double m1) const {
+  const auto& t = tissue_[a];
+  const double w = share_[a];
+  double h = w * m0 / ernst_nominal_[t[0]];
+  if (w < 1) h += (1 - w) * m1 / ernst_nominal_[t[1]];
+  return h;
+}
+
 void SpinHistory::factors(const Flips& f, std::vector<float>& out) const {
   const size_t count = share_.size();
   out.resize(count);
   parallel_ranges(int(count), threads_, [&](int b, int e) {
-    for (int a = b; a < e; ++a) {
-      const auto& t = tissue_[size_t(a)];
-      const double w = share_[size_t(a)];
-      double h = w * mz_[0][size_t(a)] / ernst_nominal_[t[0]];
-      if (w < 1) h += (1 - w) * mz_[1][size_t(a)] / ernst_nominal_[t[1]];
-      out[size_t(a)] = float(h * f.s[size_t(a)]);
-    }
+    for (size_t a = size_t(b); a < size_t(e); ++a)
+      out[a] = float(share_weighted(a, mz_[0][a], mz_[1][a]) * f.s[a]);
   });
 }
 
@@ -159,19 +162,12 @@ void SpinHistory::steady_factors(const Flips& f, std::vector<float>& out) const 
   const size_t count = share_.size();
   out.resize(count);
   parallel_ranges(int(count), threads_, [&](int b, int e) {
-    for (int a = b; a < e; ++a) {
-      const auto& t = tissue_[size_t(a)];
-      const double w = share_[size_t(a)], c = f.c[size_t(a)];
-      double h = w * steady(e1_[t[0]], c) / ernst_nominal_[t[0]];
-      if (w < 1) h += (1 - w) * steady(e1_[t[1]], c) / ernst_nominal_[t[1]];
-      out[size_t(a)] = float(h * f.s[size_t(a)]);
+    for (size_t a = size_t(b); a < size_t(e); ++a) {
+      const auto& t = tissue_[a];
+      out[a] =
+          float(share_weighted(a, steady(e1_[t[0]], f.c[a]), steady(e1_[t[1]], f.c[a])) * f.s[a]);
     }
   });
-}
-
-void SpinHistory::deviation_factors(const Flips& f, std::vector<float>& out) const {
-  out.resize(share_.size());
-  deviation_at(f, f, 0.0, out.data());
 }
 
 void SpinHistory::deviation_at(const Flips& fa, const Flips& fb, double lambda, float* out) const {
@@ -186,10 +182,9 @@ void SpinHistory::deviation_at(const Flips& fa, const Flips& fb, double lambda, 
         s = std::sqrt(std::max(0.0, 1 - c * c));
       }
       const auto& t = tissue_[size_t(a)];
-      const double w = share_[size_t(a)];
-      double h = w * (mz_[0][size_t(a)] - steady(e1_[t[0]], c)) / ernst_nominal_[t[0]];
-      if (w < 1) h += (1 - w) * (mz_[1][size_t(a)] - steady(e1_[t[1]], c)) / ernst_nominal_[t[1]];
-      out[size_t(a)] = float(h * s);
+      out[size_t(a)] = float(share_weighted(size_t(a), mz_[0][size_t(a)] - steady(e1_[t[0]], c),
+                                            mz_[1][size_t(a)] - steady(e1_[t[1]], c)) *
+                             s);
     }
   });
 }
@@ -397,12 +392,11 @@ TimeNodes deviation_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHisto
   // Every line's deviation on the tracked voxels, line by line along the pose nodes.
   std::vector<float> dev(size_t(n) * nv);
   FlipCache cache(plan, pose, physics, h);
-  auto flips = [&](size_t i) -> const Flips& { return cache.at(i); };
-  h.start(flips(0), plan.protocol.start, plan.protocol.dummy_trs);
+  h.start(cache.at(0), plan.protocol.start, plan.protocol.dummy_trs);
   if (pose.lines.size() == 1) {
     for (int l = 0; l < n; ++l) {
-      h.deviation_at(flips(0), flips(0), 0.0, dev.data() + size_t(l) * nv);
-      h.hold(flips(0), 1);
+      h.deviation_at(cache.at(0), cache.at(0), 0.0, dev.data() + size_t(l) * nv);
+      h.hold(cache.at(0), 1);
     }
   } else {
     for (size_t i = 0; i + 1 < pose.lines.size(); ++i) {
@@ -418,7 +412,7 @@ TimeNodes deviation_nodes(const ScanPlan& plan, const TimeNodes& pose, SpinHisto
           h.step(fa, fb, lam);
       }
     }
-    const Flips& last = flips(pose.lines.size() - 1);
+    const Flips& last = cache.at(pose.lines.size() - 1);
     h.deviation_at(last, last, 0.0, dev.data() + size_t(n - 1) * nv);
   }
   double worst = 0;

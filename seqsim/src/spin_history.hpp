@@ -48,11 +48,10 @@ class SpinHistory {
   void steps(const Flips& a, const Flips& b, const std::vector<double>& lambdas);
   // The factor H of every active voxel at the current state (its next excitation at flips f).
   void factors(const Flips& f, std::vector<float>& out) const;
-  // The factor of the steady state of flips f (every compartment at Mss(α), whatever the state),
-  // and the current state's deviation from it, H − H_steady: the two parts of H when the
-  // deviation has time nodes of its own (docs/engine.md, "Spin history with node reuse").
+  // The factor of the steady state of flips f (every compartment at Mss(α), whatever the state):
+  // the weight sets' part of H when the deviation H − H_steady has time nodes of its own
+  // (docs/engine.md, "Spin history with node reuse").
   void steady_factors(const Flips& f, std::vector<float>& out) const;
-  void deviation_factors(const Flips& f, std::vector<float>& out) const;
   // H − H_steady of every tracked voxel at the flip a line between two nodes takes (cos α =
   // (1 − λ)·a.c + λ·b.c, sin α ≥ 0 from it), into out[0, voxels()).
   void deviation_at(const Flips& a, const Flips& b, double lambda, float* out) const;
@@ -79,6 +78,9 @@ class SpinHistory {
   std::vector<std::array<std::uint16_t, 2>> tissue_;  // per active voxel
   std::vector<float> share_;                          // of the first tissue
   std::array<std::vector<double>, 2> mz_;
+  // Σ_t share_t·m_t / (Mss_t(α₀)·sin α₀) over tracked voxel a's two compartments (m1 unread when
+  // the first holds all of it), without the sin α of the flip.
+  double share_weighted(size_t a, double m0, double m1) const;
 };
 
 }  // namespace pmc::seqsim::detail
