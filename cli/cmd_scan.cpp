@@ -26,7 +26,7 @@ const char* kUsage =
     "                   [--correction none|truth|FILE.csv] [--coils N] [--snr X] [--effects "
     "all|none|LIST]\n"
     "                   [--seed N] [--noise-seed N] [--threads N] [--fft-table TABLE.csv]\n"
-    "                   [--node-reuse on|off] [--first-pose-frame on|off] -o RAW.h5\n"
+    "                   [--node-reuse on|off] [--first-pose-frame on|off] [--dof 3|6] -o RAW.h5\n"
     "Simulates a 3D RF-spoiled GRE of a moving phantom and writes ISMRMRD raw data.\n"
     "Defaults: --protocol quick --phantom pineapple --motion stationary --correction truth --coils "
     "8\n"
@@ -57,6 +57,10 @@ const char* kUsage =
     "--first-pose-frame on|off: a scan corrected with the true pose from a rotated first pose is\n"
     "          simulated with the phantom in that pose's frame, where its readouts run along x\n"
     "          (the separable path; default on; off: the object frame; docs/engine.md).\n"
+    "--dof 3|6: degrees of freedom corrected: 3 rotates the gradients (the paper), 6 also shifts\n"
+    "          the FOV with the translation (receiver phase and frequency, RF frequency), as\n"
+    "          commercial systems do; needs truth or a 6-DOF tracker (docs/engine.md, FOV shift).\n"
+    "          Scan log columns applied_t_mm_x..z, t_err_mm; summary t_err_rms_mm=.\n"
     "--fft-table: FFTW's speed per length as written by bench_fft_sizes (CSV "
     "length,ns_per_point);\n"
     "          the NUFFT's oversampled lengths are then chosen for speed on the machine that "
@@ -88,6 +92,7 @@ pmc::phantoms::Trajectory load_motion(const std::string& spec, double duration_s
 
 struct ScanArgs {
   std::string out, protocol, phantom, motion, correction, log;
+  int dof = 3;
   pmc::seqsim::EngineOptions engine;
   pmc::experiments::SourceRequest source;
 };
@@ -100,6 +105,7 @@ ScanArgs parse(pmc::cli::Args& args) {
   a.phantom = args.get_or("--phantom", "pineapple");
   a.motion = args.get_or("--motion", "stationary");
   a.correction = args.get_or("--correction", "truth");
+  a.dof = pmc::seqsim::parse_dof(args.get_or("--dof", "3"));
   a.engine.physics.effects = pmc::seqsim::Effects::parse(args.get_or("--effects", "all"));
   a.engine.physics.n_coils = int(args.get_int("--coils", 8));
   a.engine.physics.snr = args.get_double("--snr", 40);
@@ -204,11 +210,12 @@ int run_scan(pmc::cli::Args& cli_args) {
   auto choice = experiments::make_scan_source(
       a.source, protocol, motion,
       phantoms::ScannerGeometry::defaults(std::max(a.engine.physics.n_coils, 1)));
+  seqsim::check_dof(a.dof, *choice.source);  // before any output: one line and exit 2
   std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x "
             << protocol.n_readout() << " samples, phantom " << a.phantom << ", motion " << a.motion
             << ", correction " << choice.source->name() << ", effects "
             << a.engine.physics.effects.str() << "\n";
-  seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source);
+  seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source, a.dof);
   const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
   const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
   const auto log_rows = loop::build_scan_log(plan, choice.records(), choice.status);
@@ -220,7 +227,8 @@ int run_scan(pmc::cli::Args& cli_args) {
                        a.engine.physics.seed,
                        a.engine.physics.effects.noise ? a.engine.physics.snr : 0.0,
                        Eigen::Vector3d::Zero(),
-                       a.engine.physics.noise_seed};
+                       a.engine.physics.noise_seed,
+                       a.dof};
   if (complete)
     seqsim::write_ismrmrd(a.out, plan, sim.ks, info);
   else

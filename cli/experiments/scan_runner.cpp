@@ -132,7 +132,7 @@ std::uint64_t physics_fingerprint(const ScanResult& r, const ScanSpec& spec, boo
   for (const auto& l : r.plan.lines) {
     f.num(l.tr), f.num(l.phase), f.num(l.partition), f.num(l.t_echo_s);
     f.mat(l.pose.q_scanner_from_object.coeffs()), f.mat(l.pose.d_mm);
-    if (with_gradients) f.mat(l.G);
+    if (with_gradients) f.mat(l.G), f.mat(l.fov_shift_mm);
   }
   hash_scanner(f, r.scanner);
   hash_engine(f, spec.engine);

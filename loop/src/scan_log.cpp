@@ -23,6 +23,12 @@ std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
   std::vector<ScanLogRow> rows;
   if (plan.lines.empty()) return rows;
   const Eigen::Quaterniond a0 = plan.lines.front().pose.q_scanner_from_object;
+  // The pose's translation about the isocentre, x_S = A·x_O + t.
+  auto translation = [&](const phantoms::Pose& pose) -> Eigen::Vector3d {
+    const Eigen::Vector3d& c = plan.centre_mm;
+    return c - pose.q_scanner_from_object.normalized().toRotationMatrix() * c + pose.d_mm;
+  };
+  const Eigen::Vector3d t0 = translation(plan.lines.front().pose);
   rows.reserve(plan.lines.size());
   for (std::size_t i = 0; i < plan.lines.size(); ++i) {
     const seqsim::LinePlan& l = plan.lines[i];
@@ -32,6 +38,8 @@ std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
     r.ideal = (l.pose.q_scanner_from_object * a0.conjugate()).normalized();
     r.applied = Eigen::Quaterniond(l.G).normalized();
     r.err_deg = angle_between_deg(r.applied, r.ideal);
+    r.applied_t_mm = l.fov_shift_mm;
+    r.t_err_mm = (l.fov_shift_mm - (translation(l.pose) - r.ideal.toRotationMatrix() * t0)).norm();
     r.status = status_name;
     if (records && i < records->size()) {
       const TrRecord& rec = (*records)[i];
@@ -116,14 +124,16 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
   ScanLogSummary s;
   s.trs = int(rows.size());
   std::vector<double> ages;
-  double sq = 0;
+  double sq = 0, sq_t = 0;
   for (const auto& r : rows) {
+    sq_t += r.t_err_mm * r.t_err_mm;
     s.misses += r.miss ? 1 : 0;
     if (std::isfinite(r.age_ms)) ages.push_back(r.age_ms);
     sq += r.err_deg * r.err_deg;
     s.err_max_deg = std::max(s.err_max_deg, r.err_deg);
   }
   s.err_rms_deg = rows.empty() ? 0 : std::sqrt(sq / double(rows.size()));
+  s.t_err_rms_mm = rows.empty() ? 0 : std::sqrt(sq_t / double(rows.size()));
   s.age_p50_ms = percentile(ages, 0.5);
   s.age_p999_ms = percentile(ages, 0.999);
   s.age_max_ms = ages.empty() ? kNaN : *std::max_element(ages.begin(), ages.end());
@@ -138,7 +148,8 @@ std::string ScanLogSummary::line() const {
          " age_max_ms=" + fmt_summary(age_max_ms, 3) +
          " err_rms_deg=" + fmt_summary(err_rms_deg, 4) +
          " err_max_deg=" + fmt_summary(err_max_deg, 4) +
-         " delay_fit_ms=" + fmt_summary(delay_fit_ms, 2);
+         " delay_fit_ms=" + fmt_summary(delay_fit_ms, 2) +
+         " t_err_rms_mm=" + fmt_summary(t_err_rms_mm, 4);
 }
 
 void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows,
@@ -149,13 +160,14 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
     if (!f) throw runtime_failure("scan log: cannot write " + tmp);
     f << "tr,t_echo_s,ideal_qw,ideal_qx,ideal_qy,ideal_qz,applied_qw,applied_qx,applied_qy,applied_"
          "qz,age_ms,"
-         "err_deg,status,miss\n";
+         "err_deg,status,miss,applied_t_mm_x,applied_t_mm_y,applied_t_mm_z,t_err_mm\n";
     f << std::setprecision(9);
     for (const auto& r : rows) {
       f << r.tr << ',' << r.t_echo_s << ',' << r.ideal.w() << ',' << r.ideal.x() << ','
         << r.ideal.y() << ',' << r.ideal.z() << ',' << r.applied.w() << ',' << r.applied.x() << ','
         << r.applied.y() << ',' << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg
-        << ',' << r.status << ',' << (r.miss ? 1 : 0) << '\n';
+        << ',' << r.status << ',' << (r.miss ? 1 : 0) << ',' << r.applied_t_mm.x() << ','
+        << r.applied_t_mm.y() << ',' << r.applied_t_mm.z() << ',' << r.t_err_mm << '\n';
     }
     if (!complete) f << "# incomplete: interrupted after " << rows.size() << " TRs\n";
     f << "# " << summary.line() << '\n';

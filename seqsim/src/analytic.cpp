@@ -18,7 +18,7 @@ KSpace simulate_analytic(const ScanPlan& plan, const phantoms::Phantom& phantom,
     for (int li = b; li < e; ++li) {
       const LinePlan& l = plan.lines[size_t(li)];
       const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
-      const Eigen::Vector3d shift = c - A * c + l.pose.d_mm;
+      const Eigen::Vector3d shift = c - A * c + l.pose.d_mm - l.fov_shift_mm;
       std::complex<float>* dst = ks.line(li);
       for (int n = 0; n < p.n_readout(); ++n) {
         const Eigen::Vector3d ks_ = l.G * p.k_logical(l.phase, l.partition, n);

@@ -55,8 +55,8 @@ inline double slab_profile(const VoxelSite& s) {
   const double half =
       0.5 * (std::abs(n.x()) * g.spacing_mm.x() + std::abs(n.y()) * g.spacing_mm.y() +
              std::abs(n.z()) * g.spacing_mm.z());
-  return slab_fraction(s.f.slab_normal_scanner.dot(s.x_s), half, s.tables.slab_mm,
-                       s.tables.slab_edge_mm);
+  return slab_fraction(s.f.slab_normal_scanner.dot(s.x_s) - s.f.slab_offset_mm, half,
+                       s.tables.slab_mm, s.tables.slab_edge_mm);
 }
 
 struct CoilsEffect : EffectUnit {

@@ -309,14 +309,16 @@ void check_shared(const std::vector<const ScanPlan*>& plans) {
       throw internal_error(
           "engine: plan " + std::to_string(j) +
           " of a shared simulation differs from plan 0 in protocol, encoding or poses (only the "
-          "gradient rotations may differ)");
+          "gradient rotations and FOV shifts may differ)");
   }
 }
 
 bool gradient_frames_differ(const std::vector<const ScanPlan*>& plans) {
   for (size_t j = 1; j < plans.size(); ++j)
     for (size_t l = 0; l < plans[0]->lines.size(); ++l)
-      if (plans[j]->lines[l].G != plans[0]->lines[l].G) return true;
+      if (plans[j]->lines[l].G != plans[0]->lines[l].G ||
+          plans[j]->lines[l].fov_shift_mm != plans[0]->lines[l].fov_shift_mm)
+        return true;
   return false;
 }
 

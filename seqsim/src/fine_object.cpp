@@ -133,13 +133,16 @@ VoxelPhysics VoxelPhysics::with_object(const FineObject& obj) const {
   return p;
 }
 
-PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose, const Eigen::Matrix3d& G) const {
+PoseFrame VoxelPhysics::frame(const phantoms::Pose& pose, const Eigen::Matrix3d& G,
+                              const Eigen::Vector3d& fov_shift_mm) const {
   PoseFrame f;
   f.A = pose.q_scanner_from_object.normalized().toRotationMatrix();
   f.shift_mm = centre_mm_ - f.A * centre_mm_ + pose.d_mm;
   f.b_object = f.A.transpose() * tables_.scanner->b0_direction();
   f.slab_normal_scanner = G.col(2);
   f.slab_normal_object = f.A.transpose() * f.slab_normal_scanner;
+  f.fov_shift_mm = fov_shift_mm;
+  f.slab_offset_mm = f.slab_normal_scanner.dot(fov_shift_mm);
   return f;
 }
 

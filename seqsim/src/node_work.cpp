@@ -268,7 +268,7 @@ void gather_lines(const Nufft3& nufft, const ScanPlan& plan, const VoxelPhysics&
       const int li = lines[q].line;
       const double weight = lines[q].weight;
       const LinePlan& l = plan.lines[size_t(li)];
-      const PoseFrame f = physics.frame(l.pose);
+      const PoseFrame f = physics.line_frame(l);
       const LineK k = line_k(p, l, f.A);
       const Eigen::Vector3d &ko0 = k.ko0, &dko = k.dko;
       std::complex<float>* dst = out.line(li);

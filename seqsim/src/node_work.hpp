@@ -127,14 +127,16 @@ inline LineK line_k(const Protocol& p, const LinePlan& l, const Eigen::Matrix3d&
 }
 // The per-sample combiner of every path (the 3D gather and the separable path): a line's factor
 // from its k, its pose frame and the fine grid (share × voxel volume, voxel filter, rigid-motion
-// phase), the sample's value blended in time between the readout segments around it, and the
-// accumulation into the line's output. One definition, so that the paths cannot drift apart.
+// phase less the FOV shift's), the sample's value blended in time between the readout segments
+// around it, and the accumulation into the line's output. One definition, so that the paths cannot
+// drift apart.
 inline LineFactor line_factor(const LineK& k, const PoseFrame& f, const FineObject& obj,
                               double weight) {
   const Eigen::Vector3d h = obj.grid.spacing_mm, centre = obj.grid.centre_voxel_mm();
   return LineFactor(weight * h.prod(), obj.supersample, k.ko0.cwiseProduct(h),
-                    k.dko.cwiseProduct(h), -2 * M_PI * (k.ks0.dot(f.shift_mm) + k.ko0.dot(centre)),
-                    -2 * M_PI * (k.dks.dot(f.shift_mm) + k.dko.dot(centre)));
+                    k.dko.cwiseProduct(h),
+                    -2 * M_PI * (k.ks0.dot(f.shift_mm - f.fov_shift_mm) + k.ko0.dot(centre)),
+                    -2 * M_PI * (k.dks.dot(f.shift_mm - f.fov_shift_mm) + k.dko.dot(centre)));
 }
 // v0 at the sample's segment s, v1 at s + 1 (span 2: time-segmented; span 1: v1 unused).
 inline std::complex<float> blend_segments(std::complex<float> v0, std::complex<float> v1,

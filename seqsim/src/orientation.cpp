@@ -14,15 +14,29 @@ class NoCorrection final : public OrientationSource {
 class TruthCorrection final : public OrientationSource {
  public:
   TruthCorrection(phantoms::Trajectory truth, double t0_s)
-      : truth_(std::move(truth)), q_ref_(truth_.at(t0_s).q_scanner_from_object) {}
+      : truth_(std::move(truth)),
+        q_ref_(truth_.at(t0_s).q_scanner_from_object),
+        t_ref_(translation(truth_.at(t0_s))) {}
   Eigen::Quaterniond rotation(const TrTiming& t) override {
-    return (truth_.at(t.t_echo_s).q_scanner_from_object * q_ref_.conjugate()).normalized();
+    const phantoms::Pose pose = truth_.at(t.t_echo_s);
+    Eigen::Quaterniond g = (pose.q_scanner_from_object * q_ref_.conjugate()).normalized();
+    shift_ = translation(pose) - g.toRotationMatrix() * t_ref_;
+    return g;
   }
   std::string name() const override { return "truth"; }
+  bool six_dof() const override { return true; }
+  Eigen::Vector3d shift_mm() const override { return shift_; }
 
  private:
+  // The pose's translation about the isocentre: x_S = A·x_O + t, t = (I − A)·c + d.
+  Eigen::Vector3d translation(const phantoms::Pose& pose) const {
+    const Eigen::Vector3d& c = truth_.centre_mm();
+    return c - pose.q_scanner_from_object.normalized().toRotationMatrix() * c + pose.d_mm;
+  }
   phantoms::Trajectory truth_;
   Eigen::Quaterniond q_ref_;
+  Eigen::Vector3d t_ref_;
+  Eigen::Vector3d shift_ = Eigen::Vector3d::Zero();
 };
 
 class FileCorrection final : public OrientationSource {
@@ -40,6 +54,12 @@ class FileCorrection final : public OrientationSource {
 };
 
 }  // namespace
+
+int parse_dof(const std::string& text) {
+  if (text == "3") return 3;
+  if (text == "6") return 6;
+  throw bad_input("--dof: '" + text + "' is not 3 (rotation) or 6 (rotation and FOV shift)");
+}
 
 std::unique_ptr<OrientationSource> make_no_correction() { return std::make_unique<NoCorrection>(); }
 

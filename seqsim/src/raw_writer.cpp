@@ -76,6 +76,7 @@ std::string header_xml(const ScanPlan& plan, const KSpace& ks, const RawInfo& in
   if (p.slab_edge_mm > 0) up.userParameterDouble.push_back({"slab_edge_mm", p.slab_edge_mm});
   if (p.start != SpinStart::steady) str("start", to_string(p.start));
   if (p.dummy_trs > 0) up.userParameterLong.push_back({"dummy_trs", long(p.dummy_trs)});
+  if (info.dof != 3) up.userParameterLong.push_back({"dof", long(info.dof)});
   if (!incomplete.empty()) str("incomplete", incomplete);
   h.userParameters = up;
   std::ostringstream xml;
@@ -101,7 +102,10 @@ void fill_acquisition(ISMRMRD::Acquisition& acq, const ScanPlan& plan, const Lin
   set_dir(acq.read_dir(), l.G.col(0));
   set_dir(acq.phase_dir(), l.G.col(1));
   set_dir(acq.slice_dir(), l.G.col(2));
-  set_dir(acq.position(), l.G * info.fov_centre_mm);
+  // The FOV centre the line was acquired at: the reference's, rotated with the gradients and moved
+  // by the FOV shift the sequence applied (zero at 3 DOF). Recon takes its geometry from the
+  // reference line (the first), whose shift is zero.
+  set_dir(acq.position(), l.G * info.fov_centre_mm + l.fov_shift_mm);
   acq.idx().kspace_encode_step_1 = static_cast<uint16_t>(l.phase);
   acq.idx().kspace_encode_step_2 = static_cast<uint16_t>(l.partition);
   acq.user_float()[0] = float(l.t_echo_s);

@@ -18,7 +18,7 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
     std::vector<std::complex<double>> acc(size_t(nc * nro));
     for (int li = b; li < e; ++li) {
       const LinePlan& l = plan.lines[size_t(li)];
-      const PoseFrame f = physics.frame(l.pose, l.G);
+      const PoseFrame f = physics.line_frame(l);
       std::fill(acc.begin(), acc.end(), std::complex<double>());
       for (size_t a = 0; a < obj.active.size(); ++a) {
         const std::uint32_t v = obj.active[a];
@@ -27,7 +27,9 @@ KSpace simulate_direct(const ScanPlan& plan, const VoxelPhysics& physics, int th
         const int i = int(v % std::uint32_t(g.n[0])),
                   j = int((v / std::uint32_t(g.n[0])) % std::uint32_t(g.n[1])),
                   k = int(v / (std::uint32_t(g.n[0]) * std::uint32_t(g.n[1])));
-        const Eigen::Vector3d x_s = f.A * g.position_mm(i, j, k) + f.shift_mm + t.gradnl_mm;
+        // The receive phase of the voxel less the FOV shift's (its slab is in terms()).
+        const Eigen::Vector3d x_s =
+            f.A * g.position_mm(i, j, k) + f.shift_mm + t.gradnl_mm - f.fov_shift_mm;
         for (int n = 0; n < nro; ++n) {
           const Eigen::Vector3d k_s = l.G * p.k_logical(l.phase, l.partition, n);
           const std::complex<double> e_k = std::polar(1.0, -2 * M_PI * k_s.dot(x_s));

@@ -277,7 +277,7 @@ bool SeparableNode::run(const std::vector<Target>& targets, const VoxelPhysics& 
             const int li = lines[size_t(ref.q)].line, nro = p.n_readout();
             const double weight = lines[size_t(ref.q)].weight;
             const LinePlan& l = plan.lines[size_t(li)];
-            const PoseFrame f = physics.frame(l.pose);
+            const PoseFrame f = physics.line_frame(l);
             const LineK k = line_k(p, l, f.A);
             const Eigen::Vector3d &ko0 = k.ko0, &dko = k.dko;
             const cfloat* src = t2 + size_t(ref.pair) * cols;

@@ -264,7 +264,7 @@ PoseFrame node_frame(const ScanPlan& plan, const TimeNodes& nodes, size_t i,
                      const VoxelPhysics& physics) {
   const int fl = nodes.frame_line.empty() ? nodes.lines[i] : nodes.frame_line[i];
   const LinePlan& l = plan.lines[size_t(fl)];
-  return physics.frame(l.pose, l.G);
+  return physics.line_frame(l);
 }
 
 namespace {

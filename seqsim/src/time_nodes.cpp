@@ -29,7 +29,8 @@ bool within(const ScanPlan& plan, int l, const Eigen::Quaterniond& q, const Eige
   return angle_between(q, q_of(plan, l)) <= tol_rad && (d - d_of(plan, l)).norm() <= tol_mm;
 }
 
-// The slab frame of line l (NodeRule::slab_frame): its normal in the object frame and its offset.
+// The slab frame of line l (NodeRule::slab_frame): its normal in the object frame and its offset
+// (the voxel's coordinate across the slab is n_O·x_O + offset; the FOV shift moves the slab).
 struct SlabFrame {
   Eigen::Vector3d n;
   double offset;
@@ -38,7 +39,8 @@ SlabFrame slab_of(const ScanPlan& plan, int l) {
   const LinePlan& line = plan.lines[size_t(l)];
   const Eigen::Matrix3d A = q_of(plan, l).toRotationMatrix();
   const Eigen::Vector3d n_s = line.G.col(2);
-  return {A.transpose() * n_s, n_s.dot(plan.centre_mm - A * plan.centre_mm + line.pose.d_mm)};
+  return {A.transpose() * n_s,
+          n_s.dot(plan.centre_mm - A * plan.centre_mm + line.pose.d_mm - line.fov_shift_mm)};
 }
 double angle_of(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
@@ -247,12 +249,13 @@ bool slab_reaches_object(const std::vector<const ScanPlan*>& plans,
     for (const LinePlan& l : plan->lines) {
       if (last && l.G == last->G &&
           l.pose.q_scanner_from_object.coeffs() == last->pose.q_scanner_from_object.coeffs() &&
-          l.pose.d_mm == last->pose.d_mm)
+          l.pose.d_mm == last->pose.d_mm && l.fov_shift_mm == last->fov_shift_mm)
         continue;
       last = &l;
       const Eigen::Matrix3d A = l.pose.q_scanner_from_object.normalized().toRotationMatrix();
       const Eigen::Vector3d n = l.G.col(2),
-                            shift = plan->centre_mm - A * plan->centre_mm + l.pose.d_mm;
+                            shift = plan->centre_mm - A * plan->centre_mm + l.pose.d_mm -
+                                    l.fov_shift_mm;  // the slab's centre moves with the shift
       const Eigen::Vector3d u_box = A.transpose() * n;
       if (std::abs(n.dot(A * box_centre + shift)) + box_half.cwiseProduct(u_box).cwiseAbs().sum() <=
           flat)

@@ -161,8 +161,56 @@ TEST(ScanLog, SummaryLineHasTheContractKeys) {
   s.trs = 3;
   const std::string line = s.line();
   for (const char* key : {"trs=", " misses=", " age_p50_ms=", " age_p999_ms=", " age_max_ms=",
-                          " err_rms_deg=", " err_max_deg=", " delay_fit_ms="})
+                          " err_rms_deg=", " err_max_deg=", " delay_fit_ms=", " t_err_rms_mm="})
     EXPECT_NE(line.find(key), std::string::npos) << key;
+}
+
+// The FOV shift's columns: a 6-DOF truth-corrected scan applies the ideal shift (t_err 0); a 3-DOF
+// one applies none, and its t_err is the shift it left, (I − G)·c + d − G·d₀ written out here.
+TEST(ScanLog, FovShiftColumnsAndTheirError) {
+  seqsim::Protocol p = seqsim::preset_protocol("quick");
+  const Eigen::Vector3d c(5, -7, 3);
+  std::vector<phantoms::PoseSample> samples;
+  for (double t = 0; t < 40; t += 0.01) {
+    phantoms::PoseSample s;
+    s.t_s = t;
+    s.pose.q_scanner_from_object = Eigen::Quaterniond(
+        Eigen::AngleAxisd(0.05 * std::sin(t), Eigen::Vector3d(1, 2, 0.5).normalized()));
+    s.pose.d_mm = Eigen::Vector3d(0.3, -0.2, 0.1) * t;
+    samples.push_back(s);
+  }
+  const phantoms::Trajectory motion(samples, c);
+  const double t0 = seqsim::tr_timing(p, 0).t_echo_s;
+  auto truth = seqsim::make_truth_correction(motion, t0);
+  const auto six = build_scan_log(seqsim::plan_scan(p, motion, *truth, 6), nullptr, "TRUTH");
+  auto truth3 = seqsim::make_truth_correction(motion, t0);
+  const seqsim::ScanPlan plan3 = seqsim::plan_scan(p, motion, *truth3, 3);
+  const auto three = build_scan_log(plan3, nullptr, "TRUTH");
+  const phantoms::Pose p0 = motion.at(t0);
+  double max_left = 0;
+  for (size_t i = 0; i < six.size(); ++i) {
+    ASSERT_LE(six[i].t_err_mm, 1e-9) << i;
+    ASSERT_EQ(three[i].applied_t_mm, Eigen::Vector3d::Zero());
+    const Eigen::Matrix3d& G = plan3.lines[i].G;
+    const Eigen::Vector3d left =
+        (Eigen::Matrix3d::Identity() - G) * c + plan3.lines[i].pose.d_mm - G * p0.d_mm;
+    ASSERT_NEAR(three[i].t_err_mm, left.norm(), 1e-9) << i;
+    max_left = std::max(max_left, left.norm());
+  }
+  EXPECT_GT(max_left, 1.0);
+  const ScanLogSummary s = summarize_scan_log(three, motion);
+  EXPECT_GT(s.t_err_rms_mm, 0.5);
+  EXPECT_LE(summarize_scan_log(six, motion).t_err_rms_mm, 1e-9);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "pmc_scanlog_fov_shift.csv").string();
+  write_scan_log(path, six, summarize_scan_log(six, motion));
+  std::ifstream f(path);
+  std::string header;
+  std::getline(f, header);
+  EXPECT_NE(header.find(",miss,applied_t_mm_x,applied_t_mm_y,applied_t_mm_z,t_err_mm"),
+            std::string::npos)
+      << header;
+  std::filesystem::remove(path);
 }
 
 // A scan whose object never moves has no delay to fit, and one without tracker replies no ages:

@@ -60,6 +60,8 @@ TEST(CliScan, BadInputsExitTwoWithOneLine) {
   expect_bad("--fft-table /nonexistent-dir/t.csv", "/nonexistent-dir/t.csv: cannot open");
   expect_bad("--node-reuse maybe", "--node-reuse=maybe must be on or off");
   expect_bad("--first-pose-frame yes", "--first-pose-frame=yes must be on or off");
+  expect_bad("--dof 5", "--dof: '5' is not 3 (rotation) or 6");
+  expect_bad("--dof 6 --correction none", "--dof 6: the correction 'none' gives rotations only");
   expect_bad("--fft-table " + file_with("seven.csv", "length,ns_per_point\n16,1\n21,0.5\n"),
              "seven.csv:3: length=21 must be a 2,3,5-smooth integer");
   expect_bad("--fft-table " + file_with("rate.csv", "length,ns_per_point\n16,fast\n"),

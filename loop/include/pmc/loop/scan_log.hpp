@@ -1,6 +1,8 @@
 #pragma once
 // Per-TR scan log (docs/realtime.md): ideal = A(t_echo)·A(t₀)ᵀ, applied = G, age = sensor sample
-// → gradient update, err = ∠(applied, ideal); the summary line closes both stdout and the file.
+// → gradient update, err = ∠(applied, ideal); the FOV shift applied and its error against the ideal
+// Δ = t(t_echo) − I·t(t₀) (t = (I − A)·c + d, I the ideal rotation); the summary line closes both
+// stdout and the file.
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>
@@ -20,6 +22,8 @@ struct ScanLogRow {
   double err_deg = 0;
   std::string status;  // OK | STALE | NO_DATA (tracker), TRUTH, NONE, FILE
   bool miss = false;
+  Eigen::Vector3d applied_t_mm = Eigen::Vector3d::Zero();  // the line's FOV shift (0 at dof 3)
+  double t_err_mm = 0;                                     // |applied − ideal shift|
 };
 
 struct ScanLogSummary {
@@ -28,6 +32,7 @@ struct ScanLogSummary {
   double age_p50_ms = 0, age_p999_ms = 0, age_max_ms = 0;
   double err_rms_deg = 0, err_max_deg = 0;
   double delay_fit_ms = 0;  // NaN when the object never moved
+  double t_err_rms_mm = 0;
   // "trs=N misses=M age_p50_ms=… …"; a value that does not exist (NaN above) reads "none".
   std::string line() const;
 };

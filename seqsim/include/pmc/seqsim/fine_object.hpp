@@ -78,6 +78,10 @@ struct PoseFrame {
   // (the sequence rotates its whole logical frame, slab select included; CONVENTIONS.md), and the
   // same in the object frame, Aᵀ·n_S.
   Eigen::Vector3d slab_normal_scanner{0, 0, 1}, slab_normal_object{0, 0, 1};
+  // The line's FOV shift Δ (LinePlan::fov_shift_mm): the receive phase is e^{−i2π k_S·(x_S − Δ)}
+  // and the slab is centred at n_S·Δ along its normal (slab_offset_mm).
+  Eigen::Vector3d fov_shift_mm = Eigen::Vector3d::Zero();
+  double slab_offset_mm = 0;
 };
 
 // The slab profile averaged over an interval [z − half, z + half] (mm along the slab normal, the
@@ -127,10 +131,13 @@ class VoxelPhysics {
                const phantoms::ScannerGeometry& scanner, const Protocol& protocol,
                const Effects& effects, int n_channels, const Eigen::Vector3d& centre_mm,
                std::shared_ptr<const detail::CoilMaps> coil_table);
-  // The frame of a line: its pose and the gradient rotation G it was acquired with (G only sets
-  // the slab-select direction; the default is a frame for pose-only quantities).
+  // The frame of a line: its pose, the gradient rotation G it was acquired with and its FOV shift
+  // Δ (G sets the slab-select direction, Δ the slab's centre and the receive phase; the defaults
+  // give a frame for pose-only quantities).
   PoseFrame frame(const phantoms::Pose& pose,
-                  const Eigen::Matrix3d& G = Eigen::Matrix3d::Identity()) const;
+                  const Eigen::Matrix3d& G = Eigen::Matrix3d::Identity(),
+                  const Eigen::Vector3d& fov_shift_mm = Eigen::Vector3d::Zero()) const;
+  PoseFrame line_frame(const LinePlan& l) const { return frame(l.pose, l.G, l.fov_shift_mm); }
   // The voxel's flip relative to the nominal one at this frame: the product of the active units'
   // flip factors (B1⁺ at its scanner position with b1, the slab profile averaged over its extent
   // along the slab normal with slab).

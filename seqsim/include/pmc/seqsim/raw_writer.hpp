@@ -19,6 +19,9 @@ struct RawInfo {
   // The receiver noise's own seed when it is not `seed` (userParameterLong noise_seed; absent
   // otherwise, so files without one are unchanged).
   std::optional<std::uint64_t> noise_seed = {};
+  // Degrees of freedom corrected (userParameterLong dof when 6; each line's position then carries
+  // its FOV shift).
+  int dof = 3;
 };
 
 // Throws pmc::Error (bad input) if PATH.partial cannot be created next to PATH.

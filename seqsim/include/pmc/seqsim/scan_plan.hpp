@@ -18,6 +18,10 @@ struct LinePlan {
   double t_echo_s = 0;
   phantoms::Pose pose;                              // true pose at t_echo_s
   Eigen::Matrix3d G = Eigen::Matrix3d::Identity();  // applied gradient rotation (scanner frame)
+  // The FOV shift Δ the sequence applied (scanner frame, mm; docs/engine.md, "FOV shift"): the
+  // receiver demodulates by e^{+i2π k_S·Δ} and the slab is excited Δ·n̂ along its normal, so an
+  // object at x_S = G·x_ref + Δ is seen as the reference object. Zero: no translation correction.
+  Eigen::Vector3d fov_shift_mm = Eigen::Vector3d::Zero();
 };
 
 struct ScanPlan {
@@ -27,8 +31,11 @@ struct ScanPlan {
 };
 
 TrTiming tr_timing(const Protocol& p, int tr);
+// dof 6: every line also takes the source's FOV shift (throws pmc::Error unless source.six_dof():
+// check_dof, which plan_scan calls first).
+void check_dof(int dof, const OrientationSource& source);
 ScanPlan plan_scan(const Protocol& protocol, const phantoms::Trajectory& motion,
-                   OrientationSource& source);
+                   OrientationSource& source, int dof = 3);
 // Stationary plan with a fixed pose and fixed G for every line (tests, calibration).
 ScanPlan plan_fixed(const Protocol& protocol, const phantoms::Pose& pose, const Eigen::Matrix3d& G,
                     const Eigen::Vector3d& centre_mm = Eigen::Vector3d::Zero());
