@@ -10,7 +10,8 @@ namespace {
 constexpr const char* kUsage =
     "usage: pmcsim device [--motion NAME|FILE.csv] [--duration-s T] [--pty [--pty-link PATH] | "
     "--tcp ADDR:PORT\n"
-    "                     | --out FILE] [--realtime] [--packet paper|extended] [--imperfections "
+    "                     | --out FILE] [--realtime] [--packet paper|extended|pose] "
+    "[--imperfections "
     "all|calibratable|none]\n"
     "                     [--scan-tr-ms TR --scan-s S] [--seed N] [--log FILE.csv] [--pre-roll-s "
     "5]\n"
@@ -25,6 +26,9 @@ constexpr const char* kUsage =
     "then packets=N dropped=D. Log columns: t_s,true_qw..qz,est_qw..qz (scan time, "
     "scanner_from_device),\n"
     "seq, device time, send time, raw counts, true and estimated gyro bias.\n"
+    "--packet pose: pose packets (rotation only) and a clock packet (device time of scan time 0) "
+    "at 1 Hz\n"
+    "(docs/packets.md).\n"
     "Default: --motion stationary --duration-s 30 --packet paper --imperfections all (needs one "
     "output).";
 

@@ -133,6 +133,7 @@ void VirtualTrackerSource::ingest_until(double t_s) {
     parser_.feed(wire.bytes.data(), wire.n_bytes, t_arrive,
                  [this](const tracker::ParsedPacket& pkt) {
                    store_.update(pkt);
+                   if (!tracker::is_estimate(pkt.format)) return;  // a clock packet
                    // A packet completes only when its own last byte arrives, so it is the one just
                    // fed.
                    sample_time_by_count_.push_back(next_.t_sample_s);

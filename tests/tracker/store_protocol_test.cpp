@@ -114,7 +114,7 @@ TEST(Protocol, MalformedRequestsGetErrors) {
   uint8_t out[pr::kMaxResponseBytes];
   pr::Response r;
   uint8_t req[16];
-  pr::encode_request(pr::Request{2, pr::RequestType::kOrientation, 9}, req);
+  pr::encode_request(pr::Request{3, pr::RequestType::kOrientation, 9}, req);
   auto a = pr::answer(req, store, 0.0, 0, {}, out);
   ASSERT_TRUE(pr::decode_response(out, &r));
   EXPECT_EQ(a.status, pr::ResponseStatus::kBadVersion);

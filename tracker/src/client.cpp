@@ -69,9 +69,9 @@ bool QueryClient::connect(double timeout_s) {
   return fd_ >= 0;
 }
 
-bool QueryClient::send_request(protocol::RequestType type, uint32_t id) {
+bool QueryClient::send_request(protocol::RequestType type, uint32_t id, uint8_t version) {
   uint8_t req[protocol::kRequestBytes];
-  protocol::encode_request(protocol::Request{protocol::kVersion, type, id}, req);
+  protocol::encode_request(protocol::Request{version, type, id}, req);
   const ssize_t n = ::send(fd_, req, sizeof req, MSG_NOSIGNAL);
   if (n == static_cast<ssize_t>(sizeof req)) return true;
   disconnect();  // 16 bytes into an idle socket's buffer either go whole or the link is broken
@@ -93,10 +93,10 @@ bool QueryClient::read_exact(uint8_t* out, std::size_t n, double deadline_s) {
   return true;
 }
 
-std::optional<uint32_t> QueryClient::send_query() {
+std::optional<uint32_t> QueryClient::send_query(uint8_t version) {
   if (fd_ < 0) return std::nullopt;
   const uint32_t id = next_id_++;
-  if (!send_request(protocol::RequestType::kOrientation, id)) return std::nullopt;
+  if (!send_request(protocol::RequestType::kOrientation, id, version)) return std::nullopt;
   return id;
 }
 
@@ -108,11 +108,12 @@ std::optional<protocol::Response> QueryClient::receive(uint32_t request_id, doub
     if (!read_exact(buf, protocol::kResponseBytes, deadline_s) ||
         !protocol::decode_response(buf, &r))
       break;
-    if (r.status == protocol::ResponseStatus::kStatsOk &&
-        !read_exact(buf + protocol::kResponseBytes,
-                    protocol::kStatsResponseBytes - protocol::kResponseBytes, deadline_s)) {
+    const std::size_t total = protocol::response_bytes(r);
+    if (total > protocol::kResponseBytes &&
+        !read_exact(buf + protocol::kResponseBytes, total - protocol::kResponseBytes, deadline_s)) {
       break;
     }
+    if (total == protocol::kResponseV2Bytes && !protocol::decode_response_v2(buf, &r)) break;
     if (r.request_id == request_id) return r;
     if (static_cast<int32_t>(request_id - r.request_id) < 0)
       break;  // a reply from the future: desync
@@ -127,19 +128,19 @@ std::size_t QueryClient::bytes_available() const {
   return static_cast<std::size_t>(n);
 }
 
-std::optional<protocol::Response> QueryClient::query(double timeout_s) {
+std::optional<protocol::Response> QueryClient::query(double timeout_s, uint8_t version) {
   const double deadline_s = host_now_s() + timeout_s;
   if (fd_ < 0 && !connect(timeout_s)) return std::nullopt;
-  const auto id = send_query();
+  const auto id = send_query(version);
   if (!id) return std::nullopt;
   return receive(*id, std::max(0.0, deadline_s - host_now_s()));
 }
 
-std::optional<protocol::StatsCounters> QueryClient::stats(double timeout_s) {
+std::optional<protocol::StatsCounters> QueryClient::stats(double timeout_s, uint8_t version) {
   const double deadline_s = host_now_s() + timeout_s;
   if (fd_ < 0 && !connect(timeout_s)) return std::nullopt;
   const uint32_t id = next_id_++;
-  if (!send_request(protocol::RequestType::kStats, id)) return std::nullopt;
+  if (!send_request(protocol::RequestType::kStats, id, version)) return std::nullopt;
   uint8_t buf[protocol::kMaxResponseBytes];
   protocol::Response r;
   if (read_exact(buf, protocol::kResponseBytes, deadline_s) && protocol::decode_response(buf, &r) &&

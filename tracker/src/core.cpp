@@ -25,7 +25,7 @@ void Core::ingest(const uint8_t* data, std::size_t size) {
   const double now_s = host_now_s();
   parser_.feed(data, size, now_s, [this](const ParsedPacket& p) {
     store_.update(p);
-    if (!packet_log_) return;
+    if (!packet_log_ || !is_estimate(p.format)) return;  // the log holds estimates only
     const auto& d = p.data;
     packet_log_->line("%.6f,%s,%u,%" PRIu32 ",%.9g,%.9g,%.9g,%.9g,%d,%d,%d,%d,%d,%d,%d,%d,%d",
                       p.host_time_s, packet_format_name(p.format), static_cast<unsigned>(d.seq),

@@ -16,8 +16,25 @@ PacketFormat parse_packet_format(const std::string& name) {
   if (name == "auto") return PacketFormat::kAuto;
   if (name == "paper") return PacketFormat::kPaper;
   if (name == "extended") return PacketFormat::kExtended;
+  if (name == "pose") return PacketFormat::kPose;
   throw bad_input("--packet: '" + name +
-                  "' is not a packet format (expected auto, paper or extended)");
+                  "' is not a packet format (expected auto, paper, extended or pose)");
+}
+
+std::size_t packet_wire_bytes(PacketFormat format) {
+  switch (format) {
+    case PacketFormat::kPaper:
+      return fw::kPaperPacketBytes;
+    case PacketFormat::kExtended:
+      return fw::kExtendedPacketBytes;
+    case PacketFormat::kPose:
+      return fw::kPosePacketBytes;
+    case PacketFormat::kClock:
+      return fw::kClockPacketBytes;
+    case PacketFormat::kAuto:
+      break;
+  }
+  return 0;
 }
 
 const char* packet_format_name(PacketFormat format) {
@@ -26,6 +43,10 @@ const char* packet_format_name(PacketFormat format) {
       return "paper";
     case PacketFormat::kExtended:
       return "extended";
+    case PacketFormat::kPose:
+      return "pose";
+    case PacketFormat::kClock:
+      return "clock";
     case PacketFormat::kAuto:
       break;
   }
@@ -68,12 +89,12 @@ StreamParser::Step StreamParser::step(double host_time_s, const Sink& sink) {
   if (size_ == 0) return Step::kNeedMore;
   if (format_ != PacketFormat::kPaper) {
     bool framed = false;
-    const Step s = try_extended(host_time_s, sink, &framed);
+    const Step s = try_sequenced(host_time_s, sink, &framed);
     if (s != Step::kSkipByte) return s;
-    // A CRC-valid extended packet with bad content was consumed whole; nothing else to try here.
+    // A CRC-valid packet with bad content was consumed whole; nothing else to try here.
     if (framed) return Step::kSkipByte;
   }
-  if (format_ != PacketFormat::kExtended) {
+  if (format_ == PacketFormat::kAuto || format_ == PacketFormat::kPaper) {
     const Step s = try_paper(host_time_s, sink);
     if (s != Step::kSkipByte) return s;
   }
@@ -82,30 +103,66 @@ StreamParser::Step StreamParser::step(double host_time_s, const Sink& sink) {
   return Step::kSkipByte;
 }
 
-// *framed is set when a CRC-valid packet was consumed although rejected (bad content).
-StreamParser::Step StreamParser::try_extended(double host_time_s, const Sink& sink, bool* framed) {
-  const uint8_t prefix[3] = {fw::kExtendedSync[0], fw::kExtendedSync[1], fw::kExtendedVersion};
-  for (std::size_t i = 0; i < 3 && i < size_; ++i) {
-    if (buffer_[i] != prefix[i]) return Step::kSkipByte;
+bool StreamParser::accepts(PacketFormat f) const {
+  if (format_ == PacketFormat::kAuto) return f != PacketFormat::kAuto;
+  if (f == PacketFormat::kClock) return format_ != PacketFormat::kPaper;
+  return f == format_;
+}
+
+// The sequenced formats (extended, pose, clock) share the sync bytes and the CRC; the version byte
+// after the sync tells them apart. *framed is set when a CRC-valid packet was consumed although
+// rejected (bad content).
+StreamParser::Step StreamParser::try_sequenced(double host_time_s, const Sink& sink, bool* framed) {
+  for (std::size_t i = 0; i < 2; ++i) {
+    if (i >= size_) return Step::kNeedMore;
+    if (buffer_[i] != fw::kExtendedSync[i]) return Step::kSkipByte;
   }
-  if (size_ < fw::kExtendedPacketBytes) return Step::kNeedMore;
-  fw::PacketData d{};
-  if (!fw::decode_extended(buffer_.data(), &d)) {
+  if (size_ < 3) return Step::kNeedMore;
+  PacketFormat f = PacketFormat::kAuto;
+  switch (buffer_[2]) {
+    case fw::kExtendedVersion:
+      f = PacketFormat::kExtended;
+      break;
+    case fw::kPoseVersion:
+      f = PacketFormat::kPose;
+      break;
+    case fw::kClockVersion:
+      f = PacketFormat::kClock;
+      break;
+    default:
+      return Step::kSkipByte;
+  }
+  if (!accepts(f)) return Step::kSkipByte;
+  const std::size_t n = packet_wire_bytes(f);
+  if (size_ < n) return Step::kNeedMore;
+  ParsedPacket p{fw::PacketData{}, f, host_time_s};
+  const bool ok = f == PacketFormat::kExtended ? fw::decode_extended(buffer_.data(), &p.data)
+                  : f == PacketFormat::kPose   ? fw::decode_pose(buffer_.data(), &p.data)
+                                               : fw::decode_clock(buffer_.data(), &p.clock);
+  if (!ok) {
     ++counters_.rejected;
     ++counters_.rejected_crc;
     return Step::kSkipByte;
   }
-  if (!plausible(d) || !sequence_ok(d.seq)) {
+  if (f == PacketFormat::kClock) {
+    p.data.seq = p.clock.seq;
+    p.data.device_time_us = p.clock.device_time_us;
+  }
+  if ((f != PacketFormat::kClock && !plausible(p.data)) || !sequence_ok(p.data.seq)) {
     ++counters_.rejected;
-    counters_.resync_bytes += fw::kExtendedPacketBytes;
-    consume(fw::kExtendedPacketBytes);
+    counters_.resync_bytes += n;
+    consume(n);
     *framed = true;
     return Step::kSkipByte;
   }
-  ++counters_.good;
-  ++counters_.good_extended;
-  sink(ParsedPacket{d, PacketFormat::kExtended, host_time_s});
-  consume(fw::kExtendedPacketBytes);
+  if (f == PacketFormat::kClock) {
+    ++counters_.good_clock;
+  } else {
+    ++counters_.good;
+    ++(f == PacketFormat::kExtended ? counters_.good_extended : counters_.good_pose);
+  }
+  sink(p);
+  consume(n);
   return Step::kAccepted;
 }
 
@@ -125,6 +182,12 @@ StreamParser::Step StreamParser::try_paper(double host_time_s, const Sink& sink)
 }
 
 bool StreamParser::plausible(const fw::PacketData& d) {
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(d.t_mm[i]) || !std::isfinite(d.rate_rad_s[i])) {
+      ++counters_.rejected_implausible;
+      return false;
+    }
+  }
   double norm2 = 0.0;
   for (float c : d.q_wxyz) {
     if (!std::isfinite(c)) {

@@ -28,6 +28,14 @@ struct ResponseWire {
   uint32_t packet_count;
   uint64_t server_time_us;
 };
+struct ResponseV2Wire {
+  ResponseWire v1;
+  float t_mm[3];
+  float rate_rad_s[3];
+  uint32_t scan0_device_time_us;
+  uint32_t reserved;
+  uint64_t scan0_server_time_us;
+};
 #pragma pack(pop)
 static_assert(sizeof(RequestWire) == kRequestBytes);
 static_assert(offsetof(RequestWire, version) == request_offset::kVersion);
@@ -46,6 +54,12 @@ static_assert(offsetof(ResponseWire, age_us) == response_offset::kAge);
 static_assert(offsetof(ResponseWire, device_time_us) == response_offset::kDeviceTime);
 static_assert(offsetof(ResponseWire, packet_count) == response_offset::kPacketCount);
 static_assert(offsetof(ResponseWire, server_time_us) == response_offset::kServerTime);
+static_assert(sizeof(ResponseV2Wire) == kResponseV2Bytes);
+static_assert(offsetof(ResponseV2Wire, t_mm) == response_offset::kTranslation);
+static_assert(offsetof(ResponseV2Wire, rate_rad_s) == response_offset::kRate);
+static_assert(offsetof(ResponseV2Wire, scan0_device_time_us) == response_offset::kScan0Device);
+static_assert(offsetof(ResponseV2Wire, reserved) == response_offset::kReserved);
+static_assert(offsetof(ResponseV2Wire, scan0_server_time_us) == response_offset::kScan0Server);
 static_assert(sizeof(StatsCounters) == 8 * kStatsCounterCount);
 
 // Little-endian field access, independent of host order and alignment.
@@ -115,7 +129,7 @@ DecodeResult decode_request(const uint8_t in[kRequestBytes], Request* r) {
   r->version = in[request_offset::kVersion];
   r->type = static_cast<RequestType>(in[request_offset::kType]);
   if (get<uint32_t>(in + request_offset::kMagic) != kRequestMagic) return DecodeResult::kBadMagic;
-  if (r->version != kVersion) return DecodeResult::kBadVersion;
+  if (r->version != kVersion && r->version != kVersion2) return DecodeResult::kBadVersion;
   const uint8_t type = in[request_offset::kType];
   const bool known = type == static_cast<uint8_t>(RequestType::kOrientation) ||
                      type == static_cast<uint8_t>(RequestType::kStats);
@@ -151,7 +165,42 @@ bool decode_response(const uint8_t in[kResponseBytes], Response* r) {
   r->device_time_us = get<uint32_t>(in + response_offset::kDeviceTime);
   r->packet_count = get<uint32_t>(in + response_offset::kPacketCount);
   r->server_time_us = get<uint64_t>(in + response_offset::kServerTime);
-  return get<uint32_t>(in + response_offset::kMagic) == kResponseMagic && r->version == kVersion;
+  return get<uint32_t>(in + response_offset::kMagic) == kResponseMagic &&
+         (r->version == kVersion || r->version == kVersion2);
+}
+
+void encode_response_v2(const Response& r, uint8_t out[kResponseV2Bytes]) {
+  encode_response(r, out);
+  for (int i = 0; i < 3; ++i) {
+    put_f32(out + response_offset::kTranslation + 4L * i, r.t_mm[i]);
+    put_f32(out + response_offset::kRate + 4L * i, r.rate_rad_s[i]);
+  }
+  put<uint32_t>(out + response_offset::kScan0Device, r.scan0_device_time_us);
+  put<uint32_t>(out + response_offset::kReserved, 0);
+  put<uint64_t>(out + response_offset::kScan0Server, r.scan0_server_time_us);
+}
+
+namespace {
+bool is_orientation_status(ResponseStatus s) {
+  return s == ResponseStatus::kOk || s == ResponseStatus::kStale || s == ResponseStatus::kNoData;
+}
+}  // namespace
+
+std::size_t response_bytes(const Response& h) {
+  if (h.status == ResponseStatus::kStatsOk) return kStatsResponseBytes;
+  if (h.version == kVersion2 && is_orientation_status(h.status)) return kResponseV2Bytes;
+  return kResponseBytes;
+}
+
+bool decode_response_v2(const uint8_t in[kResponseV2Bytes], Response* r) {
+  if (!decode_response(in, r) || response_bytes(*r) != kResponseV2Bytes) return false;
+  for (int i = 0; i < 3; ++i) {
+    r->t_mm[i] = get_f32(in + response_offset::kTranslation + 4L * i);
+    r->rate_rad_s[i] = get_f32(in + response_offset::kRate + 4L * i);
+  }
+  r->scan0_device_time_us = get<uint32_t>(in + response_offset::kScan0Device);
+  r->scan0_server_time_us = get<uint64_t>(in + response_offset::kScan0Server);
+  return true;
 }
 
 void encode_stats(const StatsCounters& s, uint8_t out[8 * kStatsCounterCount]) {
@@ -203,6 +252,32 @@ Response orientation_response(uint32_t request_id, const Snapshot& snap, uint64_
   return r;
 }
 
+Response orientation_response_v2(uint32_t request_id, const Snapshot& snap, double now_s,
+                                 uint64_t server_time_us) {
+  Response r = orientation_response(request_id, snap, server_time_us);
+  r.version = kVersion2;
+  if (snap.status != EstimateStatus::kNoData && snap.estimate.has_pose()) {
+    const firmware::PacketData& d = snap.estimate.data;
+    r.flags = static_cast<uint8_t>(r.flags | kFlagPose | kFlagRate);
+    std::memcpy(r.rate_rad_s, d.rate_rad_s, sizeof r.rate_rad_s);
+    if ((d.pose_flags & firmware::kPoseFlagTranslationValid) != 0) {
+      r.flags = static_cast<uint8_t>(r.flags | kFlagTranslation);
+      std::memcpy(r.t_mm, d.t_mm, sizeof r.t_mm);
+    }
+  }
+  if (snap.clock.host_scan0_valid) {
+    // server_time_us + (scan 0 − now) on the caller's clock, rounded to µs; invalid before the
+    // server clock's own zero.
+    const double us = static_cast<double>(server_time_us) + (snap.clock.host_scan0_s - now_s) * 1e6;
+    if (std::isfinite(us) && us >= 0.0 && us < 1.8e19) {  // below 2^64
+      r.flags = static_cast<uint8_t>(r.flags | kFlagScan0);
+      r.scan0_device_time_us = snap.clock.scan0_device_time_us;
+      r.scan0_server_time_us = static_cast<uint64_t>(std::floor(us + 0.5));
+    }
+  }
+  return r;
+}
+
 Answer answer(const uint8_t request[kRequestBytes], const EstimateStore& store, double now_s,
               uint64_t server_time_us, const StatsCounters& stats, uint8_t out[kMaxResponseBytes]) {
   Request req;
@@ -212,14 +287,24 @@ Answer answer(const uint8_t request[kRequestBytes], const EstimateStore& store, 
   r.server_time_us = server_time_us;
   Answer a;
   a.bytes = kResponseBytes;
+  if (d == DecodeResult::kOk && req.type == RequestType::kOrientation && req.version == kVersion2) {
+    r = orientation_response_v2(req.request_id, store.snapshot(now_s), now_s, server_time_us);
+    encode_response_v2(r, out);
+    a.bytes = kResponseV2Bytes;
+    a.status = r.status;
+    return a;
+  }
   if (d == DecodeResult::kOk && req.type == RequestType::kOrientation) {
     r = orientation_response(req.request_id, store.snapshot(now_s), server_time_us);
   } else if (d == DecodeResult::kOk) {
+    r.version = req.version;  // a stats reply has the same layout in both versions
     r.type = static_cast<uint8_t>(RequestType::kStats);
     r.status = ResponseStatus::kStatsOk;
     encode_stats(stats, out + response_offset::kStats);
     a.bytes = kStatsResponseBytes;
   } else {
+    // BAD_REQUEST echoes the (known) version; BAD_VERSION and BAD_MAGIC answer in version 1.
+    if (d == DecodeResult::kBadRequest) r.version = req.version;
     r.type = d == DecodeResult::kBadMagic ? 0 : static_cast<uint8_t>(req.type);
     r.status = d == DecodeResult::kBadMagic     ? ResponseStatus::kBadMagic
                : d == DecodeResult::kBadVersion ? ResponseStatus::kBadVersion

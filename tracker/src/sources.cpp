@@ -110,10 +110,15 @@ class ReplaySource : public Source {
     std::ifstream in(s.path, std::ios::binary);
     if (!in) throw bad_input("--replay: cannot read '" + s.path + "'");
     bytes_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    const bool ext = s.format == PacketFormat::kExtended ||
-                     (s.format == PacketFormat::kAuto && bytes_.size() >= 2 && bytes_[0] == 0xA5 &&
-                      bytes_[1] == 0x5A);
-    chunk_ = ext ? firmware::kExtendedPacketBytes : firmware::kPaperPacketBytes;
+    // Chunks of one packet of the stream's format: the selected one, or with auto the first
+    // packet's (a sequenced stream starts with the sync bytes and its version byte).
+    PacketFormat f = s.format;
+    if (f == PacketFormat::kAuto) {
+      f = PacketFormat::kPaper;
+      if (bytes_.size() >= 3 && bytes_[0] == 0xA5 && bytes_[1] == 0x5A)
+        f = bytes_[2] == firmware::kPoseVersion ? PacketFormat::kPose : PacketFormat::kExtended;
+    }
+    chunk_ = packet_wire_bytes(f);
     if (!(s.replay_rate_hz > 0.0)) throw bad_input("replay: replay_rate_hz must be > 0");
     if (s.fast) core_.ingest(bytes_.data(), bytes_.size());
   }

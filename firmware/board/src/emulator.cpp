@@ -14,11 +14,20 @@ firmware::Vec3 fv(const Eigen::Vector3d& v) { return {float(v(0)), float(v(1)), 
 PacketFormat parse_packet_format(const std::string& text) {
   if (text == "paper") return PacketFormat::kPaper;
   if (text == "extended") return PacketFormat::kExtended;
-  throw bad_input("--packet: '" + text + "' is not one of paper, extended");
+  if (text == "pose") return PacketFormat::kPose;
+  throw bad_input("--packet: '" + text + "' is not one of paper, extended, pose");
 }
 
 std::size_t packet_bytes(PacketFormat f) {
-  return f == PacketFormat::kPaper ? firmware::kPaperPacketBytes : firmware::kExtendedPacketBytes;
+  switch (f) {
+    case PacketFormat::kPaper:
+      return firmware::kPaperPacketBytes;
+    case PacketFormat::kExtended:
+      return firmware::kExtendedPacketBytes;
+    case PacketFormat::kPose:
+      break;
+  }
+  return firmware::kPosePacketBytes;
 }
 
 DeviceConfig DeviceConfig::defaults(Imperfections imp, std::uint64_t seed) {
@@ -46,11 +55,19 @@ DeviceEmulator::DeviceEmulator(const DeviceConfig& config, const phantoms::Traje
   firmware::filter_init(&state_, config_.filter);
 }
 
-double DeviceEmulator::sample_time(std::uint64_t k) const {
+double DeviceEmulator::clock_factor() const {
   const Mechanics& m = config_.board.mech;
-  const double rate_hz =
-      config_.board.sample_rate_hz * (1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0));
+  return 1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0);
+}
+
+double DeviceEmulator::sample_time(std::uint64_t k) const {
+  const double rate_hz = config_.board.sample_rate_hz * clock_factor();
   return double(k) / rate_hz - config_.pre_roll_s;
+}
+
+std::uint32_t DeviceEmulator::device_time_us_at(double scan_time_s) const {
+  const double us = (scan_time_s + config_.pre_roll_s) * clock_factor() * 1e6;
+  return std::uint32_t(std::uint64_t(std::llround(std::max(0.0, us))) & 0xFFFFFFFFu);
 }
 
 double DeviceEmulator::next_sample_time_s() const { return sample_time(k_); }
@@ -75,22 +92,52 @@ EmittedPacket DeviceEmulator::next() {
   const double dt_s = sample_time(k_ + 1) - p.sample_time_s;
   const World& w = *world_;
   const BoardSample s = board_.sample([&w](double t) { return w.at(t); }, p.sample_time_s, dt_s);
-  firmware::filter_update_vectors(&state_, config_.filter, vectors(s));
+  const firmware::SensorVectors v = vectors(s);
+  firmware::filter_update_vectors(&state_, config_.filter, v);
   const firmware::Quat q = state_.q_scanner_from_device;
   p.data = {
       {q.w, q.x, q.y, q.z},
       {},
-      std::uint16_t(k_ & 0xFFFF),
+      seq_,
       std::uint32_t(std::uint64_t(std::llround(double(k_) * 1e6 / config_.board.sample_rate_hz)) &
                     0xFFFFFFFFu)};
+  ++seq_;
   for (int i = 0; i < 9; ++i) p.data.raw[i] = s.counts.raw[i];
-  p.size = config_.packet == PacketFormat::kPaper
-               ? firmware::encode_paper(p.data, p.bytes.data())
-               : firmware::encode_extended(p.data, p.bytes.data());
-  const Mechanics& m = config_.board.mech;
-  const double baud = config_.baud * (1.0 + (m.clock_error ? m.clock_error_ppm * 1e-6 : 0.0));
+  switch (config_.packet) {
+    case PacketFormat::kPaper:
+      p.size = firmware::encode_paper(p.data, p.bytes.data());
+      break;
+    case PacketFormat::kExtended:
+      p.size = firmware::encode_extended(p.data, p.bytes.data());
+      break;
+    case PacketFormat::kPose: {
+      // Rotation-only: no translation (flag clear); the rate is the bias-corrected gyro, rotated
+      // into the scanner frame by the new estimate.
+      const firmware::Vec3 rate = firmware::rotate(
+          q, firmware::sub(v.gyro_rad_s, firmware::total_bias(state_, config_.filter)));
+      p.data.rate_rad_s[0] = rate.x;
+      p.data.rate_rad_s[1] = rate.y;
+      p.data.rate_rad_s[2] = rate.z;
+      p.size = firmware::encode_pose(p.data, p.bytes.data());
+      break;
+    }
+  }
+  const double baud = config_.baud * clock_factor();
   const double start = std::max(p.sample_time_s + config_.filter_time_s, uart_free_s_);
   uart_free_s_ = start + double(p.size) * 10.0 / baud;
+  // Pose mode: a clock packet once per second of samples (from sample 0 on), right behind the
+  // estimate; its device time is the moment its own first byte goes out.
+  const auto per_second = std::uint64_t(std::llround(config_.board.sample_rate_hz));
+  if (config_.packet == PacketFormat::kPose && per_second > 0 && k_ % per_second == 0) {
+    p.has_clock = true;
+    p.clock.seq = seq_++;
+    p.clock.device_time_us = device_time_us_at(uart_free_s_);
+    p.clock.scan0_device_time_us = scan0_device_time_us();
+    p.clock.flags = firmware::kClockFlagScan0Valid;
+    const std::size_t n = firmware::encode_clock(p.clock, p.bytes.data() + p.size);
+    p.size += n;
+    uart_free_s_ += double(n) * 10.0 / baud;
+  }
   p.send_end_time_s = uart_free_s_;
   p.true_q_scanner_from_device = w.true_scanner_from_device(p.sample_time_s);
   p.gyro_bias_true_rad_s = board_.last_gyro_bias_rad_s();

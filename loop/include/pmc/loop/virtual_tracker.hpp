@@ -23,7 +23,7 @@ namespace pmc::loop {
 struct WirePacket {
   double t_sample_s = 0;  // scan time of the sensor sample the estimate is based on
   double t_sent_s = 0;    // scan time the packet's last byte left the UART
-  std::array<uint8_t, 64> bytes{};
+  std::array<uint8_t, 2 * firmware::kMaxPacketBytes> bytes{};  // a pose packet + a clock packet
   std::size_t n_bytes = 0;
   std::array<float, 4> q_wxyz{1, 0, 0, 0};  // the q̂ encoded in bytes (for the sent-packet record)
 };

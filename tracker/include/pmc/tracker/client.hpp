@@ -24,13 +24,17 @@ class QueryClient {
 
   // One orientation query answered within timeout_s (connecting first if needed). nullopt when the
   // deadline passes or the link fails; the connection is then dropped and the next call reconnects.
-  std::optional<protocol::Response> query(double timeout_s);
-  std::optional<protocol::StatsCounters> stats(double timeout_s);
+  // version: protocol::kVersion (48-byte reply) or kVersion2 (88 bytes: translation, rate and the
+  // scan-time epoch decoded into the Response too).
+  std::optional<protocol::Response> query(double timeout_s, uint8_t version = protocol::kVersion);
+  std::optional<protocol::StatsCounters> stats(double timeout_s,
+                                               uint8_t version = protocol::kVersion);
 
   // Split form, for a loop that sends at one moment and collects at another. send_query() returns
   // the request id (nullopt if not connected or the send failed); receive() waits until the reply
-  // with that id arrives or timeout_s passes, discarding replies to older requests.
-  std::optional<uint32_t> send_query();
+  // with that id arrives or timeout_s passes, discarding replies to older requests (of either
+  // version: each reply's size follows from its header).
+  std::optional<uint32_t> send_query(uint8_t version = protocol::kVersion);
   std::optional<protocol::Response> receive(uint32_t request_id, double timeout_s);
 
   // Reply bytes received and not yet read (FIONREAD); 0 when not connected. Lets a loop check that
@@ -40,7 +44,7 @@ class QueryClient {
   uint64_t connects() const { return connects_; }  // successful connects so far (reconnects + 1)
 
  private:
-  bool send_request(protocol::RequestType type, uint32_t id);
+  bool send_request(protocol::RequestType type, uint32_t id, uint8_t version);
   bool read_exact(uint8_t* out, std::size_t n, double deadline_s);
 
   Endpoint server_;

@@ -20,9 +20,10 @@
 
 namespace pmc::board {
 
-enum class PacketFormat { kPaper, kExtended };
-PacketFormat parse_packet_format(const std::string& text);  // "paper" | "extended"
-std::size_t packet_bytes(PacketFormat f);
+// kPose: pose packets (rotation-only: translation 0, its flag clear) and a clock packet at 1 Hz.
+enum class PacketFormat { kPaper, kExtended, kPose };
+PacketFormat parse_packet_format(const std::string& text);  // "paper" | "extended" | "pose"
+std::size_t packet_bytes(PacketFormat f);  // one estimate packet (clock packets not included)
 
 struct DeviceConfig {
   BoardConfig board = make_board_config(Imperfections::kAll);
@@ -42,10 +43,13 @@ struct DeviceConfig {
 struct EmittedPacket {
   std::uint64_t index = 0;      // sample number since power-up
   double sample_time_s = 0;     // scan time the sensors sampled (true clock)
-  double send_end_time_s = 0;   // scan time its last byte leaves the UART
-  firmware::PacketData data{};  // what was encoded (est q, raw counts, seq, device time)
-  std::array<std::uint8_t, firmware::kMaxPacketBytes> bytes{};
+  double send_end_time_s = 0;   // scan time the last byte of `bytes` leaves the UART
+  firmware::PacketData data{};  // what was encoded (est q, raw counts or pose, seq, device time)
+  // The estimate packet, then (pose format, once per second of samples) the clock packet.
+  std::array<std::uint8_t, firmware::kMaxPacketBytes + firmware::kClockPacketBytes> bytes{};
   std::size_t size = 0;
+  bool has_clock = false;
+  firmware::ClockData clock{};                                                     // with has_clock
   Eigen::Quaterniond true_q_scanner_from_device = Eigen::Quaterniond::Identity();  // A(t)·B
   Eigen::Vector3d gyro_bias_true_rad_s = Eigen::Vector3d::Zero();  // in the gyro frame
   Eigen::Vector3d gyro_bias_est_rad_s = Eigen::Vector3d::Zero();
@@ -58,6 +62,11 @@ class DeviceEmulator {
                  const phantoms::ScannerGeometry& scanner);
   EmittedPacket next();
   double next_sample_time_s() const;
+  // The device clock (µs since power-up, wrapping at 2³²) at a scan time on the true clock. It runs
+  // at the board's clock error like the sample clock: device time of sample k = k·1e6/f_nominal.
+  std::uint32_t device_time_us_at(double scan_time_s) const;
+  // The device time of scan time 0 (the end of the pre-roll), as the clock packet sends it.
+  std::uint32_t scan0_device_time_us() const { return device_time_us_at(0.0); }
   const DeviceConfig& config() const { return config_; }
   const DeviceCalibration& calibration() const { return calibration_; }
   const firmware::FilterState& filter_state() const { return state_; }
@@ -66,6 +75,7 @@ class DeviceEmulator {
 
  private:
   double sample_time(std::uint64_t k) const;
+  double clock_factor() const;  // device clock rate / true rate (1 + clock error)
   firmware::SensorVectors vectors(const BoardSample& s) const;
 
   DeviceConfig config_;
@@ -76,6 +86,7 @@ class DeviceEmulator {
   VirtualBoard board_;
   firmware::FilterState state_{};
   std::uint64_t k_ = 0;
+  std::uint16_t seq_ = 0;  // one counter for every sequenced packet (estimates and clock)
   double uart_free_s_ = -1e300;
 };
 
