@@ -59,6 +59,51 @@ inline MadePacket make_packet(std::mt19937& rng, bool extended, uint16_t seq) {
   }
 }
 
+// A pose packet (random q, translation, rate and flags) whose only framing bytes are its own.
+inline MadePacket make_pose_packet(std::mt19937& rng, uint16_t seq) {
+  std::normal_distribution<float> n(0.0f, 10.0f);
+  for (;;) {
+    MadePacket m{random_packet_data(rng, seq), {}};
+    for (auto& r : m.data.raw) r = 0;  // not carried by the pose format
+    for (int i = 0; i < 3; ++i) {
+      m.data.t_mm[i] = n(rng);
+      m.data.rate_rad_s[i] = n(rng) * 0.01f;
+    }
+    m.data.pose_flags = static_cast<uint8_t>(rng() & 1u);
+    uint8_t buf[firmware::kPosePacketBytes];
+    firmware::encode_pose(m.data, buf);
+    if (!clean(buf, sizeof buf, 5, sizeof buf)) continue;
+    m.bytes.assign(buf, buf + sizeof buf);
+    return m;
+  }
+}
+
+struct MadeClock {
+  firmware::ClockData data;
+  std::vector<uint8_t> bytes;
+};
+
+// A clock packet whose only framing bytes are its own.
+inline MadeClock make_clock_packet(std::mt19937& rng, uint16_t seq) {
+  for (;;) {
+    MadeClock m{firmware::ClockData{seq, static_cast<uint32_t>(rng()), static_cast<uint32_t>(rng()),
+                                    static_cast<uint8_t>(rng() & 1u)},
+                {}};
+    uint8_t buf[firmware::kClockPacketBytes];
+    firmware::encode_clock(m.data, buf);
+    if (!clean(buf, sizeof buf, 5, sizeof buf)) continue;
+    m.bytes.assign(buf, buf + sizeof buf);
+    return m;
+  }
+}
+
+inline bool same_pose(const firmware::PacketData& a, const firmware::PacketData& b) {
+  return std::memcmp(a.q_wxyz, b.q_wxyz, sizeof a.q_wxyz) == 0 &&
+         std::memcmp(a.t_mm, b.t_mm, sizeof a.t_mm) == 0 &&
+         std::memcmp(a.rate_rad_s, b.rate_rad_s, sizeof a.rate_rad_s) == 0 &&
+         a.pose_flags == b.pose_flags && a.seq == b.seq && a.device_time_us == b.device_time_us;
+}
+
 inline std::vector<uint8_t> clean_garbage(std::mt19937& rng, std::size_t n) {
   std::vector<uint8_t> g;
   while (g.size() < n) {

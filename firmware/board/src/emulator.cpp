@@ -15,7 +15,8 @@ PacketFormat parse_packet_format(const std::string& text) {
   if (text == "paper") return PacketFormat::kPaper;
   if (text == "extended") return PacketFormat::kExtended;
   if (text == "pose") return PacketFormat::kPose;
-  throw bad_input("--packet: '" + text + "' is not one of paper, extended, pose");
+  throw bad_input("--packet: '" + text +
+                  "' is not a packet format (expected paper, extended or pose)");
 }
 
 std::size_t packet_bytes(PacketFormat f) {
