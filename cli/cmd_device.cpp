@@ -4,6 +4,7 @@
 #include "command.hpp"
 #include "pmc/board/device_run.hpp"
 #include "pmc/core/error.hpp"
+#include "tracker_kind_args.hpp"
 
 namespace {
 
@@ -15,7 +16,8 @@ constexpr const char* kUsage =
     "all|calibratable|none]\n"
     "                     [--scan-tr-ms TR --scan-s S] [--seed N] [--log FILE.csv] [--pre-roll-s "
     "5]\n"
-    "                     [--calibration FILE]\n"
+    "                     [--calibration FILE] [--kind vectorient|optical|navigator [--rate-hz X\n"
+    "                     | --interval-s S] [--latency-ms X] [--noise-mm X] [--noise-deg X]]\n"
     "Runs the device firmware on the virtual board along a motion (a scenario name, 'calibration' "
     "for a\n"
     "tumble, or a motion CSV) after a pre-roll held still, one packet per 300 Hz sample. pty and "
@@ -30,7 +32,7 @@ constexpr const char* kUsage =
     "at 1 Hz\n"
     "(docs/packets.md).\n"
     "Default: --motion stationary --duration-s 30 --packet paper --imperfections all (needs one "
-    "output).";
+    "output).\n";
 
 int run_device_cmd(pmc::cli::Args& a) {
   pmc::board::DeviceRunOptions o;
@@ -51,6 +53,9 @@ int run_device_cmd(pmc::cli::Args& a) {
   o.seed = std::uint64_t(seed);
   o.log = a.get_or("--log", "");
   o.calibration = a.get_or("--calibration", "");
+  o.kind = pmc::cli::read_tracker_kind(a);
+  // A pose kind sends pose packets: that is its default format.
+  if (o.kind.pose_kind() && !a.get("--packet")) o.packet = pmc::board::PacketFormat::kPose;
   a.finish();
   if (!o.pty_link.empty() && !o.use_pty) throw pmc::bad_input("--pty-link needs --pty");
   const auto s = pmc::board::run_device(o, std::cout);
@@ -62,4 +67,6 @@ int run_device_cmd(pmc::cli::Args& a) {
 }  // namespace
 
 PMC_REGISTER_COMMAND("device", "emulate the orientation device (firmware on the virtual board)",
-                     kUsage, {"--pty", "--realtime"}, run_device_cmd);
+                     std::string(kUsage) + pmc::cli::tracker_kind_usage() +
+                         "          A pose kind sends --packet pose (its default).",
+                     {"--pty", "--realtime"}, run_device_cmd);

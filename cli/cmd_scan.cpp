@@ -17,6 +17,7 @@
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/fft_table.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
+#include "tracker_kind_args.hpp"
 
 namespace {
 
@@ -36,8 +37,8 @@ const char* kUsage =
     "Closed loop: --correction tracker [--clock virtual|realtime] [--tracker ADDR:PORT]\n"
     "          [--epoch-unix-s T] [--imperfections all|calibratable|none] [--miss-policy "
     "hold|reference|abort]\n"
-    "          [--query-offset-ms X] [--log SCANLOG.csv]. virtual (default) runs device, link, "
-    "tracker parser,\n"
+    "          [--query-offset-ms X] [--log SCANLOG.csv] [--kind K ...]. virtual (default) runs "
+    "device, link, tracker parser,\n"
     "          store and protocol on the scan's clock in-process; realtime queries a running "
     "`pmcsim tracker`\n"
     "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... "
@@ -120,6 +121,7 @@ ScanArgs parse(pmc::cli::Args& args) {
   req.imperfections = args.get_or("--imperfections", "all");
   req.miss_policy = args.get_or("--miss-policy", "hold");
   req.query_offset_ms = args.get_double("--query-offset-ms", 0);
+  req.kind = pmc::cli::read_tracker_kind(args);
   a.log = args.get_or("--log", "");
   a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");
@@ -252,4 +254,7 @@ int run_scan(pmc::cli::Args& cli_args) {
 }  // namespace
 
 PMC_REGISTER_COMMAND("scan", "simulate a 3D GRE scan of a moving phantom -> ISMRMRD raw data",
-                     kUsage, {}, run_scan);
+                     std::string(kUsage) + "\n" + pmc::cli::tracker_kind_usage() +
+                         "          With --correction tracker (virtual clock); optical and "
+                         "navigator allow --dof 6.",
+                     {}, run_scan);

@@ -24,6 +24,10 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   if (req.correction != "tracker") {
     if (req.clock == "realtime")
       throw bad_input("scan: --clock realtime needs --correction tracker");
+    if (req.kind.pose_kind())
+      throw bad_input(std::string("scan: --kind ") + board::tracker_kind_name(req.kind.kind) +
+                      " needs --correction tracker");
+    req.kind.check();
     c.scanner = scanner;
     c.source = seqsim::make_orientation_source(req.correction, motion,
                                                seqsim::tr_timing(protocol, 0).t_echo_s);
@@ -33,6 +37,11 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   if (req.clock == "realtime") {
     if (req.tracker_endpoint.empty())
       throw bad_input("scan: --clock realtime needs --tracker ADDR:PORT");
+    if (req.kind.pose_kind())
+      throw bad_input(
+          "scan: --kind is the virtual loop's device; with --clock realtime the tracker's device "
+          "is whatever `pmcsim device --kind` runs");
+    req.kind.check();
     loop::RealtimeSettings s;
     s.policy = policy;
     s.query_offset_ms = req.query_offset_ms;
@@ -52,6 +61,11 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   cfg.tracker.policy = policy;
   cfg.tracker.query_offset_ms = req.query_offset_ms;
   cfg.tracker.seed = req.seed;
+  cfg.kind = req.kind.kind;
+  if (req.kind.pose_kind())
+    cfg.pose = req.kind.pose_config(req.seed, cfg.device.pre_roll_s);
+  else
+    req.kind.check();
   c.scanner = board::scanner_for_board(scanner, cfg.device.board.mech);
   auto src = loop::make_virtual_tracker(protocol, motion, c.scanner, cfg);
   c.virtual_tracker = src.get();

@@ -22,6 +22,7 @@ struct SourceRequest {
   double query_offset_ms = 0;
   std::uint64_t seed = 1;
   const std::atomic<bool>* cancel = nullptr;  // realtime: stops the TR loop (SIGINT)
+  board::TrackerKindOptions kind;             // virtual: the device's kind and its flags
 };
 
 struct SourceChoice {

@@ -11,9 +11,15 @@ std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protoco
   const double tr_s = protocol.tr_ms * 1e-3;
   config.device.scan = board::ScanActivity{tr_s, 0.0, protocol.scan_duration_s()};
   config.tracker.tr_s = tr_s;
-  auto emulator = std::make_shared<board::DeviceEmulator>(config.device, motion, scanner);
-  PacketProducer producer = [emulator]() {
-    const board::EmittedPacket e = emulator->next();
+  std::shared_ptr<board::PacketSource> device;
+  if (config.kind == board::TrackerKind::kVectorient) {
+    device = std::make_shared<board::DeviceEmulator>(config.device, motion, scanner);
+  } else {
+    device = std::make_shared<board::PoseTracker>(config.pose, motion);
+    config.tracker.six_dof = true;
+  }
+  PacketProducer producer = [device]() {
+    const board::EmittedPacket e = device->next();
     WirePacket w;
     w.t_sample_s = e.sample_time_s;
     w.t_sent_s = e.send_end_time_s;

@@ -153,13 +153,13 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
   ingest_until(t_server);
   uint8_t request[proto::kRequestBytes];
   proto::encode_request(
-      proto::Request{proto::kVersion, proto::RequestType::kOrientation, ++request_id_}, request);
+      proto::Request{proto::kVersion2, proto::RequestType::kOrientation, ++request_id_}, request);
   uint8_t out[proto::kMaxResponseBytes];
   const auto answer =
       proto::answer(request, store_, t_server, uint64_t(std::llround(t_server * 1e6 + 1e9)),
                     proto::StatsCounters{}, out);
   proto::Response resp;
-  if (answer.bytes != proto::kResponseBytes || !proto::decode_response(out, &resp) ||
+  if (answer.bytes != proto::kResponseV2Bytes || !proto::decode_response_v2(out, &resp) ||
       resp.request_id != request_id_)
     throw internal_error("virtual tracker: the query protocol returned an invalid reply");
   Reply r;
@@ -168,6 +168,8 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
              : resp.status == proto::ResponseStatus::kStale ? tracker::EstimateStatus::kStale
                                                             : tracker::EstimateStatus::kNoData;
   r.q_wxyz = {resp.q_wxyz[0], resp.q_wxyz[1], resp.q_wxyz[2], resp.q_wxyz[3]};
+  r.translation = resp.translation_valid();
+  r.t_mm = Eigen::Vector3f(resp.t_mm[0], resp.t_mm[1], resp.t_mm[2]).cast<double>();
   if (r.status != tracker::EstimateStatus::kNoData) {
     const std::uint64_t count = store_.packet_count();
     r.t_sample_s = count > count_offset_ && count - 1 - count_offset_ < sample_time_by_count_.size()
@@ -195,8 +197,17 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const seqsim::TrTiming& timing
     if (!have_reference_) {
       q_scanner_from_device_t0_ = to_quat(rec.q_wxyz);
       have_reference_ = true;
+      // t̂₀ from the same estimate as R̂(t₀).
+      have_t_reference_ = pending_reply_.translation;
+      t_t0_mm_ = pending_reply_.t_mm;
     }
     rec.g = (to_quat(rec.q_wxyz) * q_scanner_from_device_t0_.conjugate()).normalized();
+    // A reply without a translation holds Δ.
+    if (pending_reply_.translation && have_t_reference_) {
+      rec.translation = true;
+      rec.t_mm = pending_reply_.t_mm;
+      rec.shift_mm = rec.t_mm - rec.g.toRotationMatrix() * t_t0_mm_;
+    }
   } else if (!rec.miss) {
     rec.status = tracker::EstimateStatus::kNoData;
   } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {
@@ -204,6 +215,7 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const seqsim::TrTiming& timing
                           " missed its update (--miss-policy abort)");
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
+    rec.shift_mm = Eigen::Vector3d::Zero();
   }
   rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : kNaN;
   // A reply that missed its update is discarded (as the real-time loop does): the next query

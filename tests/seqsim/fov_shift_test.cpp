@@ -88,8 +88,8 @@ TEST(FovShift, TruthShiftIsTheReferenceObjectsDisplacement) {
   const phantoms::Pose p0 = motion.at(plan.lines.front().t_echo_s);
   for (const LinePlan& l : plan.lines) {
     const Eigen::Matrix3d& G = l.G;
-    const Eigen::Vector3d expected = (Eigen::Matrix3d::Identity() - G) * kPivot + l.pose.d_mm -
-                                     G * p0.d_mm;
+    const Eigen::Vector3d expected =
+        (Eigen::Matrix3d::Identity() - G) * kPivot + l.pose.d_mm - G * p0.d_mm;
     ASSERT_LE((l.fov_shift_mm - expected).norm(), 1e-12) << "line " << l.tr;
   }
   EXPECT_GT(plan.lines.back().fov_shift_mm.norm(), 2.0);

@@ -328,29 +328,47 @@ TEST(ClockEstimate, ReceiptMinusDeviceTimeSinceScan0MinusWireTime) {
   EXPECT_DOUBLE_EQ(host_scan0_estimate_s(3.0, 0x00000100u, 0xFFFFFF00u, 0), 3.0 - 512e-6);
 }
 
-TEST(ClockEstimate, StoreUsesTheNewestTimedPacket) {
+// The store times scan 0 from clock packets only (an estimate packet's device time is its sample's,
+// not its send time), with the device clock's rate fitted from the run's first clock packet to the
+// newest: a device clock 2000 ppm fast, read 1.2 s before scan time 0, is 2.4 ms off at rate 1 and
+// exact once a second clock packet gives the rate.
+TEST(ClockEstimate, StoreTimesScanZeroFromClockPacketsAndTheDeviceClocksRate) {
+  const double wire = 160.0 / 460800.0, host_scan0 = 49.0, ppm = 2000;
+  auto device_at = [&](double host_s) {  // the device clock, fast by ppm, 5 s at scan time 0
+    return std::uint32_t(std::llround(5e6 + (host_s - host_scan0) * (1 + ppm * 1e-6) * 1e6));
+  };
   EstimateStore store(0.05);
   fw::PacketData d = golden_pose_data();
-  d.device_time_us = 6000000u;
-  store.update(ParsedPacket{d, PacketFormat::kPose, 50.0});
+  d.device_time_us = device_at(47.5);
+  store.update(ParsedPacket{d, PacketFormat::kPose, 47.5});
   EXPECT_FALSE(store.clock().host_scan0_valid);  // no epoch known yet
-  ParsedPacket c{fw::PacketData{}, PacketFormat::kClock, 50.2};
-  c.clock = fw::ClockData{1, 6150000u, 5000000u, fw::kClockFlagScan0Valid};
+  ParsedPacket c{fw::PacketData{}, PacketFormat::kClock, 47.8 + wire};
+  c.clock = fw::ClockData{1, device_at(47.8), 5000000u, fw::kClockFlagScan0Valid};
   store.update(c);
   ASSERT_TRUE(store.clock().host_scan0_valid);
-  EXPECT_DOUBLE_EQ(store.clock().host_scan0_s, 50.2 - 1.15 - 160.0 / 460800.0);
-  d.device_time_us = 6400000u;
-  store.update(ParsedPacket{d, PacketFormat::kPose, 50.41});
-  EXPECT_DOUBLE_EQ(store.clock().host_scan0_s, 50.41 - 1.4 - 520.0 / 460800.0);
-  fw::PacketData e = d;
-  e.device_time_us = 6500000u;
-  store.update(ParsedPacket{e, PacketFormat::kExtended, 50.52});
-  EXPECT_DOUBLE_EQ(store.clock().host_scan0_s, 50.52 - 1.5 - 450.0 / 460800.0);
-  const double before_paper = store.clock().host_scan0_s;
-  store.update(ParsedPacket{e, PacketFormat::kPaper, 60.0});  // no device time: no new estimate
-  EXPECT_EQ(store.clock().host_scan0_s, before_paper);
+  EXPECT_EQ(store.clock().device_rate, 1.0);
+  const double at_rate_one = store.clock().host_scan0_s;
+  EXPECT_NEAR(at_rate_one, 47.8 + wire - wire - (double(device_at(47.8)) - 5e6) * 1e-6, 1e-9);
+  EXPECT_GT(std::abs(at_rate_one - host_scan0), 2e-3);
+  d.device_time_us = device_at(48.0);
+  store.update(ParsedPacket{d, PacketFormat::kPose, 48.0});  // an estimate: no new timing
+  EXPECT_EQ(store.clock().host_scan0_s, at_rate_one);
+  c.host_time_s = 48.8 + wire;
+  c.clock = fw::ClockData{3, device_at(48.8), 5000000u, fw::kClockFlagScan0Valid};
+  store.update(c);
+  EXPECT_NEAR(store.clock().device_rate, 1 + ppm * 1e-6, 2e-6);
+  EXPECT_NEAR(store.clock().host_scan0_s, host_scan0, 5e-6);
+  const double fitted = store.clock().host_scan0_s;
+  store.update(ParsedPacket{d, PacketFormat::kPaper, 60.0});  // no device time: no new estimate
+  EXPECT_EQ(store.clock().host_scan0_s, fitted);
+  // A device restart (its clock went back): a new run, rate 1 until it has a span again.
+  c.host_time_s = 70.0 + wire;
+  c.clock = fw::ClockData{4, 1000000u, 5000000u, fw::kClockFlagScan0Valid};
+  store.update(c);
+  EXPECT_EQ(store.clock().device_rate, 1.0);
+  EXPECT_NEAR(store.clock().host_scan0_s, 74.0, 1e-9);
   c.clock.flags = 0;  // the device no longer knows its scan time 0
-  c.clock.seq = 2;
+  c.clock.seq = 5;
   store.update(c);
   EXPECT_FALSE(store.clock().scan0_valid);
   EXPECT_FALSE(store.clock().host_scan0_valid);

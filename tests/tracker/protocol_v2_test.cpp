@@ -197,9 +197,9 @@ TEST(ProtocolV2, VersionTwoReplyFromTheStore) {
   EXPECT_EQ(std::memcmp(r.rate_rad_s, d.rate_rad_s, sizeof r.rate_rad_s), 0);
   EXPECT_EQ(std::memcmp(r.q_wxyz, d.q_wxyz, sizeof r.q_wxyz), 0);
   EXPECT_EQ(r.scan0_device_time_us, 1000000u);
-  // Scan 0 on the caller's clock: 9.5 − 2.5 − 520/460800 s; on the server clock that is
-  // server_us + (that − now_s)·1e6.
-  const double scan0_s = 9.5 - 2.5 - 520.0 / 460800.0;
+  // Scan 0 on the caller's clock, from the clock packet (an estimate packet does not time it):
+  // 9.0 − 160/460800 − 2.0 s; on the server clock that is server_us + (that − now_s)·1e6.
+  const double scan0_s = 9.0 - 160.0 / 460800.0 - 2.0;
   const double want_us = static_cast<double>(server_us) + (scan0_s - now_s) * 1e6;
   EXPECT_NEAR(static_cast<double>(r.scan0_server_time_us), want_us, 0.5);
   // With the translation flag set, the translation travels bit-identically.

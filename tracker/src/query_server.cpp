@@ -52,8 +52,10 @@ class Session : public std::enable_shared_from_this<Session> {
     std::size_t out_size = 0;
     bool close_after = false;
     bool any_valid = false;
-    const double now_s = host_now_s();
+    // One clock reading for both: the reply's times (age, the scan-0 epoch on server_time_us's
+    // clock) then round the same way in every reply.
     const uint64_t now_us = host_now_us();
+    const double now_s = static_cast<double>(now_us) * 1e-6;
     while (in_size_ - used >= protocol::kRequestBytes && !close_after) {
       const protocol::StatsCounters stats = core_.stats();
       const protocol::Answer a = protocol::answer(in_.data() + used, core_.store(), now_s, now_us,

@@ -26,28 +26,53 @@ EstimateStore::EstimateStore(double stale_timeout_s) : stale_timeout_s_(stale_ti
 }
 
 double host_scan0_estimate_s(double receipt_s, uint32_t device_time_us,
-                             uint32_t scan0_device_time_us, std::size_t wire_bytes) {
+                             uint32_t scan0_device_time_us, std::size_t wire_bytes,
+                             double device_rate) {
   const auto since_scan0_us = static_cast<int32_t>(device_time_us - scan0_device_time_us);
-  return receipt_s - static_cast<double>(since_scan0_us) * 1e-6 -
-         static_cast<double>(wire_bytes) * kLinkBitsPerByte / kLinkBaud;
+  return receipt_s - static_cast<double>(wire_bytes) * kLinkBitsPerByte / kLinkBaud -
+         static_cast<double>(since_scan0_us) * 1e-6 / device_rate;
 }
 
-void EstimateStore::timed(double receipt_s, uint32_t device_time_us, std::size_t wire_bytes) {
+// Only clock packets time the estimate: their device time is their send time, an estimate packet's
+// is its sample's (a filter time or a tracker's latency earlier).
+void EstimateStore::clock_packet(const ParsedPacket& packet, std::size_t wire_bytes) {
+  const firmware::ClockData& c = packet.clock;
+  const double sent_s =
+      packet.host_time_s - static_cast<double>(wire_bytes) * kLinkBitsPerByte / kLinkBaud;
+  const bool new_run = !have_first_clock_ || !clock_.scan0_valid ||
+                       c.scan0_device_time_us != clock_.scan0_device_time_us ||
+                       static_cast<int32_t>(c.device_time_us - first_clock_device_us_) < 0;
+  ++clock_.clock_packets;
+  clock_.newest = c;
+  clock_.scan0_valid = (c.flags & firmware::kClockFlagScan0Valid) != 0;
+  clock_.scan0_device_time_us = clock_.scan0_valid ? c.scan0_device_time_us : 0;
   clock_.host_scan0_valid = clock_.scan0_valid;
-  if (clock_.scan0_valid) {
-    clock_.host_scan0_s =
-        host_scan0_estimate_s(receipt_s, device_time_us, clock_.scan0_device_time_us, wire_bytes);
+  if (!clock_.scan0_valid) {
+    have_first_clock_ = false;
+    clock_.device_rate = 1.0;
+    return;
   }
+  if (new_run) {
+    have_first_clock_ = true;
+    first_clock_sent_s_ = sent_s;
+    first_clock_device_us_ = c.device_time_us;
+    clock_.device_rate = 1.0;
+  }
+  const double span_device_s =
+      static_cast<double>(static_cast<int32_t>(c.device_time_us - first_clock_device_us_)) * 1e-6;
+  const double span_s = sent_s - first_clock_sent_s_;
+  // A rate from a span too short, or implausible (> 1 % off: a stalled reader), is not taken.
+  const double rate = span_s > 0 ? span_device_s / span_s : 1.0;
+  if (span_device_s >= 0.5 && std::abs(rate - 1.0) <= 0.01) clock_.device_rate = rate;
+  clock_.host_scan0_s =
+      host_scan0_estimate_s(packet.host_time_s, c.device_time_us, clock_.scan0_device_time_us,
+                            wire_bytes, clock_.device_rate);
 }
 
 void EstimateStore::update(const ParsedPacket& packet) {
   const std::size_t bytes = packet_wire_bytes(packet.format);
   if (packet.format == PacketFormat::kClock) {
-    ++clock_.clock_packets;
-    clock_.newest = packet.clock;
-    clock_.scan0_valid = (packet.clock.flags & firmware::kClockFlagScan0Valid) != 0;
-    clock_.scan0_device_time_us = clock_.scan0_valid ? packet.clock.scan0_device_time_us : 0;
-    timed(packet.host_time_s, packet.clock.device_time_us, bytes);
+    clock_packet(packet, bytes);
     return;
   }
   newest_.data = packet.data;
@@ -56,7 +81,6 @@ void EstimateStore::update(const ParsedPacket& packet) {
   newest_.has_device_time =
       packet.format == PacketFormat::kExtended || packet.format == PacketFormat::kPose;
   ++newest_.packet_count;
-  if (newest_.has_device_time) timed(packet.host_time_s, packet.data.device_time_us, bytes);
 }
 
 Snapshot EstimateStore::snapshot(double now_s) const {

@@ -45,14 +45,27 @@ DeviceRunSummary run_device(const DeviceRunOptions& o, std::ostream& out) {
   phantoms::Trajectory traj = motion_for(o.motion, duration_s > 0 ? duration_s : 30.0, o.seed);
   if (duration_s <= 0)
     duration_s = is_csv && !traj.samples().empty() ? traj.samples().back().t_s : 30.0;
-  DeviceConfig cfg = DeviceConfig::defaults(o.imperfections, o.seed);
-  cfg.packet = o.packet;
-  cfg.pre_roll_s = o.pre_roll_s;
-  cfg.scan = {o.scan_tr_ms * 1e-3, 0.0, o.scan_s >= 0 ? o.scan_s : duration_s};
-  if (!o.calibration.empty()) cfg.calibration = read_calibration(o.calibration);
-  const phantoms::ScannerGeometry scanner =
-      scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech);
-  DeviceEmulator dev(cfg, traj, scanner);
+  std::unique_ptr<PacketSource> device;
+  if (o.kind.pose_kind()) {
+    if (o.packet != PacketFormat::kPose)
+      throw bad_input(std::string("--kind ") + tracker_kind_name(o.kind.kind) +
+                      " sends pose packets: --packet must be pose");
+    if (!o.calibration.empty())
+      throw bad_input(std::string("--calibration applies to --kind vectorient, not ") +
+                      tracker_kind_name(o.kind.kind));
+    device = std::make_unique<PoseTracker>(o.kind.pose_config(o.seed, o.pre_roll_s), traj);
+  } else {
+    o.kind.check();
+    DeviceConfig cfg = DeviceConfig::defaults(o.imperfections, o.seed);
+    cfg.packet = o.packet;
+    cfg.pre_roll_s = o.pre_roll_s;
+    cfg.scan = {o.scan_tr_ms * 1e-3, 0.0, o.scan_s >= 0 ? o.scan_s : duration_s};
+    if (!o.calibration.empty()) cfg.calibration = read_calibration(o.calibration);
+    const phantoms::ScannerGeometry scanner =
+        scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech);
+    device = std::make_unique<DeviceEmulator>(cfg, traj, scanner);
+  }
+  PacketSource& dev = *device;
   auto sink = make_sink(o);
   DeviceLog log(o.log);
   const bool paced = o.use_pty || !o.tcp.empty() || o.realtime;

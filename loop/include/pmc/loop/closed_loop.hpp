@@ -1,10 +1,12 @@
 #pragma once
-// Wiring of the virtual closed loop: the device emulator (firmware on the virtual board) feeding
-// the virtual tracker source, both on the scan's clock, with the scanner geometry shared with the
-// imaging engine (so B0 and gravity tilts are the same for the device and the physics).
+// Wiring of the virtual closed loop: the device of the tracker kind — the emulator (VectOrient
+// firmware on the virtual board) or a pose tracker (optical, navigator) — feeding the virtual
+// tracker source, both on the scan's clock, with the scanner geometry shared with the imaging
+// engine (so B0 and gravity tilts are the same for the device and the physics).
 #include <memory>
 
 #include "pmc/board/emulator.hpp"
+#include "pmc/board/pose_tracker.hpp"
 #include "pmc/loop/virtual_tracker.hpp"
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/scanner.hpp"
@@ -13,7 +15,9 @@
 namespace pmc::loop {
 
 struct ClosedLoopConfig {
+  board::TrackerKind kind = board::TrackerKind::kVectorient;
   board::DeviceConfig device = board::DeviceConfig::defaults(board::Imperfections::kAll);
+  board::PoseTrackerConfig pose;  // optical / navigator (PoseTrackerConfig::defaults(kind))
   VirtualTrackerSettings tracker;
 };
 

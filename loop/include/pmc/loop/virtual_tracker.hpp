@@ -1,8 +1,9 @@
 #pragma once
 // The closed loop on one simulated clock (docs/realtime.md): device packets cross a 460800-baud
 // link, the REAL tracker parser and store ingest them at their arrival times, and the sequence
-// queries the store through the REAL query protocol (encode → answer → decode) with modelled
-// network delays. G(t) = R̂(t)·R̂(t₀)ᵀ, R̂(t₀) the estimate applied to the first TR.
+// queries the store through the REAL query protocol (version 2: encode → answer → decode) with
+// modelled network delays. G(t) = R̂(t)·R̂(t₀)ᵀ, R̂(t₀) the estimate applied to the first TR; a 6-DOF
+// source (the device's packets carry a translation) also gives the FOV shift Δ = t̂ − G·t̂₀.
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
@@ -74,6 +75,8 @@ struct VirtualTrackerSettings {
   tracker::PacketFormat format = tracker::PacketFormat::kAuto;
   double stale_timeout_s = tracker::kDefaultStaleTimeout_s;
   std::uint64_t seed = 1;
+  // The device measures translation (an optical or navigator kind): six_dof() is true.
+  bool six_dof = false;
 };
 
 // What the sequence did at one TR's update.
@@ -86,6 +89,9 @@ struct TrRecord {
   double t_sample_s = 0;                    // sensor sample behind the applied estimate
   double age_ms = 0;                        // sample → gradient update
   Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
+  bool translation = false;                            // the applied reply carried one
+  Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();      // the absolute t̂ applied
+  Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();  // Δ = t̂ − G·t̂₀ (held when none)
 };
 
 class VirtualTrackerSource : public seqsim::OrientationSource {
@@ -93,6 +99,8 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
   VirtualTrackerSource(PacketProducer producer, VirtualTrackerSettings settings);
   Eigen::Quaterniond rotation(const seqsim::TrTiming& timing) override;
   std::string name() const override { return "tracker(virtual)"; }
+  bool six_dof() const override { return settings_.six_dof; }
+  Eigen::Vector3d shift_mm() const override { return last_.shift_mm; }
 
   const std::vector<TrRecord>& records() const { return records_; }
   const tracker::ParserCounters& parser_counters() const { return parser_.counters(); }
@@ -105,6 +113,8 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
     tracker::EstimateStatus status = tracker::EstimateStatus::kNoData;
     std::array<float, 4> q_wxyz{1, 0, 0, 0};
     double t_sample_s = 0;
+    bool translation = false;
+    Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();
   };
   void ingest_until(double t_s);
   Reply query_at(double t_send_s);
@@ -123,6 +133,8 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
   Reply pending_reply_;
   bool have_reference_ = false;
   Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
+  bool have_t_reference_ = false;
+  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂(t₀)
   TrRecord last_;
   std::vector<TrRecord> records_;
   std::vector<std::array<float, 4>> sent_q_;

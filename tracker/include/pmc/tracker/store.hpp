@@ -28,23 +28,30 @@ struct Estimate {
 };
 
 // The newest clock information: what the newest clock packet said, and the receiver's estimate of
-// scan time 0 on its own clock from the newest timed packet (extended, pose or clock).
+// scan time 0 on its own clock from the clock packets (docs/packets.md, "The receiver's clock
+// estimate").
 struct ClockInfo {
   uint64_t clock_packets = 0;         // accepted clock packets so far
   firmware::ClockData newest{};       // the newest clock packet
   bool scan0_valid = false;           // the newest clock packet carried a device time of scan 0
   uint32_t scan0_device_time_us = 0;  // device time of scan time 0
-  // receipt − (device time − scan0 device time) − wire time of the newest timed packet; valid once
-  // scan0_valid and a timed packet arrived after (or with) it.
+  // The device clock's rate against the receiver's (device s per receiver s), fitted from the
+  // first clock packet of this device run to the newest once they are ≥ 0.5 s of device time
+  // apart; 1 before.
+  double device_rate = 1.0;
+  // receipt − wire time − (device time − scan0 device time) / device_rate of the newest clock
+  // packet; valid once a clock packet with a valid scan time 0 has arrived.
   bool host_scan0_valid = false;
   double host_scan0_s = 0.0;  // caller's clock
 };
 
-// Scan time 0 on the receiver's clock: receipt_s − (device_time_us − scan0_device_time_us)·1e-6
-// − bytes·10/460800. The device-time difference is taken modulo 2³² as a signed 32-bit value, so
-// it holds within ±35.7 min of scan time 0 across one wrap of the device clock.
+// Scan time 0 on the receiver's clock: receipt_s − bytes·10/460800 − (device_time_us −
+// scan0_device_time_us)·1e-6 / device_rate. The device-time difference is taken modulo 2³² as a
+// signed 32-bit value, so it holds within ±35.7 min of scan time 0 across one wrap of the device
+// clock.
 double host_scan0_estimate_s(double receipt_s, uint32_t device_time_us,
-                             uint32_t scan0_device_time_us, std::size_t wire_bytes);
+                             uint32_t scan0_device_time_us, std::size_t wire_bytes,
+                             double device_rate = 1.0);
 
 struct Snapshot {
   EstimateStatus status = EstimateStatus::kNoData;
@@ -69,11 +76,15 @@ class EstimateStore {
   const ClockInfo& clock() const { return clock_; }
 
  private:
-  void timed(double receipt_s, uint32_t device_time_us, std::size_t wire_bytes);
+  void clock_packet(const ParsedPacket& packet, std::size_t wire_bytes);
 
   double stale_timeout_s_;
   Estimate newest_;
   ClockInfo clock_;
+  // The first clock packet of this device run: its send time on our clock and its device time.
+  bool have_first_clock_ = false;
+  double first_clock_sent_s_ = 0;
+  uint32_t first_clock_device_us_ = 0;
 };
 
 }  // namespace pmc::tracker

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "pmc/board/emulator.hpp"
+#include "pmc/board/pose_tracker.hpp"
 
 namespace pmc::board {
 
@@ -24,6 +25,9 @@ struct DeviceRunOptions {
   std::uint64_t seed = 1;
   std::string log;          // CSV, first nine columns fixed
   std::string calibration;  // file from `pmcsim calibrate`; empty: in-process run
+  // The tracker kind (vectorient: the emulator above; optical, navigator: a PoseTracker, which
+  // sends pose packets and takes neither imperfections nor a calibration).
+  TrackerKindOptions kind;
 };
 
 struct DeviceRunSummary {

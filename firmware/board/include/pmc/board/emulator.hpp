@@ -55,13 +55,22 @@ struct EmittedPacket {
   Eigen::Vector3d gyro_bias_est_rad_s = Eigen::Vector3d::Zero();
 };
 
-class DeviceEmulator {
+// What `pmcsim device` and the virtual loop read packets from: a device of one tracker kind
+// (DeviceEmulator: the VectOrient firmware; PoseTracker: an optical or navigator tracker).
+class PacketSource {
+ public:
+  virtual ~PacketSource() = default;
+  virtual EmittedPacket next() = 0;
+  virtual double next_sample_time_s() const = 0;
+};
+
+class DeviceEmulator final : public PacketSource {
  public:
   // Keeps references to neither argument beyond copies: safe with temporaries.
   DeviceEmulator(const DeviceConfig& config, const phantoms::Trajectory& motion,
                  const phantoms::ScannerGeometry& scanner);
-  EmittedPacket next();
-  double next_sample_time_s() const;
+  EmittedPacket next() override;
+  double next_sample_time_s() const override;
   // The device clock (µs since power-up, wrapping at 2³²) at a scan time on the true clock. It runs
   // at the board's clock error like the sample clock: device time of sample k = k·1e6/f_nominal.
   std::uint32_t device_time_us_at(double scan_time_s) const;
