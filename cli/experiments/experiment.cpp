@@ -121,6 +121,9 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
     cfg.device = device;
     cfg.tracker = spec.tracker;
     cfg.tracker.seed = spec.seed;
+    cfg.kind = spec.kind;
+    if (spec.kind != board::TrackerKind::kVectorient)
+      cfg.pose = spec.pose ? *spec.pose : board::PoseTrackerConfig::defaults(spec.kind, spec.seed);
     auto src = loop::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);
     tracker_source = src.get();
     source = std::move(src);
@@ -129,7 +132,7 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
         spec.correction == Correction::kTruth ? "truth" : "none", spec.motion, t_ref);
     status = spec.correction == Correction::kTruth ? "TRUTH" : "NONE";
   }
-  out.plan = seqsim::plan_scan(spec.protocol, spec.motion, *source);
+  out.plan = seqsim::plan_scan(spec.protocol, spec.motion, *source, spec.dof);
   out.log =
       loop::build_scan_log(out.plan, tracker_source ? &tracker_source->records() : nullptr, status);
   out.summary = loop::summarize_scan_log(out.log, spec.motion);

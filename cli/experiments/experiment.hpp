@@ -28,6 +28,11 @@ struct ScanSpec {
   // Applied to the device configuration after the imperfection profile (ablation, tests).
   std::function<void(board::DeviceConfig&)> tweak_device;
   loop::VirtualTrackerSettings tracker;
+  // The tracker kind of a kTracker scan (docs/trackers.md); a pose kind takes `pose` (unset: the
+  // kind's defaults for the seed).
+  board::TrackerKind kind = board::TrackerKind::kVectorient;
+  std::optional<board::PoseTrackerConfig> pose;
+  int dof = 3;  // 6: FOV-shift correction too (truth, or a pose kind)
   seqsim::EngineOptions engine;
   std::uint64_t seed = 1;
   bool physics = true;  // false: run the TR loop only (the ablation needs no images)

@@ -7,9 +7,12 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -124,6 +127,42 @@ TEST(DeviceCli, FileOutputAndLog) {
   EXPECT_EQ(std::size_t(f.tellg()), n * pmc::firmware::kPaperPacketBytes);
   std::string header;
   EXPECT_EQ(read_log(log, &header).size(), n);
+}
+
+// --kind optical: pose packets with a valid translation at 80 Hz and a clock packet a second, back
+// to back in the file; the translation moves with the motion's rotation about its pivot.
+TEST(DeviceCli, OpticalKindWritesPosePacketsWithTranslation) {
+  namespace fw = pmc::firmware;
+  const std::string out = kBin + "/test_device_optical.bin";
+  const std::string cmd = std::string(PMCSIM_EXE) +
+                          " device --kind optical --motion fig9-moderate --duration-s 3 --out " +
+                          out + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream f(out, std::ios::binary);
+  const std::vector<std::uint8_t> b((std::istreambuf_iterator<char>(f)),
+                                    std::istreambuf_iterator<char>());
+  std::size_t at = 0, poses = 0, clocks = 0;
+  float t_min = 1e9f, t_max = -1e9f;
+  while (at < b.size()) {
+    ASSERT_GE(b.size() - at, fw::kClockPacketBytes) << at;
+    if (b[at + 2] == fw::kClockVersion) {
+      fw::ClockData c;
+      ASSERT_TRUE(fw::decode_clock(b.data() + at, &c)) << at;
+      EXPECT_EQ(c.scan0_device_time_us, 5000000u);  // the 5 s pre-roll on the tracker's clock
+      ++clocks, at += fw::kClockPacketBytes;
+      continue;
+    }
+    fw::PacketData d;
+    ASSERT_TRUE(fw::decode_pose(b.data() + at, &d)) << at;
+    EXPECT_EQ(d.pose_flags, fw::kPoseFlagTranslationValid);
+    t_min = std::min(t_min, d.t_mm[2]), t_max = std::max(t_max, d.t_mm[2]);
+    ++poses, at += fw::kPosePacketBytes;
+  }
+  // 8 s from power-up at 80 Hz, less what occlusions hid; one clock packet a second.
+  EXPECT_LE(poses, 640u);
+  EXPECT_GE(poses, 500u);
+  EXPECT_EQ(clocks, 8u);
+  EXPECT_GT(t_max - t_min, 0.1f);  // the marker moved
 }
 
 TEST(DeviceCli, BadUsageExitsTwo) {

@@ -61,6 +61,33 @@ TEST(Cli, ScanClosedLoopBadOptions) {
   expect_one_line_exit_two(base + "--imperfections some", "some", out);
   expect_one_line_exit_two("scan --effects none -o " + out + " --clock realtime",
                            "--correction tracker", out);
+  // The tracker kinds (docs/trackers.md) and the degrees of freedom.
+  expect_one_line_exit_two(base + "--kind camera", "--kind: 'camera' is not a tracker kind", out);
+  expect_one_line_exit_two(base + "--rate-hz 60", "--rate-hz does not apply to --kind vectorient",
+                           out);
+  expect_one_line_exit_two(base + "--kind optical --interval-s 1",
+                           "--interval-s does not apply to --kind optical", out);
+  expect_one_line_exit_two(base + "--kind navigator --rate-hz 2",
+                           "--rate-hz does not apply to --kind navigator", out);
+  expect_one_line_exit_two(base + "--kind optical --rate-hz 0", "--rate-hz=0", out);
+  expect_one_line_exit_two(base + "--kind optical --noise-mm -1", "--noise-mm=-1", out);
+  expect_one_line_exit_two(base + "--kind optical --latency-ms nan", "--latency-ms=nan", out);
+  expect_one_line_exit_two(base + "--kind navigator --interval-s 0", "--interval-s=0", out);
+  expect_one_line_exit_two(base + "--dof 6", "--dof 6: the correction 'tracker(virtual)'", out);
+  expect_one_line_exit_two("scan --effects none -o " + out + " --correction truth --kind optical",
+                           "--kind optical needs --correction tracker", out);
+}
+
+TEST(Cli, DeviceKindBadOptions) {
+  const std::string out = std::string(PMC_BINARY_DIR) + "/cli_bad_device.bin";
+  const std::string base = "device --duration-s 1 --out " + out + " ";
+  expect_one_line_exit_two(base + "--kind laser", "--kind: 'laser'", out);
+  expect_one_line_exit_two(base + "--kind optical --packet paper",
+                           "--kind optical sends pose packets: --packet must be pose", out);
+  expect_one_line_exit_two(base + "--noise-deg 0.1", "--noise-deg does not apply", out);
+  expect_one_line_exit_two(base + "--kind navigator --noise-deg 31", "--noise-deg=31", out);
+  expect_one_line_exit_two(base + "--kind optical --calibration x.json",
+                           "--calibration applies to --kind vectorient", out);
 }
 
 TEST(Cli, ReproduceBadOptions) {
