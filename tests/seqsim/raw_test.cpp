@@ -111,6 +111,45 @@ TEST(RawWriter, SpinHistoryFieldsOnlyWhenSet) {
   EXPECT_TRUE(has(h.userParameters->userParameterDouble, "slab_edge_mm", 3.0));
 }
 
+// A 6-DOF scan's lines carry their FOV shift in their position (the FOV centre G·c + Δ) and the
+// header says dof = 6; a 3-DOF file has no dof parameter. Recon's geometry comes from the first
+// line, whose shift is zero.
+TEST(RawWriter, SixDofLinesCarryTheirFovShiftInTheirPosition) {
+  Raw r = make_raw();
+  for (size_t i = 0; i < r.plan.lines.size(); ++i)
+    r.plan.lines[i].fov_shift_mm = Eigen::Vector3d(0.5, -0.25, 1.0) * double(i % 5);
+  RawInfo info;
+  info.fov_centre_mm = Eigen::Vector3d(5, -3, 2);
+  info.dof = 6;
+  const std::string path = seqsim_test::scratch("six_dof.h5");
+  std::filesystem::remove(path);
+  write_ismrmrd(path, r.plan, r.ks, info);
+  ISMRMRD::Dataset d(path.c_str(), "dataset", false);
+  std::string xml;
+  d.readHeader(xml);
+  ISMRMRD::IsmrmrdHeader h;
+  ISMRMRD::deserialize(xml.c_str(), h);
+  ASSERT_TRUE(h.userParameters);
+  bool dof6 = false;
+  for (const auto& u : h.userParameters->userParameterLong) dof6 |= u.name == "dof" && u.value == 6;
+  EXPECT_TRUE(dof6);
+  for (int i = 0; i < r.ks.n_lines; ++i) {
+    ISMRMRD::Acquisition a;
+    d.readAcquisition(uint32_t(i), a);
+    const LinePlan& l = r.plan.lines[size_t(i)];
+    const Eigen::Vector3d pos = lps_from_scanner(l.G * info.fov_centre_mm + l.fov_shift_mm);
+    for (int c = 0; c < 3; ++c) ASSERT_FLOAT_EQ(a.position()[c], float(pos[c])) << i;
+  }
+  const recon::KSpace back = recon::read_ismrmrd(path);
+  EXPECT_LE((back.lines.front().position_mm_s - info.fov_centre_mm).norm(), 1e-5);
+  const std::string plain = seqsim_test::scratch("three_dof.h5");
+  std::filesystem::remove(plain);
+  write_ismrmrd(plain, make_raw().plan, r.ks, RawInfo{});
+  ISMRMRD::Dataset d3(plain.c_str(), "dataset", false);
+  d3.readHeader(xml);
+  EXPECT_EQ(xml.find("<name>dof</name>"), std::string::npos);
+}
+
 TEST(RawWriter, ReferenceToolReadsIt) {
   const Raw r = make_raw();
   const std::string path = seqsim_test::scratch("timing.h5");
