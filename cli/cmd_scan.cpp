@@ -37,8 +37,10 @@ const char* kUsage =
     "Closed loop: --correction tracker [--clock virtual|realtime] [--tracker ADDR:PORT]\n"
     "          [--epoch-unix-s T] [--imperfections all|calibratable|none] [--miss-policy "
     "hold|reference|abort]\n"
-    "          [--query-offset-ms X] [--log SCANLOG.csv] [--kind K ...]. virtual (default) runs "
-    "device, link, tracker parser,\n"
+    "          [--query-offset-ms X] [--log SCANLOG.csv] [--kind K ...] [--predict "
+    "none|constant-rate]\n"
+    "          [--reject-deg X] [--reject-mm Y]. virtual (default) runs device, link, tracker "
+    "parser,\n"
     "          store and protocol on the scan's clock in-process; realtime queries a running "
     "`pmcsim tracker`\n"
     "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... "
@@ -58,6 +60,13 @@ const char* kUsage =
     "--first-pose-frame on|off: a scan corrected with the true pose from a rotated first pose is\n"
     "          simulated with the phantom in that pose's frame, where its readouts run along x\n"
     "          (the separable path; default on; off: the object frame; docs/engine.md).\n"
+    "--packet paper|extended|pose: the virtual VectOrient device's packets (default paper; pose\n"
+    "          carries the gyro's angular rate, which --predict then uses).\n"
+    "--predict constant-rate: each line's pose extrapolated from the reply's sample time to its\n"
+    "          echo by the reply's angular rate (translation: the last two estimates' velocity).\n"
+    "--reject-deg X --reject-mm Y: a pose that jumps more than X degrees or Y mm per update from\n"
+    "          the last accepted one is held, not applied (status REJECTED, summary rejected=).\n"
+    "          0 (default): no gate. docs/realtime.md, \"Prediction and the rejection gate\".\n"
     "--dof 3|6: degrees of freedom corrected: 3 rotates the gradients (the paper), 6 also shifts\n"
     "          the FOV with the translation (receiver phase and frequency, RF frequency), as\n"
     "          commercial systems do; needs truth or a 6-DOF tracker (docs/engine.md, FOV shift).\n"
@@ -122,6 +131,11 @@ ScanArgs parse(pmc::cli::Args& args) {
   req.miss_policy = args.get_or("--miss-policy", "hold");
   req.query_offset_ms = args.get_double("--query-offset-ms", 0);
   req.kind = pmc::cli::read_tracker_kind(args);
+  req.predict = pmc::loop::parse_prediction(args.get_or("--predict", "none"));
+  // The virtual device's packets; a pose kind sends pose packets.
+  req.packet = args.get_or("--packet", req.kind.pose_kind() ? "pose" : "paper");
+  req.gate.max_deg = args.get_double("--reject-deg", 0);
+  req.gate.max_mm = args.get_double("--reject-mm", 0);
   a.log = args.get_or("--log", "");
   a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");

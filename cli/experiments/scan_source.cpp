@@ -27,6 +27,8 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
     if (req.kind.pose_kind())
       throw bad_input(std::string("scan: --kind ") + board::tracker_kind_name(req.kind.kind) +
                       " needs --correction tracker");
+    if (req.predict != loop::Prediction::kNone || req.gate.enabled())
+      throw bad_input("scan: --predict, --reject-deg and --reject-mm need --correction tracker");
     req.kind.check();
     c.scanner = scanner;
     c.source = seqsim::make_orientation_source(req.correction, motion,
@@ -58,10 +60,17 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   loop::ClosedLoopConfig cfg;
   cfg.device =
       board::DeviceConfig::defaults(board::parse_imperfections(req.imperfections), req.seed);
+  cfg.device.packet = board::parse_packet_format(req.packet);
+  if (req.kind.pose_kind() && cfg.device.packet != board::PacketFormat::kPose)
+    throw bad_input(std::string("scan: --kind ") + board::tracker_kind_name(req.kind.kind) +
+                    " sends pose packets: --packet must be pose");
   cfg.tracker.policy = policy;
   cfg.tracker.query_offset_ms = req.query_offset_ms;
   cfg.tracker.seed = req.seed;
   cfg.kind = req.kind.kind;
+  req.gate.validate();
+  cfg.tracker.predict = req.predict;
+  cfg.tracker.gate = req.gate;
   if (req.kind.pose_kind())
     cfg.pose = req.kind.pose_config(req.seed, cfg.device.pre_roll_s);
   else

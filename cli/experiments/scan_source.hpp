@@ -23,6 +23,9 @@ struct SourceRequest {
   std::uint64_t seed = 1;
   const std::atomic<bool>* cancel = nullptr;  // realtime: stops the TR loop (SIGINT)
   board::TrackerKindOptions kind;             // virtual: the device's kind and its flags
+  std::string packet = "paper";               // virtual vectorient device: paper | extended | pose
+  loop::Prediction predict = loop::Prediction::kNone;  // --predict
+  loop::RejectionGate gate;                            // --reject-deg, --reject-mm
 };
 
 struct SourceChoice {

@@ -41,11 +41,13 @@ std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
     r.applied_t_mm = l.fov_shift_mm;
     r.t_err_mm = (l.fov_shift_mm - (translation(l.pose) - r.ideal.toRotationMatrix() * t0)).norm();
     r.status = status_name;
+    r.err_deg_unpredicted = r.err_deg;
     if (records && i < records->size()) {
       const TrRecord& rec = (*records)[i];
       r.age_ms = rec.age_ms;
       r.miss = rec.miss;
-      r.status = tracker::estimate_status_name(rec.status);
+      r.status = rec.rejected ? "REJECTED" : tracker::estimate_status_name(rec.status);
+      r.err_deg_unpredicted = angle_between_deg(rec.g_unpredicted, r.ideal);
     }
     rows.push_back(r);
   }
@@ -79,7 +81,9 @@ double delay_cost(const std::vector<ScanLogRow>& rows, const std::vector<std::si
   return sum / double(moving.size());
 }
 
-double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth) {
+// The lines acquired while the object turned faster than 1°/s (a central difference over ±2 ms).
+std::vector<std::size_t> moving_lines(const std::vector<ScanLogRow>& rows,
+                                      const phantoms::Trajectory& truth) {
   std::vector<std::size_t> moving;
   const double dt = 2e-3;
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -87,8 +91,14 @@ double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Traject
     const double rate = angle_between_deg(truth.at(t + dt).q_scanner_from_object,
                                           truth.at(t - dt).q_scanner_from_object) /
                         (2 * dt);
-    if (rate > 1.0) moving.push_back(i);  // deg/s: only lines acquired during motion tell a delay
+    if (rate > 1.0) moving.push_back(i);
   }
+  return moving;
+}
+
+double fit_delay_ms(const std::vector<ScanLogRow>& rows, const phantoms::Trajectory& truth) {
+  // Only lines acquired during motion tell a delay.
+  const std::vector<std::size_t> moving = moving_lines(rows, truth);
   if (moving.size() < 10) return kNaN;
   const double t0 = rows.front().t_echo_s;
   double best = 0, best_cost = INFINITY;
@@ -124,9 +134,11 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
   ScanLogSummary s;
   s.trs = int(rows.size());
   std::vector<double> ages;
-  double sq = 0, sq_t = 0;
+  double sq = 0, sq_t = 0, sq_u = 0;
   for (const auto& r : rows) {
     sq_t += r.t_err_mm * r.t_err_mm;
+    sq_u += r.err_deg_unpredicted * r.err_deg_unpredicted;
+    s.rejected += r.status == "REJECTED" ? 1 : 0;
     s.misses += r.miss ? 1 : 0;
     if (std::isfinite(r.age_ms)) ages.push_back(r.age_ms);
     sq += r.err_deg * r.err_deg;
@@ -134,6 +146,18 @@ ScanLogSummary summarize_scan_log(const std::vector<ScanLogRow>& rows,
   }
   s.err_rms_deg = rows.empty() ? 0 : std::sqrt(sq / double(rows.size()));
   s.t_err_rms_mm = rows.empty() ? 0 : std::sqrt(sq_t / double(rows.size()));
+  s.err_rms_deg_unpredicted = rows.empty() ? 0 : std::sqrt(sq_u / double(rows.size()));
+  {
+    const std::vector<std::size_t> moving = moving_lines(rows, truth);
+    std::vector<bool> is_moving(rows.size(), false);
+    for (auto i : moving) is_moving[i] = true;
+    double sm = 0, ss = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      (is_moving[i] ? sm : ss) += rows[i].err_deg * rows[i].err_deg;
+    const std::size_t n_static = rows.size() - moving.size();
+    s.err_rms_deg_moving = moving.empty() ? kNaN : std::sqrt(sm / double(moving.size()));
+    s.err_rms_deg_static = n_static == 0 ? kNaN : std::sqrt(ss / double(n_static));
+  }
   s.age_p50_ms = percentile(ages, 0.5);
   s.age_p999_ms = percentile(ages, 0.999);
   s.age_max_ms = ages.empty() ? kNaN : *std::max_element(ages.begin(), ages.end());
@@ -149,7 +173,11 @@ std::string ScanLogSummary::line() const {
          " err_rms_deg=" + fmt_summary(err_rms_deg, 4) +
          " err_max_deg=" + fmt_summary(err_max_deg, 4) +
          " delay_fit_ms=" + fmt_summary(delay_fit_ms, 2) +
-         " t_err_rms_mm=" + fmt_summary(t_err_rms_mm, 4);
+         " t_err_rms_mm=" + fmt_summary(t_err_rms_mm, 4) +
+         " err_rms_deg_unpredicted=" + fmt_summary(err_rms_deg_unpredicted, 4) +
+         " err_rms_deg_moving=" + fmt_summary(err_rms_deg_moving, 4) +
+         " err_rms_deg_static=" + fmt_summary(err_rms_deg_static, 4) +
+         " rejected=" + std::to_string(rejected);
 }
 
 void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows,
@@ -160,14 +188,16 @@ void write_scan_log(const std::string& path, const std::vector<ScanLogRow>& rows
     if (!f) throw runtime_failure("scan log: cannot write " + tmp);
     f << "tr,t_echo_s,ideal_qw,ideal_qx,ideal_qy,ideal_qz,applied_qw,applied_qx,applied_qy,applied_"
          "qz,age_ms,"
-         "err_deg,status,miss,applied_t_mm_x,applied_t_mm_y,applied_t_mm_z,t_err_mm\n";
+         "err_deg,status,miss,applied_t_mm_x,applied_t_mm_y,applied_t_mm_z,t_err_mm,"
+         "err_deg_unpredicted\n";
     f << std::setprecision(9);
     for (const auto& r : rows) {
       f << r.tr << ',' << r.t_echo_s << ',' << r.ideal.w() << ',' << r.ideal.x() << ','
         << r.ideal.y() << ',' << r.ideal.z() << ',' << r.applied.w() << ',' << r.applied.x() << ','
         << r.applied.y() << ',' << r.applied.z() << ',' << fmt(r.age_ms, 4) << ',' << r.err_deg
         << ',' << r.status << ',' << (r.miss ? 1 : 0) << ',' << r.applied_t_mm.x() << ','
-        << r.applied_t_mm.y() << ',' << r.applied_t_mm.z() << ',' << r.t_err_mm << '\n';
+        << r.applied_t_mm.y() << ',' << r.applied_t_mm.z() << ',' << r.t_err_mm << ','
+        << r.err_deg_unpredicted << '\n';
     }
     if (!complete) f << "# incomplete: interrupted after " << rows.size() << " TRs\n";
     f << "# " << summary.line() << '\n';

@@ -108,7 +108,8 @@ VirtualTrackerSource::VirtualTrackerSource(PacketProducer producer, VirtualTrack
       settings_(std::move(settings)),
       parser_(settings_.format),
       store_(settings_.stale_timeout_s),
-      rng_(settings_.seed * 0x9E3779B97F4A7C15ull + 17) {}
+      rng_(settings_.seed * 0x9E3779B97F4A7C15ull + 17),
+      predictor_(settings_.predict) {}
 
 void VirtualTrackerSource::corrupt(WirePacket& p) {
   if (settings_.link.byte_error_rate <= 0) return;
@@ -170,6 +171,11 @@ VirtualTrackerSource::Reply VirtualTrackerSource::query_at(double t_send_s) {
   r.q_wxyz = {resp.q_wxyz[0], resp.q_wxyz[1], resp.q_wxyz[2], resp.q_wxyz[3]};
   r.translation = resp.translation_valid();
   r.t_mm = Eigen::Vector3f(resp.t_mm[0], resp.t_mm[1], resp.t_mm[2]).cast<double>();
+  r.rate = resp.rate_valid();
+  r.rate_rad_s =
+      Eigen::Vector3f(resp.rate_rad_s[0], resp.rate_rad_s[1], resp.rate_rad_s[2]).cast<double>();
+  // The server clock here is scan time in µs + 1e9 (the request above).
+  r.t_receipt_s = (double(resp.server_time_us) - double(resp.age_us)) * 1e-6 - 1e3;
   if (r.status != tracker::EstimateStatus::kNoData) {
     const std::uint64_t count = store_.packet_count();
     r.t_sample_s = count > count_offset_ && count - 1 - count_offset_ < sample_time_by_count_.size()
@@ -190,23 +196,39 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const seqsim::TrTiming& timing
   rec.tr = timing.tr;
   rec.t_update_s = t_u;
   rec.miss = pending_reply_.t_arrive_s > t_u;
+  rec.rejected = false;
+  ++updates_since_accepted_;  // the gate's limits scale with the updates since the last accepted
   if (!rec.miss && pending_reply_.status != tracker::EstimateStatus::kNoData) {
-    rec.status = pending_reply_.status;
-    rec.q_wxyz = pending_reply_.q_wxyz;
-    rec.t_sample_s = pending_reply_.t_sample_s;
-    if (!have_reference_) {
-      q_scanner_from_device_t0_ = to_quat(rec.q_wxyz);
-      have_reference_ = true;
-      // t̂₀ from the same estimate as R̂(t₀).
-      have_t_reference_ = pending_reply_.translation;
-      t_t0_mm_ = pending_reply_.t_mm;
-    }
-    rec.g = (to_quat(rec.q_wxyz) * q_scanner_from_device_t0_.conjugate()).normalized();
-    // A reply without a translation holds Δ.
-    if (pending_reply_.translation && have_t_reference_) {
-      rec.translation = true;
-      rec.t_mm = pending_reply_.t_mm;
-      rec.shift_mm = rec.t_mm - rec.g.toRotationMatrix() * t_t0_mm_;
+    const Reply& rp = pending_reply_;
+    TrackedPose est{to_quat(rp.q_wxyz), rp.rate, rp.rate_rad_s,
+                    rp.translation,     rp.t_mm, rp.t_receipt_s - settings_.device_latency_s};
+    rec.status = rp.status;
+    rec.rejected = settings_.gate.enabled() && have_accepted_ &&
+                   !settings_.gate.accepts(last_accepted_, est, updates_since_accepted_);
+    if (rec.rejected) {
+      ++rejected_;  // G and Δ held (rec is a copy of the last record)
+    } else {
+      last_accepted_ = est, have_accepted_ = true, updates_since_accepted_ = 0;
+      rec.q_wxyz = rp.q_wxyz;
+      rec.t_sample_s = rp.t_sample_s;
+      predictor_.observe(est);
+      const TrackedPose at = predictor_.at(timing.t_echo_s);
+      if (!have_reference_) {
+        // R̂(t₀) and t̂₀ from the same estimate, at the first echo (predicted there too).
+        q_scanner_from_device_t0_ = at.q;
+        q_t0_unpredicted_ = est.q;
+        have_reference_ = true;
+        have_t_reference_ = rp.translation;
+        t_t0_mm_ = at.t_mm;
+      }
+      rec.g = (at.q * q_scanner_from_device_t0_.conjugate()).normalized();
+      rec.g_unpredicted = (est.q * q_t0_unpredicted_.conjugate()).normalized();
+      // A reply without a translation holds Δ.
+      if (rp.translation && have_t_reference_) {
+        rec.translation = true;
+        rec.t_mm = at.t_mm;
+        rec.shift_mm = rec.t_mm - rec.g.toRotationMatrix() * t_t0_mm_;
+      }
     }
   } else if (!rec.miss) {
     rec.status = tracker::EstimateStatus::kNoData;

@@ -1,7 +1,7 @@
 // The tracker kinds through the virtual closed loop (docs/trackers.md): an optical tracker's 6-DOF
-// poses and a navigator's, through pose packets, the real parser, store and protocol version 2, into
-// G and the FOV shift, on fig9-moderate with its off-isocentre pivot — judged against the 6-DOF
-// truth-corrected scan, so that the scanner-fixed physics no tracker removes does not count.
+// poses and a navigator's, through pose packets, the real parser, store and protocol version 2,
+// into G and the FOV shift, on fig9-moderate with its off-isocentre pivot — judged against the
+// 6-DOF truth-corrected scan, so that the scanner-fixed physics no tracker removes does not count.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -43,7 +43,7 @@ ScanSpec spec(const seqsim::Protocol& p, const phantoms::Trajectory& m, Correcti
   s.engine.resources.threads = 2;
   s.seed = 3;
   s.noise_role = role;  // every scan its own noise draw
-  s.noise_repeats = 1;   // and a second one, so the noiseless image is kept
+  s.noise_repeats = 1;  // and a second one, so the noiseless image is kept
   return s;
 }
 
@@ -66,12 +66,12 @@ TEST(TrackerKinds, OpticalAndNavigatorSixDofOnFig9ModerateWithItsPivot) {
   auto truth6 = spec(p, motion, Correction::kTruth, fx, "t6");
   truth6.dof = 6;
   const auto t6 = run_scan(truth6, phantom);
-  const auto o6 =
-      run_scan(kind(spec(p, motion, Correction::kTracker, fx, "o6"), board::TrackerKind::kOptical, 6),
-               phantom);
-  const auto o3 =
-      run_scan(kind(spec(p, motion, Correction::kTracker, fx, "o3"), board::TrackerKind::kOptical, 3),
-               phantom);
+  const auto o6 = run_scan(
+      kind(spec(p, motion, Correction::kTracker, fx, "o6"), board::TrackerKind::kOptical, 6),
+      phantom);
+  const auto o3 = run_scan(
+      kind(spec(p, motion, Correction::kTracker, fx, "o3"), board::TrackerKind::kOptical, 3),
+      phantom);
   const auto n6 = run_scan(
       kind(spec(p, motion, Correction::kTracker, fx, "n6"), board::TrackerKind::kNavigator, 6),
       phantom);
@@ -130,7 +130,8 @@ TEST(TrackerKinds, OpticalSixDofWithEveryEffectAgainstTruthSixDof) {
        spec(p, motion, Correction::kNone, fx, "n")},
       phantom);
   const ScanResult &still = r[0], &t6 = r[1], &o6 = r[2], &none = r[3];
-  const double e_o6 = nrmse(o6.noiseless, t6.noiseless), e_none = nrmse(none.noiseless, t6.noiseless);
+  const double e_o6 = nrmse(o6.noiseless, t6.noiseless),
+               e_none = nrmse(none.noiseless, t6.noiseless);
   std::printf(
       "fig9-moderate, all effects, one grid, NRMSE vs truth-6: optical-6 %.4f, none %.4f (ratio "
       "%.1f); noisy: %.4f, %.4f, noise floor %.4f; truth-6 vs stationary %.4f (noiseless)\n",

@@ -190,12 +190,6 @@ EmittedPacket PoseTracker::next() {
   Eigen::Vector3d t;
   true_pose(p.sample_time_s, q, t);
   p.true_q_scanner_from_device = q;
-  // Angular rate in the scanner frame: the true rotation's central difference over ±1 ms.
-  Eigen::Quaterniond qa, qb;
-  Eigen::Vector3d ta, tb;
-  true_pose(p.sample_time_s - 1e-3, qa, ta);
-  true_pose(p.sample_time_s + 1e-3, qb, tb);
-  const Eigen::Vector3d rate = config_.cal_rotation * (rotation_vector(qb * qa.conjugate()) / 2e-3);
   std::normal_distribution<double> n(0, 1);
   const Eigen::Vector3d noise_r(n(rng_), n(rng_), n(rng_)), noise_t(n(rng_), n(rng_), n(rng_));
   const Eigen::Quaterniond q_est =
@@ -203,6 +197,15 @@ EmittedPacket PoseTracker::next() {
           .normalized();
   const Eigen::Vector3d t_est =
       config_.cal_rotation * t + config_.cal_translation_mm + config_.noise_mm * noise_t;
+  // Angular rate in the scanner frame, as a camera system derives it: the backward difference of
+  // its own reported rotations (0 for the first pose and after an occlusion).
+  const double dt = p.sample_time_s - last_sample_s_;
+  const Eigen::Vector3d rate =
+      dt > 0 && dt <= 1.5 / config_.rate_hz
+          ? Eigen::Vector3d(rotation_vector(q_est * last_q_.conjugate()) / dt)
+          : Eigen::Vector3d::Zero();
+  last_q_ = q_est;
+  last_sample_s_ = p.sample_time_s;
   const float qf[4] = {float(q_est.w()), float(q_est.x()), float(q_est.y()), float(q_est.z())};
   const float tf[3] = {float(t_est.x()), float(t_est.y()), float(t_est.z())};
   const float rf[3] = {float(rate.x()), float(rate.y()), float(rate.z())};

@@ -20,10 +20,11 @@ struct ScanLogRow {
   Eigen::Quaterniond applied = Eigen::Quaterniond::Identity();
   double age_ms = 0;
   double err_deg = 0;
-  std::string status;  // OK | STALE | NO_DATA (tracker), TRUTH, NONE, FILE
+  std::string status;  // OK | STALE | NO_DATA | REJECTED (tracker), TRUTH, NONE, FILE
   bool miss = false;
   Eigen::Vector3d applied_t_mm = Eigen::Vector3d::Zero();  // the line's FOV shift (0 at dof 3)
   double t_err_mm = 0;                                     // |applied − ideal shift|
+  double err_deg_unpredicted = 0;  // err_deg of the G the source had without its prediction
 };
 
 struct ScanLogSummary {
@@ -33,6 +34,11 @@ struct ScanLogSummary {
   double err_rms_deg = 0, err_max_deg = 0;
   double delay_fit_ms = 0;  // NaN when the object never moved
   double t_err_rms_mm = 0;
+  double err_rms_deg_unpredicted = 0;
+  // err_rms over the lines acquired while the object turned faster than 1°/s, and the others (NaN
+  // when there are none).
+  double err_rms_deg_moving = 0, err_rms_deg_static = 0;
+  int rejected = 0;  // replies the rejection gate held back
   // "trs=N misses=M age_p50_ms=… …"; a value that does not exist (NaN above) reads "none".
   std::string line() const;
 };

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pmc/loop/prediction.hpp"
 #include "pmc/seqsim/orientation.hpp"
 #include "pmc/tracker/parser.hpp"
 #include "pmc/tracker/store.hpp"
@@ -77,6 +78,12 @@ struct VirtualTrackerSettings {
   std::uint64_t seed = 1;
   // The device measures translation (an optical or navigator kind): six_dof() is true.
   bool six_dof = false;
+  // Latency prediction and the rejection gate (prediction.hpp). device_latency_s: the device's
+  // nominal sample → receipt latency, by which an estimate's sample time is placed before its
+  // receipt (make_virtual_tracker sets it from the device's kind and packet format).
+  Prediction predict = Prediction::kNone;
+  RejectionGate gate;
+  double device_latency_s = 0;
 };
 
 // What the sequence did at one TR's update.
@@ -89,7 +96,9 @@ struct TrRecord {
   double t_sample_s = 0;                    // sensor sample behind the applied estimate
   double age_ms = 0;                        // sample → gradient update
   Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
-  bool translation = false;                            // the applied reply carried one
+  Eigen::Quaterniond g_unpredicted = Eigen::Quaterniond::Identity();  // G without the prediction
+  bool rejected = false;     // the reply's pose was held back by the gate (G and Δ held)
+  bool translation = false;  // the applied reply carried one
   Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();      // the absolute t̂ applied
   Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();  // Δ = t̂ − G·t̂₀ (held when none)
 };
@@ -104,6 +113,7 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
 
   const std::vector<TrRecord>& records() const { return records_; }
   const tracker::ParserCounters& parser_counters() const { return parser_.counters(); }
+  int rejected() const { return rejected_; }
   // Every packet's decoded payload in send order (tests check applied q's were really sent).
   const std::vector<std::array<float, 4>>& sent_quaternions() const { return sent_q_; }
 
@@ -115,6 +125,9 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
     double t_sample_s = 0;
     bool translation = false;
     Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();
+    bool rate = false;
+    Eigen::Vector3d rate_rad_s = Eigen::Vector3d::Zero();
+    double t_receipt_s = 0;  // the server's receipt of the newest packet, scan time
   };
   void ingest_until(double t_s);
   Reply query_at(double t_send_s);
@@ -134,7 +147,13 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
   bool have_reference_ = false;
   Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
   bool have_t_reference_ = false;
-  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂(t₀)
+  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂(t₀), predicted to t₀ with prediction
+  Eigen::Quaterniond q_t0_unpredicted_ = Eigen::Quaterniond::Identity();
+  Predictor predictor_;
+  TrackedPose last_accepted_;
+  bool have_accepted_ = false;
+  int updates_since_accepted_ = 0;
+  int rejected_ = 0;
   TrRecord last_;
   std::vector<TrRecord> records_;
   std::vector<std::array<float, 4>> sent_q_;

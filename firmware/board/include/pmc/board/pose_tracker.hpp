@@ -91,6 +91,8 @@ class PoseTracker final : public PacketSource {
   double occluded_until_s_ = -1e300;
   std::uint64_t occluded_ = 0;
   double last_clock_s_ = -1e300;
+  Eigen::Quaterniond last_q_ = Eigen::Quaterniond::Identity();  // the previous reported rotation
+  double last_sample_s_ = -1e300;
 };
 
 }  // namespace pmc::board

@@ -1,0 +1,71 @@
+#include "pmc/loop/prediction.hpp"
+
+#include <cmath>
+
+#include "pmc/core/error.hpp"
+
+namespace pmc::loop {
+namespace {
+
+Eigen::Quaterniond exp_map(const Eigen::Vector3d& r) {
+  const double a = r.norm();
+  return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r / a)) : Eigen::Quaterniond::Identity();
+}
+
+double angle_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return a.normalized().angularDistance(b.normalized()) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+Prediction parse_prediction(const std::string& text) {
+  if (text == "none") return Prediction::kNone;
+  if (text == "constant-rate") return Prediction::kConstantRate;
+  throw bad_input("--predict: '" + text + "' is not a prediction (expected none or constant-rate)");
+}
+
+const char* prediction_name(Prediction p) {
+  return p == Prediction::kConstantRate ? "constant-rate" : "none";
+}
+
+bool RejectionGate::accepts(const TrackedPose& last, const TrackedPose& next, int updates) const {
+  const double k = std::max(1, updates);
+  if (max_deg > 0 && angle_deg(last.q, next.q) > k * max_deg) return false;
+  if (max_mm > 0 && last.has_t && next.has_t && (next.t_mm - last.t_mm).norm() > k * max_mm)
+    return false;
+  return true;
+}
+
+void RejectionGate::validate() const {
+  if (!(std::isfinite(max_deg) && max_deg >= 0))
+    throw bad_input("--reject-deg=" + std::to_string(max_deg) + " must be a finite number >= 0");
+  if (!(std::isfinite(max_mm) && max_mm >= 0))
+    throw bad_input("--reject-mm=" + std::to_string(max_mm) + " must be a finite number >= 0");
+}
+
+void Predictor::observe(const TrackedPose& p) {
+  if (n_ > 0 && p.t_sample_s == newest_.t_sample_s) return;
+  previous_ = newest_;
+  newest_ = p;
+  ++n_;
+}
+
+TrackedPose Predictor::at(double t_s) const {
+  if (mode_ == Prediction::kNone || n_ == 0) return newest_;
+  TrackedPose out = newest_;
+  const double tau = t_s - newest_.t_sample_s;
+  out.t_sample_s = t_s;
+  const double dt = newest_.t_sample_s - previous_.t_sample_s;
+  if (newest_.has_rate) {
+    out.q = (exp_map(newest_.rate_rad_s * tau) * newest_.q).normalized();
+  } else if (n_ > 1 && dt > 0) {
+    // No rate in the reply (paper and extended packets): the last two estimates' rotation.
+    const Eigen::AngleAxisd step(newest_.q * previous_.q.conjugate());
+    out.q = (exp_map(step.angle() * step.axis() * (tau / dt)) * newest_.q).normalized();
+  }
+  if (newest_.has_t && n_ > 1 && previous_.has_t && dt > 0)
+    out.t_mm = newest_.t_mm + (newest_.t_mm - previous_.t_mm) * (tau / dt);
+  return out;
+}
+
+}  // namespace pmc::loop
