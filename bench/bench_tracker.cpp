@@ -33,6 +33,14 @@ bool tracker_ok(const uint8_t* reply) {
          r.q_wxyz[0] == 0.6f;
 }
 
+bool tracker_v2_ok(const uint8_t* reply) {
+  pr::Response r;
+  return pr::decode_response(reply, &r) && r.version == pr::kVersion2 &&
+         pr::response_bytes(r) == pr::kResponseV2Bytes && pr::decode_response_v2(reply, &r) &&
+         r.status == pr::ResponseStatus::kOk && r.q_wxyz[0] == 0.6f && r.translation_valid() &&
+         r.t_mm[2] == 100.0f;
+}
+
 void print_row(const char* name, const pmc::bench::LoadResult& r, double server_cpu_s = -1.0) {
   const LatencySummary s = summarize_latencies(r.rtt_us);
   std::printf("%-34s n=%-7zu p50=%7.1f p99=%7.1f p99.9=%7.1f max=%8.1f us  %8.0f q/s  errors=%ld",
@@ -54,6 +62,14 @@ class BenchTracker {
     uint8_t b[45];
     fw::encode_extended(d, b);
     service_.inject(b, sizeof b);
+    // A pose packet with a translation after it: the newest packet, so version-2 replies carry
+    // the translation too (and version-1 replies the same q).
+    d.seq = 1;
+    d.t_mm[2] = 100.0f;
+    d.pose_flags = fw::kPoseFlagTranslationValid;
+    uint8_t p[fw::kPosePacketBytes];
+    fw::encode_pose(d, p);
+    service_.inject(p, sizeof p);
     thread_ = std::thread([this] { service_.run(); });
   }
   ~BenchTracker() {
@@ -87,18 +103,34 @@ TrackerSettings bench_settings() {
 void latency_suite(int n) {
   uint8_t req[16];
   pr::encode_request(pr::Request{1, pr::RequestType::kOrientation, 1}, req);
+  uint8_t req2[16];
+  pr::encode_request(pr::Request{pr::kVersion2, pr::RequestType::kOrientation, 1}, req2);
+  constexpr std::size_t kV2 = pr::kResponseV2Bytes;
   pmc::bench::EchoServer echo;
+  pmc::bench::EchoServer echo88(kV2);
   BenchTracker tracker(bench_settings());
-  std::printf("query round trip on loopback, 16-byte request / 48-byte reply, blocking clients\n");
-  for (int round = 0; round < 2; ++round) {  // interleaved so both see the same machine load
+  std::printf(
+      "query round trip on loopback, 16-byte request / 48-byte reply (v1) and 88-byte reply (v2), "
+      "blocking clients\n");
+  for (int round = 0; round < 2; ++round) {  // interleaved so all see the same machine load
     print_row("echo floor, 1 client", pmc::bench::run_load(echo.port(), 1, n, req, echo_ok));
     double c0 = tracker.server_cpu_s();
     auto r1 = pmc::bench::run_load(tracker.port(), 1, n, req, tracker_ok);
     print_row("tracker, 1 client", r1, tracker.server_cpu_s() - c0);
+    print_row("echo floor 88 B, 1 client",
+              pmc::bench::run_load(echo88.port(), 1, n, req2, echo_ok, kV2));
+    c0 = tracker.server_cpu_s();
+    auto v1 = pmc::bench::run_load(tracker.port(), 1, n, req2, tracker_v2_ok, kV2);
+    print_row("tracker v2, 1 client", v1, tracker.server_cpu_s() - c0);
     print_row("echo floor, 8 clients", pmc::bench::run_load(echo.port(), 8, n / 4, req, echo_ok));
     c0 = tracker.server_cpu_s();
     auto r8 = pmc::bench::run_load(tracker.port(), 8, n / 4, req, tracker_ok);
     print_row("tracker, 8 clients", r8, tracker.server_cpu_s() - c0);
+    print_row("echo floor 88 B, 8 clients",
+              pmc::bench::run_load(echo88.port(), 8, n / 4, req2, echo_ok, kV2));
+    c0 = tracker.server_cpu_s();
+    auto v8 = pmc::bench::run_load(tracker.port(), 8, n / 4, req2, tracker_v2_ok, kV2);
+    print_row("tracker v2, 8 clients", v8, tracker.server_cpu_s() - c0);
   }
   {
     pmc::bench::Abuser abuse(tracker.port(), 1000);

@@ -31,7 +31,7 @@ double now_s() {
 
 }  // namespace
 
-EchoServer::EchoServer() {
+EchoServer::EchoServer(std::size_t reply_bytes) : reply_bytes_(reply_bytes) {
   listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
@@ -47,12 +47,12 @@ EchoServer::EchoServer() {
       if (fd < 0) continue;
       const int one = 1;
       ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      workers_.emplace_back([fd] {
+      workers_.emplace_back([fd, n = reply_bytes_] {
         uint8_t in[16];
-        uint8_t out[48] = {};
+        uint8_t out[128] = {};
         while (read_exact(fd, in, 16)) {
           std::memcpy(out, in, 16);
-          if (::send(fd, out, 48, MSG_NOSIGNAL) != 48) break;
+          if (::send(fd, out, n, MSG_NOSIGNAL) != static_cast<ssize_t>(n)) break;
         }
         ::close(fd);
       });
@@ -83,12 +83,13 @@ int connect_nodelay(uint16_t port) {
   return fd;
 }
 
-bool round_trip(int fd, const uint8_t* request, uint8_t* reply) {
-  return ::send(fd, request, 16, MSG_NOSIGNAL) == 16 && read_exact(fd, reply, 48);
+bool round_trip(int fd, const uint8_t* request, uint8_t* reply, std::size_t reply_bytes) {
+  return reply_bytes <= 128 && ::send(fd, request, 16, MSG_NOSIGNAL) == 16 &&
+         read_exact(fd, reply, reply_bytes);
 }
 
 LoadResult run_load(uint16_t port, int clients, int per_client, const uint8_t* request,
-                    bool (*check)(const uint8_t* reply)) {
+                    bool (*check)(const uint8_t* reply), std::size_t reply_bytes) {
   std::vector<std::vector<double>> samples(static_cast<std::size_t>(clients));
   std::atomic<long> errors{0};
   std::vector<std::thread> threads;
@@ -98,10 +99,10 @@ LoadResult run_load(uint16_t port, int clients, int per_client, const uint8_t* r
       const int fd = connect_nodelay(port);
       auto& s = samples[static_cast<std::size_t>(c)];
       s.reserve(static_cast<std::size_t>(per_client));
-      uint8_t reply[48];
+      uint8_t reply[128];
       for (int i = 0; i < per_client && fd >= 0; ++i) {
         const double a = now_s();
-        const bool ok = round_trip(fd, request, reply);
+        const bool ok = round_trip(fd, request, reply, reply_bytes);
         const double b = now_s();
         if (!ok || !check(reply)) {
           ++errors;

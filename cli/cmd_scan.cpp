@@ -43,6 +43,12 @@ const char* kUsage =
     "`pmcsim tracker`\n"
     "          on the TR grid. The last stdout line is the scan summary (trs= misses= age_... "
     "err_... delay_fit_ms=).\n"
+    "          Real time without --epoch-unix-s: scan time 0 is the tracker's device epoch "
+    "(protocol v2;\n"
+    "          the device must send --packet pose or be a pose --kind), waited for up to 3 s; "
+    "stdout says\n"
+    "          which (epoch: source=...). --dof 6 shifts the FOV with a 6-DOF device's "
+    "translation.\n"
     "--effects LIST: comma list of coils,b0,b1,slab,noise,t2star,gradnl,spinhistory (the effects "
     "that are on);\n"
     "          all,gradnl = the defaults plus gradient nonlinearity (the scanner's 2 mm at 100 mm, "
@@ -164,6 +170,7 @@ void print_loop_stats(const pmc::experiments::SourceChoice& choice) {
   }
   if (choice.realtime_tracker) {
     const auto& st = choice.realtime_tracker->stats();
+    std::printf("%s\n", choice.realtime_tracker->epoch().line().c_str());
     std::printf(
         "realtime: tr_grid_drift_max_ms=%.3f mean_ms=%.3f last_ms=%.3f reconnects=%d no_data=%d\n",
         st.max_drift_ms, st.mean_drift_ms, st.last_drift_ms, st.reconnects, st.no_data);
@@ -213,11 +220,18 @@ int run_scan(pmc::cli::Args& cli_args) {
       a.source, protocol, motion,
       phantoms::ScannerGeometry::defaults(std::max(a.engine.physics.n_coils, 1)));
   seqsim::check_dof(a.dof, *choice.source);  // before any output: one line and exit 2
+  // The real-time TR grid's scan time 0 (--epoch-unix-s or the tracker's device epoch), also
+  // before any output: an epoch in the past or none from the tracker is one line and exit 2.
+  if (choice.realtime_tracker) choice.realtime_tracker->set_epoch(seqsim::tr_timing(protocol, 0));
   std::cerr << "scan: " << protocol.name << ", " << protocol.n_lines() << " lines x "
             << protocol.n_readout() << " samples, phantom " << a.phantom << ", motion " << a.motion
             << ", correction " << choice.source->name() << ", effects "
             << a.engine.physics.effects.str() << "\n";
   seqsim::ScanPlan plan = seqsim::plan_scan(protocol, motion, *choice.source, a.dof);
+  if (choice.realtime_tracker && a.dof == 6 && !choice.realtime_tracker->records().empty() &&
+      choice.realtime_tracker->stats().translations == 0)
+    std::cerr << "scan: --dof 6: no tracker reply carried a translation (the device is "
+                 "rotation-only): the FOV shift stayed 0\n";
   const Simulated sim = simulate_played(plan, phantom, choice, a.engine);
   const bool complete = !g_interrupted.load() && sim.done == protocol.n_lines();
   const auto log_rows = loop::build_scan_log(plan, choice.records(), choice.status);

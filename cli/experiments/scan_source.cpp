@@ -47,6 +47,7 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
     s.query_offset_ms = req.query_offset_ms;
     s.tr_s = protocol.tr_ms * 1e-3;
     s.epoch_unix_s = req.epoch_unix_s;
+    s.epoch_from_tracker = !req.epoch_unix_s;  // one clock: the device's, through the tracker
     s.cancel = req.cancel;
     auto src = std::make_unique<loop::RealtimeTrackerSource>(
         tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);

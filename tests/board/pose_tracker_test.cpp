@@ -94,15 +94,16 @@ TEST(PoseTracker, ReportsTheMarkerPoseThroughTheCrossCalibration) {
     ASSERT_EQ(d.pose.pose_flags, firmware::kPoseFlagTranslationValid);
     if (!first) first = &d;
     // The sequence's shift from the reported poses against the object's true one.
-    const Eigen::Quaterniond r0(first->pose.q_wxyz[0], first->pose.q_wxyz[1],
-                                first->pose.q_wxyz[2], first->pose.q_wxyz[3]);
+    const Eigen::Quaterniond r0(first->pose.q_wxyz[0], first->pose.q_wxyz[1], first->pose.q_wxyz[2],
+                                first->pose.q_wxyz[3]);
     const Eigen::Vector3d t0(first->pose.t_mm[0], first->pose.t_mm[1], first->pose.t_mm[2]);
     const Eigen::Matrix3d G = (r_rep * r0.conjugate()).toRotationMatrix();
     const phantoms::Pose p0 = m.at(first->t_sample);
     const Eigen::Matrix3d Gt = (p.q_scanner_from_object * p0.q_scanner_from_object.conjugate())
                                    .normalized()
                                    .toRotationMatrix();
-    const Eigen::Vector3d truth = (Eigen::Matrix3d::Identity() - Gt) * kPivot + p.d_mm - Gt * p0.d_mm;
+    const Eigen::Vector3d truth =
+        (Eigen::Matrix3d::Identity() - Gt) * kPivot + p.d_mm - Gt * p0.d_mm;
     // C·Δ_true plus (I − G)·e: the calibration's translation leaves only what G turns of it.
     const Eigen::Vector3d want =
         c.cal_rotation * truth + (Eigen::Matrix3d::Identity() - G) * c.cal_translation_mm;
@@ -164,7 +165,8 @@ TEST(PoseTracker, RateLatencyAndClockPacketsOnTheWire) {
         ++clocks;
         EXPECT_EQ(d.clock.scan0_device_time_us, std::uint32_t(std::llround(c.pre_roll_s * 1e6)));
         EXPECT_EQ(d.clock.flags, firmware::kClockFlagScan0Valid);
-        EXPECT_EQ(d.clock.device_time_us, std::uint32_t(std::llround((pose_end + c.pre_roll_s) * 1e6)));
+        EXPECT_EQ(d.clock.device_time_us,
+                  std::uint32_t(std::llround((pose_end + c.pre_roll_s) * 1e6)));
         EXPECT_EQ(d.clock.seq, std::uint16_t(d.pose.seq + 1));  // one sequence counter
       }
       if (i > 0) {
@@ -186,10 +188,10 @@ TEST(PoseTracker, OcclusionsHideTheStatedShareAndLoseNothing) {
   const phantoms::Trajectory still({{0.0, {}}, {1000.0, {}}}, kPivot);
   PoseTracker tr(c, still);
   const auto packets = run(tr, 595.0);
-  const double share = double(tr.occluded_samples()) /
-                       double(tr.occluded_samples() + packets.size());
-  const double expected = c.occlusion_rate_hz * c.occlusion_mean_s /
-                          (1 + c.occlusion_rate_hz * c.occlusion_mean_s);
+  const double share =
+      double(tr.occluded_samples()) / double(tr.occluded_samples() + packets.size());
+  const double expected =
+      c.occlusion_rate_hz * c.occlusion_mean_s / (1 + c.occlusion_rate_hz * c.occlusion_mean_s);
   EXPECT_NEAR(share, expected, 0.3 * expected);
   double longest_gap = 0;
   for (size_t i = 1; i < packets.size(); ++i) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <thread>
 
 #include "realtime_util.hpp"
@@ -170,6 +171,96 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
       << "the applied rotation never left the held value after the restart";
   EXPECT_GE(field(rt, "reconnects"), 1.0);
   expect_recon_reads(out_, dir_);
+}
+
+// One clock: the device sends pose packets and a clock packet a second, the tracker times scan
+// time 0 from them, and a scan without --epoch-unix-s takes its TR grid from the tracker's epoch
+// (protocol v2). The same run given the device's printed epoch is the comparison.
+class OneClock : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dev_ = start_device(dir_ / "imu", 5.0, "pose");
+    ASSERT_TRUE(dev_.proc) << "device did not start";
+    // The device's printed epoch on our steady clock, to compare the tracker's with.
+    const double steady_now =
+        std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    device_scan0_steady_s_ = steady_now + (dev_.epoch_unix_s - unix_now_s());
+    tracker_ = std::make_unique<e2e::RunningTracker>(
+        std::vector<std::string>{"--serial", dir_ / "imu", "--packet", "pose"});
+    ASSERT_FALSE(tracker_->endpoint.empty()) << "tracker did not start";
+  }
+  void TearDown() override {
+    tracker_.reset();
+    dev_.proc.reset();
+  }
+  // Runs the quick scan (epoch empty: from the tracker) and checks what both runs must satisfy;
+  // returns the summary line.
+  std::string scan(const std::string& epoch) {
+    const auto r = e2e::run(scan_args(tracker_->endpoint, epoch, log_, out_), generous());
+    EXPECT_EQ(r.signal, 0) << r.err;
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    if (r.exit_code != 0 || r.out.empty()) return {};
+    out_text_ = r.out;
+    const std::string summary = e2e::lines(r.out).back();
+    std::printf("%s\n%s\n%s\n", line_starting(r.out, "epoch: ").c_str(),
+                line_starting(r.out, "realtime: ").c_str(), summary.c_str());
+    EXPECT_EQ(summary.rfind("trs=", 0), 0u) << "the summary must be the last stdout line";
+    EXPECT_EQ(field(summary, "trs"), double(kQuickLines));
+    const ScanLog log = read_log(log_);
+    EXPECT_EQ(log.rows.size(), std::size_t(kQuickLines));
+    expect_summary_matches_log(summary, log);
+    return summary;
+  }
+
+  // The same scan on the virtual clock (the loop's own latency, no clock to misalign): its
+  // err_rms_deg is what the real-time loop reaches when its scan time 0 is the device's. One
+  // millisecond of misaligned epoch adds about 0.025° to it in this scenario (delay_fit_ms ≈ 16 ms
+  // for ≈ 0.4°).
+  double virtual_err_rms_deg() {
+    const auto r = e2e::run(
+        e2e::pmcsim({"scan", "--protocol", "quick", "--correction", "tracker", "--motion", kMotion,
+                     "--seed", kSeed, "--effects", "none", "-o", dir_ / "virtual.h5"}));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const std::string summary = r.out.empty() ? "" : e2e::lines(r.out).back();
+    std::printf("virtual clock: %s\n", summary.c_str());
+    return field(summary, "err_rms_deg");
+  }
+  static constexpr double kErrMarginDeg = 0.05;  // ≈ 2 ms of epoch error
+
+  TempDir dir_{"oneclock"};
+  Device dev_;
+  double device_scan0_steady_s_ = 0;
+  std::unique_ptr<e2e::RunningTracker> tracker_;
+  std::string out_text_;
+  const std::string out_ = dir_ / "raw.h5", log_ = dir_ / "scan.csv";
+};
+
+TEST_F(OneClock, QuickScanWithoutEpochFlagTakesTheDevicesEpochFromTheTracker) {
+  const std::string summary = scan("");
+  ASSERT_FALSE(summary.empty());
+  const std::string epoch = line_starting(out_text_, "epoch: ");
+  ASSERT_EQ(epoch.rfind("epoch: source=tracker ", 0), 0u) << out_text_;
+  EXPECT_NE(epoch.find(" clock=same "), std::string::npos) << epoch;
+  // The tracker's scan time 0 is the device's (what it printed, on our steady clock), to within
+  // the serial link and the clock packets' receipt jitter.
+  const double tracker_scan0_s = field(epoch, "scan0_server_time_us") * 1e-6;
+  const double diff_ms = (tracker_scan0_s - device_scan0_steady_s_) * 1e3;
+  std::printf("tracker scan0 - device epoch_unix_s on steady: %.3f ms\n", diff_ms);
+  EXPECT_LT(std::fabs(diff_ms), 2.0);
+  const double virt = virtual_err_rms_deg();
+  ASSERT_TRUE(std::isfinite(virt));
+  EXPECT_LE(field(summary, "err_rms_deg"), virt + kErrMarginDeg);
+  expect_recon_reads(out_, dir_);
+}
+
+TEST_F(OneClock, QuickScanGivenTheDevicesEpochMatches) {
+  const std::string summary = scan(dev_.epoch);
+  ASSERT_FALSE(summary.empty());
+  EXPECT_EQ(line_starting(out_text_, "epoch: ").rfind("epoch: source=--epoch-unix-s ", 0), 0u)
+      << out_text_;
+  const double virt = virtual_err_rms_deg();
+  ASSERT_TRUE(std::isfinite(virt));
+  EXPECT_LE(field(summary, "err_rms_deg"), virt + kErrMarginDeg);
 }
 
 }  // namespace

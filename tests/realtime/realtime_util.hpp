@@ -30,16 +30,18 @@ struct Device {
   double epoch_unix_s = 0;
 };
 
-// The device along kMotion scaled to the quick scan (as `scan` scales it), pre-roll held still.
-inline Device start_device(const std::string& link, double pre_roll_s) {
+// The device along kMotion scaled to the quick scan (as `scan` scales it), pre-roll held still;
+// packet: extended, or pose (pose packets and a clock packet a second: the device's epoch reaches
+// the tracker).
+inline Device start_device(const std::string& link, double pre_roll_s,
+                           const std::string& packet = "extended") {
   Device d;
   std::ostringstream pre, dur;
   pre << pre_roll_s;
   dur << kQuickDuration_s;
-  d.proc = std::make_unique<ChildProcess>(
-      std::vector<std::string>{PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime",
-                               "--motion", kMotion, "--duration-s", dur.str(), "--pre-roll-s",
-                               pre.str(), "--packet", "extended", "--seed", kSeed});
+  d.proc = std::make_unique<ChildProcess>(std::vector<std::string>{
+      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime", "--motion", kMotion,
+      "--duration-s", dur.str(), "--pre-roll-s", pre.str(), "--packet", packet, "--seed", kSeed});
   for (int i = 0; i < 3; ++i) {
     const auto line = d.proc->read_line(60.0);
     if (!line) break;
@@ -53,13 +55,16 @@ inline Device start_device(const std::string& link, double pre_roll_s) {
   return d;
 }
 
+// The real-time quick scan; an empty epoch leaves --epoch-unix-s out (scan time 0 is then the
+// tracker's device epoch).
 inline std::vector<std::string> scan_args(const std::string& endpoint, const std::string& epoch,
                                           const std::string& log, const std::string& out) {
-  return e2e::pmcsim(
-      {"scan",    "--protocol", "quick",  "--clock",        "realtime", "--correction",
-       "tracker", "--tracker",  endpoint, "--epoch-unix-s", epoch,      "--motion",
-       kMotion,   "--seed",     kSeed,    "--effects",      "none",     "--log",
-       log,       "-o",         out});
+  std::vector<std::string> a = {"scan",         "--protocol", "quick",     "--clock",   "realtime",
+                                "--correction", "tracker",    "--tracker", endpoint,    "--motion",
+                                kMotion,        "--seed",     kSeed,       "--effects", "none",
+                                "--log",        log,          "-o",        out};
+  if (!epoch.empty()) a.insert(a.begin() + 9, {"--epoch-unix-s", epoch});
+  return e2e::pmcsim(a);
 }
 
 inline double unix_now_s() {
@@ -90,6 +95,7 @@ struct LogRow {
   double age_ms = 0, err_deg = 0;
   std::string status;
   int miss = 0;
+  double applied_t_mm[3] = {0, 0, 0}, t_err_mm = 0;
 };
 
 struct ScanLog {
@@ -110,7 +116,7 @@ inline ScanLog read_log(const std::string& path) {
     std::vector<std::string> c;
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) c.push_back(cell);
-    if (c.size() != 14) continue;
+    if (c.size() != 18) continue;  // the columns of docs/realtime.md, "Scan log"
     LogRow r;
     r.tr = std::stoi(c[0]);
     r.t_echo_s = std::stod(c[1]);
@@ -120,6 +126,8 @@ inline ScanLog read_log(const std::string& path) {
     r.err_deg = std::stod(c[11]);
     r.status = c[12];
     r.miss = std::stoi(c[13]);
+    for (int i = 0; i < 3; ++i) r.applied_t_mm[i] = std::stod(c[size_t(14 + i)]);
+    r.t_err_mm = std::stod(c[17]);
     log.rows.push_back(r);
   }
   return log;

@@ -3,10 +3,14 @@
 // to a separately started `pmcsim tracker` over TCP, a reply not back by the next update counted as
 // a miss (the previous orientation kept, or the policy's choice), reconnects (each attempt bounded,
 // so a dead tracker never stalls the grid) when the tracker comes back.
-// G(t) = R̂(t)·R̂(t₀)ᵀ (ĝ = q̂(t) ⊗ q̂(t₀)*), R̂(t₀) the first estimate applied, as the virtual source.
+// G(t) = R̂(t)·R̂(t₀)ᵀ (ĝ = q̂(t) ⊗ q̂(t₀)*), R̂(t₀) the first estimate applied, as the virtual source;
+// queries are protocol version 2, so a 6-DOF device's translation gives the FOV shift
+// Δ = t̂ − G·t̂₀ as the virtual source gives it.
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "pmc/loop/virtual_tracker.hpp"
 #include "pmc/tracker/client.hpp"
@@ -16,10 +20,14 @@ namespace pmc::loop {
 
 struct RealtimeSettings {
   MissPolicy policy = MissPolicy::kHold;
-  double query_offset_ms = 0.0;  // when the next query leaves, after this TR's update
-  double tr_s = 0.0075;          // the first query leaves one TR before the first update
-  std::optional<double>
-      epoch_unix_s;  // the device's printed scan time 0; else the scan's start + 1 TR
+  double query_offset_ms = 0.0;        // when the next query leaves, after this TR's update
+  double tr_s = 0.0075;                // the first query leaves one TR before the first update
+  std::optional<double> epoch_unix_s;  // the device's printed scan time 0 (wins when set)
+  // Without epoch_unix_s: scan time 0 is the tracker's device epoch (the version-2 reply's
+  // scan0_server_time_us), waited for up to epoch_wait_s; none by then is bad input. false: the
+  // first query leaves at once (the scan's start + 1 TR is scan time 0).
+  bool epoch_from_tracker = false;
+  double epoch_wait_s = 3.0;
   double connect_timeout_s = 0.002;  // per attempt: never stalls the TR grid for long
   // Set (e.g. by a SIGINT handler) to stop the TR loop: later TRs are not played (not recorded).
   const std::atomic<bool>* cancel = nullptr;
@@ -31,6 +39,22 @@ struct RealtimeStats {
   double last_drift_ms = 0;  // of the last TR played: the grid's drift over the whole scan
   int reconnects = 0;        // successful connects after the first
   int no_data = 0;           // NO_DATA replies
+  int translations = 0;      // applied replies that carried a valid translation
+};
+
+// Where scan time 0 came from and how it was placed on steady_clock.
+struct RealtimeEpoch {
+  enum class Source { kStart, kEpochUnix, kTracker } source = Source::kStart;
+  double ahead_s = 0;  // scan time 0 − the moment it was set, s
+  // kTracker: the reply the grid was set from, and how the tracker's clock was mapped onto ours.
+  uint64_t scan0_server_time_us = 0;
+  uint32_t scan0_device_time_us = 0;
+  bool same_clock = true;  // the tracker's server_time_us lay within our round trip
+  double offset_us = 0;    // server_time_us − our steady clock (0 on one host)
+  double rtt_us = 0;       // round trip of that reply
+  double refined_us = 0;   // change of scan time 0 at the read just before the first query
+  // The one stdout line: "epoch: source=… …".
+  std::string line() const;
 };
 
 class RealtimeTrackerSource : public seqsim::OrientationSource {
@@ -38,6 +62,17 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   RealtimeTrackerSource(tracker::Endpoint server, RealtimeSettings settings);
   Eigen::Quaterniond rotation(const seqsim::TrTiming& timing) override;
   std::string name() const override { return "tracker(realtime)"; }
+  // The tracker may serve a translation (a 6-DOF device): Δ = t̂ − G·t̂₀ from replies that carry
+  // one, t̂₀ from the reply that gave R̂(t₀); a reply without one holds Δ; `reference` resets it.
+  bool six_dof() const override { return true; }
+  Eigen::Vector3d shift_mm() const override { return last_.shift_mm; }
+  // Sets the TR grid (scan time 0 on steady_clock) for a scan whose first TR is `first`: from
+  // epoch_unix_s, else from the tracker's device epoch (epoch_from_tracker), else now. Throws
+  // bad_input for an epoch already past the first query's time, or with no epoch from the
+  // tracker. Called by the first rotation() if not before; calling it first makes those errors
+  // come before any other output.
+  void set_epoch(const seqsim::TrTiming& first);
+  const RealtimeEpoch& epoch() const { return epoch_; }
   // One record per TR played, in TR order; fewer than the protocol's lines when cancelled.
   const std::vector<TrRecord>& records() const { return records_; }
   const RealtimeStats& stats() const { return stats_; }
@@ -46,6 +81,14 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
  private:
   double steady_of_scan_time(double t_scan_s) const { return steady_at_scan_zero_ + t_scan_s; }
   void start(const seqsim::TrTiming& first);
+  void take_tracker_epoch(double first_query_scan_s);
+  // One version-2 query for the epoch: the reply, its send and receipt times (steady, s).
+  struct EpochReading {
+    tracker::protocol::Response reply;
+    double sent_s = 0, received_s = 0;
+  };
+  std::optional<EpochReading> read_epoch(double timeout_s, bool* answered = nullptr);
+  double steady_scan0_of(const EpochReading& r, RealtimeEpoch* out) const;
   bool sleep_until_scan_time(double t_scan_s);  // false when cancelled
   bool cancelled() const {
     return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed);
@@ -55,10 +98,13 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, TrRecord& rec);
   void record(const TrRecord& rec, double drift_ms);
 
+  std::string client_endpoint_;  // ADDR:PORT, for messages
   tracker::QueryClient client_;
   RealtimeSettings settings_;
   double steady_at_scan_zero_ = 0;
+  bool epoch_set_ = false;
   bool started_ = false;
+  RealtimeEpoch epoch_;
   bool stopped_ = false;
   static constexpr std::size_t kMaxUnanswered = 8;  // 60 ms at TR 7.5 ms
   std::optional<uint32_t> pending_id_;
@@ -66,6 +112,8 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   double pending_sent_steady_s_ = 0;
   bool have_reference_ = false;
   Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
+  bool have_t_reference_ = false;                      // R̂(t₀)'s reply carried t̂₀
+  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂₀
   TrRecord last_;
   double last_receipt_steady_s_ = 0;  // tracker's receipt of the applied estimate (steady clock)
   std::vector<TrRecord> records_;
