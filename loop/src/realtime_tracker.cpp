@@ -84,7 +84,7 @@ std::optional<RealtimeTrackerSource::EpochReading> RealtimeTrackerSource::read_e
   return r;
 }
 
-double RealtimeTrackerSource::steady_scan0_of(const EpochReading& r, RealtimeEpoch* out) const {
+double RealtimeTrackerSource::steady_scan0_of(const EpochReading& r, RealtimeEpoch* out) {
   // On one host the tracker's CLOCK_MONOTONIC is our steady_clock: its server_time_us lies within
   // our round trip. Otherwise its clock's offset from ours is estimated from the round trip,
   // offset = server_time − (send + receive)/2 (within ± half the round trip).

@@ -88,7 +88,7 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
     double sent_s = 0, received_s = 0;
   };
   std::optional<EpochReading> read_epoch(double timeout_s, bool* answered = nullptr);
-  double steady_scan0_of(const EpochReading& r, RealtimeEpoch* out) const;
+  static double steady_scan0_of(const EpochReading& r, RealtimeEpoch* out);
   bool sleep_until_scan_time(double t_scan_s);  // false when cancelled
   bool cancelled() const {
     return settings_.cancel && settings_.cancel->load(std::memory_order_relaxed);
