@@ -70,6 +70,10 @@ const char* kUsage =
     "          carries the gyro's angular rate, which --predict then uses).\n"
     "--predict constant-rate: each line's pose extrapolated from the reply's sample time to its\n"
     "          echo by the reply's angular rate (translation: the last two estimates' velocity).\n"
+    "--device-latency-ms X: with --clock realtime, the device's sample → receipt latency the\n"
+    "          prediction places each estimate's sample time by (default: the VectOrient "
+    "device's,\n"
+    "          3.7 ms + its packet's wire time; an optical tracker's is its own).\n"
     "--reject-deg X --reject-mm Y: a pose that jumps more than X degrees or Y mm per update from\n"
     "          the last accepted one is held, not applied (status REJECTED, summary rejected=).\n"
     "          0 (default): no gate. docs/realtime.md, \"Prediction and the rejection gate\".\n"
@@ -142,6 +146,8 @@ ScanArgs parse(pmc::cli::Args& args) {
   req.packet = args.get_or("--packet", req.kind.pose_kind() ? "pose" : "paper");
   req.gate.max_deg = args.get_double("--reject-deg", 0);
   req.gate.max_mm = args.get_double("--reject-mm", 0);
+  if (args.get("--device-latency-ms"))
+    req.device_latency_ms = args.get_double("--device-latency-ms", 0);
   a.log = args.get_or("--log", "");
   a.engine.resources.threads = int(args.get_int("--threads", 2));
   const std::string fft_table = args.get_or("--fft-table", "");

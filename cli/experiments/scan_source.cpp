@@ -51,6 +51,9 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
     s.epoch_unix_s = req.epoch_unix_s;
     s.epoch_from_tracker = !req.epoch_unix_s;  // one clock: the device's, through the tracker
     s.cancel = req.cancel;
+    s.predict = req.predict;
+    s.gate = req.gate;
+    s.device_latency_ms = req.device_latency_ms;
     auto src = std::make_unique<loop::RealtimeTrackerSource>(
         tracker::parse_endpoint(req.tracker_endpoint, "--tracker"), s);
     c.realtime_tracker = src.get();
@@ -72,6 +75,9 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   req.gate.validate();
   cfg.tracker.predict = req.predict;
   cfg.tracker.gate = req.gate;
+  if (req.device_latency_ms)
+    throw bad_input(
+        "scan: --device-latency-ms is for --clock realtime (the virtual device's is its own)");
   if (req.kind.pose_kind())
     cfg.pose = req.kind.pose_config(req.seed, cfg.device.pre_roll_s);
   else

@@ -26,6 +26,7 @@ struct SourceRequest {
   std::string packet = "paper";               // virtual vectorient device: paper | extended | pose
   loop::Prediction predict = loop::Prediction::kNone;  // --predict
   loop::RejectionGate gate;                            // --reject-deg, --reject-mm
+  std::optional<double> device_latency_ms;             // realtime: the device's nominal latency
 };
 
 struct SourceChoice {

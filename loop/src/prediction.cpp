@@ -68,4 +68,31 @@ TrackedPose Predictor::at(double t_s) const {
   return out;
 }
 
+std::optional<Applied> CorrectionFilter::apply(const TrackedPose& est, double t_echo_s) {
+  if (gate_.enabled() && have_accepted_ &&
+      !gate_.accepts(last_accepted_, est, updates_since_accepted_)) {
+    ++rejected_;
+    return std::nullopt;
+  }
+  last_accepted_ = est, have_accepted_ = true, updates_since_accepted_ = 0;
+  predictor_.observe(est);
+  const TrackedPose at = predictor_.at(t_echo_s);
+  if (!have_reference_) {
+    q_t0_ = at.q;
+    q_t0_unpredicted_ = est.q;
+    have_reference_ = true;
+    have_t_reference_ = est.has_t;
+    t_t0_mm_ = at.t_mm;
+  }
+  Applied a;
+  a.g = (at.q * q_t0_.conjugate()).normalized();
+  a.g_unpredicted = (est.q * q_t0_unpredicted_.conjugate()).normalized();
+  if (est.has_t && have_t_reference_) {
+    a.translation = true;
+    a.t_mm = at.t_mm;
+    a.shift_mm = at.t_mm - a.g.toRotationMatrix() * t_t0_mm_;
+  }
+  return a;
+}
+
 }  // namespace pmc::loop

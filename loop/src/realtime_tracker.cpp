@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "pmc/core/error.hpp"
+#include "pmc/firmware/packet.hpp"
 
 namespace pmc::loop {
 
@@ -33,7 +34,14 @@ Eigen::Quaterniond to_quat(const float q[4]) {
 RealtimeTrackerSource::RealtimeTrackerSource(tracker::Endpoint server, RealtimeSettings settings)
     : client_endpoint_(server.host + ":" + std::to_string(server.port)),
       client_(std::move(server)),
-      settings_(settings) {
+      settings_(settings),
+      filter_(settings.predict, settings.gate) {
+  settings_.gate.validate();
+  if (settings_.device_latency_ms &&
+      !(std::isfinite(*settings_.device_latency_ms) && *settings_.device_latency_ms >= 0 &&
+        *settings_.device_latency_ms <= 10000))
+    throw bad_input("--device-latency-ms=" + std::to_string(*settings_.device_latency_ms) +
+                    " must be in [0, 10000]");
   if (!(settings_.tr_s > 0)) throw bad_input("realtime tracker: tr_s must be > 0");
   if (!(settings_.epoch_wait_s >= 0 && settings_.epoch_wait_s <= 600))
     throw bad_input("realtime tracker: epoch_wait_s must be in [0, 600]");
@@ -227,7 +235,7 @@ std::optional<proto::Response> RealtimeTrackerSource::collect_reply() {
 }
 
 void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now_steady_s,
-                                        TrRecord& rec) {
+                                        double t_echo_s, TrRecord& rec) {
   if (reply.status != proto::ResponseStatus::kOk && reply.status != proto::ResponseStatus::kStale) {
     rec.status = tracker::EstimateStatus::kNoData;  // nothing to apply: G held
     ++stats_.no_data;
@@ -244,24 +252,28 @@ void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now
       server_s >= pending_sent_steady_s_ - 1e-3 && server_s <= now_steady_s + 1e-3;
   last_receipt_steady_s_ =
       (same_clock ? server_s : pending_sent_steady_s_) - double(reply.age_us) * 1e-6;
-  const Eigen::Quaterniond q_scanner_from_device = to_quat(reply.q_wxyz);
   const Eigen::Vector3d t_mm =
       Eigen::Vector3f(reply.t_mm[0], reply.t_mm[1], reply.t_mm[2]).cast<double>();
-  if (!have_reference_) {
-    q_scanner_from_device_t0_ = q_scanner_from_device;
-    have_reference_ = true;
-    // t̂₀ from the same reply as R̂(t₀).
-    have_t_reference_ = reply.translation_valid();
-    t_t0_mm_ = t_mm;
-  }
-  rec.g = (q_scanner_from_device * q_scanner_from_device_t0_.conjugate()).normalized();
-  // A reply without a translation holds Δ.
+  const Eigen::Vector3d rate =
+      Eigen::Vector3f(reply.rate_rad_s[0], reply.rate_rad_s[1], reply.rate_rad_s[2]).cast<double>();
+  // The estimate's sample time: its receipt on the scan's clock less the device's latency.
+  const std::size_t wire_bytes = (reply.flags & proto::kFlagPose) != 0 ? firmware::kPosePacketBytes
+                                 : (reply.flags & proto::kFlagExtended) != 0
+                                     ? firmware::kExtendedPacketBytes
+                                     : firmware::kPaperPacketBytes;
+  const double latency_s = settings_.device_latency_ms
+                               ? *settings_.device_latency_ms * 1e-3
+                               : kVectorientLatency_s + double(wire_bytes) * 10.0 / 460800.0;
   if (reply.translation_valid()) ++stats_.translations;
-  if (reply.translation_valid() && have_t_reference_) {
-    rec.translation = true;
-    rec.t_mm = t_mm;
-    rec.shift_mm = t_mm - rec.g.toRotationMatrix() * t_t0_mm_;
-  }
+  const std::optional<Applied> a =
+      filter_.apply({to_quat(reply.q_wxyz), reply.rate_valid(), rate, reply.translation_valid(),
+                     t_mm, last_receipt_steady_s_ - steady_at_scan_zero_ - latency_s},
+                    t_echo_s);
+  rec.rejected = !a;  // rejected: G and Δ held
+  if (!a) return;
+  rec.g = a->g;
+  rec.g_unpredicted = a->g_unpredicted;
+  if (a->translation) rec.translation = true, rec.t_mm = a->t_mm, rec.shift_mm = a->shift_mm;
 }
 
 void RealtimeTrackerSource::record(const TrRecord& rec, double drift_ms) {
@@ -287,17 +299,19 @@ Eigen::Quaterniond RealtimeTrackerSource::rotation(const seqsim::TrTiming& timin
   // its request id, so it can never be taken for a later query's.
   const std::optional<proto::Response> reply = collect_reply();
   rec.miss = !reply.has_value();
+  rec.rejected = false;
+  filter_.next_update();
   if (reply) {
-    apply_reply(*reply, now, rec);
-  } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {
+    apply_reply(*reply, now, timing.t_echo_s, rec);
+  } else if (settings_.policy == MissPolicy::kAbort && filter_.have_reference()) {
     throw runtime_failure("scan: tracker reply for TR " + std::to_string(timing.tr) +
                           " missed its update (--miss-policy abort)");
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
     rec.shift_mm = Eigen::Vector3d::Zero();
   }
-  rec.age_ms = have_reference_ ? (now - last_receipt_steady_s_) * 1e3
-                               : std::numeric_limits<double>::quiet_NaN();
+  rec.age_ms = filter_.have_reference() ? (now - last_receipt_steady_s_) * 1e3
+                                        : std::numeric_limits<double>::quiet_NaN();
   rec.t_sample_s = timing.t_update_s - rec.age_ms * 1e-3;
   record(rec, (now - steady_of_scan_time(timing.t_update_s)) * 1e3);
   send_query_at(timing.t_update_s + settings_.query_offset_ms * 1e-3);

@@ -109,7 +109,7 @@ VirtualTrackerSource::VirtualTrackerSource(PacketProducer producer, VirtualTrack
       parser_(settings_.format),
       store_(settings_.stale_timeout_s),
       rng_(settings_.seed * 0x9E3779B97F4A7C15ull + 17),
-      predictor_(settings_.predict) {}
+      filter_(settings_.predict, settings_.gate) {}
 
 void VirtualTrackerSource::corrupt(WirePacket& p) {
   if (settings_.link.byte_error_rate <= 0) return;
@@ -197,49 +197,32 @@ Eigen::Quaterniond VirtualTrackerSource::rotation(const seqsim::TrTiming& timing
   rec.t_update_s = t_u;
   rec.miss = pending_reply_.t_arrive_s > t_u;
   rec.rejected = false;
-  ++updates_since_accepted_;  // the gate's limits scale with the updates since the last accepted
+  filter_.next_update();
   if (!rec.miss && pending_reply_.status != tracker::EstimateStatus::kNoData) {
     const Reply& rp = pending_reply_;
-    TrackedPose est{to_quat(rp.q_wxyz), rp.rate, rp.rate_rad_s,
-                    rp.translation,     rp.t_mm, rp.t_receipt_s - settings_.device_latency_s};
     rec.status = rp.status;
-    rec.rejected = settings_.gate.enabled() && have_accepted_ &&
-                   !settings_.gate.accepts(last_accepted_, est, updates_since_accepted_);
-    if (rec.rejected) {
-      ++rejected_;  // G and Δ held (rec is a copy of the last record)
-    } else {
-      last_accepted_ = est, have_accepted_ = true, updates_since_accepted_ = 0;
+    const std::optional<Applied> a =
+        filter_.apply({to_quat(rp.q_wxyz), rp.rate, rp.rate_rad_s, rp.translation, rp.t_mm,
+                       rp.t_receipt_s - settings_.device_latency_s},
+                      timing.t_echo_s);
+    rec.rejected = !a;  // rejected: G and Δ held (rec is a copy of the last record)
+    if (a) {
       rec.q_wxyz = rp.q_wxyz;
       rec.t_sample_s = rp.t_sample_s;
-      predictor_.observe(est);
-      const TrackedPose at = predictor_.at(timing.t_echo_s);
-      if (!have_reference_) {
-        // R̂(t₀) and t̂₀ from the same estimate, at the first echo (predicted there too).
-        q_scanner_from_device_t0_ = at.q;
-        q_t0_unpredicted_ = est.q;
-        have_reference_ = true;
-        have_t_reference_ = rp.translation;
-        t_t0_mm_ = at.t_mm;
-      }
-      rec.g = (at.q * q_scanner_from_device_t0_.conjugate()).normalized();
-      rec.g_unpredicted = (est.q * q_t0_unpredicted_.conjugate()).normalized();
-      // A reply without a translation holds Δ.
-      if (rp.translation && have_t_reference_) {
-        rec.translation = true;
-        rec.t_mm = at.t_mm;
-        rec.shift_mm = rec.t_mm - rec.g.toRotationMatrix() * t_t0_mm_;
-      }
+      rec.g = a->g;
+      rec.g_unpredicted = a->g_unpredicted;
+      if (a->translation) rec.translation = true, rec.t_mm = a->t_mm, rec.shift_mm = a->shift_mm;
     }
   } else if (!rec.miss) {
     rec.status = tracker::EstimateStatus::kNoData;
-  } else if (settings_.policy == MissPolicy::kAbort && have_reference_) {
+  } else if (settings_.policy == MissPolicy::kAbort && filter_.have_reference()) {
     throw runtime_failure("scan: tracker reply for TR " + std::to_string(timing.tr) +
                           " missed its update (--miss-policy abort)");
   } else if (settings_.policy == MissPolicy::kReference) {
     rec.g = Eigen::Quaterniond::Identity();
     rec.shift_mm = Eigen::Vector3d::Zero();
   }
-  rec.age_ms = have_reference_ ? (t_u - rec.t_sample_s) * 1e3 : kNaN;
+  rec.age_ms = filter_.have_reference() ? (t_u - rec.t_sample_s) * 1e3 : kNaN;
   // A reply that missed its update is discarded (as the real-time loop does): the next query
   // supersedes it.
   pending_reply_ = query_at(t_u + settings_.query_offset_ms * 1e-3);

@@ -54,8 +54,12 @@ TEST(Prediction, ResidualUnderAccelerationIsHalfAlphaTauSquared) {
   auto angle = [&](double t) { return w0 * t + 0.5 * alpha * t * t; };
   Predictor p(Prediction::kConstantRate);
   const double t = 0.5;
-  p.observe({Eigen::Quaterniond(Eigen::AngleAxisd(angle(t), axis)), true,
-             axis * (w0 + alpha * t), false, {}, t});
+  p.observe({Eigen::Quaterniond(Eigen::AngleAxisd(angle(t), axis)),
+             true,
+             axis * (w0 + alpha * t),
+             false,
+             {},
+             t});
   const Eigen::Quaterniond truth(Eigen::AngleAxisd(angle(t + tau), axis));
   EXPECT_NEAR(p.at(t + tau).q.angularDistance(truth), 0.5 * alpha * tau * tau, 1e-9);
 }

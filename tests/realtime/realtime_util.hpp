@@ -2,6 +2,7 @@
 // The real-time closed loop as three processes: `pmcsim device --pty --realtime` (paced, prints its
 // epoch), `pmcsim tracker --serial PTY` and `pmcsim scan --clock realtime --tracker ADDR:PORT
 // --epoch-unix-s T`. Every process is started here and killed by its own pid in teardown.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <memory>
@@ -108,6 +109,9 @@ inline ScanLog read_log(const std::string& path) {
   std::ifstream f(path);
   std::string line;
   std::getline(f, log.header);
+  // Rows have the header's columns (docs/realtime.md, "Scan log"); the first 18 are read here.
+  const std::size_t columns =
+      std::size_t(std::count(log.header.begin(), log.header.end(), ',')) + 1;
   while (std::getline(f, line)) {
     if (line.rfind("# ", 0) == 0) {
       log.last_comment = line.substr(2);
@@ -116,7 +120,7 @@ inline ScanLog read_log(const std::string& path) {
     std::vector<std::string> c;
     std::stringstream ss(line);
     for (std::string cell; std::getline(ss, cell, ',');) c.push_back(cell);
-    if (c.size() != 18) continue;  // the columns of docs/realtime.md, "Scan log"
+    if (c.size() != columns || columns < 18) continue;
     LogRow r;
     r.tr = std::stoi(c[0]);
     r.t_echo_s = std::stod(c[1]);

@@ -12,6 +12,7 @@
 // The sample time of an estimate is its receipt less the device's nominal latency (its filter or
 // processing time and its packet's wire time): a model input, stated per kind.
 #include <Eigen/Geometry>
+#include <optional>
 #include <string>
 
 namespace pmc::loop {
@@ -58,6 +59,41 @@ class Predictor {
   Prediction mode_;
   int n_ = 0;
   TrackedPose newest_, previous_;
+};
+
+// What both tracker sources do with each reply they apply: the gate, the prediction to the echo,
+// the reference R̂(t₀) and t̂₀ (from the same estimate, predicted to the first echo), G and the FOV
+// shift Δ = t̂ − G·t̂₀ (a reply without a translation holds Δ).
+struct Applied {
+  Eigen::Quaterniond g = Eigen::Quaterniond::Identity();
+  Eigen::Quaterniond g_unpredicted = Eigen::Quaterniond::Identity();
+  bool translation = false;                        // Δ is new (else: held)
+  Eigen::Vector3d t_mm = Eigen::Vector3d::Zero();  // t̂ at the echo
+  Eigen::Vector3d shift_mm = Eigen::Vector3d::Zero();
+};
+
+class CorrectionFilter {
+ public:
+  explicit CorrectionFilter(Prediction predict = Prediction::kNone, RejectionGate gate = {})
+      : gate_(gate), predictor_(predict) {}
+  void next_update() { ++updates_since_accepted_; }  // once per TR, before apply()
+  // The estimate applied to the line echoing at t_echo_s; nullopt when the gate rejects it (the
+  // source holds G and Δ), counted.
+  std::optional<Applied> apply(const TrackedPose& estimate, double t_echo_s);
+  bool have_reference() const { return have_reference_; }
+  int rejected() const { return rejected_; }
+
+ private:
+  RejectionGate gate_;
+  Predictor predictor_;
+  TrackedPose last_accepted_;
+  bool have_accepted_ = false;
+  int updates_since_accepted_ = 0;
+  int rejected_ = 0;
+  bool have_reference_ = false, have_t_reference_ = false;
+  Eigen::Quaterniond q_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀), predicted to t₀
+  Eigen::Quaterniond q_t0_unpredicted_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace pmc::loop

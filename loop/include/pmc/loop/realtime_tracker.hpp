@@ -31,7 +31,17 @@ struct RealtimeSettings {
   double connect_timeout_s = 0.002;  // per attempt: never stalls the TR grid for long
   // Set (e.g. by a SIGINT handler) to stop the TR loop: later TRs are not played (not recorded).
   const std::atomic<bool>* cancel = nullptr;
+  // Latency prediction and the rejection gate (prediction.hpp). device_latency_ms: the device's
+  // nominal sample → receipt latency; unset: the VectOrient device's for the reply's packet format
+  // (kVectorientLatency_s + its bytes on the wire).
+  Prediction predict = Prediction::kNone;
+  RejectionGate gate;
+  std::optional<double> device_latency_ms;
 };
+
+// The VectOrient device's latency before its packet goes on the wire: the gyro's low-pass delay
+// (2.8 ms, MPU-6000 DLPF_CFG = 2) and its filter time (0.9 ms), board.md.
+inline constexpr double kVectorientLatency_s = 2.8e-3 + 0.9e-3;
 
 struct RealtimeStats {
   double max_drift_ms = 0;  // max over TRs of (update instant − its TR-grid time)
@@ -95,7 +105,8 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   }
   void send_query_at(double t_scan_send_s);
   std::optional<tracker::protocol::Response> collect_reply();
-  void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, TrRecord& rec);
+  void apply_reply(const tracker::protocol::Response& reply, double now_steady_s, double t_echo_s,
+                   TrRecord& rec);
   void record(const TrRecord& rec, double drift_ms);
 
   std::string client_endpoint_;  // ADDR:PORT, for messages
@@ -110,10 +121,7 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   std::optional<uint32_t> pending_id_;
   std::size_t unanswered_ = 0;  // queries sent on this connection whose replies are not read yet
   double pending_sent_steady_s_ = 0;
-  bool have_reference_ = false;
-  Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
-  bool have_t_reference_ = false;                      // R̂(t₀)'s reply carried t̂₀
-  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂₀
+  CorrectionFilter filter_;  // gate, prediction, R̂(t₀), t̂₀
   TrRecord last_;
   double last_receipt_steady_s_ = 0;  // tracker's receipt of the applied estimate (steady clock)
   std::vector<TrRecord> records_;

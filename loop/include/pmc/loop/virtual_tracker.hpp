@@ -113,7 +113,7 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
 
   const std::vector<TrRecord>& records() const { return records_; }
   const tracker::ParserCounters& parser_counters() const { return parser_.counters(); }
-  int rejected() const { return rejected_; }
+  int rejected() const { return filter_.rejected(); }
   // Every packet's decoded payload in send order (tests check applied q's were really sent).
   const std::vector<std::array<float, 4>>& sent_quaternions() const { return sent_q_; }
 
@@ -144,16 +144,7 @@ class VirtualTrackerSource : public seqsim::OrientationSource {
   std::uint64_t count_offset_ = 0;
   bool pending_ = false;
   Reply pending_reply_;
-  bool have_reference_ = false;
-  Eigen::Quaterniond q_scanner_from_device_t0_ = Eigen::Quaterniond::Identity();  // R̂(t₀)
-  bool have_t_reference_ = false;
-  Eigen::Vector3d t_t0_mm_ = Eigen::Vector3d::Zero();  // t̂(t₀), predicted to t₀ with prediction
-  Eigen::Quaterniond q_t0_unpredicted_ = Eigen::Quaterniond::Identity();
-  Predictor predictor_;
-  TrackedPose last_accepted_;
-  bool have_accepted_ = false;
-  int updates_since_accepted_ = 0;
-  int rejected_ = 0;
+  CorrectionFilter filter_;  // gate, prediction, R̂(t₀), t̂₀
   TrRecord last_;
   std::vector<TrRecord> records_;
   std::vector<std::array<float, 4>> sent_q_;
