@@ -4,6 +4,7 @@
 #include "command.hpp"
 #include "pmc/board/device_run.hpp"
 #include "pmc/core/error.hpp"
+#include "pmc/recon/frame_calibration.hpp"
 #include "tracker_kind_args.hpp"
 
 namespace {
@@ -31,6 +32,9 @@ constexpr const char* kUsage =
     "--packet pose: pose packets (rotation only) and a clock packet (device time of scan time 0) "
     "at 1 Hz\n"
     "(docs/packets.md).\n"
+    "--frame FRAME.txt: the sensor-to-scanner frame X from `pmcsim calibrate-frame`: the packets\n"
+    "carry X*q (a pose kind's translation and rate X*t, X*w), so relative rotations are X*B*X^T\n"
+    "(docs/frame-calibration.md); the log's est columns are what the packets carry.\n"
     "Default: --motion stationary --duration-s 30 --packet paper --imperfections all (needs one "
     "output).\n";
 
@@ -54,9 +58,11 @@ int run_device_cmd(pmc::cli::Args& a) {
   o.log = a.get_or("--log", "");
   o.calibration = a.get_or("--calibration", "");
   o.kind = pmc::cli::read_tracker_kind(a);
+  const std::string frame = a.get_or("--frame", "");
   // A pose kind sends pose packets: that is its default format.
   if (o.kind.pose_kind() && !a.get("--packet")) o.packet = pmc::board::PacketFormat::kPose;
   a.finish();
+  if (!frame.empty()) o.frame = pmc::recon::read_frame(frame);
   if (!o.pty_link.empty() && !o.use_pty) throw pmc::bad_input("--pty-link needs --pty");
   const auto s = pmc::board::run_device(o, std::cout);
   std::cout << "packets=" << s.packets << " dropped=" << s.dropped << " wall_s=" << s.wall_s

@@ -9,6 +9,7 @@
 #include "experiments/reproduce.hpp"
 #include "pmc/core/error.hpp"
 #include "pmc/core/limits.hpp"
+#include "pmc/recon/frame_calibration.hpp"
 
 namespace {
 
@@ -28,6 +29,11 @@ const char* kUsage =
     "--tests LIST (Fig 8 tests, default 0,1,2,3,4), --query-delays FILE (the virtual clock's "
     "round trips,\n"
     "default the recorded data/query_delay_us.csv; `pmcsim query --record-delays` writes one).\n"
+    "--frame FRAME.txt: the sensor-to-scanner frame X (`pmcsim calibrate-frame`) applied to every\n"
+    "tracker-corrected scan. fig8 also writes frame_pairs.csv (Table I's sensor and registration\n"
+    "rotations) and frame_calibration.csv (X fitted leave-one-out, each test judged by the "
+    "others'\n"
+    "fit; docs/frame-calibration.md).\n"
     "`all` first measures the loop with real processes (device --realtime -> pty -> tracker, a\n"
     "real-time TR loop of 7296 TRs, 1024 with --quick, --loop-trs N to choose, and 10000\n"
     "queries): summary.csv's loop_* keys.\n"
@@ -91,6 +97,7 @@ int run_reproduce(pmc::cli::Args& args) {
   if (auto l = args.get("--levels")) o.fig9_levels = parse_levels(*l);
   if (auto t = args.get("--tests")) o.fig8_tests = parse_tests(*t);
   if (auto f = args.get("--query-delays")) o.query_delays = pmc::loop::read_query_delays(*f);
+  const std::string frame = args.get_or("--frame", "");
   if (args.get("--loop-trs")) {
     const long n = args.get_int("--loop-trs", 7296);
     if (n < 100 || n > 1000000)
@@ -103,6 +110,7 @@ int run_reproduce(pmc::cli::Args& args) {
   if (args.get("--node-tolerance-deg"))
     o.node_tolerance_deg = args.get_double("--node-tolerance-deg", 0.4);
   args.finish();
+  if (!frame.empty()) o.frame = pmc::recon::read_frame(frame);
   if (seed < 0) throw pmc::bad_input("reproduce: --seed=" + std::to_string(seed) + " must be >= 0");
   using pmc::core::range_text;
   if (o.threads < 1 || o.threads > pmc::core::kMaxThreads)

@@ -14,6 +14,7 @@
 #include "pmc/phantoms/motion.hpp"
 #include "pmc/phantoms/phantom.hpp"
 #include "pmc/phantoms/scanner.hpp"
+#include "pmc/recon/frame_calibration.hpp"
 #include "pmc/seqsim/engine.hpp"
 #include "pmc/seqsim/fft_table.hpp"
 #include "pmc/seqsim/raw_writer.hpp"
@@ -48,6 +49,9 @@ const char* kUsage =
     "          all,gradnl = the defaults plus gradient nonlinearity (the scanner's 2 mm at 100 mm, "
     "rebuilt per\n"
     "          time node: docs/engine.md).\n"
+    "--frame FRAME.txt: the sensor-to-scanner frame X from `pmcsim calibrate-frame`; the source's\n"
+    "          rotations become X*G*X^T and a 6-DOF source's FOV shift X*shift\n"
+    "          (docs/frame-calibration.md).\n"
     "--snr: mean flesh signal / noise SD of the stationary combined magnitude image.\n"
     "--noise-seed: the receiver noise's own draw (>= 0; default: --seed, as without it); the\n"
     "          noiseless k-space depends on --seed only, so two scans that differ only in\n"
@@ -127,7 +131,9 @@ ScanArgs parse(pmc::cli::Args& args) {
   const std::string fft_table = args.get_or("--fft-table", "");
   const std::string node_reuse = args.get_or("--node-reuse", "on");
   const std::string first_pose = args.get_or("--first-pose-frame", "on");
+  const std::string frame = args.get_or("--frame", "");
   args.finish();
+  if (!frame.empty()) req.frame = pmc::recon::read_frame(frame);
   for (const auto& [flag, value] :
        {std::pair{"--node-reuse", node_reuse}, {"--first-pose-frame", first_pose}})
     if (value != "on" && value != "off")

@@ -1,6 +1,7 @@
 #include "experiment.hpp"
 
 #include "pmc/core/error.hpp"
+#include "pmc/loop/frame_source.hpp"
 #include "pmc/recon/reconstruct.hpp"
 
 namespace pmc::experiments {
@@ -127,6 +128,7 @@ ScanResult run_tr_loop(const ScanSpec& spec) {
     auto src = loop::make_virtual_tracker(spec.protocol, spec.motion, out.scanner, cfg);
     tracker_source = src.get();
     source = std::move(src);
+    if (spec.frame) source = loop::with_frame(std::move(source), *spec.frame);
   } else {
     source = seqsim::make_orientation_source(
         spec.correction == Correction::kTruth ? "truth" : "none", spec.motion, t_ref);

@@ -46,6 +46,8 @@ struct ScanSpec {
   // (k = 1..n), reconstructed into ScanResult::noise_repeats, and the noiseless image into
   // ScanResult::noiseless (the noise floor, docs/reproduce.md).
   int noise_repeats = 0;
+  // kTracker: the tracker's G becomes X·G·Xᵀ and its FOV shift X·Δ (loop/frame_source.hpp).
+  std::optional<Eigen::Quaterniond> frame;
 };
 
 struct ScanResult {

@@ -36,6 +36,8 @@ struct ReproduceOptions {
   std::optional<int> loop_trs;
   // The virtual clock's query delays (--query-delays FILE); null: the recorded distribution.
   loop::DelaySamples query_delays;
+  // --frame FRAME.txt: X applied to every tracker-corrected scan (docs/frame-calibration.md).
+  std::optional<Eigen::Quaterniond> frame;
 };
 
 // Stage, percent and time left on stderr; work is counted in arbitrary units planned up front.

@@ -6,7 +6,9 @@
 #include <memory>
 #include <sstream>
 
+#include "pmc/core/error.hpp"
 #include "pmc/recon/compare.hpp"
+#include "pmc/recon/frame_calibration.hpp"
 #include "pmc/recon/nifti.hpp"
 #include "pmc/recon/panels.hpp"
 #include "pmc/recon/register.hpp"
@@ -19,6 +21,8 @@ namespace {
 struct TableRow {
   int test = 0;
   recon::AxisAngle reg, sensor, truth;
+  Eigen::Quaterniond q_reg = Eigen::Quaterniond::Identity();  // A: registration, final vs initial
+  Eigen::Quaterniond q_sensor = Eigen::Quaterniond::Identity();  // B: the applied rotation's mean
   MaskedMetrics corrected, final_;  // registered corrected / final image against the initial
   NoiseFloor floor;                 // two initial scans that differ only in their noise
 };
@@ -77,6 +81,85 @@ void write_panels(const std::string& path, const recon::Image3& i1, const recon:
   recon::write_png(
       recon::tile({{axial(i1, hi), axial(i2, hi), axial(i3, hi), axial(d2, 1.0), axial(d3, 1.0)}}),
       path);
+}
+
+Eigen::Vector3d axis_of(const Eigen::Quaterniond& q) {
+  const Eigen::Vector3d v = recon::rotation_vector(q);
+  return v.norm() > 0 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d::UnitX();
+}
+
+// frame_pairs.csv (PAIRS format: `pmcsim calibrate-frame` reads it) and frame_calibration.csv:
+// per test, X fitted on the other tests (leave-one-out) and the test judged by it, before (X = I)
+// and after. X conjugates B: its angle stays, only its axis turns (docs/frame-calibration.md).
+void write_frame_calibration(Context& ctx, const std::vector<TableRow>& rows) {
+  std::vector<recon::RotationPair> pairs;
+  for (const auto& r : rows) pairs.push_back({r.q_sensor, r.q_reg});
+  recon::write_pairs(ctx.opt.out_dir + "/frame_pairs.csv", pairs);
+  std::string csv =
+      "test,fit_tests,frame_angle_deg,fit_residual_rms_deg,residual_before_deg,residual_after_deg,"
+      "angle_gap_deg,axis_gap_before_deg,axis_gap_after_deg\n";
+  double worst_residual = 0, worst_axis = 0, worst_before = 0;
+  std::string skipped;
+  int judged = 0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    std::vector<recon::RotationPair> others;
+    std::string fit_tests;
+    for (std::size_t j = 0; j < rows.size(); ++j)
+      if (j != k) {
+        others.push_back(pairs[j]);
+        if (!fit_tests.empty()) fit_tests += ';';
+        fit_tests += std::to_string(rows[j].test);
+      }
+    recon::FrameFit fit;
+    try {
+      fit = recon::fit_frame(others);
+    } catch (const Error& e) {
+      if (e.kind() != ErrorKind::kBadInput) throw;
+      if (!skipped.empty()) skipped += "; ";
+      skipped.append("test ").append(std::to_string(rows[k].test)).append(": ").append(e.what());
+      continue;
+    }
+    const recon::RotationPair& p = pairs[k];
+    const Eigen::Quaterniond calibrated = fit.x * p.sensor * fit.x.conjugate();
+    const double before = recon::frame_residual_deg(Eigen::Quaterniond::Identity(), p);
+    const double after = recon::frame_residual_deg(fit.x, p);
+    const double axis_before = axis_gap_deg(axis_of(p.sensor), axis_of(p.reg));
+    const double axis_after = axis_gap_deg(axis_of(calibrated), axis_of(p.reg));
+    const double angle_gap =
+        (recon::rotation_vector(p.sensor).norm() - recon::rotation_vector(p.reg).norm()) * 180.0 /
+        M_PI;
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%d,%s,%.4f,%.4f,%.4f,%.4f,%+.4f,%.4f,%.4f\n", rows[k].test,
+                  fit_tests.c_str(), recon::rotation_vector(fit.x).norm() * 180.0 / M_PI,
+                  fit.rms_deg, before, after, angle_gap, axis_before, axis_after);
+    csv += buf;
+    worst_residual = std::max(worst_residual, after);
+    worst_axis = std::max(worst_axis, axis_after);
+    worst_before = std::max(worst_before, before);
+    ++judged;
+  }
+  write_text_atomic(ctx.opt.out_dir + "/frame_calibration.csv", csv);
+  char buf[64];
+  if (judged > 0) {
+    std::snprintf(buf, sizeof buf, "%.3f", worst_residual);
+    ctx.summary["frame_loo_residual_max_deg"] = buf;
+    std::snprintf(buf, sizeof buf, "%.3f", worst_axis);
+    ctx.summary["frame_loo_axis_gap_max_deg"] = buf;
+    std::snprintf(buf, sizeof buf, "%.3f", worst_before);
+    ctx.summary["frame_residual_max_before_deg"] = buf;
+  } else {
+    const std::string why = "not computed: " + skipped;
+    for (const char* key : {"frame_loo_residual_max_deg", "frame_loo_axis_gap_max_deg",
+                            "frame_residual_max_before_deg"})
+      ctx.summary[key] = why;
+  }
+  ctx.summary["frame_loo_tests"] = std::to_string(judged) + " of " + std::to_string(rows.size());
+  // X fitted on every test: the file `--frame` loads.
+  try {
+    recon::write_frame(ctx.opt.out_dir + "/frame.txt", recon::fit_frame(pairs));
+  } catch (const Error& e) {
+    if (e.kind() != ErrorKind::kBadInput) throw;
+  }
 }
 
 const char* const kImages[3] = {"initial", "corrected", "final"};
@@ -177,8 +260,10 @@ void run_fig8(Context& ctx) {
       row.final_ = compare_masked(reg3.resampled, im[0].image, mask);
       row.floor = noise_floor(im[0], mask);
       row.reg = reg3.rotation;
-      row.sensor =
-          recon::axis_angle_of(final_window_rotation(im[1].log, motion, true).toRotationMatrix());
+      const auto& qr = reg3.rotation.quaternion_wxyz;
+      row.q_reg = Eigen::Quaterniond(qr[0], qr[1], qr[2], qr[3]).normalized();
+      row.q_sensor = final_window_rotation(im[1].log, motion, true).normalized();
+      row.sensor = recon::axis_angle_of(row.q_sensor.toRotationMatrix());
       row.truth =
           recon::axis_angle_of((motion.at(protocol.scan_duration_s()).q_scanner_from_object *
                                 motion.at(0.0).q_scanner_from_object.conjugate())
@@ -213,6 +298,7 @@ void run_fig8(Context& ctx) {
   std::snprintf(buf, sizeof buf, "%.2f", worst_axis_gap);
   ctx.summary["axis_offset_deg"] = buf;
   ctx.summary["sensor_smaller_all_tests"] = sensor_smaller ? "yes" : "no";
+  write_frame_calibration(ctx, rows);
 }
 
 }  // namespace pmc::experiments

@@ -92,6 +92,7 @@ ScanSpec base_spec(const Context& ctx, const seqsim::Protocol& p,
   s.protocol = p;
   s.motion = motion;
   s.correction = c;
+  if (c == Correction::kTracker) s.frame = ctx.opt.frame;
   s.seed = ctx.opt.seed;
   s.engine.resources.threads = ctx.opt.threads;
   // Scanner-frame effects are evaluated at time nodes and every node repeats the fill and FFT of

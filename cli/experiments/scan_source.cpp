@@ -1,6 +1,7 @@
 #include "scan_source.hpp"
 
 #include "pmc/core/error.hpp"
+#include "pmc/loop/frame_source.hpp"
 #include "pmc/tracker/endpoint.hpp"
 
 namespace pmc::experiments {
@@ -11,9 +12,11 @@ const std::vector<loop::TrRecord>* SourceChoice::records() const {
   return nullptr;
 }
 
-SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
-                              const phantoms::Trajectory& motion,
-                              const phantoms::ScannerGeometry& scanner) {
+namespace {
+
+SourceChoice make_unframed_source(const SourceRequest& req, const seqsim::Protocol& protocol,
+                                  const phantoms::Trajectory& motion,
+                                  const phantoms::ScannerGeometry& scanner) {
   SourceChoice c;
   if (req.clock != "virtual" && req.clock != "realtime")
     throw bad_input("scan: --clock=" + req.clock + " must be virtual or realtime");
@@ -70,6 +73,17 @@ SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& 
   auto src = loop::make_virtual_tracker(protocol, motion, c.scanner, cfg);
   c.virtual_tracker = src.get();
   c.source = std::move(src);
+  return c;
+}
+
+}  // namespace
+
+SourceChoice make_scan_source(const SourceRequest& req, const seqsim::Protocol& protocol,
+                              const phantoms::Trajectory& motion,
+                              const phantoms::ScannerGeometry& scanner) {
+  SourceChoice c = make_unframed_source(req, protocol, motion, scanner);
+  // The wrapper owns the source; the tracker pointers stay valid.
+  if (req.frame) c.source = loop::with_frame(std::move(c.source), *req.frame);
   return c;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time
 // clock), with the scanner geometry the device and the engine share.
+#include <Eigen/Geometry>
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -23,6 +24,8 @@ struct SourceRequest {
   std::uint64_t seed = 1;
   const std::atomic<bool>* cancel = nullptr;  // realtime: stops the TR loop (SIGINT)
   board::TrackerKindOptions kind;             // virtual: the device's kind and its flags
+  // --frame FRAME.txt: the source's G becomes X·G·Xᵀ and its FOV shift X·Δ (loop/frame_source.hpp).
+  std::optional<Eigen::Quaterniond> frame;
 };
 
 struct SourceChoice {

@@ -24,6 +24,45 @@ std::unique_ptr<PacketSink> make_sink(const DeviceRunOptions& o) {
   return make_file_sink(o.out);
 }
 
+// The device's packets with X applied to what they report in the scanner frame: q' = X·q̂ (so
+// R̂'(t)·R̂'(t₀)ᵀ = X·R̂(t)·R̂(t₀)ᵀ·Xᵀ), and for pose packets t' = X·t̂ and ω' = X·ω (so the FOV shift
+// t̂' − G'·t̂'₀ = X·Δ). The estimate packet is re-encoded in its format; a clock packet behind it is
+// unchanged.
+class FramedSource final : public PacketSource {
+ public:
+  FramedSource(std::unique_ptr<PacketSource> inner, const Eigen::Quaterniond& x, PacketFormat f)
+      : inner_(std::move(inner)), x_(x.normalized()), format_(f) {}
+  EmittedPacket next() override {
+    EmittedPacket p = inner_->next();
+    const Eigen::Quaterniond q = (x_ * Eigen::Quaterniond(p.data.q_wxyz[0], p.data.q_wxyz[1],
+                                                          p.data.q_wxyz[2], p.data.q_wxyz[3]))
+                                     .normalized();
+    p.data.q_wxyz[0] = float(q.w());
+    p.data.q_wxyz[1] = float(q.x());
+    p.data.q_wxyz[2] = float(q.y());
+    p.data.q_wxyz[3] = float(q.z());
+    for (float* v : {p.data.t_mm, p.data.rate_rad_s}) {
+      const Eigen::Vector3d r = x_ * Eigen::Vector3d(v[0], v[1], v[2]);
+      for (int k = 0; k < 3; ++k) v[k] = float(r[k]);
+    }
+    std::size_t n = 0;
+    if (format_ == PacketFormat::kPaper)
+      n = firmware::encode_paper(p.data, p.bytes.data());
+    else if (format_ == PacketFormat::kExtended)
+      n = firmware::encode_extended(p.data, p.bytes.data());
+    else
+      n = firmware::encode_pose(p.data, p.bytes.data());
+    if (n != packet_bytes(format_)) throw internal_error("device --frame: packet size changed");
+    return p;
+  }
+  double next_sample_time_s() const override { return inner_->next_sample_time_s(); }
+
+ private:
+  std::unique_ptr<PacketSource> inner_;
+  Eigen::Quaterniond x_;
+  PacketFormat format_;
+};
+
 double unix_now_s() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -65,6 +104,7 @@ DeviceRunSummary run_device(const DeviceRunOptions& o, std::ostream& out) {
         scanner_for_board(phantoms::ScannerGeometry::defaults(), cfg.board.mech);
     device = std::make_unique<DeviceEmulator>(cfg, traj, scanner);
   }
+  if (o.frame) device = std::make_unique<FramedSource>(std::move(device), *o.frame, o.packet);
   PacketSource& dev = *device;
   auto sink = make_sink(o);
   DeviceLog log(o.log);

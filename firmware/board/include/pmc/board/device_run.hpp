@@ -2,6 +2,7 @@
 // `pmcsim device` as a library call: emulator + pacing + sink + CSV log.
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 #include "pmc/board/emulator.hpp"
@@ -28,6 +29,10 @@ struct DeviceRunOptions {
   // The tracker kind (vectorient: the emulator above; optical, navigator: a PoseTracker, which
   // sends pose packets and takes neither imperfections nor a calibration).
   TrackerKindOptions kind;
+  // The sensor-to-scanner frame X (`pmcsim calibrate-frame`, docs/frame-calibration.md): every
+  // packet carries X·q̂ (and a pose kind's X·t̂, X·ω) instead, so that relative rotations are
+  // X·B·Xᵀ. Unset: the packets as the device computes them.
+  std::optional<Eigen::Quaterniond> frame;
 };
 
 struct DeviceRunSummary {
