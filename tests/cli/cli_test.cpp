@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -95,6 +96,98 @@ TEST(Cli, ReproduceBadOptions) {
   expect_one_line_exit_two("reproduce fig10 --out " + out, "fig10", out + "/report.html");
   expect_one_line_exit_two("reproduce --threads 0 --out " + out, "--threads", out + "/report.html");
   expect_one_line_exit_two("reproduce fig8 fig9 --out " + out, "one target", out + "/report.html");
+}
+
+// calibrate-frame end to end on pairs derived by hand: X = 90° about z maps x → y and y → −x, so
+// B = 20° about x pairs with A = 20° about y, 30° about y with 30° about −x, 10° about z with itself.
+namespace {
+std::string write_text(const std::string& name, const std::string& text) {
+  const std::string path = std::string(PMC_BINARY_DIR) + "/" + name;
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  std::fputs(text.c_str(), f);
+  std::fclose(f);
+  return path;
+}
+std::string slurp_text(const std::string& path) {
+  std::string text;
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  for (int c; f && (c = std::fgetc(f)) != EOF;) text.push_back(char(c));
+  if (f) std::fclose(f);
+  return text;
+}
+std::string hand_pairs() {
+  const double c10 = std::cos(10 * M_PI / 180), s10 = std::sin(10 * M_PI / 180);
+  const double c15 = std::cos(15 * M_PI / 180), s15 = std::sin(15 * M_PI / 180);
+  const double c5 = std::cos(5 * M_PI / 180), s5 = std::sin(5 * M_PI / 180);
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "sensor_qw,sensor_qx,sensor_qy,sensor_qz,reg_qw,reg_qx,reg_qy,reg_qz\n"
+                "%.12f,%.12f,0,0,%.12f,0,%.12f,0\n%.12f,0,%.12f,0,%.12f,%.12f,0,0\n"
+                "%.12f,0,0,%.12f,%.12f,0,0,%.12f\n",
+                c10, s10, c10, s10, c15, s15, c15, -s15, c5, s5, c5, s5);
+  return buf;
+}
+}  // namespace
+
+TEST(Cli, CalibrateFrameFitsHandDerivedPairs) {
+  const std::string pairs = write_text("cli_frame_pairs.csv", hand_pairs());
+  const std::string frame = std::string(PMC_BINARY_DIR) + "/cli_frame.txt";
+  const std::string out = std::string(PMC_BINARY_DIR) + "/cli_frame_stdout.txt";
+  std::remove(frame.c_str());
+  const int rc = std::system((std::string(PMCSIM_EXE) + " calibrate-frame " + pairs + " -o " +
+                              frame + " >" + out + " 2>&1")
+                                 .c_str());
+  ASSERT_EQ(WEXITSTATUS(rc), 0) << slurp_text(out);
+  const std::string line = slurp_text(out);
+  EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << line;
+  for (const char* kv : {"pairs=3 ", "frame_qw=0.707106781 ", "frame_qx=0.000000000 ",
+                         "frame_qy=0.000000000 ", "frame_qz=0.707106781 ", "angle_deg=90.0000 ",
+                         "residual_max_deg=0.0000 ", "residual_deg=0.0000;0.0000;0.0000 "})
+    EXPECT_NE(line.find(kv), std::string::npos) << kv << " not in " << line;
+  // FRAME.txt: comments, then the one data line X = (cos 45°, 0, 0, sin 45°).
+  const std::string text = slurp_text(frame);
+  EXPECT_EQ(text.rfind('#', 0), 0u) << text;
+  EXPECT_NE(text.find("\n0.707106781187 0.000000000000 0.000000000000 0.707106781187\n"),
+            std::string::npos)
+      << text;
+  // What calibrate-frame wrote, scan --frame reads (a quick tracker-free scan).
+  const std::string raw = std::string(PMC_BINARY_DIR) + "/cli_frame_scan.h5";
+  EXPECT_EQ(run("scan --effects none --coils 1 --correction none --frame " + frame + " -o " + raw),
+            0);
+}
+
+TEST(Cli, CalibrateFrameBadInputs) {
+  const std::string frame = std::string(PMC_BINARY_DIR) + "/cli_frame_bad.txt";
+  expect_one_line_exit_two("calibrate-frame /nonexistent/p.csv -o " + frame, "/nonexistent/p.csv",
+                           frame);
+  expect_one_line_exit_two("calibrate-frame -o " + frame, "expected one PAIRS.csv", frame);
+  const std::string header = write_text("cli_frame_header.csv", "qw,qx\n1,0\n");
+  expect_one_line_exit_two("calibrate-frame " + header + " -o " + frame,
+                           "expected sensor_qw,sensor_qx", frame);
+  const std::string h = "sensor_qw,sensor_qx,sensor_qy,sensor_qz,reg_qw,reg_qx,reg_qy,reg_qz\n";
+  const std::string word = write_text("cli_frame_word.csv", h + "1,0,0,0,1,0,zero,0\n");
+  expect_one_line_exit_two("calibrate-frame " + word + " -o " + frame,
+                           "row 1 field reg_qy='zero'", frame);
+  // Two turns about z: X is free about z.
+  const std::string parallel = write_text(
+      "cli_frame_parallel.csv", h + "0.98480775,0,0,0.17364818,0.98480775,0,0,0.17364818\n"
+                                    "0.96592583,0,0,0.25881905,0.96592583,0,0,0.25881905\n");
+  expect_one_line_exit_two("calibrate-frame " + parallel + " -o " + frame, "parallel", frame);
+}
+
+TEST(Cli, FrameFlagBadFileExitsTwo) {
+  const std::string bad = write_text("cli_frame_not_unit.txt", "# X\n2 0 0 0\n");
+  const std::string raw = std::string(PMC_BINARY_DIR) + "/cli_frame_bad_scan.h5";
+  expect_one_line_exit_two("scan --effects none --correction tracker --frame " + bad + " -o " + raw,
+                           "has norm 2", raw);
+  expect_one_line_exit_two("scan --effects none --frame /nonexistent/f.txt -o " + raw,
+                           "frame /nonexistent/f.txt: cannot open", raw);
+  const std::string dev = std::string(PMC_BINARY_DIR) + "/cli_frame_bad_device.bin";
+  expect_one_line_exit_two("device --duration-s 1 --out " + dev + " --frame " + bad, "has norm 2",
+                           dev);
+  const std::string dir = std::string(PMC_BINARY_DIR) + "/cli_frame_bad_reproduce";
+  expect_one_line_exit_two("reproduce fig8 --quick --out " + dir + " --frame " + bad, "has norm 2",
+                           dir + "/report.html");
 }
 
 // The limits of pmc/core/limits.hpp as the CLI applies them: limit + 1 is bad input (exit 2, one
