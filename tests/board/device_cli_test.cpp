@@ -7,6 +7,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -264,3 +265,68 @@ TEST(DeviceCli, TcpEndpointAndPtyLink) {
 }
 
 }  // namespace
+
+// `device --frame`: every packet carries X·q̂ (and a pose kind's X·t̂), so relative rotations are
+// X·B·Xᵀ; checked packet by packet against the same run without the frame, with matrices.
+namespace {
+std::vector<pmc::firmware::PacketData> optical_poses(const std::string& extra,
+                                                     const std::string& name) {
+  namespace fw = pmc::firmware;
+  const std::string out = kBin + "/" + name;
+  const std::string cmd = std::string(PMCSIM_EXE) +
+                          " device --kind optical --motion fig9-moderate --duration-s 2 --out " +
+                          out + " " + extra + " > /dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream f(out, std::ios::binary);
+  const std::vector<std::uint8_t> b((std::istreambuf_iterator<char>(f)),
+                                    std::istreambuf_iterator<char>());
+  std::vector<fw::PacketData> poses;
+  for (std::size_t at = 0; at + fw::kClockPacketBytes <= b.size();) {
+    if (b[at + 2] == fw::kClockVersion) {
+      at += fw::kClockPacketBytes;
+      continue;
+    }
+    fw::PacketData d;
+    if (!fw::decode_pose(b.data() + at, &d)) {
+      ADD_FAILURE() << "bad pose packet at " << at;
+      break;
+    }
+    poses.push_back(d);
+    at += fw::kPosePacketBytes;
+  }
+  return poses;
+}
+}  // namespace
+
+TEST(DeviceCli, FrameAppliesXToEveryReportedPose) {
+  const Eigen::Matrix3d x =
+      Eigen::AngleAxisd(0.05, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Quaterniond qx(x);
+  const std::string frame = kBin + "/test_device_frame.txt";
+  {
+    std::ofstream f(frame);
+    f.precision(15);
+    f << "# X\n" << qx.w() << " " << qx.x() << " " << qx.y() << " " << qx.z() << "\n";
+  }
+  const auto plain = optical_poses("", "test_device_frame_plain.bin");
+  const auto framed = optical_poses("--frame " + frame, "test_device_frame_framed.bin");
+  ASSERT_EQ(plain.size(), framed.size());
+  ASSERT_GT(plain.size(), 100u);
+  const auto rot = [](const float* q) {
+    return Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+  };
+  double worst_r = 0, worst_t = 0;
+  for (std::size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(plain[i].seq, framed[i].seq);
+    worst_r = std::max(worst_r, (rot(framed[i].q_wxyz) - x * rot(plain[i].q_wxyz)).norm());
+    const Eigen::Vector3d t(plain[i].t_mm[0], plain[i].t_mm[1], plain[i].t_mm[2]);
+    const Eigen::Vector3d t2(framed[i].t_mm[0], framed[i].t_mm[1], framed[i].t_mm[2]);
+    worst_t = std::max(worst_t, (t2 - x * t).norm());
+  }
+  EXPECT_LT(worst_r, 1e-5);  // float32 on the wire
+  EXPECT_LT(worst_t, 1e-3);  // mm, float32
+  // The relative rotation between two packets is conjugated: R'ᵢR'₀ᵀ = X·(RᵢR₀ᵀ)·Xᵀ.
+  const Eigen::Matrix3d rel = rot(plain.back().q_wxyz) * rot(plain.front().q_wxyz).transpose();
+  const Eigen::Matrix3d rel2 = rot(framed.back().q_wxyz) * rot(framed.front().q_wxyz).transpose();
+  EXPECT_LT((rel2 - x * rel * x.transpose()).norm(), 1e-5);
+}
