@@ -303,6 +303,18 @@ def main():
     parts.append(table(t1, src="table1.csv", cols=["test", "reg_angle_deg", "sensor_angle_deg", "true_angle_deg", "paper_reg_angle_deg",
                             "paper_sensor_angle_deg", "reg_axis_x", "reg_axis_y", "reg_axis_z", "sensor_axis_x",
                             "sensor_axis_y", "sensor_axis_z", "true_axis_x", "true_axis_y", "true_axis_z"]))
+    fc = read_csv(os.path.join(d, "frame_calibration.csv"))
+    parts.append("<h2>Frame calibration — Table I before and after X, leave-one-out</h2>")
+    parts.append("<p>X is the rotation between the sensor's reference frame (its measured B0 and g) and the "
+                 "gradient frame, A_reg = X·B_sensor·Xᵀ (hand–eye calibration, docs/frame-calibration.md). "
+                 "Each test is judged by X fitted on the other tests (frame_pairs.csv holds the pairs; "
+                 "<code>pmcsim calibrate-frame</code> fits them): residual |log(A_reg·(X·B_sensor·Xᵀ)ᵀ)| and the "
+                 "axis gap before (X = I) and after. X conjugates the sensor's rotation, so it turns its axis "
+                 "and cannot change its angle: the angle deficits of the mount's compliance (the device turns "
+                 "1.5 % less than the object, docs/board.md) stay in every residual.</p>")
+    parts.append(table(fc, src="frame_calibration.csv",
+                       cols=["test", "fit_tests", "frame_angle_deg", "residual_before_deg", "residual_after_deg",
+                             "angle_gap_deg", "axis_gap_before_deg", "axis_gap_after_deg", "fit_residual_rms_deg"]))
     parts.append("<h2>Fig. 8 — initial, corrected, final; |corrected (translation-registered) − initial|, "
                  "|final (rigidly registered) − initial|, scaled 0–25 % of the initial image</h2>")
     parts.append("<p>NRMSE and SSIM against the initial image over its noiseless object mask; the noise floor "

@@ -101,6 +101,21 @@ TEST(FullSize, TableOneSensorAndRegistrationAgreeAndBothMatchTheTruth) {
   }
 }
 
+// Frame calibration, leave-one-out (frame_calibration.csv, docs/frame-calibration.md): X fitted on
+// the other tests judges each test to within 0.3° (|log(A_reg·(X·B_sensor·Xᵀ)ᵀ)|). Needs three
+// tests or more (a fit takes two).
+TEST(FullSize, FrameCalibrationLeaveOneOutResidualWithinAThirdOfADegree) {
+  NEED_FULL_RUN();
+  if (selection(dir, "fig8_tests", {"0", "1", "2", "3", "4"}).size() < 3)
+    GTEST_SKIP() << "fewer than 3 Fig 8 tests in this run: no leave-one-out fit";
+  const auto rows = read_csv(dir / "frame_calibration.csv");
+  ASSERT_FALSE(rows.empty());
+  for (const Row& r : rows) {
+    SCOPED_TRACE("test " + r.at("test"));
+    EXPECT_LE(num(r, "residual_after_deg"), 0.3);
+  }
+}
+
 // Every selected level (summary fig9_levels): correction helps by more than 3 SD of the noise
 // floor, SSIM higher; severe's corrected NRMSE ≥ 2× mild's when both ran. Not asserted: that the
 // corrected NRMSE grows with the level (at full size moderate's is above strong's,

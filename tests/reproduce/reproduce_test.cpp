@@ -3,6 +3,7 @@
 // figure and shows the measured numbers beside the paper's.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -185,6 +186,44 @@ void check_Table1HasTheContractColumnsAndFiveTests(const fs::path& dir_) {
   EXPECT_EQ(csv_header(dir_ / "table1.csv"), want);
   EXPECT_EQ(csv_rows(dir_ / "table1.csv"), 5);
   EXPECT_NE(slurp(dir_ / "table1.md").find("| test |"), std::string::npos);
+}
+
+// frame_pairs.csv is in the PAIRS format and `pmcsim calibrate-frame` fits it; the pairs are
+// Table I's rotations (their angles are table1.csv's); frame_calibration.csv judges every test by
+// the other four, and X leaves each test's angle gap as it was.
+void check_FrameCalibrationFiles(const fs::path& dir) {
+  EXPECT_EQ(csv_header(dir / "frame_pairs.csv"),
+            (std::vector<std::string>{"sensor_qw", "sensor_qx", "sensor_qy", "sensor_qz", "reg_qw",
+                                      "reg_qx", "reg_qy", "reg_qz"}));
+  const auto pairs = rf::read_rows(dir / "frame_pairs.csv");
+  const auto t1 = rf::read_rows(dir / "table1.csv");
+  ASSERT_EQ(pairs.size(), 5u);
+  ASSERT_EQ(t1.size(), 5u);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const double sensor = 2 * std::acos(std::min(1.0, std::abs(rf::cell(pairs[i], "sensor_qw"))));
+    const double reg = 2 * std::acos(std::min(1.0, std::abs(rf::cell(pairs[i], "reg_qw"))));
+    EXPECT_NEAR(sensor * 180 / M_PI, rf::cell(t1[i], "sensor_angle_deg"), 2e-3) << i;
+    EXPECT_NEAR(reg * 180 / M_PI, rf::cell(t1[i], "reg_angle_deg"), 2e-3) << i;
+  }
+  const auto loo = rf::read_rows(dir / "frame_calibration.csv");
+  ASSERT_EQ(loo.size(), 5u);
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_NEAR(rf::cell(loo[i], "angle_gap_deg"),
+                rf::cell(t1[i], "sensor_angle_deg") - rf::cell(t1[i], "reg_angle_deg"), 6e-3)
+        << i;
+    // |log(A·(X·B·Xᵀ)ᵀ)| is at least the angle gap: conjugation keeps B's angle.
+    EXPECT_GE(rf::cell(loo[i], "residual_after_deg") + 1e-4,
+              std::abs(rf::cell(loo[i], "angle_gap_deg")))
+        << i;
+  }
+  const std::string out = (dir / "calibrate-frame.txt").string();
+  const int rc = std::system((std::string(PMCSIM_EXE) + " calibrate-frame " +
+                              (dir / "frame_pairs.csv").string() + " -o " +
+                              (dir / "frame_refit.txt").string() + " > " + out + " 2>&1")
+                                 .c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0) << slurp(out);
+  EXPECT_NE(slurp(out).find("pairs=5 "), std::string::npos) << slurp(out);
+  EXPECT_NE(slurp(dir / "report.html").find("Frame calibration"), std::string::npos);
 }
 
 void check_Fig9MetricsAndAblation(const fs::path& dir_) {
@@ -484,6 +523,7 @@ TEST(Reproduce, QuickWritesEveryListedFileAndAReportWithTheFiguresAndThePapersNu
   const fs::path dir = run_reproduce_quick();
   ASSERT_FALSE(HasFailure());
   check_Table1HasTheContractColumnsAndFiveTests(dir);
+  check_FrameCalibrationFiles(dir);
   check_Fig9MetricsAndAblation(dir);
   check_EveryImageAndScanLogParses(dir);
   check_ReportEmbedsEveryFigureAndThePapersNumbers(dir);
