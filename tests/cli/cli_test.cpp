@@ -99,7 +99,8 @@ TEST(Cli, ReproduceBadOptions) {
 }
 
 // calibrate-frame end to end on pairs derived by hand: X = 90° about z maps x → y and y → −x, so
-// B = 20° about x pairs with A = 20° about y, 30° about y with 30° about −x, 10° about z with itself.
+// B = 20° about x pairs with A = 20° about y, 30° about y with 30° about −x, 10° about z with
+// itself.
 namespace {
 std::string write_text(const std::string& name, const std::string& text) {
   const std::string path = std::string(PMC_BINARY_DIR) + "/" + name;
@@ -166,8 +167,8 @@ TEST(Cli, CalibrateFrameBadInputs) {
                            "expected sensor_qw,sensor_qx", frame);
   const std::string h = "sensor_qw,sensor_qx,sensor_qy,sensor_qz,reg_qw,reg_qx,reg_qy,reg_qz\n";
   const std::string word = write_text("cli_frame_word.csv", h + "1,0,0,0,1,0,zero,0\n");
-  expect_one_line_exit_two("calibrate-frame " + word + " -o " + frame,
-                           "row 1 field reg_qy='zero'", frame);
+  expect_one_line_exit_two("calibrate-frame " + word + " -o " + frame, "row 1 field reg_qy='zero'",
+                           frame);
   // Two turns about z: X is free about z.
   const std::string parallel = write_text(
       "cli_frame_parallel.csv", h + "0.98480775,0,0,0.17364818,0.98480775,0,0,0.17364818\n"
