@@ -93,6 +93,7 @@ Eigen::Vector3d axis_of(const Eigen::Quaterniond& q) {
 // and after. X conjugates B: its angle stays, only its axis turns (docs/frame-calibration.md).
 void write_frame_calibration(Context& ctx, const std::vector<TableRow>& rows) {
   std::vector<recon::RotationPair> pairs;
+  pairs.reserve(rows.size());
   for (const auto& r : rows) pairs.push_back({r.q_sensor, r.q_reg});
   recon::write_pairs(ctx.opt.out_dir + "/frame_pairs.csv", pairs);
   std::string csv =
