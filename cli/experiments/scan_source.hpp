@@ -1,6 +1,7 @@
 #pragma once
 // `pmcsim scan`'s orientation source: none | truth | FILE.csv | tracker (virtual or real-time
 // clock), with the scanner geometry the device and the engine share.
+#include <Eigen/Geometry>
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -27,6 +28,8 @@ struct SourceRequest {
   loop::Prediction predict = loop::Prediction::kNone;  // --predict
   loop::RejectionGate gate;                            // --reject-deg, --reject-mm
   std::optional<double> device_latency_ms;             // realtime: the device's nominal latency
+  // --frame FRAME.txt: the source's G becomes X·G·Xᵀ and its FOV shift X·Δ (loop/frame_source.hpp).
+  std::optional<Eigen::Quaterniond> frame;
 };
 
 struct SourceChoice {
