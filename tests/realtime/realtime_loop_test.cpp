@@ -178,8 +178,10 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
 // (protocol v2). The same run given the device's printed epoch is the comparison.
 class OneClock : public ::testing::Test {
  protected:
+  virtual std::string motion() const { return kMotion; }
+  virtual std::vector<std::string> extra() const { return {}; }
   void SetUp() override {
-    dev_ = start_device(dir_ / "imu", 5.0, "pose");
+    dev_ = start_device(dir_ / "imu", 5.0, "pose", motion());
     ASSERT_TRUE(dev_.proc) << "device did not start";
     // The device's printed epoch on our steady clock, to compare the tracker's with.
     const double steady_now =
@@ -196,7 +198,8 @@ class OneClock : public ::testing::Test {
   // Runs the quick scan (epoch empty: from the tracker) and checks what both runs must satisfy;
   // returns the summary line.
   std::string scan(const std::string& epoch) {
-    const auto r = e2e::run(scan_args(tracker_->endpoint, epoch, log_, out_), generous());
+    const auto r =
+        e2e::run(scan_args(tracker_->endpoint, epoch, log_, out_, motion(), extra()), generous());
     EXPECT_EQ(r.signal, 0) << r.err;
     EXPECT_EQ(r.exit_code, 0) << r.err;
     if (r.exit_code != 0 || r.out.empty()) return {};
@@ -217,9 +220,22 @@ class OneClock : public ::testing::Test {
   // millisecond of misaligned epoch adds about 0.025° to it in this scenario (delay_fit_ms ≈ 16 ms
   // for ≈ 0.4°).
   double virtual_err_rms_deg() {
-    const auto r = e2e::run(
-        e2e::pmcsim({"scan", "--protocol", "quick", "--correction", "tracker", "--motion", kMotion,
-                     "--seed", kSeed, "--effects", "none", "-o", dir_ / "virtual.h5"}));
+    std::vector<std::string> a = {"scan",
+                                  "--protocol",
+                                  "quick",
+                                  "--correction",
+                                  "tracker",
+                                  "--motion",
+                                  motion(),
+                                  "--seed",
+                                  kSeed,
+                                  "--effects",
+                                  "none",
+                                  "-o",
+                                  dir_ / "virtual.h5"};
+    for (const std::string& e : extra()) a.push_back(e);
+    if (!extra().empty()) a.insert(a.end(), {"--packet", "pose"});
+    const auto r = e2e::run(e2e::pmcsim(a));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const std::string summary = r.out.empty() ? "" : e2e::lines(r.out).back();
     std::printf("virtual clock: %s\n", summary.c_str());
@@ -261,6 +277,29 @@ TEST_F(OneClock, QuickScanGivenTheDevicesEpochMatches) {
   const double virt = virtual_err_rms_deg();
   ASSERT_TRUE(std::isfinite(virt));
   EXPECT_LE(field(summary, "err_rms_deg"), virt + kErrMarginDeg);
+}
+
+// A milder motion, and the prediction that takes out the loop's latency: a three-process scan
+// without --epoch-unix-s (scan time 0 from the tracker's device epoch) predicts as the virtual
+// clock does — the fitted delay within 3 ms of zero, err_rms within 0.01° of the virtual clock's
+// (≈ 0.4 ms of epoch error at this motion). What remains is the device's own error on the static
+// lines (≈ 0.11° for this seed; docs/realtime.md, "One clock: the scan's epoch").
+class OneClockPredicted : public OneClock {
+ protected:
+  std::string motion() const override { return "fig9-mild"; }
+  std::vector<std::string> extra() const override { return {"--predict", "constant-rate"}; }
+};
+
+TEST_F(OneClockPredicted, MildQuickScanWithoutEpochFlagPredictsAsTheVirtualClock) {
+  const std::string summary = scan("");
+  ASSERT_FALSE(summary.empty());
+  ASSERT_EQ(line_starting(out_text_, "epoch: ").rfind("epoch: source=tracker ", 0), 0u)
+      << out_text_;
+  const double virt = virtual_err_rms_deg();
+  std::printf("real time %.4f deg, virtual clock %.4f deg\n", field(summary, "err_rms_deg"), virt);
+  EXPECT_LE(field(summary, "err_rms_deg"), virt + 0.01);
+  EXPECT_LE(std::fabs(field(summary, "delay_fit_ms")), 3.0);
+  EXPECT_LT(field(summary, "err_rms_deg"), field(summary, "err_rms_deg_unpredicted"));
 }
 
 }  // namespace

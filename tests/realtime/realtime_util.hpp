@@ -35,13 +35,14 @@ struct Device {
 // packet: extended, or pose (pose packets and a clock packet a second: the device's epoch reaches
 // the tracker).
 inline Device start_device(const std::string& link, double pre_roll_s,
-                           const std::string& packet = "extended") {
+                           const std::string& packet = "extended",
+                           const std::string& motion = kMotion) {
   Device d;
   std::ostringstream pre, dur;
   pre << pre_roll_s;
   dur << kQuickDuration_s;
   d.proc = std::make_unique<ChildProcess>(std::vector<std::string>{
-      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime", "--motion", kMotion,
+      PMCSIM_EXE, "device", "--pty", "--pty-link", link, "--realtime", "--motion", motion,
       "--duration-s", dur.str(), "--pre-roll-s", pre.str(), "--packet", packet, "--seed", kSeed});
   for (int i = 0; i < 3; ++i) {
     const auto line = d.proc->read_line(60.0);
@@ -59,12 +60,15 @@ inline Device start_device(const std::string& link, double pre_roll_s,
 // The real-time quick scan; an empty epoch leaves --epoch-unix-s out (scan time 0 is then the
 // tracker's device epoch).
 inline std::vector<std::string> scan_args(const std::string& endpoint, const std::string& epoch,
-                                          const std::string& log, const std::string& out) {
+                                          const std::string& log, const std::string& out,
+                                          const std::string& motion = kMotion,
+                                          const std::vector<std::string>& extra = {}) {
   std::vector<std::string> a = {"scan",         "--protocol", "quick",     "--clock",   "realtime",
                                 "--correction", "tracker",    "--tracker", endpoint,    "--motion",
-                                kMotion,        "--seed",     kSeed,       "--effects", "none",
+                                motion,         "--seed",     kSeed,       "--effects", "none",
                                 "--log",        log,          "-o",        out};
   if (!epoch.empty()) a.insert(a.begin() + 9, {"--epoch-unix-s", epoch});
+  a.insert(a.end(), extra.begin(), extra.end());
   return e2e::pmcsim(a);
 }
 
