@@ -6,20 +6,14 @@
 #include <cstring>
 
 #include "experiments/experiment.hpp"
+#include "loop_util.hpp"
 #include "pmc/recon/compare.hpp"
 
 namespace pmc::experiments {
 namespace {
 
-double nrmse(const recon::Image3& a, const recon::Image3& ref) {
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < a.data.size(); ++i) {
-    const double d = double(a.data[i]) - double(ref.data[i]);
-    num += d * d;
-    den += double(ref.data[i]) * double(ref.data[i]);
-  }
-  return std::sqrt(num / den);
-}
+using loop_test::fig9_timing_protocol;
+using loop_test::nrmse;
 
 Eigen::Quaterniond rot(double deg, Eigen::Vector3d axis) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180, axis.normalized()));
@@ -52,17 +46,6 @@ ScanSpec spec_for(const seqsim::Protocol& p, const phantoms::Trajectory& m, Corr
   s.engine.resources.threads = 2;
   s.seed = 3;
   return s;
-}
-
-// 7296 lines of TR 7.5 ms (54.7 s, the fig9 timing) on a coarse matrix, so the loop sees the
-// paper's time scales while the test stays small.
-seqsim::Protocol fig9_timing_protocol() {
-  seqsim::Protocol p = seqsim::preset_protocol("quick");
-  p.name = "fig9-timing";
-  p.matrix = {64, 114, 64};
-  p.voxel_mm = Eigen::Vector3d(2.5, 1.4, 2.0);
-  p.validate("test");
-  return p;
 }
 
 TEST(ClosedLoop, NonIdentityMountAndReferenceNonCommutingMovesCorrectToStationary) {

@@ -8,29 +8,13 @@
 #include <cstdio>
 
 #include "experiments/experiment.hpp"
+#include "loop_util.hpp"
 
 namespace pmc::experiments {
 namespace {
 
-double nrmse(const recon::Image3& a, const recon::Image3& ref) {
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < a.data.size(); ++i) {
-    const double d = double(a.data[i]) - double(ref.data[i]);
-    num += d * d;
-    den += double(ref.data[i]) * double(ref.data[i]);
-  }
-  return std::sqrt(num / den);
-}
-
-// 7296 lines of TR 7.5 ms (the fig9 timing) on a coarse matrix.
-seqsim::Protocol fig9_timing_protocol() {
-  seqsim::Protocol p = seqsim::preset_protocol("quick");
-  p.name = "fig9-timing";
-  p.matrix = {64, 114, 64};
-  p.voxel_mm = Eigen::Vector3d(2.5, 1.4, 2.0);
-  p.validate("test");
-  return p;
-}
+using loop_test::fig9_timing_protocol;
+using loop_test::nrmse;
 
 ScanSpec spec(const seqsim::Protocol& p, const phantoms::Trajectory& m, Correction c,
               const char* effects, const std::string& role) {
