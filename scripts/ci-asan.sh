@@ -10,6 +10,7 @@ cd "$PMC_ROOT"
 # runs in the ci stage, and the code it drives is run under ASan by a smaller test named here).
 # All of them but the one marked passed under ASan once, in full (docs/RELIABILITY.md, "CI shape").
 declare -A HEAVY=(
+  [TrackerKinds.PredictionOnFig9ModerateAgainstTheNoiseFloor]="three fig9-timing scans with every effect, 25 s in the release build; prediction also in Prediction.* and RejectionGateTest.*"
   [TrackerKinds.OpticalSixDofWithEveryEffectAgainstTruthSixDof]="four fig9-timing scans with every effect, 25 s in the release build; the kinds' loop also in TrackerKinds.OpticalAndNavigatorSixDofOnFig9ModerateWithItsPivot"
   [FovShift.SixDofScanMatchesDirectSummation]="pineapple direct-summation reference; the FOV shift also in FovShift.SixDofTruthCorrectionEqualsTheStationaryScan and FovShift.SixDofTruthCorrectionIsExactOnTheAnalyticPath"
   [Effects.B0AgainstDirectSummation]="b0+t2star against a direct-summation reference; the engine's B0 path also in Effects.B0ImagePhaseErrorSmallIn99PercentOfObjectVoxels"

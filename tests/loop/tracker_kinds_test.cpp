@@ -124,5 +124,34 @@ TEST(TrackerKinds, OpticalSixDofWithEveryEffectAgainstTruthSixDof) {
   EXPECT_LE(e_o6, e_none / 5);
 }
 
+// Latency prediction on the images: fig9-moderate, the VectOrient device, every effect, one fine
+// grid. Against the truth-corrected scan (3 DOF, as the device; the scanner-fixed physics is then
+// the same on both sides), constant-rate prediction lowers the noiseless NRMSE; the change is
+// printed beside the noise floor (two noise draws of one scan), which it is to be read against.
+TEST(TrackerKinds, PredictionOnFig9ModerateAgainstTheNoiseFloor) {
+  const seqsim::Protocol p = fig9_timing_protocol();
+  const auto motion = phantoms::make_scenario("fig9-moderate", p.scan_duration_s(), 1);
+  const auto phantom = phantoms::make_phantom("pineapple");
+  const char* fx = "all";
+  ScanSpec predicted = spec(p, motion, Correction::kTracker, fx, "cr");
+  predicted.tracker.predict = loop::Prediction::kConstantRate;
+  const auto r = on_one_grid({spec(p, motion, Correction::kTruth, fx, "t"),
+                              spec(p, motion, Correction::kTracker, fx, "v"), predicted},
+                             phantom);
+  const ScanResult &truth = r[0], &plain = r[1], &cr = r[2];
+  const double q_plain = nrmse(plain.noiseless, truth.noiseless),
+               q_cr = nrmse(cr.noiseless, truth.noiseless),
+               n_plain = nrmse(plain.image, truth.image), n_cr = nrmse(cr.image, truth.image),
+               floor = nrmse(truth.noise_repeats.at(0), truth.image);
+  std::printf(
+      "fig9-moderate, VectOrient, all effects, one grid, NRMSE vs truth: none %.4f → constant-rate "
+      "%.4f noiseless (change %.4f); noisy %.4f → %.4f; noise floor %.4f; delay_fit %.2f → %.2f "
+      "ms\n",
+      q_plain, q_cr, q_plain - q_cr, n_plain, n_cr, floor, plain.summary.delay_fit_ms,
+      cr.summary.delay_fit_ms);
+  EXPECT_LT(q_cr, q_plain);
+  EXPECT_LE(std::abs(cr.summary.delay_fit_ms), 2.0);
+}
+
 }  // namespace
 }  // namespace pmc::experiments
