@@ -336,6 +336,18 @@ def main():
     for f in figures_matching(figdir, "fig9"):
         parts.append(img(f))
         used.add(f)
+    lk = read_csv(os.path.join(d, "loop_kinds.csv"))
+    if lk:
+        parts.append("<h2>The loop by tracker kind — fig9-moderate, without and with prediction</h2>")
+        parts.append("<p>The TR loop of each tracker kind (docs/trackers.md) on the Fig 9 moderate motion: "
+                     "the VectOrient device corrects three degrees of freedom, the optical and navigator "
+                     "kinds six. Per-line errors against the ground truth: RMS over all lines, over the lines "
+                     "acquired while the object turned faster than 1°/s (moving) and the others (static), "
+                     "without the prediction (unpredicted), the fitted effective delay, misses, replies the "
+                     "gate (2° / 1 mm per update) held back, and the FOV shift's error. The images of the "
+                     "kinds, against truth correction and the noise floor, are measured by "
+                     "TrackerKinds.* (docs/trackers.md, docs/realtime.md).</p>")
+        parts.append(table(lk, list(lk[0].keys()), src="loop_kinds.csv"))
     sh = read_csv(os.path.join(d, "spin_history.csv"))
     if sh:
         parts.append("<h2>Spin history — what correction cannot remove</h2>")

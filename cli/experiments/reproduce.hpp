@@ -125,6 +125,9 @@ std::vector<PlannedScan> spin_history_scans(const Context& ctx);
 void run_spin_history(Context& ctx);
 void run_fig8(Context& ctx);  // also writes table1.csv / table1.md
 void run_fig9(Context& ctx);
+// loop_kinds.csv: each tracker kind's loop on fig9-moderate, without and with prediction and the
+// gate (run_fig9 calls it).
+void run_loop_kinds(Context& ctx);
 void run_ablation(Context& ctx);
 void write_report(Context& ctx);
 // The dry run's listing: the plan table, the totals and the estimated wall time on `threads` cores.

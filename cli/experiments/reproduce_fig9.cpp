@@ -144,6 +144,53 @@ void run_fig9(Context& ctx) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.2f (max age, sample to gradient update)", age_max);
   ctx.summary["latency_bound_ms"] = buf;
+  run_loop_kinds(ctx);
+}
+
+namespace {
+
+struct LoopVariant {
+  board::TrackerKind kind;
+  loop::Prediction predict;
+  bool gate;
+};
+
+}  // namespace
+
+// The loop by tracker kind on fig9-moderate (the TR loop only: the per-line errors against the
+// ground truth, docs/reproduce.md "The loop by tracker kind"): each kind without and with
+// constant-rate prediction, and with the rejection gate (2° / 1 mm per update) on top; the pose
+// kinds correct six degrees of freedom, the VectOrient device three.
+void run_loop_kinds(Context& ctx) {
+  const seqsim::Protocol protocol = fig9_protocol(ctx.opt);
+  const auto motion = fig9_motion(ctx, protocol, "moderate");
+  std::string csv =
+      "kind,dof,predict,gate,trs,misses,rejected,err_rms_deg,err_rms_deg_moving,err_rms_deg_static,"
+      "err_rms_deg_unpredicted,delay_fit_ms,t_err_rms_mm\n";
+  for (const board::TrackerKind kind :
+       {board::TrackerKind::kVectorient, board::TrackerKind::kOptical,
+        board::TrackerKind::kNavigator}) {
+    for (const LoopVariant v : {LoopVariant{kind, loop::Prediction::kNone, false},
+                                LoopVariant{kind, loop::Prediction::kConstantRate, false},
+                                LoopVariant{kind, loop::Prediction::kConstantRate, true}}) {
+      ScanSpec s = base_spec(ctx, protocol, motion, Correction::kTracker);
+      s.physics = false;
+      s.kind = v.kind;
+      s.dof = v.kind == board::TrackerKind::kVectorient ? 3 : 6;
+      s.tracker.predict = v.predict;
+      if (v.gate) s.tracker.gate = loop::RejectionGate{2.0, 1.0};
+      const ScanResult r = run_tr_loop(s);
+      const loop::ScanLogSummary& m = r.summary;
+      char line[512];
+      std::snprintf(line, sizeof line, "%s,%d,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.2f,%.4f\n",
+                    board::tracker_kind_name(v.kind), s.dof, loop::prediction_name(v.predict),
+                    v.gate ? "2deg_1mm" : "off", m.trs, m.misses, m.rejected, m.err_rms_deg,
+                    m.err_rms_deg_moving, m.err_rms_deg_static, m.err_rms_deg_unpredicted,
+                    m.delay_fit_ms, m.t_err_rms_mm);
+      csv += line;
+    }
+  }
+  write_text_atomic(ctx.opt.out_dir + "/loop_kinds.csv", csv);
 }
 
 }  // namespace pmc::experiments
