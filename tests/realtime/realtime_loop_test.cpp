@@ -175,7 +175,8 @@ TEST_F(ThreeProcesses, TrackerKilledMidScanIsRejoinedAndTheScanFinishes) {
 
 // One clock: the device sends pose packets and a clock packet a second, the tracker times scan
 // time 0 from them, and a scan without --epoch-unix-s takes its TR grid from the tracker's epoch
-// (protocol v2). The same run given the device's printed epoch is the comparison.
+// (protocol v2); the virtual clock's run of the same scan is the comparison (a given epoch:
+// ThreeProcesses.*, RealtimeEpoch.GivenEpochWinsAndOneInThePastIsStillRejected).
 class OneClock : public ::testing::Test {
  protected:
   virtual std::string motion() const { return kMotion; }
@@ -267,16 +268,6 @@ TEST_F(OneClock, QuickScanWithoutEpochFlagTakesTheDevicesEpochFromTheTracker) {
   ASSERT_TRUE(std::isfinite(virt));
   EXPECT_LE(field(summary, "err_rms_deg"), virt + kErrMarginDeg);
   expect_recon_reads(out_, dir_);
-}
-
-TEST_F(OneClock, QuickScanGivenTheDevicesEpochMatches) {
-  const std::string summary = scan(dev_.epoch);
-  ASSERT_FALSE(summary.empty());
-  EXPECT_EQ(line_starting(out_text_, "epoch: ").rfind("epoch: source=--epoch-unix-s ", 0), 0u)
-      << out_text_;
-  const double virt = virtual_err_rms_deg();
-  ASSERT_TRUE(std::isfinite(virt));
-  EXPECT_LE(field(summary, "err_rms_deg"), virt + kErrMarginDeg);
 }
 
 // A milder motion, and the prediction that takes out the loop's latency: a three-process scan
