@@ -288,7 +288,12 @@ TEST(ServiceV2, AnswersVersionOneAndTwoPipelinedOnOneConnection) {
   const auto pose = pose_bytes(d);
   bytes.insert(bytes.end(), pose.begin(), pose.end());
   rs.service().inject(bytes.data(), bytes.size());
-  ASSERT_TRUE(eventually([&] { return rs.service().stats().packets_good == 1; }));
+  // Through a stats request: the service's counters belong to its I/O thread.
+  QueryClient probe(rs.endpoint());
+  ASSERT_TRUE(eventually([&] {
+    const auto st = probe.stats(5.0);
+    return st && st->packets_good == 1;
+  }));
   std::vector<uint8_t> reqs;
   const uint8_t versions[] = {1, 2, 2, 1, 2};
   for (uint32_t i = 0; i < 5; ++i) {
