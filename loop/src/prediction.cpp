@@ -3,14 +3,10 @@
 #include <cmath>
 
 #include "pmc/core/error.hpp"
+#include "pmc/phantoms/motion.hpp"
 
 namespace pmc::loop {
 namespace {
-
-Eigen::Quaterniond exp_map(const Eigen::Vector3d& r) {
-  const double a = r.norm();
-  return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r / a)) : Eigen::Quaterniond::Identity();
-}
 
 double angle_deg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   return a.normalized().angularDistance(b.normalized()) * 180.0 / M_PI;
@@ -57,11 +53,12 @@ TrackedPose Predictor::at(double t_s) const {
   out.t_sample_s = t_s;
   const double dt = newest_.t_sample_s - previous_.t_sample_s;
   if (newest_.has_rate) {
-    out.q = (exp_map(newest_.rate_rad_s * tau) * newest_.q).normalized();
+    out.q = (phantoms::from_rotation_vector(newest_.rate_rad_s * tau) * newest_.q).normalized();
   } else if (n_ > 1 && dt > 0) {
     // No rate in the reply (paper and extended packets): the last two estimates' rotation.
     const Eigen::AngleAxisd step(newest_.q * previous_.q.conjugate());
-    out.q = (exp_map(step.angle() * step.axis() * (tau / dt)) * newest_.q).normalized();
+    out.q = (phantoms::from_rotation_vector(step.angle() * step.axis() * (tau / dt)) * newest_.q)
+                .normalized();
   }
   if (newest_.has_t && n_ > 1 && previous_.has_t && dt > 0)
     out.t_mm = newest_.t_mm + (newest_.t_mm - previous_.t_mm) * (tau / dt);

@@ -23,10 +23,8 @@ std::vector<ScanLogRow> build_scan_log(const seqsim::ScanPlan& plan,
   std::vector<ScanLogRow> rows;
   if (plan.lines.empty()) return rows;
   const Eigen::Quaterniond a0 = plan.lines.front().pose.q_scanner_from_object;
-  // The pose's translation about the isocentre, x_S = A·x_O + t.
-  auto translation = [&](const phantoms::Pose& pose) -> Eigen::Vector3d {
-    const Eigen::Vector3d& c = plan.centre_mm;
-    return c - pose.q_scanner_from_object.normalized().toRotationMatrix() * c + pose.d_mm;
+  auto translation = [&](const phantoms::Pose& pose) {
+    return phantoms::translation_about_isocentre(pose, plan.centre_mm);
   };
   const Eigen::Vector3d t0 = translation(plan.lines.front().pose);
   rows.reserve(plan.lines.size());

@@ -28,10 +28,8 @@ class TruthCorrection final : public OrientationSource {
   Eigen::Vector3d shift_mm() const override { return shift_; }
 
  private:
-  // The pose's translation about the isocentre: x_S = A·x_O + t, t = (I − A)·c + d.
   Eigen::Vector3d translation(const phantoms::Pose& pose) const {
-    const Eigen::Vector3d& c = truth_.centre_mm();
-    return c - pose.q_scanner_from_object.normalized().toRotationMatrix() * c + pose.d_mm;
+    return phantoms::translation_about_isocentre(pose, truth_.centre_mm());
   }
   phantoms::Trajectory truth_;
   Eigen::Quaterniond q_ref_;

@@ -13,16 +13,8 @@ Eigen::Quaterniond q_of(const ScanPlan& plan, int l) {
 }
 const Eigen::Vector3d& d_of(const ScanPlan& plan, int l) { return plan.lines[size_t(l)].pose.d_mm; }
 
-Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& q) {  // of the shorter rotation
-  const Eigen::Quaterniond p = q.w() < 0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
-  const double s = p.vec().norm();
-  return s > 0 ? Eigen::Vector3d(2 * std::atan2(s, p.w()) / s * p.vec()) : Eigen::Vector3d::Zero();
-}
-
-Eigen::Quaterniond from_rotation_vector(const Eigen::Vector3d& r) {
-  const double a = r.norm();
-  return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r / a)) : Eigen::Quaterniond::Identity();
-}
+using phantoms::from_rotation_vector;
+using phantoms::rotation_vector;
 
 bool within(const ScanPlan& plan, int l, const Eigen::Quaterniond& q, const Eigen::Vector3d& d,
             double tol_rad, double tol_mm) {

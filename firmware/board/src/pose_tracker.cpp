@@ -9,15 +9,8 @@ namespace {
 
 constexpr double kDeg = M_PI / 180;
 
-Eigen::Quaterniond from_rotation_vector(const Eigen::Vector3d& r) {
-  const double a = r.norm();
-  return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r / a)) : Eigen::Quaterniond::Identity();
-}
-
-Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& q) {
-  const Eigen::AngleAxisd aa(q.w() < 0 ? Eigen::Quaterniond(-q.coeffs()) : q);
-  return aa.angle() * aa.axis();
-}
+using phantoms::from_rotation_vector;
+using phantoms::rotation_vector;
 
 // A unit vector from the generator (a fixed direction for a seed).
 Eigen::Vector3d unit(std::mt19937_64& rng) {

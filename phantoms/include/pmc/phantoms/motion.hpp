@@ -4,6 +4,7 @@
 // Quaternions are Hamilton, w-first in every file and API (Eigen stores xyzw internally).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,24 @@ std::vector<std::string> scenario_names();
 // 54.7 s); throws on unknown names.
 double scenario_nominal_duration_s(const std::string& name);
 std::string scenario_description(const std::string& name);  // one line, for `pmcsim motion --list`
+// The pose's translation about the isocentre, mm, scanner frame: x_S = A·x_O + t, t = (I − A)·c + d
+// for the rotation A about the pivot c and the displacement d (the FOV shift's t, CONVENTIONS.md).
+inline Eigen::Vector3d translation_about_isocentre(const Pose& pose, const Eigen::Vector3d& c_mm) {
+  return c_mm - pose.q_scanner_from_object.normalized().toRotationMatrix() * c_mm + pose.d_mm;
+}
+
+// Rotation vector (axis × angle, rad) of the shorter rotation of q, and back.
+inline Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& q) {
+  const Eigen::Quaterniond p = q.w() < 0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
+  const double s = p.vec().norm();
+  return s > 0 ? Eigen::Vector3d(2 * std::atan2(s, p.w()) / s * p.vec()) : Eigen::Vector3d::Zero();
+}
+inline Eigen::Quaterniond from_rotation_vector(const Eigen::Vector3d& r_rad) {
+  const double a = r_rad.norm();
+  return a > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(a, r_rad / a))
+               : Eigen::Quaterniond::Identity();
+}
+
 // Default wobbler pivot of the moving scenarios: a few mm off the isocentre, as a real wobbler.
 inline Eigen::Vector3d scenario_pivot_mm() { return {0.0, -3.0, 4.0}; }
 
