@@ -92,15 +92,6 @@ std::vector<uint8_t> clock_bytes(uint16_t seq, uint32_t now_us, uint32_t scan0_u
   return b;
 }
 
-template <typename Pred>
-bool eventually(Pred pred) {
-  for (int i = 0; i < 1000; ++i) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
-
 std::string field(const std::string& text, const std::string& key) {
   std::istringstream in(text);
   for (std::string tok; in >> tok;) {

@@ -1,5 +1,6 @@
 #pragma once
 // Test helper: a TrackerService running on its own thread for the helper's lifetime.
+#include <chrono>
 #include <thread>
 
 #include "pmc/tracker/service.hpp"
@@ -28,5 +29,16 @@ class RunningService {
   TrackerService service_;
   std::thread thread_;
 };
+
+// Polls until pred() or ~10 s; behaviour, not speed: the bound only keeps a broken build from
+// hanging.
+template <typename Pred>
+bool eventually(Pred pred) {
+  for (int i = 0; i < 1000; ++i) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
 
 }  // namespace pmc::tracker::test_support

@@ -39,17 +39,6 @@ std::vector<uint8_t> extended_bytes(const fw::PacketData& d) {
   return b;
 }
 
-// Polls until pred() or ~10 s; behaviour, not speed: the bound only keeps a broken build from
-// hanging.
-template <typename Pred>
-bool eventually(Pred pred) {
-  for (int i = 0; i < 1000; ++i) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return false;
-}
-
 bool same_q(const pr::Response& r, const fw::PacketData& d) {
   return std::memcmp(r.q_wxyz, d.q_wxyz, sizeof r.q_wxyz) == 0;
 }
