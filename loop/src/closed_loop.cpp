@@ -4,6 +4,12 @@
 
 namespace pmc::loop {
 
+double vectorient_latency_s(const board::DeviceConfig& device) {
+  const board::GyroPhysics& gyro = device.board.gyro;
+  return (gyro.lpf_delay ? gyro.lpf_delay_ms * 1e-3 : 0.0) + device.filter_time_s +
+         double(board::packet_bytes(device.packet)) * 10.0 / device.baud;
+}
+
 std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protocol& protocol,
                                                            const phantoms::Trajectory& motion,
                                                            const phantoms::ScannerGeometry& scanner,
@@ -12,16 +18,12 @@ std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protoco
   config.device.scan = board::ScanActivity{tr_s, 0.0, protocol.scan_duration_s()};
   config.tracker.tr_s = tr_s;
   std::shared_ptr<board::PacketSource> device;
-  // The device's nominal sample → receipt latency (the predictor's model input,
-  // docs/realtime.md): the gyro's low-pass delay (its datasheet's), its filter or processing
-  // time, its packet's bytes on the wire, the host's.
+  // The device's nominal sample → receipt latency (the predictor's model input): the VectOrient
+  // device's, or a pose tracker's latency and wire time; and the host's.
   const double host_s = config.tracker.link.host_latency_ms * 1e-3;
   if (config.kind == board::TrackerKind::kVectorient) {
     device = std::make_shared<board::DeviceEmulator>(config.device, motion, scanner);
-    const board::GyroPhysics& gyro = config.device.board.gyro;
-    config.tracker.device_latency_s =
-        (gyro.lpf_delay ? gyro.lpf_delay_ms * 1e-3 : 0.0) + config.device.filter_time_s +
-        double(board::packet_bytes(config.device.packet)) * 10.0 / config.device.baud + host_s;
+    config.tracker.device_latency_s = vectorient_latency_s(config.device) + host_s;
   } else {
     device = std::make_shared<board::PoseTracker>(config.pose, motion);
     config.tracker.six_dof = true;

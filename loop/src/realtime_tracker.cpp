@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "pmc/core/error.hpp"
-#include "pmc/firmware/packet.hpp"
+#include "pmc/loop/closed_loop.hpp"
 
 namespace pmc::loop {
 
@@ -36,6 +36,12 @@ RealtimeTrackerSource::RealtimeTrackerSource(tracker::Endpoint server, RealtimeS
       client_(std::move(server)),
       settings_(settings),
       filter_(settings.predict, settings.gate) {
+  for (const board::PacketFormat f :
+       {board::PacketFormat::kPaper, board::PacketFormat::kExtended, board::PacketFormat::kPose}) {
+    board::DeviceConfig device = board::DeviceConfig::defaults(board::Imperfections::kAll);
+    device.packet = f;
+    vectorient_latency_s_[std::size_t(f)] = vectorient_latency_s(device);
+  }
   settings_.gate.validate();
   if (settings_.device_latency_ms &&
       !(std::isfinite(*settings_.device_latency_ms) && *settings_.device_latency_ms >= 0 &&
@@ -257,13 +263,12 @@ void RealtimeTrackerSource::apply_reply(const proto::Response& reply, double now
   const Eigen::Vector3d rate =
       Eigen::Vector3f(reply.rate_rad_s[0], reply.rate_rad_s[1], reply.rate_rad_s[2]).cast<double>();
   // The estimate's sample time: its receipt on the scan's clock less the device's latency.
-  const std::size_t wire_bytes = (reply.flags & proto::kFlagPose) != 0 ? firmware::kPosePacketBytes
-                                 : (reply.flags & proto::kFlagExtended) != 0
-                                     ? firmware::kExtendedPacketBytes
-                                     : firmware::kPaperPacketBytes;
-  const double latency_s = settings_.device_latency_ms
-                               ? *settings_.device_latency_ms * 1e-3
-                               : kVectorientLatency_s + double(wire_bytes) * 10.0 / 460800.0;
+  const board::PacketFormat format =
+      (reply.flags & proto::kFlagPose) != 0       ? board::PacketFormat::kPose
+      : (reply.flags & proto::kFlagExtended) != 0 ? board::PacketFormat::kExtended
+                                                  : board::PacketFormat::kPaper;
+  const double latency_s = settings_.device_latency_ms ? *settings_.device_latency_ms * 1e-3
+                                                       : vectorient_latency_s_[std::size_t(format)];
   if (reply.translation_valid()) ++stats_.translations;
   const std::optional<Applied> a =
       filter_.apply({to_quat(reply.q_wxyz), reply.rate_valid(), rate, reply.translation_valid(),

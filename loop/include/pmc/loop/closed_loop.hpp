@@ -21,6 +21,11 @@ struct ClosedLoopConfig {
   VirtualTrackerSettings tracker;
 };
 
+// The VectOrient device's nominal sample → receipt latency, the predictor's model input
+// (docs/realtime.md, "Prediction and the rejection gate"): the gyro's low-pass delay (its
+// datasheet's), the filter time and the packet's bytes on the wire, for the device's packet format.
+double vectorient_latency_s(const board::DeviceConfig& device);
+
 // The device's scan activity (vibration, gradient fields) and the first query's lead are set from
 // the protocol. The emulator runs its pre-roll (start-up and calibration) when created.
 std::unique_ptr<VirtualTrackerSource> make_virtual_tracker(const seqsim::Protocol& protocol,

@@ -6,6 +6,7 @@
 // G(t) = R̂(t)·R̂(t₀)ᵀ (ĝ = q̂(t) ⊗ q̂(t₀)*), R̂(t₀) the first estimate applied, as the virtual source;
 // queries are protocol version 2, so a 6-DOF device's translation gives the FOV shift
 // Δ = t̂ − G·t̂₀ as the virtual source gives it.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -32,16 +33,12 @@ struct RealtimeSettings {
   // Set (e.g. by a SIGINT handler) to stop the TR loop: later TRs are not played (not recorded).
   const std::atomic<bool>* cancel = nullptr;
   // Latency prediction and the rejection gate (prediction.hpp). device_latency_ms: the device's
-  // nominal sample → receipt latency; unset: the VectOrient device's for the reply's packet format
-  // (kVectorientLatency_s + its bytes on the wire).
+  // nominal sample → receipt latency; unset: the default VectOrient device's for the reply's packet
+  // format (vectorient_latency_s, closed_loop.hpp).
   Prediction predict = Prediction::kNone;
   RejectionGate gate;
   std::optional<double> device_latency_ms;
 };
-
-// The VectOrient device's latency before its packet goes on the wire: the gyro's low-pass delay
-// (2.8 ms, MPU-6000 DLPF_CFG = 2) and its filter time (0.9 ms), board.md.
-inline constexpr double kVectorientLatency_s = 2.8e-3 + 0.9e-3;
 
 struct RealtimeStats {
   double max_drift_ms = 0;  // max over TRs of (update instant − its TR-grid time)
@@ -122,6 +119,8 @@ class RealtimeTrackerSource : public seqsim::OrientationSource {
   std::size_t unanswered_ = 0;  // queries sent on this connection whose replies are not read yet
   double pending_sent_steady_s_ = 0;
   CorrectionFilter filter_;  // gate, prediction, R̂(t₀), t̂₀
+  // The default VectOrient device's latency for paper, extended and pose packets (set once).
+  std::array<double, 3> vectorient_latency_s_{};
   TrRecord last_;
   double last_receipt_steady_s_ = 0;  // tracker's receipt of the applied estimate (steady clock)
   std::vector<TrRecord> records_;
